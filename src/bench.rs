@@ -1,0 +1,242 @@
+//! Seeded random workloads around every mirror kind, and `catoptric bench solvers`: throughput per
+//! solver × mirror × precision × thread count, median points/s with a 95 % interval over repeats.
+
+use crate::quadric::{Face, Mirror, Sheet};
+use crate::reflect::{solve_reflection_points, Precision, Reflection, Solver, Target};
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The mirror kinds of the workload.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MirrorCase {
+    Sphere,
+    ProlateEllipsoid,
+    OblateEllipsoid,
+    Paraboloid,
+    HyperboloidSheet,
+}
+
+impl MirrorCase {
+    pub const ALL: [MirrorCase; 5] = [
+        Self::Sphere,
+        Self::ProlateEllipsoid,
+        Self::OblateEllipsoid,
+        Self::Paraboloid,
+        Self::HyperboloidSheet,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sphere => "sphere",
+            Self::ProlateEllipsoid => "prolate-ellipsoid",
+            Self::OblateEllipsoid => "oblate-ellipsoid",
+            Self::Paraboloid => "paraboloid",
+            Self::HyperboloidSheet => "hyperboloid-sheet",
+        }
+    }
+    /// The mirror of this case (mirror frame = world frame).
+    pub fn mirror(self, face: Face) -> Mirror {
+        let m = match self {
+            Self::Sphere => Mirror::sphere(1.0),
+            Self::ProlateEllipsoid => Mirror::ellipsoid(2.0, 1.0),
+            Self::OblateEllipsoid => Mirror::ellipsoid(0.5, 1.0),
+            Self::Paraboloid => Mirror::paraboloid(0.25, 1.0),
+            Self::HyperboloidSheet => Mirror::hyperboloid_sheet(1.0, 1.0, Sheet::Upper, 1.5),
+        };
+        m.expect("shipped workload mirrors are valid").with_face(face)
+    }
+}
+
+/// One configuration: camera centre and target in the mirror frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Config {
+    pub eye: DVec3,
+    pub target: Target,
+}
+
+/// `n` seeded configurations for a mirror case and face. Convex face (σ = +1): camera and point
+/// outside, at 1.2–6 mirror sizes (every 8th point far: 10³–10⁶, every 16th a direction).
+/// Concave face (σ = −1): camera and point on the concave side (inside the ellipsoid or sphere,
+/// inside the paraboloid's or sheet's bowl). Many configurations are not visible; that is part
+/// of what is tested.
+pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, Vec<Config>) {
+    let mirror = case.mirror(face);
+    let q = mirror.quadric;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((case as u64) << 32) ^ ((face as u64) << 40));
+    let zc = 0.5 * (mirror.extent.z_min + mirror.extent.z_max);
+    let size = (mirror.extent.z_max - mirror.extent.z_min).max(2.0);
+    let mut unit = |rng: &mut ChaCha8Rng| loop {
+        let v = DVec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+        let l = v.length();
+        if l > 1e-3 && l <= 1.0 {
+            return v / l;
+        }
+    };
+    let mut out = Vec::with_capacity(n);
+    let centre = DVec3::new(0.0, 0.0, zc);
+    let outside = |p: DVec3| q.value(p) * face.sigma() > 0.0;
+    let mut i = 0usize;
+    while out.len() < n {
+        i += 1;
+        let pick = |rng: &mut ChaCha8Rng, far: bool, unit: &mut dyn FnMut(&mut ChaCha8Rng) -> DVec3| -> DVec3 {
+            loop {
+                let p = match face {
+                    Face::Positive => {
+                        let d = if far { 10f64.powf(rng.gen_range(3.0..6.0)) } else { rng.gen_range(1.2..6.0) };
+                        centre + unit(rng) * d * size * 0.5
+                    }
+                    Face::Negative => {
+                        let r = 0.5 * size;
+                        centre + DVec3::new(
+                            rng.gen_range(-r..r),
+                            rng.gen_range(-r..r),
+                            rng.gen_range(-r..r),
+                        )
+                    }
+                };
+                if outside(p) {
+                    return p;
+                }
+            }
+        };
+        let eye = pick(&mut rng, false, &mut unit);
+        let target = if face == Face::Positive && i % 16 == 0 {
+            Target::Direction(unit(&mut rng))
+        } else {
+            Target::Point(pick(&mut rng, face == Face::Positive && i % 8 == 0, &mut unit))
+        };
+        out.push(Config { eye, target });
+    }
+    (mirror, out)
+}
+
+/// One throughput measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct Throughput {
+    pub solver: String,
+    pub mirror: String,
+    pub face: String,
+    pub precision: String,
+    pub threads: usize,
+    pub points: usize,
+    pub repeats: usize,
+    pub points_per_s_median: f64,
+    pub points_per_s_ci95_low: f64,
+    pub points_per_s_ci95_high: f64,
+}
+
+/// Points/s of `solver` on a workload, `repeats` timed passes (after one warm-up) on a rayon pool
+/// of `threads`. The 95 % interval of the median is the order-statistic interval (binomial).
+pub fn measure(
+    solver: Solver,
+    precision: Precision,
+    mirror: &Mirror,
+    configs: &[Config],
+    threads: usize,
+    repeats: usize,
+) -> (f64, f64, f64) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+    let surface = mirror.surface::<f64>();
+    let run = || {
+        pool.install(|| {
+            configs
+                .par_iter()
+                .with_min_len(256)
+                .map(|c| match solve_reflection_points(solver, precision, &surface, c.eye, c.target) {
+                    Reflection::Visible(v) => v.len(),
+                    _ => 0,
+                })
+                .sum::<usize>()
+        })
+    };
+    std::hint::black_box(run());
+    let mut rates: Vec<f64> = (0..repeats)
+        .map(|_| {
+            let t = Instant::now();
+            std::hint::black_box(run());
+            configs.len() as f64 / t.elapsed().as_secs_f64()
+        })
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    let (lo, hi) = median_ci95_indices(rates.len());
+    (median(&rates), rates[lo], rates[hi])
+}
+
+/// Median of sorted values.
+pub fn median(sorted: &[f64]) -> f64 {
+    let n = sorted.len();
+    if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) }
+}
+
+/// Indices (into sorted samples) of a distribution-free ≥ 95 % confidence interval for the median:
+/// the order statistics j, k with P(j ≤ Bin(n, ½) < k) ≥ 0.95 (statrs' binomial CDF).
+pub fn median_ci95_indices(n: usize) -> (usize, usize) {
+    use statrs::distribution::{Binomial, DiscreteCDF};
+    if n < 3 {
+        return (0, n - 1);
+    }
+    let b = Binomial::new(0.5, n as u64).expect("valid binomial");
+    let mut j = 0u64;
+    // Largest j with P(X < j) ≤ 0.025.
+    while j + 1 < n as u64 && b.cdf(j) <= 0.025 {
+        j += 1;
+    }
+    let lo = j.saturating_sub(0) as usize;
+    let hi = (n - 1 - lo).max(lo);
+    (lo.min(n - 1), hi)
+}
+
+/// The `catoptric bench solvers` table.
+pub fn bench_solvers(points: usize, repeats: usize, seed: u64, progress: &dyn Fn(&str)) -> Vec<Throughput> {
+    let all_threads = rayon::current_num_threads();
+    let mut thread_counts = vec![1];
+    if all_threads > 1 {
+        thread_counts.push(all_threads);
+    }
+    let mut out = Vec::new();
+    for case in MirrorCase::ALL {
+        for face in [Face::Positive, Face::Negative] {
+            let (mirror, configs) = workload(case, face, points, seed);
+            for solver in Solver::ALL {
+                let n = if solver == Solver::Reference { (points / 20).max(100) } else { points };
+                for precision in [Precision::F64, Precision::F32] {
+                    for &threads in &thread_counts {
+                        progress(&format!(
+                            "{} {} {} {} {}t",
+                            solver.name(),
+                            case.name(),
+                            face_name(face),
+                            precision.name(),
+                            threads
+                        ));
+                        let (med, lo, hi) = measure(solver, precision, &mirror, &configs[..n], threads, repeats);
+                        out.push(Throughput {
+                            solver: solver.name().into(),
+                            mirror: case.name().into(),
+                            face: face_name(face).into(),
+                            precision: precision.name().into(),
+                            threads,
+                            points: n,
+                            repeats,
+                            points_per_s_median: med,
+                            points_per_s_ci95_low: lo,
+                            points_per_s_ci95_high: hi,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+pub fn face_name(f: Face) -> &'static str {
+    match f {
+        Face::Positive => "convex",
+        Face::Negative => "concave",
+    }
+}

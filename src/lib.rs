@@ -1,0 +1,38 @@
+//! # catoptric
+//!
+//! Accurate reflections in quadric mirrors `x² + y² + A z² + B z − C = 0`, and the numbers that
+//! say how accurate they are. The core ([`quadric`], [`reflect`]) finds, for a scene point P and a
+//! camera centre c, every point R of the mirror where light from P reflects into c, with three
+//! independent solvers (the paper's Quadric Intersection method, closed polynomials, a multistart
+//! reference) plus an exact fast path, in f64 and in f32.
+//!
+//! ```text
+//! scenes ─▶ virtual objects + CPVV ─▶ forward projection (solve R per vertex, rasterise)  ─┐
+//!        └────────────────────────▶ ray-traced reference (obvhs)                          ├─▶ compare ─▶ report
+//! ```
+//!
+//! ## References (keys used in doc comments)
+//!
+//! | key | reference |
+//! |---|---|
+//! | MNG13 | A. L. Miguel, A. C. Nogueira, N. Gonçalves, *Real-time 3D visualization of accurate specular reflections in curved mirrors — a GPU implementation*, GRAPP 2014 (`../shared/paper/`) |
+//! | GON10 | N. Gonçalves, *On the reflection point where light reflects to a known destination on quadratic surfaces*, Optics Letters 35(2), 2010 |
+//! | GN09 | N. Gonçalves, A. C. Nogueira, *Projection through quadric mirrors made faster*, ICCV Workshops 2009 |
+//! | AGR11 | A. Agrawal, Y. Taguchi, S. Ramalingam, *Beyond Alhazen's problem: analytical projection model for non-central catadioptric cameras with quadric mirrors*, CVPR 2011 |
+//! | AGR10 | A. Agrawal, Y. Taguchi, S. Ramalingam, *Analytical forward projection for axial non-central dioptric and catadioptric cameras*, ECCV 2010 |
+//! | PBRT4 | M. Pharr, W. Jakob, G. Humphreys, *Physically Based Rendering*, 4th ed., 2023 |
+//! | HZ03 | R. Hartley, A. Zisserman, *Multiple View Geometry*, 2nd ed., 2003 |
+
+pub mod bench;
+pub mod error;
+pub mod project;
+pub mod quadric;
+pub mod real;
+pub mod reflect;
+
+pub use error::{CsvError, GeometryError};
+pub use quadric::{Extent, Face, Mirror, Quadric, QuadricKind, Sheet};
+pub use reflect::{
+    solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
+    Target,
+};

@@ -1,0 +1,250 @@
+//! [`Surface`]: a mirror in its own frame, in precision `R`, with the operations every solver needs:
+//! implicit value, normal, extent test, numerically stable ray intersection and the occluding
+//! contour seen from a point.
+
+use super::{Extent, Face, Quadric, QuadricKind};
+use crate::real::{discriminant, Real, V3};
+
+/// The mirror in its own frame (axis = z), in precision `R`.
+#[derive(Clone, Copy, Debug)]
+pub struct Surface<R> {
+    pub a: R,
+    pub b: R,
+    pub c: R,
+    /// σ = ±1, the reflective face.
+    pub sigma: R,
+    pub z_min: R,
+    pub z_max: R,
+    /// Squared aperture radius (`+∞` when there is none).
+    pub aperture_squared: R,
+    pub kind: QuadricKind,
+    /// A length that sets the scale of the mirror (for relative tolerances).
+    pub scale: R,
+}
+
+/// A ray's hit on the mirror.
+#[derive(Clone, Copy, Debug)]
+pub struct RayHit<R> {
+    /// Ray parameter: the hit is `origin + t · direction`.
+    pub t: R,
+    pub point: V3<R>,
+    /// Whether the ray arrives on the reflective face (σ n · d < 0).
+    pub on_reflective_face: bool,
+}
+
+impl<R: Real> Surface<R> {
+    pub fn new(q: &Quadric, e: &Extent, face: Face) -> Self {
+        let ap = e.aperture_radius.map_or(f64::INFINITY, |r| r * r);
+        let zr = e.z_min.abs().max(e.z_max.abs()).max(e.z_max - e.z_min);
+        let scale = zr.max(q.c.abs().sqrt()).max(1e-300);
+        Self {
+            a: R::k(q.a),
+            b: R::k(q.b),
+            c: R::k(q.c),
+            sigma: R::k(face.sigma()),
+            z_min: R::k(e.z_min),
+            z_max: R::k(e.z_max),
+            aperture_squared: R::k(ap),
+            kind: q.kind(),
+            scale: R::k(scale),
+        }
+    }
+
+    /// Casts to another precision (used to run the same mirror in f32 and f64).
+    pub fn cast<S: Real>(&self) -> Surface<S> {
+        Surface {
+            a: S::k(self.a.f64()),
+            b: S::k(self.b.f64()),
+            c: S::k(self.c.f64()),
+            sigma: S::k(self.sigma.f64()),
+            z_min: S::k(self.z_min.f64()),
+            z_max: S::k(self.z_max.f64()),
+            aperture_squared: S::k(self.aperture_squared.f64()),
+            kind: self.kind,
+            scale: S::k(self.scale.f64()),
+        }
+    }
+
+    #[inline(always)]
+    pub fn half(&self) -> R {
+        R::k(0.5)
+    }
+
+    /// `F(X) = x² + y² + A z² + B z − C`.
+    #[inline(always)]
+    pub fn value(&self, p: V3<R>) -> R {
+        p.x * p.x + p.y * p.y + (self.a * p.z + self.b) * p.z - self.c
+    }
+
+    /// `n = ½ ∇F = (x, y, A z + B/2)`.
+    #[inline(always)]
+    pub fn normal(&self, p: V3<R>) -> V3<R> {
+        V3::new(p.x, p.y, self.a * p.z + self.half() * self.b)
+    }
+
+    /// `ρ²(z) = C − A z² − B z`.
+    #[inline(always)]
+    pub fn radius_squared_at(&self, z: R) -> R {
+        self.c - (self.a * z + self.b) * z
+    }
+
+    /// Whether a point of the surface lies inside the extent (heights and aperture), with a
+    /// relative tolerance `tol` in units of the mirror's scale.
+    #[inline(always)]
+    pub fn in_extent(&self, p: V3<R>, tol: R) -> bool {
+        let slack = tol * self.scale;
+        p.z >= self.z_min - slack
+            && p.z <= self.z_max + slack
+            && (self.aperture_squared.is_infinite()
+                || p.x * p.x + p.y * p.y <= self.aperture_squared * (R::one() + tol + tol))
+    }
+
+    /// The roots of `F(o + t d) = qa t² + 2 qb t + qc = 0`, smallest first, computed without
+    /// cancellation: `q = −(qb + sign(qb)·√(qb² − qa qc))`, `t₁ = q/qa`, `t₂ = qc/q` [PBRT4 §B.2],
+    /// with Kahan's compensated discriminant so that grazing rays keep full accuracy.
+    pub fn ray_roots(&self, o: V3<R>, d: V3<R>) -> ([R; 2], usize) {
+        let h = self.half();
+        let qa = d.x * d.x + d.y * d.y + self.a * d.z * d.z;
+        let qb = o.x * d.x + o.y * d.y + self.a * o.z * d.z + h * self.b * d.z;
+        let qc = self.value(o);
+        let lin_tol = R::epsilon() * R::k(8.0) * d.length_squared();
+        if qa.abs() <= lin_tol {
+            // Linear (ray parallel to an asymptotic direction): 2 qb t + qc = 0.
+            if qb == R::zero() {
+                return ([R::zero(); 2], 0);
+            }
+            return ([-qc / (qb + qb), R::zero()], 1);
+        }
+        let disc = discriminant(qa, qb, qc);
+        if disc < R::zero() {
+            return ([R::zero(); 2], 0);
+        }
+        let s = disc.sqrt();
+        let q = -(qb + s.copysign(qb));
+        let (t1, t2) = if q == R::zero() { (R::zero(), R::zero()) } else { (q / qa, qc / q) };
+        if t1 <= t2 {
+            ([t1, t2], 2)
+        } else {
+            ([t2, t1], 2)
+        }
+    }
+
+    /// The first hit of the ray `o + t d`, `t ∈ (t_min, t_max)`, on the part of the quadric inside
+    /// the extent (either face; `on_reflective_face` tells which).
+    pub fn intersect_ray(&self, o: V3<R>, d: V3<R>, t_min: R, t_max: R) -> Option<RayHit<R>> {
+        let (ts, n) = self.ray_roots(o, d);
+        for &t in &ts[..n] {
+            if t > t_min && t < t_max {
+                let p = o + d * t;
+                if self.in_extent(p, R::zero()) {
+                    let on_reflective_face = self.sigma * self.normal(p).dot(d) < R::zero();
+                    return Some(RayHit { t, point: p, on_reflective_face });
+                }
+            }
+        }
+        None
+    }
+
+    /// Whether the open segment from a surface point `r` to `r + t·d` (`0 < t < t_end`, `d` a unit
+    /// vector) meets the mirror again inside its extent. The root at `r` itself is excluded by a
+    /// tolerance relative to the geometry's size.
+    pub fn segment_hits_mirror(&self, r: V3<R>, d: V3<R>, t_end: R) -> bool {
+        let (ts, n) = self.ray_roots(r, d);
+        let tol = R::k(64.0) * R::epsilon() * (self.scale + r.max_abs());
+        ts[..n].iter().any(|&t| {
+            t > tol && t < t_end - tol && self.in_extent(r + d * t, -R::k(16.0) * R::epsilon())
+        })
+    }
+
+    /// The polar plane of `eye`: the surface points whose tangent plane passes through `eye`
+    /// (the occluding contour seen from `eye`) are the surface's intersection with the plane
+    /// `p · X + w = 0` returned as `(p, w)`: `p = (eₓ, e_y, A e_z + B/2)`, `w = B e_z/2 − C`
+    /// [HZ03 §8.3, the polar of a point w.r.t. a quadric].
+    pub fn contour_plane(&self, eye: V3<R>) -> (V3<R>, R) {
+        let h = self.half();
+        (V3::new(eye.x, eye.y, self.a * eye.z + h * self.b), h * self.b * eye.z - self.c)
+    }
+
+    /// Up to `2 · n_azimuths` points of the occluding contour seen from `eye`, inside the extent:
+    /// for each azimuth φ the meridian half-plane meets the polar plane in a line, which meets the
+    /// meridian conic `ρ² + A z² + B z − C = 0` in at most two points with ρ ≥ 0.
+    pub fn occluding_contour(&self, eye: V3<R>, n_azimuths: usize) -> Vec<V3<R>> {
+        let (p, w) = self.contour_plane(eye);
+        let mut out = Vec::new();
+        for i in 0..n_azimuths {
+            let phi = R::k(std::f64::consts::TAU * i as f64 / n_azimuths as f64);
+            let (s, c) = phi.sin_cos();
+            let kk = p.x * c + p.y * s; // plane: kk ρ + p_z z + w = 0
+            let pts: Vec<(R, R)> = if p.z.abs() > kk.abs() {
+                // z = −(w + kk ρ)/p_z, substitute: ρ² + A z² + B z − C = 0 (quadratic in ρ)
+                let (z0, z1) = (-w / p.z, -kk / p.z); // z = z0 + z1 ρ
+                let qa = R::one() + self.a * z1 * z1;
+                let qb = self.a * z0 * z1 + self.half() * self.b * z1;
+                let qc = self.a * z0 * z0 + self.b * z0 - self.c;
+                quadratic(qa, qb, qc).into_iter().map(|rho| (rho, z0 + z1 * rho)).collect()
+            } else {
+                // ρ = −(w + p_z z)/kk, substitute (quadratic in z)
+                let (r0, r1) = (-w / kk, -p.z / kk);
+                let qa = r1 * r1 + self.a;
+                let qb = r0 * r1 + self.half() * self.b;
+                let qc = r0 * r0 - self.c;
+                quadratic(qa, qb, qc).into_iter().map(|z| (r0 + r1 * z, z)).collect()
+            };
+            for (rho, z) in pts {
+                let x = V3::new(rho * c, rho * s, z);
+                if rho >= R::zero() && x.is_finite() && self.in_extent(x, R::zero()) {
+                    out.push(x);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Real roots of `qa t² + 2 qb t + qc = 0` (stable form).
+fn quadratic<R: Real>(qa: R, qb: R, qc: R) -> Vec<R> {
+    if qa == R::zero() {
+        return if qb != R::zero() { vec![-qc / (qb + qb)] } else { vec![] };
+    }
+    let disc = discriminant(qa, qb, qc);
+    if disc < R::zero() {
+        return vec![];
+    }
+    let q = -(qb + disc.sqrt().copysign(qb));
+    if q == R::zero() {
+        return vec![R::zero()];
+    }
+    vec![q / qa, qc / q]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::Mirror;
+
+    #[test]
+    fn grazing_ray_hits_sphere_at_the_tangent_point_accurately() {
+        // A ray tangent to the unit sphere offset by 1e-9 inward: chord half-length √(2·1e-9).
+        let s = Mirror::sphere(1.0).unwrap().surface::<f64>();
+        let h = 1.0 - 1e-9;
+        let (ts, n) = s.ray_roots(V3::new(-5.0, h, 0.0), V3::new(1.0, 0.0, 0.0));
+        assert_eq!(n, 2);
+        let half = (1.0 - h * h).sqrt();
+        assert!((ts[0] - (5.0 - half)).abs() < 1e-12, "{ts:?}");
+        assert!((ts[1] - (5.0 + half)).abs() < 1e-12, "{ts:?}");
+    }
+
+    #[test]
+    fn contour_points_are_tangent_to_the_view() {
+        let m = Mirror::ellipsoid(2.0, 1.0).unwrap();
+        let s = m.surface::<f64>();
+        let eye = V3::new(3.0, 1.0, 2.5);
+        let pts = s.occluding_contour(eye, 32);
+        assert!(pts.len() >= 32);
+        for p in pts {
+            assert!(s.value(p).abs() < 1e-12);
+            let cosang = s.normal(p).normalize().dot((eye - p).normalize());
+            assert!(cosang.abs() < 1e-12, "{cosang}");
+        }
+    }
+}

@@ -1,0 +1,188 @@
+//! Scalar and 3-vector types the solvers are generic over, so that one implementation runs in
+//! `f64` (the accuracy catoptric guarantees) and in `f32` (what a GPU would compute; its error is
+//! measured, not hidden).
+//!
+//! Public geometry uses glam's `DVec3`; [`V3`] is the solvers' internal vector and converts to and
+//! from `DVec3` in one visible place ([`V3::from_dvec3`], [`V3::to_dvec3`]).
+
+use glam::DVec3;
+use num_traits::Float;
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
+
+/// A floating-point scalar the solvers can run in (`f64` or `f32`).
+pub trait Real:
+    Float + Debug + Send + Sync + AddAssign + SubAssign + Default + std::iter::Sum + 'static
+{
+    /// The precision's name as written in CSV/JSON (`"f64"` / `"f32"`).
+    const NAME: &'static str;
+    /// Converts an `f64` constant (rounding to nearest for `f32`).
+    fn k(x: f64) -> Self;
+    /// Widens to `f64` for reporting.
+    fn f64(self) -> f64;
+}
+
+impl Real for f64 {
+    const NAME: &'static str = "f64";
+    #[inline(always)]
+    fn k(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self
+    }
+}
+
+impl Real for f32 {
+    const NAME: &'static str = "f32";
+    #[inline(always)]
+    fn k(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        self as f64
+    }
+}
+
+/// A 3-vector of [`Real`]s (the solvers' working type).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct V3<R> {
+    pub x: R,
+    pub y: R,
+    pub z: R,
+}
+
+impl<R: Real> V3<R> {
+    #[inline(always)]
+    pub fn new(x: R, y: R, z: R) -> Self {
+        Self { x, y, z }
+    }
+    #[inline(always)]
+    pub fn zero() -> Self {
+        Self::new(R::zero(), R::zero(), R::zero())
+    }
+    #[inline(always)]
+    pub fn from_dvec3(v: DVec3) -> Self {
+        Self::new(R::k(v.x), R::k(v.y), R::k(v.z))
+    }
+    #[inline(always)]
+    pub fn to_dvec3(self) -> DVec3 {
+        DVec3::new(self.x.f64(), self.y.f64(), self.z.f64())
+    }
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> R {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    #[inline(always)]
+    pub fn cross(self, o: Self) -> Self {
+        Self::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+    #[inline(always)]
+    pub fn length_squared(self) -> R {
+        self.dot(self)
+    }
+    /// Euclidean length, computed with `hypot` so that neither tiny nor huge components
+    /// under- or overflow (far points up to 1e150 and more stay finite).
+    #[inline(always)]
+    pub fn length(self) -> R {
+        self.x.hypot(self.y).hypot(self.z)
+    }
+    /// Unit vector and the original length; the zero vector gives `(0, 0)`.
+    #[inline(always)]
+    pub fn normalize_len(self) -> (Self, R) {
+        let l = self.length();
+        if l > R::zero() {
+            (self * (R::one() / l), l)
+        } else {
+            (Self::zero(), R::zero())
+        }
+    }
+    #[inline(always)]
+    pub fn normalize(self) -> Self {
+        self.normalize_len().0
+    }
+    #[inline(always)]
+    pub fn max_abs(self) -> R {
+        self.x.abs().max(self.y.abs()).max(self.z.abs())
+    }
+    #[inline(always)]
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+    /// Some unit vector perpendicular to `self` (which need not be normalised).
+    #[inline(always)]
+    pub fn any_orthonormal(self) -> Self {
+        let a = if self.x.abs() < self.y.abs() && self.x.abs() < self.z.abs() {
+            Self::new(R::one(), R::zero(), R::zero())
+        } else if self.y.abs() < self.z.abs() {
+            Self::new(R::zero(), R::one(), R::zero())
+        } else {
+            Self::new(R::zero(), R::zero(), R::one())
+        };
+        self.cross(a).normalize()
+    }
+}
+
+impl<R: Real> Add for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+impl<R: Real> Sub for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+impl<R: Real> Neg for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Self::new(-self.x, -self.y, -self.z)
+    }
+}
+impl<R: Real> Mul<R> for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, s: R) -> Self {
+        Self::new(self.x * s, self.y * s, self.z * s)
+    }
+}
+impl<R: Real> Div<R> for V3<R> {
+    type Output = Self;
+    #[inline(always)]
+    fn div(self, s: R) -> Self {
+        Self::new(self.x / s, self.y / s, self.z / s)
+    }
+}
+impl<R: Real> AddAssign for V3<R> {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
+/// Angle between two unit vectors, accurate at all angles (atan2 of |a×b| and a·b, not acos).
+#[inline(always)]
+pub fn angle_between<R: Real>(a: V3<R>, b: V3<R>) -> R {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+/// `b² − a·c` without catastrophic cancellation (Kahan's fma-compensated discriminant), used by
+/// every quadratic in the crate so that grazing ray hits and near-double roots keep full accuracy.
+#[inline(always)]
+pub fn discriminant<R: Real>(a: R, b: R, c: R) -> R {
+    let w = a * c;
+    let e = (-a).mul_add(c, w); // w − a·c exactly (the rounding error of w)
+    let f = b.mul_add(b, -w);
+    f + e
+}

@@ -1,0 +1,100 @@
+//! The degenerate configuration: c and P on one axis of symmetry, where S ≡ 0 (math note §2, §5).
+//! Solutions are the vertices (where the axis meets the mirror: normal incidence) and, on concave
+//! parts, whole rings about the axis. We solve the meridian problem of one plane through the axis
+//! exactly (the planar polynomial) and report each off-axis solution as a ring, never as NaN.
+//! For a sphere every line through its centre is an axis, so "c, centre and P collinear" is this
+//! case too.
+
+use super::polynomial::meridian;
+use super::problem::{Problem, Target};
+use super::{Candidates, DegenerateReflection, Reflection, ReflectionPoint, Ring};
+use crate::quadric::{QuadricKind, Surface};
+use crate::real::{Real, V3};
+use arrayvec::ArrayVec;
+
+/// Ring samples tested for visibility.
+const RING_SAMPLES: usize = 64;
+
+pub fn solve<R: Real>(p: &Problem<R>, origin: V3<R>, axis: V3<R>, check: &Problem<f64>) -> Reflection {
+    // Work in a frame whose z axis is the symmetry axis through `origin`.
+    let e1 = axis.any_orthonormal();
+    let e2 = axis.cross(e1);
+    let to_local = |x: V3<R>| {
+        let d = x - origin;
+        V3::new(d.dot(e1), d.dot(e2), d.dot(axis))
+    };
+    let to_mirror = |x: V3<R>| origin + e1 * x.x + e2 * x.y + axis * x.z;
+    let local_surface = if p.s.kind == QuadricKind::Sphere {
+        let r2 = p.s.c + p.s.b * p.s.b * R::k(0.25);
+        let r = r2.sqrt();
+        Surface { a: R::one(), b: R::zero(), c: r2, z_min: -r, z_max: r, aperture_squared: R::infinity(), ..p.s }
+    } else {
+        p.s
+    };
+    let target = match p.target {
+        Target::Point(q) => Target::Point(to_local(q)),
+        Target::Direction(d) => Target::Direction(V3::new(d.dot(e1), d.dot(e2), d.dot(axis))),
+    };
+    let local = Problem::new(local_surface, to_local(p.eye), target);
+    let check_occlusion = !p.occlusion_impossible();
+    let mut out = DegenerateReflection::default();
+
+    // Vertices: the axis meets the mirror where A z² + B z − C = 0.
+    let s = &local.s;
+    let vz: ArrayVec<f64, 2> =
+        super::roots::quadratic_roots(s.a.f64(), s.b.f64(), -s.c.f64());
+    for z in vz {
+        let v = to_mirror(V3::new(R::zero(), R::zero(), R::k(z)));
+        if p.validate(v, check_occlusion).is_ok() && !out.vertices.is_full() {
+            let point = v.to_dvec3();
+            out.vertices.push(ReflectionPoint {
+                point,
+                residual_rad: check.law_residual(V3::from_dvec3(point)),
+                iterations: 0,
+            });
+        }
+    }
+
+    // Rings: off-axis solutions of the meridian problem in the local x–z plane.
+    let mut cands: Candidates<R> = ArrayVec::new();
+    let (lo, hi) = local.search_interval();
+    meridian(&local, V3::new(R::one(), R::zero(), R::zero()), lo, hi, &mut cands);
+    let scale = local.s.scale;
+    for c in cands {
+        let rho = c.x.abs();
+        if rho <= R::k(1e-9) * scale || out.rings.is_full() {
+            continue;
+        }
+        if out.rings.iter().any(|r| (r.radius - rho.f64()).abs() <= 1e-7 * scale.f64()
+            && (to_local(V3::from_dvec3(r.center)).z.f64() - c.z.f64()).abs() <= 1e-7 * scale.f64())
+        {
+            continue;
+        }
+        if local.law_residual(c) > local.law_tolerance(c) {
+            continue;
+        }
+        let mut visible = 0;
+        let mut sample = None;
+        for i in 0..RING_SAMPLES {
+            let phi = R::k(std::f64::consts::TAU * i as f64 / RING_SAMPLES as f64);
+            let (sn, cs) = phi.sin_cos();
+            let x = to_mirror(V3::new(rho * cs, rho * sn, c.z));
+            if p.validate(x, check_occlusion).is_ok() {
+                visible += 1;
+                sample.get_or_insert(x);
+            }
+        }
+        if let Some(x) = sample {
+            let point = x.to_dvec3();
+            out.rings.push(Ring {
+                center: to_mirror(V3::new(R::zero(), R::zero(), c.z)).to_dvec3(),
+                axis: axis.to_dvec3(),
+                radius: rho.f64(),
+                sample: point,
+                residual_rad: check.law_residual(V3::from_dvec3(point)),
+                visible_fraction: visible as f64 / RING_SAMPLES as f64,
+            });
+        }
+    }
+    Reflection::Degenerate(out)
+}

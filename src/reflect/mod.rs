@@ -1,0 +1,286 @@
+//! Reflection points: where light from a scene point P reflects off the mirror into the camera
+//! centre c (the paper's COP). Everything here works in the mirror's own frame (axis = z); see
+//! [`crate::quadric::Mirror`] for the world-frame wrapper.
+//!
+//! ```text
+//! R on the mirror, û_c = (c − R)/|c − R|, û_P = (P − R)/|P − R|, n̂ the unit normal at R
+//! law of reflection (signed):   û_P = r̂,   r̂ = 2 (n̂·û_c) n̂ − û_c
+//! law residual (rad):           ∠(û_P, r̂) = atan2(|û_P × r̂|, û_P · r̂)
+//! ```
+//!
+//! Every solver returns **all** visible reflection points. A candidate counts only if (i) it lies
+//! on the mirror inside the extent, (ii) the *signed* law holds (equal |cos| alone would accept
+//! anti-reflections and the points where the line c–P pierces the mirror), (iii) both c and P are
+//! on the reflective side, σ n̂·û_c > 0 and σ n̂·û_P > 0, and (iv) neither segment R→c nor R→P
+//! meets the mirror again [GON10], [AGR11].
+//!
+//! Solvers differ only in how they find candidates; polishing (Gauss–Newton on the reflected-ray
+//! residual, [`problem::Problem::polish`]), validation and deduplication are shared:
+//!
+//! | solver | candidates from | file |
+//! |---|---|---|
+//! | [`Solver::QuadricIntersection`] | zeros of the equal-angle residual along Q ∩ S, S the quadric of [GON10] | `quadric_intersection.rs` |
+//! | [`Solver::Polynomial`] | real roots of the case's polynomial in z: degree 4 sphere, 5/6 planar, 7 paraboloid, 8 general [AGR11] | `polynomial.rs` |
+//! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `reference.rs` |
+//! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to Quadric Intersection | `fast.rs` |
+
+mod degenerate;
+pub mod fast;
+pub mod polynomial;
+pub mod problem;
+pub mod quadric_intersection;
+pub mod reference;
+pub mod roots;
+
+use crate::quadric::Surface;
+use crate::real::{Real, V3};
+use arrayvec::ArrayVec;
+use glam::DVec3;
+use problem::{Problem, Target as GTarget};
+use serde::{Deserialize, Serialize};
+
+/// The most reflection points any configuration has (the general polynomial has degree 8).
+pub const MAX_SOLUTIONS: usize = 8;
+
+/// What is reflected: a finite point P, or a point at infinity given by the unit direction from
+/// the mirror toward it (û_P is then the same at every R).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Target {
+    Point(DVec3),
+    Direction(DVec3),
+}
+
+/// One reflection point with its quality figures.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ReflectionPoint {
+    /// R in the mirror frame.
+    pub point: DVec3,
+    /// The signed law-of-reflection residual ∠(û_P, r̂) in radians, evaluated in f64 at `point`
+    /// (also for f32 solves: that is the error an f32 solver really makes).
+    pub residual_rad: f64,
+    /// Iterations spent on this point (search refinement + polish).
+    pub iterations: u32,
+}
+
+/// Why a point has no reflection point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NotVisibleReason {
+    /// No law-of-reflection solution on the reflective side: P is behind the mirror (past the
+    /// occluding contour) or on the non-reflective side.
+    Behind,
+    /// Solutions exist on the quadric but outside the mirror's z range or aperture.
+    OutsideExtent,
+    /// Solutions exist but the mirror itself blocks R→c or R→P.
+    SelfOccluded,
+    /// Solutions exist only on the non-reflective face (e.g. the camera is inside a mirrored ball).
+    WrongFace,
+    /// Candidates were found but did not converge to the law of reflection (counted, not hidden).
+    NoConvergence,
+    /// Non-finite input coordinates.
+    InvalidInput,
+}
+
+impl NotVisibleReason {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Behind => "behind",
+            Self::OutsideExtent => "outside_extent",
+            Self::SelfOccluded => "self_occluded",
+            Self::WrongFace => "wrong_face",
+            Self::NoConvergence => "no_convergence",
+            Self::InvalidInput => "invalid_input",
+        }
+    }
+}
+
+/// A continuum of reflection points: c and P both on the axis of a concave mirror reflect along a
+/// whole circle (in the mirror frame: centre on the axis at height `z`, `radius` from the axis).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Ring {
+    pub center: DVec3,
+    /// Unit axis of the ring (the mirror's z axis, or for a sphere the line through its centre,
+    /// c and P).
+    pub axis: DVec3,
+    pub radius: f64,
+    /// One point of the ring (the one at the smallest azimuth that is visible).
+    pub sample: DVec3,
+    pub residual_rad: f64,
+    /// Share of the ring (of 64 samples) that passes the visibility tests.
+    pub visible_fraction: f64,
+}
+
+/// The degenerate configuration c and P both on the axis (S ≡ 0): the vertex points (normal
+/// incidence) and rings of solutions.
+#[derive(Clone, Debug, PartialEq, Serialize, Default)]
+pub struct DegenerateReflection {
+    pub vertices: ArrayVec<ReflectionPoint, 2>,
+    pub rings: ArrayVec<Ring, 4>,
+}
+
+/// The answer of a solver for one point.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reflection {
+    /// One or more reflection points, sorted by distance from the camera.
+    Visible(ArrayVec<ReflectionPoint, MAX_SOLUTIONS>),
+    NotVisible(NotVisibleReason),
+    /// c and P on the axis (or, for a sphere, collinear with its centre).
+    Degenerate(DegenerateReflection),
+}
+
+impl Reflection {
+    /// The isolated reflection points (the vertices of a degenerate case included).
+    pub fn points(&self) -> &[ReflectionPoint] {
+        match self {
+            Self::Visible(v) => v,
+            Self::Degenerate(d) => &d.vertices,
+            Self::NotVisible(_) => &[],
+        }
+    }
+    pub fn status(&self) -> &'static str {
+        match self {
+            Self::Visible(_) => "ok",
+            Self::NotVisible(_) => "not_visible",
+            Self::Degenerate(_) => "degenerate",
+        }
+    }
+}
+
+/// The solvers catoptric offers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Solver {
+    /// The paper's method [GON10]: search along the curve Q ∩ S.
+    QuadricIntersection,
+    /// Closed polynomials per case [AGR11].
+    Polynomial,
+    /// Slow, careful multistart Gauss–Newton: the ground truth of tests and of the harness.
+    Reference,
+    /// Exact fast path for a convex face seen from outside (one solution); falls back to
+    /// Quadric Intersection otherwise.
+    Fast,
+}
+
+impl Solver {
+    pub const ALL: [Solver; 4] =
+        [Solver::QuadricIntersection, Solver::Polynomial, Solver::Reference, Solver::Fast];
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::QuadricIntersection => "quadric-intersection",
+            Self::Polynomial => "polynomial",
+            Self::Reference => "reference",
+            Self::Fast => "fast",
+        }
+    }
+}
+
+/// Arithmetic the solver runs in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    F64,
+    F32,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::F64 => "f64",
+            Self::F32 => "f32",
+        }
+    }
+}
+
+/// Candidate reflection points (not yet polished or validated).
+pub type Candidates<R> = ArrayVec<V3<R>, 24>;
+
+/// Solves for all visible reflection points of `target` seen from `eye`, both in the mirror frame
+/// of `surface` (given in f64; cast to the requested precision).
+pub fn solve_reflection_points(
+    solver: Solver,
+    precision: Precision,
+    surface: &Surface<f64>,
+    eye: DVec3,
+    target: Target,
+) -> Reflection {
+    match precision {
+        Precision::F64 => solve_in::<f64>(solver, surface, eye, target),
+        Precision::F32 => solve_in::<f32>(solver, &surface.cast(), eye, target),
+    }
+}
+
+/// [`solve_reflection_points`] in the precision `R`.
+pub fn solve_in<R: Real>(
+    solver: Solver,
+    surface: &Surface<R>,
+    eye: DVec3,
+    target: Target,
+) -> Reflection {
+    let tgt = match target {
+        Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
+        Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),
+    };
+    let prob = Problem::new(*surface, V3::from_dvec3(eye), tgt);
+    if !prob.inputs_finite() {
+        return Reflection::NotVisible(NotVisibleReason::InvalidInput);
+    }
+    let f64_check = Problem::<f64>::new(surface.cast(), eye_f64(eye), target_f64(target));
+    match solver {
+        Solver::Fast => fast::solve(&prob, &f64_check),
+        _ => prob.solve_with(solver, &f64_check),
+    }
+}
+
+fn eye_f64(e: DVec3) -> V3<f64> {
+    V3::from_dvec3(e)
+}
+fn target_f64(t: Target) -> GTarget<f64> {
+    match t {
+        Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
+        Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),
+    }
+}
+
+impl crate::quadric::Mirror {
+    /// All visible reflection points of a world-space `target` seen from a world-space `eye`, in
+    /// world coordinates (the pose is applied on the way in and out; the solve runs in the mirror
+    /// frame).
+    pub fn reflection_points(
+        &self,
+        solver: Solver,
+        precision: Precision,
+        eye: DVec3,
+        target: Target,
+    ) -> Reflection {
+        let m = self.mirror_from_world();
+        let local_target = match target {
+            Target::Point(p) => Target::Point(m.transform_point3(p)),
+            Target::Direction(d) => Target::Direction(m.transform_vector3(d)),
+        };
+        let r = solve_reflection_points(
+            solver,
+            precision,
+            &self.surface(),
+            m.transform_point3(eye),
+            local_target,
+        );
+        let w = self.world_from_mirror;
+        let to_world = |p: &mut ReflectionPoint| p.point = w.transform_point3(p.point);
+        match r {
+            Reflection::Visible(mut v) => {
+                v.iter_mut().for_each(to_world);
+                Reflection::Visible(v)
+            }
+            Reflection::Degenerate(mut d) => {
+                d.vertices.iter_mut().for_each(to_world);
+                for ring in d.rings.iter_mut() {
+                    ring.center = w.transform_point3(ring.center);
+                    ring.sample = w.transform_point3(ring.sample);
+                    ring.axis = w.transform_vector3(ring.axis);
+                }
+                Reflection::Degenerate(d)
+            }
+            other => other,
+        }
+    }
+}

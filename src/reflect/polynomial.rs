@@ -1,0 +1,350 @@
+//! Closed polynomials in one unknown per case (Agrawal, Taguchi & Ramalingam 2011 [AGR11];
+//! Agrawal et al. 2010 [AGR10]), with the degree of each case (math note §3):
+//!
+//! | case | unknown | degree |
+//! |---|---|---|
+//! | sphere (plane of centre, c, P: Alhazen's problem) | t = tan(θ/2) | 4 |
+//! | c, P and the axis coplanar (c or P on the axis, c–P ∥ axis, common meridian) | z | 6 (5 if A = 0) |
+//! | general, off-axis | z | 8 (7 if A = 0) |
+//!
+//! Roots are reflections ∪ anti-reflections (P mirrored in the tangent plane); each real root is
+//! turned into its branch point, polished in the original geometry (Gauss–Newton on the
+//! reflected-ray residual) and validated with the signed law, as for every solver.
+//!
+//! **Sphere.** In the plane of the centre O, c and P, with lengths in units of r, e₁ along c − O,
+//! c = (c₁, 0), P = (p₁, p₂), R = (cos θ, sin θ): reflecting a = c − R about n = R must give a
+//! vector parallel to b = P − R, `(2 (R·a) R − a) × b = 0`, a trigonometric polynomial of degree
+//! 2. With t = tan(θ/2) and w = 1 (w = 0 and (p₁, p₂) a direction for a point at infinity):
+//!
+//! ```text
+//! p₂(c₁+1) t⁴ + (4c₁p₁ + 2p₁ + 2c₁w) t³ − 6c₁p₂ t² + (−4c₁p₁ + 2p₁ + 2c₁w) t + p₂(c₁−1) = 0
+//! ```
+//!
+//! **Planar (meridian) case.** In the meridian plane, R = (ρ, z) on ρ² + A z² + B z − C = 0,
+//! n = (ρ, A z + B/2): `g = (2 (n·a) n − |n|² a) × b` has degree 4 in (ρ, z); reducing ρ² gives
+//! g = g₀(z) + ρ g₁(z) and the branch-free polynomial `p(z) = g₀² − ρ²(z) g₁²`, whose terms above
+//! degree 6 (5 if A = 0) cancel exactly; for each root, `ρ = −g₀/g₁`.
+//!
+//! **General case.** With the S-section lines of [`super::quadric_intersection`] (branch points
+//! `R(t)` on the line at height z, t = ±√t²) and the axis point N = (0, 0, k) where the normal at
+//! R meets the axis, u = R − N, a = c − R, b = P − R: reflecting a about u is parallel to b iff
+//! `E = 2 (u·a)(u × b) − |u|² (a × b) = 0`. Its z-component times w is a cubic in t,
+//! `e₀ + e₁ t` after reducing t²; the product over the two branches
+//!
+//! ```text
+//! p₈(z) = e₀² − e₁² t²(z)
+//! ```
+//!
+//! is a polynomial of degree exactly 8 (7 for A = 0) with no spurious factor (checked by exact
+//! elimination on random rational inputs; the x and y components carry spurious α², β²). We
+//! evaluate it at 9 (8) Chebyshev nodes of the search interval, mapped to [−1, 1], interpolate its
+//! monomial coefficients there (the conditioning of that basis is ≈ 10³), and isolate its real
+//! roots in [−1, 1]. (E_z vanishes identically when S contains a meridian plane: those
+//! configurations take the planar model.)
+
+use super::problem::{Config, Problem, Target};
+use super::quadric_intersection::{circle_candidates, SectionLines};
+use super::roots::{chebyshev_nodes, chebyshev_vandermonde_inverse, eval, real_roots_in};
+use super::Candidates;
+use crate::quadric::Surface;
+use crate::real::{Real, V3};
+use std::sync::OnceLock;
+
+/// Appends candidates from the polynomial of the configuration's case; returns the work count
+/// (polynomial evaluations).
+pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
+    match *cfg {
+        Config::SpherePlane { o, e1, e2 } => sphere(p, o, e1, e2, out),
+        Config::Meridian { e, crossing_circle_z } => {
+            let (lo, hi) = p.search_interval();
+            let mut n = meridian(p, e, lo, hi, out);
+            if let Some(zs) = crossing_circle_z {
+                n += circle_candidates(p, zs, out);
+            }
+            n
+        }
+        Config::General => general(p, out),
+        Config::Degenerate { .. } => 0,
+    }
+}
+
+/// The sphere's quartic in t = tan(θ/2).
+fn sphere<R: Real>(p: &Problem<R>, o: V3<R>, e1: V3<R>, e2: V3<R>, out: &mut Candidates<R>) -> u32 {
+    let r = (p.s.c + p.s.b * p.s.b * R::k(0.25)).sqrt();
+    let c1 = (p.eye - o).length() / r;
+    let (p1, p2, w) = match p.target {
+        Target::Point(q) => ((q - o).dot(e1) / r, (q - o).dot(e2) / r, R::one()),
+        Target::Direction(d) => (d.dot(e1), d.dot(e2), R::zero()),
+    };
+    let (two, four, six) = (R::k(2.0), R::k(4.0), R::k(6.0));
+    let q = [
+        p2 * (c1 - R::one()),
+        -four * c1 * p1 + two * p1 + two * c1 * w,
+        -six * c1 * p2,
+        four * c1 * p1 + two * p1 + two * c1 * w,
+        p2 * (c1 + R::one()),
+    ];
+    let at = |t: R| {
+        let d = R::one() + t * t;
+        o + (e1 * ((R::one() - t * t) / d) + e2 * (two * t / d)) * r
+    };
+    for t in real_roots_in(&q, -R::one(), R::one()) {
+        push(out, at(t));
+    }
+    // |t| > 1: roots u = 1/t of the reversed quartic.
+    let rev = [q[4], q[3], q[2], q[1], q[0]];
+    for u in real_roots_in(&rev, -R::one(), R::one()) {
+        if u != R::zero() && u.abs() < R::one() {
+            push(out, at(R::one() / u));
+        }
+    }
+    2
+}
+
+/// A polynomial in (ρ, z) of total degree ≤ 4: `c[i][j]` multiplies ρⁱ zʲ.
+#[derive(Clone, Copy)]
+struct Bi<R>([[R; 5]; 5]);
+
+impl<R: Real> Bi<R> {
+    fn lin(c0: R, cr: R, cz: R) -> Self {
+        let mut m = [[R::zero(); 5]; 5];
+        m[0][0] = c0;
+        m[1][0] = cr;
+        m[0][1] = cz;
+        Bi(m)
+    }
+    fn mul(&self, o: &Self) -> Self {
+        let mut m = [[R::zero(); 5]; 5];
+        for i in 0..5 {
+            for j in 0..5 - i {
+                let a = self.0[i][j];
+                if a == R::zero() {
+                    continue;
+                }
+                for k in 0..5 - i - j {
+                    for l in 0..5 - i - j - k {
+                        m[i + k][j + l] += a * o.0[k][l];
+                    }
+                }
+            }
+        }
+        Bi(m)
+    }
+    fn add(&self, o: &Self, s: R) -> Self {
+        let mut m = self.0;
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v += s * o.0[i][j];
+            }
+        }
+        Bi(m)
+    }
+    fn scale(&self, s: R) -> Self {
+        Bi::lin(R::zero(), R::zero(), R::zero()).add(self, s)
+    }
+}
+
+/// Polynomial product of coefficient slices (ascending powers).
+fn pmul<R: Real>(a: &[R], b: &[R]) -> Vec<R> {
+    let mut out = vec![R::zero(); a.len() + b.len() - 1];
+    for (i, &x) in a.iter().enumerate() {
+        for (j, &y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+/// The surface and problem in coordinates where the search interval [lo, hi] becomes [−1, 1]:
+/// `X = m e_z + h X'` (a translation along the axis and a uniform scaling, so the quadric keeps
+/// its form: A' = A, B' = (2Am + B)/h, C' = ρ²(m)/h²).
+fn normalized<R: Real>(p: &Problem<R>, lo: R, hi: R) -> (Problem<R>, R, R) {
+    let m = R::k(0.5) * (lo + hi);
+    let h = R::k(0.5) * (hi - lo);
+    let s = &p.s;
+    let ns = Surface {
+        a: s.a,
+        b: (R::k(2.0) * s.a * m + s.b) / h,
+        c: s.radius_squared_at(m) / (h * h),
+        z_min: (s.z_min - m) / h,
+        z_max: (s.z_max - m) / h,
+        aperture_squared: s.aperture_squared / (h * h),
+        scale: s.scale / h,
+        ..*s
+    };
+    let shift = |x: V3<R>| (x - V3::new(R::zero(), R::zero(), m)) / h;
+    let target = match p.target {
+        Target::Point(q) => Target::Point(shift(q)),
+        d => d,
+    };
+    (Problem::new(ns, shift(p.eye), target), m, h)
+}
+
+/// Degree-6 (A ≠ 0) or degree-5 (A = 0) polynomial of the meridian plane spanned by `e` and the
+/// axis, searched on [lo, hi].
+pub fn meridian<R: Real>(p: &Problem<R>, e: V3<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u32 {
+    if !(hi > lo) {
+        return 0;
+    }
+    let (np, m, h) = normalized(p, lo, hi);
+    let s = &np.s;
+    let (zero, one, two) = (R::zero(), R::one(), R::k(2.0));
+    let (cr, cz) = (np.eye.dot(e), np.eye.z);
+    let (pr, pz, w) = match np.target {
+        Target::Point(q) => (q.dot(e), q.z, one),
+        Target::Direction(d) => (d.dot(e), d.z, zero),
+    };
+    let n_r = Bi::lin(zero, one, zero);
+    let n_z = Bi::lin(s.half() * s.b, zero, s.a);
+    let a_r = Bi::lin(cr, -one, zero);
+    let a_z = Bi::lin(cz, zero, -one);
+    let b_r = Bi::lin(pr, -w, zero);
+    let b_z = Bi::lin(pz, zero, -w);
+    let na = n_r.mul(&a_r).add(&n_z.mul(&a_z), one);
+    let nn = n_r.mul(&n_r).add(&n_z.mul(&n_z), one);
+    let w_r = na.mul(&n_r).scale(two).add(&nn.mul(&a_r), -one);
+    let w_z = na.mul(&n_z).scale(two).add(&nn.mul(&a_z), -one);
+    let g = w_r.mul(&b_z).add(&w_z.mul(&b_r), -one);
+    // Reduce ρ² → ρ²(z) = C − B z − A z².
+    let rho2 = [s.c, -s.b, -s.a];
+    let mut g0 = vec![zero; 9];
+    let mut g1 = vec![zero; 9];
+    for i in 0..5 {
+        let mut pow = vec![one];
+        for _ in 0..i / 2 {
+            pow = pmul(&pow, &rho2);
+        }
+        for j in 0..5 - i {
+            let c = g.0[i][j];
+            if c == zero {
+                continue;
+            }
+            let target = if i % 2 == 0 { &mut g0 } else { &mut g1 };
+            for (k, &pk) in pow.iter().enumerate() {
+                target[j + k] += c * pk;
+            }
+        }
+    }
+    let mut poly = pmul(&g0, &g0);
+    let r2g1 = pmul(&rho2, &pmul(&g1, &g1));
+    for (i, v) in r2g1.iter().enumerate() {
+        poly[i] -= *v;
+    }
+    // Exact elimination proves the terms above degree 6 (5 for a paraboloid) cancel.
+    poly.truncate(if s.a == zero { 6 } else { 7 });
+    let roots = real_roots_in(&poly, -one, one);
+    let back = |rho: R, z: R| e * (rho * h) + V3::new(zero, zero, m + h * z);
+    let eps_r2 = R::k(1e3) * R::epsilon() * (one + s.c.abs());
+    for z in roots {
+        let r2 = s.radius_squared_at(z);
+        if r2 < -eps_r2 {
+            continue;
+        }
+        let (v0, v1) = (eval(&g0, z), eval(&g1, z));
+        let rr = r2.max(zero).sqrt();
+        if v1.abs() * rr > R::k(1e-6) * v0.abs().max(R::min_positive_value()) && v1 != zero {
+            let rho = -v0 / v1;
+            // ρ from g₀ + ρ g₁ = 0 is exact; keep it on the conic's magnitude.
+            push(out, back(rr.copysign(rho), z));
+        } else {
+            push(out, back(rr, z));
+            push(out, back(-rr, z));
+        }
+    }
+    7
+}
+
+/// The general degree-8 (7) polynomial, interpolated at Chebyshev nodes of the search interval.
+fn general<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
+    let (lo, hi) = p.search_interval();
+    if !(hi > lo) {
+        return 0;
+    }
+    let (np, m, h) = normalized(p, lo, hi);
+    let geo = SectionLines::new(&np);
+    let n = if np.s.a == R::zero() { 8 } else { 9 };
+    let nodes = chebyshev_nodes(n);
+    let vinv = vandermonde_inverse(n);
+    let mut values = [R::zero(); 9];
+    for (i, &x) in nodes.iter().enumerate() {
+        values[i] = branch_product(&np, &geo, R::k(x)).0;
+    }
+    let mut coeffs = [R::zero(); 9];
+    for i in 0..n {
+        let mut acc = R::zero();
+        for j in 0..n {
+            acc += R::k(vinv[i * n + j]) * values[j];
+        }
+        coeffs[i] = acc;
+    }
+    let zero = R::zero();
+    for z in real_roots_in(&coeffs[..n], -R::one(), R::one()) {
+        let t2 = geo.t2(z);
+        if !(t2 >= -R::k(1e-6)) {
+            continue; // complex branch points: no real reflection point at this height
+        }
+        let t = t2.max(zero).sqrt();
+        let (_, e_plus, e_minus) = branch_product(&np, &geo, z);
+        let back = |x: V3<R>| x * h + V3::new(zero, zero, m);
+        let (a, b) = (back(geo.point(z, t)), back(geo.point(z, -t)));
+        if e_plus.abs() <= e_minus.abs() {
+            push(out, a);
+        } else {
+            push(out, b);
+        }
+        if (e_plus.abs() - e_minus.abs()).abs() <= R::k(1e-6) * (e_plus.abs() + e_minus.abs()) {
+            push(out, if e_plus.abs() <= e_minus.abs() { b } else { a });
+        }
+    }
+    n as u32
+}
+
+/// `(p₈(z), E(t₊), E(t₋))`: the product of w·E_z over the two branch points, computed in real
+/// arithmetic from the cubic in t (sampled at t = −σ, 0, σ, 2σ and reduced by t² = t²(z)).
+fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R, R) {
+    let s = &p.s;
+    let k = (R::one() - s.a) * z - s.half() * s.b;
+    let nk = V3::new(R::zero(), R::zero(), k);
+    let (al, be, _) = geo.line(z);
+    let w = al * al + be * be;
+    let ez = |t: R| -> R {
+        let r = geo.point(z, t);
+        let u = r - nk;
+        let a = p.eye - r;
+        let (uxb, axb) = match p.target {
+            Target::Point(q) => (u.cross(q - r), a.cross(q - r)),
+            Target::Direction(d) => (u.cross(d), a.cross(d)),
+        };
+        let uu = u.length_squared();
+        (uxb * (R::k(2.0) * u.dot(a)) - axb * uu).z * w
+    };
+    let t2 = geo.t2(z);
+    let sig = t2.abs().sqrt().max(R::k(1e-3));
+    let (em, e0, ep, e2) = (ez(-sig), ez(R::zero()), ez(sig), ez(sig + sig));
+    let f0 = e0;
+    let f2 = R::k(0.5) * (ep + em) - f0;
+    let odd = R::k(0.5) * (ep - em); // f1 σ + f3 σ³
+    let q = R::k(0.5) * (e2 - f0 - R::k(4.0) * f2); // f1 σ + 4 f3 σ³
+    let f3s = (q - odd) / R::k(3.0); // f3 σ³
+    let f1s = odd - f3s; // f1 σ
+    let (f1, f3) = (f1s / sig, f3s / (sig * sig * sig));
+    let (c0, c1) = (f0 + f2 / (sig * sig) * t2, f1 + f3 * t2);
+    let tt = t2.max(R::zero()).sqrt();
+    (c0 * c0 - c1 * c1 * t2, c0 + c1 * tt, c0 - c1 * tt)
+}
+
+fn vandermonde_inverse(n: usize) -> &'static [f64] {
+    static V8: OnceLock<Vec<f64>> = OnceLock::new();
+    static V9: OnceLock<Vec<f64>> = OnceLock::new();
+    match n {
+        8 => V8.get_or_init(|| chebyshev_vandermonde_inverse(8)),
+        _ => V9.get_or_init(|| chebyshev_vandermonde_inverse(9)),
+    }
+}
+
+#[inline(always)]
+fn push<R: Real>(out: &mut Candidates<R>, x: V3<R>) {
+    if !out.is_full() && x.is_finite() {
+        out.push(x);
+    }
+}

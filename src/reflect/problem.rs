@@ -1,0 +1,449 @@
+//! One reflection problem (mirror, camera centre, target) in the mirror frame and precision `R`,
+//! with what every solver shares: residuals, the Gauss–Newton polish, the visibility tests,
+//! deduplication, and the classification into the cases of the math note (§5).
+
+use super::{
+    degenerate, polynomial, quadric_intersection, reference, Candidates, Reflection,
+    ReflectionPoint, Solver, MAX_SOLUTIONS,
+};
+use crate::quadric::{QuadricKind, Surface};
+use crate::real::{angle_between, Real, V3};
+use super::NotVisibleReason;
+use arrayvec::ArrayVec;
+
+/// The target in the solver's precision.
+#[derive(Clone, Copy, Debug)]
+pub enum Target<R> {
+    Point(V3<R>),
+    /// Unit direction from the mirror toward a point at infinity.
+    Direction(V3<R>),
+}
+
+/// Which special structure the configuration has (math note §2, §5).
+#[derive(Clone, Copy, Debug)]
+pub enum Config<R> {
+    /// A sphere: the plane through its centre `o`, c and P (basis `e1` toward c, `e2` in-plane).
+    SpherePlane { o: V3<R>, e1: V3<R>, e2: V3<R> },
+    /// c and P on one axis of symmetry (S ≡ 0): vertex and rings. For a sphere the axis is the
+    /// line through its centre and c.
+    Degenerate { origin: V3<R>, axis: V3<R> },
+    /// c, P and the axis coplanar (c or P on the axis, line c–P ∥ axis, or a common meridian
+    /// plane): the meridian plane spanned by the unit horizontal `e` and the axis. When the line
+    /// c–P crosses the axis at height `k`, the horizontal circle at `z* = (k + B/2)/(1 − A)` is
+    /// also part of S and can carry an off-plane pair of solutions.
+    Meridian { e: V3<R>, crossing_circle_z: Option<R> },
+    General,
+}
+
+/// A reflection problem in the mirror frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Problem<R> {
+    pub s: Surface<R>,
+    pub eye: V3<R>,
+    pub target: Target<R>,
+}
+
+/// Result of polishing one candidate.
+#[derive(Clone, Copy, Debug)]
+pub struct Polished<R> {
+    pub point: V3<R>,
+    pub iterations: u32,
+    pub residual: R,
+}
+
+impl<R: Real> Problem<R> {
+    pub fn new(s: Surface<R>, eye: V3<R>, target: Target<R>) -> Self {
+        Self { s, eye, target }
+    }
+
+    pub fn inputs_finite(&self) -> bool {
+        self.eye.is_finite()
+            && match self.target {
+                Target::Point(p) => p.is_finite(),
+                Target::Direction(d) => d.is_finite() && d.length_squared() > R::zero(),
+            }
+    }
+
+    /// The point P (or, for a direction, `None`).
+    pub fn target_point(&self) -> Option<V3<R>> {
+        match self.target {
+            Target::Point(p) => Some(p),
+            Target::Direction(_) => None,
+        }
+    }
+
+    /// `(û_P, |P − R|)` at R (distance `+∞` for a direction target).
+    #[inline(always)]
+    pub fn u_target(&self, r: V3<R>) -> (V3<R>, R) {
+        match self.target {
+            Target::Point(p) => (p - r).normalize_len(),
+            Target::Direction(d) => (d, R::infinity()),
+        }
+    }
+
+    /// The reflected camera direction at R: `r̂ = 2 (n̂·û_c) n̂ − û_c`.
+    #[inline(always)]
+    pub fn reflected_direction(&self, r: V3<R>) -> V3<R> {
+        let n = self.s.normal(r).normalize();
+        let uc = (self.eye - r).normalize();
+        n * (R::k(2.0) * n.dot(uc)) - uc
+    }
+
+    /// The signed law residual ∠(û_P, r̂) in radians.
+    #[inline(always)]
+    pub fn law_residual(&self, r: V3<R>) -> R {
+        angle_between(self.u_target(r).0, self.reflected_direction(r))
+    }
+
+    /// The equal-angle residual `n̂·û_c − n̂·û_P` used by the curve searches: zero at reflection
+    /// points and where the line c–P pierces the mirror (û_c = û_P), nonzero at anti-reflections.
+    #[inline(always)]
+    pub fn equal_angle_residual(&self, r: V3<R>) -> R {
+        let n = self.s.normal(r).normalize();
+        n.dot((self.eye - r).normalize()) - n.dot(self.u_target(r).0)
+    }
+
+    /// Moves `x` onto the surface along the normal at `x`: `x + s n(x)` with the root `s` of
+    /// smallest magnitude (a stable quadratic).
+    #[inline(always)]
+    pub fn retract(&self, x: V3<R>) -> V3<R> {
+        let n = self.s.normal(x);
+        let (ts, k) = self.s.ray_roots(x, n);
+        match k {
+            0 => x,
+            1 => x + n * ts[0],
+            _ => x + n * if ts[0].abs() < ts[1].abs() { ts[0] } else { ts[1] },
+        }
+    }
+
+    /// Gauss–Newton on the reflected-ray residual `ε(R) = û_P − r̂` (3 equations, 2 unknowns in
+    /// the tangent plane), with analytic Jacobian, backtracking, and retraction onto the surface
+    /// after every step. This residual is well conditioned up to grazing incidence, where the
+    /// Fermat/Lagrange system's condition grows as 1/(n̂·û_c) (math note §5).
+    ///
+    /// ```text
+    /// dû_c = −(I − û_c û_cᵀ) v / |c − R|        dn̂ = (I − n̂ n̂ᵀ) diag(1, 1, A) v / |n|
+    /// dr̂  = 2 (dn̂·û_c + n̂·dû_c) n̂ + 2 (n̂·û_c) dn̂ − dû_c        dε = dû_P − dr̂
+    /// ```
+    pub fn polish(&self, start: V3<R>, max_iterations: u32) -> Polished<R> {
+        let two = R::k(2.0);
+        let mut r = self.retract(start);
+        let mut eps = self.eps(r);
+        let mut norm = eps.length();
+        let step_tol = R::k(4.0) * R::epsilon() * (self.s.scale + r.max_abs());
+        let mut it = 0;
+        while it < max_iterations {
+            it += 1;
+            if !(norm > R::epsilon()) {
+                break;
+            }
+            let nv = self.s.normal(r);
+            let (nh, nl) = nv.normalize_len();
+            let (uc, lc) = (self.eye - r).normalize_len();
+            let (up, lp) = self.u_target(r);
+            let mu = nh.dot(uc);
+            let t1 = nh.any_orthonormal();
+            let t2 = nh.cross(t1);
+            let d_eps = |v: V3<R>| -> V3<R> {
+                let duc = (v - uc * uc.dot(v)) * (-R::one() / lc);
+                let dup = if lp.is_finite() { (v - up * up.dot(v)) * (-R::one() / lp) } else { V3::zero() };
+                let dn = V3::new(v.x, v.y, self.s.a * v.z);
+                let dnh = (dn - nh * nh.dot(dn)) / nl;
+                let dmu = dnh.dot(uc) + nh.dot(duc);
+                let dr = nh * (two * dmu) + dnh * (two * mu) - duc;
+                dup - dr
+            };
+            let j1 = d_eps(t1);
+            let j2 = d_eps(t2);
+            let (a11, a12, a22) = (j1.dot(j1), j1.dot(j2), j2.dot(j2));
+            let (b1, b2) = (-j1.dot(eps), -j2.dot(eps));
+            let det = a11 * a22 - a12 * a12;
+            if !(det.abs() > R::zero()) || !det.is_finite() {
+                break;
+            }
+            let d1 = (b1 * a22 - b2 * a12) / det;
+            let d2 = (a11 * b2 - a12 * b1) / det;
+            let mut step = t1 * d1 + t2 * d2;
+            // Never jump further than a fraction of the mirror at once.
+            let max_step = R::k(0.5) * self.s.scale;
+            let sl = step.length();
+            if sl > max_step {
+                step = step * (max_step / sl);
+            }
+            // Backtracking: accept the first step length that does not increase |ε|.
+            let mut accepted = false;
+            for _ in 0..12 {
+                let cand = self.retract(r + step);
+                let e2 = self.eps(cand);
+                let n2 = e2.length();
+                if n2 <= norm || n2 <= R::k(4.0) * R::epsilon() {
+                    r = cand;
+                    eps = e2;
+                    norm = n2;
+                    accepted = true;
+                    break;
+                }
+                step = step * R::k(0.5);
+            }
+            if !accepted || step.length() <= step_tol {
+                break;
+            }
+        }
+        Polished { point: r, iterations: it, residual: norm }
+    }
+
+    /// `ε = û_P − r̂`.
+    #[inline(always)]
+    pub fn eps(&self, r: V3<R>) -> V3<R> {
+        self.u_target(r).0 - self.reflected_direction(r)
+    }
+
+    /// The acceptance tolerance of the law residual: far below what a wrong point gives, far above
+    /// the rounding of the directions (≈ eps·|X|/distance, math note §4.5).
+    pub fn law_tolerance(&self, r: V3<R>) -> R {
+        let lc = (self.eye - r).length();
+        let base = if R::NAME == "f64" { R::k(1e-9) } else { R::k(2e-3) };
+        base + R::k(256.0) * R::epsilon() * (self.eye.max_abs() + self.s.scale) / lc
+    }
+
+    /// The visibility tests of the module docs, on a polished candidate.
+    pub fn validate(&self, r: V3<R>, check_occlusion: bool) -> Result<(), NotVisibleReason> {
+        if !r.is_finite() {
+            return Err(NotVisibleReason::NoConvergence);
+        }
+        let nv = self.s.normal(r);
+        let on_surface = self.s.value(r).abs()
+            <= R::k(1e3) * R::epsilon() * (nv.length() * (self.s.scale + r.max_abs()) + self.s.c.abs());
+        if !on_surface || self.law_residual(r) > self.law_tolerance(r) {
+            return Err(NotVisibleReason::NoConvergence);
+        }
+        let nh = nv.normalize();
+        let (uc, lc) = (self.eye - r).normalize_len();
+        let (up, lp) = self.u_target(r);
+        if !(self.s.sigma * nh.dot(uc) > R::zero() && self.s.sigma * nh.dot(up) > R::zero()) {
+            return Err(NotVisibleReason::WrongFace);
+        }
+        if !self.s.in_extent(r, R::k(16.0) * R::epsilon()) {
+            return Err(NotVisibleReason::OutsideExtent);
+        }
+        if check_occlusion
+            && (self.s.segment_hits_mirror(r, uc, lc) || self.s.segment_hits_mirror(r, up, lp))
+        {
+            return Err(NotVisibleReason::SelfOccluded);
+        }
+        Ok(())
+    }
+
+    /// Whether a convex face is seen from outside so that no segment can meet the mirror again
+    /// (one convex sheet, σ = +1): the occlusion test can then be skipped.
+    pub fn occlusion_impossible(&self) -> bool {
+        self.s.kind.is_convex() && self.s.sigma > R::zero() && self.extent_in_one_sheet()
+    }
+
+    fn extent_in_one_sheet(&self) -> bool {
+        match self.s.kind {
+            QuadricKind::HyperboloidTwoSheets => {
+                // The gap between the sheets is around the centre z₀ = −B/(2A).
+                let z0 = -self.s.b / (R::k(2.0) * self.s.a);
+                self.s.z_min > z0 || self.s.z_max < z0
+            }
+            _ => true,
+        }
+    }
+
+    /// Polishes, validates and deduplicates candidates; residuals are re-evaluated in f64 by
+    /// `check` (the same problem in f64).
+    pub fn finalize(
+        &self,
+        candidates: &[V3<R>],
+        search_iterations: u32,
+        check: &Problem<f64>,
+    ) -> Reflection {
+        let check_occlusion = !self.occlusion_impossible();
+        let mut found: ArrayVec<ReflectionPoint, MAX_SOLUTIONS> = ArrayVec::new();
+        let mut worst = None::<NotVisibleReason>;
+        let dedupe_tol = R::k(if R::NAME == "f64" { 1e-7 } else { 1e-3 }) * self.s.scale;
+        for &cand in candidates {
+            let p = self.polish(cand, 40);
+            match self.validate(p.point, check_occlusion) {
+                Ok(()) => {
+                    let point = p.point.to_dvec3();
+                    let dup = found.iter().position(|q| {
+                        (V3::<f64>::from_dvec3(q.point) - V3::from_dvec3(point)).length()
+                            <= dedupe_tol.f64()
+                    });
+                    let rp = ReflectionPoint {
+                        point,
+                        residual_rad: check.law_residual(V3::from_dvec3(point)),
+                        iterations: search_iterations + p.iterations,
+                    };
+                    match dup {
+                        Some(i) if found[i].residual_rad <= rp.residual_rad => {}
+                        Some(i) => found[i] = rp,
+                        None if !found.is_full() => found.push(rp),
+                        None => {}
+                    }
+                }
+                Err(reason) => worst = Some(merge_reason(worst, reason)),
+            }
+        }
+        if found.is_empty() {
+            return Reflection::NotVisible(worst.map_or(NotVisibleReason::Behind, |r| {
+                if r == NotVisibleReason::WrongFace { NotVisibleReason::Behind } else { r }
+            }));
+        }
+        let eye = self.eye.to_dvec3();
+        found.sort_by(|a, b| a.point.distance(eye).total_cmp(&b.point.distance(eye)));
+        Reflection::Visible(found)
+    }
+
+    /// The case of the configuration (math note §2 and §5).
+    pub fn classify(&self) -> Config<R> {
+        let s = &self.s;
+        let tol = if R::NAME == "f64" { R::k(1e-10) } else { R::k(1e-5) };
+        let c = self.eye;
+        if s.kind == QuadricKind::Sphere {
+            let o = V3::new(R::zero(), R::zero(), -s.b * s.half());
+            let (e1, _) = (c - o).normalize_len();
+            let v = match self.target {
+                Target::Point(p) => p - o,
+                Target::Direction(d) => d,
+            };
+            let along = v - e1 * e1.dot(v);
+            let (e2, l2) = along.normalize_len();
+            if l2 <= tol * v.length() {
+                return Config::Degenerate { origin: o, axis: e1 };
+            }
+            return Config::SpherePlane { o, e1, e2 };
+        }
+        let ch = c.x.hypot(c.y);
+        let c_on_axis = ch <= tol * (c.max_abs() + s.scale);
+        // Horizontal part of P, or of the target direction.
+        let (th, t_on_axis, tx, ty) = match self.target {
+            Target::Point(p) => {
+                let h = p.x.hypot(p.y);
+                (h, h <= tol * (p.max_abs() + s.scale), p.x, p.y)
+            }
+            Target::Direction(d) => {
+                let h = d.x.hypot(d.y);
+                (h, h <= tol, d.x, d.y)
+            }
+        };
+        let z_axis = V3::new(R::zero(), R::zero(), R::one());
+        let origin = V3::zero();
+        if c_on_axis && t_on_axis {
+            return Config::Degenerate { origin, axis: z_axis };
+        }
+        // m_z = det[e_z, c, P]: zero iff c, P and the axis are coplanar.
+        let (dx, dy) = match self.target {
+            Target::Point(p) => (p.x - c.x, p.y - c.y),
+            Target::Direction(d) => (d.x, d.y),
+        };
+        let mz = c.x * dy - c.y * dx;
+        let dh = dx.hypot(dy);
+        let parallel = dh <= tol * match self.target {
+            Target::Point(p) => (p - c).length(),
+            Target::Direction(_) => R::one(),
+        };
+        let coplanar = c_on_axis || t_on_axis || parallel || mz.abs() <= tol * ch * dh;
+        if !coplanar {
+            return Config::General;
+        }
+        let e = if !c_on_axis {
+            V3::new(c.x / ch, c.y / ch, R::zero())
+        } else {
+            V3::new(tx / th, ty / th, R::zero())
+        };
+        // Where the line c–P meets the axis (both off-axis, not parallel): the factor k(z) = k*.
+        let crossing_circle_z = if !c_on_axis && !t_on_axis && !parallel && (R::one() - s.a).abs() > tol {
+            let (cr, dr) = (c.dot(e), e.x * dx + e.y * dy);
+            let dz = match self.target {
+                Target::Point(p) => p.z - c.z,
+                Target::Direction(d) => d.z,
+            };
+            // c + λ d on the axis: c_ρ + λ d_ρ = 0
+            let lam = -cr / dr;
+            let k = c.z + lam * dz;
+            Some((k + s.half() * s.b) / (R::one() - s.a))
+        } else {
+            None
+        };
+        Config::Meridian { e, crossing_circle_z }
+    }
+
+    /// The z interval the curve and polynomial searches scan: the extent widened by half its
+    /// height on each side (so that solutions just outside it are reported as `OutsideExtent`),
+    /// clipped to where the surface is real.
+    pub fn search_interval(&self) -> (R, R) {
+        let s = &self.s;
+        let half = R::k(0.5) * (s.z_max - s.z_min);
+        let (mut lo, mut hi) = (s.z_min - half, s.z_max + half);
+        if s.a > R::zero() {
+            // Ellipsoid: ρ² ≥ 0 only between its poles.
+            let z0 = -s.b / (R::k(2.0) * s.a);
+            let k = s.c + s.b * s.b / (R::k(4.0) * s.a);
+            let hz = (k / s.a).sqrt();
+            lo = lo.max(z0 - hz);
+            hi = hi.min(z0 + hz);
+        } else if s.a == R::zero() && s.b != R::zero() {
+            let zv = s.c / s.b;
+            if s.b < R::zero() {
+                lo = lo.max(zv);
+            } else {
+                hi = hi.min(zv);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// When c or P is close to the mirror, a reflection point sits next to its foot point in a
+    /// basin far narrower than any search grid (math note §5: "R → P; seed from the foot point"):
+    /// every solver also polishes from the foot points of c and P.
+    pub fn push_foot_seeds(&self, cands: &mut Candidates<R>) {
+        let near = R::k(0.25) * self.s.scale;
+        let mut seed = |x: V3<R>| {
+            let f = self.retract(x);
+            if (f - x).length() < near && f.is_finite() && !cands.is_full() {
+                cands.push(f);
+            }
+        };
+        seed(self.eye);
+        if let Target::Point(q) = self.target {
+            seed(q);
+        }
+    }
+
+    /// The driver shared by the candidate-based solvers.
+    pub fn solve_with(&self, solver: Solver, check: &Problem<f64>) -> Reflection {
+        let cfg = self.classify();
+        if let Config::Degenerate { origin, axis } = cfg {
+            return degenerate::solve(self, origin, axis, check);
+        }
+        let mut cands: Candidates<R> = ArrayVec::new();
+        let iters = match solver {
+            Solver::QuadricIntersection | Solver::Fast => {
+                quadric_intersection::candidates(self, &cfg, &mut cands)
+            }
+            Solver::Polynomial => polynomial::candidates(self, &cfg, &mut cands),
+            Solver::Reference => reference::candidates(self, &mut cands),
+        };
+        self.push_foot_seeds(&mut cands);
+        self.finalize(&cands, iters, check)
+    }
+}
+
+/// Which rejection to report when several candidates fail: the one closest to being a solution.
+fn merge_reason(a: Option<NotVisibleReason>, b: NotVisibleReason) -> NotVisibleReason {
+    use NotVisibleReason::*;
+    let rank = |r: NotVisibleReason| match r {
+        SelfOccluded => 4,
+        OutsideExtent => 3,
+        WrongFace => 2,
+        NoConvergence => 1,
+        _ => 0,
+    };
+    match a {
+        Some(a) if rank(a) >= rank(b) => a,
+        _ => b,
+    }
+}
