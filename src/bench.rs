@@ -191,7 +191,13 @@ pub fn median_ci95_indices(n: usize) -> (usize, usize) {
 }
 
 /// The `catoptric bench solvers` table.
-pub fn bench_solvers(points: usize, repeats: usize, seed: u64, progress: &dyn Fn(&str)) -> Vec<Throughput> {
+pub fn bench_solvers(
+    points: usize,
+    repeats: usize,
+    seed: u64,
+    filter: &str,
+    progress: &dyn Fn(&str),
+) -> Vec<Throughput> {
     let all_threads = rayon::current_num_threads();
     let mut thread_counts = vec![1];
     if all_threads > 1 {
@@ -205,14 +211,18 @@ pub fn bench_solvers(points: usize, repeats: usize, seed: u64, progress: &dyn Fn
                 let n = if solver == Solver::Reference { (points / 20).max(100) } else { points };
                 for precision in [Precision::F64, Precision::F32] {
                     for &threads in &thread_counts {
-                        progress(&format!(
+                        let label = format!(
                             "{} {} {} {} {}t",
                             solver.name(),
                             case.name(),
                             face_name(face),
                             precision.name(),
                             threads
-                        ));
+                        );
+                        progress(&label);
+                        if !filter.split_whitespace().all(|w| label.split(' ').any(|l| l == w)) {
+                            continue;
+                        }
                         let (med, lo, hi) = measure(solver, precision, &mirror, &configs[..n], threads, repeats);
                         out.push(Throughput {
                             solver: solver.name().into(),

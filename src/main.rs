@@ -1,1 +1,216 @@
-fn main(){}
+//! The `catoptric` command line: a thin layer over library calls.
+
+use anyhow::{bail, Context, Result};
+use catoptric::bench::bench_solvers;
+use catoptric::project::{project_points, read_points, write_atomically, write_csv};
+use catoptric::{Extent, Face, Mirror, Precision, Quadric, Solver};
+use clap::{Parser, Subcommand, ValueEnum};
+use glam::DVec3;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "catoptric", version, about = "Accurate reflections in quadric mirrors, and how accurate they are.")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Reflection points of a list of points in a mirror x² + y² + A z² + B z − C = 0 (mirror frame).
+    Project(ProjectArgs),
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchWhat {
+    /// Throughput of every solver × mirror kind × face × precision, 1 thread and all threads.
+    Solvers {
+        /// Print one JSON array instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Configurations per mirror kind and face (the reference solver gets 1/20 of them).
+        #[arg(long, default_value_t = 20_000)]
+        points: usize,
+        /// Timed repeats per measurement (after one warm-up).
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+        /// Seed of the random workload.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+        /// Only the rows whose labels contain all these words, e.g. "fast sphere f64".
+        #[arg(long, default_value = "")]
+        only: String,
+    },
+}
+
+#[derive(clap::Args)]
+struct ProjectArgs {
+    /// Mirror coefficients A,B,C of x² + y² + A z² + B z − C = 0.
+    #[arg(long, value_name = "A,B,C", value_parser = parse_triple)]
+    quadric: [f64; 3],
+    /// Mirror extent: heights in the mirror frame (required for unbounded quadrics).
+    #[arg(long, value_name = "ZMIN,ZMAX", value_parser = parse_pair)]
+    z_range: Option<[f64; 2]>,
+    /// Reflective face: positive = the face ∇F points out of (σ = +1).
+    #[arg(long, value_enum, default_value_t = FaceArg::Positive)]
+    face: FaceArg,
+    /// Camera centre (mirror frame).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_triple, allow_hyphen_values = true)]
+    eye: [f64; 3],
+    /// Input CSV with a header containing x,y,z.
+    #[arg(long, value_name = "IN.csv")]
+    points: PathBuf,
+    /// Output CSV.
+    #[arg(long, value_name = "OUT.csv")]
+    out: PathBuf,
+    #[arg(long, value_enum, default_value_t = SolverArg::QuadricIntersection)]
+    solver: SolverArg,
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+    precision: PrecisionArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FaceArg {
+    Positive,
+    Negative,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum SolverArg {
+    QuadricIntersection,
+    Polynomial,
+    Reference,
+    Fast,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PrecisionArg {
+    F64,
+    F32,
+}
+
+fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!("expected {N} comma-separated numbers, got {} in `{s}`", parts.len()));
+    }
+    let mut out = [0.0; N];
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p.parse().map_err(|_| format!("`{p}` (number {} of `{s}`) is not a number", i + 1))?;
+        if !v.is_finite() {
+            return Err(format!("`{p}` (number {} of `{s}`) must be finite", i + 1));
+        }
+        out[i] = v;
+    }
+    Ok(out)
+}
+fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    parse_numbers::<3>(s)
+}
+fn parse_pair(s: &str) -> Result<[f64; 2], String> {
+    parse_numbers::<2>(s)
+}
+
+/// An input error: message printed, exit code 2, nothing written.
+struct InputError(anyhow::Error);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Project(args) => project(args),
+        Command::Bench { what: BenchWhat::Solvers { json, points, repeats, seed, only } } => {
+            bench(json, points, repeats, seed, &only).map_err(|e| Err(e))
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Ok(InputError(e))) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Err(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
+    let input = |e: anyhow::Error| Ok(InputError(e));
+    let q = Quadric::new(a.quadric[0], a.quadric[1], a.quadric[2]);
+    let [z_min, z_max] = match a.z_range {
+        Some(r) => r,
+        None => {
+            let iv = q.real_z_intervals();
+            match iv.as_slice() {
+                [(lo, hi)] if lo.is_finite() && hi.is_finite() => [*lo, *hi],
+                _ => return Err(input(anyhow::anyhow!(
+                    "--quadric {},{},{} is unbounded: give the mirror's extent with --z-range ZMIN,ZMAX",
+                    q.a, q.b, q.c
+                ))),
+            }
+        }
+    };
+    let face = match a.face {
+        FaceArg::Positive => Face::Positive,
+        FaceArg::Negative => Face::Negative,
+    };
+    let mirror = Mirror::new(q, Extent { z_min, z_max, aperture_radius: None }, face)
+        .map_err(|e| input(anyhow::Error::new(e).context("invalid mirror")))?;
+    let points = read_points(&a.points).map_err(|e| input(e.into()))?;
+    let solver = match a.solver {
+        SolverArg::QuadricIntersection => Solver::QuadricIntersection,
+        SolverArg::Polynomial => Solver::Polynomial,
+        SolverArg::Reference => Solver::Reference,
+        SolverArg::Fast => Solver::Fast,
+    };
+    let precision = match a.precision {
+        PrecisionArg::F64 => Precision::F64,
+        PrecisionArg::F32 => Precision::F32,
+    };
+    let eye = DVec3::from_array(a.eye);
+    let reflections = project_points(&mirror, eye, &points, solver, precision);
+    let mut buf = Vec::new();
+    write_csv(&points, &reflections, &mut buf).map_err(|e| Err(e.into()))?;
+    write_atomically(&a.out, &buf)
+        .with_context(|| format!("cannot write {}", a.out.display()))
+        .map_err(Err)?;
+    let found = reflections.iter().filter(|r| !r.points().is_empty()).count();
+    eprintln!("{} points, {found} with a reflection point → {}", points.len(), a.out.display());
+    Ok(())
+}
+
+fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Result<()> {
+    if points == 0 || repeats == 0 {
+        bail!("--points and --repeats must be positive");
+    }
+    let bar = indicatif::ProgressBar::new(5 * 2 * 4 * 2 * 2);
+    bar.set_style(indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"));
+    let rows = bench_solvers(points, repeats, seed, only, &|msg| {
+        bar.inc(1);
+        bar.set_message(msg.to_string());
+    });
+    bar.finish_and_clear();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!(
+        "{:<22} {:<18} {:<8} {:<4} {:>3} {:>14} {:>25}",
+        "solver", "mirror", "face", "prec", "thr", "points/s", "95% interval"
+    );
+    for r in rows {
+        println!(
+            "{:<22} {:<18} {:<8} {:<4} {:>3} {:>14.0} [{:>11.0}, {:>11.0}]",
+            r.solver, r.mirror, r.face, r.precision, r.threads, r.points_per_s_median,
+            r.points_per_s_ci95_low, r.points_per_s_ci95_high
+        );
+    }
+    Ok(())
+}

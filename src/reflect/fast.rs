@@ -25,14 +25,17 @@ use crate::real::{Real, V3};
 use arrayvec::ArrayVec;
 
 pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
-    let applicable = p.occlusion_impossible() && p.s.value(p.eye) > R::zero();
+    let applicable = p.occlusion_impossible()
+        && p.s.value(p.eye) > R::zero()
+        && !matches!(p.classify(), super::problem::Config::Degenerate { .. })
+        && p.target_on_mirror().is_none();
     if applicable {
         let attempt = if p.s.kind == QuadricKind::Sphere { sphere(p) } else { gauss_newton(p) };
         if let Some((mut r, mut iters)) = attempt {
             // The plane basis of the sphere path loses digits when c, O and P are nearly
             // collinear (e₂ from a difference of nearly parallel vectors): one polish restores
             // full accuracy there, and costs nothing elsewhere.
-            if p.law_residual(r) > R::k(if R::NAME == "f64" { 1e-13 } else { 1e-5 }) {
+            if p.law_residual(r) > R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 }) {
                 let pol = p.polish(r, 8);
                 r = pol.point;
                 iters += pol.iterations;
@@ -51,6 +54,12 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
                 // The unique solution of the convex sheet is outside the mirror's extent.
                 Err(NotVisibleReason::OutsideExtent) => {
                     return Reflection::NotVisible(NotVisibleReason::OutsideExtent)
+                }
+                // On a sphere seen from outside, a visible reflection point lies on the minor
+                // arc between the directions of c and P, where f has its only root: if that root
+                // fails the face test, P is behind the horizon.
+                Err(NotVisibleReason::WrongFace) if p.s.kind == QuadricKind::Sphere => {
+                    return Reflection::NotVisible(NotVisibleReason::Behind)
                 }
                 Err(_) => {}
             }
@@ -106,12 +115,12 @@ fn sphere<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
         let (sn, cs) = th.sin_cos();
         // a = c − R, b = P − R (or b̂ = D), t̂ = (−sin, cos).
         let (ax, ay) = (c1 - cs, -sn);
-        let la = ax.hypot(ay);
+        let la = len2(ax, ay);
         let ta = (-sn * ax + cs * ay) / la;
         let ra = cs * ax + sn * ay;
         let (tb, dtb) = if finite {
             let (bx, by) = (p1 - cs, p2 - sn);
-            let lb = bx.hypot(by);
+            let lb = len2(bx, by);
             let tb = (-sn * bx + cs * by) / lb;
             (tb, (tb * tb - (cs * bx + sn * by) - one) / lb)
         } else {
@@ -196,4 +205,11 @@ fn gauss_map_point<R: Real>(p: &Problem<R>, n: V3<R>) -> Option<V3<R>> {
     let z = if s.a == R::zero() { (s.c - x * x - y * y) / s.b } else { (lam * n.z - h * s.b) / s.a };
     let r = V3::new(x, y, z);
     r.is_finite().then_some(r)
+}
+
+/// √(x² + y²), falling back to `hypot` only when the squares leave the normal range.
+#[inline(always)]
+fn len2<R: Real>(x: R, y: R) -> R {
+    let l2 = x * x + y * y;
+    if l2.is_normal() && l2 < R::max_value() { l2.sqrt() } else { x.hypot(y) }
 }

@@ -227,6 +227,7 @@ pub fn meridian<R: Real>(p: &Problem<R>, e: V3<R>, lo: R, hi: R, out: &mut Candi
     }
     let mut poly = pmul(&g0, &g0);
     let r2g1 = pmul(&rho2, &pmul(&g1, &g1));
+    poly.resize(poly.len().max(r2g1.len()), zero);
     for (i, v) in r2g1.iter().enumerate() {
         poly[i] -= *v;
     }

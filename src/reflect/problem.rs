@@ -202,8 +202,9 @@ impl<R: Real> Problem<R> {
     /// the rounding of the directions (≈ eps·|X|/distance, math note §4.5).
     pub fn law_tolerance(&self, r: V3<R>) -> R {
         let lc = (self.eye - r).length();
+        let lp = self.u_target(r).1;
         let base = if R::NAME == "f64" { R::k(1e-9) } else { R::k(2e-3) };
-        base + R::k(256.0) * R::epsilon() * (self.eye.max_abs() + self.s.scale) / lc
+        base + R::k(256.0) * R::epsilon() * (self.eye.max_abs() + self.s.scale + r.max_abs()) / lc.min(lp)
     }
 
     /// The visibility tests of the module docs, on a polished candidate.
@@ -284,6 +285,9 @@ impl<R: Real> Problem<R> {
                         None => {}
                     }
                 }
+                // A candidate that polishes nowhere near a solution was spurious (an
+                // anti-reflection, a piercing point): not a failure.
+                Err(NotVisibleReason::NoConvergence) if !(p.residual < R::k(1e-3)) => {}
                 Err(reason) => worst = Some(merge_reason(worst, reason)),
             }
         }
@@ -413,8 +417,34 @@ impl<R: Real> Problem<R> {
         }
     }
 
+    /// A point P on the mirror itself is its own reflection point (R = P, û_P undefined): it is
+    /// visible where c sees its face, inside the extent. `None` when P is not on the mirror.
+    pub fn target_on_mirror(&self) -> Option<Reflection> {
+        let q = self.target_point()?;
+        let nv = self.s.normal(q);
+        if self.s.value(q).abs() > R::k(4.0) * R::epsilon() * (nv.length() * (self.s.scale + q.max_abs()) + self.s.c.abs()) {
+            return None;
+        }
+        let uc = (self.eye - q).normalize();
+        if !(self.s.sigma * nv.dot(uc) > R::zero()) {
+            return Some(Reflection::NotVisible(NotVisibleReason::WrongFace));
+        }
+        if !self.s.in_extent(q, R::zero()) {
+            return Some(Reflection::NotVisible(NotVisibleReason::OutsideExtent));
+        }
+        if !self.occlusion_impossible() && self.s.segment_hits_mirror(q, uc, (self.eye - q).length()) {
+            return Some(Reflection::NotVisible(NotVisibleReason::SelfOccluded));
+        }
+        let mut v = ArrayVec::new();
+        v.push(ReflectionPoint { point: q.to_dvec3(), residual_rad: 0.0, iterations: 0 });
+        Some(Reflection::Visible(v))
+    }
+
     /// The driver shared by the candidate-based solvers.
     pub fn solve_with(&self, solver: Solver, check: &Problem<f64>) -> Reflection {
+        if let Some(r) = self.target_on_mirror() {
+            return r;
+        }
         let cfg = self.classify();
         if let Config::Degenerate { origin, axis } = cfg {
             return degenerate::solve(self, origin, axis, check);
