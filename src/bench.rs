@@ -47,7 +47,8 @@ impl MirrorCase {
             Self::Paraboloid => Mirror::paraboloid(0.25, 1.0),
             Self::HyperboloidSheet => Mirror::hyperboloid_sheet(1.0, 1.0, Sheet::Upper, 1.5),
         };
-        m.expect("shipped workload mirrors are valid").with_face(face)
+        m.expect("shipped workload mirrors are valid")
+            .with_face(face)
     }
 }
 
@@ -70,7 +71,11 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
     let zc = 0.5 * (mirror.extent.z_min + mirror.extent.z_max);
     let size = (mirror.extent.z_max - mirror.extent.z_min).max(2.0);
     let mut unit = |rng: &mut ChaCha8Rng| loop {
-        let v = DVec3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+        let v = DVec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
         let l = v.length();
         if l > 1e-3 && l <= 1.0 {
             return v / l;
@@ -82,20 +87,28 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
     let mut i = 0usize;
     while out.len() < n {
         i += 1;
-        let pick = |rng: &mut ChaCha8Rng, far: bool, unit: &mut dyn FnMut(&mut ChaCha8Rng) -> DVec3| -> DVec3 {
+        let pick = |rng: &mut ChaCha8Rng,
+                    far: bool,
+                    unit: &mut dyn FnMut(&mut ChaCha8Rng) -> DVec3|
+         -> DVec3 {
             loop {
                 let p = match face {
                     Face::Positive => {
-                        let d = if far { 10f64.powf(rng.gen_range(3.0..6.0)) } else { rng.gen_range(1.2..6.0) };
+                        let d = if far {
+                            10f64.powf(rng.gen_range(3.0..6.0))
+                        } else {
+                            rng.gen_range(1.2..6.0)
+                        };
                         centre + unit(rng) * d * size * 0.5
                     }
                     Face::Negative => {
                         let r = 0.5 * size;
-                        centre + DVec3::new(
-                            rng.gen_range(-r..r),
-                            rng.gen_range(-r..r),
-                            rng.gen_range(-r..r),
-                        )
+                        centre
+                            + DVec3::new(
+                                rng.gen_range(-r..r),
+                                rng.gen_range(-r..r),
+                                rng.gen_range(-r..r),
+                            )
                     }
                 };
                 if outside(p) {
@@ -107,7 +120,11 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
         let target = if face == Face::Positive && i % 16 == 0 {
             Target::Direction(unit(&mut rng))
         } else {
-            Target::Point(pick(&mut rng, face == Face::Positive && i % 8 == 0, &mut unit))
+            Target::Point(pick(
+                &mut rng,
+                face == Face::Positive && i % 8 == 0,
+                &mut unit,
+            ))
         };
         out.push(Config { eye, target });
     }
@@ -139,16 +156,21 @@ pub fn measure(
     threads: usize,
     repeats: usize,
 ) -> (f64, f64, f64) {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
     let surface = mirror.surface::<f64>();
     let run = || {
         pool.install(|| {
             configs
                 .par_iter()
                 .with_min_len(256)
-                .map(|c| match solve_reflection_points(solver, precision, &surface, c.eye, c.target) {
-                    Reflection::Visible(v) => v.len(),
-                    _ => 0,
+                .map(|c| {
+                    match solve_reflection_points(solver, precision, &surface, c.eye, c.target) {
+                        Reflection::Visible(v) => v.len(),
+                        _ => 0,
+                    }
                 })
                 .sum::<usize>()
         })
@@ -169,7 +191,11 @@ pub fn measure(
 /// Median of sorted values.
 pub fn median(sorted: &[f64]) -> f64 {
     let n = sorted.len();
-    if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) }
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
 }
 
 /// Indices (into sorted samples) of a distribution-free ≥ 95 % confidence interval for the median:
@@ -208,7 +234,11 @@ pub fn bench_solvers(
         for face in [Face::Positive, Face::Negative] {
             let (mirror, configs) = workload(case, face, points, seed);
             for solver in Solver::ALL {
-                let n = if solver == Solver::Reference { (points / 20).max(100) } else { points };
+                let n = if solver == Solver::Reference {
+                    (points / 20).max(100)
+                } else {
+                    points
+                };
                 for precision in [Precision::F64, Precision::F32] {
                     for &threads in &thread_counts {
                         let label = format!(
@@ -220,10 +250,14 @@ pub fn bench_solvers(
                             threads
                         );
                         progress(&label);
-                        if !filter.split_whitespace().all(|w| label.split(' ').any(|l| l == w)) {
+                        if !filter
+                            .split_whitespace()
+                            .all(|w| label.split(' ').any(|l| l == w))
+                        {
                             continue;
                         }
-                        let (med, lo, hi) = measure(solver, precision, &mirror, &configs[..n], threads, repeats);
+                        let (med, lo, hi) =
+                            measure(solver, precision, &mirror, &configs[..n], threads, repeats);
                         out.push(Throughput {
                             solver: solver.name().into(),
                             mirror: case.name().into(),

@@ -11,10 +11,18 @@ pub enum GeometryError {
     NotPositive { field: String, value: f64 },
     #[error("the z range [{z_min}, {z_max}] is empty: z_min must be below z_max")]
     EmptyExtent { z_min: f64, z_max: f64 },
-    #[error("the z range [{z_min}, {z_max}] must be finite (give the mirror's extent, e.g. --z-range)")]
+    #[error(
+        "the z range [{z_min}, {z_max}] must be finite (give the mirror's extent, e.g. --z-range)"
+    )]
     UnboundedExtent { z_min: f64, z_max: f64 },
     #[error("the quadric A={a}, B={b}, C={c} has no real point with z in [{z_min}, {z_max}]")]
-    NoSurfaceInExtent { a: f64, b: f64, c: f64, z_min: f64, z_max: f64 },
+    NoSurfaceInExtent {
+        a: f64,
+        b: f64,
+        c: f64,
+        z_min: f64,
+        z_max: f64,
+    },
 }
 
 /// Errors reading or writing the point lists of `catoptric project` (CSV).
@@ -23,7 +31,13 @@ pub enum CsvError {
     #[error("{path}: {message}")]
     Malformed { path: String, message: String },
     #[error("{path}, line {line}, column {column} ({field}): {message}")]
-    BadField { path: String, line: u64, column: usize, field: String, message: String },
+    BadField {
+        path: String,
+        line: u64,
+        column: usize,
+        field: String,
+        message: String,
+    },
     #[error("{path}: {source}")]
     Io {
         path: String,

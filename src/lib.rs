@@ -23,6 +23,10 @@
 //! | PBRT4 | M. Pharr, W. Jakob, G. Humphreys, *Physically Based Rendering*, 4th ed., 2023 |
 //! | HZ03 | R. Hartley, A. Zisserman, *Multiple View Geometry*, 2nd ed., 2003 |
 
+// `!(x > y)` is deliberate throughout the solvers: it is true for NaN, so a non-finite value takes
+// the safe branch. Rewriting it with `partial_cmp` would hide that intent.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bench;
 pub mod error;
 pub mod project;

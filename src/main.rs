@@ -10,7 +10,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "catoptric", version, about = "Accurate reflections in quadric mirrors, and how accurate they are.")]
+#[command(
+    name = "catoptric",
+    version,
+    about = "Accurate reflections in quadric mirrors, and how accurate they are."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -52,10 +56,10 @@ enum BenchWhat {
 #[derive(clap::Args)]
 struct ProjectArgs {
     /// Mirror coefficients A,B,C of x² + y² + A z² + B z − C = 0.
-    #[arg(long, value_name = "A,B,C", value_parser = parse_triple)]
+    #[arg(long, value_name = "A,B,C", value_parser = parse_triple, allow_hyphen_values = true)]
     quadric: [f64; 3],
     /// Mirror extent: heights in the mirror frame (required for unbounded quadrics).
-    #[arg(long, value_name = "ZMIN,ZMAX", value_parser = parse_pair)]
+    #[arg(long, value_name = "ZMIN,ZMAX", value_parser = parse_pair, allow_hyphen_values = true)]
     z_range: Option<[f64; 2]>,
     /// Reflective face: positive = the face ∇F points out of (σ = +1).
     #[arg(long, value_enum, default_value_t = FaceArg::Positive)]
@@ -98,11 +102,16 @@ enum PrecisionArg {
 fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != N {
-        return Err(format!("expected {N} comma-separated numbers, got {} in `{s}`", parts.len()));
+        return Err(format!(
+            "expected {N} comma-separated numbers, got {} in `{s}`",
+            parts.len()
+        ));
     }
     let mut out = [0.0; N];
     for (i, p) in parts.iter().enumerate() {
-        let v: f64 = p.parse().map_err(|_| format!("`{p}` (number {} of `{s}`) is not a number", i + 1))?;
+        let v: f64 = p
+            .parse()
+            .map_err(|_| format!("`{p}` (number {} of `{s}`) is not a number", i + 1))?;
         if !v.is_finite() {
             return Err(format!("`{p}` (number {} of `{s}`) must be finite", i + 1));
         }
@@ -124,9 +133,16 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Project(args) => project(args),
-        Command::Bench { what: BenchWhat::Solvers { json, points, repeats, seed, only } } => {
-            bench(json, points, repeats, seed, &only).map_err(|e| Err(e))
-        }
+        Command::Bench {
+            what:
+                BenchWhat::Solvers {
+                    json,
+                    points,
+                    repeats,
+                    seed,
+                    only,
+                },
+        } => bench(json, points, repeats, seed, &only).map_err(Err),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -161,8 +177,16 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         FaceArg::Positive => Face::Positive,
         FaceArg::Negative => Face::Negative,
     };
-    let mirror = Mirror::new(q, Extent { z_min, z_max, aperture_radius: None }, face)
-        .map_err(|e| input(anyhow::Error::new(e).context("invalid mirror")))?;
+    let mirror = Mirror::new(
+        q,
+        Extent {
+            z_min,
+            z_max,
+            aperture_radius: None,
+        },
+        face,
+    )
+    .map_err(|e| input(anyhow::Error::new(e).context("invalid mirror")))?;
     let points = read_points(&a.points).map_err(|e| input(e.into()))?;
     let solver = match a.solver {
         SolverArg::QuadricIntersection => Solver::QuadricIntersection,
@@ -181,8 +205,15 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     write_atomically(&a.out, &buf)
         .with_context(|| format!("cannot write {}", a.out.display()))
         .map_err(Err)?;
-    let found = reflections.iter().filter(|r| !r.points().is_empty()).count();
-    eprintln!("{} points, {found} with a reflection point → {}", points.len(), a.out.display());
+    let found = reflections
+        .iter()
+        .filter(|r| !r.points().is_empty())
+        .count();
+    eprintln!(
+        "{} points, {found} with a reflection point → {}",
+        points.len(),
+        a.out.display()
+    );
     Ok(())
 }
 
@@ -191,7 +222,9 @@ fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Re
         bail!("--points and --repeats must be positive");
     }
     let bar = indicatif::ProgressBar::new(5 * 2 * 4 * 2 * 2);
-    bar.set_style(indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"),
+    );
     let rows = bench_solvers(points, repeats, seed, only, &|msg| {
         bar.inc(1);
         bar.set_message(msg.to_string());
@@ -208,8 +241,14 @@ fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Re
     for r in rows {
         println!(
             "{:<22} {:<18} {:<8} {:<4} {:>3} {:>14.0} [{:>11.0}, {:>11.0}]",
-            r.solver, r.mirror, r.face, r.precision, r.threads, r.points_per_s_median,
-            r.points_per_s_ci95_low, r.points_per_s_ci95_high
+            r.solver,
+            r.mirror,
+            r.face,
+            r.precision,
+            r.threads,
+            r.points_per_s_median,
+            r.points_per_s_ci95_low,
+            r.points_per_s_ci95_high
         );
     }
     Ok(())

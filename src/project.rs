@@ -21,17 +21,28 @@ use std::path::Path;
 /// Reads the points of a `catoptric project` input file.
 pub fn read_points(path: &Path) -> Result<Vec<DVec3>, CsvError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| CsvError::Io { path: name.clone(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| CsvError::Io {
+        path: name.clone(),
+        source,
+    })?;
     parse_points(&bytes, &name)
 }
 
 /// Parses CSV text with a header containing `x,y,z`. `name` labels error messages.
 pub fn parse_points(bytes: &[u8], name: &str) -> Result<Vec<DVec3>, CsvError> {
-    let malformed = |message: String| CsvError::Malformed { path: name.to_string(), message };
+    let malformed = |message: String| CsvError::Malformed {
+        path: name.to_string(),
+        message,
+    };
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
-        return Err(malformed("the file is empty: expected a header row with the columns x,y,z".into()));
+        return Err(malformed(
+            "the file is empty: expected a header row with the columns x,y,z".into(),
+        ));
     }
-    let mut rdr = csv::ReaderBuilder::new().flexible(true).trim(csv::Trim::All).from_reader(bytes);
+    let mut rdr = csv::ReaderBuilder::new()
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes);
     let headers = rdr
         .headers()
         .map_err(|e| malformed(format!("cannot read the header row: {e}")))?
@@ -59,7 +70,10 @@ pub fn parse_points(bytes: &[u8], name: &str) -> Result<Vec<DVec3>, CsvError> {
                 line,
                 column: rec.len() + 1,
                 field: headers.get(rec.len()).unwrap_or("").to_string(),
-                message: format!("the row has {} fields, the header needs at least {needed}", rec.len()),
+                message: format!(
+                    "the row has {} fields, the header needs at least {needed}",
+                    rec.len()
+                ),
             });
         }
         let mut v = [0.0; 3];
@@ -72,7 +86,9 @@ pub fn parse_points(bytes: &[u8], name: &str) -> Result<Vec<DVec3>, CsvError> {
                 field: ["x", "y", "z"][k].to_string(),
                 message,
             };
-            let x: f64 = text.parse().map_err(|_| bad(format!("`{text}` is not a number")))?;
+            let x: f64 = text
+                .parse()
+                .map_err(|_| bad(format!("`{text}` is not a number")))?;
             if !x.is_finite() {
                 return Err(bad(format!("`{text}`: coordinates must be finite")));
             }
@@ -102,10 +118,18 @@ pub fn project_points(
 }
 
 /// Writes the output CSV text for `points` and their `reflections`.
-pub fn write_csv(points: &[DVec3], reflections: &[Reflection], out: &mut impl Write) -> std::io::Result<()> {
+pub fn write_csv(
+    points: &[DVec3],
+    reflections: &[Reflection],
+    out: &mut impl Write,
+) -> std::io::Result<()> {
     writeln!(out, "point,solution,x,y,z,rx,ry,rz,residual_rad,status")?;
     for (i, (p, r)) in points.iter().zip(reflections).enumerate() {
-        let mut rows: Vec<(DVec3, f64)> = r.points().iter().map(|q| (q.point, q.residual_rad)).collect();
+        let mut rows: Vec<(DVec3, f64)> = r
+            .points()
+            .iter()
+            .map(|q| (q.point, q.residual_rad))
+            .collect();
         if let Reflection::Degenerate(d) = r {
             rows.extend(d.rings.iter().map(|ring| (ring.sample, ring.residual_rad)));
         }
@@ -113,7 +137,17 @@ pub fn write_csv(points: &[DVec3], reflections: &[Reflection], out: &mut impl Wr
             writeln!(out, "{i},,{},{},{},,,,,{}", p.x, p.y, p.z, r.status())?;
         }
         for (k, (q, res)) in rows.iter().enumerate() {
-            writeln!(out, "{i},{k},{},{},{},{},{},{},{res},{}", p.x, p.y, p.z, q.x, q.y, q.z, r.status())?;
+            writeln!(
+                out,
+                "{i},{k},{},{},{},{},{},{},{res},{}",
+                p.x,
+                p.y,
+                p.z,
+                q.x,
+                q.y,
+                q.z,
+                r.status()
+            )?;
         }
     }
     Ok(())
@@ -121,8 +155,14 @@ pub fn write_csv(points: &[DVec3], reflections: &[Reflection], out: &mut impl Wr
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let file = path
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{file}.tmp-{}", std::process::id()));
     let res = std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, path));
     if res.is_err() {
@@ -136,20 +176,37 @@ mod tests {
     use super::*;
 
     fn err(text: &str) -> String {
-        parse_points(text.as_bytes(), "in.csv").unwrap_err().to_string()
+        parse_points(text.as_bytes(), "in.csv")
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
     fn malformed_inputs_name_line_and_column() {
-        assert_eq!(err(""), "in.csv: the file is empty: expected a header row with the columns x,y,z");
+        assert_eq!(
+            err(""),
+            "in.csv: the file is empty: expected a header row with the columns x,y,z"
+        );
         assert_eq!(
             err("x,y,w\n1,2,3\n"),
             "in.csv: line 1: the header has no column `z` (found: x,y,w); expected columns x,y,z"
         );
-        assert_eq!(err("x,y,z\n1,2\n"), "in.csv, line 2, column 3 (z): the row has 2 fields, the header needs at least 3");
-        assert_eq!(err("x,y,z\n1,2,3\n1,abc,3\n"), "in.csv, line 3, column 2 (y): `abc` is not a number");
-        assert_eq!(err("x,y,z\n1,NaN,3\n"), "in.csv, line 2, column 2 (y): `NaN`: coordinates must be finite");
-        assert_eq!(err("x,y,z\n1,2,inf\n"), "in.csv, line 2, column 3 (z): `inf`: coordinates must be finite");
+        assert_eq!(
+            err("x,y,z\n1,2\n"),
+            "in.csv, line 2, column 3 (z): the row has 2 fields, the header needs at least 3"
+        );
+        assert_eq!(
+            err("x,y,z\n1,2,3\n1,abc,3\n"),
+            "in.csv, line 3, column 2 (y): `abc` is not a number"
+        );
+        assert_eq!(
+            err("x,y,z\n1,NaN,3\n"),
+            "in.csv, line 2, column 2 (y): `NaN`: coordinates must be finite"
+        );
+        assert_eq!(
+            err("x,y,z\n1,2,inf\n"),
+            "in.csv, line 2, column 3 (z): `inf`: coordinates must be finite"
+        );
         assert_eq!(err("x,y,z\n"), "in.csv: no data rows after the header");
     }
 

@@ -7,7 +7,10 @@ use glam::DVec3;
 
 fn solve_all(m: &Mirror, eye: DVec3, t: Target) -> Vec<(Solver, Reflection)> {
     let s = m.surface::<f64>();
-    Solver::ALL.iter().map(|&sv| (sv, solve_reflection_points(sv, Precision::F64, &s, eye, t))).collect()
+    Solver::ALL
+        .iter()
+        .map(|&sv| (sv, solve_reflection_points(sv, Precision::F64, &s, eye, t)))
+        .collect()
 }
 
 fn assert_points(m: &Mirror, eye: DVec3, t: Target, want: &[DVec3], tol: f64) {
@@ -15,11 +18,21 @@ fn assert_points(m: &Mirror, eye: DVec3, t: Target, want: &[DVec3], tol: f64) {
         let got = r.points();
         assert_eq!(got.len(), want.len(), "{sv:?}: {r:?}, want {want:?}");
         for w in want {
-            let best = got.iter().map(|p| (p.point - *w).length()).fold(f64::INFINITY, f64::min);
-            assert!(best <= tol, "{sv:?}: {w:?} not found (closest {best:e}) in {got:?}");
+            let best = got
+                .iter()
+                .map(|p| (p.point - *w).length())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                best <= tol,
+                "{sv:?}: {w:?} not found (closest {best:e}) in {got:?}"
+            );
         }
         for p in got {
-            assert!(p.residual_rad <= 1e-12, "{sv:?}: residual {:e}", p.residual_rad);
+            assert!(
+                p.residual_rad <= 1e-12,
+                "{sv:?}: residual {:e}",
+                p.residual_rad
+            );
         }
     }
 }
@@ -42,9 +55,20 @@ fn hyperbolic_mirror_with_camera_at_a_focus_is_central() {
     let m = Mirror::hyperboloid_sheet(a, b, Sheet::Upper, 3.0).unwrap();
     let [f1, f2] = Mirror::hyperboloid_foci(a, b);
     let s = m.surface::<f64>();
-    for p in [DVec3::new(4.0, 1.0, 2.0), DVec3::new(-2.0, 3.0, 2.5), DVec3::new(0.5, -5.0, 0.5)] {
+    for p in [
+        DVec3::new(4.0, 1.0, 2.0),
+        DVec3::new(-2.0, 3.0, 2.5),
+        DVec3::new(0.5, -5.0, 0.5),
+    ] {
         let d = (f2 - p).normalize();
-        let hit = s.intersect_ray(catoptric::real::V3::from_dvec3(p), catoptric::real::V3::from_dvec3(d), 0.0, f64::INFINITY).unwrap();
+        let hit = s
+            .intersect_ray(
+                catoptric::real::V3::from_dvec3(p),
+                catoptric::real::V3::from_dvec3(d),
+                0.0,
+                f64::INFINITY,
+            )
+            .unwrap();
         assert_points(&m, f1, Target::Point(p), &[hit.point.to_dvec3()], 1e-10);
     }
 }
@@ -54,13 +78,22 @@ fn ellipsoid_seen_from_a_focus_gives_two_images() {
     // §6.3: inside an ellipsoid (σ = −1), camera at F1: both intersections of the line F2–P with
     // the ellipsoid are reflection points.
     let (along, across) = (2.0, 1.2);
-    let m = Mirror::ellipsoid(along, across).unwrap().with_face(Face::Negative);
+    let m = Mirror::ellipsoid(along, across)
+        .unwrap()
+        .with_face(Face::Negative);
     let f = (along * along - across * across).sqrt();
     let (f1, f2) = (DVec3::new(0.0, 0.0, -f), DVec3::new(0.0, 0.0, f));
     let s = m.surface::<f64>();
-    for p in [DVec3::new(0.3, 0.2, 0.4), DVec3::new(-0.5, 0.1, -0.3), DVec3::new(0.0, 0.6, 1.0)] {
+    for p in [
+        DVec3::new(0.3, 0.2, 0.4),
+        DVec3::new(-0.5, 0.1, -0.3),
+        DVec3::new(0.0, 0.6, 1.0),
+    ] {
         let d = (p - f2).normalize();
-        let (ts, n) = s.ray_roots(catoptric::real::V3::from_dvec3(f2), catoptric::real::V3::from_dvec3(d));
+        let (ts, n) = s.ray_roots(
+            catoptric::real::V3::from_dvec3(f2),
+            catoptric::real::V3::from_dvec3(d),
+        );
         assert_eq!(n, 2);
         let want: Vec<DVec3> = ts.iter().map(|&t| f2 + d * t).collect();
         assert_points(&m, f1, Target::Point(p), &want, 1e-10);
@@ -71,7 +104,9 @@ fn ellipsoid_seen_from_a_focus_gives_two_images() {
 fn parabolic_mirror_with_camera_at_the_focus_reflects_parallel_to_the_axis() {
     // §6.4: R is where the line through P parallel to the axis meets the mirror (concave face).
     let f = 0.5;
-    let m = Mirror::paraboloid(f, 2.0).unwrap().with_face(Face::Negative);
+    let m = Mirror::paraboloid(f, 2.0)
+        .unwrap()
+        .with_face(Face::Negative);
     let focus = DVec3::new(0.0, 0.0, f);
     for p in [DVec3::new(0.7, 0.3, 3.0), DVec3::new(-1.0, 1.2, 5.0)] {
         let rho2 = p.x * p.x + p.y * p.y;
@@ -102,13 +137,23 @@ fn sphere_quartic_agrees_with_a_brute_force_arc_search() {
             let (mut lo, mut hi) = (a, b);
             for _ in 0..100 {
                 let mid = 0.5 * (lo + hi);
-                if (g(mid) < 0.0) == (g(lo) < 0.0) { lo = mid } else { hi = mid }
+                if (g(mid) < 0.0) == (g(lo) < 0.0) {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
             }
             root = Some(0.5 * (lo + hi));
         }
     }
     let th = root.expect("one root on the minor arc");
-    assert_points(&m, c, Target::Point(p), &[e1 * th.cos() + e2 * th.sin()], 1e-12);
+    assert_points(
+        &m,
+        c,
+        Target::Point(p),
+        &[e1 * th.cos() + e2 * th.sin()],
+        1e-12,
+    );
 }
 
 // ---- §5 hard cases ----------------------------------------------------------------------------
@@ -116,7 +161,11 @@ fn sphere_quartic_agrees_with_a_brute_force_arc_search() {
 #[test]
 fn camera_and_point_on_the_axis_of_a_convex_mirror_give_the_vertex() {
     let m = Mirror::ellipsoid(2.0, 1.0).unwrap();
-    for (sv, r) in solve_all(&m, DVec3::new(0.0, 0.0, 5.0), Target::Point(DVec3::new(0.0, 0.0, 3.0))) {
+    for (sv, r) in solve_all(
+        &m,
+        DVec3::new(0.0, 0.0, 5.0),
+        Target::Point(DVec3::new(0.0, 0.0, 3.0)),
+    ) {
         match r {
             Reflection::Degenerate(d) => {
                 assert_eq!(d.vertices.len(), 1, "{sv:?}");
@@ -133,8 +182,14 @@ fn camera_and_point_on_the_axis_of_a_concave_sphere_give_a_ring() {
     // Inside a unit sphere, c = (0,0,0.5), P = (0,0,−0.5): by symmetry the ring at z = 0 reflects
     // c into P (equal angles to the radial normal), and the vertices z = ±1 are normal incidence.
     let m = Mirror::sphere(1.0).unwrap().with_face(Face::Negative);
-    for (sv, r) in solve_all(&m, DVec3::new(0.0, 0.0, 0.5), Target::Point(DVec3::new(0.0, 0.0, -0.5))) {
-        let Reflection::Degenerate(d) = r else { panic!("{sv:?}: {r:?}") };
+    for (sv, r) in solve_all(
+        &m,
+        DVec3::new(0.0, 0.0, 0.5),
+        Target::Point(DVec3::new(0.0, 0.0, -0.5)),
+    ) {
+        let Reflection::Degenerate(d) = r else {
+            panic!("{sv:?}: {r:?}")
+        };
         assert_eq!(d.rings.len(), 1, "{sv:?}: {d:?}");
         let ring = d.rings[0];
         assert!((ring.radius - 1.0).abs() < 1e-12, "{ring:?}");
@@ -155,7 +210,10 @@ fn camera_on_the_axis_uses_the_meridian_model() {
     assert_eq!(reference.len(), 1);
     for (sv, r) in &all {
         assert_eq!(r.points().len(), 1, "{sv:?}");
-        assert!((r.points()[0].point - reference[0].point).length() < 1e-12, "{sv:?}");
+        assert!(
+            (r.points()[0].point - reference[0].point).length() < 1e-12,
+            "{sv:?}"
+        );
         // The reflection point lies in the meridian plane of P.
         let q = r.points()[0].point;
         assert!((q.x * p.y - q.y * p.x).abs() < 1e-12);
@@ -199,8 +257,16 @@ fn grazing_incidence_keeps_full_accuracy_up_to_the_contour() {
         for (sv, out) in solve_all(&m, eye, Target::Point(p)) {
             let pts = out.points();
             assert_eq!(pts.len(), 1, "{sv:?} at n·u = 1e-{k}: {out:?}");
-            assert!((pts[0].point - r).length() < 1e-7, "{sv:?} at 1e-{k}: {:e}", (pts[0].point - r).length());
-            assert!(pts[0].residual_rad < 1e-12, "{sv:?} at 1e-{k}: {:e}", pts[0].residual_rad);
+            assert!(
+                (pts[0].point - r).length() < 1e-7,
+                "{sv:?} at 1e-{k}: {:e}",
+                (pts[0].point - r).length()
+            );
+            assert!(
+                pts[0].residual_rad < 1e-12,
+                "{sv:?} at 1e-{k}: {:e}",
+                pts[0].residual_rad
+            );
         }
     }
 }
@@ -218,7 +284,10 @@ fn point_on_the_surface_reflects_at_itself() {
         for (sv, r) in solve_all(&m, eye, Target::Point(p)) {
             let pts = r.points();
             assert_eq!(pts.len(), 1, "{sv:?} at d = {d:e}: {r:?}");
-            assert!((pts[0].point - on).length() <= 4.0 * d + 1e-12, "{sv:?} d = {d:e}");
+            assert!(
+                (pts[0].point - on).length() <= 4.0 * d + 1e-12,
+                "{sv:?} d = {d:e}"
+            );
         }
     }
 }
@@ -235,7 +304,10 @@ fn far_points_and_directions_agree() {
         let b = solve_reflection_points(sv, Precision::F64, &s, eye, Target::Direction(dir));
         assert_eq!(a.points().len(), 1, "{sv:?}");
         assert_eq!(b.points().len(), 1, "{sv:?}");
-        assert!((a.points()[0].point - b.points()[0].point).length() < 1e-10, "{sv:?}");
+        assert!(
+            (a.points()[0].point - b.points()[0].point).length() < 1e-10,
+            "{sv:?}"
+        );
     }
 }
 
@@ -245,7 +317,15 @@ fn near_sphere_ellipsoids_stay_stable() {
     let eye = DVec3::new(3.0, 1.0, 2.0);
     let p = DVec3::new(-1.0, 4.0, 0.5);
     let sphere = Mirror::sphere(1.0).unwrap();
-    let r0 = solve_reflection_points(Solver::Reference, Precision::F64, &sphere.surface(), eye, Target::Point(p)).points()[0].point;
+    let r0 = solve_reflection_points(
+        Solver::Reference,
+        Precision::F64,
+        &sphere.surface(),
+        eye,
+        Target::Point(p),
+    )
+    .points()[0]
+        .point;
     for k in [3, 6, 9, 12] {
         for sign in [-1.0, 1.0] {
             let a = 1.0 + sign * 10f64.powi(-k);
@@ -253,7 +333,10 @@ fn near_sphere_ellipsoids_stay_stable() {
             for (sv, r) in solve_all(&m, eye, Target::Point(p)) {
                 let pts = r.points();
                 assert_eq!(pts.len(), 1, "{sv:?} A = {a}");
-                assert!((pts[0].point - r0).length() < 10.0 * 10f64.powi(-k), "{sv:?} A = {a}");
+                assert!(
+                    (pts[0].point - r0).length() < 10.0 * 10f64.powi(-k),
+                    "{sv:?} A = {a}"
+                );
                 assert!(pts[0].residual_rad < 1e-12);
             }
         }
@@ -263,15 +346,27 @@ fn near_sphere_ellipsoids_stay_stable() {
 #[test]
 fn point_behind_a_convex_mirror_is_not_visible() {
     let m = Mirror::sphere(1.0).unwrap();
-    for (sv, r) in solve_all(&m, DVec3::new(3.0, 0.0, 0.0), Target::Point(DVec3::new(-3.0, 0.1, 0.0))) {
-        assert_eq!(r, Reflection::NotVisible(NotVisibleReason::Behind), "{sv:?}");
+    for (sv, r) in solve_all(
+        &m,
+        DVec3::new(3.0, 0.0, 0.0),
+        Target::Point(DVec3::new(-3.0, 0.1, 0.0)),
+    ) {
+        assert_eq!(
+            r,
+            Reflection::NotVisible(NotVisibleReason::Behind),
+            "{sv:?}"
+        );
     }
 }
 
 #[test]
 fn camera_inside_a_convex_mirror_sees_nothing() {
     let m = Mirror::sphere(1.0).unwrap();
-    for (sv, r) in solve_all(&m, DVec3::new(0.2, 0.1, 0.0), Target::Point(DVec3::new(-3.0, 0.5, 0.0))) {
+    for (sv, r) in solve_all(
+        &m,
+        DVec3::new(0.2, 0.1, 0.0),
+        Target::Point(DVec3::new(-3.0, 0.5, 0.0)),
+    ) {
         assert!(matches!(r, Reflection::NotVisible(_)), "{sv:?}: {r:?}");
     }
 }
@@ -280,7 +375,15 @@ fn camera_inside_a_convex_mirror_sees_nothing() {
 fn solution_outside_the_extent_is_reported_as_such() {
     // A hemisphere z ≥ 0; the reflection point of this configuration is at z < 0.
     let m = Mirror::sphere(1.0).unwrap().with_z_range(0.0, 1.0).unwrap();
-    for (sv, r) in solve_all(&m, DVec3::new(3.0, 0.0, -1.0), Target::Point(DVec3::new(0.0, 3.0, -1.0))) {
-        assert_eq!(r, Reflection::NotVisible(NotVisibleReason::OutsideExtent), "{sv:?}");
+    for (sv, r) in solve_all(
+        &m,
+        DVec3::new(3.0, 0.0, -1.0),
+        Target::Point(DVec3::new(0.0, 3.0, -1.0)),
+    ) {
+        assert_eq!(
+            r,
+            Reflection::NotVisible(NotVisibleReason::OutsideExtent),
+            "{sv:?}"
+        );
     }
 }

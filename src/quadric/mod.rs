@@ -80,10 +80,22 @@ impl Quadric {
     /// The symmetric 4×4 matrix Q with `X̃ᵀ Q X̃ = F(X)` for `X̃ = (x, y, z, 1)`.
     pub fn matrix(&self) -> DMat4 {
         DMat4::from_cols_array(&[
-            1.0, 0.0, 0.0, 0.0, //
-            0.0, 1.0, 0.0, 0.0, //
-            0.0, 0.0, self.a, 0.5 * self.b, //
-            0.0, 0.0, 0.5 * self.b, -self.c,
+            1.0,
+            0.0,
+            0.0,
+            0.0, //
+            0.0,
+            1.0,
+            0.0,
+            0.0, //
+            0.0,
+            0.0,
+            self.a,
+            0.5 * self.b, //
+            0.0,
+            0.0,
+            0.5 * self.b,
+            -self.c,
         ])
     }
 
@@ -131,7 +143,11 @@ impl Quadric {
         // ρ² = −A z² − B z + C ≥ 0
         if a == 0.0 {
             if b == 0.0 {
-                return if c >= 0.0 { vec![(f64::NEG_INFINITY, f64::INFINITY)] } else { vec![] };
+                return if c >= 0.0 {
+                    vec![(f64::NEG_INFINITY, f64::INFINITY)]
+                } else {
+                    vec![]
+                };
             }
             let z0 = c / b; // −B z + C ≥ 0
             return if b > 0.0 {
@@ -200,7 +216,12 @@ impl Mirror {
     /// A mirror from raw coefficients, validated: finite numbers, `z_min < z_max`, and real
     /// surface points inside the extent.
     pub fn new(quadric: Quadric, extent: Extent, face: Face) -> Result<Self, GeometryError> {
-        let m = Self { quadric, extent, face, world_from_mirror: DAffine3::IDENTITY };
+        let m = Self {
+            quadric,
+            extent,
+            face,
+            world_from_mirror: DAffine3::IDENTITY,
+        };
         m.validate()?;
         Ok(m)
     }
@@ -209,7 +230,11 @@ impl Mirror {
     pub fn raw(a: f64, b: f64, c: f64, z_min: f64, z_max: f64) -> Result<Self, GeometryError> {
         Self::new(
             Quadric::new(a, b, c),
-            Extent { z_min, z_max, aperture_radius: None },
+            Extent {
+                z_min,
+                z_max,
+                aperture_radius: None,
+            },
             Face::Positive,
         )
     }
@@ -226,7 +251,13 @@ impl Mirror {
     pub fn ellipsoid(along: f64, across: f64) -> Result<Self, GeometryError> {
         positive("semi-axis along", along)?;
         positive("semi-axis across", across)?;
-        Self::raw((across / along).powi(2), 0.0, across * across, -along, along)
+        Self::raw(
+            (across / along).powi(2),
+            0.0,
+            across * across,
+            -along,
+            along,
+        )
     }
 
     /// Paraboloid `ρ² = 4 f z` with its vertex at the origin, opening toward +z, focus at
@@ -243,7 +274,12 @@ impl Mirror {
     /// A = −b²/a², B = 2 (b²/a²) e, C = b⁴/a². The upper sheet is `z ∈ [e + a, e + a + depth]`,
     /// the lower `z ∈ [e − a − depth, e − a]`. σ = +1 is the convex (outer) face: a camera at
     /// F1 looking at the upper sheet is the classic central catadioptric camera.
-    pub fn hyperboloid_sheet(a: f64, b: f64, sheet: Sheet, depth: f64) -> Result<Self, GeometryError> {
+    pub fn hyperboloid_sheet(
+        a: f64,
+        b: f64,
+        sheet: Sheet,
+        depth: f64,
+    ) -> Result<Self, GeometryError> {
         positive("a", a)?;
         positive("b", b)?;
         positive("depth", depth)?;
@@ -299,15 +335,24 @@ impl Mirror {
         let q = &self.quadric;
         for (name, v) in [("A", q.a), ("B", q.b), ("C", q.c)] {
             if !v.is_finite() {
-                return Err(GeometryError::NonFinite { field: name.into(), value: v });
+                return Err(GeometryError::NonFinite {
+                    field: name.into(),
+                    value: v,
+                });
             }
         }
         let e = &self.extent;
         if !e.z_min.is_finite() || !e.z_max.is_finite() {
-            return Err(GeometryError::UnboundedExtent { z_min: e.z_min, z_max: e.z_max });
+            return Err(GeometryError::UnboundedExtent {
+                z_min: e.z_min,
+                z_max: e.z_max,
+            });
         }
         if e.z_min >= e.z_max {
-            return Err(GeometryError::EmptyExtent { z_min: e.z_min, z_max: e.z_max });
+            return Err(GeometryError::EmptyExtent {
+                z_min: e.z_min,
+                z_max: e.z_max,
+            });
         }
         let has_points = q
             .real_z_intervals()
@@ -328,9 +373,15 @@ impl Mirror {
 
 fn positive(field: &str, v: f64) -> Result<(), GeometryError> {
     if !v.is_finite() {
-        Err(GeometryError::NonFinite { field: field.into(), value: v })
+        Err(GeometryError::NonFinite {
+            field: field.into(),
+            value: v,
+        })
     } else if v <= 0.0 {
-        Err(GeometryError::NotPositive { field: field.into(), value: v })
+        Err(GeometryError::NotPositive {
+            field: field.into(),
+            value: v,
+        })
     } else {
         Ok(())
     }

@@ -121,7 +121,11 @@ impl<R: Real> Surface<R> {
         }
         let s = disc.sqrt();
         let q = -(qb + s.copysign(qb));
-        let (t1, t2) = if q == R::zero() { (R::zero(), R::zero()) } else { (q / qa, qc / q) };
+        let (t1, t2) = if q == R::zero() {
+            (R::zero(), R::zero())
+        } else {
+            (q / qa, qc / q)
+        };
         if t1 <= t2 {
             ([t1, t2], 2)
         } else {
@@ -138,7 +142,11 @@ impl<R: Real> Surface<R> {
                 let p = o + d * t;
                 if self.in_extent(p, R::zero()) {
                     let on_reflective_face = self.sigma * self.normal(p).dot(d) < R::zero();
-                    return Some(RayHit { t, point: p, on_reflective_face });
+                    return Some(RayHit {
+                        t,
+                        point: p,
+                        on_reflective_face,
+                    });
                 }
             }
         }
@@ -162,7 +170,10 @@ impl<R: Real> Surface<R> {
     /// [HZ03 §8.3, the polar of a point w.r.t. a quadric].
     pub fn contour_plane(&self, eye: V3<R>) -> (V3<R>, R) {
         let h = self.half();
-        (V3::new(eye.x, eye.y, self.a * eye.z + h * self.b), h * self.b * eye.z - self.c)
+        (
+            V3::new(eye.x, eye.y, self.a * eye.z + h * self.b),
+            h * self.b * eye.z - self.c,
+        )
     }
 
     /// Up to `2 · n_azimuths` points of the occluding contour seen from `eye`, inside the extent:
@@ -181,14 +192,20 @@ impl<R: Real> Surface<R> {
                 let qa = R::one() + self.a * z1 * z1;
                 let qb = self.a * z0 * z1 + self.half() * self.b * z1;
                 let qc = self.a * z0 * z0 + self.b * z0 - self.c;
-                quadratic(qa, qb, qc).into_iter().map(|rho| (rho, z0 + z1 * rho)).collect()
+                quadratic(qa, qb, qc)
+                    .into_iter()
+                    .map(|rho| (rho, z0 + z1 * rho))
+                    .collect()
             } else {
                 // ρ = −(w + p_z z)/kk, substitute (quadratic in z)
                 let (r0, r1) = (-w / kk, -p.z / kk);
                 let qa = r1 * r1 + self.a;
                 let qb = r0 * r1 + self.half() * self.b;
                 let qc = r0 * r0 - self.c;
-                quadratic(qa, qb, qc).into_iter().map(|z| (r0 + r1 * z, z)).collect()
+                quadratic(qa, qb, qc)
+                    .into_iter()
+                    .map(|z| (r0 + r1 * z, z))
+                    .collect()
             };
             for (rho, z) in pts {
                 let x = V3::new(rho * c, rho * s, z);
@@ -204,7 +221,11 @@ impl<R: Real> Surface<R> {
 /// Real roots of `qa t² + 2 qb t + qc = 0` (stable form).
 fn quadratic<R: Real>(qa: R, qb: R, qc: R) -> Vec<R> {
     if qa == R::zero() {
-        return if qb != R::zero() { vec![-qc / (qb + qb)] } else { vec![] };
+        return if qb != R::zero() {
+            vec![-qc / (qb + qb)]
+        } else {
+            vec![]
+        };
     }
     let disc = discriminant(qa, qb, qc);
     if disc < R::zero() {

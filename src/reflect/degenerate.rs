@@ -15,7 +15,12 @@ use arrayvec::ArrayVec;
 /// Ring samples tested for visibility.
 const RING_SAMPLES: usize = 64;
 
-pub fn solve<R: Real>(p: &Problem<R>, origin: V3<R>, axis: V3<R>, check: &Problem<f64>) -> Reflection {
+pub fn solve<R: Real>(
+    p: &Problem<R>,
+    origin: V3<R>,
+    axis: V3<R>,
+    check: &Problem<f64>,
+) -> Reflection {
     // Work in a frame whose z axis is the symmetry axis through `origin`.
     let e1 = axis.any_orthonormal();
     let e2 = axis.cross(e1);
@@ -27,7 +32,15 @@ pub fn solve<R: Real>(p: &Problem<R>, origin: V3<R>, axis: V3<R>, check: &Proble
     let local_surface = if p.s.kind == QuadricKind::Sphere {
         let r2 = p.s.c + p.s.b * p.s.b * R::k(0.25);
         let r = r2.sqrt();
-        Surface { a: R::one(), b: R::zero(), c: r2, z_min: -r, z_max: r, aperture_squared: R::infinity(), ..p.s }
+        Surface {
+            a: R::one(),
+            b: R::zero(),
+            c: r2,
+            z_min: -r,
+            z_max: r,
+            aperture_squared: R::infinity(),
+            ..p.s
+        }
     } else {
         p.s
     };
@@ -41,8 +54,7 @@ pub fn solve<R: Real>(p: &Problem<R>, origin: V3<R>, axis: V3<R>, check: &Proble
 
     // Vertices: the axis meets the mirror where A z² + B z − C = 0.
     let s = &local.s;
-    let vz: ArrayVec<f64, 2> =
-        super::roots::quadratic_roots(s.a.f64(), s.b.f64(), -s.c.f64());
+    let vz: ArrayVec<f64, 2> = super::roots::quadratic_roots(s.a.f64(), s.b.f64(), -s.c.f64());
     for z in vz {
         let v = to_mirror(V3::new(R::zero(), R::zero(), R::k(z)));
         if p.validate(v, check_occlusion).is_ok() && !out.vertices.is_full() {
@@ -58,16 +70,24 @@ pub fn solve<R: Real>(p: &Problem<R>, origin: V3<R>, axis: V3<R>, check: &Proble
     // Rings: off-axis solutions of the meridian problem in the local x–z plane.
     let mut cands: Candidates<R> = ArrayVec::new();
     let (lo, hi) = local.search_interval();
-    meridian(&local, V3::new(R::one(), R::zero(), R::zero()), lo, hi, &mut cands);
+    meridian(
+        &local,
+        V3::new(R::one(), R::zero(), R::zero()),
+        lo,
+        hi,
+        &mut cands,
+    );
     let scale = local.s.scale;
     for c in cands {
         let rho = c.x.abs();
         if rho <= R::k(1e-9) * scale || out.rings.is_full() {
             continue;
         }
-        if out.rings.iter().any(|r| (r.radius - rho.f64()).abs() <= 1e-7 * scale.f64()
-            && (to_local(V3::from_dvec3(r.center)).z.f64() - c.z.f64()).abs() <= 1e-7 * scale.f64())
-        {
+        if out.rings.iter().any(|r| {
+            (r.radius - rho.f64()).abs() <= 1e-7 * scale.f64()
+                && (to_local(V3::from_dvec3(r.center)).z.f64() - c.z.f64()).abs()
+                    <= 1e-7 * scale.f64()
+        }) {
             continue;
         }
         if local.law_residual(c) > local.law_tolerance(c) {

@@ -30,7 +30,11 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
         && !matches!(p.classify(), super::problem::Config::Degenerate { .. })
         && p.target_on_mirror().is_none();
     if applicable {
-        let attempt = if p.s.kind == QuadricKind::Sphere { sphere(p) } else { gauss_newton(p) };
+        let attempt = if p.s.kind == QuadricKind::Sphere {
+            sphere(p)
+        } else {
+            gauss_newton(p)
+        };
         if let Some((mut r, mut iters)) = attempt {
             // The plane basis of the sphere path loses digits when c, O and P are nearly
             // collinear (e₂ from a difference of nearly parallel vectors): one polish restores
@@ -40,8 +44,9 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
                 r = pol.point;
                 iters += pol.iterations;
             }
+            let converged = p.law_residual(r) <= R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 });
             match p.validate(r, false) {
-                Ok(()) => {
+                Ok(()) if converged => {
                     let point = r.to_dvec3();
                     let mut v = ArrayVec::new();
                     v.push(ReflectionPoint {
@@ -52,7 +57,7 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
                     return Reflection::Visible(v);
                 }
                 // The unique solution of the convex sheet is outside the mirror's extent.
-                Err(NotVisibleReason::OutsideExtent) => {
+                Err(NotVisibleReason::OutsideExtent) if converged => {
                     return Reflection::NotVisible(NotVisibleReason::OutsideExtent)
                 }
                 // On a sphere seen from outside, a visible reflection point lies on the minor
@@ -61,7 +66,7 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
                 Err(NotVisibleReason::WrongFace) if p.s.kind == QuadricKind::Sphere => {
                     return Reflection::NotVisible(NotVisibleReason::Behind)
                 }
-                Err(_) => {}
+                _ => {}
             }
         } else if p.s.kind == QuadricKind::Sphere {
             if let Some(reason) = sphere_hidden(p) {
@@ -105,7 +110,12 @@ fn sphere<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
     let theta_p = p2.atan2(p1);
     // Seed: split θ_P by how close each end is (g(d) = d/(d + 1) saturates for far points).
     let gc = (c1 - one) / c1;
-    let gp = if finite { let d = (p1 * p1 + p2 * p2).sqrt() - one; d / (d + one) } else { one };
+    let gp = if finite {
+        let d = (p1 * p1 + p2 * p2).sqrt() - one;
+        d / (d + one)
+    } else {
+        one
+    };
     let mut th = theta_p * gc / (gc + gp);
     let (mut lo, mut hi) = (R::zero(), theta_p);
     let mut it = 0;
@@ -128,7 +138,11 @@ fn sphere<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
         };
         let f = ta + tb;
         let df = (ta * ta - ra - one) / la + dtb;
-        if f > R::zero() { lo = th } else { hi = th }
+        if f > R::zero() {
+            lo = th
+        } else {
+            hi = th
+        }
         let mut next = th - f / df;
         if !(next > lo && next < hi) {
             next = R::k(0.5) * (lo + hi);
@@ -154,7 +168,11 @@ fn gauss_newton<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
             let k = s.c + s.b * s.b / (R::k(4.0) * s.a);
             let f = (k / s.a - k).sqrt(); // √(a² + b²): centre-to-focus distance
             let mid = h * (s.z_min + s.z_max);
-            if mid > z0 { z0 + f } else { z0 - f }
+            if mid > z0 {
+                z0 + f
+            } else {
+                z0 - f
+            }
         }
         _ => -s.b / (R::k(2.0) * s.a), // centre
     };
@@ -202,7 +220,11 @@ fn gauss_map_point<R: Real>(p: &Problem<R>, n: V3<R>) -> Option<V3<R>> {
         return None;
     }
     let (x, y) = (lam * n.x, lam * n.y);
-    let z = if s.a == R::zero() { (s.c - x * x - y * y) / s.b } else { (lam * n.z - h * s.b) / s.a };
+    let z = if s.a == R::zero() {
+        (s.c - x * x - y * y) / s.b
+    } else {
+        (lam * n.z - h * s.b) / s.a
+    };
     let r = V3::new(x, y, z);
     r.is_finite().then_some(r)
 }
@@ -211,5 +233,9 @@ fn gauss_map_point<R: Real>(p: &Problem<R>, n: V3<R>) -> Option<V3<R>> {
 #[inline(always)]
 fn len2<R: Real>(x: R, y: R) -> R {
     let l2 = x * x + y * y;
-    if l2.is_normal() && l2 < R::max_value() { l2.sqrt() } else { x.hypot(y) }
+    if l2.is_normal() && l2 < R::max_value() {
+        l2.sqrt()
+    } else {
+        x.hypot(y)
+    }
 }

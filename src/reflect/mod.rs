@@ -162,8 +162,12 @@ pub enum Solver {
 }
 
 impl Solver {
-    pub const ALL: [Solver; 4] =
-        [Solver::QuadricIntersection, Solver::Polynomial, Solver::Reference, Solver::Fast];
+    pub const ALL: [Solver; 4] = [
+        Solver::QuadricIntersection,
+        Solver::Polynomial,
+        Solver::Reference,
+        Solver::Fast,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             Self::QuadricIntersection => "quadric-intersection",

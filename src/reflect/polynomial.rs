@@ -55,7 +55,10 @@ use std::sync::OnceLock;
 pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
     match *cfg {
         Config::SpherePlane { o, e1, e2 } => sphere(p, o, e1, e2, out),
-        Config::Meridian { e, crossing_circle_z } => {
+        Config::Meridian {
+            e,
+            crossing_circle_z,
+        } => {
             let (lo, hi) = p.search_interval();
             let mut n = meridian(p, e, lo, hi, out);
             if let Some(zs) = crossing_circle_z {

@@ -2,13 +2,13 @@
 //! with what every solver shares: residuals, the Gauss–Newton polish, the visibility tests,
 //! deduplication, and the classification into the cases of the math note (§5).
 
+use super::NotVisibleReason;
 use super::{
     degenerate, polynomial, quadric_intersection, reference, Candidates, Reflection,
     ReflectionPoint, Solver, MAX_SOLUTIONS,
 };
 use crate::quadric::{QuadricKind, Surface};
 use crate::real::{angle_between, Real, V3};
-use super::NotVisibleReason;
 use arrayvec::ArrayVec;
 
 /// The target in the solver's precision.
@@ -23,15 +23,25 @@ pub enum Target<R> {
 #[derive(Clone, Copy, Debug)]
 pub enum Config<R> {
     /// A sphere: the plane through its centre `o`, c and P (basis `e1` toward c, `e2` in-plane).
-    SpherePlane { o: V3<R>, e1: V3<R>, e2: V3<R> },
+    SpherePlane {
+        o: V3<R>,
+        e1: V3<R>,
+        e2: V3<R>,
+    },
     /// c and P on one axis of symmetry (S ≡ 0): vertex and rings. For a sphere the axis is the
     /// line through its centre and c.
-    Degenerate { origin: V3<R>, axis: V3<R> },
+    Degenerate {
+        origin: V3<R>,
+        axis: V3<R>,
+    },
     /// c, P and the axis coplanar (c or P on the axis, line c–P ∥ axis, or a common meridian
     /// plane): the meridian plane spanned by the unit horizontal `e` and the axis. When the line
     /// c–P crosses the axis at height `k`, the horizontal circle at `z* = (k + B/2)/(1 − A)` is
     /// also part of S and can carry an off-plane pair of solutions.
-    Meridian { e: V3<R>, crossing_circle_z: Option<R> },
+    Meridian {
+        e: V3<R>,
+        crossing_circle_z: Option<R>,
+    },
     General,
 }
 
@@ -112,7 +122,13 @@ impl<R: Real> Problem<R> {
         match k {
             0 => x,
             1 => x + n * ts[0],
-            _ => x + n * if ts[0].abs() < ts[1].abs() { ts[0] } else { ts[1] },
+            _ => {
+                x + n * if ts[0].abs() < ts[1].abs() {
+                    ts[0]
+                } else {
+                    ts[1]
+                }
+            }
         }
     }
 
@@ -146,7 +162,11 @@ impl<R: Real> Problem<R> {
             let t2 = nh.cross(t1);
             let d_eps = |v: V3<R>| -> V3<R> {
                 let duc = (v - uc * uc.dot(v)) * (-R::one() / lc);
-                let dup = if lp.is_finite() { (v - up * up.dot(v)) * (-R::one() / lp) } else { V3::zero() };
+                let dup = if lp.is_finite() {
+                    (v - up * up.dot(v)) * (-R::one() / lp)
+                } else {
+                    V3::zero()
+                };
                 let dn = V3::new(v.x, v.y, self.s.a * v.z);
                 let dnh = (dn - nh * nh.dot(dn)) / nl;
                 let dmu = dnh.dot(uc) + nh.dot(duc);
@@ -189,7 +209,11 @@ impl<R: Real> Problem<R> {
                 break;
             }
         }
-        Polished { point: r, iterations: it, residual: norm }
+        Polished {
+            point: r,
+            iterations: it,
+            residual: norm,
+        }
     }
 
     /// `ε = û_P − r̂`.
@@ -203,8 +227,13 @@ impl<R: Real> Problem<R> {
     pub fn law_tolerance(&self, r: V3<R>) -> R {
         let lc = (self.eye - r).length();
         let lp = self.u_target(r).1;
-        let base = if R::NAME == "f64" { R::k(1e-9) } else { R::k(2e-3) };
-        base + R::k(256.0) * R::epsilon() * (self.eye.max_abs() + self.s.scale + r.max_abs()) / lc.min(lp)
+        let base = if R::NAME == "f64" {
+            R::k(1e-9)
+        } else {
+            R::k(2e-3)
+        };
+        base + R::k(256.0) * R::epsilon() * (self.eye.max_abs() + self.s.scale + r.max_abs())
+            / lc.min(lp)
     }
 
     /// The visibility tests of the module docs, on a polished candidate.
@@ -214,7 +243,9 @@ impl<R: Real> Problem<R> {
         }
         let nv = self.s.normal(r);
         let on_surface = self.s.value(r).abs()
-            <= R::k(1e3) * R::epsilon() * (nv.length() * (self.s.scale + r.max_abs()) + self.s.c.abs());
+            <= R::k(1e3)
+                * R::epsilon()
+                * (nv.length() * (self.s.scale + r.max_abs()) + self.s.c.abs());
         if !on_surface || self.law_residual(r) > self.law_tolerance(r) {
             return Err(NotVisibleReason::NoConvergence);
         }
@@ -293,7 +324,11 @@ impl<R: Real> Problem<R> {
         }
         if found.is_empty() {
             return Reflection::NotVisible(worst.map_or(NotVisibleReason::Behind, |r| {
-                if r == NotVisibleReason::WrongFace { NotVisibleReason::Behind } else { r }
+                if r == NotVisibleReason::WrongFace {
+                    NotVisibleReason::Behind
+                } else {
+                    r
+                }
             }));
         }
         let eye = self.eye.to_dvec3();
@@ -304,7 +339,11 @@ impl<R: Real> Problem<R> {
     /// The case of the configuration (math note §2 and §5).
     pub fn classify(&self) -> Config<R> {
         let s = &self.s;
-        let tol = if R::NAME == "f64" { R::k(1e-10) } else { R::k(1e-5) };
+        let tol = if R::NAME == "f64" {
+            R::k(1e-10)
+        } else {
+            R::k(1e-5)
+        };
         let c = self.eye;
         if s.kind == QuadricKind::Sphere {
             let o = V3::new(R::zero(), R::zero(), -s.b * s.half());
@@ -316,7 +355,10 @@ impl<R: Real> Problem<R> {
             let along = v - e1 * e1.dot(v);
             let (e2, l2) = along.normalize_len();
             if l2 <= tol * v.length() {
-                return Config::Degenerate { origin: o, axis: e1 };
+                return Config::Degenerate {
+                    origin: o,
+                    axis: e1,
+                };
             }
             return Config::SpherePlane { o, e1, e2 };
         }
@@ -336,7 +378,10 @@ impl<R: Real> Problem<R> {
         let z_axis = V3::new(R::zero(), R::zero(), R::one());
         let origin = V3::zero();
         if c_on_axis && t_on_axis {
-            return Config::Degenerate { origin, axis: z_axis };
+            return Config::Degenerate {
+                origin,
+                axis: z_axis,
+            };
         }
         // m_z = det[e_z, c, P]: zero iff c, P and the axis are coplanar.
         let (dx, dy) = match self.target {
@@ -345,10 +390,12 @@ impl<R: Real> Problem<R> {
         };
         let mz = c.x * dy - c.y * dx;
         let dh = dx.hypot(dy);
-        let parallel = dh <= tol * match self.target {
-            Target::Point(p) => (p - c).length(),
-            Target::Direction(_) => R::one(),
-        };
+        let parallel = dh
+            <= tol
+                * match self.target {
+                    Target::Point(p) => (p - c).length(),
+                    Target::Direction(_) => R::one(),
+                };
         let coplanar = c_on_axis || t_on_axis || parallel || mz.abs() <= tol * ch * dh;
         if !coplanar {
             return Config::General;
@@ -359,20 +406,24 @@ impl<R: Real> Problem<R> {
             V3::new(tx / th, ty / th, R::zero())
         };
         // Where the line c–P meets the axis (both off-axis, not parallel): the factor k(z) = k*.
-        let crossing_circle_z = if !c_on_axis && !t_on_axis && !parallel && (R::one() - s.a).abs() > tol {
-            let (cr, dr) = (c.dot(e), e.x * dx + e.y * dy);
-            let dz = match self.target {
-                Target::Point(p) => p.z - c.z,
-                Target::Direction(d) => d.z,
+        let crossing_circle_z =
+            if !c_on_axis && !t_on_axis && !parallel && (R::one() - s.a).abs() > tol {
+                let (cr, dr) = (c.dot(e), e.x * dx + e.y * dy);
+                let dz = match self.target {
+                    Target::Point(p) => p.z - c.z,
+                    Target::Direction(d) => d.z,
+                };
+                // c + λ d on the axis: c_ρ + λ d_ρ = 0
+                let lam = -cr / dr;
+                let k = c.z + lam * dz;
+                Some((k + s.half() * s.b) / (R::one() - s.a))
+            } else {
+                None
             };
-            // c + λ d on the axis: c_ρ + λ d_ρ = 0
-            let lam = -cr / dr;
-            let k = c.z + lam * dz;
-            Some((k + s.half() * s.b) / (R::one() - s.a))
-        } else {
-            None
-        };
-        Config::Meridian { e, crossing_circle_z }
+        Config::Meridian {
+            e,
+            crossing_circle_z,
+        }
     }
 
     /// The z interval the curve and polynomial searches scan: the extent widened by half its
@@ -422,7 +473,11 @@ impl<R: Real> Problem<R> {
     pub fn target_on_mirror(&self) -> Option<Reflection> {
         let q = self.target_point()?;
         let nv = self.s.normal(q);
-        if self.s.value(q).abs() > R::k(4.0) * R::epsilon() * (nv.length() * (self.s.scale + q.max_abs()) + self.s.c.abs()) {
+        if self.s.value(q).abs()
+            > R::k(4.0)
+                * R::epsilon()
+                * (nv.length() * (self.s.scale + q.max_abs()) + self.s.c.abs())
+        {
             return None;
         }
         let uc = (self.eye - q).normalize();
@@ -432,11 +487,17 @@ impl<R: Real> Problem<R> {
         if !self.s.in_extent(q, R::zero()) {
             return Some(Reflection::NotVisible(NotVisibleReason::OutsideExtent));
         }
-        if !self.occlusion_impossible() && self.s.segment_hits_mirror(q, uc, (self.eye - q).length()) {
+        if !self.occlusion_impossible()
+            && self.s.segment_hits_mirror(q, uc, (self.eye - q).length())
+        {
             return Some(Reflection::NotVisible(NotVisibleReason::SelfOccluded));
         }
         let mut v = ArrayVec::new();
-        v.push(ReflectionPoint { point: q.to_dvec3(), residual_rad: 0.0, iterations: 0 });
+        v.push(ReflectionPoint {
+            point: q.to_dvec3(),
+            residual_rad: 0.0,
+            iterations: 0,
+        });
         Some(Reflection::Visible(v))
     }
 

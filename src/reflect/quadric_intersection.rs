@@ -47,7 +47,10 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
             };
             periodic_search(|th| p.equal_angle_residual(at(th)), at, out)
         }
-        Config::Meridian { e, crossing_circle_z } => {
+        Config::Meridian {
+            e,
+            crossing_circle_z,
+        } => {
             let curve = |z: R, t: R| e * t + V3::new(R::zero(), R::zero(), z);
             let mut it = curve_search(p, |z| p.s.radius_squared_at(z), curve, out);
             if let Some(zs) = crossing_circle_z {
@@ -78,14 +81,24 @@ impl<R: Real> SectionLines<R> {
             Target::Point(q) => (q - p.eye, p.eye.cross(q)),
             Target::Direction(dir) => (dir, p.eye.cross(dir)),
         };
-        Self { d, m, a: p.s.a, b: p.s.b, c: p.s.c }
+        Self {
+            d,
+            m,
+            a: p.s.a,
+            b: p.s.b,
+            c: p.s.c,
+        }
     }
     /// (α, β, γ) at height z.
     #[inline(always)]
     pub fn line(&self, z: R) -> (R, R, R) {
         let h = R::k(0.5) * self.b;
         let k = (R::one() - self.a) * z - h;
-        (-k * self.d.y - self.m.x, k * self.d.x - self.m.y, -self.m.z * (self.a * z + h))
+        (
+            -k * self.d.y - self.m.x,
+            k * self.d.x - self.m.y,
+            -self.m.z * (self.a * z + h),
+        )
     }
     #[inline(always)]
     pub fn rho2(&self, z: R) -> R {
@@ -129,10 +142,18 @@ fn curve_search<R: Real>(
     let step = (hi - lo) / R::k(n as f64);
     let mut prev: Option<(R, bool, R, R)> = None; // z, real, g+, g−
     for i in 0..=n {
-        let z = if i == n { hi } else { lo + step * R::k(i as f64) };
+        let z = if i == n {
+            hi
+        } else {
+            lo + step * R::k(i as f64)
+        };
         let tt = t2(z);
         let real = tt >= R::zero() && tt.is_finite();
-        let (gp, gm) = if real { (g(z, R::one()), g(z, -R::one())) } else { (R::zero(), R::zero()) };
+        let (gp, gm) = if real {
+            (g(z, R::one()), g(z, -R::one()))
+        } else {
+            (R::zero(), R::zero())
+        };
         if let Some((z0, real0, gp0, gm0)) = prev {
             if real0 && real {
                 for (sign, f0, f1) in [(R::one(), gp0, gp), (-R::one(), gm0, gm)] {
@@ -144,7 +165,11 @@ fn curve_search<R: Real>(
                 }
             } else if real0 != real {
                 // A junction between z0 and z: follow the curve through it.
-                let (zr_real, (gpr, gmr)) = if real { (z, (gp, gm)) } else { (z0, (gp0, gm0)) };
+                let (zr_real, (gpr, gmr)) = if real {
+                    (z, (gp, gm))
+                } else {
+                    (z0, (gp0, gm0))
+                };
                 let zj = junction(&t2, z0, z, real0);
                 let dz = zr_real - zj;
                 let along = |s: R| {
@@ -153,7 +178,13 @@ fn curve_search<R: Real>(
                     point(zz, if s < R::zero() { -t } else { t })
                 };
                 if sign_change(gmr, gpr) {
-                    let (s, k) = bracket_root(|s| p.equal_angle_residual(along(s)), -R::one(), R::one(), gmr, gpr);
+                    let (s, k) = bracket_root(
+                        |s| p.equal_angle_residual(along(s)),
+                        -R::one(),
+                        R::one(),
+                        gmr,
+                        gpr,
+                    );
                     iters += k;
                     push(out, along(s));
                 }
@@ -178,7 +209,11 @@ fn junction<R: Real>(t2: &impl Fn(R) -> R, z0: R, z1: R, real_at_z0: bool) -> R 
             b = m;
         }
     }
-    if real_at_z0 { a } else { b }
+    if real_at_z0 {
+        a
+    } else {
+        b
+    }
 }
 
 /// Zeros of a 2π-periodic residual sampled at [`SAMPLES`] angles.
@@ -236,7 +271,13 @@ fn push<R: Real>(out: &mut Candidates<R>, x: V3<R>) {
 /// A root of `f` in [a, b] given a sign change (Illinois false position: superlinear, always
 /// bracketed). Returns the root and the number of evaluations. Polishing in the original geometry
 /// follows, so a relative tolerance of ~1e-9 of the bracket suffices here.
-pub fn bracket_root<R: Real>(f: impl Fn(R) -> R, mut a: R, mut b: R, mut fa: R, mut fb: R) -> (R, u32) {
+pub fn bracket_root<R: Real>(
+    f: impl Fn(R) -> R,
+    mut a: R,
+    mut b: R,
+    mut fa: R,
+    mut fb: R,
+) -> (R, u32) {
     let tol = (b - a).abs() * R::k(if R::NAME == "f64" { 1e-10 } else { 1e-5 });
     let mut side = 0i8;
     let mut it = 0;

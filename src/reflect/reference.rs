@@ -20,8 +20,8 @@ pub fn candidates<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
         return 0;
     }
     let inf = R::infinity();
-    let mut grid = vec![inf; N_PHI * N_Z];
-    let mut pts = vec![V3::zero(); N_PHI * N_Z];
+    let mut grid = [inf; N_PHI * N_Z];
+    let mut pts = [V3::zero(); N_PHI * N_Z];
     for j in 0..N_Z {
         // Cell centres in z, denser toward the ends (where ellipsoids curve fastest).
         let u = R::k(((j as f64 + 0.5) / N_Z as f64 * std::f64::consts::PI).cos());

@@ -57,7 +57,10 @@ pub fn eval<R: Real>(coeffs: &[R], x: R) -> R {
 #[inline(always)]
 fn eval_error_bound<R: Real>(coeffs: &[R], x: R) -> R {
     let ax = x.abs();
-    let s = coeffs.iter().rev().fold(R::zero(), |acc, &c| acc * ax + c.abs());
+    let s = coeffs
+        .iter()
+        .rev()
+        .fold(R::zero(), |acc, &c| acc * ax + c.abs());
     R::k(4.0 * coeffs.len() as f64) * R::epsilon() * s
 }
 
@@ -102,7 +105,9 @@ fn roots_rec<R: Real>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R, MAX_DEGREE>) 
     let mut a = lo;
     let mut fa = eval(p, a);
     let push = |out: &mut ArrayVec<R, MAX_DEGREE>, r: R| {
-        let dup = out.last().is_some_and(|&l| (r - l).abs() <= R::k(8.0) * R::epsilon() * (R::one() + r.abs()));
+        let dup = out
+            .last()
+            .is_some_and(|&l| (r - l).abs() <= R::k(8.0) * R::epsilon() * (R::one() + r.abs()));
         if !dup && !out.is_full() {
             out.push(r);
         }
@@ -142,8 +147,14 @@ fn refine<R: Real>(p: &[R], mut a: R, mut b: R, fa: R) -> R {
             b = x;
         }
         let newton = x - f / df;
-        let next = if df != R::zero() && newton > a && newton < b { newton } else { R::k(0.5) * (a + b) };
-        if (next - x).abs() <= R::k(2.0) * R::epsilon() * x.abs().max(R::min_positive_value()) || a >= b {
+        let next = if df != R::zero() && newton > a && newton < b {
+            newton
+        } else {
+            R::k(0.5) * (a + b)
+        };
+        if (next - x).abs() <= R::k(2.0) * R::epsilon() * x.abs().max(R::min_positive_value())
+            || a >= b
+        {
             return next;
         }
         x = next;
@@ -172,7 +183,13 @@ pub fn chebyshev_vandermonde_inverse(n: usize) -> Vec<f64> {
         a[i * 2 * n + n + i] = 1.0;
     }
     for col in 0..n {
-        let piv = (col..n).max_by(|&r, &s| a[r * 2 * n + col].abs().total_cmp(&a[s * 2 * n + col].abs())).unwrap();
+        let piv = (col..n)
+            .max_by(|&r, &s| {
+                a[r * 2 * n + col]
+                    .abs()
+                    .total_cmp(&a[s * 2 * n + col].abs())
+            })
+            .unwrap();
         for k in 0..2 * n {
             a.swap(col * 2 * n + k, piv * 2 * n + k);
         }
@@ -228,7 +245,7 @@ mod tests {
     #[test]
     fn double_root_is_reported_once() {
         // (x − 0.25)² (x + 0.5)
-        let c = [-0.03125, -0.1875, 0.0, 1.0];
+        let c = [-0.03125f64, -0.1875, 0.0, 1.0];
         let found = real_roots_in(&c, -1.0, 1.0);
         assert_eq!(found.len(), 2, "{found:?}");
         assert!((found[1] - 0.25).abs() < 1e-7);

@@ -1,0 +1,188 @@
+//! Seeded random configurations around every mirror kind and face (near points, far points and
+//! directions): every returned point obeys the law of reflection; the solvers return the same
+//! set of points; nothing is ever NaN. `CATOPTRIC_AGREEMENT_N` sets the configurations per kind
+//! and face for the fast solvers (default 10⁵); the reference solver, ≈ 25× slower, is compared
+//! on the first tenth of them.
+
+use catoptric::bench::{face_name, workload, MirrorCase};
+use catoptric::reflect::{
+    solve_reflection_points, Precision, Reflection, ReflectionPoint, Solver, Target,
+};
+use catoptric::Face;
+use rayon::prelude::*;
+
+fn n_configs() -> usize {
+    std::env::var("CATOPTRIC_AGREEMENT_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(100_000)
+}
+
+fn same_set(a: &[ReflectionPoint], b: &[ReflectionPoint]) -> bool {
+    a.len() == b.len()
+        && a.iter().all(|p| {
+            b.iter()
+                .any(|q| (p.point - q.point).length() <= 1e-9 * (1.0 + q.point.length()))
+        })
+}
+
+/// The geometric rounding floor of the law residual at R (math note §4.5).
+fn residual_floor(eye: glam::DVec3, t: Target, r: glam::DVec3) -> f64 {
+    let d = match t {
+        Target::Point(p) => (p - r).length().min((eye - r).length()),
+        Target::Direction(_) => (eye - r).length(),
+    };
+    1e-12f64.max(64.0 * f64::EPSILON * (eye.length() + r.length() + 2.0) / d)
+}
+
+#[test]
+fn solvers_agree_on_random_configurations() {
+    let n = n_configs();
+    let mut report = Vec::new();
+    for case in MirrorCase::ALL {
+        for face in [Face::Positive, Face::Negative] {
+            let (m, cfgs) = workload(case, face, n, 2026);
+            let s = m.surface::<f64>();
+            let solvers = [
+                Solver::QuadricIntersection,
+                Solver::Polynomial,
+                Solver::Fast,
+                Solver::Reference,
+            ];
+            // (disagreements with the polynomial solver per solver, points, bad residuals)
+            let stats: Vec<(usize, [usize; 4], usize, usize)> = cfgs
+                .par_iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let mut dis = [0usize; 4];
+                    let mut bad = 0;
+                    let poly = solve_reflection_points(
+                        Solver::Polynomial,
+                        Precision::F64,
+                        &s,
+                        c.eye,
+                        c.target,
+                    );
+                    for (k, &sv) in solvers.iter().enumerate() {
+                        if sv == Solver::Reference && i >= n / 10 {
+                            continue;
+                        }
+                        let r = if sv == Solver::Polynomial {
+                            poly.clone()
+                        } else {
+                            solve_reflection_points(sv, Precision::F64, &s, c.eye, c.target)
+                        };
+                        for p in r.points() {
+                            assert!(
+                                p.point.is_finite() && p.residual_rad.is_finite(),
+                                "{sv:?} {c:?}: {r:?}"
+                            );
+                            if p.residual_rad > residual_floor(c.eye, c.target, p.point) {
+                                bad += 1;
+                                eprintln!("residual {:e} {sv:?} {c:?}", p.residual_rad);
+                            }
+                        }
+                        if let Reflection::Degenerate(d) = &r {
+                            assert!(d.rings.iter().all(|g| g.radius.is_finite()));
+                        }
+                        if !same_set(r.points(), poly.points()) {
+                            dis[k] += 1;
+                        }
+                    }
+                    (1, dis, poly.points().len(), bad)
+                })
+                .collect();
+            let total: usize = stats.iter().map(|s| s.0).sum();
+            let mut dis = [0usize; 4];
+            for s in &stats {
+                for (d, x) in dis.iter_mut().zip(s.1) {
+                    *d += x;
+                }
+            }
+            let points: usize = stats.iter().map(|s| s.2).sum();
+            let bad: usize = stats.iter().map(|s| s.3).sum();
+            report.push(format!(
+                "{:<18} {:<7} configs {total:>7} points {points:>7} | disagree with polynomial: QI {:.3}%, fast {:.3}%, reference {:.3}% (of {}) | residual > floor: {bad}",
+                case.name(), face_name(face),
+                100.0 * dis[0] as f64 / total as f64,
+                100.0 * dis[2] as f64 / total as f64,
+                100.0 * dis[3] as f64 / (n / 10) as f64, n / 10,
+            ));
+            assert_eq!(
+                bad,
+                0,
+                "law residuals above the rounding floor: {}",
+                report.last().unwrap()
+            );
+            // Convex faces: one solution at most, the solvers must agree everywhere but in the
+            // band at the occluding contour (measured at 10⁵: ≤ 0.03 %).
+            let (limit_conf, limit_ref) = match face {
+                Face::Positive => (5e-4, 5e-4),
+                Face::Negative => (0.06, 0.05),
+            };
+            assert!(
+                dis[0] as f64 <= limit_conf * total as f64 + 1.0,
+                "{}",
+                report.last().unwrap()
+            );
+            assert!(
+                dis[2] as f64 <= limit_conf * total as f64 + 1.0,
+                "{}",
+                report.last().unwrap()
+            );
+            assert!(
+                dis[3] as f64 <= limit_ref * (n / 10) as f64 + 1.0,
+                "{}",
+                report.last().unwrap()
+            );
+        }
+    }
+    println!("{}", report.join("\n"));
+}
+
+#[test]
+fn f32_error_against_f64_is_measured_and_bounded() {
+    // Convex faces (one solution): relative error of the f32 reflection point against f64.
+    let n = (n_configs() / 10).max(1000);
+    let mut lines = Vec::new();
+    for case in MirrorCase::ALL {
+        let (m, cfgs) = workload(case, Face::Positive, n, 7);
+        let s = m.surface::<f64>();
+        for sv in [
+            Solver::Fast,
+            Solver::QuadricIntersection,
+            Solver::Polynomial,
+        ] {
+            let mut errs: Vec<f64> = cfgs
+                .par_iter()
+                .filter_map(|c| {
+                    let a = solve_reflection_points(sv, Precision::F64, &s, c.eye, c.target);
+                    let b = solve_reflection_points(sv, Precision::F32, &s, c.eye, c.target);
+                    match (a.points(), b.points()) {
+                        ([p], [q]) => {
+                            Some((p.point - q.point).length() / p.point.length().max(1.0))
+                        }
+                        _ => None,
+                    }
+                })
+                .collect();
+            errs.sort_by(f64::total_cmp);
+            assert!(
+                errs.len() > n / 4,
+                "{sv:?} {}: too few common solutions",
+                case.name()
+            );
+            let med = errs[errs.len() / 2];
+            let max = *errs.last().unwrap();
+            lines.push(format!(
+                "{:<18} {:<21} f32 rel. error median {med:.2e} max {max:.2e} ({} points)",
+                case.name(),
+                sv.name(),
+                errs.len()
+            ));
+            assert!(med < 1e-6, "{}", lines.last().unwrap());
+            assert!(max < 1e-2, "{}", lines.last().unwrap());
+        }
+    }
+    println!("{}", lines.join("\n"));
+}

@@ -1,0 +1,166 @@
+//! `catoptric project` end to end: output format, exact error messages, exit code 2 and no
+//! OUT.csv left behind on bad input.
+
+use std::path::Path;
+use std::process::Command;
+
+fn catoptric(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_catoptric"))
+        .args(args)
+        .output()
+        .expect("run catoptric");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn project(dir: &Path, csv: &str, extra: &[&str]) -> (i32, String, Option<String>) {
+    let input = dir.join("in.csv");
+    let out = dir.join("out.csv");
+    let _ = std::fs::remove_file(&out);
+    std::fs::write(&input, csv).unwrap();
+    let mut args = vec![
+        "project",
+        "--points",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    for (flag, default) in [("--quadric", "1,0,1"), ("--eye", "0,0,3")] {
+        if !extra.contains(&flag) {
+            args.extend_from_slice(&[flag, default]);
+        }
+    }
+    let (code, _, err) = catoptric(&args);
+    (code, err, std::fs::read_to_string(&out).ok())
+}
+
+#[test]
+fn project_writes_one_row_per_reflection_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err, out) = project(dir.path(), "x,y,z,label\n3,0,0,a\n0,0,-3,b\n0,0,5,c\n", &[]);
+    assert_eq!(code, 0, "{err}");
+    let out = out.unwrap();
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(
+        lines[0],
+        "point,solution,x,y,z,rx,ry,rz,residual_rad,status"
+    );
+    // Point 0: symmetric (|c| = |P|): R = (c + P)/|c + P|.
+    let f: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!((f[0], f[1], f[9]), ("0", "0", "ok"));
+    let r: Vec<f64> = f[5..8].iter().map(|s| s.parse().unwrap()).collect();
+    let want = glam::DVec3::new(3.0, 0.0, 3.0).normalize();
+    assert!((glam::DVec3::new(r[0], r[1], r[2]) - want).length() < 1e-14);
+    // Point 1: behind the sphere, on the axis → degenerate with nothing visible.
+    assert_eq!(lines[2], "1,,0,0,-3,,,,,degenerate");
+    // Point 2: on the axis in front: the vertex, normal incidence.
+    assert_eq!(lines[3], "2,0,0,0,5,0,0,1,0,degenerate");
+}
+
+#[test]
+fn every_solver_and_precision_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    for solver in ["quadric-intersection", "polynomial", "reference", "fast"] {
+        for precision in ["f64", "f32"] {
+            let (code, err, out) = project(
+                dir.path(),
+                "x,y,z\n3,1,2\n",
+                &["--solver", solver, "--precision", precision],
+            );
+            assert_eq!(code, 0, "{solver} {precision}: {err}");
+            assert!(out.unwrap().lines().nth(1).unwrap().ends_with(",ok"));
+        }
+    }
+}
+
+#[test]
+fn bad_input_exits_2_with_a_located_message_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("in.csv");
+    let name = p.display().to_string();
+    let cases = [
+        ("", format!("error: {name}: the file is empty: expected a header row with the columns x,y,z")),
+        ("x,y\n1,2\n", format!("error: {name}: line 1: the header has no column `z` (found: x,y); expected columns x,y,z")),
+        ("x,y,z\n1,2\n", format!("error: {name}, line 2, column 3 (z): the row has 2 fields, the header needs at least 3")),
+        ("x,y,z\n1,2,3\n1,two,3\n", format!("error: {name}, line 3, column 2 (y): `two` is not a number")),
+        ("x,y,z\nnan,2,3\n", format!("error: {name}, line 2, column 1 (x): `nan`: coordinates must be finite")),
+    ];
+    for (csv, want) in cases {
+        let (code, err, out) = project(dir.path(), csv, &[]);
+        assert_eq!(code, 2, "{csv:?}: {err}");
+        assert_eq!(err.trim_end(), want);
+        assert!(out.is_none(), "OUT.csv left behind for {csv:?}");
+    }
+}
+
+#[test]
+fn bad_arguments_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err, out) = project(dir.path(), "x,y,z\n1,2,3\n", &["--quadric", "0,-1,0"]);
+    assert_eq!(code, 2);
+    assert_eq!(
+        err.trim_end(),
+        "error: --quadric 0,-1,0 is unbounded: give the mirror's extent with --z-range ZMIN,ZMAX"
+    );
+    assert!(out.is_none());
+    let (code, err, _) = project(
+        dir.path(),
+        "x,y,z\n1,2,3\n",
+        &["--quadric", "1,0,-1", "--z-range", "-1,1"],
+    );
+    assert_eq!(code, 2);
+    assert_eq!(
+        err.trim_end(),
+        "error: invalid mirror: the quadric A=1, B=0, C=-1 has no real point with z in [-1, 1]"
+    );
+    let (code, err, _) = project(dir.path(), "x,y,z\n1,2,3\n", &["--z-range", "1,1"]);
+    assert_eq!(code, 2);
+    assert_eq!(
+        err.trim_end(),
+        "error: invalid mirror: the z range [1, 1] is empty: z_min must be below z_max"
+    );
+    let (code, err, _) = project(dir.path(), "x,y,z\n1,2,3\n", &["--eye", "0,0"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("expected 3 comma-separated numbers, got 2 in `0,0`"),
+        "{err}"
+    );
+    let (code, err, _) = project(dir.path(), "x,y,z\n1,2,3\n", &["--solver", "magic"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("invalid value 'magic' for '--solver"), "{err}");
+}
+
+#[test]
+fn bench_solvers_json_has_the_documented_fields() {
+    let (code, out, err) = catoptric(&[
+        "bench",
+        "solvers",
+        "--json",
+        "--points",
+        "300",
+        "--repeats",
+        "3",
+        "--only",
+        "fast sphere convex f64",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = v.as_array().unwrap();
+    assert!(!rows.is_empty());
+    for r in rows {
+        for k in [
+            "solver",
+            "mirror",
+            "precision",
+            "threads",
+            "points_per_s_median",
+        ] {
+            assert!(r.get(k).is_some(), "missing {k} in {r}");
+        }
+        assert!(r["points_per_s_median"].as_f64().unwrap() > 0.0);
+    }
+}
