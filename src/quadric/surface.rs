@@ -250,9 +250,12 @@ mod tests {
         let h = 1.0 - 1e-9;
         let (ts, n) = s.ray_roots(V3::new(-5.0, h, 0.0), V3::new(1.0, 0.0, 0.0));
         assert_eq!(n, 2);
-        let half = (1.0 - h * h).sqrt();
-        assert!((ts[0] - (5.0 - half)).abs() < 1e-12, "{ts:?}");
-        assert!((ts[1] - (5.0 + half)).abs() < 1e-12, "{ts:?}");
+        let half = ((1.0 - h) * (1.0 + h)).sqrt(); // 1 − h is exact (Sterbenz)
+                                                   // The problem's own condition: dt/dh = h/half ≈ 2.2e4, so rounding h alone moves the
+                                                   // roots by ≈ 2.5e-12; the compensated discriminant stays at that limit (a naive
+                                                   // b² − ac loses ≈ 1e-8 here).
+        assert!((ts[0] - (5.0 - half)).abs() < 1e-11, "{ts:?}");
+        assert!((ts[1] - (5.0 + half)).abs() < 1e-11, "{ts:?}");
     }
 
     #[test]

@@ -245,7 +245,7 @@ mod tests {
     #[test]
     fn double_root_is_reported_once() {
         // (x − 0.25)² (x + 0.5)
-        let c = [-0.03125f64, -0.1875, 0.0, 1.0];
+        let c = [0.03125f64, -0.1875, 0.0, 1.0];
         let found = real_roots_in(&c, -1.0, 1.0);
         assert_eq!(found.len(), 2, "{found:?}");
         assert!((found[1] - 0.25).abs() < 1e-7);
