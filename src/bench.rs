@@ -70,27 +70,13 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((case as u64) << 32) ^ ((face as u64) << 40));
     let zc = 0.5 * (mirror.extent.z_min + mirror.extent.z_max);
     let size = (mirror.extent.z_max - mirror.extent.z_min).max(2.0);
-    let mut unit = |rng: &mut ChaCha8Rng| loop {
-        let v = DVec3::new(
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-            rng.gen_range(-1.0..1.0),
-        );
-        let l = v.length();
-        if l > 1e-3 && l <= 1.0 {
-            return v / l;
-        }
-    };
     let mut out = Vec::with_capacity(n);
     let centre = DVec3::new(0.0, 0.0, zc);
     let outside = |p: DVec3| q.value(p) * face.sigma() > 0.0;
     let mut i = 0usize;
     while out.len() < n {
         i += 1;
-        let pick = |rng: &mut ChaCha8Rng,
-                    far: bool,
-                    unit: &mut dyn FnMut(&mut ChaCha8Rng) -> DVec3|
-         -> DVec3 {
+        let pick = |rng: &mut ChaCha8Rng, far: bool| -> DVec3 {
             loop {
                 let p = match face {
                     Face::Positive => {
@@ -99,7 +85,7 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
                         } else {
                             rng.gen_range(1.2..6.0)
                         };
-                        centre + unit(rng) * d * size * 0.5
+                        centre + random_unit(rng) * d * size * 0.5
                     }
                     Face::Negative => {
                         let r = 0.5 * size;
@@ -116,19 +102,30 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
                 }
             }
         };
-        let eye = pick(&mut rng, false, &mut unit);
+        let eye = pick(&mut rng, false);
         let target = if face == Face::Positive && i % 16 == 0 {
-            Target::Direction(unit(&mut rng))
+            Target::Direction(random_unit(&mut rng))
         } else {
-            Target::Point(pick(
-                &mut rng,
-                face == Face::Positive && i % 8 == 0,
-                &mut unit,
-            ))
+            Target::Point(pick(&mut rng, face == Face::Positive && i % 8 == 0))
         };
         out.push(Config { eye, target });
     }
     (mirror, out)
+}
+
+/// A uniformly distributed unit vector (rejection sampling in the unit ball).
+fn random_unit(rng: &mut ChaCha8Rng) -> DVec3 {
+    loop {
+        let v = DVec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        );
+        let l = v.length();
+        if l > 1e-3 && l <= 1.0 {
+            return v / l;
+        }
+    }
 }
 
 /// One throughput measurement.
@@ -206,14 +203,17 @@ pub fn median_ci95_indices(n: usize) -> (usize, usize) {
         return (0, n - 1);
     }
     let b = Binomial::new(0.5, n as u64).expect("valid binomial");
-    let mut j = 0u64;
-    // Largest j with P(X < j) ≤ 0.025.
-    while j + 1 < n as u64 && b.cdf(j) <= 0.025 {
-        j += 1;
+    // [x₍lo₎, x₍n−1−lo₎] (0-based) misses the median with probability 2·P(B ≤ lo): take the
+    // largest lo with P(B ≤ lo) ≤ 0.025.
+    let mut lo = 0u64;
+    while b.cdf(lo + 1) <= 0.025 {
+        lo += 1;
     }
-    let lo = j.saturating_sub(0) as usize;
-    let hi = (n - 1 - lo).max(lo);
-    (lo.min(n - 1), hi)
+    if b.cdf(lo) > 0.025 {
+        return (0, n - 1); // too few repeats for a 95 % interval: the full range
+    }
+    let lo = lo as usize;
+    (lo, n - 1 - lo)
 }
 
 /// The `catoptric bench solvers` table.
@@ -282,5 +282,35 @@ pub fn face_name(f: Face) -> &'static str {
     match f {
         Face::Positive => "convex",
         Face::Negative => "concave",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use statrs::distribution::{Binomial, DiscreteCDF};
+
+    #[test]
+    fn median_interval_covers_95_percent_and_is_the_narrowest_such() {
+        for n in 3..200usize {
+            let (lo, hi) = median_ci95_indices(n);
+            let b = Binomial::new(0.5, n as u64).unwrap();
+            // P(x₍lo₎ ≤ median ≤ x₍hi₎) = P(lo < B ≤ hi) for the count B of samples below it.
+            let cover = |lo: usize, hi: usize| b.cdf(hi as u64) - b.cdf(lo as u64);
+            if n >= 6 {
+                assert!(
+                    cover(lo, hi) >= 0.95,
+                    "n = {n}: ({lo}, {hi}) covers {}",
+                    cover(lo, hi)
+                );
+                assert!(
+                    cover(lo + 1, hi - 1) < 0.95,
+                    "n = {n}: ({lo}, {hi}) is not the narrowest"
+                );
+            } else {
+                assert_eq!((lo, hi), (0, n - 1));
+            }
+        }
+        assert_eq!(median_ci95_indices(7), (0, 6));
     }
 }

@@ -236,7 +236,6 @@ fn grazing_incidence_keeps_full_accuracy_up_to_the_contour() {
     // Points approaching the occluding contour seen from c: n̂·û_c down to 1e-8.
     let m = Mirror::sphere(1.0).unwrap();
     let eye = DVec3::new(3.0, 0.0, 0.0);
-    let s = m.surface::<f64>();
     for k in 2..=8 {
         let cos_c = 10f64.powi(-k);
         // R on the circle in the xy plane with n̂·û_c = cos_c, reflected toward P far along r̂.
@@ -253,7 +252,6 @@ fn grazing_incidence_keeps_full_accuracy_up_to_the_contour() {
         let uc = (eye - r).normalize();
         let refl = r * (2.0 * r.dot(uc)) - uc;
         let p = r + refl * 2.0;
-        let _ = &s;
         for (sv, out) in solve_all(&m, eye, Target::Point(p)) {
             let pts = out.points();
             assert_eq!(pts.len(), 1, "{sv:?} at n·u = 1e-{k}: {out:?}");

@@ -4,6 +4,7 @@
 
 use super::{Extent, Face, Quadric, QuadricKind};
 use crate::real::{discriminant, Real, V3};
+use crate::reflect::roots::quadratic_roots;
 
 /// The mirror in its own frame (axis = z), in precision `R`.
 #[derive(Clone, Copy, Debug)]
@@ -192,7 +193,7 @@ impl<R: Real> Surface<R> {
                 let qa = R::one() + self.a * z1 * z1;
                 let qb = self.a * z0 * z1 + self.half() * self.b * z1;
                 let qc = self.a * z0 * z0 + self.b * z0 - self.c;
-                quadratic(qa, qb, qc)
+                quadratic_roots(qa, qb + qb, qc)
                     .into_iter()
                     .map(|rho| (rho, z0 + z1 * rho))
                     .collect()
@@ -202,7 +203,7 @@ impl<R: Real> Surface<R> {
                 let qa = r1 * r1 + self.a;
                 let qb = r0 * r1 + self.half() * self.b;
                 let qc = r0 * r0 - self.c;
-                quadratic(qa, qb, qc)
+                quadratic_roots(qa, qb + qb, qc)
                     .into_iter()
                     .map(|z| (r0 + r1 * z, z))
                     .collect()
@@ -216,26 +217,6 @@ impl<R: Real> Surface<R> {
         }
         out
     }
-}
-
-/// Real roots of `qa t² + 2 qb t + qc = 0` (stable form).
-fn quadratic<R: Real>(qa: R, qb: R, qc: R) -> Vec<R> {
-    if qa == R::zero() {
-        return if qb != R::zero() {
-            vec![-qc / (qb + qb)]
-        } else {
-            vec![]
-        };
-    }
-    let disc = discriminant(qa, qb, qc);
-    if disc < R::zero() {
-        return vec![];
-    }
-    let q = -(qb + disc.sqrt().copysign(qb));
-    if q == R::zero() {
-        return vec![R::zero()];
-    }
-    vec![q / qa, qc / q]
 }
 
 #[cfg(test)]

@@ -36,22 +36,31 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
             gauss_newton(p)
         };
         if let Some((mut r, mut iters)) = attempt {
+            let full_accuracy = R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 });
+            let mut residual = p.law_residual(r);
             // The plane basis of the sphere path loses digits when c, O and P are nearly
             // collinear (e₂ from a difference of nearly parallel vectors): one polish restores
             // full accuracy there, and costs nothing elsewhere.
-            if p.law_residual(r) > R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 }) {
+            if residual > full_accuracy {
                 let pol = p.polish(r, 8);
                 r = pol.point;
                 iters += pol.iterations;
+                residual = p.law_residual(r);
             }
-            let converged = p.law_residual(r) <= R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 });
-            match p.validate(r, false) {
+            let converged = residual <= full_accuracy;
+            match p.validate_with_residual(r, residual, false) {
                 Ok(()) if converged => {
                     let point = r.to_dvec3();
+                    // In f64 the solve's own residual is the reported one; f32 is re-evaluated.
+                    let residual_rad = if R::NAME == "f64" {
+                        residual.f64()
+                    } else {
+                        check.law_residual(V3::from_dvec3(point))
+                    };
                     let mut v = ArrayVec::new();
                     v.push(ReflectionPoint {
                         point,
-                        residual_rad: check.law_residual(V3::from_dvec3(point)),
+                        residual_rad,
                         iterations: iters,
                     });
                     return Reflection::Visible(v);

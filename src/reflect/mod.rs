@@ -220,25 +220,19 @@ pub fn solve_in<R: Real>(
     eye: DVec3,
     target: Target,
 ) -> Reflection {
-    let tgt = match target {
-        Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
-        Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),
-    };
-    let prob = Problem::new(*surface, V3::from_dvec3(eye), tgt);
+    let prob = Problem::new(*surface, V3::from_dvec3(eye), solver_target(target));
     if !prob.inputs_finite() {
         return Reflection::NotVisible(NotVisibleReason::InvalidInput);
     }
-    let f64_check = Problem::<f64>::new(surface.cast(), eye_f64(eye), target_f64(target));
+    let f64_check = Problem::<f64>::new(surface.cast(), V3::from_dvec3(eye), solver_target(target));
     match solver {
         Solver::Fast => fast::solve(&prob, &f64_check),
         _ => prob.solve_with(solver, &f64_check),
     }
 }
 
-fn eye_f64(e: DVec3) -> V3<f64> {
-    V3::from_dvec3(e)
-}
-fn target_f64(t: Target) -> GTarget<f64> {
+/// The target in the solvers' precision (directions normalised).
+fn solver_target<R: Real>(t: Target) -> GTarget<R> {
     match t {
         Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
         Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),

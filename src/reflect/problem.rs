@@ -238,6 +238,16 @@ impl<R: Real> Problem<R> {
 
     /// The visibility tests of the module docs, on a polished candidate.
     pub fn validate(&self, r: V3<R>, check_occlusion: bool) -> Result<(), NotVisibleReason> {
+        self.validate_with_residual(r, self.law_residual(r), check_occlusion)
+    }
+
+    /// [`Problem::validate`] with the law residual at `r` already evaluated.
+    pub fn validate_with_residual(
+        &self,
+        r: V3<R>,
+        law_residual: R,
+        check_occlusion: bool,
+    ) -> Result<(), NotVisibleReason> {
         if !r.is_finite() {
             return Err(NotVisibleReason::NoConvergence);
         }
@@ -246,7 +256,7 @@ impl<R: Real> Problem<R> {
             <= R::k(1e3)
                 * R::epsilon()
                 * (nv.length() * (self.s.scale + r.max_abs()) + self.s.c.abs());
-        if !on_surface || self.law_residual(r) > self.law_tolerance(r) {
+        if !on_surface || law_residual > self.law_tolerance(r) {
             return Err(NotVisibleReason::NoConvergence);
         }
         let nh = nv.normalize();

@@ -12,22 +12,22 @@ use arrayvec::ArrayVec;
 pub const MAX_DEGREE: usize = 8;
 
 /// Real roots of `a t² + b t + c = 0`, ascending (cancellation-free).
-pub fn quadratic_roots(a: f64, b: f64, c: f64) -> ArrayVec<f64, 2> {
+pub fn quadratic_roots<R: Real>(a: R, b: R, c: R) -> ArrayVec<R, 2> {
     let mut out = ArrayVec::new();
-    if a == 0.0 {
-        if b != 0.0 {
+    if a == R::zero() {
+        if b != R::zero() {
             out.push(-c / b);
         }
         return out;
     }
-    let hb = 0.5 * b;
+    let hb = R::k(0.5) * b;
     let d = discriminant(a, hb, c);
-    if d < 0.0 {
+    if d < R::zero() {
         return out;
     }
     let q = -(hb + d.sqrt().copysign(hb));
-    if q == 0.0 {
-        out.push(0.0);
+    if q == R::zero() {
+        out.push(R::zero());
         return out;
     }
     let (r1, r2) = (q / a, c / q);
