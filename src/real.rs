@@ -177,10 +177,22 @@ impl<R: Real> AddAssign for V3<R> {
     }
 }
 
-/// Angle between two unit vectors, accurate at all angles (atan2 of |a×b| and a·b, not acos).
+/// Angle between two vectors, accurate at all angles (from |a×b| and a·b, never acos).
 #[inline(always)]
 pub fn angle_between<R: Real>(a: V3<R>, b: V3<R>) -> R {
-    a.cross(b).length().atan2(a.dot(b))
+    let s = a.cross(b).length();
+    let c = a.dot(b);
+    // Small angles between nearly unit vectors (the case of every residual) without atan2:
+    // sin θ = s/(|a||b|) with 1/√(l²) ≈ 1 − (l² − 1)/2 (error ⅜δ² < 4e-13 for δ = l² − 1 <
+    // 1e-6), then asin u = u + u³/6 + O(u⁵), exact to rounding for u < 1e-3.
+    let l2 = a.length_squared() * b.length_squared();
+    let delta = l2 - R::one();
+    if c > R::zero() && s < R::k(1e-3) && delta.abs() < R::k(1e-6) {
+        let u = s * (R::one() - R::k(0.5) * delta);
+        u * (R::one() + u * u / R::k(6.0))
+    } else {
+        s.atan2(c)
+    }
 }
 
 /// `b² − a·c` without catastrophic cancellation (Kahan's fma-compensated discriminant), used by

@@ -25,82 +25,86 @@ use crate::real::{Real, V3};
 use arrayvec::ArrayVec;
 
 pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
-    let applicable = p.occlusion_impossible()
-        && p.s.value(p.eye) > R::zero()
-        && !matches!(p.classify(), super::problem::Config::Degenerate { .. })
-        && p.target_on_mirror().is_none();
-    if applicable {
-        let attempt = if p.s.kind == QuadricKind::Sphere {
-            sphere(p)
-        } else {
-            gauss_newton(p)
-        };
-        if let Some((mut r, mut iters)) = attempt {
-            let full_accuracy = R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 });
-            let mut residual = p.law_residual(r);
-            // The plane basis of the sphere path loses digits when c, O and P are nearly
-            // collinear (e₂ from a difference of nearly parallel vectors): one polish restores
-            // full accuracy there, and costs nothing elsewhere.
-            if residual > full_accuracy {
-                let pol = p.polish(r, 8);
-                r = pol.point;
-                iters += pol.iterations;
-                residual = p.law_residual(r);
+    if p.occlusion_impossible() && p.s.value(p.eye) > R::zero() {
+        if p.s.kind == QuadricKind::Sphere {
+            if let Some(done) = sphere(p, check) {
+                return done;
             }
-            let converged = residual <= full_accuracy;
-            match p.validate_with_residual(r, residual, false) {
-                Ok(()) if converged => {
-                    let point = r.to_dvec3();
-                    // In f64 the solve's own residual is the reported one; f32 is re-evaluated.
-                    let residual_rad = if R::NAME == "f64" {
-                        residual.f64()
-                    } else {
-                        check.law_residual(V3::from_dvec3(point))
-                    };
-                    let mut v = ArrayVec::new();
-                    v.push(ReflectionPoint {
-                        point,
-                        residual_rad,
-                        iterations: iters,
-                    });
-                    return Reflection::Visible(v);
+        } else if !matches!(p.classify(), super::problem::Config::Degenerate { .. })
+            && p.target_on_mirror().is_none()
+        {
+            if let Some((r, iters)) = gauss_newton(p) {
+                if let Some(done) = settle(p, check, r, iters, false) {
+                    return done;
                 }
-                // The unique solution of the convex sheet is outside the mirror's extent.
-                Err(NotVisibleReason::OutsideExtent) if converged => {
-                    return Reflection::NotVisible(NotVisibleReason::OutsideExtent)
-                }
-                // On a sphere seen from outside, a visible reflection point lies on the minor
-                // arc between the directions of c and P, where f has its only root: if that root
-                // fails the face test, P is behind the horizon.
-                Err(NotVisibleReason::WrongFace) if p.s.kind == QuadricKind::Sphere => {
-                    return Reflection::NotVisible(NotVisibleReason::Behind)
-                }
-                _ => {}
-            }
-        } else if p.s.kind == QuadricKind::Sphere {
-            if let Some(reason) = sphere_hidden(p) {
-                return Reflection::NotVisible(reason);
             }
         }
     }
     p.solve_with(Solver::QuadricIntersection, check)
 }
 
-/// For a sphere seen from outside: P inside the ball is on the non-reflective side.
-fn sphere_hidden<R: Real>(p: &Problem<R>) -> Option<NotVisibleReason> {
-    let o = V3::new(R::zero(), R::zero(), -p.s.b * p.s.half());
-    let r2 = p.s.c + p.s.b * p.s.b * R::k(0.25);
-    match p.target {
-        Target::Point(q) if (q - o).length_squared() < r2 => Some(NotVisibleReason::Behind),
+/// Polishes once more if needed, validates, and turns a converged fast-path point into the
+/// answer; `None` when the point is not settled (the caller falls back).
+#[inline]
+fn settle<R: Real>(
+    p: &Problem<R>,
+    check: &Problem<f64>,
+    mut r: V3<R>,
+    mut iters: u32,
+    sphere: bool,
+) -> Option<Reflection> {
+    let full_accuracy = R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 });
+    let mut residual = p.law_residual(r);
+    // The plane basis of the sphere path loses digits when c, O and P are nearly collinear (e₂
+    // from a difference of nearly parallel vectors): one polish restores full accuracy there, and
+    // costs nothing elsewhere.
+    if residual > full_accuracy {
+        let pol = p.polish(r, 8);
+        r = pol.point;
+        iters += pol.iterations;
+        residual = p.law_residual(r);
+    }
+    let converged = residual <= full_accuracy;
+    match p.validate_with_residual(r, residual, false) {
+        Ok(()) if converged => {
+            let point = r.to_dvec3();
+            // In f64 the solve's own residual is the reported one; f32 is re-evaluated.
+            let residual_rad = if R::NAME == "f64" {
+                residual.f64()
+            } else {
+                check.law_residual(V3::from_dvec3(point))
+            };
+            let mut v = ArrayVec::new();
+            v.push(ReflectionPoint {
+                point,
+                residual_rad,
+                iterations: iters,
+            });
+            Some(Reflection::Visible(v))
+        }
+        // The unique solution of the convex sheet is outside the mirror's extent.
+        Err(NotVisibleReason::OutsideExtent) if converged => {
+            Some(Reflection::NotVisible(NotVisibleReason::OutsideExtent))
+        }
+        // On a sphere seen from outside, a visible reflection point lies on the minor arc between
+        // the directions of c and P, where f has its only root: if that root fails the face
+        // test, P is behind the horizon.
+        Err(NotVisibleReason::WrongFace) if sphere => {
+            Some(Reflection::NotVisible(NotVisibleReason::Behind))
+        }
         _ => None,
     }
 }
 
-/// Bracketed Newton in the plane of the sphere's centre, c and P. Returns R and the iteration
-/// count, or `None` when the configuration is not the simple one (collinear, P inside).
+/// The sphere seen from outside, in the plane of its centre O, c and P (lengths in units of r):
+/// Newton's method on f in the rational parameter `t = tan(θ/2)`,
+/// `R = ((1 − t²), 2t)/(1 + t²)`, `dθ/dt = 2/(1 + t²)`, kept inside the bracket
+/// `[0, tan(θ_P/2)]` (no trigonometry in the loop). `None` when the configuration is not the
+/// simple one (c, O, P collinear; P on the sphere) and the general machinery must decide.
 #[inline]
-fn sphere<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
+fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
     let one = R::one();
+    let two = R::k(2.0);
     let o = V3::new(R::zero(), R::zero(), -p.s.b * p.s.half());
     let r = (p.s.c + p.s.b * p.s.b * R::k(0.25)).sqrt();
     let inv_r = one / r;
@@ -111,27 +115,38 @@ fn sphere<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
         Target::Point(q) => ((q - o) * inv_r, true),
         Target::Direction(d) => (d, false),
     };
+    let vl = v.length();
     let p1 = v.dot(e1);
     let (e2, p2) = (v - e1 * p1).normalize_len();
-    if !(p2 > R::k(1e-9) * v.length()) || (finite && p1 * p1 + p2 * p2 <= one) {
+    if !(c1 > one) || !(p2 > R::k(1e-9) * vl) {
         return None;
     }
-    let theta_p = p2.atan2(p1);
-    // Seed: split θ_P by how close each end is (g(d) = d/(d + 1) saturates for far points).
-    let gc = (c1 - one) / c1;
-    let gp = if finite {
-        let d = (p1 * p1 + p2 * p2).sqrt() - one;
-        d / (d + one)
+    if finite && !(vl > one + R::k(8.0) * R::epsilon()) {
+        // Inside the ball: the non-reflective side. On the sphere: the general rules.
+        return (vl < one - R::k(8.0) * R::epsilon())
+            .then_some(Reflection::NotVisible(NotVisibleReason::Behind));
+    }
+    // tan(θ_P/2) without cancellation, and the seed: θ_P split by how close each end is
+    // (g(d) = d/(d + 1) saturates for far points).
+    let t_p = if p1 >= R::zero() {
+        p2 / (vl + p1)
     } else {
-        one
+        (vl - p1) / p2
     };
-    let mut th = theta_p * gc / (gc + gp);
-    let (mut lo, mut hi) = (R::zero(), theta_p);
+    let theta_p = two * t_p.atan();
+    let gc = (c1 - one) / c1;
+    let gp = if finite { (vl - one) / vl } else { one };
+    let mut t = (R::k(0.5) * theta_p * gc / (gc + gp)).tan();
+    let (mut lo, mut hi) = (R::zero(), t_p);
+    let tol = two * R::epsilon() * theta_p;
     let mut it = 0;
-    let tol = R::k(2.0) * R::epsilon() * theta_p;
+    let (mut cs, mut sn);
     loop {
         it += 1;
-        let (sn, cs) = th.sin_cos();
+        let t2 = t * t;
+        let den = one / (one + t2);
+        cs = (one - t2) * den;
+        sn = two * t * den;
         // a = c − R, b = P − R (or b̂ = D), t̂ = (−sin, cos).
         let (ax, ay) = (c1 - cs, -sn);
         let la = len2(ax, ay);
@@ -146,24 +161,40 @@ fn sphere<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
             (-sn * p1 + cs * p2, -(cs * p1 + sn * p2))
         };
         let f = ta + tb;
+        // df/dθ, and the Newton step in t (dθ/dt = 2/(1 + t²)).
         let df = (ta * ta - ra - one) / la + dtb;
-        if f > R::zero() {
-            lo = th
-        } else {
-            hi = th
+        if f == R::zero() {
+            break;
         }
-        let mut next = th - f / df;
+        if f > R::zero() {
+            lo = t
+        } else {
+            hi = t
+        }
+        let mut next = t - f / (df * two * den);
         if !(next > lo && next < hi) {
             next = R::k(0.5) * (lo + hi);
         }
-        let done = (next - th).abs() <= tol || it >= 40 || f == R::zero();
-        th = next;
+        let step_theta = two * (next - t).abs() * den;
+        let done = step_theta <= tol || it >= 60;
+        t = next;
         if done {
             break;
         }
     }
-    let (sn, cs) = th.sin_cos();
-    Some((o + (e1 * cs + e2 * sn) * r, it))
+    let t2 = t * t;
+    let den = one / (one + t2);
+    cs = (one - t2) * den;
+    sn = two * t * den;
+    // The face test in the plane, R·(c − R) > 0 and R·(P − R) > 0 (R·D > 0 for a direction):
+    // when the root clearly fails it, P is behind the horizon and nothing needs polishing. Near
+    // zero (grazing) the full test in `settle` decides.
+    let margin = R::k(-64.0) * R::epsilon();
+    let toward_p = p1 * cs + p2 * sn - if finite { one } else { R::zero() };
+    if c1 * cs - one < margin || toward_p < margin {
+        return Some(Reflection::NotVisible(NotVisibleReason::Behind));
+    }
+    settle(p, check, o + (e1 * cs + e2 * sn) * r, it, true)
 }
 
 /// Gauss–Newton from the Gauss-map seed (convex, non-spherical quadrics).
