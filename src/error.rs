@@ -45,3 +45,28 @@ pub enum CsvError {
         source: std::io::Error,
     },
 }
+
+/// Errors loading a scene: every one names the file, and where it can, the line, column and key.
+#[derive(Debug, Error)]
+pub enum SceneError {
+    /// A located problem in the scene file (TOML syntax, unknown/missing/mistyped key, bad value).
+    #[error("{file}:{line}:{column}: {}{message}", key_prefix(.key))]
+    At {
+        file: String,
+        line: usize,
+        column: usize,
+        key: String,
+        message: String,
+    },
+    /// A problem with a file as a whole (unreadable, an asset that cannot be decoded).
+    #[error("{file}: {message}")]
+    File { file: String, message: String },
+}
+
+fn key_prefix(key: &str) -> String {
+    if key.is_empty() {
+        String::new()
+    } else {
+        format!("{key}: ")
+    }
+}

@@ -34,9 +34,11 @@ pub mod quadric;
 pub mod real;
 pub mod reflect;
 
-pub use error::{CsvError, GeometryError};
+pub use error::{CsvError, GeometryError, SceneError};
 pub use quadric::{Extent, Face, Mirror, Quadric, QuadricKind, Sheet};
 pub use reflect::{
     solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
     Target,
 };
+pub mod scene;
+pub mod tessellate;

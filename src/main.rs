@@ -24,6 +24,15 @@ struct Cli {
 enum Command {
     /// Reflection points of a list of points in a mirror x² + y² + A z² + B z − C = 0 (mirror frame).
     Project(ProjectArgs),
+    /// Load and validate a scene; print its summary (objects, triangles, virtual vertices, CPVV
+    /// count, effects) or the located error (exit code 2).
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -133,6 +142,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Project(args) => project(args),
+        Command::Check { scene, json } => check(&scene, json),
         Command::Bench {
             what:
                 BenchWhat::Solvers {
@@ -250,6 +260,21 @@ fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Re
             r.points_per_s_ci95_low,
             r.points_per_s_ci95_high
         );
+    }
+    Ok(())
+}
+
+fn check(path: &std::path::Path, json: bool) -> Result<(), Result<InputError, anyhow::Error>> {
+    let scene = catoptric::scene::Scene::load(path).map_err(|e| Ok(InputError(e.into())))?;
+    let mesh = catoptric::tessellate::tessellate(&scene).map_err(|e| Ok(InputError(e.into())))?;
+    let summary = catoptric::tessellate::SceneSummary::of(&scene, &mesh);
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).map_err(|e| Err(e.into()))?
+        );
+    } else {
+        print!("{summary}");
     }
     Ok(())
 }

@@ -164,3 +164,30 @@ fn bench_solvers_json_has_the_documented_fields() {
         assert!(r["points_per_s_median"].as_f64().unwrap() > 0.0);
     }
 }
+
+#[test]
+fn check_prints_the_summary_or_the_located_error() {
+    let (code, out, _) = catoptric(&["check", "scenes/toy_room.toml"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("scene       toy_room"), "{out}");
+    assert!(
+        out.contains("effects     textures, lighting, animation, camera motion"),
+        "{out}"
+    );
+    let (code, out, _) = catoptric(&["check", "scenes/toy_room.toml", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["virtual_vertices"].as_u64().unwrap() > v["cpvv_vertices"].as_u64().unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[camera]\neye = [1.0, 2.0]\n").unwrap();
+    let (code, _, err) = catoptric(&["check", bad.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert_eq!(
+        err.trim(),
+        format!(
+            "error: {}:2:7: camera.eye: invalid length 2, expected an array of length 3",
+            bad.display()
+        )
+    );
+}

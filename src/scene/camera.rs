@@ -1,0 +1,143 @@
+//! The pinhole camera and its path over the frames of an animation.
+//!
+//! Camera frame: forward `f = (target − eye)/|·|`, right `r = f × up / |·|`, up `u = r × f`.
+//! Pixel coordinates `(px, py)` run from the top-left corner of the image, pixel `(i, j)` covers
+//! `[i, i+1) × [j, j+1)` and its centre is `(i + ½, j + ½)`:
+//!
+//! ```text
+//! x = (2 px / W − 1) tan(fov_y/2) W/H,   y = (1 − 2 py / H) tan(fov_y/2),   d = f + x r + y u
+//! ```
+
+use glam::DVec3;
+
+/// A pinhole camera (world units, degrees, pixels).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub eye: DVec3,
+    pub target: DVec3,
+    pub up: DVec3,
+    pub fov_y_deg: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Camera {
+    /// `(forward, right, up)` unit vectors of the camera frame.
+    pub fn basis(&self) -> (DVec3, DVec3, DVec3) {
+        let f = (self.target - self.eye).normalize();
+        let r = f.cross(self.up).normalize();
+        (f, r, r.cross(f))
+    }
+
+    fn tan_half(&self) -> f64 {
+        (0.5 * self.fov_y_deg.to_radians()).tan()
+    }
+
+    pub fn aspect(&self) -> f64 {
+        self.width as f64 / self.height as f64
+    }
+
+    /// The unit direction of the ray through the image point `(px, py)`.
+    pub fn ray_direction(&self, px: f64, py: f64) -> DVec3 {
+        let (f, r, u) = self.basis();
+        let t = self.tan_half();
+        let x = (2.0 * px / self.width as f64 - 1.0) * t * self.aspect();
+        let y = (1.0 - 2.0 * py / self.height as f64) * t;
+        (f + r * x + u * y).normalize()
+    }
+
+    /// The image point `(px, py)` and depth along the forward axis of a world point, or `None`
+    /// when it is not in front of the camera.
+    pub fn project(&self, p: DVec3) -> Option<(f64, f64, f64)> {
+        let (f, r, u) = self.basis();
+        let v = p - self.eye;
+        let z = v.dot(f);
+        if !(z > 0.0) {
+            return None;
+        }
+        let t = self.tan_half();
+        let x = v.dot(r) / z / (t * self.aspect());
+        let y = v.dot(u) / z / t;
+        Some((
+            0.5 * (x + 1.0) * self.width as f64,
+            0.5 * (1.0 - y) * self.height as f64,
+            z,
+        ))
+    }
+}
+
+/// How the camera moves over the frames.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CameraPath {
+    Static,
+    /// Around `center` at `radius`, `height` above it, starting at `start_deg` (from +x, about +z).
+    Orbit {
+        center: DVec3,
+        radius: f64,
+        height: f64,
+        start_deg: f64,
+        degrees_per_frame: f64,
+    },
+    /// Linear interpolation of eye and target between keyframes (sorted by frame).
+    Keyframes(Vec<(f64, DVec3, DVec3)>),
+}
+
+impl CameraPath {
+    /// The camera at `frame`, from the base camera (whose eye/target a path replaces).
+    pub fn at(&self, base: &Camera, frame: u32) -> Camera {
+        let f = frame as f64;
+        let mut cam = *base;
+        match self {
+            Self::Static => {}
+            Self::Orbit {
+                center,
+                radius,
+                height,
+                start_deg,
+                degrees_per_frame,
+            } => {
+                let a = (start_deg + degrees_per_frame * f).to_radians();
+                cam.eye = *center + DVec3::new(radius * a.cos(), radius * a.sin(), *height);
+                cam.target = *center;
+            }
+            Self::Keyframes(keys) => {
+                let i = keys.partition_point(|k| k.0 <= f);
+                let (eye, target) = if i == 0 {
+                    (keys[0].1, keys[0].2)
+                } else if i == keys.len() {
+                    (keys[i - 1].1, keys[i - 1].2)
+                } else {
+                    let (a, b) = (&keys[i - 1], &keys[i]);
+                    let t = (f - a.0) / (b.0 - a.0);
+                    (a.1.lerp(b.1, t), a.2.lerp(b.2, t))
+                };
+                cam.eye = eye;
+                cam.target = target;
+            }
+        }
+        cam
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projection_inverts_the_pixel_ray() {
+        let cam = Camera {
+            eye: DVec3::new(1.0, -4.0, 2.0),
+            target: DVec3::new(0.0, 0.0, 0.5),
+            up: DVec3::Z,
+            fov_y_deg: 50.0,
+            width: 64,
+            height: 48,
+        };
+        for (px, py) in [(0.5, 0.5), (31.25, 20.0), (63.5, 47.5)] {
+            let p = cam.eye + cam.ray_direction(px, py) * 3.7;
+            let (x, y, z) = cam.project(p).unwrap();
+            assert!((x - px).abs() < 1e-10 && (y - py).abs() < 1e-10 && z > 0.0);
+        }
+        assert!(cam.project(cam.eye - (cam.target - cam.eye)).is_none());
+    }
+}

@@ -1,0 +1,720 @@
+//! Virtual objects (paper [MNG13] §3.1, §4.2): every object split into simple pieces (a box into
+//! six faces, a sphere into six cube-map patches, a cylinder into four side quarters and two caps,
+//! a mesh into its triangles), each tessellated into a grid that is finer the closer the piece is
+//! to the mirror; per-vertex neighbour counts; and the CPVV labels and schedule.
+//!
+//! **Distance rule.** A piece at distance `d` from the mirror's bounding sphere gets
+//! `n = clamp(⌈base · max(1, falloff/d)⌉, base, max)` cells per side (rectangular pieces split `n`
+//! by their aspect ratio so that cells stay near square; triangles get `n` segments per edge). A
+//! far square quad at the default `base = 4` is the paper's 4 × 4 grid: 25 vertices, 32 triangles.
+//!
+//! **Neighbours and CPVV.** A vertex's neighbours are the grid vertices next to it in the piece's
+//! parameter lattice (±1 in either index): 4 inside a piece, fewer on its border. Vertices with
+//! fewer than four neighbours (borders) and the vertices of animated objects are the Constantly
+//! Projected Virtual Vertices; the others are re-projected on the [`CpvvParams`] policy.
+//!
+//! Positions, normals and uvs are in the object's frame; `world_from_object(frame)` places them.
+
+use crate::scene::{Object, Scene, Shape};
+use glam::{DAffine3, DVec3};
+use serde::Serialize;
+use std::f64::consts::FRAC_PI_2;
+
+/// Tessellation knobs (see the module docs for the rule).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TessellationParams {
+    /// Cells per side of a piece far from the mirror (the paper's 4).
+    pub base_level: u32,
+    /// Distance (scene units) below which pieces get finer, as `falloff / d`.
+    pub falloff_distance: f64,
+    /// The finest level.
+    pub max_level: u32,
+    /// The most virtual vertices a scene may have; more is refused up front.
+    pub vertex_cap: u64,
+}
+
+impl Default for TessellationParams {
+    fn default() -> Self {
+        Self {
+            base_level: 4,
+            falloff_distance: 2.0,
+            max_level: 64,
+            vertex_cap: 4_000_000,
+        }
+    }
+}
+
+/// CPVV policy: constant vertices every frame, the others every `refresh_every` frames and
+/// whenever the camera has moved more than `move_threshold` (scene units; 0 = off) since they
+/// were last projected. Disabled: every vertex every frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CpvvParams {
+    pub enabled: bool,
+    pub refresh_every: u32,
+    pub move_threshold: f64,
+}
+
+impl Default for CpvvParams {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            refresh_every: 8,
+            move_threshold: 0.0,
+        }
+    }
+}
+
+/// Errors of the tessellation stage.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum TessellateError {
+    #[error("the virtual objects would have {estimate} vertices, above tessellation.vertex_cap = {cap}: lower tessellation.base_level or max_level, raise falloff-distance less, or raise vertex_cap")]
+    VertexCap { estimate: u64, cap: u64 },
+}
+
+/// One simple piece of an object, a patch over `[0, 1]²` (or the unit triangle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Patch {
+    /// `origin + s du + t dv` (planar), uv = (s, t).
+    Quad { origin: DVec3, du: DVec3, dv: DVec3 },
+    /// Cube face `face` (0..6: +x, −x, +y, −y, +z, −z) projected onto the sphere of `radius`.
+    SphereFace { face: u8, radius: f64 },
+    /// Quarter `q` (0..4) of a cylinder's side, azimuth `[q π/2, (q+1) π/2]`, height `[0, h]`.
+    CylinderSide {
+        quarter: u8,
+        radius: f64,
+        height: f64,
+    },
+    /// A disc at height `z` with normal `±z` (`up`), the square `[−1, 1]²` mapped onto it by the
+    /// elliptical grid mapping `x = u √(1 − v²/2)`, `y = v √(1 − u²/2)`.
+    Disc { radius: f64, z: f64, up: bool },
+    /// A mesh triangle (corners, corner uvs), lattice of barycentric coordinates.
+    Triangle {
+        corners: [DVec3; 3],
+        uvs: [[f64; 2]; 3],
+        material: u32,
+    },
+}
+
+/// A surface sample: position, unit normal (object frame), uv.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample {
+    pub position: DVec3,
+    pub normal: DVec3,
+    pub uv: [f64; 2],
+}
+
+impl Patch {
+    /// The patch at parameters `(s, t) ∈ [0, 1]²` (for a triangle, barycentrics `(s, t)` of
+    /// corners 1 and 2 with `s + t ≤ 1`).
+    pub fn eval(&self, s: f64, t: f64) -> Sample {
+        match *self {
+            Patch::Quad { origin, du, dv } => Sample {
+                position: origin + du * s + dv * t,
+                normal: du.cross(dv).normalize(),
+                uv: [s, t],
+            },
+            Patch::SphereFace { face, radius } => {
+                let (a, b) = (2.0 * s - 1.0, 2.0 * t - 1.0);
+                let c = match face {
+                    0 => DVec3::new(1.0, a, b),
+                    1 => DVec3::new(-1.0, -a, b),
+                    2 => DVec3::new(-a, 1.0, b),
+                    3 => DVec3::new(a, -1.0, b),
+                    4 => DVec3::new(a, b, 1.0),
+                    _ => DVec3::new(a, -b, -1.0),
+                };
+                let n = c.normalize();
+                Sample {
+                    position: n * radius,
+                    normal: n,
+                    uv: [s, t],
+                }
+            }
+            Patch::CylinderSide {
+                quarter,
+                radius,
+                height,
+            } => {
+                let phi = (quarter as f64 + s) * FRAC_PI_2;
+                let n = DVec3::new(phi.cos(), phi.sin(), 0.0);
+                Sample {
+                    position: n * radius + DVec3::Z * (t * height),
+                    normal: n,
+                    uv: [(quarter as f64 + s) / 4.0, t],
+                }
+            }
+            Patch::Disc { radius, z, up } => {
+                let (u, v) = (2.0 * s - 1.0, 2.0 * t - 1.0);
+                let (u, v) = if up { (u, v) } else { (v, u) }; // keep the winding outward
+                let x = u * (1.0 - 0.5 * v * v).sqrt();
+                let y = v * (1.0 - 0.5 * u * u).sqrt();
+                Sample {
+                    position: DVec3::new(x * radius, y * radius, z),
+                    normal: if up { DVec3::Z } else { -DVec3::Z },
+                    uv: [0.5 * (x + 1.0), 0.5 * (y + 1.0)],
+                }
+            }
+            Patch::Triangle { corners, uvs, .. } => {
+                let w = 1.0 - s - t;
+                let uv = [
+                    w * uvs[0][0] + s * uvs[1][0] + t * uvs[2][0],
+                    w * uvs[0][1] + s * uvs[1][1] + t * uvs[2][1],
+                ];
+                Sample {
+                    position: corners[0] * w + corners[1] * s + corners[2] * t,
+                    normal: (corners[1] - corners[0])
+                        .cross(corners[2] - corners[0])
+                        .normalize(),
+                    uv,
+                }
+            }
+        }
+    }
+
+    /// Side lengths `(along s, along t)` of the patch, for the aspect split.
+    fn side_lengths(&self) -> (f64, f64) {
+        match *self {
+            Patch::Quad { du, dv, .. } => (du.length(), dv.length()),
+            Patch::SphereFace { .. } | Patch::Disc { .. } | Patch::Triangle { .. } => (1.0, 1.0),
+            Patch::CylinderSide { radius, height, .. } => (radius * FRAC_PI_2, height),
+        }
+    }
+
+    pub fn is_triangle(&self) -> bool {
+        matches!(self, Patch::Triangle { .. })
+    }
+
+    /// Whether the patch is planar (its tessellation reproduces the surface exactly).
+    pub fn is_planar(&self) -> bool {
+        matches!(
+            self,
+            Patch::Quad { .. } | Patch::Disc { .. } | Patch::Triangle { .. }
+        )
+    }
+}
+
+/// The simple pieces of a shape, in the object's frame.
+pub fn patches(shape: &Shape) -> Vec<Patch> {
+    match shape {
+        Shape::Quad { width, height } => vec![Patch::Quad {
+            origin: DVec3::new(-0.5 * width, -0.5 * height, 0.0),
+            du: DVec3::X * *width,
+            dv: DVec3::Y * *height,
+        }],
+        Shape::Box { size } => {
+            let h = *size * 0.5;
+            // For each face: origin corner and edges with du × dv along the outward normal.
+            let faces = [
+                (
+                    DVec3::new(h.x, -h.y, -h.z),
+                    DVec3::Y * size.y,
+                    DVec3::Z * size.z,
+                ),
+                (
+                    DVec3::new(-h.x, h.y, -h.z),
+                    -DVec3::Y * size.y,
+                    DVec3::Z * size.z,
+                ),
+                (
+                    DVec3::new(h.x, h.y, -h.z),
+                    -DVec3::X * size.x,
+                    DVec3::Z * size.z,
+                ),
+                (
+                    DVec3::new(-h.x, -h.y, -h.z),
+                    DVec3::X * size.x,
+                    DVec3::Z * size.z,
+                ),
+                (
+                    DVec3::new(-h.x, -h.y, h.z),
+                    DVec3::X * size.x,
+                    DVec3::Y * size.y,
+                ),
+                (
+                    DVec3::new(-h.x, h.y, -h.z),
+                    DVec3::X * size.x,
+                    -DVec3::Y * size.y,
+                ),
+            ];
+            faces
+                .iter()
+                .map(|&(origin, du, dv)| Patch::Quad { origin, du, dv })
+                .collect()
+        }
+        Shape::Sphere { radius } => (0..6)
+            .map(|face| Patch::SphereFace {
+                face,
+                radius: *radius,
+            })
+            .collect(),
+        Shape::Cylinder { radius, height } => {
+            let mut v: Vec<Patch> = (0..4)
+                .map(|quarter| Patch::CylinderSide {
+                    quarter,
+                    radius: *radius,
+                    height: *height,
+                })
+                .collect();
+            v.push(Patch::Disc {
+                radius: *radius,
+                z: 0.0,
+                up: false,
+            });
+            v.push(Patch::Disc {
+                radius: *radius,
+                z: *height,
+                up: true,
+            });
+            v
+        }
+        Shape::Disc { radius } => vec![Patch::Disc {
+            radius: *radius,
+            z: 0.0,
+            up: true,
+        }],
+        Shape::Mesh(m) => m
+            .positions
+            .iter()
+            .zip(&m.uvs)
+            .zip(&m.material)
+            .map(|((c, uv), mat)| Patch::Triangle {
+                corners: *c,
+                uvs: *uv,
+                material: *mat,
+            })
+            .collect(),
+    }
+}
+
+/// Grid cells `(n_s, n_t)` of a patch at level `n` (near-square cells).
+pub fn grid_cells(patch: &Patch, n: u32) -> (u32, u32) {
+    if patch.is_triangle() {
+        return (n, n);
+    }
+    let (ls, lt) = patch.side_lengths();
+    let r = (ls / lt).sqrt();
+    let ns = ((n as f64 * r).round() as u32).max(1);
+    let nt = ((n as f64 / r).round() as u32).max(1);
+    (ns, nt)
+}
+
+/// Vertices and triangles of a patch tessellated with `cells`.
+pub fn patch_counts(patch: &Patch, cells: (u32, u32)) -> (u64, u64) {
+    let (a, b) = (cells.0 as u64, cells.1 as u64);
+    if patch.is_triangle() {
+        ((a + 1) * (a + 2) / 2, a * a)
+    } else {
+        ((a + 1) * (b + 1), 2 * a * b)
+    }
+}
+
+/// The level the distance rule gives a piece at distance `d` from the mirror.
+pub fn level_for_distance(p: &TessellationParams, d: f64) -> u32 {
+    let ratio = (p.falloff_distance / d.max(1e-9 * p.falloff_distance)).max(1.0);
+    let n = (p.base_level as f64 * ratio).ceil();
+    (n.min(p.max_level as f64) as u32).clamp(p.base_level, p.max_level)
+}
+
+/// The mirror's bounding sphere (world frame): centre and radius.
+pub fn mirror_bounds(scene: &Scene) -> (DVec3, f64) {
+    let m = &scene.mirror;
+    let (z0, z1) = (m.extent.z_min, m.extent.z_max);
+    let mut rho2: f64 = 0.0;
+    for i in 0..=64 {
+        let z = z0 + (z1 - z0) * i as f64 / 64.0;
+        rho2 = rho2.max(m.quadric.radius_squared_at(z));
+    }
+    if let Some(a) = m.extent.aperture_radius {
+        rho2 = rho2.min(a * a);
+    }
+    let half = 0.5 * (z1 - z0);
+    let centre = m
+        .world_from_mirror
+        .transform_point3(DVec3::new(0.0, 0.0, 0.5 * (z0 + z1)));
+    (centre, (rho2 + half * half).sqrt())
+}
+
+/// Distance from a patch (5 × 5 samples, placed by `world`) to the mirror's bounding sphere.
+fn patch_distance(patch: &Patch, world: &DAffine3, bounds: (DVec3, f64)) -> f64 {
+    let mut d = f64::INFINITY;
+    for i in 0..=4 {
+        for j in 0..=4 {
+            let (s, t) = (i as f64 / 4.0, j as f64 / 4.0);
+            if patch.is_triangle() && s + t > 1.0 {
+                continue;
+            }
+            let p = world.transform_point3(patch.eval(s, t).position);
+            d = d.min(((p - bounds.0).length() - bounds.1).max(0.0));
+        }
+    }
+    d
+}
+
+/// One tessellated piece.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct PieceInfo {
+    pub object: u32,
+    pub level: u32,
+    pub cells: (u32, u32),
+    /// Distance to the mirror's bounding sphere at frame 0 (scene units).
+    pub distance: f64,
+    pub first_vertex: u32,
+    pub vertex_count: u32,
+}
+
+/// The virtual objects of a scene, as one indexed mesh (object frames; see the module docs).
+#[derive(Clone, Debug, Default)]
+pub struct VirtualMesh {
+    pub positions: Vec<DVec3>,
+    pub normals: Vec<DVec3>,
+    pub uvs: Vec<[f64; 2]>,
+    /// Object index per vertex.
+    pub object: Vec<u32>,
+    /// Mesh material per vertex (0 = the object's material, k = the OBJ's material k − 1).
+    pub material: Vec<u32>,
+    pub neighbours: Vec<u8>,
+    /// Constantly projected (border or animated).
+    pub cpvv: Vec<bool>,
+    pub triangles: Vec<[u32; 3]>,
+    pub pieces: Vec<PieceInfo>,
+}
+
+impl VirtualMesh {
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn cpvv_count(&self) -> usize {
+        self.cpvv.iter().filter(|&&c| c).count()
+    }
+
+    /// World positions at `frame`.
+    pub fn world_positions(&self, scene: &Scene, frame: u32) -> Vec<DVec3> {
+        let xf: Vec<DAffine3> = scene
+            .objects
+            .iter()
+            .map(|o| o.world_from_object(frame))
+            .collect();
+        self.positions
+            .iter()
+            .zip(&self.object)
+            .map(|(p, &o)| xf[o as usize].transform_point3(*p))
+            .collect()
+    }
+}
+
+/// A piece with its chosen level and its distance to the mirror.
+type PlannedPiece = (Patch, u32, f64);
+
+/// The level chosen for each piece of an object.
+fn object_levels(
+    obj: &Object,
+    params: &TessellationParams,
+    bounds: (DVec3, f64),
+) -> Vec<PlannedPiece> {
+    let world = obj.world_from_object(0);
+    patches(&obj.shape)
+        .into_iter()
+        .map(|p| {
+            let d = patch_distance(&p, &world, bounds);
+            let n = obj
+                .tessellation
+                .unwrap_or_else(|| level_for_distance(params, d));
+            (p, n, d)
+        })
+        .collect()
+}
+
+/// Tessellates every object of the scene into its virtual mesh, refusing up front (before
+/// allocating) a mesh above the vertex cap.
+pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
+    let bounds = mirror_bounds(scene);
+    let plan: Vec<(u32, Vec<PlannedPiece>)> = scene
+        .objects
+        .iter()
+        .map(|o| (o.id, object_levels(o, &scene.tessellation, bounds)))
+        .collect();
+    let estimate: u64 = plan
+        .iter()
+        .flat_map(|(_, ps)| ps.iter())
+        .map(|(p, n, _)| patch_counts(p, grid_cells(p, *n)).0)
+        .sum();
+    let cap = scene.tessellation.vertex_cap;
+    if estimate > cap {
+        return Err(TessellateError::VertexCap { estimate, cap });
+    }
+    let mut mesh = VirtualMesh::default();
+    for (object, pieces) in plan {
+        let animated = scene.objects[object as usize].animation.is_some();
+        for (patch, n, distance) in pieces {
+            let cells = grid_cells(&patch, n);
+            let first = mesh.positions.len() as u32;
+            append_patch(&mut mesh, &patch, cells, object, animated);
+            mesh.pieces.push(PieceInfo {
+                object,
+                level: n,
+                cells,
+                distance,
+                first_vertex: first,
+                vertex_count: mesh.positions.len() as u32 - first,
+            });
+        }
+    }
+    Ok(mesh)
+}
+
+/// Appends one patch's lattice: vertices, neighbour counts, CPVV labels and triangles (wound so
+/// that the geometric normal is the patch's outward normal).
+fn append_patch(
+    mesh: &mut VirtualMesh,
+    patch: &Patch,
+    cells: (u32, u32),
+    object: u32,
+    animated: bool,
+) {
+    let first = mesh.positions.len() as u32;
+    let material = match patch {
+        Patch::Triangle { material, .. } => *material,
+        _ => 0,
+    };
+    let mut push = |s: f64, t: f64, nb: u8| {
+        let smp = patch.eval(s, t);
+        mesh.positions.push(smp.position);
+        mesh.normals.push(smp.normal);
+        mesh.uvs.push(smp.uv);
+        mesh.object.push(object);
+        mesh.material.push(material);
+        mesh.neighbours.push(nb);
+        mesh.cpvv.push(nb < 4 || animated);
+    };
+    if patch.is_triangle() {
+        let n = cells.0;
+        // Lattice (i, j), i + j ≤ n, barycentrics (i/n, j/n); row-major in j.
+        let inside = |i: i64, j: i64| i >= 0 && j >= 0 && i + j <= n as i64;
+        for j in 0..=n {
+            for i in 0..=(n - j) {
+                let (ii, jj) = (i as i64, j as i64);
+                let nb = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .filter(|(di, dj)| inside(ii + di, jj + dj))
+                    .count() as u8;
+                push(i as f64 / n as f64, j as f64 / n as f64, nb);
+            }
+        }
+        // Row k holds n + 1 − k vertices, so row j starts at j (n + 1) − j (j − 1)/2.
+        let idx = |i: u32, j: u32| first + j * (n + 1) - j * j.saturating_sub(1) / 2 + i;
+        for j in 0..n {
+            for i in 0..(n - j) {
+                let (a, b, c) = (idx(i, j), idx(i + 1, j), idx(i, j + 1));
+                mesh.triangles.push([a, b, c]);
+                if i + 1 < n - j {
+                    let d = idx(i + 1, j + 1);
+                    mesh.triangles.push([b, d, c]);
+                }
+            }
+        }
+    } else {
+        let (ns, nt) = cells;
+        for j in 0..=nt {
+            for i in 0..=ns {
+                let nb = (i > 0) as u8 + (i < ns) as u8 + (j > 0) as u8 + (j < nt) as u8;
+                push(i as f64 / ns as f64, j as f64 / nt as f64, nb);
+            }
+        }
+        let idx = |i: u32, j: u32| first + j * (ns + 1) + i;
+        for j in 0..nt {
+            for i in 0..ns {
+                let (a, b, c, d) = (idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1));
+                mesh.triangles.push([a, b, c]);
+                mesh.triangles.push([a, c, d]);
+            }
+        }
+    }
+}
+
+/// The objects' own triangles (world frame at `frame`), for the ray-traced reference: planar
+/// pieces exactly (two triangles per quad, the mesh's triangles), curved primitives at the fixed
+/// `curved_level` (their vertices on the analytic surface). Returns (triangle, object index).
+pub fn object_triangles(scene: &Scene, frame: u32, curved_level: u32) -> Vec<([DVec3; 3], u32)> {
+    let mut out = Vec::new();
+    for obj in &scene.objects {
+        let world = obj.world_from_object(frame);
+        for patch in patches(&obj.shape) {
+            let n = match patch {
+                Patch::Quad { .. } | Patch::Triangle { .. } => 1,
+                _ => curved_level,
+            };
+            let mut m = VirtualMesh::default();
+            append_patch(&mut m, &patch, grid_cells(&patch, n), obj.id, false);
+            for t in &m.triangles {
+                out.push((
+                    t.map(|k| world.transform_point3(m.positions[k as usize])),
+                    obj.id,
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Which vertices each frame projects under the CPVV policy (data, so the report can count it).
+#[derive(Clone, Debug)]
+pub struct CpvvSchedule {
+    params: CpvvParams,
+    constant: Vec<bool>,
+    last_frame: Vec<Option<u32>>,
+    last_eye: Vec<DVec3>,
+}
+
+/// Per-frame schedule counts.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct ScheduleCounts {
+    pub frame: u32,
+    pub total: usize,
+    pub constant: usize,
+    pub projected: usize,
+}
+
+impl CpvvSchedule {
+    pub fn new(mesh: &VirtualMesh, params: CpvvParams) -> Self {
+        let n = mesh.vertex_count();
+        Self {
+            params,
+            constant: mesh.cpvv.clone(),
+            last_frame: vec![None; n],
+            last_eye: vec![DVec3::ZERO; n],
+        }
+    }
+
+    /// The vertices frame `frame` (camera at `eye`) must project, recording them as projected.
+    pub fn vertices_for_frame(&mut self, frame: u32, eye: DVec3) -> Vec<u32> {
+        let p = self.params;
+        let mut out = Vec::new();
+        for v in 0..self.constant.len() {
+            let due = !p.enabled
+                || self.constant[v]
+                || match self.last_frame[v] {
+                    None => true,
+                    Some(last) => {
+                        frame.saturating_sub(last) >= p.refresh_every
+                            || frame < last
+                            || (p.move_threshold > 0.0
+                                && (eye - self.last_eye[v]).length() > p.move_threshold)
+                    }
+                };
+            if due {
+                self.last_frame[v] = Some(frame);
+                self.last_eye[v] = eye;
+                out.push(v as u32);
+            }
+        }
+        out
+    }
+
+    pub fn counts(&self, frame: u32, projected: usize) -> ScheduleCounts {
+        ScheduleCounts {
+            frame,
+            total: self.constant.len(),
+            constant: self.constant.iter().filter(|&&c| c).count(),
+            projected,
+        }
+    }
+}
+
+/// What `catoptric check` prints about a scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct SceneSummary {
+    pub name: String,
+    pub frames: u32,
+    pub resolution: [u32; 2],
+    pub mirror: String,
+    pub objects: usize,
+    /// The objects' own triangles (what the reference traces; curved primitives at level 32).
+    pub triangles: usize,
+    pub pieces: usize,
+    pub virtual_vertices: usize,
+    pub virtual_triangles: usize,
+    pub cpvv_vertices: usize,
+    pub particles_max: usize,
+    pub lights: usize,
+    pub effects: Vec<&'static str>,
+    pub warnings: Vec<String>,
+}
+
+/// Level at which curved primitives are triangulated for the ray-traced reference.
+pub const REFERENCE_CURVED_LEVEL: u32 = 32;
+
+impl SceneSummary {
+    pub fn of(scene: &Scene, mesh: &VirtualMesh) -> Self {
+        let particles_max = scene.emitter.as_ref().map_or(0, |e| {
+            (0..scene.frames)
+                .map(|f| e.particles_at(f).len())
+                .max()
+                .unwrap_or(0)
+        });
+        Self {
+            name: scene.name.clone(),
+            frames: scene.frames,
+            resolution: [scene.camera.width, scene.camera.height],
+            mirror: format!(
+                "{:?} A={} B={} C={}, z ∈ [{}, {}], {:?} face",
+                scene.mirror.quadric.kind(),
+                scene.mirror.quadric.a,
+                scene.mirror.quadric.b,
+                scene.mirror.quadric.c,
+                scene.mirror.extent.z_min,
+                scene.mirror.extent.z_max,
+                scene.mirror.face
+            ),
+            objects: scene.objects.len(),
+            triangles: object_triangles(scene, 0, REFERENCE_CURVED_LEVEL).len(),
+            pieces: mesh.pieces.len(),
+            virtual_vertices: mesh.vertex_count(),
+            virtual_triangles: mesh.triangles.len(),
+            cpvv_vertices: mesh.cpvv_count(),
+            particles_max,
+            lights: scene.lights.len(),
+            effects: scene.effects().names(),
+            warnings: scene.warnings.clone(),
+        }
+    }
+}
+
+impl std::fmt::Display for SceneSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "scene       {}", self.name)?;
+        writeln!(
+            f,
+            "frames      {}  at {} × {} px",
+            self.frames, self.resolution[0], self.resolution[1]
+        )?;
+        writeln!(f, "mirror      {}", self.mirror)?;
+        writeln!(
+            f,
+            "objects     {} ({} triangles, {} lights)",
+            self.objects, self.triangles, self.lights
+        )?;
+        writeln!(
+            f,
+            "virtual     {} vertices, {} triangles in {} pieces; CPVV {} ({:.1} %)",
+            self.virtual_vertices,
+            self.virtual_triangles,
+            self.pieces,
+            self.cpvv_vertices,
+            100.0 * self.cpvv_vertices as f64 / self.virtual_vertices.max(1) as f64
+        )?;
+        if self.particles_max > 0 {
+            writeln!(f, "particles   up to {} live", self.particles_max)?;
+        }
+        let effects = if self.effects.is_empty() {
+            "none (flat colours, static)".to_string()
+        } else {
+            self.effects.join(", ")
+        };
+        writeln!(f, "effects     {effects}")?;
+        for w in &self.warnings {
+            writeln!(f, "warning     {w}")?;
+        }
+        Ok(())
+    }
+}
