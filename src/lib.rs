@@ -40,5 +40,9 @@ pub use reflect::{
     solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
     Target,
 };
+pub mod forward;
+pub mod frame;
+pub mod reference;
 pub mod scene;
+pub mod shade;
 pub mod tessellate;

@@ -33,6 +33,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Render a scene with the forward-projection renderer or the ray-traced reference. Writes
+    /// OUT/<method>/frame_NNNN/{rgb.png, rgb.exr, mirror_mask.png, object_id.png,
+    /// source_point.exr, reflection_point.exr, frame.json}.
+    Render(RenderArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -60,6 +64,65 @@ enum BenchWhat {
         #[arg(long, default_value = "")]
         only: String,
     },
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// Scene file (TOML).
+    scene: PathBuf,
+    #[arg(long, value_enum, default_value_t = MethodArg::Forward)]
+    method: MethodArg,
+    /// Frames to render: N, or A..B (B excluded). Default: every frame of the scene.
+    #[arg(long, value_parser = parse_frames)]
+    frames: Option<(u32, u32)>,
+    /// Reference: stratified samples per pixel for the image.
+    #[arg(long, default_value_t = 1)]
+    spp: u32,
+    /// Forward: CPVV on or off (default: as the scene says).
+    #[arg(long, value_enum)]
+    cpvv: Option<OnOff>,
+    /// Forward: occlusion inside the reflection.
+    #[arg(long, value_enum, default_value_t = OcclusionArg::Exact)]
+    occlusion: OcclusionArg,
+    /// Forward: the reflection-point solver.
+    #[arg(long, value_enum, default_value_t = SolverArg::Fast)]
+    solver: SolverArg,
+    /// Output directory (default: reports/<scene>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    Forward,
+    Reference,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OcclusionArg {
+    Painter,
+    Exact,
+}
+
+fn parse_frames(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected N or A..B with A < B, got \"{s}\"");
+    if let Some((a, b)) = s.split_once("..") {
+        let a: u32 = a.trim().parse().map_err(|_| bad())?;
+        let b: u32 = b.trim().parse().map_err(|_| bad())?;
+        if a >= b {
+            return Err(bad());
+        }
+        Ok((a, b))
+    } else {
+        let n: u32 = s.trim().parse().map_err(|_| bad())?;
+        Ok((n, n + 1))
+    }
 }
 
 #[derive(clap::Args)]
@@ -143,6 +206,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Project(args) => project(args),
         Command::Check { scene, json } => check(&scene, json),
+        Command::Render(args) => render(args),
         Command::Bench {
             what:
                 BenchWhat::Solvers {
@@ -276,5 +340,91 @@ fn check(path: &std::path::Path, json: bool) -> Result<(), Result<InputError, an
     } else {
         print!("{summary}");
     }
+    Ok(())
+}
+
+fn solver_of(s: SolverArg) -> Solver {
+    match s {
+        SolverArg::QuadricIntersection => Solver::QuadricIntersection,
+        SolverArg::Polynomial => Solver::Polynomial,
+        SolverArg::Reference => Solver::Reference,
+        SolverArg::Fast => Solver::Fast,
+    }
+}
+
+fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
+    use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
+    let input = |e: anyhow::Error| Ok(InputError(e));
+    let scene = catoptric::scene::Scene::load(&a.scene).map_err(|e| input(e.into()))?;
+    let (f0, f1) = a.frames.unwrap_or((0, scene.frames));
+    if f1 > scene.frames {
+        return Err(input(anyhow::anyhow!(
+            "--frames {f0}..{f1}: the scene has {} frames",
+            scene.frames
+        )));
+    }
+    if a.spp == 0 || a.spp > 4096 {
+        return Err(input(anyhow::anyhow!(
+            "--spp must be between 1 and 4096, got {}",
+            a.spp
+        )));
+    }
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("reports").join(&scene.name));
+    let method = match a.method {
+        MethodArg::Forward => "forward",
+        MethodArg::Reference => "reference",
+    };
+    let bar = indicatif::ProgressBar::new((f1 - f0) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} frames {msg}")
+            .expect("template"),
+    );
+    let write = |frame: u32,
+                 f: &catoptric::frame::Frame|
+     -> Result<(), Result<InputError, anyhow::Error>> {
+        let dir = out.join(method).join(format!("frame_{frame:04}"));
+        f.write(&dir)
+            .with_context(|| format!("cannot write {}", dir.display()))
+            .map_err(Err)
+    };
+    match a.method {
+        MethodArg::Forward => {
+            let params = ForwardParams {
+                solver: solver_of(a.solver),
+                occlusion: match a.occlusion {
+                    OcclusionArg::Painter => Occlusion::Painter,
+                    OcclusionArg::Exact => Occlusion::Exact,
+                },
+                cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
+                ..Default::default()
+            };
+            let mut r = ForwardRenderer::new(&scene, params).map_err(|e| input(e.into()))?;
+            // CPVV staleness depends on the frames before: render from frame 0, write the asked.
+            for frame in 0..f1 {
+                let f = r.render(frame);
+                if frame >= f0 {
+                    write(frame, &f)?;
+                    bar.set_message(format!("{:.1} ms", 1e3 * f.timings["total"]));
+                    bar.inc(1);
+                }
+            }
+        }
+        MethodArg::Reference => {
+            let params = catoptric::reference::TraceParams { spp: a.spp };
+            for frame in f0..f1 {
+                let f = catoptric::reference::render_reference(&scene, frame, &params);
+                write(frame, &f)?;
+                bar.set_message(format!(
+                    "{:.1} Mrays/s",
+                    f.counters["rays_per_s"] as f64 / 1e6
+                ));
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    eprintln!("{} frames → {}", f1 - f0, out.join(method).display());
     Ok(())
 }

@@ -99,6 +99,17 @@ pub struct Object {
 }
 
 impl Object {
+    /// The rotation part of [`Object::world_from_object`] at `frame` (for normals).
+    pub fn rotation_at(&self, frame: u32) -> DQuat {
+        match &self.animation {
+            Some(a) => {
+                DQuat::from_axis_angle(a.axis, (a.spin_deg_per_frame * frame as f64).to_radians())
+                    * self.rotation
+            }
+            None => self.rotation,
+        }
+    }
+
     /// The object-to-world transform at `frame`.
     pub fn world_from_object(&self, frame: u32) -> DAffine3 {
         let f = frame as f64;

@@ -532,13 +532,25 @@ fn append_patch(
     }
 }
 
+/// A triangle of the scene's real geometry (world frame) with its shading attributes.
+#[derive(Clone, Copy, Debug)]
+pub struct RealTriangle {
+    pub positions: [DVec3; 3],
+    pub normals: [DVec3; 3],
+    pub uvs: [[f64; 2]; 3],
+    /// Object index (`objects.len()` = particles).
+    pub object: u32,
+    pub material: u32,
+}
+
 /// The objects' own triangles (world frame at `frame`), for the ray-traced reference: planar
 /// pieces exactly (two triangles per quad, the mesh's triangles), curved primitives at the fixed
-/// `curved_level` (their vertices on the analytic surface). Returns (triangle, object index).
-pub fn object_triangles(scene: &Scene, frame: u32, curved_level: u32) -> Vec<([DVec3; 3], u32)> {
+/// `curved_level` (vertices and normals on the analytic surface).
+pub fn object_triangles(scene: &Scene, frame: u32, curved_level: u32) -> Vec<RealTriangle> {
     let mut out = Vec::new();
     for obj in &scene.objects {
         let world = obj.world_from_object(frame);
+        let rot = obj.rotation_at(frame);
         for patch in patches(&obj.shape) {
             let n = match patch {
                 Patch::Quad { .. } | Patch::Triangle { .. } => 1,
@@ -547,14 +559,62 @@ pub fn object_triangles(scene: &Scene, frame: u32, curved_level: u32) -> Vec<([D
             let mut m = VirtualMesh::default();
             append_patch(&mut m, &patch, grid_cells(&patch, n), obj.id, false);
             for t in &m.triangles {
-                out.push((
-                    t.map(|k| world.transform_point3(m.positions[k as usize])),
-                    obj.id,
-                ));
+                let k = t.map(|k| k as usize);
+                out.push(RealTriangle {
+                    positions: k.map(|k| world.transform_point3(m.positions[k])),
+                    normals: k.map(|k| rot * m.normals[k]),
+                    uvs: k.map(|k| m.uvs[k]),
+                    object: obj.id,
+                    material: m.material[k[0]],
+                });
             }
         }
     }
     out
+}
+
+/// The particles alive at `frame` as camera-facing squares (corners counter-clockwise seen from
+/// the camera, uv over the unit square), the same geometry for both renderers.
+pub fn particle_quads(scene: &Scene, frame: u32) -> Vec<[Sample; 4]> {
+    let Some(e) = &scene.emitter else {
+        return Vec::new();
+    };
+    let (f, r, u) = scene.camera_at(frame).basis();
+    e.particles_at(frame)
+        .iter()
+        .map(|p| {
+            let h = 0.5 * p.size;
+            let corner = |a: f64, b: f64, uv: [f64; 2]| Sample {
+                position: p.center + r * (a * h) + u * (b * h),
+                normal: -f,
+                uv,
+            };
+            [
+                corner(-1.0, -1.0, [0.0, 0.0]),
+                corner(1.0, -1.0, [1.0, 0.0]),
+                corner(1.0, 1.0, [1.0, 1.0]),
+                corner(-1.0, 1.0, [0.0, 1.0]),
+            ]
+        })
+        .collect()
+}
+
+/// All triangles the reference traces at `frame`: the objects' and the particles'.
+pub fn scene_triangles(scene: &Scene, frame: u32) -> Vec<RealTriangle> {
+    let mut tris = object_triangles(scene, frame, REFERENCE_CURVED_LEVEL);
+    let particles = scene.objects.len() as u32;
+    for q in particle_quads(scene, frame) {
+        for idx in [[0, 1, 2], [0, 2, 3]] {
+            tris.push(RealTriangle {
+                positions: idx.map(|k| q[k].position),
+                normals: idx.map(|k| q[k].normal),
+                uvs: idx.map(|k| q[k].uv),
+                object: particles,
+                material: 0,
+            });
+        }
+    }
+    tris
 }
 
 /// Which vertices each frame projects under the CPVV policy (data, so the report can count it).

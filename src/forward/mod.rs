@@ -1,0 +1,726 @@
+//! The forward-projection renderer (the paper's method [MNG13] §3, done exactly): every scheduled
+//! virtual vertex is projected through the mirror by an exact solver, the reflected triangles are
+//! rasterised onto the mirror's image, and the scene itself is rasterised around it.
+//!
+//! Per frame:
+//! 1. **Project**: the CPVV schedule names the vertices to re-project (all of them when CPVV is
+//!    off); each one's reflection points R (world frame) are solved in parallel. The others keep
+//!    their last R — that staleness is what CPVV trades for speed. Particles are re-projected
+//!    every frame.
+//! 2. **Direct view**: the virtual meshes rasterised with a z-buffer (camera depth), and the
+//!    mirror found per pixel by exact ray–quadric intersection inside its projected bounds; an
+//!    object in front of the mirror hides it.
+//! 3. **Reflection**: each triangle whose vertices all have reflection points is drawn on the
+//!    mirror pixels through the projections of its R's, with perspective-correct interpolation of
+//!    the source point, uv and normal. Occlusion inside the reflection: [`Occlusion::Painter`]
+//!    (objects far from the mirror first, later ones overwrite) or [`Occlusion::Exact`] (per-pixel
+//!    depth = interpolated |R − P|, the distance along the reflected ray, exact for one bounce).
+//!    Where a vertex has several reflection points (concave mirrors), each solution branch forms
+//!    its own image: the three vertices' solutions are matched as mutual nearest neighbours on the
+//!    mirror, and triangles without a consistent match are not drawn (counted).
+//! 4. **Shade** with [`crate::shade`], exactly as the reference does; mirror pixels that show no
+//!    object get the environment along the exact reflected direction of the pixel.
+
+pub mod raster;
+
+use crate::frame::{Frame, PixelSample, NONE};
+use crate::reference::SceneBvh;
+use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::scene::{Camera, Scene};
+use crate::shade::{Occluder, Shader, SurfacePoint};
+use crate::tessellate::{
+    mirror_bounds, particle_quads, tessellate, CpvvSchedule, TessellateError, VirtualMesh,
+};
+use arrayvec::ArrayVec;
+use glam::{DVec2, DVec3};
+use raster::{perspective_correct, rasterize};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Occlusion inside the reflection.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Occlusion {
+    /// The paper's Painter's algorithm: objects far from the mirror drawn first.
+    Painter,
+    /// Per-pixel depth |R − P| (exact for a single bounce).
+    Exact,
+}
+
+/// Forward-renderer parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ForwardParams {
+    pub solver: Solver,
+    pub precision: Precision,
+    pub occlusion: Occlusion,
+    /// Overrides the scene's `cpvv.enabled` when set.
+    pub cpvv: Option<bool>,
+}
+
+impl Default for ForwardParams {
+    fn default() -> Self {
+        Self {
+            solver: Solver::Fast,
+            precision: Precision::F64,
+            occlusion: Occlusion::Exact,
+            cpvv: None,
+        }
+    }
+}
+
+/// Most reflection points kept per vertex.
+const MAX_BRANCHES: usize = 4;
+
+/// Reflection points of one vertex (world frame).
+pub type Solutions = ArrayVec<DVec3, MAX_BRANCHES>;
+
+/// The renderer's state across frames: the virtual mesh, the CPVV schedule and every vertex's
+/// last reflection points.
+pub struct ForwardRenderer<'a> {
+    pub scene: &'a Scene,
+    pub mesh: VirtualMesh,
+    pub params: ForwardParams,
+    schedule: CpvvSchedule,
+    /// Last reflection points per virtual vertex (stale where not re-projected).
+    pub solutions: Vec<Solutions>,
+    /// Draw order of objects in Painter mode (farthest from the mirror first).
+    painter_rank: Vec<u32>,
+}
+
+/// A vertex as the rasteriser sees it.
+#[derive(Clone, Copy, Debug)]
+struct RasterVertex {
+    screen: DVec2,
+    /// View depth of the projected point (for perspective-correct interpolation).
+    view_depth: f64,
+    /// Depth for the occlusion test (|R − P| in the reflection, view depth in the direct pass).
+    depth: f64,
+    source: DVec3,
+    mirror_point: DVec3,
+    normal: DVec3,
+    uv: [f64; 2],
+    object: u32,
+    material: u32,
+}
+
+/// A triangle to rasterise: three indices into the vertex table, and its draw rank.
+#[derive(Clone, Copy, Debug)]
+struct RasterTri {
+    v: [u32; 3],
+    rank: u32,
+}
+
+/// The visibility buffer entry of a pixel.
+#[derive(Clone, Copy, Debug)]
+struct Visible {
+    tri: u32,
+    bary: [f64; 3],
+    depth: f64,
+}
+
+impl<'a> ForwardRenderer<'a> {
+    pub fn new(scene: &'a Scene, params: ForwardParams) -> Result<Self, TessellateError> {
+        let mesh = tessellate(scene)?;
+        let mut cpvv = scene.cpvv;
+        if let Some(on) = params.cpvv {
+            cpvv.enabled = on;
+        }
+        let schedule = CpvvSchedule::new(&mesh, cpvv);
+        let (centre, _) = mirror_bounds(scene);
+        let mut order: Vec<(f64, u32)> = scene
+            .objects
+            .iter()
+            .map(|o| {
+                (
+                    -(o.world_from_object(0).translation - centre).length(),
+                    o.id,
+                )
+            })
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut painter_rank = vec![0; scene.objects.len() + 1];
+        for (rank, (_, id)) in order.iter().enumerate() {
+            painter_rank[*id as usize] = rank as u32;
+        }
+        // Particles (the last id) are drawn last.
+        painter_rank[scene.objects.len()] = scene.objects.len() as u32;
+        let n = mesh.vertex_count();
+        Ok(Self {
+            scene,
+            mesh,
+            params,
+            schedule,
+            solutions: vec![Solutions::new(); n],
+            painter_rank,
+        })
+    }
+
+    fn solve(&self, eye: DVec3, p: DVec3) -> (Solutions, u8) {
+        let mut out = Solutions::new();
+        let r = self.scene.mirror.reflection_points(
+            self.params.solver,
+            self.params.precision,
+            eye,
+            Target::Point(p),
+        );
+        let status = match r {
+            Reflection::Visible(v) => {
+                for rp in v.iter().take(MAX_BRANCHES) {
+                    out.push(rp.point);
+                }
+                0
+            }
+            Reflection::NotVisible(_) => 1,
+            Reflection::Degenerate(d) => {
+                for rp in d.vertices.iter().take(MAX_BRANCHES) {
+                    out.push(rp.point);
+                }
+                2
+            }
+        };
+        (out, status)
+    }
+
+    /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
+    /// previous ones).
+    pub fn render(&mut self, frame: u32) -> Frame {
+        let t_start = Instant::now();
+        let scene = self.scene;
+        let cam = scene.camera_at(frame);
+        let mut out = Frame::new(cam.width, cam.height);
+
+        // 1. Project the scheduled vertices.
+        let t0 = Instant::now();
+        let world = self.mesh.world_positions(scene, frame);
+        let due = self.schedule.vertices_for_frame(frame, cam.eye);
+        let solved: Vec<(u32, Solutions, u8)> = due
+            .par_iter()
+            .with_min_len(64)
+            .map(|&v| {
+                let (s, st) = self.solve(cam.eye, world[v as usize]);
+                (v, s, st)
+            })
+            .collect();
+        let mut not_visible = 0u64;
+        let mut degenerate = 0u64;
+        for (v, s, st) in solved {
+            self.solutions[v as usize] = s;
+            not_visible += (st == 1) as u64;
+            degenerate += (st == 2) as u64;
+        }
+        let particles = particle_quads(scene, frame);
+        let particle_solutions: Vec<[Solutions; 4]> = particles
+            .par_iter()
+            .map(|q| q.map(|c| self.solve(cam.eye, c.position).0))
+            .collect();
+        out.timings
+            .insert("project".into(), t0.elapsed().as_secs_f64());
+        out.counters
+            .insert("vertices".into(), self.mesh.vertex_count() as u64);
+        out.counters.insert(
+            "vertices_projected".into(),
+            due.len() as u64 + 4 * particles.len() as u64,
+        );
+        out.counters
+            .insert("vertices_not_visible".into(), not_visible);
+        out.counters
+            .insert("vertices_degenerate".into(), degenerate);
+
+        // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
+        let t1 = Instant::now();
+        let (direct_verts, direct_tris) = self.direct_geometry(&cam, frame, &world, &particles);
+        let direct = visibility(&cam, &direct_verts, &direct_tris, None, false);
+        let mirror_px = mirror_pixels(scene, &cam, &direct);
+        out.timings
+            .insert("direct".into(), t1.elapsed().as_secs_f64());
+
+        // 3. Reflection: the reflected triangles on the mirror pixels.
+        let t2 = Instant::now();
+        let (refl_verts, refl_tris, dropped_invisible, dropped_branch) =
+            self.reflected_geometry(&cam, frame, &world, &particles, &particle_solutions);
+        let painter = self.params.occlusion == Occlusion::Painter;
+        let mask: Vec<bool> = mirror_px
+            .iter()
+            .map(|m| matches!(m, MirrorPixel::Front { .. }))
+            .collect();
+        let reflected = visibility(&cam, &refl_verts, &refl_tris, Some(&mask), painter);
+        out.timings
+            .insert("raster".into(), t2.elapsed().as_secs_f64());
+        out.counters
+            .insert("triangles_drawn".into(), refl_tris.len() as u64);
+        out.counters
+            .insert("triangles_dropped_not_visible".into(), dropped_invisible);
+        out.counters
+            .insert("triangles_dropped_branch".into(), dropped_branch);
+
+        // 4. Shade.
+        let t3 = Instant::now();
+        let bvh = scene
+            .effects()
+            .shadows
+            .then(|| SceneBvh::build(scene, frame));
+        let shader = Shader::new(scene, bvh.as_ref().map(|b| b as &dyn Occluder));
+        let w = cam.width as usize;
+        let px = |rgb, mirror, object, source, reflection| PixelSample {
+            rgb,
+            mirror,
+            object,
+            source,
+            reflection,
+        };
+        let rows: Vec<Vec<PixelSample>> = (0..cam.height as usize)
+            .into_par_iter()
+            .map(|j| {
+                (0..w)
+                    .map(|i| {
+                        let k = j * w + i;
+                        match mirror_px[k] {
+                            MirrorPixel::Front { point, normal, dir } => match reflected[k] {
+                                Some(vis) => {
+                                    let sp = interpolate(&refl_verts, &refl_tris, &vis);
+                                    let r = interpolate_mirror(&refl_verts, &refl_tris, &vis);
+                                    px(
+                                        shader.radiance(&sp, point),
+                                        true,
+                                        sp.object + 1,
+                                        sp.position,
+                                        r,
+                                    )
+                                }
+                                None => {
+                                    let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
+                                    px(scene.environment.radiance(rd), true, 0, NONE, point)
+                                }
+                            },
+                            MirrorPixel::Back => px(DVec3::splat(0.2), false, 0, NONE, NONE),
+                            MirrorPixel::None => match direct[k] {
+                                Some(vis) => {
+                                    let sp = interpolate(&direct_verts, &direct_tris, &vis);
+                                    px(
+                                        shader.radiance(&sp, cam.eye),
+                                        false,
+                                        sp.object + 1,
+                                        sp.position,
+                                        NONE,
+                                    )
+                                }
+                                None => {
+                                    let d = cam.ray_direction(i as f64 + 0.5, j as f64 + 0.5);
+                                    px(scene.environment.radiance(d), false, 0, NONE, NONE)
+                                }
+                            },
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        for (j, row) in rows.into_iter().enumerate() {
+            for (i, s) in row.iter().enumerate() {
+                out.set(j * w + i, s);
+            }
+        }
+        out.timings
+            .insert("shade".into(), t3.elapsed().as_secs_f64());
+        out.timings
+            .insert("total".into(), t_start.elapsed().as_secs_f64());
+        out.timings.insert(
+            "reflection_update".into(),
+            out.timings["project"] + out.timings["raster"],
+        );
+        out
+    }
+
+    /// The virtual meshes (and particles) as seen directly by the camera.
+    fn direct_geometry(
+        &self,
+        cam: &Camera,
+        frame: u32,
+        world: &[DVec3],
+        particles: &[[crate::tessellate::Sample; 4]],
+    ) -> (Vec<RasterVertex>, Vec<RasterTri>) {
+        let rot: Vec<glam::DQuat> = self
+            .scene
+            .objects
+            .iter()
+            .map(|o| o.rotation_at(frame))
+            .collect();
+        let frame_rot = |o: u32| {
+            rot.get(o as usize)
+                .copied()
+                .unwrap_or(glam::DQuat::IDENTITY)
+        };
+        let project = |p: DVec3| cam.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
+        let mut verts = Vec::with_capacity(world.len());
+        for (k, p) in world.iter().enumerate() {
+            let o = self.mesh.object[k];
+            let (screen, z) = project(*p).unwrap_or((DVec2::NAN, f64::NAN));
+            verts.push(RasterVertex {
+                screen,
+                view_depth: z,
+                depth: z,
+                source: *p,
+                mirror_point: NONE,
+                normal: frame_rot(o) * self.mesh.normals[k],
+                uv: self.mesh.uvs[k],
+                object: o,
+                material: self.mesh.material[k],
+            });
+        }
+        let mut tris: Vec<RasterTri> = self
+            .mesh
+            .triangles
+            .iter()
+            .filter(|t| t.iter().all(|&k| verts[k as usize].view_depth > 0.0))
+            .map(|t| RasterTri { v: *t, rank: 0 })
+            .collect();
+        let pid = self.scene.objects.len() as u32;
+        for q in particles {
+            let base = verts.len() as u32;
+            for c in q {
+                let (screen, z) = project(c.position).unwrap_or((DVec2::NAN, f64::NAN));
+                verts.push(RasterVertex {
+                    screen,
+                    view_depth: z,
+                    depth: z,
+                    source: c.position,
+                    mirror_point: NONE,
+                    normal: c.normal,
+                    uv: c.uv,
+                    object: pid,
+                    material: 0,
+                });
+            }
+            for idx in [[0, 1, 2], [0, 2, 3]] {
+                let v = idx.map(|i| base + i);
+                if v.iter().all(|&k| verts[k as usize].view_depth > 0.0) {
+                    tris.push(RasterTri { v, rank: 0 });
+                }
+            }
+        }
+        (verts, tris)
+    }
+
+    /// The reflected triangles: one per consistent branch of each virtual triangle.
+    fn reflected_geometry(
+        &self,
+        cam: &Camera,
+        frame: u32,
+        world: &[DVec3],
+        particles: &[[crate::tessellate::Sample; 4]],
+        particle_solutions: &[[Solutions; 4]],
+    ) -> (Vec<RasterVertex>, Vec<RasterTri>, u64, u64) {
+        let rot: Vec<glam::DQuat> = self
+            .scene
+            .objects
+            .iter()
+            .map(|o| o.rotation_at(frame))
+            .collect();
+        let mut verts: Vec<RasterVertex> = Vec::new();
+        // Index of the first raster vertex of each virtual vertex's solutions.
+        let mut first = Vec::with_capacity(world.len() + 1);
+        let mut push = |verts: &mut Vec<RasterVertex>,
+                        p: DVec3,
+                        sols: &Solutions,
+                        normal: DVec3,
+                        uv: [f64; 2],
+                        object: u32,
+                        material: u32| {
+            first.push(verts.len() as u32);
+            for r in sols {
+                let (screen, z) = cam
+                    .project(*r)
+                    .map_or((DVec2::NAN, f64::NAN), |(x, y, z)| (DVec2::new(x, y), z));
+                verts.push(RasterVertex {
+                    screen,
+                    view_depth: z,
+                    depth: (*r - p).length(),
+                    source: p,
+                    mirror_point: *r,
+                    normal,
+                    uv,
+                    object,
+                    material,
+                });
+            }
+        };
+        for (k, p) in world.iter().enumerate() {
+            let o = self.mesh.object[k];
+            let n = rot.get(o as usize).copied().unwrap_or_default() * self.mesh.normals[k];
+            push(
+                &mut verts,
+                *p,
+                &self.solutions[k],
+                n,
+                self.mesh.uvs[k],
+                o,
+                self.mesh.material[k],
+            );
+        }
+        let pid = self.scene.objects.len() as u32;
+        for (q, sols) in particles.iter().zip(particle_solutions) {
+            for (c, s) in q.iter().zip(sols) {
+                push(&mut verts, c.position, s, c.normal, c.uv, pid, 0);
+            }
+        }
+        first.push(verts.len() as u32);
+        let range = |v: usize| first[v]..first[v + 1];
+        let mut tris = Vec::new();
+        let (mut dropped_invisible, mut dropped_branch) = (0u64, 0u64);
+        let mut emit = |a: usize, b: usize, c: usize, object: u32, tris: &mut Vec<RasterTri>| {
+            let (ra, rb, rc) = (range(a), range(b), range(c));
+            if ra.is_empty() || rb.is_empty() || rc.is_empty() {
+                dropped_invisible += 1;
+                return;
+            }
+            let rank = self.painter_rank[object as usize];
+            if ra.len() == 1 && rb.len() == 1 && rc.len() == 1 {
+                tris.push(RasterTri {
+                    v: [ra.start, rb.start, rc.start],
+                    rank,
+                });
+                return;
+            }
+            // Several branches: mutual nearest neighbours on the mirror.
+            let nearest = |from: u32, to: &std::ops::Range<u32>| {
+                to.clone()
+                    .min_by(|&x, &y| {
+                        let d = |k: u32| {
+                            (verts[k as usize].mirror_point - verts[from as usize].mirror_point)
+                                .length_squared()
+                        };
+                        d(x).total_cmp(&d(y))
+                    })
+                    .expect("non-empty")
+            };
+            for sa in ra.clone() {
+                let (sb, sc) = (nearest(sa, &rb), nearest(sa, &rc));
+                if nearest(sb, &ra) == sa && nearest(sc, &ra) == sa && nearest(sb, &rc) == sc {
+                    tris.push(RasterTri {
+                        v: [sa, sb, sc],
+                        rank,
+                    });
+                } else {
+                    dropped_branch += 1;
+                }
+            }
+        };
+        for t in &self.mesh.triangles {
+            let o = self.mesh.object[t[0] as usize];
+            emit(t[0] as usize, t[1] as usize, t[2] as usize, o, &mut tris);
+        }
+        let nv = world.len();
+        for q in 0..particles.len() {
+            let b = nv + 4 * q;
+            emit(b, b + 1, b + 2, pid, &mut tris);
+            emit(b, b + 2, b + 3, pid, &mut tris);
+        }
+        tris.retain(|t| t.v.iter().all(|&k| verts[k as usize].view_depth > 0.0));
+        if self.params.occlusion == Occlusion::Painter {
+            tris.sort_by_key(|t| t.rank);
+        }
+        (verts, tris, dropped_invisible, dropped_branch)
+    }
+}
+
+/// Rasterises triangles into a visibility buffer (in parallel over bands of rows). With `mask`,
+/// only masked pixels are drawn. `painter`: later triangles overwrite (they must come sorted);
+/// otherwise the smallest interpolated depth wins.
+fn visibility(
+    cam: &Camera,
+    verts: &[RasterVertex],
+    tris: &[RasterTri],
+    mask: Option<&[bool]>,
+    painter: bool,
+) -> Vec<Option<Visible>> {
+    let (w, h) = (cam.width, cam.height);
+    let band = 8u32;
+    let bands = h.div_ceil(band);
+    // Bin triangles by the bands their bounds overlap (keeps their order within a band).
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands as usize];
+    for (ti, t) in tris.iter().enumerate() {
+        let ys = t.v.map(|k| verts[k as usize].screen.y);
+        let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !(lo.is_finite() && hi.is_finite()) || hi < 0.0 || lo > h as f64 {
+            continue;
+        }
+        let b0 = ((lo - 0.5).max(0.0) / band as f64) as u32;
+        let b1 = (((hi - 0.5).max(0.0) / band as f64) as u32).min(bands - 1);
+        for b in b0..=b1 {
+            bins[b as usize].push(ti as u32);
+        }
+    }
+    let mut buf: Vec<Option<Visible>> = vec![None; (w * h) as usize];
+    buf.par_chunks_mut((w * band) as usize)
+        .zip(bins.par_iter())
+        .enumerate()
+        .for_each(|(b, (chunk, bin))| {
+            let y0 = b as u32 * band;
+            let y1 = (y0 + band).min(h);
+            for &ti in bin {
+                let t = &tris[ti as usize];
+                let v = t.v.map(|k| &verts[k as usize]);
+                let depth_z = [v[0].view_depth, v[1].view_depth, v[2].view_depth];
+                rasterize(
+                    [v[0].screen, v[1].screen, v[2].screen],
+                    w,
+                    y0..y1,
+                    |i, j, l| {
+                        let k = ((j - y0) * w + i) as usize;
+                        if let Some(m) = mask {
+                            if !m[(j * w + i) as usize] {
+                                return;
+                            }
+                        }
+                        let bary = perspective_correct(l, depth_z);
+                        let depth =
+                            bary[0] * v[0].depth + bary[1] * v[1].depth + bary[2] * v[2].depth;
+                        let replace = painter || chunk[k].is_none_or(|c| depth < c.depth);
+                        if replace {
+                            chunk[k] = Some(Visible {
+                                tri: ti,
+                                bary,
+                                depth,
+                            });
+                        }
+                    },
+                );
+            }
+        });
+    buf
+}
+
+/// The surface point a visibility entry shows.
+fn interpolate(verts: &[RasterVertex], tris: &[RasterTri], vis: &Visible) -> SurfacePoint {
+    let t = &tris[vis.tri as usize];
+    let v = t.v.map(|k| &verts[k as usize]);
+    let b = vis.bary;
+    let position = v[0].source * b[0] + v[1].source * b[1] + v[2].source * b[2];
+    let normal = (v[0].normal * b[0] + v[1].normal * b[1] + v[2].normal * b[2]).normalize_or_zero();
+    let uv = [
+        v[0].uv[0] * b[0] + v[1].uv[0] * b[1] + v[2].uv[0] * b[2],
+        v[0].uv[1] * b[0] + v[1].uv[1] * b[1] + v[2].uv[1] * b[2],
+    ];
+    // The material of the vertex with the largest weight (constant over a piece in practice).
+    let main = if b[0] >= b[1] && b[0] >= b[2] {
+        0
+    } else if b[1] >= b[2] {
+        1
+    } else {
+        2
+    };
+    SurfacePoint {
+        position,
+        normal,
+        uv,
+        object: v[0].object,
+        material: v[main].material,
+    }
+}
+
+/// The interpolated mirror point of a reflection visibility entry.
+fn interpolate_mirror(verts: &[RasterVertex], tris: &[RasterTri], vis: &Visible) -> DVec3 {
+    let t = &tris[vis.tri as usize];
+    let b = vis.bary;
+    let v = t.v.map(|k| verts[k as usize].mirror_point);
+    v[0] * b[0] + v[1] * b[1] + v[2] * b[2]
+}
+
+/// What the camera sees of the mirror at a pixel.
+#[derive(Clone, Copy, Debug)]
+enum MirrorPixel {
+    None,
+    Back,
+    /// The reflective face, in front of every object: the exact mirror point, its unit normal
+    /// (toward the reflective side) and the pixel's ray direction.
+    Front {
+        point: DVec3,
+        normal: DVec3,
+        dir: DVec3,
+    },
+}
+
+/// Per-pixel exact mirror intersection inside the projected bounding sphere of the mirror,
+/// against the direct view's depth.
+fn mirror_pixels(scene: &Scene, cam: &Camera, direct: &[Option<Visible>]) -> Vec<MirrorPixel> {
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let (centre, radius) = mirror_bounds(scene);
+    let m = scene.mirror.mirror_from_world();
+    let wm = scene.mirror.world_from_mirror;
+    let surface = scene.mirror.surface::<f64>();
+    let (f, _, _) = cam.basis();
+    let inside_eye = (cam.eye - centre).length() <= radius;
+    // Pixel bounds of the bounding sphere (all pixels when the camera is inside it or the
+    // sphere reaches behind the camera).
+    let (mut x0, mut x1, mut y0, mut y1) = (0.0, w as f64, 0.0, h as f64);
+    if !inside_eye && (centre - cam.eye).dot(f) > radius {
+        let (bf, br, bu) = cam.basis();
+        let mut pts = Vec::new();
+        for s in [-1.0, 1.0] {
+            for t in [-1.0, 1.0] {
+                for q in [-1.0, 1.0] {
+                    pts.push(centre + (br * s + bu * t + bf * q) * radius);
+                }
+            }
+        }
+        if pts.iter().all(|p| (*p - cam.eye).dot(f) > 0.0) {
+            let pr: Vec<(f64, f64)> = pts
+                .iter()
+                .filter_map(|p| cam.project(*p))
+                .map(|(x, y, _)| (x, y))
+                .collect();
+            x0 = pr
+                .iter()
+                .map(|p| p.0)
+                .fold(f64::INFINITY, f64::min)
+                .max(0.0);
+            x1 = pr
+                .iter()
+                .map(|p| p.0)
+                .fold(f64::NEG_INFINITY, f64::max)
+                .min(w as f64);
+            y0 = pr
+                .iter()
+                .map(|p| p.1)
+                .fold(f64::INFINITY, f64::min)
+                .max(0.0);
+            y1 = pr
+                .iter()
+                .map(|p| p.1)
+                .fold(f64::NEG_INFINITY, f64::max)
+                .min(h as f64);
+        }
+    }
+    let lo = crate::real::V3::from_dvec3(m.transform_point3(cam.eye));
+    (0..h)
+        .into_par_iter()
+        .flat_map_iter(|j| {
+            let row: Vec<MirrorPixel> = (0..w)
+                .map(|i| {
+                    let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
+                    if px < x0 || px > x1 || py < y0 || py > y1 {
+                        return MirrorPixel::None;
+                    }
+                    let d = cam.ray_direction(px, py);
+                    // The nearest object along the ray (from the direct view's depth).
+                    let t_obj = direct[j * w + i].map_or(f64::INFINITY, |v| v.depth / d.dot(f));
+                    let ld = crate::real::V3::from_dvec3(m.transform_vector3(d));
+                    match surface.intersect_ray(lo, ld, 0.0, t_obj) {
+                        None => MirrorPixel::None,
+                        Some(hit) if hit.on_reflective_face => {
+                            let n = surface.normal(hit.point).normalize() * surface.sigma;
+                            MirrorPixel::Front {
+                                point: wm.transform_point3(hit.point.to_dvec3()),
+                                normal: wm.transform_vector3(n.to_dvec3()).normalize(),
+                                dir: d,
+                            }
+                        }
+                        Some(_) => MirrorPixel::Back,
+                    }
+                })
+                .collect();
+            row
+        })
+        .collect()
+}

@@ -1,0 +1,183 @@
+//! [`Frame`]: what both renderers produce, per pixel, so that [`crate::compare`] never knows who
+//! made which: linear RGB, the mirror mask, the object seen, the scene point seen (source point
+//! P) and, in mirror pixels, the reflection point R on the mirror; plus per-stage timings and
+//! counters.
+//!
+//! Pixel `(i, j)` is `index = j · width + i`, row 0 at the top. Object ids are the scene's object
+//! index + 1 (particles: `objects.len() + 1`); 0 is none. Points are world coordinates (scene
+//! units); NaN where there is none.
+
+use crate::project::write_atomically;
+use crate::scene::texture::linear_to_srgb;
+use glam::DVec3;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// One rendered frame with its per-pixel attributes.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB.
+    pub rgb: Vec<[f32; 3]>,
+    /// The camera sees the mirror's reflective face here.
+    pub mirror: Vec<bool>,
+    /// Object seen (directly, or in the mirror where `mirror` is set); 0 = none.
+    pub object: Vec<u32>,
+    /// Scene point seen; NaN where none (environment).
+    pub source: Vec<DVec3>,
+    /// Point of the mirror at this pixel (mirror pixels only; NaN elsewhere).
+    pub reflection: Vec<DVec3>,
+    /// Seconds per stage.
+    pub timings: BTreeMap<String, f64>,
+    pub counters: BTreeMap<String, u64>,
+}
+
+pub const NONE: DVec3 = DVec3::splat(f64::NAN);
+
+/// What a renderer decided for one pixel.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelSample {
+    pub rgb: DVec3,
+    pub mirror: bool,
+    pub object: u32,
+    pub source: DVec3,
+    pub reflection: DVec3,
+}
+
+impl Frame {
+    pub fn new(width: u32, height: u32) -> Self {
+        let n = (width as usize) * (height as usize);
+        Self {
+            width,
+            height,
+            rgb: vec![[0.0; 3]; n],
+            mirror: vec![false; n],
+            object: vec![0; n],
+            source: vec![NONE; n],
+            reflection: vec![NONE; n],
+            timings: BTreeMap::new(),
+            counters: BTreeMap::new(),
+        }
+    }
+
+    /// Stores a pixel's sample at index `k`.
+    pub fn set(&mut self, k: usize, s: &PixelSample) {
+        self.rgb[k] = [s.rgb.x as f32, s.rgb.y as f32, s.rgb.z as f32];
+        self.mirror[k] = s.mirror;
+        self.object[k] = s.object;
+        self.source[k] = s.source;
+        self.reflection[k] = s.reflection;
+    }
+
+    pub fn len(&self) -> usize {
+        self.rgb.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rgb.is_empty()
+    }
+
+    pub fn mirror_pixels(&self) -> usize {
+        self.mirror.iter().filter(|&&m| m).count()
+    }
+
+    /// The RGB image as 8-bit sRGB.
+    pub fn rgb8(&self) -> image::RgbImage {
+        image::RgbImage::from_fn(self.width, self.height, |x, y| {
+            let c = self.rgb[(y * self.width + x) as usize];
+            image::Rgb(c.map(|v| (linear_to_srgb(v as f64) * 255.0).round() as u8))
+        })
+    }
+
+    /// Writes `rgb.png`, `rgb.exr`, `mirror_mask.png`, `object_id.png` (false colour),
+    /// `source_point.exr` and `reflection_point.exr` (xyz in the RGB channels, NaN where none)
+    /// and `frame.json` (timings, counters) into `dir`, each atomically.
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        write_png(&dir.join("rgb.png"), &self.rgb8())?;
+        let mask = image::RgbImage::from_fn(self.width, self.height, |x, y| {
+            let m = self.mirror[(y * self.width + x) as usize];
+            image::Rgb([if m { 255 } else { 0 }; 3])
+        });
+        write_png(&dir.join("mirror_mask.png"), &mask)?;
+        let ids = image::RgbImage::from_fn(self.width, self.height, |x, y| {
+            image::Rgb(id_colour(self.object[(y * self.width + x) as usize]))
+        });
+        write_png(&dir.join("object_id.png"), &ids)?;
+        let rgb: Vec<[f32; 3]> = self.rgb.clone();
+        write_exr(&dir.join("rgb.exr"), self.width, self.height, &rgb)?;
+        let f = |v: &[DVec3]| -> Vec<[f32; 3]> {
+            v.iter()
+                .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+                .collect()
+        };
+        write_exr(
+            &dir.join("source_point.exr"),
+            self.width,
+            self.height,
+            &f(&self.source),
+        )?;
+        write_exr(
+            &dir.join("reflection_point.exr"),
+            self.width,
+            self.height,
+            &f(&self.reflection),
+        )?;
+        #[derive(Serialize)]
+        struct Meta<'a> {
+            width: u32,
+            height: u32,
+            mirror_pixels: usize,
+            timings_s: &'a BTreeMap<String, f64>,
+            counters: &'a BTreeMap<String, u64>,
+        }
+        let meta = Meta {
+            width: self.width,
+            height: self.height,
+            mirror_pixels: self.mirror_pixels(),
+            timings_s: &self.timings,
+            counters: &self.counters,
+        };
+        let json = serde_json::to_vec_pretty(&meta).map_err(std::io::Error::other)?;
+        write_atomically(&dir.join("frame.json"), &json)
+    }
+}
+
+/// A distinct colour per object id (0 = black).
+pub fn id_colour(id: u32) -> [u8; 3] {
+    if id == 0 {
+        return [0, 0, 0];
+    }
+    let h = id.wrapping_mul(2_654_435_761);
+    [
+        (h >> 24) as u8 | 64,
+        (h >> 16) as u8 | 64,
+        (h >> 8) as u8 | 64,
+    ]
+}
+
+/// Encodes a PNG in memory and writes it atomically.
+pub fn write_png(path: &Path, img: &image::RgbImage) -> std::io::Result<()> {
+    let mut buf = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut buf, image::ImageFormat::Png)
+        .map_err(std::io::Error::other)?;
+    write_atomically(path, buf.get_ref())
+}
+
+/// Writes a 32-bit float RGB OpenEXR atomically.
+pub fn write_exr(path: &Path, w: u32, h: u32, px: &[[f32; 3]]) -> std::io::Result<()> {
+    use exr::prelude::*;
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let channels = SpecificChannels::rgb(|p: Vec2<usize>| {
+        let c = px[p.y() * w as usize + p.x()];
+        (c[0], c[1], c[2])
+    });
+    Image::from_channels((w as usize, h as usize), channels)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut buf)
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+    write_atomically(path, buf.get_ref())
+}

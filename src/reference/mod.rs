@@ -1,0 +1,388 @@
+//! The ray-traced reference: an `obvhs` BVH over the scene's real triangles, the mirror
+//! intersected analytically (quadric, extent, face; never tessellated), one exact bounce.
+//!
+//! Per camera ray: the nearest of the mirror and the triangles. On the mirror's reflective face
+//! the ray is reflected exactly, `d' = d − 2 (d·n̂) n̂`, and traced again; a triangle hit is shaded
+//! with [`crate::shade`]; a miss shows the environment along the (reflected) direction. A
+//! reflected ray that meets the mirror again would need a second bounce, which neither renderer
+//! simulates: it is counted (`second_bounce`) and shows black.
+//!
+//! This is the only module that uses obvhs and its f32 `Vec3A`: the BVH is built and traversed in
+//! f32; every candidate triangle is then intersected in f64 with the watertight test of Woop,
+//! Benthin and Wald (JCGT 2013) [WBW13], so that rays through shared edges never slip through.
+
+use crate::frame::{Frame, NONE};
+use crate::quadric::Mirror;
+use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::scene::{Camera, Scene};
+use crate::shade::{Occluder, Shader, SurfacePoint};
+use crate::tessellate::{scene_triangles, RealTriangle};
+use glam::{DAffine3, DVec3};
+use obvhs::cwbvh::CwBvh;
+use obvhs::ray::{Ray, RayHit};
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Reference sampling parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceParams {
+    /// Stratified samples per pixel for the image (`k × k` with `k = ⌈√spp⌉`, box filter);
+    /// attribute buffers always come from the pixel-centre ray.
+    pub spp: u32,
+}
+
+impl Default for TraceParams {
+    fn default() -> Self {
+        Self { spp: 1 }
+    }
+}
+
+/// A ray–triangle hit in f64.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleHit {
+    pub t: f64,
+    /// Triangle index in [`SceneBvh::triangles`].
+    pub triangle: usize,
+    /// Barycentrics of corners 1 and 2.
+    pub b1: f64,
+    pub b2: f64,
+}
+
+/// Watertight ray–triangle intersection [WBW13] in f64: `Some((t, b1, b2))` for
+/// `t_min < t < t_max`. Edge functions are evaluated in a sheared frame where the ray is the +z
+/// axis, so that a ray through an edge shared by two triangles hits exactly one of them (ties go
+/// to both, never to neither).
+pub fn intersect_watertight(
+    o: DVec3,
+    d: DVec3,
+    tri: &[DVec3; 3],
+    t_min: f64,
+    t_max: f64,
+) -> Option<(f64, f64, f64)> {
+    // Permute so that z is the largest direction component, keeping the winding.
+    let kz = d.abs().max_position();
+    let mut kx = (kz + 1) % 3;
+    let mut ky = (kx + 1) % 3;
+    if d[kz] < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    let (sx, sy, sz) = (d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
+    let a = tri[0] - o;
+    let b = tri[1] - o;
+    let c = tri[2] - o;
+    let ax = a[kx] - sx * a[kz];
+    let ay = a[ky] - sy * a[kz];
+    let bx = b[kx] - sx * b[kz];
+    let by = b[ky] - sy * b[kz];
+    let cx = c[kx] - sx * c[kz];
+    let cy = c[ky] - sy * c[kz];
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return None;
+    }
+    let t_scaled = u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz]);
+    let t = t_scaled / det;
+    if !(t > t_min && t < t_max) {
+        return None;
+    }
+    Some((t, v / det, w / det))
+}
+
+/// The scene's triangles in a BVH, with the mirror.
+pub struct SceneBvh {
+    bvh: CwBvh,
+    /// Triangles in BVH primitive order.
+    pub triangles: Vec<RealTriangle>,
+    pub mirror: Mirror,
+    mirror_from_world: DAffine3,
+    pub build_time_s: f64,
+}
+
+/// A mirror hit in world coordinates.
+#[derive(Clone, Copy, Debug)]
+pub struct MirrorHit {
+    pub t: f64,
+    pub point: DVec3,
+    /// Unit normal toward the reflective side (σ n̂).
+    pub normal: DVec3,
+    pub on_reflective_face: bool,
+}
+
+impl SceneBvh {
+    /// Builds the BVH over the scene's triangles at `frame` (objects placed, particles alive).
+    pub fn build(scene: &Scene, frame: u32) -> Self {
+        let start = Instant::now();
+        let tris = scene_triangles(scene, frame);
+        let prims: Vec<obvhs::triangle::Triangle> = tris
+            .iter()
+            .map(|t| obvhs::triangle::Triangle {
+                v0: t.positions[0].as_vec3a(),
+                v1: t.positions[1].as_vec3a(),
+                v2: t.positions[2].as_vec3a(),
+            })
+            .collect();
+        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &prims,
+            obvhs::BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let triangles = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| tris[i as usize])
+            .collect();
+        Self {
+            bvh,
+            triangles,
+            mirror: scene.mirror,
+            mirror_from_world: scene.mirror.mirror_from_world(),
+            build_time_s: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// The nearest triangle hit with `t_min < t < t_max` (f64 watertight test on BVH candidates).
+    pub fn closest_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<TriangleHit> {
+        if self.triangles.is_empty() {
+            return None;
+        }
+        // The f32 ray is widened so that rounding never culls a node the f64 test would hit.
+        let far = if t_max.is_finite() {
+            (t_max * (1.0 + 1e-5)) as f32
+        } else {
+            f32::INFINITY
+        };
+        let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, far);
+        let mut best: Option<TriangleHit> = None;
+        let mut hit = RayHit::none();
+        let mut limit = t_max;
+        self.bvh.ray_traverse(ray, &mut hit, |_, id| {
+            let tri = &self.triangles[id];
+            match intersect_watertight(o, d, &tri.positions, t_min, limit) {
+                Some((t, b1, b2)) => {
+                    limit = t;
+                    best = Some(TriangleHit {
+                        t,
+                        triangle: id,
+                        b1,
+                        b2,
+                    });
+                    (t * (1.0 + 1e-5)) as f32
+                }
+                None => f32::INFINITY,
+            }
+        });
+        best
+    }
+
+    /// The first mirror hit with `t_min < t < t_max` (world ray; the pose is rigid, so `t` is
+    /// the same in both frames).
+    pub fn mirror_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<MirrorHit> {
+        let m = &self.mirror_from_world;
+        let s = self.mirror.surface::<f64>();
+        let lo = crate::real::V3::from_dvec3(m.transform_point3(o));
+        let ld = crate::real::V3::from_dvec3(m.transform_vector3(d));
+        let h = s.intersect_ray(lo, ld, t_min, t_max)?;
+        let n_local = s.normal(h.point).normalize() * s.sigma;
+        let w = self.mirror.world_from_mirror;
+        Some(MirrorHit {
+            t: h.t,
+            point: w.transform_point3(h.point.to_dvec3()),
+            normal: w.transform_vector3(n_local.to_dvec3()).normalize(),
+            on_reflective_face: h.on_reflective_face,
+        })
+    }
+
+    /// The shading attributes at a triangle hit.
+    pub fn surface_point(&self, o: DVec3, d: DVec3, h: &TriangleHit) -> SurfacePoint {
+        let tri = &self.triangles[h.triangle];
+        let b0 = 1.0 - h.b1 - h.b2;
+        let n = tri.normals[0] * b0 + tri.normals[1] * h.b1 + tri.normals[2] * h.b2;
+        let uv = [
+            tri.uvs[0][0] * b0 + tri.uvs[1][0] * h.b1 + tri.uvs[2][0] * h.b2,
+            tri.uvs[0][1] * b0 + tri.uvs[1][1] * h.b1 + tri.uvs[2][1] * h.b2,
+        ];
+        SurfacePoint {
+            position: o + d * h.t,
+            normal: n.normalize(),
+            uv,
+            object: tri.object,
+            material: tri.material,
+        }
+    }
+}
+
+impl Occluder for SceneBvh {
+    fn occluded(&self, origin: DVec3, direction: DVec3, max_t: f64) -> bool {
+        self.mirror_hit(origin, direction, 0.0, max_t).is_some()
+            || self.closest_hit(origin, direction, 0.0, max_t).is_some()
+    }
+}
+
+/// What one ray sees.
+#[derive(Clone, Copy, Debug)]
+pub struct RaySample {
+    pub rgb: DVec3,
+    pub mirror: bool,
+    pub object: u32,
+    pub source: DVec3,
+    pub reflection: DVec3,
+    pub rays: u32,
+    pub second_bounce: bool,
+}
+
+/// Traces one camera ray from `eye` along unit `d`.
+pub fn trace_ray(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    shader: &Shader,
+    eye: DVec3,
+    d: DVec3,
+) -> RaySample {
+    let obj = bvh.closest_hit(eye, d, 0.0, f64::INFINITY);
+    let mir = bvh.mirror_hit(eye, d, 0.0, obj.map_or(f64::INFINITY, |h| h.t));
+    let mut s = RaySample {
+        rgb: DVec3::ZERO,
+        mirror: false,
+        object: 0,
+        source: NONE,
+        reflection: NONE,
+        rays: 1,
+        second_bounce: false,
+    };
+    match (mir, obj) {
+        (Some(m), _) if m.on_reflective_face => {
+            // Reflect exactly and trace the reflected ray.
+            s.mirror = true;
+            s.reflection = m.point;
+            let r = (d - m.normal * (2.0 * d.dot(m.normal))).normalize();
+            let eps = 1e-9 * (1.0 + m.point.abs().max_element());
+            let o = m.point + m.normal * eps;
+            s.rays = 2;
+            let hit = bvh.closest_hit(o, r, 0.0, f64::INFINITY);
+            let again = bvh.mirror_hit(o, r, 0.0, hit.map_or(f64::INFINITY, |h| h.t));
+            if again.is_some() {
+                s.second_bounce = true;
+                return s;
+            }
+            match hit {
+                Some(h) => {
+                    let sp = bvh.surface_point(o, r, &h);
+                    s.object = sp.object + 1;
+                    s.source = sp.position;
+                    s.rgb = shader.radiance(&sp, m.point);
+                }
+                None => s.rgb = scene.environment.radiance(r),
+            }
+        }
+        // The mirror's back: opaque, unlit grey.
+        (Some(_), _) => s.rgb = DVec3::splat(0.2),
+        (None, Some(h)) => {
+            let sp = bvh.surface_point(eye, d, &h);
+            s.object = sp.object + 1;
+            s.source = sp.position;
+            s.rgb = shader.radiance(&sp, eye);
+        }
+        (None, None) => s.rgb = scene.environment.radiance(d),
+    }
+    s
+}
+
+/// Renders frame `frame` of the scene by ray tracing (rayon over rows).
+pub fn render_reference(scene: &Scene, frame: u32, params: &TraceParams) -> Frame {
+    let cam = scene.camera_at(frame);
+    let bvh = SceneBvh::build(scene, frame);
+    let needs_shadows = scene.effects().shadows;
+    let shader = Shader::new(scene, needs_shadows.then_some(&bvh as &dyn Occluder));
+    render_with(scene, &cam, &bvh, &shader, params)
+}
+
+/// Renders with a prebuilt BVH (benchmarks reuse it).
+pub fn render_with(
+    scene: &Scene,
+    cam: &Camera,
+    bvh: &SceneBvh,
+    shader: &Shader,
+    params: &TraceParams,
+) -> Frame {
+    let start = Instant::now();
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let mut frame = Frame::new(cam.width, cam.height);
+    let k = (params.spp.max(1) as f64).sqrt().ceil() as u32;
+    let rows: Vec<(Vec<RaySample>, Vec<DVec3>, u64)> = (0..h)
+        .into_par_iter()
+        .map(|j| {
+            let mut centres = Vec::with_capacity(w);
+            let mut colours = Vec::with_capacity(w);
+            let mut rays = 0u64;
+            for i in 0..w {
+                let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
+                let c = trace_ray(scene, bvh, shader, cam.eye, cam.ray_direction(px, py));
+                rays += c.rays as u64;
+                let rgb = if k <= 1 {
+                    c.rgb
+                } else {
+                    let mut sum = DVec3::ZERO;
+                    for a in 0..k {
+                        for b in 0..k {
+                            let sx = i as f64 + (a as f64 + 0.5) / k as f64;
+                            let sy = j as f64 + (b as f64 + 0.5) / k as f64;
+                            let s =
+                                trace_ray(scene, bvh, shader, cam.eye, cam.ray_direction(sx, sy));
+                            rays += s.rays as u64;
+                            sum += s.rgb;
+                        }
+                    }
+                    sum / (k * k) as f64
+                };
+                centres.push(c);
+                colours.push(rgb);
+            }
+            (centres, colours, rays)
+        })
+        .collect();
+    let mut rays = 0;
+    let mut second = 0;
+    for (j, (centres, colours, r)) in rows.into_iter().enumerate() {
+        rays += r;
+        for (i, (c, rgb)) in centres.iter().zip(colours).enumerate() {
+            let k = j * w + i;
+            frame.rgb[k] = [rgb.x as f32, rgb.y as f32, rgb.z as f32];
+            frame.mirror[k] = c.mirror;
+            frame.object[k] = c.object;
+            frame.source[k] = c.source;
+            frame.reflection[k] = c.reflection;
+            second += c.second_bounce as u64;
+        }
+    }
+    let trace = start.elapsed().as_secs_f64();
+    frame.timings.insert("bvh_build".into(), bvh.build_time_s);
+    frame.timings.insert("trace".into(), trace);
+    frame.counters.insert("rays".into(), rays);
+    frame
+        .counters
+        .insert("triangles".into(), bvh.triangles.len() as u64);
+    frame.counters.insert("second_bounce".into(), second);
+    frame
+        .counters
+        .insert("rays_per_s".into(), (rays as f64 / trace.max(1e-9)) as u64);
+    frame
+}
+
+/// Per-vertex ground truth: the exact image positions `(px, py)` of the reflections of the world
+/// point `p` seen by `cam`, found by the core reference solver (multistart + polish), each with
+/// its mirror point.
+pub fn reflection_pixels(mirror: &Mirror, cam: &Camera, p: DVec3) -> Vec<(f64, f64, DVec3)> {
+    match mirror.reflection_points(Solver::Reference, Precision::F64, cam.eye, Target::Point(p)) {
+        Reflection::Visible(v) => v
+            .iter()
+            .filter_map(|rp| cam.project(rp.point).map(|(x, y, _)| (x, y, rp.point)))
+            .collect(),
+        _ => Vec::new(),
+    }
+}
