@@ -40,6 +40,7 @@ pub use reflect::{
     solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
     Target,
 };
+pub mod compare;
 pub mod forward;
 pub mod frame;
 pub mod reference;

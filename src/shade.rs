@@ -38,11 +38,17 @@ pub trait Occluder: Sync {
 pub struct Shader<'a> {
     pub scene: &'a Scene,
     pub occluder: Option<&'a dyn Occluder>,
+    /// Shadow rays traced so far.
+    pub shadow_rays: std::sync::atomic::AtomicU64,
 }
 
 impl<'a> Shader<'a> {
     pub fn new(scene: &'a Scene, occluder: Option<&'a dyn Occluder>) -> Self {
-        Self { scene, occluder }
+        Self {
+            scene,
+            occluder,
+            shadow_rays: std::sync::atomic::AtomicU64::new(0),
+        }
     }
 
     fn material(&self, sp: &SurfacePoint) -> Option<&'a Material> {
@@ -86,6 +92,8 @@ impl<'a> Shader<'a> {
             }
             if l.shadows {
                 if let Some(occ) = self.occluder {
+                    self.shadow_rays
+                        .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let eps = 1e-7 * (1.0 + sp.position.abs().max_element());
                     if occ.occluded(sp.position + n * eps, dir, dist) {
                         continue;

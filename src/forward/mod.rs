@@ -320,6 +320,12 @@ impl<'a> ForwardRenderer<'a> {
                 out.set(j * w + i, s);
             }
         }
+        out.counters.insert(
+            "shadow_rays".into(),
+            shader
+                .shadow_rays
+                .load(std::sync::atomic::Ordering::Relaxed),
+        );
         out.timings
             .insert("shade".into(), t3.elapsed().as_secs_f64());
         out.timings
@@ -431,9 +437,15 @@ impl<'a> ForwardRenderer<'a> {
                 let (screen, z) = cam
                     .project(*r)
                     .map_or((DVec2::NAN, f64::NAN), |(x, y, z)| (DVec2::new(x, y), z));
+                // Perspective-correct weights use the depth of the virtual point, along the ray
+                // unfolded through the mirror: view depth of R × (|c − R| + |R − P|)/|c − R|.
+                // Exact for a plane mirror, where the reflected triangle is the image of the
+                // mirrored (virtual) triangle.
+                let lc = (*r - cam.eye).length();
+                let unfolded = z * (lc + (p - *r).length()) / lc;
                 verts.push(RasterVertex {
                     screen,
-                    view_depth: z,
+                    view_depth: unfolded,
                     depth: (*r - p).length(),
                     source: p,
                     mirror_point: *r,

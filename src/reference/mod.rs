@@ -360,6 +360,11 @@ pub fn render_with(
             second += c.second_bounce as u64;
         }
     }
+    let shadow = shader
+        .shadow_rays
+        .load(std::sync::atomic::Ordering::Relaxed);
+    rays += shadow;
+    frame.counters.insert("shadow_rays".into(), shadow);
     let trace = start.elapsed().as_secs_f64();
     frame.timings.insert("bvh_build".into(), bvh.build_time_s);
     frame.timings.insert("trace".into(), trace);
