@@ -331,7 +331,9 @@ pub fn compare_vertices(
     points: &[DVec3],
     solutions: &[Vec<DVec3>],
 ) -> VertexComparison {
-    let rows: Vec<(bool, Vec<(f64, f64)>, Vec<f64>)> = points
+    // Per vertex: count mismatch, (error in scene units, in px) per used point, residuals.
+    type Row = (bool, Vec<(f64, f64)>, Vec<f64>);
+    let rows: Vec<Row> = points
         .par_iter()
         .zip(solutions.par_iter())
         .map(|(p, used)| {
