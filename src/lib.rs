@@ -44,6 +44,7 @@ pub mod compare;
 pub mod forward;
 pub mod frame;
 pub mod reference;
+pub mod report;
 pub mod scene;
 pub mod shade;
 pub mod tessellate;

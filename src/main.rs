@@ -16,8 +16,9 @@ use std::process::ExitCode;
     about = "Accurate reflections in quadric mirrors, and how accurate they are."
 )]
 struct Cli {
+    /// Without a subcommand: `report` on the shipped default scene (scenes/toy_room.toml).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
@@ -33,6 +34,13 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The accuracy report: forward projection against the ray-traced reference, the tessellation
+    /// sweep, CPVV over the camera path and what accuracy costs in time. Writes
+    /// OUT/<scene>/{index.html, report.md, metrics.json, *.csv, *.png}.
+    Report(ReportArgs),
+    /// Sweep forward-renderer settings against the reference: one CSV row per configuration
+    /// (OUT/sweep.csv, or sweep.shard-I-of-N.csv), plots and sweep.md / sweep.html.
+    Sweep(SweepArgs),
     /// Render a scene with the forward-projection renderer or the ray-traced reference. Writes
     /// OUT/<method>/frame_NNNN/{rgb.png, rgb.exr, mirror_mask.png, object_id.png,
     /// source_point.exr, reflection_point.exr, frame.json}.
@@ -64,6 +72,76 @@ enum BenchWhat {
         #[arg(long, default_value = "")]
         only: String,
     },
+}
+
+#[derive(clap::Args)]
+struct ReportArgs {
+    /// Scene files (default: scenes/toy_room.toml).
+    scenes: Vec<PathBuf>,
+    /// Output directory; each scene's report goes to OUT/<scene>/.
+    #[arg(long, default_value = "reports")]
+    out: PathBuf,
+    /// Timed repeats per setting (median and 95 % interval).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Base tessellation levels of the sweep.
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32")]
+    levels: Vec<u32>,
+    /// Reference samples per pixel for the image.
+    #[arg(long, default_value_t = 4)]
+    spp: u32,
+    /// Frames of the camera path in the CPVV study (default: the scene's, at most 24).
+    #[arg(long)]
+    cpvv_frames: Option<u32>,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Scene file (TOML).
+    scene: PathBuf,
+    /// Base tessellation levels.
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16")]
+    tessellation: Vec<u32>,
+    /// CPVV refresh periods in frames (0 = CPVV off: frame 0, full projection).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    cpvv_refresh: Vec<u32>,
+    /// Solvers.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "fast")]
+    solver: Vec<SolverArg>,
+    /// Occlusion modes.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "exact")]
+    occlusion: Vec<OcclusionArg>,
+    /// Frames of the camera path for CPVV configurations (default: the scene's, at most 24).
+    #[arg(long)]
+    frames: Option<u32>,
+    /// Timed repeats per configuration.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    /// Output directory (default: reports/<scene>/sweep).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Keep the rows already written and run only the missing configurations.
+    #[arg(long)]
+    resume: bool,
+    /// Run one slice I/N of the configurations (I from 0).
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(usize, usize)>,
+    /// Merge the shard files of OUT into sweep.csv (runs nothing).
+    #[arg(long)]
+    merge: bool,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("expected I/N with 0 ≤ I < N, got \"{s}\"");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
 }
 
 #[derive(clap::Args)]
@@ -104,7 +182,7 @@ enum OnOff {
     Off,
 }
 
-#[derive(Clone, Copy, ValueEnum)]
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
 enum OcclusionArg {
     Painter,
     Exact,
@@ -203,10 +281,20 @@ struct InputError(anyhow::Error);
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    let command = cli.command.unwrap_or(Command::Report(ReportArgs {
+        scenes: Vec::new(),
+        out: PathBuf::from("reports"),
+        repeats: 5,
+        levels: vec![2, 4, 8, 16, 32],
+        spp: 4,
+        cpvv_frames: None,
+    }));
+    let result = match command {
         Command::Project(args) => project(args),
+        Command::Report(args) => report(args),
         Command::Check { scene, json } => check(&scene, json),
         Command::Render(args) => render(args),
+        Command::Sweep(args) => sweep(args),
         Command::Bench {
             what:
                 BenchWhat::Solvers {
@@ -426,5 +514,122 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     }
     bar.finish_and_clear();
     eprintln!("{} frames → {}", f1 - f0, out.join(method).display());
+    Ok(())
+}
+
+fn report(a: ReportArgs) -> Result<(), Result<InputError, anyhow::Error>> {
+    use catoptric::report::{run, summary, ReportOptions};
+    let input = |e: anyhow::Error| Ok(InputError(e));
+    let scenes = if a.scenes.is_empty() {
+        vec![PathBuf::from("scenes/toy_room.toml")]
+    } else {
+        a.scenes.clone()
+    };
+    if a.repeats == 0 || a.levels.is_empty() || a.levels.contains(&0) {
+        return Err(input(anyhow::anyhow!(
+            "--repeats must be positive and --levels a list of positive levels"
+        )));
+    }
+    // Validate every scene before the first measurement.
+    let loaded = scenes
+        .iter()
+        .map(|p| catoptric::scene::Scene::load(p).map_err(|e| input(e.into())))
+        .collect::<Result<Vec<_>, _>>()?;
+    for scene in &loaded {
+        let mut opts = ReportOptions::new(a.out.join(&scene.name));
+        opts.repeats = a.repeats;
+        opts.levels = a.levels.clone();
+        opts.spp = a.spp;
+        opts.cpvv_frames = a.cpvv_frames;
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {elapsed:>4} {msg}")
+                .expect("template"),
+        );
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        let name = scene.name.clone();
+        let result = run(scene, &opts, &|step| {
+            bar.set_message(format!("{name}: {step}"))
+        });
+        bar.finish_and_clear();
+        let (rep, index) = result.map_err(|e| match e {
+            catoptric::report::ReportError::Tessellate(t) => input(t.into()),
+            other => Err(other.into()),
+        })?;
+        print!("{}", summary(&rep, &index));
+    }
+    Ok(())
+}
+
+fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
+    use catoptric::forward::Occlusion;
+    use catoptric::report::sweep::{merge, run_sweep, write_summary, SweepSpec};
+    let input = |e: anyhow::Error| Ok(InputError(e));
+    let scene = catoptric::scene::Scene::load(&a.scene).map_err(|e| input(e.into()))?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("reports").join(&scene.name).join("sweep"));
+    let rows = if a.merge {
+        merge(&out).map_err(|e| Err(e.into()))?
+    } else {
+        if a.tessellation.is_empty() || a.tessellation.contains(&0) || a.repeats == 0 {
+            return Err(input(anyhow::anyhow!(
+                "--tessellation needs positive levels and --repeats a positive count"
+            )));
+        }
+        let spec = SweepSpec {
+            tessellation: a.tessellation.clone(),
+            cpvv_refresh: a
+                .cpvv_refresh
+                .iter()
+                .map(|&k| (k > 0).then_some(k))
+                .collect(),
+            solvers: a.solver.iter().map(|&s| solver_of(s)).collect(),
+            occlusions: a
+                .occlusion
+                .iter()
+                .map(|&o| {
+                    if o == OcclusionArg::Painter {
+                        Occlusion::Painter
+                    } else {
+                        Occlusion::Exact
+                    }
+                })
+                .collect(),
+            frames: a.frames.unwrap_or(scene.frames.min(24)),
+            repeats: a.repeats,
+        };
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} configurations {msg}")
+                .expect("template"),
+        );
+        let rows = run_sweep(&scene, &spec, &out, a.shard, a.resume, &|k, n, cfg| {
+            bar.set_length(n as u64);
+            bar.set_position(k as u64);
+            bar.set_message(format!("level {} {:?}", cfg.tessellation, cfg.occlusion));
+        })
+        .map_err(|e| match e {
+            catoptric::report::sweep::SweepError::Tessellate(t) => input(t.into()),
+            other => Err(other.into()),
+        })?;
+        bar.finish_and_clear();
+        rows
+    };
+    let html = write_summary(&scene, &rows, &out).map_err(|e| Err(e.into()))?;
+    for r in &rows {
+        println!(
+            "config {:>3}  level {:>3}  cpvv {:>2}  {:<20} {:<7}  p95 {:>8.4} px  {:>8.2} ms",
+            r.config,
+            r.tessellation,
+            r.cpvv_refresh,
+            r.solver,
+            r.occlusion,
+            r.displacement_px_p95,
+            r.frame_ms_median
+        );
+    }
+    println!("{} rows → {}", rows.len(), html.display());
     Ok(())
 }

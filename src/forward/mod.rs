@@ -86,6 +86,8 @@ pub struct ForwardRenderer<'a> {
     pub solutions: Vec<Solutions>,
     /// Draw order of objects in Painter mode (farthest from the mirror first).
     painter_rank: Vec<u32>,
+    /// The virtual vertices the last rendered frame re-projected.
+    pub projected_last_frame: Vec<u32>,
 }
 
 /// A vertex as the rasteriser sees it.
@@ -153,6 +155,7 @@ impl<'a> ForwardRenderer<'a> {
             schedule,
             solutions: vec![Solutions::new(); n],
             painter_rank,
+            projected_last_frame: Vec::new(),
         })
     }
 
@@ -194,6 +197,7 @@ impl<'a> ForwardRenderer<'a> {
         let t0 = Instant::now();
         let world = self.mesh.world_positions(scene, frame);
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
+        self.projected_last_frame.clone_from(&due);
         let solved: Vec<(u32, Solutions, u8)> = due
             .par_iter()
             .with_min_len(64)

@@ -1,0 +1,598 @@
+//! The accuracy report: what forward projection gets right, where it fails, and what accuracy
+//! costs in time, for one scene — `reports/<scene>/index.html`, `report.md`, `metrics.json`, CSV
+//! tables, renders side by side, error heatmaps with a colour scale, and plots.
+//!
+//! Every figure comes from one run: the reference at the first frame (one ray per pixel centre,
+//! and `spp` stratified samples for the image), the forward renderer at the scene's settings and
+//! at each tessellation level of the sweep, both occlusion modes, and CPVV over the camera path.
+//! Timings are medians with 95 % intervals over `repeats`; everything else is deterministic.
+
+pub mod images;
+pub mod plots;
+pub mod sweep;
+mod write;
+
+use crate::compare::{
+    check_expect, compare_frames, compare_vertices, exact_images, exact_solver, ErrorImages,
+    FrameComparison, Stats, Timing, Verdict, VertexComparison,
+};
+use crate::forward::{ForwardParams, ForwardRenderer, Occlusion};
+use crate::frame::Frame;
+use crate::reference::{render_reference, TraceParams};
+use crate::scene::Scene;
+use crate::tessellate::TessellateError;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// What a report run does.
+#[derive(Clone, Debug)]
+pub struct ReportOptions {
+    pub out_dir: PathBuf,
+    /// Timed repeats per measured setting.
+    pub repeats: usize,
+    /// Base tessellation levels of the sweep.
+    pub levels: Vec<u32>,
+    /// Reference samples per pixel for the image.
+    pub spp: u32,
+    /// Frames of the camera path for the CPVV study (default: the scene's, at most 24).
+    pub cpvv_frames: Option<u32>,
+}
+
+impl ReportOptions {
+    pub fn new(out_dir: PathBuf) -> Self {
+        Self {
+            out_dir,
+            repeats: 5,
+            levels: vec![2, 4, 8, 16, 32],
+            spp: 4,
+            cpvv_frames: None,
+        }
+    }
+}
+
+/// One forward setting of the tessellation sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelRow {
+    pub base_level: u32,
+    pub vertices: u64,
+    pub triangles_drawn: u64,
+    pub displacement_px: Stats,
+    pub crack_fraction: f64,
+    pub object_mismatch_fraction: f64,
+    pub frame_time: Timing,
+    pub reflection_time: Timing,
+}
+
+/// One frame of the CPVV study.
+#[derive(Clone, Debug, Serialize)]
+pub struct CpvvRow {
+    pub frame: u32,
+    pub vertices: usize,
+    pub projected: usize,
+    pub projected_share: f64,
+    /// Displacement (px) of vertices not re-projected this frame: their stale R against their
+    /// exact image for the current camera.
+    pub stale_displacement_px: Stats,
+    pub crack_fraction_cpvv: f64,
+    pub crack_fraction_full: f64,
+    pub displacement_p95_cpvv: f64,
+    pub displacement_p95_full: f64,
+    pub project_time_cpvv_s: f64,
+    pub project_time_full_s: f64,
+    pub frame_time_cpvv_s: f64,
+    pub frame_time_full_s: f64,
+}
+
+/// One row of the headline table.
+#[derive(Clone, Debug, Serialize)]
+pub struct HeadlineRow {
+    pub method: String,
+    pub setting: String,
+    pub displacement_px_p95: f64,
+    pub frame_time: Timing,
+    /// Projection + rasterisation of the mirror region (forward only).
+    pub reflection_time: Option<Timing>,
+}
+
+/// The fastest setting meeting an error bound.
+#[derive(Clone, Debug, Serialize)]
+pub struct Fastest {
+    pub bound_px: f64,
+    pub setting: Option<String>,
+    pub frame_time_ms: Option<f64>,
+}
+
+/// Deterministic part of the report (identical across runs and thread counts).
+#[derive(Clone, Debug, Serialize)]
+pub struct Metrics {
+    pub scene: String,
+    pub resolution: [u32; 2],
+    pub frames: u32,
+    pub effects_simulated: Vec<&'static str>,
+    pub virtual_vertices: usize,
+    pub cpvv_vertices: usize,
+    pub main: FrameComparison,
+    pub painter: FrameComparison,
+    pub reference_self_displacement_px: Stats,
+    pub vertices: VertexComparison,
+    pub verdicts: Vec<Verdict>,
+    /// Fitted exponent k of mean displacement ∝ h^k (h = 1 / base level).
+    pub tessellation_rate_k: f64,
+    pub levels: Vec<LevelMetrics>,
+    pub cpvv: Vec<CpvvMetrics>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LevelMetrics {
+    pub base_level: u32,
+    pub vertices: u64,
+    pub displacement_px: Stats,
+    pub crack_fraction: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CpvvMetrics {
+    pub frame: u32,
+    pub projected: usize,
+    pub stale_displacement_px: Stats,
+    pub displacement_p95_cpvv: f64,
+    pub crack_fraction_cpvv: f64,
+}
+
+/// Everything the report shows.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub metrics: Metrics,
+    pub levels: Vec<LevelRow>,
+    pub cpvv: Vec<CpvvRow>,
+    pub headline: Vec<HeadlineRow>,
+    pub fastest: Vec<Fastest>,
+    pub reference_time: Timing,
+    pub reference_spp_time: Timing,
+    pub reference_spp: u32,
+    pub bvh_build_s: f64,
+    pub rays_per_s: f64,
+    /// Reference frame time / forward frame time of the fastest forward setting with p95 ≤ 0.5 px.
+    pub speedup_frame_at_half_px: Option<f64>,
+    /// Same, against the forward reflection update alone.
+    pub speedup_reflection_at_half_px: Option<f64>,
+    pub threads: usize,
+    #[serde(skip)]
+    pub frames: Option<(Frame, Frame, Frame, ErrorImages)>,
+}
+
+/// Errors of a report run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error(transparent)]
+    Tessellate(#[from] TessellateError),
+    #[error("cannot write the report into {dir}: {source}")]
+    Io {
+        dir: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn forward_params(occlusion: Occlusion, cpvv: bool) -> ForwardParams {
+    ForwardParams {
+        occlusion,
+        cpvv: Some(cpvv),
+        ..Default::default()
+    }
+}
+
+/// Frame 0 rendered `repeats` times by fresh forward renderers (full projection): the last frame
+/// and the timings of the whole frame and of the reflection update.
+fn timed_forward(
+    scene: &Scene,
+    occlusion: Occlusion,
+    repeats: usize,
+) -> Result<(Frame, Timing, Timing), TessellateError> {
+    let mut total = Vec::new();
+    let mut refl = Vec::new();
+    let mut last = None;
+    for _ in 0..repeats.max(1) {
+        let mut r = ForwardRenderer::new(scene, forward_params(occlusion, false))?;
+        let f = r.render(0);
+        total.push(f.timings["total"]);
+        refl.push(f.timings["reflection_update"]);
+        last = Some(f);
+    }
+    Ok((
+        last.expect("one repeat"),
+        Timing::of(&total),
+        Timing::of(&refl),
+    ))
+}
+
+/// The reference's per-frame time: the trace, plus the BVH rebuild when objects move.
+fn reference_frame_time(scene: &Scene, f: &Frame) -> f64 {
+    let e = scene.effects();
+    let rebuild = e.animation || e.particles;
+    f.timings["trace"] + if rebuild { f.timings["bvh_build"] } else { 0.0 }
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+    let p: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = p.len() as f64;
+    if n < 2.0 {
+        return f64::NAN;
+    }
+    let (mx, my) = (
+        p.iter().map(|q| q.0).sum::<f64>() / n,
+        p.iter().map(|q| q.1).sum::<f64>() / n,
+    );
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Runs every measurement of the report (`progress` is told each step).
+pub fn analyze(
+    scene: &Scene,
+    opts: &ReportOptions,
+    progress: &dyn Fn(&str),
+) -> Result<Report, ReportError> {
+    let cam = scene.camera_at(0);
+    let mirror = &scene.mirror;
+
+    // The reference: centre sampling (attributes, timing) and spp samples (image).
+    progress("reference");
+    let mut ref_times = Vec::new();
+    let mut reference = None;
+    for _ in 0..opts.repeats.max(1) {
+        let f = render_reference(scene, 0, &TraceParams::default());
+        ref_times.push(reference_frame_time(scene, &f));
+        reference = Some(f);
+    }
+    let reference = reference.expect("one repeat");
+    let reference_time = Timing::of(&ref_times);
+    let mut spp_times = Vec::new();
+    let mut reference_spp = None;
+    for _ in 0..opts.repeats.clamp(1, 3) {
+        let f = render_reference(scene, 0, &TraceParams { spp: opts.spp });
+        spp_times.push(reference_frame_time(scene, &f));
+        reference_spp = Some(f);
+    }
+    let reference_spp = reference_spp.expect("one repeat");
+    let reference_self = Stats::of(&crate::compare::displacement_px(mirror, &cam, &reference));
+
+    // The forward renderer at the scene's settings, both occlusion modes.
+    progress("forward (scene settings)");
+    let (forward, fwd_time, fwd_refl) = timed_forward(scene, Occlusion::Exact, opts.repeats)?;
+    let (main, error_images) = compare_frames(mirror, &cam, &forward, &reference);
+    let (painter_frame, painter_time, painter_refl) =
+        timed_forward(scene, Occlusion::Painter, opts.repeats)?;
+    let (painter, _) = compare_frames(mirror, &cam, &painter_frame, &reference);
+
+    // Per vertex: the reflection points the forward renderer used, against the reference solver.
+    progress("per-vertex check");
+    let r = ForwardRenderer::new(scene, forward_params(Occlusion::Exact, false))?;
+    let mut r = r;
+    r.render(0);
+    let world = r.mesh.world_positions(scene, 0);
+    let stride = (world.len() / 2000).max(1);
+    let picks: Vec<usize> = (0..world.len()).step_by(stride).collect();
+    let points: Vec<_> = picks.iter().map(|&k| world[k]).collect();
+    let used: Vec<Vec<_>> = picks.iter().map(|&k| r.solutions[k].to_vec()).collect();
+    let vertices = compare_vertices(mirror, &cam, &points, &used);
+    let virtual_vertices = r.mesh.vertex_count();
+    let cpvv_vertices = r.mesh.cpvv_count();
+    drop(r);
+
+    // The tessellation sweep.
+    let mut levels = Vec::new();
+    for &level in &opts.levels {
+        progress(&format!("tessellation level {level}"));
+        let mut s = scene.clone();
+        s.tessellation.base_level = level;
+        s.tessellation.max_level = s.tessellation.max_level.max(level * 2);
+        let (f, ft, rt) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
+        let (c, _) = compare_frames(mirror, &cam, &f, &reference);
+        levels.push(LevelRow {
+            base_level: level,
+            vertices: f.counters["vertices"],
+            triangles_drawn: f.counters["triangles_drawn"],
+            displacement_px: c.displacement_px,
+            crack_fraction: c.crack_fraction,
+            object_mismatch_fraction: c.object_mismatch_fraction,
+            frame_time: ft,
+            reflection_time: rt,
+        });
+    }
+    let rate_k = log_log_slope(
+        &levels
+            .iter()
+            .map(|l| (1.0 / l.base_level as f64, l.displacement_px.mean))
+            .collect::<Vec<_>>(),
+    );
+
+    // CPVV over the camera path.
+    let n_frames = opts
+        .cpvv_frames
+        .unwrap_or(scene.frames.min(24))
+        .min(scene.frames);
+    let mut cpvv = Vec::new();
+    if n_frames > 1 {
+        let mut on = ForwardRenderer::new(scene, forward_params(Occlusion::Exact, true))?;
+        let mut off = ForwardRenderer::new(scene, forward_params(Occlusion::Exact, false))?;
+        let solver = exact_solver(mirror);
+        for frame in 0..n_frames {
+            progress(&format!("CPVV frame {frame}"));
+            let cam_f = scene.camera_at(frame);
+            let fo = on.render(frame);
+            let ff = off.render(frame);
+            let rf = render_reference(scene, frame, &TraceParams::default());
+            let (co, _) = compare_frames(mirror, &cam_f, &fo, &rf);
+            let (cf, _) = compare_frames(mirror, &cam_f, &ff, &rf);
+            // Stale vertices: not re-projected this frame (sampled).
+            let mut fresh = vec![false; on.mesh.vertex_count()];
+            for &v in &on.projected_last_frame {
+                fresh[v as usize] = true;
+            }
+            let world = on.mesh.world_positions(scene, frame);
+            let stale: Vec<usize> = (0..fresh.len()).filter(|&k| !fresh[k]).collect();
+            let stride = (stale.len() / 3000).max(1);
+            let disp: Vec<f64> = stale
+                .iter()
+                .step_by(stride)
+                .flat_map(|&k| {
+                    let exact = exact_images(mirror, &cam_f, world[k], solver);
+                    on.solutions[k]
+                        .iter()
+                        .filter_map(|r| cam_f.project(*r))
+                        .map(|(x, y, _)| {
+                            exact
+                                .iter()
+                                .map(|(ex, ey)| (ex - x).hypot(ey - y))
+                                .fold(f64::INFINITY, f64::min)
+                        })
+                        .collect::<Vec<_>>()
+                })
+                .filter(|d| d.is_finite())
+                .collect();
+            cpvv.push(CpvvRow {
+                frame,
+                vertices: on.mesh.vertex_count(),
+                projected: on.projected_last_frame.len(),
+                projected_share: on.projected_last_frame.len() as f64
+                    / on.mesh.vertex_count().max(1) as f64,
+                stale_displacement_px: Stats::of(&disp),
+                crack_fraction_cpvv: co.crack_fraction,
+                crack_fraction_full: cf.crack_fraction,
+                displacement_p95_cpvv: co.displacement_px.p95,
+                displacement_p95_full: cf.displacement_px.p95,
+                project_time_cpvv_s: fo.timings["project"],
+                project_time_full_s: ff.timings["project"],
+                frame_time_cpvv_s: fo.timings["total"],
+                frame_time_full_s: ff.timings["total"],
+            });
+        }
+    }
+
+    // The headline table and the fastest setting per bound.
+    let mut headline = vec![
+        HeadlineRow {
+            method: "reference".into(),
+            setting: "1 ray per pixel centre".into(),
+            displacement_px_p95: reference_self.p95,
+            frame_time: reference_time,
+            reflection_time: None,
+        },
+        HeadlineRow {
+            method: "reference".into(),
+            setting: format!("{} spp stratified", opts.spp),
+            displacement_px_p95: reference_self.p95,
+            frame_time: Timing::of(&spp_times),
+            reflection_time: None,
+        },
+        HeadlineRow {
+            method: "forward".into(),
+            setting: format!(
+                "scene settings (base level {}), exact occlusion",
+                scene.tessellation.base_level
+            ),
+            displacement_px_p95: main.displacement_px.p95,
+            frame_time: fwd_time,
+            reflection_time: Some(fwd_refl),
+        },
+        HeadlineRow {
+            method: "forward".into(),
+            setting: format!(
+                "scene settings (base level {}), Painter's occlusion",
+                scene.tessellation.base_level
+            ),
+            displacement_px_p95: painter.displacement_px.p95,
+            frame_time: painter_time,
+            reflection_time: Some(painter_refl),
+        },
+    ];
+    for l in &levels {
+        headline.push(HeadlineRow {
+            method: "forward".into(),
+            setting: format!("base level {}, exact occlusion, CPVV off", l.base_level),
+            displacement_px_p95: l.displacement_px.p95,
+            frame_time: l.frame_time,
+            reflection_time: Some(l.reflection_time),
+        });
+    }
+    if !cpvv.is_empty() {
+        let times: Vec<f64> = cpvv.iter().map(|c| c.frame_time_cpvv_s).collect();
+        let p95 = Stats::of(
+            &cpvv
+                .iter()
+                .map(|c| c.displacement_p95_cpvv)
+                .collect::<Vec<_>>(),
+        )
+        .max;
+        headline.push(HeadlineRow {
+            method: "forward".into(),
+            setting: format!(
+                "scene settings, CPVV on (refresh every {}), worst frame of {}",
+                scene.cpvv.refresh_every,
+                cpvv.len()
+            ),
+            displacement_px_p95: p95,
+            frame_time: Timing::of(&times),
+            reflection_time: None,
+        });
+    }
+    let fastest = [1.0, 0.5, 0.25]
+        .iter()
+        .map(|&b| {
+            let best = headline
+                .iter()
+                .filter(|h| h.displacement_px_p95 <= b)
+                .min_by(|x, y| x.frame_time.median_s.total_cmp(&y.frame_time.median_s));
+            Fastest {
+                bound_px: b,
+                setting: best.map(|h| format!("{}: {}", h.method, h.setting)),
+                frame_time_ms: best.map(|h| 1e3 * h.frame_time.median_s),
+            }
+        })
+        .collect();
+    let half = headline
+        .iter()
+        .filter(|h| {
+            h.method == "forward" && h.reflection_time.is_some() && h.displacement_px_p95 <= 0.5
+        })
+        .min_by(|x, y| x.frame_time.median_s.total_cmp(&y.frame_time.median_s));
+    let speedup_frame_at_half_px = half.map(|h| reference_time.median_s / h.frame_time.median_s);
+    let speedup_reflection_at_half_px = half
+        .and_then(|h| h.reflection_time)
+        .map(|t| reference_time.median_s / t.median_s);
+
+    let verdicts = check_expect(&scene.expect, &main, Some(&vertices));
+    let metrics = Metrics {
+        scene: scene.name.clone(),
+        resolution: [cam.width, cam.height],
+        frames: scene.frames,
+        effects_simulated: scene.effects().names(),
+        virtual_vertices,
+        cpvv_vertices,
+        main,
+        painter,
+        reference_self_displacement_px: reference_self,
+        vertices,
+        verdicts,
+        tessellation_rate_k: rate_k,
+        levels: levels
+            .iter()
+            .map(|l| LevelMetrics {
+                base_level: l.base_level,
+                vertices: l.vertices,
+                displacement_px: l.displacement_px,
+                crack_fraction: l.crack_fraction,
+            })
+            .collect(),
+        cpvv: cpvv
+            .iter()
+            .map(|c| CpvvMetrics {
+                frame: c.frame,
+                projected: c.projected,
+                stale_displacement_px: c.stale_displacement_px,
+                displacement_p95_cpvv: c.displacement_p95_cpvv,
+                crack_fraction_cpvv: c.crack_fraction_cpvv,
+            })
+            .collect(),
+    };
+    Ok(Report {
+        metrics,
+        levels,
+        cpvv,
+        headline,
+        fastest,
+        reference_time,
+        reference_spp_time: Timing::of(&spp_times),
+        reference_spp: opts.spp,
+        bvh_build_s: reference.timings["bvh_build"],
+        rays_per_s: reference.counters["rays"] as f64 / reference.timings["trace"].max(1e-12),
+        speedup_frame_at_half_px,
+        speedup_reflection_at_half_px,
+        threads: rayon::current_num_threads(),
+        frames: Some((forward, reference, reference_spp, error_images)),
+    })
+}
+
+/// Runs the report and writes it into `opts.out_dir` (see the module docs); returns the report
+/// and the path of `index.html`.
+pub fn run(
+    scene: &Scene,
+    opts: &ReportOptions,
+    progress: &dyn Fn(&str),
+) -> Result<(Report, PathBuf), ReportError> {
+    let report = analyze(scene, opts, progress)?;
+    progress("writing");
+    let index =
+        write::write_report(scene, &report, &opts.out_dir).map_err(|e| ReportError::Io {
+            dir: opts.out_dir.display().to_string(),
+            source: e,
+        })?;
+    Ok((report, index))
+}
+
+/// The one-screen terminal summary.
+pub fn summary(report: &Report, index: &Path) -> String {
+    let m = &report.metrics;
+    let mut s = String::new();
+    s += &format!(
+        "catoptric report — {} ({} × {} px, {} threads)\n",
+        m.scene, m.resolution[0], m.resolution[1], report.threads
+    );
+    s += &format!(
+        "  displacement error (px)  median {:.3}  p95 {:.3}  p99 {:.3}  max {:.3}\n",
+        m.main.displacement_px.median,
+        m.main.displacement_px.p95,
+        m.main.displacement_px.p99,
+        m.main.displacement_px.max
+    );
+    s += &format!(
+        "  cracks {:.2} %  spurious {:.2} %  object mismatch {:.2} %  PSNR {:.1} dB  SSIM {:.3}\n",
+        100.0 * m.main.crack_fraction,
+        100.0 * m.main.spurious_fraction,
+        100.0 * m.main.object_mismatch_fraction,
+        m.main.psnr_image_db,
+        m.main.ssim_image
+    );
+    s += &format!(
+        "  tessellation rate: mean displacement ∝ h^{:.2}\n",
+        m.tessellation_rate_k
+    );
+    s += "  what accuracy costs in time:\n";
+    for h in &report.headline {
+        s += &format!(
+            "    {:<9} {:<62} p95 {:>8.3} px  {:>8.2} ms\n",
+            h.method,
+            h.setting,
+            h.displacement_px_p95,
+            1e3 * h.frame_time.median_s
+        );
+    }
+    for f in &report.fastest {
+        s += &format!(
+            "  fastest at p95 ≤ {} px: {}\n",
+            f.bound_px,
+            match (&f.setting, f.frame_time_ms) {
+                (Some(n), Some(t)) => format!("{n} ({t:.2} ms)"),
+                _ => "none".into(),
+            }
+        );
+    }
+    for v in &m.verdicts {
+        s += &format!(
+            "  expect {:<30} {} {:.4} (bound {})\n",
+            v.name,
+            if v.pass { "PASS" } else { "FAIL" },
+            v.measured,
+            v.bound
+        );
+    }
+    s += &format!("  report: {}\n", index.display());
+    s
+}

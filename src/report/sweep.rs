@@ -1,0 +1,423 @@
+//! `catoptric sweep`: one CSV row per configuration (tessellation level × CPVV refresh × solver ×
+//! occlusion) with error statistics against the reference and timings, plots, and a
+//! Markdown/HTML summary. Rows are written atomically as they finish (`--resume` skips the rows
+//! already in the file, so an interrupted sweep restarted with `--resume` ends with exactly the
+//! rows of an uninterrupted one); `--shard I/N` runs every N-th configuration from the I-th, and
+//! `merge` joins the shards' files.
+
+use super::plots::{xy_plot, Series};
+use crate::compare::{compare_frames, Stats, Timing};
+use crate::forward::{ForwardParams, ForwardRenderer, Occlusion};
+use crate::frame::Frame;
+use crate::project::write_atomically;
+use crate::reference::{render_reference, TraceParams};
+use crate::reflect::Solver;
+use crate::scene::Scene;
+use plotters::style::RGBColor;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One configuration of a sweep.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    pub index: usize,
+    pub tessellation: u32,
+    /// CPVV refresh period (frames); `None` = CPVV off, frame 0 only.
+    pub cpvv_refresh: Option<u32>,
+    pub solver: Solver,
+    pub occlusion: Occlusion,
+}
+
+/// What to sweep.
+#[derive(Clone, Debug)]
+pub struct SweepSpec {
+    pub tessellation: Vec<u32>,
+    pub cpvv_refresh: Vec<Option<u32>>,
+    pub solvers: Vec<Solver>,
+    pub occlusions: Vec<Occlusion>,
+    /// Frames of the camera path for CPVV configurations.
+    pub frames: u32,
+    pub repeats: usize,
+}
+
+impl SweepSpec {
+    /// Every configuration, in a fixed order (the index is the row's identity).
+    pub fn configs(&self) -> Vec<Config> {
+        let mut out = Vec::new();
+        for &tessellation in &self.tessellation {
+            for &cpvv_refresh in &self.cpvv_refresh {
+                for &solver in &self.solvers {
+                    for &occlusion in &self.occlusions {
+                        out.push(Config {
+                            index: out.len(),
+                            tessellation,
+                            cpvv_refresh,
+                            solver,
+                            occlusion,
+                        });
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// One CSV row.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Row {
+    pub config: usize,
+    pub tessellation: u32,
+    /// 0 = CPVV off.
+    pub cpvv_refresh: u32,
+    pub solver: String,
+    pub occlusion: String,
+    pub frames: u32,
+    pub vertices: u64,
+    pub displacement_px_mean: f64,
+    pub displacement_px_p95: f64,
+    pub displacement_px_p99: f64,
+    pub displacement_px_max: f64,
+    /// Worst frame's p95 (CPVV configurations).
+    pub displacement_px_p95_worst_frame: f64,
+    pub crack_fraction: f64,
+    pub object_mismatch_fraction: f64,
+    pub frame_ms_median: f64,
+    pub frame_ms_ci95_low: f64,
+    pub frame_ms_ci95_high: f64,
+    pub reflection_ms_median: f64,
+    pub project_ms_median: f64,
+}
+
+/// Columns of a row that do not depend on timing (for determinism checks).
+pub fn without_timings(r: &Row) -> Row {
+    Row {
+        frame_ms_median: 0.0,
+        frame_ms_ci95_low: 0.0,
+        frame_ms_ci95_high: 0.0,
+        reflection_ms_median: 0.0,
+        project_ms_median: 0.0,
+        ..r.clone()
+    }
+}
+
+/// Errors of a sweep.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error(transparent)]
+    Tessellate(#[from] crate::tessellate::TessellateError),
+    #[error("{path}: {message}")]
+    Csv { path: String, message: String },
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Reads the rows of an existing sweep CSV (empty when the file does not exist).
+pub fn read_rows(path: &Path) -> Result<Vec<Row>, SweepError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let err = |m: String| SweepError::Csv {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let mut rd = csv::Reader::from_path(path).map_err(|e| err(e.to_string()))?;
+    rd.deserialize()
+        .map(|r| r.map_err(|e| err(e.to_string())))
+        .collect()
+}
+
+fn write_rows(path: &Path, rows: &[Row]) -> Result<(), SweepError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| SweepError::Csv {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+    }
+    let bytes = w.into_inner().map_err(|e| SweepError::Csv {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    write_atomically(path, &bytes).map_err(|e| SweepError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })
+}
+
+/// The CSV file of a shard (`sweep.csv` when unsharded).
+pub fn csv_path(out: &Path, shard: Option<(usize, usize)>) -> PathBuf {
+    match shard {
+        None => out.join("sweep.csv"),
+        Some((i, n)) => out.join(format!("sweep.shard-{i}-of-{n}.csv")),
+    }
+}
+
+/// Measures one configuration against the (cached) reference frames.
+fn measure(
+    scene: &Scene,
+    cfg: &Config,
+    frames: u32,
+    repeats: usize,
+    references: &mut BTreeMap<u32, Frame>,
+) -> Result<Row, SweepError> {
+    let mut s = scene.clone();
+    s.tessellation.base_level = cfg.tessellation;
+    s.tessellation.max_level = s.tessellation.max_level.max(cfg.tessellation * 2);
+    if let Some(k) = cfg.cpvv_refresh {
+        s.cpvv.refresh_every = k;
+    }
+    let params = ForwardParams {
+        solver: cfg.solver,
+        occlusion: cfg.occlusion,
+        cpvv: Some(cfg.cpvv_refresh.is_some()),
+        ..Default::default()
+    };
+    let n = if cfg.cpvv_refresh.is_some() {
+        frames.clamp(1, scene.frames)
+    } else {
+        1
+    };
+    let (mut total, mut refl, mut proj) = (Vec::new(), Vec::new(), Vec::new());
+    let mut disp = Vec::new();
+    let mut p95s = Vec::new();
+    let (mut cracks, mut mismatch) = (0.0, 0.0);
+    let mut vertices = 0;
+    for rep in 0..repeats.max(1) {
+        let mut r = ForwardRenderer::new(&s, params)?;
+        for frame in 0..n {
+            let f = r.render(frame);
+            total.push(f.timings["total"]);
+            refl.push(f.timings["reflection_update"]);
+            proj.push(f.timings["project"]);
+            if rep == 0 {
+                vertices = f.counters["vertices"];
+                let reference = references
+                    .entry(frame)
+                    .or_insert_with(|| render_reference(scene, frame, &TraceParams::default()));
+                let cam = scene.camera_at(frame);
+                let (c, images) = compare_frames(&scene.mirror, &cam, &f, reference);
+                disp.extend(
+                    images
+                        .displacement_px
+                        .iter()
+                        .copied()
+                        .filter(|d| d.is_finite()),
+                );
+                p95s.push(c.displacement_px.p95);
+                cracks += c.crack_fraction / n as f64;
+                mismatch += c.object_mismatch_fraction / n as f64;
+            }
+        }
+    }
+    let d = Stats::of(&disp);
+    let t = Timing::of(&total);
+    Ok(Row {
+        config: cfg.index,
+        tessellation: cfg.tessellation,
+        cpvv_refresh: cfg.cpvv_refresh.unwrap_or(0),
+        solver: cfg.solver.name().into(),
+        occlusion: match cfg.occlusion {
+            Occlusion::Painter => "painter".into(),
+            Occlusion::Exact => "exact".into(),
+        },
+        frames: n,
+        vertices,
+        displacement_px_mean: d.mean,
+        displacement_px_p95: d.p95,
+        displacement_px_p99: d.p99,
+        displacement_px_max: d.max,
+        displacement_px_p95_worst_frame: p95s.iter().copied().fold(0.0, f64::max),
+        crack_fraction: cracks,
+        object_mismatch_fraction: mismatch,
+        frame_ms_median: 1e3 * t.median_s,
+        frame_ms_ci95_low: 1e3 * t.ci95_low_s,
+        frame_ms_ci95_high: 1e3 * t.ci95_high_s,
+        reflection_ms_median: 1e3 * Timing::of(&refl).median_s,
+        project_ms_median: 1e3 * Timing::of(&proj).median_s,
+    })
+}
+
+/// Runs the sweep (or one shard), writing rows as they finish; `resume` keeps the rows already in
+/// the file and skips their configurations. Returns all rows of the file.
+pub fn run_sweep(
+    scene: &Scene,
+    spec: &SweepSpec,
+    out: &Path,
+    shard: Option<(usize, usize)>,
+    resume: bool,
+    progress: &dyn Fn(usize, usize, &Config),
+) -> Result<Vec<Row>, SweepError> {
+    std::fs::create_dir_all(out).map_err(|e| SweepError::Io {
+        path: out.display().to_string(),
+        source: e,
+    })?;
+    let path = csv_path(out, shard);
+    let mut rows = if resume {
+        read_rows(&path)?
+    } else {
+        Vec::new()
+    };
+    let todo: Vec<Config> = spec
+        .configs()
+        .into_iter()
+        .filter(|c| shard.is_none_or(|(i, n)| c.index % n == i))
+        .filter(|c| !rows.iter().any(|r| r.config == c.index))
+        .collect();
+    let mut references = BTreeMap::new();
+    for (k, cfg) in todo.iter().enumerate() {
+        progress(k, todo.len(), cfg);
+        let row = measure(scene, cfg, spec.frames, spec.repeats, &mut references)?;
+        rows.push(row);
+        rows.sort_by_key(|r| r.config);
+        write_rows(&path, &rows)?;
+    }
+    Ok(rows)
+}
+
+/// Merges the shard files in `out` into `sweep.csv` (sorted, one row per configuration).
+pub fn merge(out: &Path) -> Result<Vec<Row>, SweepError> {
+    let mut rows: Vec<Row> = Vec::new();
+    let entries = std::fs::read_dir(out).map_err(|e| SweepError::Io {
+        path: out.display().to_string(),
+        source: e,
+    })?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("sweep.shard-"))
+        })
+        .collect();
+    files.sort();
+    for f in files {
+        for r in read_rows(&f)? {
+            if !rows.iter().any(|q| q.config == r.config) {
+                rows.push(r);
+            }
+        }
+    }
+    rows.sort_by_key(|r| r.config);
+    write_rows(&out.join("sweep.csv"), &rows)?;
+    Ok(rows)
+}
+
+/// Plots and the Markdown/HTML summary of a sweep's rows.
+pub fn write_summary(scene: &Scene, rows: &[Row], out: &Path) -> Result<PathBuf, SweepError> {
+    let io = |path: &Path, e: std::io::Error| SweepError::Io {
+        path: path.display().to_string(),
+        source: e,
+    };
+    let colors = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+    ];
+    // Group by everything but the tessellation level.
+    let mut groups: BTreeMap<(u32, String, String), Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        groups
+            .entry((r.cpvv_refresh, r.solver.clone(), r.occlusion.clone()))
+            .or_default()
+            .push(r);
+    }
+    let names: Vec<String> = groups
+        .keys()
+        .map(|(k, s, o)| {
+            format!(
+                "{s}, {o}, {}",
+                if *k == 0 {
+                    "CPVV off".to_string()
+                } else {
+                    format!("CPVV /{k}")
+                }
+            )
+        })
+        .collect();
+    let series = |f: &dyn Fn(&Row) -> (f64, f64)| -> Vec<Series> {
+        groups
+            .values()
+            .zip(&names)
+            .enumerate()
+            .map(|(i, (rs, name))| Series {
+                name,
+                points: rs.iter().map(|r| f(r)).collect(),
+                color: colors[i % colors.len()],
+                line: true,
+            })
+            .collect()
+    };
+    let plot =
+        |file: &str, title: &str, x: &str, y: &str, s: Vec<Series>| -> Result<(), SweepError> {
+            let p = out.join(file);
+            super::write::plot_atomically(&p, |tmp| xy_plot(tmp, title, x, y, &s, true))
+                .map_err(|e| io(&p, e))
+        };
+    plot(
+        "sweep_tessellation.png",
+        "p95 displacement vs tessellation",
+        "base tessellation level",
+        "p95 displacement (px)",
+        series(&|r| (r.tessellation as f64, r.displacement_px_p95)),
+    )?;
+    plot(
+        "sweep_pareto.png",
+        "p95 displacement vs frame time",
+        "frame time (ms, median)",
+        "p95 displacement (px)",
+        series(&|r| (r.frame_ms_median, r.displacement_px_p95)),
+    )?;
+    let mut md = format!(
+        "# catoptric sweep — {}\n\n{} configurations. Error statistics pool every pixel of every frame measured; timings are medians (95 % interval) over the repeats.\n\n| config | tessellation | CPVV | solver | occlusion | frames | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        scene.name,
+        rows.len()
+    );
+    for r in rows {
+        md += &format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {:.2} [{:.2}, {:.2}] | {:.2} |\n",
+            r.config,
+            r.tessellation,
+            if r.cpvv_refresh == 0 { "off".to_string() } else { format!("every {}", r.cpvv_refresh) },
+            r.solver,
+            r.occlusion,
+            r.frames,
+            r.vertices,
+            r.displacement_px_mean,
+            r.displacement_px_p95,
+            r.displacement_px_p99,
+            r.displacement_px_max,
+            100.0 * r.crack_fraction,
+            r.frame_ms_median,
+            r.frame_ms_ci95_low,
+            r.frame_ms_ci95_high,
+            r.reflection_ms_median
+        );
+    }
+    md += "\n![tessellation](sweep_tessellation.png)\n\n![pareto](sweep_pareto.png)\n";
+    let mdp = out.join("sweep.md");
+    write_atomically(&mdp, md.as_bytes()).map_err(|e| io(&mdp, e))?;
+    let mut html = format!("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>catoptric sweep — {}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}img{{max-width:100%}}</style></head><body>\n<h1>catoptric sweep — {}</h1>\n<table>\n", scene.name, scene.name);
+    for (i, line) in md.lines().filter(|l| l.starts_with('|')).enumerate() {
+        if i == 1 {
+            continue;
+        }
+        let tag = if i == 0 { "th" } else { "td" };
+        html += "<tr>";
+        for c in line.trim_matches('|').split('|') {
+            html += &format!("<{tag}>{}</{tag}>", c.trim());
+        }
+        html += "</tr>\n";
+    }
+    html += "</table>\n<p><img src=\"sweep_tessellation.png\" alt=\"tessellation\"></p>\n<p><img src=\"sweep_pareto.png\" alt=\"pareto\"></p>\n</body></html>\n";
+    let hp = out.join("sweep.html");
+    write_atomically(&hp, html.as_bytes()).map_err(|e| io(&hp, e))?;
+    Ok(hp)
+}

@@ -1,0 +1,649 @@
+//! Writes a [`Report`]: images, plots, CSV tables, `metrics.json`, `report.md` and a
+//! self-contained `index.html` (images beside it), every file atomically.
+
+use super::plots::{colour_bar, xy_plot, Series};
+use super::{images, Report};
+use crate::frame::write_png;
+use crate::project::write_atomically;
+use crate::scene::Scene;
+use plotters::style::RGBColor;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn io(e: impl std::fmt::Display) -> std::io::Error {
+    std::io::Error::other(e.to_string())
+}
+
+/// A plot drawn into a temporary file, then renamed into place.
+pub(crate) fn plot_atomically(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), Box<dyn std::error::Error>>,
+) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!("tmp-{}.png", std::process::id()));
+    draw(&tmp).map_err(io)?;
+    std::fs::rename(&tmp, path)
+}
+
+fn csv_bytes<T: Serialize>(rows: impl IntoIterator<Item = T>) -> std::io::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(io)?;
+    }
+    w.into_inner().map_err(io)
+}
+
+#[derive(Serialize)]
+struct LevelCsv {
+    base_level: u32,
+    vertices: u64,
+    triangles_drawn: u64,
+    displacement_px_mean: f64,
+    displacement_px_median: f64,
+    displacement_px_p95: f64,
+    displacement_px_p99: f64,
+    displacement_px_max: f64,
+    crack_fraction: f64,
+    frame_ms_median: f64,
+    frame_ms_ci95_low: f64,
+    frame_ms_ci95_high: f64,
+    reflection_ms_median: f64,
+}
+
+#[derive(Serialize)]
+struct HeadlineCsv<'a> {
+    method: &'a str,
+    setting: &'a str,
+    displacement_px_p95: f64,
+    frame_ms_median: f64,
+    frame_ms_ci95_low: f64,
+    frame_ms_ci95_high: f64,
+    reflection_ms_median: Option<f64>,
+}
+
+/// Writes everything into `dir`; returns the path of `index.html`.
+pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<PathBuf> {
+    std::fs::create_dir_all(dir)?;
+    let m = &r.metrics;
+
+    // Renders, differences and error images.
+    if let Some((fwd, reference, reference_spp, err)) = &r.frames {
+        let (w, h) = (fwd.width, fwd.height);
+        write_png(&dir.join("forward.png"), &fwd.rgb8())?;
+        write_png(&dir.join("reference.png"), &reference.rgb8())?;
+        write_png(&dir.join("reference_spp.png"), &reference_spp.rgb8())?;
+        let diff = images::difference(fwd, reference);
+        write_png(&dir.join("difference.png"), &diff)?;
+        write_png(
+            &dir.join("side_by_side.png"),
+            &images::side_by_side(&[&fwd.rgb8(), &reference.rgb8(), &diff]),
+        )?;
+        let dmax = m.main.displacement_px.p99.max(0.25);
+        write_png(
+            &dir.join("displacement_heatmap.png"),
+            &images::heatmap(w, h, &err.displacement_px, dmax),
+        )?;
+        plot_atomically(&dir.join("displacement_scale.png"), |p| {
+            colour_bar(p, dmax, "displacement error (px)")
+        })?;
+        let smax = m.main.source_error.p99.max(1e-6);
+        write_png(
+            &dir.join("source_error_heatmap.png"),
+            &images::heatmap(w, h, &err.source_error, smax),
+        )?;
+        plot_atomically(&dir.join("source_error_scale.png"), |p| {
+            colour_bar(p, smax, "source-point error (scene units)")
+        })?;
+        write_png(
+            &dir.join("coverage.png"),
+            &images::coverage_map(w, h, &err.coverage, &reference.mirror),
+        )?;
+    }
+
+    // Plots.
+    let blue = RGBColor(31, 119, 180);
+    let orange = RGBColor(255, 127, 14);
+    let green = RGBColor(44, 160, 44);
+    let red = RGBColor(214, 39, 40);
+    plot_atomically(&dir.join("tessellation.png"), |p| {
+        xy_plot(
+            p,
+            &format!(
+                "Displacement error vs tessellation (mean ∝ h^{:.2})",
+                m.tessellation_rate_k
+            ),
+            "base tessellation level (cells per side)",
+            "displacement error (px)",
+            &[
+                Series {
+                    name: "mean",
+                    points: r
+                        .levels
+                        .iter()
+                        .map(|l| (l.base_level as f64, l.displacement_px.mean))
+                        .collect(),
+                    color: blue,
+                    line: true,
+                },
+                Series {
+                    name: "p95",
+                    points: r
+                        .levels
+                        .iter()
+                        .map(|l| (l.base_level as f64, l.displacement_px.p95))
+                        .collect(),
+                    color: orange,
+                    line: true,
+                },
+                Series {
+                    name: "p99",
+                    points: r
+                        .levels
+                        .iter()
+                        .map(|l| (l.base_level as f64, l.displacement_px.p99))
+                        .collect(),
+                    color: green,
+                    line: true,
+                },
+                Series {
+                    name: "max",
+                    points: r
+                        .levels
+                        .iter()
+                        .map(|l| (l.base_level as f64, l.displacement_px.max))
+                        .collect(),
+                    color: red,
+                    line: true,
+                },
+            ],
+            true,
+        )
+    })?;
+    plot_atomically(&dir.join("pareto.png"), |p| {
+        let fwd: Vec<(f64, f64)> = r
+            .headline
+            .iter()
+            .filter(|h| h.method == "forward")
+            .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95))
+            .collect();
+        // The reference is exact: drawn at the floor of the axis (1e-3 px) for visibility.
+        let reference: Vec<(f64, f64)> = r
+            .headline
+            .iter()
+            .filter(|h| h.method == "reference")
+            .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95.max(1e-3)))
+            .collect();
+        xy_plot(
+            p,
+            "What accuracy costs in time (p95 displacement vs frame time)",
+            "frame time (ms, median)",
+            "p95 displacement error (px)",
+            &[
+                Series {
+                    name: "forward settings",
+                    points: fwd,
+                    color: blue,
+                    line: false,
+                },
+                Series {
+                    name: "reference (exact; shown at 1e-3 px)",
+                    points: reference,
+                    color: red,
+                    line: false,
+                },
+            ],
+            true,
+        )
+    })?;
+    if !r.cpvv.is_empty() {
+        plot_atomically(&dir.join("cpvv_error.png"), |p| {
+            xy_plot(
+                p,
+                "CPVV over the camera path: error per frame",
+                "frame",
+                "displacement error (px)",
+                &[
+                    Series {
+                        name: "stale vertices, p95",
+                        points: r
+                            .cpvv
+                            .iter()
+                            .map(|c| (c.frame as f64, c.stale_displacement_px.p95))
+                            .collect(),
+                        color: red,
+                        line: true,
+                    },
+                    Series {
+                        name: "frame p95, CPVV",
+                        points: r
+                            .cpvv
+                            .iter()
+                            .map(|c| (c.frame as f64, c.displacement_p95_cpvv))
+                            .collect(),
+                        color: orange,
+                        line: true,
+                    },
+                    Series {
+                        name: "frame p95, full projection",
+                        points: r
+                            .cpvv
+                            .iter()
+                            .map(|c| (c.frame as f64, c.displacement_p95_full))
+                            .collect(),
+                        color: blue,
+                        line: true,
+                    },
+                ],
+                false,
+            )
+        })?;
+        plot_atomically(&dir.join("cpvv_speed.png"), |p| {
+            xy_plot(
+                p,
+                "CPVV over the camera path: work per frame",
+                "frame",
+                "share / speed-up",
+                &[
+                    Series {
+                        name: "share of vertices re-projected",
+                        points: r
+                            .cpvv
+                            .iter()
+                            .map(|c| (c.frame as f64, c.projected_share))
+                            .collect(),
+                        color: blue,
+                        line: true,
+                    },
+                    Series {
+                        name: "projection speed-up vs full",
+                        points: r
+                            .cpvv
+                            .iter()
+                            .map(|c| {
+                                (
+                                    c.frame as f64,
+                                    c.project_time_full_s / c.project_time_cpvv_s.max(1e-12),
+                                )
+                            })
+                            .collect(),
+                        color: green,
+                        line: true,
+                    },
+                ],
+                false,
+            )
+        })?;
+    }
+
+    // Tables.
+    write_atomically(
+        &dir.join("tessellation.csv"),
+        &csv_bytes(r.levels.iter().map(|l| LevelCsv {
+            base_level: l.base_level,
+            vertices: l.vertices,
+            triangles_drawn: l.triangles_drawn,
+            displacement_px_mean: l.displacement_px.mean,
+            displacement_px_median: l.displacement_px.median,
+            displacement_px_p95: l.displacement_px.p95,
+            displacement_px_p99: l.displacement_px.p99,
+            displacement_px_max: l.displacement_px.max,
+            crack_fraction: l.crack_fraction,
+            frame_ms_median: 1e3 * l.frame_time.median_s,
+            frame_ms_ci95_low: 1e3 * l.frame_time.ci95_low_s,
+            frame_ms_ci95_high: 1e3 * l.frame_time.ci95_high_s,
+            reflection_ms_median: 1e3 * l.reflection_time.median_s,
+        }))?,
+    )?;
+    write_atomically(
+        &dir.join("headline.csv"),
+        &csv_bytes(r.headline.iter().map(|h| HeadlineCsv {
+            method: &h.method,
+            setting: &h.setting,
+            displacement_px_p95: h.displacement_px_p95,
+            frame_ms_median: 1e3 * h.frame_time.median_s,
+            frame_ms_ci95_low: 1e3 * h.frame_time.ci95_low_s,
+            frame_ms_ci95_high: 1e3 * h.frame_time.ci95_high_s,
+            reflection_ms_median: h.reflection_time.map(|t| 1e3 * t.median_s),
+        }))?,
+    )?;
+    #[derive(Serialize)]
+    struct CpvvCsv {
+        frame: u32,
+        vertices: usize,
+        projected: usize,
+        projected_share: f64,
+        stale_displacement_px_p95: f64,
+        stale_displacement_px_max: f64,
+        displacement_p95_cpvv: f64,
+        displacement_p95_full: f64,
+        crack_fraction_cpvv: f64,
+        crack_fraction_full: f64,
+        project_ms_cpvv: f64,
+        project_ms_full: f64,
+        frame_ms_cpvv: f64,
+        frame_ms_full: f64,
+    }
+    write_atomically(
+        &dir.join("cpvv.csv"),
+        &csv_bytes(r.cpvv.iter().map(|c| CpvvCsv {
+            frame: c.frame,
+            vertices: c.vertices,
+            projected: c.projected,
+            projected_share: c.projected_share,
+            stale_displacement_px_p95: c.stale_displacement_px.p95,
+            stale_displacement_px_max: c.stale_displacement_px.max,
+            displacement_p95_cpvv: c.displacement_p95_cpvv,
+            displacement_p95_full: c.displacement_p95_full,
+            crack_fraction_cpvv: c.crack_fraction_cpvv,
+            crack_fraction_full: c.crack_fraction_full,
+            project_ms_cpvv: 1e3 * c.project_time_cpvv_s,
+            project_ms_full: 1e3 * c.project_time_full_s,
+            frame_ms_cpvv: 1e3 * c.frame_time_cpvv_s,
+            frame_ms_full: 1e3 * c.frame_time_full_s,
+        }))?,
+    )?;
+
+    // metrics.json: the deterministic metrics, then the timings.
+    #[derive(Serialize)]
+    struct Json<'a> {
+        metrics: &'a super::Metrics,
+        timings: Timings<'a>,
+    }
+    #[derive(Serialize)]
+    struct Timings<'a> {
+        threads: usize,
+        headline: &'a [super::HeadlineRow],
+        fastest: &'a [super::Fastest],
+        reference_bvh_build_s: f64,
+        reference_rays_per_s: f64,
+        speedup_frame_at_half_px: Option<f64>,
+        speedup_reflection_at_half_px: Option<f64>,
+        levels: &'a [super::LevelRow],
+        cpvv: &'a [super::CpvvRow],
+    }
+    let json = Json {
+        metrics: m,
+        timings: Timings {
+            threads: r.threads,
+            headline: &r.headline,
+            fastest: &r.fastest,
+            reference_bvh_build_s: r.bvh_build_s,
+            reference_rays_per_s: r.rays_per_s,
+            speedup_frame_at_half_px: r.speedup_frame_at_half_px,
+            speedup_reflection_at_half_px: r.speedup_reflection_at_half_px,
+            levels: &r.levels,
+            cpvv: &r.cpvv,
+        },
+    };
+    write_atomically(
+        &dir.join("metrics.json"),
+        &serde_json::to_vec_pretty(&json).map_err(io)?,
+    )?;
+
+    let md = markdown(scene, r);
+    write_atomically(&dir.join("report.md"), md.as_bytes())?;
+    let index = dir.join("index.html");
+    write_atomically(&index, html(r, &md).as_bytes())?;
+    Ok(index)
+}
+
+fn ms(t: &crate::compare::Timing) -> String {
+    format!(
+        "{:.2} [{:.2}, {:.2}]",
+        1e3 * t.median_s,
+        1e3 * t.ci95_low_s,
+        1e3 * t.ci95_high_s
+    )
+}
+
+/// The Markdown report (also the body of the HTML one).
+fn markdown(scene: &Scene, r: &Report) -> String {
+    let m = &r.metrics;
+    let c = &m.main;
+    let mut s = String::new();
+    let _ = writeln!(s, "# catoptric report — {}\n", m.scene);
+    let _ = writeln!(
+        s,
+        "{} × {} px, frame 0 of {}; mirror: {:?} ({:?} face); {} virtual vertices ({} CPVV); {} threads.\n",
+        m.resolution[0], m.resolution[1], m.frames, scene.mirror.quadric.kind(), scene.mirror.face, m.virtual_vertices, m.cpvv_vertices, r.threads
+    );
+    let effects = if m.effects_simulated.is_empty() {
+        "none (flat colours, static scene)".to_string()
+    } else {
+        m.effects_simulated.join(", ")
+    };
+    let _ = writeln!(s, "**Effects simulated:** {effects}.\n");
+    let _ = writeln!(s, "## Renders\n\nForward projection (left), ray-traced reference at pixel centres (middle), |difference| × 4 (right).\n\n![side by side](side_by_side.png)\n");
+    let _ = writeln!(
+        s,
+        "Reference with {} stratified samples per pixel:\n\n![reference spp](reference_spp.png)\n",
+        r.reference_spp
+    );
+    let _ = writeln!(
+        s,
+        "## Accuracy of the forward renderer (scene settings, exact occlusion)\n"
+    );
+    let _ = writeln!(
+        s,
+        "| metric | mean | median | p95 | p99 | max |\n|---|---|---|---|---|---|"
+    );
+    let row = |n: &str, st: &crate::compare::Stats| {
+        format!(
+            "| {n} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
+            st.mean, st.median, st.p95, st.p99, st.max
+        )
+    };
+    let _ = writeln!(s, "{}", row("displacement error (px)", &c.displacement_px));
+    let _ = writeln!(
+        s,
+        "{}",
+        row("source-point error (scene units)", &c.source_error)
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        row(
+            "per-vertex R error vs reference solver (px)",
+            &m.vertices.error_px
+        )
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        row(
+            "per-vertex R error (scene units)",
+            &m.vertices.error_scene_units
+        )
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        row(
+            "per-vertex law residual (rad)",
+            &m.vertices.law_residual_rad
+        )
+    );
+    let _ = writeln!(
+        s,
+        "{}\n",
+        row(
+            "reference's own displacement (px, sanity)",
+            &m.reference_self_displacement_px
+        )
+    );
+    let _ = writeln!(
+        s,
+        "Mirror pixels {}: cracks {} ({:.2} %), spurious {} ({:.2} %), object mismatch {} ({:.2} %), mask mismatch {}; drawn points with no exact reflection {}. Colour: PSNR {:.1} dB (image), {:.1} dB (mirror), SSIM {:.4}. Per-vertex solution-count mismatches: {} of {}.\n",
+        c.mirror_pixels, c.cracks, 100.0 * c.crack_fraction, c.spurious, 100.0 * c.spurious_fraction, c.object_mismatch, 100.0 * c.object_mismatch_fraction, c.mask_mismatch, c.unprojectable, c.psnr_image_db, c.psnr_mirror_db, c.ssim_image, m.vertices.count_mismatch, m.vertices.vertices
+    );
+    let _ = writeln!(s, "Displacement error per pixel (dark grey: no drawn point):\n\n![displacement](displacement_heatmap.png)\n\n![scale](displacement_scale.png)\n");
+    let _ = writeln!(s, "Coverage errors (red: cracks, blue: spurious, yellow: object mismatch, grey: correct):\n\n![coverage](coverage.png)\n");
+    let _ = writeln!(s, "Source-point error:\n\n![source error](source_error_heatmap.png)\n\n![scale](source_error_scale.png)\n");
+    let _ = writeln!(
+        s,
+        "Painter's occlusion instead of exact: p95 displacement {:.4} px, object mismatch {:.2} %, cracks {:.2} %.\n",
+        m.painter.displacement_px.p95, 100.0 * m.painter.object_mismatch_fraction, 100.0 * m.painter.crack_fraction
+    );
+    if !m.verdicts.is_empty() {
+        let _ = writeln!(s, "## `[expect]` verdicts\n\n| bound | kind | limit | measured | verdict |\n|---|---|---|---|---|");
+        for v in &m.verdicts {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.4} | {} |",
+                v.name,
+                v.kind,
+                v.bound,
+                v.measured,
+                if v.pass { "PASS" } else { "**FAIL**" }
+            );
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s, "## What accuracy costs in time\n\nMedian frame time with its 95 % interval over the repeats (ms); the reflection update is projection + rasterisation of the mirror region.\n");
+    let _ = writeln!(s, "| method | setting | p95 displacement (px) | frame (ms) | reflection update (ms) |\n|---|---|---|---|---|");
+    for h in &r.headline {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4} | {} | {} |",
+            h.method,
+            h.setting,
+            h.displacement_px_p95,
+            ms(&h.frame_time),
+            h.reflection_time.as_ref().map_or("—".into(), ms)
+        );
+    }
+    let _ = writeln!(s);
+    for f in &r.fastest {
+        let _ = writeln!(
+            s,
+            "- fastest with p95 ≤ {} px: {}",
+            f.bound_px,
+            match (&f.setting, f.frame_time_ms) {
+                (Some(n), Some(t)) => format!("{n} — {t:.2} ms"),
+                _ => "none of the measured settings".into(),
+            }
+        );
+    }
+    match (r.speedup_frame_at_half_px, r.speedup_reflection_at_half_px) {
+        (Some(a), Some(b)) => {
+            let _ = writeln!(s, "- reference time / forward time at p95 ≤ 0.5 px: whole frame {a:.2}×, reflection update alone {b:.2}×");
+        }
+        _ => {
+            let _ = writeln!(s, "- no forward setting reached p95 ≤ 0.5 px");
+        }
+    }
+    let _ = writeln!(
+        s,
+        "- reference: BVH build {:.2} ms, {:.2} M rays/s\n",
+        1e3 * r.bvh_build_s,
+        r.rays_per_s / 1e6
+    );
+    let _ = writeln!(s, "![pareto](pareto.png)\n");
+    let _ = writeln!(s, "## Tessellation sweep\n\nMean displacement ∝ h^k with **k = {:.2}** (h = 1/base level; least squares on the log–log points).\n", m.tessellation_rate_k);
+    let _ = writeln!(s, "| base level | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
+    for l in &r.levels {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {} | {} |",
+            l.base_level,
+            l.vertices,
+            l.displacement_px.mean,
+            l.displacement_px.p95,
+            l.displacement_px.p99,
+            l.displacement_px.max,
+            100.0 * l.crack_fraction,
+            ms(&l.frame_time),
+            ms(&l.reflection_time)
+        );
+    }
+    let _ = writeln!(s, "\n![tessellation](tessellation.png)\n");
+    if !r.cpvv.is_empty() {
+        let _ = writeln!(s, "## CPVV over the camera path\n\nRefresh every {} frames{}; stale vertices keep the reflection point of their last projection.\n", scene.cpvv.refresh_every, if scene.cpvv.move_threshold > 0.0 { format!(" or when the camera moves more than {}", scene.cpvv.move_threshold) } else { String::new() });
+        let _ = writeln!(s, "| frame | re-projected | stale displacement p95 / max (px) | p95 CPVV / full (px) | cracks CPVV / full | projection CPVV / full (ms) |\n|---|---|---|---|---|---|");
+        for c in &r.cpvv {
+            let _ = writeln!(s, "| {} | {} ({:.1} %) | {:.3} / {:.3} | {:.3} / {:.3} | {:.2} % / {:.2} % | {:.2} / {:.2} |", c.frame, c.projected, 100.0 * c.projected_share, c.stale_displacement_px.p95, c.stale_displacement_px.max, c.displacement_p95_cpvv, c.displacement_p95_full, 100.0 * c.crack_fraction_cpvv, 100.0 * c.crack_fraction_full, 1e3 * c.project_time_cpvv_s, 1e3 * c.project_time_full_s);
+        }
+        let _ = writeln!(
+            s,
+            "\n![cpvv error](cpvv_error.png)\n\n![cpvv speed](cpvv_speed.png)\n"
+        );
+    }
+    let _ = writeln!(s, "## Files\n\n`metrics.json` (deterministic metrics, then timings), `headline.csv`, `tessellation.csv`, `cpvv.csv`, the PNG images above.\n");
+    s
+}
+
+/// A small Markdown-to-HTML conversion for the report's own Markdown (headings, paragraphs,
+/// tables, lists, images, bold and code), so that the HTML says exactly what the Markdown says.
+fn html(r: &Report, md: &str) -> String {
+    let mut body = String::new();
+    let inline = |t: &str| -> String {
+        let mut out = String::new();
+        let esc = t
+            .replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;");
+        let mut bold = false;
+        let mut code = false;
+        let mut chars = esc.chars().peekable();
+        while let Some(ch) = chars.next() {
+            if ch == '*' && chars.peek() == Some(&'*') {
+                chars.next();
+                out += if bold { "</b>" } else { "<b>" };
+                bold = !bold;
+            } else if ch == '`' {
+                out += if code { "</code>" } else { "<code>" };
+                code = !code;
+            } else {
+                out.push(ch);
+            }
+        }
+        out
+    };
+    let lines: Vec<&str> = md.lines().collect();
+    let mut i = 0;
+    while i < lines.len() {
+        let l = lines[i];
+        if let Some(h) = l.strip_prefix("## ") {
+            body += &format!("<h2>{}</h2>\n", inline(h));
+        } else if let Some(h) = l.strip_prefix("# ") {
+            body += &format!("<h1>{}</h1>\n", inline(h));
+        } else if l.starts_with("![") {
+            let alt = &l[2..l.find(']').unwrap_or(2)];
+            let src = &l[l.find('(').map_or(0, |k| k + 1)..l.len().saturating_sub(1)];
+            body += &format!("<p><img src=\"{src}\" alt=\"{alt}\"></p>\n");
+        } else if l.starts_with('|') {
+            body += "<table>\n";
+            let mut header = true;
+            while i < lines.len() && lines[i].starts_with('|') {
+                let cells: Vec<&str> = lines[i]
+                    .trim_matches('|')
+                    .split('|')
+                    .map(str::trim)
+                    .collect();
+                if cells.iter().all(|c| c.chars().all(|ch| ch == '-')) {
+                    i += 1;
+                    continue;
+                }
+                let tag = if header { "th" } else { "td" };
+                body += "<tr>";
+                for c in cells {
+                    body += &format!("<{tag}>{}</{tag}>", inline(c));
+                }
+                body += "</tr>\n";
+                header = false;
+                i += 1;
+            }
+            body += "</table>\n";
+            continue;
+        } else if let Some(item) = l.strip_prefix("- ") {
+            body += &format!("<ul><li>{}</li></ul>\n", inline(item));
+        } else if !l.trim().is_empty() {
+            body += &format!("<p>{}</p>\n", inline(l));
+        }
+        i += 1;
+    }
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>catoptric — {}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}th{{background:#f3f3f3}}td:first-child,td:nth-child(2){{text-align:left}}img{{max-width:100%;image-rendering:pixelated}}code{{background:#f3f3f3}}</style></head>\n<body>\n{body}</body></html>\n",
+        r.metrics.scene
+    )
+}
