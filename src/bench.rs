@@ -314,3 +314,143 @@ mod tests {
         assert_eq!(median_ci95_indices(7), (0, 6));
     }
 }
+
+/// One `catoptric bench forward` measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct ForwardBench {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub target_vertices: usize,
+    pub base_level: u32,
+    pub vertices: usize,
+    pub cpvv: bool,
+    pub frames: usize,
+    pub reflection_update: crate::compare::Timing,
+    pub frame: crate::compare::Timing,
+    pub fps_median: f64,
+}
+
+/// The base level whose virtual-vertex count is closest to `target` (levels 1–256).
+pub fn level_for_vertex_count(scene: &crate::scene::Scene, target: usize) -> (u32, usize) {
+    let count = |level: u32| {
+        let mut s = scene.clone();
+        // Uniform tessellation at `level`: the count grows as level², so every target is reachable.
+        s.tessellation.base_level = level;
+        s.tessellation.max_level = level;
+        s.tessellation.vertex_cap = u64::MAX;
+        crate::tessellate::tessellate(&s).map_or(usize::MAX, |m| m.vertex_count())
+    };
+    let (mut best, mut best_n) = (1, count(1));
+    for level in 2..=256 {
+        let n = count(level);
+        if n.abs_diff(target) < best_n.abs_diff(target) {
+            best = level;
+            best_n = n;
+        }
+        if n > 2 * target {
+            break;
+        }
+    }
+    (best, best_n)
+}
+
+/// Frame times of the forward renderer on `scene` at `width × height`, near `target` virtual
+/// vertices, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times).
+pub fn bench_forward(
+    scene: &crate::scene::Scene,
+    width: u32,
+    height: u32,
+    target: usize,
+    cpvv: bool,
+    frames: usize,
+) -> Result<ForwardBench, crate::tessellate::TessellateError> {
+    use crate::forward::{ForwardParams, ForwardRenderer};
+    let mut s = scene.clone();
+    s.camera.width = width;
+    s.camera.height = height;
+    let (level, _) = level_for_vertex_count(&s, target);
+    s.tessellation.base_level = level;
+    s.tessellation.max_level = level;
+    let params = ForwardParams {
+        cpvv: Some(cpvv),
+        ..Default::default()
+    };
+    let mut r = ForwardRenderer::new(&s, params)?;
+    r.render(0); // warm-up (and the first full projection of a CPVV run)
+    let (mut refl, mut total) = (Vec::new(), Vec::new());
+    for k in 0..frames.max(1) {
+        let frame = if cpvv {
+            (1 + k as u32) % s.frames.max(1)
+        } else {
+            0
+        };
+        let f = r.render(frame);
+        refl.push(f.timings["reflection_update"]);
+        total.push(f.timings["total"]);
+    }
+    let frame = crate::compare::Timing::of(&total);
+    Ok(ForwardBench {
+        scene: s.name.clone(),
+        width,
+        height,
+        target_vertices: target,
+        base_level: level,
+        vertices: r.mesh.vertex_count(),
+        cpvv,
+        frames: frames.max(1),
+        reflection_update: crate::compare::Timing::of(&refl),
+        frame,
+        fps_median: 1.0 / frame.median_s,
+    })
+}
+
+/// One `catoptric bench reference` measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceBench {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub triangles: u64,
+    pub bvh_build_s: f64,
+    pub trace: crate::compare::Timing,
+    pub rays_per_frame: u64,
+    pub rays_per_s_median: f64,
+}
+
+/// Rays/s and frame time of the reference (one ray per pixel centre) on `scene` at
+/// `width × height`, `repeats` timed frames with one BVH.
+pub fn bench_reference(
+    scene: &crate::scene::Scene,
+    width: u32,
+    height: u32,
+    repeats: usize,
+) -> ReferenceBench {
+    use crate::reference::{render_with, SceneBvh, TraceParams};
+    use crate::shade::{Occluder, Shader};
+    let mut s = scene.clone();
+    s.camera.width = width;
+    s.camera.height = height;
+    let bvh = SceneBvh::build(&s, 0);
+    let shadows = s.effects().shadows;
+    let cam = s.camera_at(0);
+    let mut times = Vec::new();
+    let mut rays = 0;
+    for _ in 0..repeats.max(1) {
+        let shader = Shader::new(&s, shadows.then_some(&bvh as &dyn Occluder));
+        let f = render_with(&s, &cam, &bvh, &shader, &TraceParams::default());
+        times.push(f.timings["trace"]);
+        rays = f.counters["rays"];
+    }
+    let trace = crate::compare::Timing::of(&times);
+    ReferenceBench {
+        scene: s.name.clone(),
+        width,
+        height,
+        triangles: bvh.triangles.len() as u64,
+        bvh_build_s: bvh.build_time_s,
+        trace,
+        rays_per_frame: rays,
+        rays_per_s_median: rays as f64 / trace.median_s,
+    }
+}

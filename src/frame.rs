@@ -71,6 +71,37 @@ impl Frame {
         self.reflection[k] = s.reflection;
     }
 
+    /// Fills every pixel from `f(i, j)` in parallel over rows, writing straight into the buffers;
+    /// returns the sum of the per-pixel values `f` also gives (ray counts and the like).
+    pub fn fill<T: Send + std::iter::Sum<T>>(
+        &mut self,
+        f: impl Fn(usize, usize) -> (PixelSample, T) + Sync,
+    ) -> T {
+        use rayon::prelude::*;
+        let w = self.width as usize;
+        self.rgb
+            .par_chunks_mut(w)
+            .zip(self.mirror.par_chunks_mut(w))
+            .zip(self.object.par_chunks_mut(w))
+            .zip(self.source.par_chunks_mut(w))
+            .zip(self.reflection.par_chunks_mut(w))
+            .enumerate()
+            .map(|(j, ((((rgb, mirror), object), source), reflection))| {
+                (0..w)
+                    .map(|i| {
+                        let (p, t) = f(i, j);
+                        rgb[i] = [p.rgb.x as f32, p.rgb.y as f32, p.rgb.z as f32];
+                        mirror[i] = p.mirror;
+                        object[i] = p.object;
+                        source[i] = p.source;
+                        reflection[i] = p.reflection;
+                        t
+                    })
+                    .sum::<T>()
+            })
+            .sum()
+    }
+
     pub fn len(&self) -> usize {
         self.rgb.len()
     }

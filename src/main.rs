@@ -54,6 +54,37 @@ enum Command {
 
 #[derive(Subcommand)]
 enum BenchWhat {
+    /// Forward-renderer frame time on the shipped scenes at the paper's virtual-vertex counts,
+    /// CPVV on and off: reflection update and whole frame, median and 95 % interval.
+    Forward {
+        /// Scenes (default: the shipped toy_room and ancient_corridor).
+        scenes: Vec<PathBuf>,
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        #[arg(long, default_value_t = 720)]
+        height: u32,
+        /// Target virtual-vertex counts (the paper's figures by default).
+        #[arg(long, value_delimiter = ',', default_value = "1200,7400,10000,15000")]
+        vertices: Vec<usize>,
+        /// Timed frames per measurement.
+        #[arg(long, default_value_t = 12)]
+        frames: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reference rays/s and frame time on the shipped scenes (one ray per pixel centre).
+    Reference {
+        /// Scenes (default: every shipped scene in scenes/).
+        scenes: Vec<PathBuf>,
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        #[arg(long, default_value_t = 720)]
+        height: u32,
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+        #[arg(long)]
+        json: bool,
+    },
     /// Throughput of every solver × mirror kind × face × precision, 1 thread and all threads.
     Solvers {
         /// Print one JSON array instead of a table.
@@ -305,6 +336,27 @@ fn main() -> ExitCode {
                     only,
                 },
         } => bench(json, points, repeats, seed, &only).map_err(Err),
+        Command::Bench {
+            what:
+                BenchWhat::Forward {
+                    scenes,
+                    width,
+                    height,
+                    vertices,
+                    frames,
+                    json,
+                },
+        } => bench_forward_cmd(&scenes, width, height, &vertices, frames, json),
+        Command::Bench {
+            what:
+                BenchWhat::Reference {
+                    scenes,
+                    width,
+                    height,
+                    repeats,
+                    json,
+                },
+        } => bench_reference_cmd(&scenes, width, height, repeats, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -631,5 +683,141 @@ fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         );
     }
     println!("{} rows → {}", rows.len(), html.display());
+    Ok(())
+}
+
+fn load_scenes(
+    paths: &[PathBuf],
+    default: &[&str],
+) -> Result<Vec<catoptric::scene::Scene>, Result<InputError, anyhow::Error>> {
+    let paths: Vec<PathBuf> = if paths.is_empty() {
+        default.iter().map(PathBuf::from).collect()
+    } else {
+        paths.to_vec()
+    };
+    paths
+        .iter()
+        .map(|p| catoptric::scene::Scene::load(p).map_err(|e| Ok(InputError(e.into()))))
+        .collect()
+}
+
+fn check_resolution(w: u32, h: u32) -> Result<(), Result<InputError, anyhow::Error>> {
+    if w == 0 || h == 0 || (w as u64) * (h as u64) > catoptric::scene::MAX_PIXELS {
+        return Err(Ok(InputError(anyhow::anyhow!(
+            "--width × --height must be between 1 and {} pixels, got {w} × {h}",
+            catoptric::scene::MAX_PIXELS
+        ))));
+    }
+    Ok(())
+}
+
+fn bench_forward_cmd(
+    scenes: &[PathBuf],
+    w: u32,
+    h: u32,
+    vertices: &[usize],
+    frames: usize,
+    json: bool,
+) -> Result<(), Result<InputError, anyhow::Error>> {
+    check_resolution(w, h)?;
+    let scenes = load_scenes(
+        scenes,
+        &["scenes/toy_room.toml", "scenes/ancient_corridor.toml"],
+    )?;
+    let mut rows = Vec::new();
+    for s in &scenes {
+        for &n in vertices {
+            for cpvv in [false, true] {
+                eprint!("\r{} {n} vertices cpvv {cpvv}   ", s.name);
+                let r = catoptric::bench::bench_forward(s, w, h, n, cpvv, frames)
+                    .map_err(|e| Ok(InputError(e.into())))?;
+                rows.push(r);
+            }
+        }
+    }
+    eprint!("\r{:60}\r", "");
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| Err(e.into()))?
+        );
+        return Ok(());
+    }
+    println!(
+        "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8}",
+        "scene", "px", "verts", "level", "cpvv", "reflection ms [95%]", "frame ms [95%]", "fps"
+    );
+    for r in rows {
+        let t = |x: &catoptric::compare::Timing| {
+            format!(
+                "{:.2} [{:.2}, {:.2}]",
+                1e3 * x.median_s,
+                1e3 * x.ci95_low_s,
+                1e3 * x.ci95_high_s
+            )
+        };
+        println!(
+            "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8.1}",
+            r.scene,
+            format!("{}x{}", r.width, r.height),
+            r.vertices,
+            r.base_level,
+            if r.cpvv { "on" } else { "off" },
+            t(&r.reflection_update),
+            t(&r.frame),
+            r.fps_median
+        );
+    }
+    println!("paper (GTX 680): 61 fps at 7400 CPVVs (toy room), 203 fps at 7500 vertices (ancient), 49 fps (several objects)");
+    Ok(())
+}
+
+fn bench_reference_cmd(
+    scenes: &[PathBuf],
+    w: u32,
+    h: u32,
+    repeats: usize,
+    json: bool,
+) -> Result<(), Result<InputError, anyhow::Error>> {
+    check_resolution(w, h)?;
+    let scenes = load_scenes(
+        scenes,
+        &[
+            "scenes/toy_room.toml",
+            "scenes/ancient_corridor.toml",
+            "scenes/particles.toml",
+        ],
+    )?;
+    let rows: Vec<_> = scenes
+        .iter()
+        .map(|s| catoptric::bench::bench_reference(s, w, h, repeats))
+        .collect();
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| Err(e.into()))?
+        );
+        return Ok(());
+    }
+    println!(
+        "{:<18} {:>9} {:>9} {:>10} {:>26} {:>12}",
+        "scene", "px", "triangles", "BVH ms", "trace ms [95%]", "Mrays/s"
+    );
+    for r in rows {
+        println!(
+            "{:<18} {:>9} {:>9} {:>10.2} {:>26} {:>12.2}",
+            r.scene,
+            format!("{}x{}", r.width, r.height),
+            r.triangles,
+            1e3 * r.bvh_build_s,
+            format!(
+                "{:.2} [{:.2}, {:.2}]",
+                1e3 * r.trace.median_s,
+                1e3 * r.trace.ci95_low_s,
+                1e3 * r.trace.ci95_high_s
+            ),
+            r.rays_per_s_median / 1e6
+        );
+    }
     Ok(())
 }

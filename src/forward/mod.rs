@@ -88,6 +88,7 @@ pub struct ForwardRenderer<'a> {
     painter_rank: Vec<u32>,
     /// The virtual vertices the last rendered frame re-projected.
     pub projected_last_frame: Vec<u32>,
+    scratch: Scratch,
 }
 
 /// A vertex as the rasteriser sees it.
@@ -116,9 +117,33 @@ struct RasterTri {
 /// The visibility buffer entry of a pixel.
 #[derive(Clone, Copy, Debug)]
 struct Visible {
-    tri: u32,
-    bary: [f64; 3],
     depth: f64,
+    /// Triangle index; `u32::MAX` = nothing drawn.
+    tri: u32,
+}
+
+const NO_HIT: Visible = Visible {
+    depth: f64::INFINITY,
+    tri: u32::MAX,
+};
+
+impl Visible {
+    fn hit(&self) -> Option<u32> {
+        (self.tri != u32::MAX).then_some(self.tri)
+    }
+}
+
+/// Mirror states of a pixel.
+const MIRROR_NONE: u8 = 0;
+const MIRROR_BACK: u8 = 1;
+const MIRROR_FRONT: u8 = 2;
+
+/// Per-frame buffers kept across frames (no reallocation, no page faults).
+#[derive(Default)]
+struct Scratch {
+    direct: Vec<Visible>,
+    reflected: Vec<Visible>,
+    mirror: Vec<u8>,
 }
 
 impl<'a> ForwardRenderer<'a> {
@@ -156,6 +181,7 @@ impl<'a> ForwardRenderer<'a> {
             solutions: vec![Solutions::new(); n],
             painter_rank,
             projected_last_frame: Vec::new(),
+            scratch: Scratch::default(),
         })
     }
 
@@ -188,10 +214,26 @@ impl<'a> ForwardRenderer<'a> {
     /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
     /// previous ones).
     pub fn render(&mut self, frame: u32) -> Frame {
+        let cam = self.scene.camera_at(frame);
+        let mut out = Frame::new(cam.width, cam.height);
+        self.render_into(frame, &mut out);
+        out
+    }
+
+    /// [`ForwardRenderer::render`] into an existing frame of the camera's size (reused buffers:
+    /// what a real-time loop does).
+    pub fn render_into(&mut self, frame: u32, out: &mut Frame) {
         let t_start = Instant::now();
         let scene = self.scene;
         let cam = scene.camera_at(frame);
-        let mut out = Frame::new(cam.width, cam.height);
+        assert_eq!(
+            (out.width, out.height),
+            (cam.width, cam.height),
+            "frame size"
+        );
+        out.timings.clear();
+        out.counters.clear();
+        let mut scratch = std::mem::take(&mut self.scratch);
 
         // 1. Project the scheduled vertices.
         let t0 = Instant::now();
@@ -234,8 +276,16 @@ impl<'a> ForwardRenderer<'a> {
         // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
         let t1 = Instant::now();
         let (direct_verts, direct_tris) = self.direct_geometry(&cam, frame, &world, &particles);
-        let direct = visibility(&cam, &direct_verts, &direct_tris, None, false);
-        let mirror_px = mirror_pixels(scene, &cam, &direct);
+        visibility(
+            &cam,
+            &direct_verts,
+            &direct_tris,
+            None,
+            false,
+            &mut scratch.direct,
+        );
+        let probe = MirrorProbe::new(scene, &cam);
+        mirror_pixels(&probe, &cam, &scratch.direct, &mut scratch.mirror);
         out.timings
             .insert("direct".into(), t1.elapsed().as_secs_f64());
 
@@ -244,11 +294,14 @@ impl<'a> ForwardRenderer<'a> {
         let (refl_verts, refl_tris, dropped_invisible, dropped_branch) =
             self.reflected_geometry(&cam, frame, &world, &particles, &particle_solutions);
         let painter = self.params.occlusion == Occlusion::Painter;
-        let mask: Vec<bool> = mirror_px
-            .iter()
-            .map(|m| matches!(m, MirrorPixel::Front { .. }))
-            .collect();
-        let reflected = visibility(&cam, &refl_verts, &refl_tris, Some(&mask), painter);
+        visibility(
+            &cam,
+            &refl_verts,
+            &refl_tris,
+            Some(&scratch.mirror),
+            painter,
+            &mut scratch.reflected,
+        );
         out.timings
             .insert("raster".into(), t2.elapsed().as_secs_f64());
         out.counters
@@ -273,57 +326,59 @@ impl<'a> ForwardRenderer<'a> {
             source,
             reflection,
         };
-        let rows: Vec<Vec<PixelSample>> = (0..cam.height as usize)
-            .into_par_iter()
-            .map(|j| {
-                (0..w)
-                    .map(|i| {
-                        let k = j * w + i;
-                        match mirror_px[k] {
-                            MirrorPixel::Front { point, normal, dir } => match reflected[k] {
-                                Some(vis) => {
-                                    let sp = interpolate(&refl_verts, &refl_tris, &vis);
-                                    let r = interpolate_mirror(&refl_verts, &refl_tris, &vis);
-                                    px(
-                                        shader.radiance(&sp, point),
-                                        true,
-                                        sp.object + 1,
-                                        sp.position,
-                                        r,
-                                    )
-                                }
-                                None => {
-                                    let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
-                                    px(scene.environment.radiance(rd), true, 0, NONE, point)
-                                }
-                            },
-                            MirrorPixel::Back => px(DVec3::splat(0.2), false, 0, NONE, NONE),
-                            MirrorPixel::None => match direct[k] {
-                                Some(vis) => {
-                                    let sp = interpolate(&direct_verts, &direct_tris, &vis);
-                                    px(
-                                        shader.radiance(&sp, cam.eye),
-                                        false,
-                                        sp.object + 1,
-                                        sp.position,
-                                        NONE,
-                                    )
-                                }
-                                None => {
-                                    let d = cam.ray_direction(i as f64 + 0.5, j as f64 + 0.5);
-                                    px(scene.environment.radiance(d), false, 0, NONE, NONE)
-                                }
-                            },
+        let gen = cam.rays();
+        out.fill(|i, j| {
+            let k = j * w + i;
+            let (px_x, px_y) = (i as f64 + 0.5, j as f64 + 0.5);
+            let sample = match scratch.mirror[k] {
+                MIRROR_FRONT => {
+                    let dir = gen.direction(px_x, px_y);
+                    let (point, normal) = probe
+                        .hit(dir, f64::INFINITY)
+                        .map_or((NONE, DVec3::Z), |h| (h.0, h.1));
+                    match scratch.reflected[k].hit() {
+                        Some(t) => {
+                            let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
+                            let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
+                            let r = interpolate_mirror(&refl_verts, &refl_tris[t as usize], b);
+                            px(
+                                shader.radiance(&sp, point),
+                                true,
+                                sp.object + 1,
+                                sp.position,
+                                r,
+                            )
                         }
-                    })
-                    .collect()
-            })
-            .collect();
-        for (j, row) in rows.into_iter().enumerate() {
-            for (i, s) in row.iter().enumerate() {
-                out.set(j * w + i, s);
-            }
-        }
+                        None => {
+                            let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
+                            px(scene.environment.radiance(rd), true, 0, NONE, point)
+                        }
+                    }
+                }
+                MIRROR_BACK => px(DVec3::splat(0.2), false, 0, NONE, NONE),
+                _ => match scratch.direct[k].hit() {
+                    Some(t) => {
+                        let b = bary_at(&direct_verts, &direct_tris[t as usize], px_x, px_y);
+                        let sp = interpolate(&direct_verts, &direct_tris[t as usize], b);
+                        px(
+                            shader.radiance(&sp, cam.eye),
+                            false,
+                            sp.object + 1,
+                            sp.position,
+                            NONE,
+                        )
+                    }
+                    None => px(
+                        scene.environment.radiance(gen.direction(px_x, px_y)),
+                        false,
+                        0,
+                        NONE,
+                        NONE,
+                    ),
+                },
+            };
+            (sample, 0u64)
+        });
         out.counters.insert(
             "shadow_rays".into(),
             shader
@@ -338,7 +393,7 @@ impl<'a> ForwardRenderer<'a> {
             "reflection_update".into(),
             out.timings["project"] + out.timings["raster"],
         );
-        out
+        self.scratch = scratch;
     }
 
     /// The virtual meshes (and particles) as seen directly by the camera.
@@ -539,16 +594,17 @@ impl<'a> ForwardRenderer<'a> {
     }
 }
 
-/// Rasterises triangles into a visibility buffer (in parallel over bands of rows). With `mask`,
-/// only masked pixels are drawn. `painter`: later triangles overwrite (they must come sorted);
-/// otherwise the smallest interpolated depth wins.
+/// Rasterises triangles into the visibility buffer `buf` (in parallel over bands of rows). With
+/// `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn. `painter`: later
+/// triangles overwrite (they must come sorted); otherwise the smallest interpolated depth wins.
 fn visibility(
     cam: &Camera,
     verts: &[RasterVertex],
     tris: &[RasterTri],
-    mask: Option<&[bool]>,
+    mask: Option<&[u8]>,
     painter: bool,
-) -> Vec<Option<Visible>> {
+    buf: &mut Vec<Visible>,
+) {
     let (w, h) = (cam.width, cam.height);
     let band = 8u32;
     let bands = h.div_ceil(band);
@@ -567,7 +623,8 @@ fn visibility(
             bins[b as usize].push(ti as u32);
         }
     }
-    let mut buf: Vec<Option<Visible>> = vec![None; (w * h) as usize];
+    buf.clear();
+    buf.resize((w * h) as usize, NO_HIT);
     buf.par_chunks_mut((w * band) as usize)
         .zip(bins.par_iter())
         .enumerate()
@@ -583,35 +640,38 @@ fn visibility(
                     w,
                     y0..y1,
                     |i, j, l| {
-                        let k = ((j - y0) * w + i) as usize;
                         if let Some(m) = mask {
-                            if !m[(j * w + i) as usize] {
+                            if m[(j * w + i) as usize] != MIRROR_FRONT {
                                 return;
                             }
                         }
+                        let k = ((j - y0) * w + i) as usize;
                         let bary = perspective_correct(l, depth_z);
                         let depth =
                             bary[0] * v[0].depth + bary[1] * v[1].depth + bary[2] * v[2].depth;
-                        let replace = painter || chunk[k].is_none_or(|c| depth < c.depth);
-                        if replace {
-                            chunk[k] = Some(Visible {
-                                tri: ti,
-                                bary,
-                                depth,
-                            });
+                        if painter || depth < chunk[k].depth {
+                            chunk[k] = Visible { depth, tri: ti };
                         }
                     },
                 );
             }
         });
-    buf
+}
+
+/// Perspective-correct barycentrics of the pixel centre `(px, py)` in a drawn triangle.
+fn bary_at(verts: &[RasterVertex], t: &RasterTri, px: f64, py: f64) -> [f64; 3] {
+    let v = t.v.map(|k| &verts[k as usize]);
+    let p = DVec2::new(px, py);
+    let e = |a: DVec2, b: DVec2| (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
+    let (a, b, c) = (v[0].screen, v[1].screen, v[2].screen);
+    let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    let l = [e(b, c) / area, e(c, a) / area, e(a, b) / area];
+    perspective_correct(l, [v[0].view_depth, v[1].view_depth, v[2].view_depth])
 }
 
 /// The surface point a visibility entry shows.
-fn interpolate(verts: &[RasterVertex], tris: &[RasterTri], vis: &Visible) -> SurfacePoint {
-    let t = &tris[vis.tri as usize];
+fn interpolate(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> SurfacePoint {
     let v = t.v.map(|k| &verts[k as usize]);
-    let b = vis.bary;
     let position = v[0].source * b[0] + v[1].source * b[1] + v[2].source * b[2];
     let normal = (v[0].normal * b[0] + v[1].normal * b[1] + v[2].normal * b[2]).normalize_or_zero();
     let uv = [
@@ -636,107 +696,122 @@ fn interpolate(verts: &[RasterVertex], tris: &[RasterTri], vis: &Visible) -> Sur
 }
 
 /// The interpolated mirror point of a reflection visibility entry.
-fn interpolate_mirror(verts: &[RasterVertex], tris: &[RasterTri], vis: &Visible) -> DVec3 {
-    let t = &tris[vis.tri as usize];
-    let b = vis.bary;
+fn interpolate_mirror(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> DVec3 {
     let v = t.v.map(|k| verts[k as usize].mirror_point);
     v[0] * b[0] + v[1] * b[1] + v[2] * b[2]
 }
 
-/// What the camera sees of the mirror at a pixel.
-#[derive(Clone, Copy, Debug)]
-enum MirrorPixel {
-    None,
-    Back,
-    /// The reflective face, in front of every object: the exact mirror point, its unit normal
-    /// (toward the reflective side) and the pixel's ray direction.
-    Front {
-        point: DVec3,
-        normal: DVec3,
-        dir: DVec3,
-    },
+/// Exact camera-ray intersections with the mirror.
+struct MirrorProbe {
+    mirror_from_world: glam::DAffine3,
+    world_from_mirror: glam::DAffine3,
+    surface: crate::quadric::Surface<f64>,
+    eye_local: crate::real::V3<f64>,
+    /// The mirror's bounding sphere (world).
+    bounds: (DVec3, f64),
 }
 
-/// Per-pixel exact mirror intersection inside the projected bounding sphere of the mirror,
-/// against the direct view's depth.
-fn mirror_pixels(scene: &Scene, cam: &Camera, direct: &[Option<Visible>]) -> Vec<MirrorPixel> {
-    let (w, h) = (cam.width as usize, cam.height as usize);
-    let (centre, radius) = mirror_bounds(scene);
-    let m = scene.mirror.mirror_from_world();
-    let wm = scene.mirror.world_from_mirror;
-    let surface = scene.mirror.surface::<f64>();
-    let (f, _, _) = cam.basis();
-    let inside_eye = (cam.eye - centre).length() <= radius;
-    // Pixel bounds of the bounding sphere (all pixels when the camera is inside it or the
-    // sphere reaches behind the camera).
-    let (mut x0, mut x1, mut y0, mut y1) = (0.0, w as f64, 0.0, h as f64);
-    if !inside_eye && (centre - cam.eye).dot(f) > radius {
-        let (bf, br, bu) = cam.basis();
-        let mut pts = Vec::new();
-        for s in [-1.0, 1.0] {
-            for t in [-1.0, 1.0] {
-                for q in [-1.0, 1.0] {
-                    pts.push(centre + (br * s + bu * t + bf * q) * radius);
-                }
-            }
-        }
-        if pts.iter().all(|p| (*p - cam.eye).dot(f) > 0.0) {
-            let pr: Vec<(f64, f64)> = pts
-                .iter()
-                .filter_map(|p| cam.project(*p))
-                .map(|(x, y, _)| (x, y))
-                .collect();
-            x0 = pr
-                .iter()
-                .map(|p| p.0)
-                .fold(f64::INFINITY, f64::min)
-                .max(0.0);
-            x1 = pr
-                .iter()
-                .map(|p| p.0)
-                .fold(f64::NEG_INFINITY, f64::max)
-                .min(w as f64);
-            y0 = pr
-                .iter()
-                .map(|p| p.1)
-                .fold(f64::INFINITY, f64::min)
-                .max(0.0);
-            y1 = pr
-                .iter()
-                .map(|p| p.1)
-                .fold(f64::NEG_INFINITY, f64::max)
-                .min(h as f64);
+impl MirrorProbe {
+    fn new(scene: &Scene, cam: &Camera) -> Self {
+        let m = scene.mirror.mirror_from_world();
+        Self {
+            mirror_from_world: m,
+            world_from_mirror: scene.mirror.world_from_mirror,
+            surface: scene.mirror.surface::<f64>(),
+            eye_local: crate::real::V3::from_dvec3(m.transform_point3(cam.eye)),
+            bounds: mirror_bounds(scene),
         }
     }
-    let lo = crate::real::V3::from_dvec3(m.transform_point3(cam.eye));
-    (0..h)
-        .into_par_iter()
-        .flat_map_iter(|j| {
-            let row: Vec<MirrorPixel> = (0..w)
-                .map(|i| {
-                    let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
-                    if px < x0 || px > x1 || py < y0 || py > y1 {
-                        return MirrorPixel::None;
-                    }
-                    let d = cam.ray_direction(px, py);
-                    // The nearest object along the ray (from the direct view's depth).
-                    let t_obj = direct[j * w + i].map_or(f64::INFINITY, |v| v.depth / d.dot(f));
-                    let ld = crate::real::V3::from_dvec3(m.transform_vector3(d));
-                    match surface.intersect_ray(lo, ld, 0.0, t_obj) {
-                        None => MirrorPixel::None,
-                        Some(hit) if hit.on_reflective_face => {
-                            let n = surface.normal(hit.point).normalize() * surface.sigma;
-                            MirrorPixel::Front {
-                                point: wm.transform_point3(hit.point.to_dvec3()),
-                                normal: wm.transform_vector3(n.to_dvec3()).normalize(),
-                                dir: d,
-                            }
-                        }
-                        Some(_) => MirrorPixel::Back,
-                    }
-                })
-                .collect();
-            row
-        })
-        .collect()
+
+    /// The first mirror hit of the camera ray along unit `d` before `t_max`: world point and unit
+    /// normal toward the reflective side, and whether it is the reflective face.
+    fn hit_face(&self, d: DVec3, t_max: f64) -> Option<(DVec3, DVec3, bool)> {
+        let ld = crate::real::V3::from_dvec3(self.mirror_from_world.transform_vector3(d));
+        let hit = self.surface.intersect_ray(self.eye_local, ld, 0.0, t_max)?;
+        let n = self.surface.normal(hit.point).normalize() * self.surface.sigma;
+        Some((
+            self.world_from_mirror
+                .transform_point3(hit.point.to_dvec3()),
+            self.world_from_mirror
+                .transform_vector3(n.to_dvec3())
+                .normalize(),
+            hit.on_reflective_face,
+        ))
+    }
+
+    fn hit(&self, d: DVec3, t_max: f64) -> Option<(DVec3, DVec3)> {
+        self.hit_face(d, t_max).map(|h| (h.0, h.1))
+    }
+}
+
+/// Per-pixel mirror state (exact ray–quadric intersection inside the projected bounding sphere
+/// of the mirror, against the direct view's depth) into `out`.
+fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mut Vec<u8>) {
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let (x0, x1, y0, y1) = mirror_pixel_bounds(probe, cam);
+    let (f, _, _) = cam.basis();
+    let gen = cam.rays();
+    out.clear();
+    out.resize(w * h, MIRROR_NONE);
+    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        let py = j as f64 + 0.5;
+        if py < y0 || py > y1 {
+            return;
+        }
+        for (i, state) in row.iter_mut().enumerate() {
+            let px = i as f64 + 0.5;
+            if px < x0 || px > x1 {
+                continue;
+            }
+            let d = gen.direction(px, py);
+            // The nearest object along the ray, from the direct view's depth.
+            let t_obj = direct[j * w + i].depth / d.dot(f);
+            *state = match probe.hit_face(d, t_obj) {
+                None => MIRROR_NONE,
+                Some((_, _, true)) => MIRROR_FRONT,
+                Some(_) => MIRROR_BACK,
+            };
+        }
+    });
+}
+
+/// Pixel bounds `(x0, x1, y0, y1)` of the mirror's projected bounding sphere (the whole image
+/// when the camera is inside it or the sphere reaches behind the camera): the projections of
+/// the corners of the sphere's bounding cube aligned with the camera.
+fn mirror_pixel_bounds(probe: &MirrorProbe, cam: &Camera) -> (f64, f64, f64, f64) {
+    let (w, h) = (cam.width as f64, cam.height as f64);
+    let all = (0.0, w, 0.0, h);
+    let (centre, radius) = probe.bounds;
+    let (f, r, u) = cam.basis();
+    if (cam.eye - centre).length() <= radius || (centre - cam.eye).dot(f) <= radius {
+        return all;
+    }
+    let mut corners = Vec::with_capacity(8);
+    for s in [-1.0, 1.0] {
+        for t in [-1.0, 1.0] {
+            for q in [-1.0, 1.0] {
+                corners.push(centre + (r * s + u * t + f * q) * radius);
+            }
+        }
+    }
+    let Some(pr) = corners
+        .iter()
+        .map(|p| cam.project(*p).map(|(x, y, _)| (x, y)))
+        .collect::<Option<Vec<_>>>()
+    else {
+        return all;
+    };
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in pr {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    (x0.max(0.0), x1.min(w), y0.max(0.0), y1.min(h))
 }

@@ -1,61 +1,101 @@
 //! A software triangle rasteriser with the top-left fill rule and a visibility buffer.
 //!
-//! Pixel centres are at `(i + ½, j + ½)`. A centre is inside a triangle when its three edge
-//! functions are positive, or zero on an edge that the top-left rule owns; each edge function is
-//! evaluated from the edge's lexicographically smaller endpoint, so the two triangles sharing an
-//! edge compute exactly opposite values and every centre on a shared edge is drawn exactly once:
-//! no cracks, no double hits.
+//! Pixel centres are at `(i + ½, j + ½)`. Vertices are snapped to a fixed-point grid of 1/256 px
+//! (as hardware rasterisers do), so edge functions are exact integers: the two triangles sharing
+//! an edge compute exactly opposite values, a centre is inside when its three edge functions are
+//! positive or zero on an edge the top-left rule owns, and every centre on a shared edge is drawn
+//! exactly once — no cracks, no double hits. Edge functions are stepped incrementally along rows.
+//! Snapping moves a vertex by at most 1/512 px.
 
 use glam::DVec2;
 
-/// Edge function `E(a, b, p) = (b − a) × (p − a)`, evaluated from the smaller endpoint so that
-/// `E(a, b, p) = −E(b, a, p)` exactly; the flag tells whether the edge owns ties (top-left rule).
-#[inline(always)]
-fn edge(a: DVec2, b: DVec2, p: DVec2) -> (f64, bool) {
-    let swapped = (b.x, b.y) < (a.x, a.y);
-    let (lo, hi) = if swapped { (b, a) } else { (a, b) };
-    let e = (hi.x - lo.x) * (p.y - lo.y) - (hi.y - lo.y) * (p.x - lo.x);
-    let e = if swapped { -e } else { e };
-    let d = b - a;
-    (e, d.y < 0.0 || (d.y == 0.0 && d.x > 0.0))
-}
+/// Sub-pixel steps per pixel.
+const SUB: i64 = 256;
+/// Largest vertex coordinate handled (pixels): keeps every product below 2⁶³.
+const LIMIT_PX: f64 = (1u64 << 22) as f64;
 
 /// Calls `visit(i, j, [λ0, λ1, λ2])` for every pixel of rows `rows` whose centre the triangle
 /// covers, with screen-space barycentrics. Both windings are drawn (reflections flip them).
+/// Triangles with a vertex beyond ±2²² px are skipped.
 pub fn rasterize(
     v: [DVec2; 3],
     width: u32,
     rows: std::ops::Range<u32>,
     mut visit: impl FnMut(u32, u32, [f64; 3]),
 ) {
-    if !v.iter().all(|p| p.is_finite()) {
+    if !v
+        .iter()
+        .all(|p| p.is_finite() && p.abs().max_element() < LIMIT_PX)
+    {
         return;
     }
-    let (e, _) = edge(v[0], v[1], v[2]);
-    let v = if e < 0.0 { [v[0], v[2], v[1]] } else { v };
-    let swapped = e < 0.0;
-    let area = e.abs();
-    if area == 0.0 {
+    let snap = |p: DVec2| {
+        (
+            (p.x * SUB as f64).round() as i64,
+            (p.y * SUB as f64).round() as i64,
+        )
+    };
+    let mut q = [snap(v[0]), snap(v[1]), snap(v[2])];
+    let area = (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0);
+    if area == 0 {
         return;
     }
-    let min = v[0].min(v[1]).min(v[2]);
-    let max = v[0].max(v[1]).max(v[2]);
-    let i0 = (min.x - 0.5).ceil().max(0.0) as i64;
-    let i1 = ((max.x - 0.5).floor() as i64).min(width as i64 - 1);
-    let j0 = ((min.y - 0.5).ceil() as i64).max(rows.start as i64);
-    let j1 = ((max.y - 0.5).floor() as i64).min(rows.end as i64 - 1);
+    let swapped = area < 0;
+    if swapped {
+        q.swap(1, 2);
+    }
+    let area = area.abs();
+    let (min_x, max_x) = (
+        q.iter().map(|p| p.0).min().unwrap(),
+        q.iter().map(|p| p.0).max().unwrap(),
+    );
+    let (min_y, max_y) = (
+        q.iter().map(|p| p.1).min().unwrap(),
+        q.iter().map(|p| p.1).max().unwrap(),
+    );
+    // Pixel ranges whose centres i·SUB + SUB/2 lie in the bounds.
+    let first =
+        |lo: i64| (lo - SUB / 2).div_euclid(SUB) + ((lo - SUB / 2).rem_euclid(SUB) != 0) as i64;
+    let last = |hi: i64| (hi - SUB / 2).div_euclid(SUB);
+    let i0 = first(min_x).max(0);
+    let i1 = last(max_x).min(width as i64 - 1);
+    let j0 = first(min_y).max(rows.start as i64);
+    let j1 = last(max_y).min(rows.end as i64 - 1);
+    if i0 > i1 || j0 > j1 {
+        return;
+    }
+    // Edge k is opposite vertex k: (a, b) = (q[k+1], q[k+2]).
+    let edges = [(q[1], q[2]), (q[2], q[0]), (q[0], q[1])];
+    let px0 = i0 * SUB + SUB / 2;
+    let py0 = j0 * SUB + SUB / 2;
+    let mut row_start = [0i64; 3];
+    let mut step_x = [0i64; 3];
+    let mut step_y = [0i64; 3];
+    let mut bias = [0i64; 3];
+    for (k, &(a, b)) in edges.iter().enumerate() {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        row_start[k] = dx * (py0 - a.1) - dy * (px0 - a.0);
+        step_x[k] = -dy * SUB;
+        step_y[k] = dx * SUB;
+        // Top-left rule: ties belong to edges going up, or horizontally to the right.
+        let owns = dy < 0 || (dy == 0 && dx > 0);
+        bias[k] = if owns { 0 } else { -1 };
+    }
+    let inv = 1.0 / area as f64;
     for j in j0..=j1 {
+        let mut e = row_start;
         for i in i0..=i1 {
-            let p = DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
-            let (w0, t0) = edge(v[1], v[2], p);
-            let (w1, t1) = edge(v[2], v[0], p);
-            let (w2, t2) = edge(v[0], v[1], p);
-            let inside = |w: f64, t: bool| w > 0.0 || (w == 0.0 && t);
-            if inside(w0, t0) && inside(w1, t1) && inside(w2, t2) {
-                let l = [w0 / area, w1 / area, w2 / area];
+            if e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0 {
+                let l = [e[0] as f64 * inv, e[1] as f64 * inv, e[2] as f64 * inv];
                 let l = if swapped { [l[0], l[2], l[1]] } else { l };
                 visit(i as u32, j as u32, l);
             }
+            for k in 0..3 {
+                e[k] += step_x[k];
+            }
+        }
+        for k in 0..3 {
+            row_start[k] += step_y[k];
         }
     }
 }

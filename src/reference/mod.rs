@@ -11,7 +11,7 @@
 //! f32; every candidate triangle is then intersected in f64 with the watertight test of Woop,
 //! Benthin and Wald (JCGT 2013) [WBW13], so that rays through shared edges never slip through.
 
-use crate::frame::{Frame, NONE};
+use crate::frame::{Frame, PixelSample, NONE};
 use crate::quadric::Mirror;
 use crate::reflect::{Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
@@ -20,7 +20,6 @@ use crate::tessellate::{scene_triangles, RealTriangle};
 use glam::{DAffine3, DVec3};
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::{Ray, RayHit};
-use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
 /// Reference sampling parameters.
@@ -293,6 +292,21 @@ pub fn trace_ray(
     s
 }
 
+/// Ray and second-bounce counts, summed over pixels.
+struct Counts(u64, u64);
+
+impl std::iter::Sum for Counts {
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(Counts(0, 0), |a, b| Counts(a.0 + b.0, a.1 + b.1))
+    }
+}
+
+impl From<Counts> for (u64, u64) {
+    fn from(c: Counts) -> Self {
+        (c.0, c.1)
+    }
+}
+
 /// Renders frame `frame` of the scene by ray tracing (rayon over rows).
 pub fn render_reference(scene: &Scene, frame: u32, params: &TraceParams) -> Frame {
     let cam = scene.camera_at(frame);
@@ -311,55 +325,39 @@ pub fn render_with(
     params: &TraceParams,
 ) -> Frame {
     let start = Instant::now();
-    let (w, h) = (cam.width as usize, cam.height as usize);
     let mut frame = Frame::new(cam.width, cam.height);
     let k = (params.spp.max(1) as f64).sqrt().ceil() as u32;
-    let rows: Vec<(Vec<RaySample>, Vec<DVec3>, u64)> = (0..h)
-        .into_par_iter()
-        .map(|j| {
-            let mut centres = Vec::with_capacity(w);
-            let mut colours = Vec::with_capacity(w);
-            let mut rays = 0u64;
-            for i in 0..w {
-                let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
-                let c = trace_ray(scene, bvh, shader, cam.eye, cam.ray_direction(px, py));
-                rays += c.rays as u64;
-                let rgb = if k <= 1 {
-                    c.rgb
-                } else {
-                    let mut sum = DVec3::ZERO;
-                    for a in 0..k {
-                        for b in 0..k {
-                            let sx = i as f64 + (a as f64 + 0.5) / k as f64;
-                            let sy = j as f64 + (b as f64 + 0.5) / k as f64;
-                            let s =
-                                trace_ray(scene, bvh, shader, cam.eye, cam.ray_direction(sx, sy));
-                            rays += s.rays as u64;
-                            sum += s.rgb;
-                        }
+    let gen = cam.rays();
+    let (mut rays, second): (u64, u64) = frame
+        .fill(|i, j| {
+            let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
+            let c = trace_ray(scene, bvh, shader, cam.eye, gen.direction(px, py));
+            let mut rays = c.rays as u64;
+            let rgb = if k <= 1 {
+                c.rgb
+            } else {
+                let mut sum = DVec3::ZERO;
+                for a in 0..k {
+                    for b in 0..k {
+                        let sx = i as f64 + (a as f64 + 0.5) / k as f64;
+                        let sy = j as f64 + (b as f64 + 0.5) / k as f64;
+                        let s = trace_ray(scene, bvh, shader, cam.eye, gen.direction(sx, sy));
+                        rays += s.rays as u64;
+                        sum += s.rgb;
                     }
-                    sum / (k * k) as f64
-                };
-                centres.push(c);
-                colours.push(rgb);
-            }
-            (centres, colours, rays)
+                }
+                sum / (k * k) as f64
+            };
+            let sample = PixelSample {
+                rgb,
+                mirror: c.mirror,
+                object: c.object,
+                source: c.source,
+                reflection: c.reflection,
+            };
+            (sample, Counts(rays, c.second_bounce as u64))
         })
-        .collect();
-    let mut rays = 0;
-    let mut second = 0;
-    for (j, (centres, colours, r)) in rows.into_iter().enumerate() {
-        rays += r;
-        for (i, (c, rgb)) in centres.iter().zip(colours).enumerate() {
-            let k = j * w + i;
-            frame.rgb[k] = [rgb.x as f32, rgb.y as f32, rgb.z as f32];
-            frame.mirror[k] = c.mirror;
-            frame.object[k] = c.object;
-            frame.source[k] = c.source;
-            frame.reflection[k] = c.reflection;
-            second += c.second_bounce as u64;
-        }
-    }
+        .into();
     let shadow = shader
         .shadow_rays
         .load(std::sync::atomic::Ordering::Relaxed);

@@ -387,6 +387,15 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
     Ok(index)
 }
 
+/// Four decimals, or three significant digits in scientific notation below 1e-3.
+fn num(x: f64) -> String {
+    if x != 0.0 && x.abs() < 1e-3 {
+        format!("{x:.2e}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
 fn ms(t: &crate::compare::Timing) -> String {
     format!(
         "{:.2} [{:.2}, {:.2}]",
@@ -429,8 +438,12 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     );
     let row = |n: &str, st: &crate::compare::Stats| {
         format!(
-            "| {n} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |",
-            st.mean, st.median, st.p95, st.p99, st.max
+            "| {n} | {} | {} | {} | {} | {} |",
+            num(st.mean),
+            num(st.median),
+            num(st.p95),
+            num(st.p99),
+            num(st.max)
         )
     };
     let _ = writeln!(s, "{}", row("displacement error (px)", &c.displacement_px));

@@ -39,11 +39,19 @@ impl Camera {
 
     /// The unit direction of the ray through the image point `(px, py)`.
     pub fn ray_direction(&self, px: f64, py: f64) -> DVec3 {
+        self.rays().direction(px, py)
+    }
+
+    /// The camera frame precomputed for generating many rays.
+    pub fn rays(&self) -> RayGenerator {
         let (f, r, u) = self.basis();
         let t = self.tan_half();
-        let x = (2.0 * px / self.width as f64 - 1.0) * t * self.aspect();
-        let y = (1.0 - 2.0 * py / self.height as f64) * t;
-        (f + r * x + u * y).normalize()
+        RayGenerator {
+            forward: f,
+            right: r * (2.0 * t * self.aspect() / self.width as f64),
+            down: u * (-2.0 * t / self.height as f64),
+            origin: f - r * (t * self.aspect()) + u * t,
+        }
     }
 
     /// The image point `(px, py)` and depth along the forward axis of a world point, or `None`
@@ -63,6 +71,23 @@ impl Camera {
             0.5 * (1.0 - y) * self.height as f64,
             z,
         ))
+    }
+}
+
+/// Pixel rays of one camera: `d(px, py) = normalize(o + px·right + py·down)` (the formula of the
+/// module docs, expanded).
+#[derive(Clone, Copy, Debug)]
+pub struct RayGenerator {
+    pub forward: DVec3,
+    right: DVec3,
+    down: DVec3,
+    origin: DVec3,
+}
+
+impl RayGenerator {
+    #[inline]
+    pub fn direction(&self, px: f64, py: f64) -> DVec3 {
+        (self.origin + self.right * px + self.down * py).normalize()
     }
 }
 

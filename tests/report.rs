@@ -1,0 +1,182 @@
+//! The report and the sweep: deterministic metrics, complete HTML, resumable and shardable sweeps.
+
+use catoptric::report::sweep::{read_rows, without_timings};
+use catoptric::report::{analyze, ReportOptions};
+use catoptric::scene::Scene;
+use std::path::Path;
+use std::process::Command;
+
+fn toy_room() -> Scene {
+    Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/toy_room.toml")).unwrap()
+}
+
+fn small_options(dir: &Path) -> ReportOptions {
+    let mut o = ReportOptions::new(dir.to_path_buf());
+    o.repeats = 1;
+    o.levels = vec![2, 4];
+    o.spp = 1;
+    o.cpvv_frames = Some(3);
+    o
+}
+
+#[test]
+fn metrics_are_identical_for_one_and_two_threads_and_between_runs() {
+    let scene = toy_room();
+    let dir = tempfile::tempdir().unwrap();
+    let opts = small_options(dir.path());
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let r = analyze(&scene, &opts, &|_| {}).unwrap();
+            let (fwd, reference, _, _) = r.frames.as_ref().unwrap();
+            (
+                serde_json::to_string(&r.metrics).unwrap(),
+                fwd.rgb.clone(),
+                reference.rgb.clone(),
+            )
+        })
+    };
+    let one = run(1);
+    let two = run(2);
+    let again = run(2);
+    assert!(one.0 == two.0, "metrics differ between 1 and 2 threads");
+    assert!(two.0 == again.0, "metrics differ between runs");
+    assert!(
+        one.1 == two.1 && one.2 == two.2,
+        "images differ between 1 and 2 threads"
+    );
+}
+
+#[test]
+fn the_report_writes_every_file_its_html_names() {
+    let scene = toy_room();
+    let dir = tempfile::tempdir().unwrap();
+    let (report, index) =
+        catoptric::report::run(&scene, &small_options(dir.path()), &|_| {}).unwrap();
+    let html = std::fs::read_to_string(&index).unwrap();
+    let mut images = 0;
+    for part in html.split("src=\"").skip(1) {
+        let src = &part[..part.find('"').unwrap()];
+        assert!(
+            dir.path().join(src).is_file(),
+            "index.html names {src}, which is missing"
+        );
+        images += 1;
+    }
+    assert!(images >= 10, "{images}");
+    for f in [
+        "metrics.json",
+        "report.md",
+        "headline.csv",
+        "tessellation.csv",
+        "cpvv.csv",
+    ] {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(json["metrics"]["scene"], "toy_room");
+    assert!(
+        json["metrics"]["effects_simulated"]
+            .as_array()
+            .unwrap()
+            .len()
+            >= 3
+    );
+    assert_eq!(report.metrics.verdicts.len(), 2);
+    // The coarser level has the larger error.
+    let l = &report.levels;
+    assert!(l[0].displacement_px.mean > l[1].displacement_px.mean);
+    // The reference's own displacement is rounding only.
+    assert!(report.metrics.reference_self_displacement_px.max < 1e-6);
+}
+
+fn sweep(dir: &Path, extra: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_catoptric"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "sweep",
+            "scenes/toy_room.toml",
+            "--tessellation",
+            "2,3,4",
+            "--occlusion",
+            "exact,painter",
+            "--repeats",
+            "1",
+            "--out",
+        ])
+        .arg(dir)
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn an_interrupted_sweep_resumes_to_exactly_the_uninterrupted_rows() {
+    let full = tempfile::tempdir().unwrap();
+    assert!(sweep(full.path(), &[]).wait().unwrap().success());
+    let expected: Vec<_> = read_rows(&full.path().join("sweep.csv"))
+        .unwrap()
+        .iter()
+        .map(without_timings)
+        .collect();
+    assert_eq!(expected.len(), 6);
+
+    let cut = tempfile::tempdir().unwrap();
+    let csv = cut.path().join("sweep.csv");
+    let mut child = sweep(cut.path(), &[]);
+    // Kill it once at least one row (and not all) is on disk.
+    let start = std::time::Instant::now();
+    loop {
+        let n = read_rows(&csv).map(|r| r.len()).unwrap_or(0);
+        if n >= 1 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let partial = read_rows(&csv).unwrap();
+    assert!(!partial.is_empty(), "no row written before the kill");
+    // Whatever is on disk is whole rows (atomic writes).
+    for r in &partial {
+        assert!(expected.contains(&without_timings(r)));
+    }
+    assert!(sweep(cut.path(), &["--resume"]).wait().unwrap().success());
+    let resumed: Vec<_> = read_rows(&csv)
+        .unwrap()
+        .iter()
+        .map(without_timings)
+        .collect();
+    assert_eq!(resumed, expected);
+
+    // Two shards merged give the same rows.
+    let sharded = tempfile::tempdir().unwrap();
+    assert!(sweep(sharded.path(), &["--shard", "0/2"])
+        .wait()
+        .unwrap()
+        .success());
+    assert!(sweep(sharded.path(), &["--shard", "1/2"])
+        .wait()
+        .unwrap()
+        .success());
+    let status = Command::new(env!("CARGO_BIN_EXE_catoptric"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["sweep", "scenes/toy_room.toml", "--merge", "--out"])
+        .arg(sharded.path())
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let merged: Vec<_> = read_rows(&sharded.path().join("sweep.csv"))
+        .unwrap()
+        .iter()
+        .map(without_timings)
+        .collect();
+    assert_eq!(merged, expected);
+}
