@@ -377,7 +377,8 @@ pub fn bench_forward(
         ..Default::default()
     };
     let mut r = ForwardRenderer::new(&s, params)?;
-    r.render(0); // warm-up (and the first full projection of a CPVV run)
+    // One frame buffer for the whole run, as a real-time loop would keep.
+    let mut f = r.render(0); // warm-up (and the first full projection of a CPVV run)
     let (mut refl, mut total) = (Vec::new(), Vec::new());
     for k in 0..frames.max(1) {
         let frame = if cpvv {
@@ -385,7 +386,7 @@ pub fn bench_forward(
         } else {
             0
         };
-        let f = r.render(frame);
+        r.render_into(frame, &mut f);
         refl.push(f.timings["reflection_update"]);
         total.push(f.timings["total"]);
     }

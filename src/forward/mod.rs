@@ -89,6 +89,9 @@ pub struct ForwardRenderer<'a> {
     /// The virtual vertices the last rendered frame re-projected.
     pub projected_last_frame: Vec<u32>,
     scratch: Scratch,
+    /// The BVH for shadow rays (only when the scene declares shadows) and the frame it was
+    /// built for.
+    shadow_bvh: Option<(u32, SceneBvh)>,
 }
 
 /// A vertex as the rasteriser sees it.
@@ -182,6 +185,7 @@ impl<'a> ForwardRenderer<'a> {
             painter_rank,
             projected_last_frame: Vec::new(),
             scratch: Scratch::default(),
+            shadow_bvh: None,
         })
     }
 
@@ -282,6 +286,7 @@ impl<'a> ForwardRenderer<'a> {
             &direct_tris,
             None,
             false,
+            0..cam.height,
             &mut scratch.direct,
         );
         let probe = MirrorProbe::new(scene, &cam);
@@ -294,12 +299,22 @@ impl<'a> ForwardRenderer<'a> {
         let (refl_verts, refl_tris, dropped_invisible, dropped_branch) =
             self.reflected_geometry(&cam, frame, &world, &particles, &particle_solutions);
         let painter = self.params.occlusion == Occlusion::Painter;
+        // Only the rows where the mirror's reflective face is seen.
+        let w = cam.width as usize;
+        let front_row = |j: &usize| scratch.mirror[j * w..(j + 1) * w].contains(&MIRROR_FRONT);
+        let r0 = (0..cam.height as usize).find(front_row).unwrap_or(0);
+        let r1 = (0..cam.height as usize)
+            .rev()
+            .find(front_row)
+            .map_or(0, |j| j + 1);
+        let mirror_rows = r0 as u32..r1.max(r0) as u32;
         visibility(
             &cam,
             &refl_verts,
             &refl_tris,
             Some(&scratch.mirror),
             painter,
+            mirror_rows.clone(),
             &mut scratch.reflected,
         );
         out.timings
@@ -313,11 +328,16 @@ impl<'a> ForwardRenderer<'a> {
 
         // 4. Shade.
         let t3 = Instant::now();
-        let bvh = scene
-            .effects()
-            .shadows
-            .then(|| SceneBvh::build(scene, frame));
-        let shader = Shader::new(scene, bvh.as_ref().map(|b| b as &dyn Occluder));
+        // The shadow BVH: built once, rebuilt only when objects move (animation, particles).
+        if scene.effects().shadows {
+            let e = scene.effects();
+            let stale = self.shadow_bvh.as_ref().is_none_or(|(f, _)| *f != frame);
+            if self.shadow_bvh.is_none() || ((e.animation || e.particles) && stale) {
+                self.shadow_bvh = Some((frame, SceneBvh::build(scene, frame)));
+            }
+        }
+        let bvh = self.shadow_bvh.as_ref().map(|(_, b)| b);
+        let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
         let w = cam.width as usize;
         let px = |rgb, mirror, object, source, reflection| PixelSample {
             rgb,
@@ -336,7 +356,8 @@ impl<'a> ForwardRenderer<'a> {
                     let (point, normal) = probe
                         .hit(dir, f64::INFINITY)
                         .map_or((NONE, DVec3::Z), |h| (h.0, h.1));
-                    match scratch.reflected[k].hit() {
+                    let kr = (j - mirror_rows.start as usize) * w + i;
+                    match scratch.reflected[kr].hit() {
                         Some(t) => {
                             let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
                             let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
@@ -603,22 +624,25 @@ fn visibility(
     tris: &[RasterTri],
     mask: Option<&[u8]>,
     painter: bool,
+    rows: std::ops::Range<u32>,
     buf: &mut Vec<Visible>,
 ) {
-    let (w, h) = (cam.width, cam.height);
+    let w = cam.width;
+    let (r0, r1) = (rows.start, rows.end.max(rows.start));
+    let h = r1 - r0;
     let band = 8u32;
-    let bands = h.div_ceil(band);
+    let bands = h.div_ceil(band).max(1);
     // Bin triangles by the bands their bounds overlap (keeps their order within a band).
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands as usize];
     for (ti, t) in tris.iter().enumerate() {
         let ys = t.v.map(|k| verts[k as usize].screen.y);
         let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if !(lo.is_finite() && hi.is_finite()) || hi < 0.0 || lo > h as f64 {
+        if !(lo.is_finite() && hi.is_finite()) || hi < r0 as f64 || lo > r1 as f64 {
             continue;
         }
-        let b0 = ((lo - 0.5).max(0.0) / band as f64) as u32;
-        let b1 = (((hi - 0.5).max(0.0) / band as f64) as u32).min(bands - 1);
+        let b0 = (((lo - 0.5).max(r0 as f64) - r0 as f64) / band as f64) as u32;
+        let b1 = ((((hi - 0.5).max(r0 as f64) - r0 as f64) / band as f64) as u32).min(bands - 1);
         for b in b0..=b1 {
             bins[b as usize].push(ti as u32);
         }
@@ -629,8 +653,8 @@ fn visibility(
         .zip(bins.par_iter())
         .enumerate()
         .for_each(|(b, (chunk, bin))| {
-            let y0 = b as u32 * band;
-            let y1 = (y0 + band).min(h);
+            let y0 = r0 + b as u32 * band;
+            let y1 = (y0 + band).min(r1);
             for &ti in bin {
                 let t = &tris[ti as usize];
                 let v = t.v.map(|k| &verts[k as usize]);
