@@ -436,7 +436,8 @@ impl<'a> ForwardRenderer<'a> {
                 .copied()
                 .unwrap_or(glam::DQuat::IDENTITY)
         };
-        let project = |p: DVec3| cam.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
+        let projector = cam.projector();
+        let project = |p: DVec3| projector.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
         let mut verts = Vec::with_capacity(world.len());
         for (k, p) in world.iter().enumerate() {
             let o = self.mesh.object[k];
@@ -503,6 +504,7 @@ impl<'a> ForwardRenderer<'a> {
             .map(|o| o.rotation_at(frame))
             .collect();
         let mut verts: Vec<RasterVertex> = Vec::new();
+        let projector = cam.projector();
         // Index of the first raster vertex of each virtual vertex's solutions.
         let mut first = Vec::with_capacity(world.len() + 1);
         let mut push = |verts: &mut Vec<RasterVertex>,
@@ -514,7 +516,7 @@ impl<'a> ForwardRenderer<'a> {
                         material: u32| {
             first.push(verts.len() as u32);
             for r in sols {
-                let (screen, z) = cam
+                let (screen, z) = projector
                     .project(*r)
                     .map_or((DVec2::NAN, f64::NAN), |(x, y, z)| (DVec2::new(x, y), z));
                 // Perspective-correct weights use the depth of the virtual point, along the ray

@@ -182,8 +182,9 @@ fn forward_params(occlusion: Occlusion, cpvv: bool) -> ForwardParams {
     }
 }
 
-/// Frame 0 rendered `repeats` times by fresh forward renderers (full projection): the last frame
-/// and the timings of the whole frame and of the reflection update.
+/// Frame 0 rendered `repeats` times (after one warm-up frame) by one forward renderer with full
+/// projection, into one reused frame buffer: the frame and the timings of the whole frame and
+/// of the reflection update. Tessellation is preprocessing (paper §3.1) and not timed.
 fn timed_forward(
     scene: &Scene,
     occlusion: Occlusion,
@@ -191,19 +192,14 @@ fn timed_forward(
 ) -> Result<(Frame, Timing, Timing), TessellateError> {
     let mut total = Vec::new();
     let mut refl = Vec::new();
-    let mut last = None;
+    let mut r = ForwardRenderer::new(scene, forward_params(occlusion, false))?;
+    let mut f = r.render(0);
     for _ in 0..repeats.max(1) {
-        let mut r = ForwardRenderer::new(scene, forward_params(occlusion, false))?;
-        let f = r.render(0);
+        r.render_into(0, &mut f);
         total.push(f.timings["total"]);
         refl.push(f.timings["reflection_update"]);
-        last = Some(f);
     }
-    Ok((
-        last.expect("one repeat"),
-        Timing::of(&total),
-        Timing::of(&refl),
-    ))
+    Ok((f, Timing::of(&total), Timing::of(&refl)))
 }
 
 /// The reference's per-frame time: the trace, plus the BVH rebuild when objects move.

@@ -57,20 +57,20 @@ impl Camera {
     /// The image point `(px, py)` and depth along the forward axis of a world point, or `None`
     /// when it is not in front of the camera.
     pub fn project(&self, p: DVec3) -> Option<(f64, f64, f64)> {
+        self.projector().project(p)
+    }
+
+    /// The camera frame precomputed for projecting many points.
+    pub fn projector(&self) -> Projector {
         let (f, r, u) = self.basis();
-        let v = p - self.eye;
-        let z = v.dot(f);
-        if !(z > 0.0) {
-            return None;
-        }
         let t = self.tan_half();
-        let x = v.dot(r) / z / (t * self.aspect());
-        let y = v.dot(u) / z / t;
-        Some((
-            0.5 * (x + 1.0) * self.width as f64,
-            0.5 * (1.0 - y) * self.height as f64,
-            z,
-        ))
+        Projector {
+            eye: self.eye,
+            forward: f,
+            right: r * (0.5 * self.width as f64 / (t * self.aspect())),
+            up: u * (0.5 * self.height as f64 / t),
+            centre: (0.5 * self.width as f64, 0.5 * self.height as f64),
+        }
     }
 }
 
@@ -88,6 +88,34 @@ impl RayGenerator {
     #[inline]
     pub fn direction(&self, px: f64, py: f64) -> DVec3 {
         (self.origin + self.right * px + self.down * py).normalize()
+    }
+}
+
+/// Pinhole projection of one camera: `px = W/2 (1 + x)`, `py = H/2 (1 − y)` with `x`, `y` the
+/// normalised image coordinates of the module docs.
+#[derive(Clone, Copy, Debug)]
+pub struct Projector {
+    eye: DVec3,
+    forward: DVec3,
+    right: DVec3,
+    up: DVec3,
+    centre: (f64, f64),
+}
+
+impl Projector {
+    #[inline]
+    pub fn project(&self, p: DVec3) -> Option<(f64, f64, f64)> {
+        let v = p - self.eye;
+        let z = v.dot(self.forward);
+        if !(z > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / z;
+        Some((
+            self.centre.0 + v.dot(self.right) * inv,
+            self.centre.1 - v.dot(self.up) * inv,
+            z,
+        ))
     }
 }
 
