@@ -116,7 +116,7 @@ struct ReportArgs {
     #[arg(long, default_value_t = 5)]
     repeats: usize,
     /// Base tessellation levels of the sweep.
-    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32")]
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64")]
     levels: Vec<u32>,
     /// Reference samples per pixel for the image.
     #[arg(long, default_value_t = 4)]
@@ -316,7 +316,7 @@ fn main() -> ExitCode {
         scenes: Vec::new(),
         out: PathBuf::from("reports"),
         repeats: 5,
-        levels: vec![2, 4, 8, 16, 32],
+        levels: vec![2, 4, 8, 16, 32, 64],
         spp: 4,
         cpvv_frames: None,
     }));

@@ -43,7 +43,7 @@ impl ReportOptions {
         Self {
             out_dir,
             repeats: 5,
-            levels: vec![2, 4, 8, 16, 32],
+            levels: vec![2, 4, 8, 16, 32, 64],
             spp: 4,
             cpvv_frames: None,
         }
