@@ -93,13 +93,46 @@ pub fn intersect_watertight(
     Some((t, v / det, w / det))
 }
 
+/// A conservative f32 Möller–Trumbore test: false only when the ray clearly misses the triangle
+/// (barycentrics beyond a 1e-3 margin, or the hit clearly behind the origin), so that the exact
+/// f64 test runs on few candidates. Degenerate or grazing cases pass through to the exact test.
+#[inline]
+fn prefilter_hit(o: glam::Vec3A, d: glam::Vec3A, t: &[glam::Vec3A; 3]) -> bool {
+    let (e1, e2) = (t[1], t[2]);
+    let p = d.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-12 {
+        return true;
+    }
+    let inv = 1.0 / det;
+    let s = o - t[0];
+    let u = s.dot(p) * inv;
+    const M: f32 = 1e-3;
+    if !(-M..=1.0 + M).contains(&u) {
+        return false;
+    }
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv;
+    if v < -M || u + v > 1.0 + M {
+        return false;
+    }
+    let t = e2.dot(q) * inv;
+    t > -1e-3 * (1.0 + s.length())
+}
+
 /// The scene's triangles in a BVH, with the mirror.
 pub struct SceneBvh {
     bvh: CwBvh,
     /// Triangles in BVH primitive order.
     pub triangles: Vec<RealTriangle>,
+    /// Their corners, compact, for the f64 test.
+    positions: Vec<[DVec3; 3]>,
+    /// f32 edges for the conservative pre-test: `(v0, v1 − v0, v2 − v0)`.
+    prefilter: Vec<[glam::Vec3A; 3]>,
     pub mirror: Mirror,
     mirror_from_world: DAffine3,
+    /// The mirror's bounding sphere, for a cheap miss test.
+    mirror_bounds: (DVec3, f64),
     pub build_time_s: f64,
 }
 
@@ -131,16 +164,27 @@ impl SceneBvh {
             obvhs::BvhBuildParams::medium_build(),
             &mut Duration::default(),
         );
-        let triangles = bvh
+        let triangles: Vec<RealTriangle> = bvh
             .primitive_indices
             .iter()
             .map(|&i| tris[i as usize])
             .collect();
+        let positions: Vec<[DVec3; 3]> = triangles.iter().map(|t| t.positions).collect();
+        let prefilter = positions
+            .iter()
+            .map(|p| {
+                let a = p[0].as_vec3a();
+                [a, (p[1] - p[0]).as_vec3a(), (p[2] - p[0]).as_vec3a()]
+            })
+            .collect();
         Self {
             bvh,
             triangles,
+            positions,
+            prefilter,
             mirror: scene.mirror,
             mirror_from_world: scene.mirror.mirror_from_world(),
+            mirror_bounds: crate::tessellate::mirror_bounds(scene),
             build_time_s: start.elapsed().as_secs_f64(),
         }
     }
@@ -160,9 +204,12 @@ impl SceneBvh {
         let mut best: Option<TriangleHit> = None;
         let mut hit = RayHit::none();
         let mut limit = t_max;
+        let (o32, d32) = (o.as_vec3a(), d.as_vec3a());
         self.bvh.ray_traverse(ray, &mut hit, |_, id| {
-            let tri = &self.triangles[id];
-            match intersect_watertight(o, d, &tri.positions, t_min, limit) {
+            if !prefilter_hit(o32, d32, &self.prefilter[id]) {
+                return f32::INFINITY;
+            }
+            match intersect_watertight(o, d, &self.positions[id], t_min, limit) {
                 Some((t, b1, b2)) => {
                     limit = t;
                     best = Some(TriangleHit {
@@ -182,6 +229,15 @@ impl SceneBvh {
     /// The first mirror hit with `t_min < t < t_max` (world ray; the pose is rigid, so `t` is
     /// the same in both frames).
     pub fn mirror_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<MirrorHit> {
+        // Rays that pass the bounding sphere (with a 1e-6 relative margin) cannot hit.
+        let (c, r) = self.mirror_bounds;
+        let oc = c - o;
+        let along = oc.dot(d);
+        let miss2 = oc.length_squared() - along * along;
+        let r_pad = r * (1.0 + 1e-6);
+        if miss2 > r_pad * r_pad || along < -r_pad {
+            return None;
+        }
         let m = &self.mirror_from_world;
         let s = self.mirror.surface::<f64>();
         let lo = crate::real::V3::from_dvec3(m.transform_point3(o));
