@@ -56,7 +56,7 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
         ("non-finite number", with("fov_y_deg = 40.0", "fov_y_deg = nan"), "scenes/test.toml:4:1: camera.fov_y_deg: must be a finite number, got NaN"),
         ("zero field of view", with("fov_y_deg = 40.0", "fov_y_deg = 0.0"), "scenes/test.toml:4:1: camera.fov_y_deg: must be between 0 and 180 degrees (exclusive), got 0"),
         ("zero resolution", with("resolution = [64, 48]", "resolution = [0, 48]"), "scenes/test.toml:5:1: camera.resolution: must be at least 1 × 1 pixels, got 0 × 48"),
-        ("absurd resolution", with("resolution = [64, 48]", "resolution = [100000, 100000]"), "scenes/test.toml:5:1: camera.resolution: 100000 × 100000 = 10000000000 pixels exceeds the limit of 67108864: lower the resolution"),
+        ("absurd resolution", with("resolution = [64, 48]", "resolution = [100000, 100000]"), "scenes/test.toml:5:1: camera.resolution: 100000 × 100000 = 10000000000 pixels (≈ 1211 GiB of frame and visibility buffers) exceeds the limit of 67108864 pixels: lower camera.resolution"),
         ("target equals eye", with("target = [0.0, 0.0, 0.0]", "target = [3.0, 0.0, 1.0]"), "scenes/test.toml:3:1: camera.target: must differ from camera.eye"),
         ("up parallel to view", with("fov_y_deg = 40.0", "fov_y_deg = 40.0\nup = [-3.0, 0.0, -1.0]"), "scenes/test.toml:5:1: camera.up: is parallel to the viewing direction"),
         ("negative radius", with("radius = 1.0", "radius = -1.0"), "scenes/test.toml:9:1: mirror.radius: must be positive, got -1"),
@@ -87,6 +87,8 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
         ("cpvv refresh zero", format!("{BASE}\n[cpvv]\nrefresh_every = 0\n"), "scenes/test.toml:17:1: cpvv.refresh_every: must be at least 1"),
         ("unknown expect bound", format!("{BASE}\n[expect]\npsnr = 30.0\n"), "scenes/test.toml:17:1: expect.psnr: unknown field `psnr`, expected one of `displacement_px_p95_max`, `displacement_px_max`, `crack_fraction_max`, `object_mismatch_fraction_max`, `psnr_db_min`, `vertex_error_px_max`"),
         ("too many particles", format!("{BASE}\n[particles]\nposition = [0.0, 0.0, 2.0]\ndirection = [0.0, 0.0, 1.0]\nspread_deg = 10.0\nspeed = 0.1\nrate_per_frame = 100000.0\nlifetime_frames = 100.0\nsize = 0.1\ncolor = [1.0, 1.0, 1.0]\nseed = 1\n"), "scenes/test.toml:21:1: particles.rate_per_frame: rate × lifetime = 10000000 live particles exceeds the limit of 1000000"),
+        // Found by the fuzzer: an f32 BVH cannot hold a sphere of radius 1e308.
+        ("coordinate beyond the f32 range", object("kind = \"sphere\"\nradius = 1e308"), "scenes/test.toml:18:1: objects[1].radius: 1e308 is beyond ±1e6, the largest coordinate or length a scene may use"),
         ("environment with both", format!("{BASE}\n[environment]\ncolor = [0.0, 0.0, 0.0]\nmap = \"assets/sky.exr\"\n"), "scenes/test.toml:18:1: environment.map: give either `color` or `map`, not both"),
     ]
 }

@@ -150,7 +150,12 @@ impl SceneBvh {
     /// Builds the BVH over the scene's triangles at `frame` (objects placed, particles alive).
     pub fn build(scene: &Scene, frame: u32) -> Self {
         let start = Instant::now();
-        let tris = scene_triangles(scene, frame);
+        // Triangles the f32 BVH cannot hold (non-finite after conversion) are left out; scene
+        // validation keeps every coordinate within ±1e6, so this only guards the library API.
+        let tris: Vec<RealTriangle> = scene_triangles(scene, frame)
+            .into_iter()
+            .filter(|t| t.positions.iter().all(|p| p.as_vec3a().is_finite()))
+            .collect();
         let prims: Vec<obvhs::triangle::Triangle> = tris
             .iter()
             .map(|t| obvhs::triangle::Triangle {

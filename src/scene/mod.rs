@@ -36,6 +36,14 @@ use std::sync::Arc;
 /// Largest image the renderers accept (pixels), checked before anything is allocated.
 pub const MAX_PIXELS: u64 = 1 << 26;
 
+/// Memory the renderers keep per pixel (frame buffers, visibility and mirror buffers), for the
+/// estimate in the resolution error.
+pub const BYTES_PER_PIXEL: f64 = 130.0;
+
+/// Largest magnitude of a coordinate or length in a scene file (scene units): the ray tracer's
+/// BVH is built in f32, whose relative precision at 1e6 is still 0.06 scene units.
+pub const MAX_COORDINATE: f64 = 1e6;
+
 /// The geometry of an object, in its own frame.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
@@ -329,12 +337,17 @@ use Seg::{Index as I, Key as K};
 
 impl Builder<'_> {
     fn finite(&self, path: &[Seg], v: f64) -> Result<f64, SceneError> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
+        if !v.is_finite() {
             Err(self
                 .loc
                 .err(path, format!("must be a finite number, got {v}")))
+        } else if v.abs() > MAX_COORDINATE {
+            Err(self.loc.err(
+                path,
+                format!("{v:e} is beyond ±{MAX_COORDINATE:e}, the largest coordinate or length a scene may use"),
+            ))
+        } else {
+            Ok(v)
         }
     }
 
@@ -535,8 +548,9 @@ impl Builder<'_> {
             return Err(self.loc.err(
                 &p("resolution"),
                 format!(
-                    "{w} × {h} = {} pixels exceeds the limit of {MAX_PIXELS}: lower the resolution",
-                    w.saturating_mul(h)
+                    "{w} × {h} = {} pixels (≈ {:.0} GiB of frame and visibility buffers) exceeds the limit of {MAX_PIXELS} pixels: lower camera.resolution",
+                    w.saturating_mul(h),
+                    w.saturating_mul(h) as f64 * BYTES_PER_PIXEL / (1u64 << 30) as f64
                 ),
             ));
         }
