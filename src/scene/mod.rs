@@ -966,6 +966,13 @@ impl Builder<'_> {
             .with_key(self, key)
         })?;
         let mut materials = vec![fallback.clone()];
+        if let Err(e) = &mats {
+            if text.lines().any(|l| l.trim_start().starts_with("mtllib")) {
+                self.warnings.push(format!(
+                    "{file}: its material library could not be read ({e}); the object's own material is used"
+                ));
+            }
+        }
         if let Ok(mats) = mats {
             let mtl_dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
             for m in mats {
