@@ -123,6 +123,7 @@ impl Frame {
     }
 
     /// Writes `rgb.png`, `rgb.exr`, `mirror_mask.png`, `object_id.png` (false colour),
+    /// `object_id.exr` (R: object id, G: mirror mask, exact as f32),
     /// `source_point.exr` and `reflection_point.exr` (xyz in the RGB channels, NaN where none)
     /// and `frame.json` (timings, counters) into `dir`, each atomically.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
@@ -137,6 +138,13 @@ impl Frame {
             image::Rgb(id_colour(self.object[(y * self.width + x) as usize]))
         });
         write_png(&dir.join("object_id.png"), &ids)?;
+        let ids: Vec<[f32; 3]> = self
+            .object
+            .iter()
+            .zip(&self.mirror)
+            .map(|(&o, &m)| [o as f32, m as u8 as f32, 0.0])
+            .collect();
+        write_exr(&dir.join("object_id.exr"), self.width, self.height, &ids)?;
         let rgb: Vec<[f32; 3]> = self.rgb.clone();
         write_exr(&dir.join("rgb.exr"), self.width, self.height, &rgb)?;
         let f = |v: &[DVec3]| -> Vec<[f32; 3]> {

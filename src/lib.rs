@@ -41,6 +41,7 @@ pub use reflect::{
     Target,
 };
 pub mod compare;
+pub mod export;
 pub mod forward;
 pub mod frame;
 pub mod reference;

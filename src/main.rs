@@ -45,10 +45,31 @@ enum Command {
     /// OUT/<method>/frame_NNNN/{rgb.png, rgb.exr, mirror_mask.png, object_id.png,
     /// source_point.exr, reflection_point.exr, frame.json}.
     Render(RenderArgs),
+    /// Export a scene for an independent renderer.
+    Export {
+        #[command(subcommand)]
+        what: ExportWhat,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
         what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand)]
+enum ExportWhat {
+    /// Mitsuba 3: scene.xml, PLY meshes, EXR textures (the unlit view of frame 0; see
+    /// scripts/mitsuba_check.py).
+    Mitsuba {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Samples per pixel written into the sensor.
+        #[arg(long, default_value_t = 64)]
+        spp: u32,
     },
 }
 
@@ -187,6 +208,9 @@ struct RenderArgs {
     /// Reference: stratified samples per pixel for the image.
     #[arg(long, default_value_t = 1)]
     spp: u32,
+    /// Reference: jitter each stratum's sample with this seed (default: strata centres).
+    #[arg(long)]
+    seed: Option<u64>,
     /// Forward: CPVV on or off (default: as the scene says).
     #[arg(long, value_enum)]
     cpvv: Option<OnOff>,
@@ -199,6 +223,10 @@ struct RenderArgs {
     /// Output directory (default: reports/<scene>/).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Render as if the scene had no lights (albedo only): the colour that
+    /// `catoptric export mitsuba` gives Mitsuba.
+    #[arg(long)]
+    unlit: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -326,6 +354,9 @@ fn main() -> ExitCode {
         Command::Check { scene, json } => check(&scene, json),
         Command::Render(args) => render(args),
         Command::Sweep(args) => sweep(args),
+        Command::Export {
+            what: ExportWhat::Mitsuba { scene, out, spp },
+        } => export_mitsuba(&scene, &out, spp),
         Command::Bench {
             what:
                 BenchWhat::Solvers {
@@ -495,7 +526,10 @@ fn solver_of(s: SolverArg) -> Solver {
 fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
     let input = |e: anyhow::Error| Ok(InputError(e));
-    let scene = catoptric::scene::Scene::load(&a.scene).map_err(|e| input(e.into()))?;
+    let mut scene = catoptric::scene::Scene::load(&a.scene).map_err(|e| input(e.into()))?;
+    if a.unlit {
+        scene.lights.clear();
+    }
     let (f0, f1) = a.frames.unwrap_or((0, scene.frames));
     if f1 > scene.frames {
         return Err(input(anyhow::anyhow!(
@@ -552,7 +586,10 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
             }
         }
         MethodArg::Reference => {
-            let params = catoptric::reference::TraceParams { spp: a.spp };
+            let params = catoptric::reference::TraceParams {
+                spp: a.spp,
+                jitter_seed: a.seed,
+            };
             for frame in f0..f1 {
                 let f = catoptric::reference::render_reference(&scene, frame, &params);
                 write(frame, &f)?;
@@ -819,5 +856,19 @@ fn bench_reference_cmd(
             r.rays_per_s_median / 1e6
         );
     }
+    Ok(())
+}
+
+fn export_mitsuba(
+    path: &std::path::Path,
+    out: &std::path::Path,
+    spp: u32,
+) -> Result<(), Result<InputError, anyhow::Error>> {
+    let scene = catoptric::scene::Scene::load(path).map_err(|e| Ok(InputError(e.into())))?;
+    let xml = catoptric::export::export_mitsuba(&scene, out, spp).map_err(|e| match e {
+        catoptric::export::ExportError::Unsupported { .. } => Ok(InputError(e.into())),
+        other => Err(other.into()),
+    })?;
+    eprintln!("Mitsuba scene → {}", xml.display());
     Ok(())
 }

@@ -28,11 +28,18 @@ pub struct TraceParams {
     /// Stratified samples per pixel for the image (`k × k` with `k = ⌈√spp⌉`, box filter);
     /// attribute buffers always come from the pixel-centre ray.
     pub spp: u32,
+    /// `None`: samples at the strata centres (deterministic quadrature). `Some(seed)`: one
+    /// uniformly jittered sample per stratum from a generator seeded by (seed, pixel) — an
+    /// unbiased estimate whose variance independent seeds can measure (the Mitsuba check).
+    pub jitter_seed: Option<u64>,
 }
 
 impl Default for TraceParams {
     fn default() -> Self {
-        Self { spp: 1 }
+        Self {
+            spp: 1,
+            jitter_seed: None,
+        }
     }
 }
 
@@ -398,10 +405,24 @@ pub fn render_with(
                 c.rgb
             } else {
                 let mut sum = DVec3::ZERO;
+                let mut rng = params.jitter_seed.map(|seed| {
+                    use rand::SeedableRng;
+                    rand_chacha::ChaCha8Rng::seed_from_u64(
+                        seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                            ^ (j * cam.width as usize + i) as u64,
+                    )
+                });
                 for a in 0..k {
                     for b in 0..k {
-                        let sx = i as f64 + (a as f64 + 0.5) / k as f64;
-                        let sy = j as f64 + (b as f64 + 0.5) / k as f64;
+                        let (ox, oy) = match rng.as_mut() {
+                            Some(r) => {
+                                use rand::Rng;
+                                (r.gen::<f64>(), r.gen::<f64>())
+                            }
+                            None => (0.5, 0.5),
+                        };
+                        let sx = i as f64 + (a as f64 + ox) / k as f64;
+                        let sy = j as f64 + (b as f64 + oy) / k as f64;
                         let s = trace_ray(scene, bvh, shader, cam.eye, gen.direction(sx, sy));
                         rays += s.rays as u64;
                         sum += s.rgb;

@@ -252,7 +252,14 @@ pub fn analyze(
     let mut spp_times = Vec::new();
     let mut reference_spp = None;
     for _ in 0..opts.repeats.clamp(1, 3) {
-        let f = render_reference(scene, 0, &TraceParams { spp: opts.spp });
+        let f = render_reference(
+            scene,
+            0,
+            &TraceParams {
+                spp: opts.spp,
+                jitter_seed: None,
+            },
+        );
         spp_times.push(reference_frame_time(scene, &f));
         reference_spp = Some(f);
     }

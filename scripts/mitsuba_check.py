@@ -1,0 +1,244 @@
+#!/usr/bin/env python3
+"""Cross-check catoptric against Mitsuba 3 on one scene.
+
+    python scripts/mitsuba_check.py SCENE.toml [--out DIR] [--spp N] [--passes K] [--catoptric BIN]
+
+1. `catoptric export mitsuba` writes the unlit view of frame 0 (emissive albedo, perfect mirror);
+   `catoptric render --unlit` renders the same view with the reference (SPP stratified samples and
+   the pixel-centre attribute buffers) and the forward renderer.
+2. Colour: Mitsuba renders K independent passes and catoptric M independent jittered-stratified
+   runs; per pixel the difference of the means over its standard error (both variances of the
+   mean) is a two-sided Z-test, Šidák-corrected over all pixels and channels at significance
+   0.01 (the test Mitsuba uses for its own renders).
+3. Geometry: through every pixel centre Mitsuba's `scene.ray_intersect` finds the mirror, the ray
+   is reflected about the shading normal and traced again; the object and the point it hits are
+   compared with catoptric's object-id and source-point buffers.
+4. Writes summary.json, difference images, and prints the verdicts. Exit code 1 when the
+   geometry check fails (the colour verdict is reported in summary.json).
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import drjit as dr
+import mitsuba as mi
+
+
+def pick_variant(wanted):
+    mi.set_variant(wanted)
+    return wanted
+
+
+def read_exr(path):
+    return np.array(mi.Bitmap(path), dtype=np.float64)
+
+
+def write_png(path, rgb):
+    img = np.clip(rgb, 0.0, 1.0)
+    mi.util.write_bitmap(path, img.astype(np.float32))
+
+
+def log(msg):
+    print(f"[mitsuba_check] {msg}", file=sys.stderr, flush=True)
+
+
+def run(cmd):
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scene")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--spp", type=int, default=64, help="Mitsuba samples per pixel per pass")
+    ap.add_argument("--passes", type=int, default=8)
+    ap.add_argument("--catoptric-spp", type=int, default=64, help="catoptric samples per pixel per run")
+    ap.add_argument("--catoptric-runs", type=int, default=4, help="independent jittered catoptric runs")
+    ap.add_argument("--catoptric", default=os.environ.get("CATOPTRIC_BIN", "target/release/catoptric"))
+    ap.add_argument("--alpha", type=float, default=0.01)
+    ap.add_argument("--strict-geometry", action="store_true", default=True)
+    ap.add_argument("--precision-floor", type=float, default=1e-3,
+                    help="relative standard-error floor of the Z-test (f32 rounding)")
+    ap.add_argument("--variant", default="scalar_rgb",
+                    help="Mitsuba variant (llvm_ad_rgb is faster where its JIT works on this CPU)")
+    ap.add_argument("--point-tolerance", type=float, default=None,
+                    help="source-point bound (scene units); default 1e-4 for a sphere, else from the mesh")
+    a = ap.parse_args()
+
+    name = os.path.splitext(os.path.basename(a.scene))[0]
+    out = a.out or os.path.join("reports", name, "mitsuba")
+    os.makedirs(out, exist_ok=True)
+    exp = os.path.join(out, "export")
+    cat = os.path.join(out, "catoptric")
+    run([a.catoptric, "export", "mitsuba", a.scene, "--out", exp, "--spp", str(a.spp)])
+    t0 = time.perf_counter()
+    for r in range(a.catoptric_runs):
+        run([a.catoptric, "render", a.scene, "--method", "reference", "--unlit", "--frames", "0",
+             "--spp", str(a.catoptric_spp), "--seed", str(r), "--out", os.path.join(out, f"catoptric_run{r}")])
+    t_cat_wall = (time.perf_counter() - t0) / a.catoptric_runs
+    run([a.catoptric, "render", a.scene, "--method", "reference", "--unlit", "--frames", "0", "--out", cat])
+    run([a.catoptric, "render", a.scene, "--method", "forward", "--unlit", "--frames", "0", "--out", cat])
+    meta = json.load(open(os.path.join(exp, "export.json")))
+    ref_dir = os.path.join(cat, "reference", "frame_0000")
+    fwd_dir = os.path.join(cat, "forward", "frame_0000")
+    cat_timing = json.load(open(os.path.join(ref_dir, "frame.json")))
+    # All of catoptric's buffers are read before Mitsuba renders (reading an EXR with mi.Bitmap
+    # after mi.render and many ray_intersect calls was seen to hang in Mitsuba 3.9.1).
+    variant = pick_variant(a.variant)
+    buf = {(d, f): read_exr(os.path.join(d, f)) for d in (ref_dir, fwd_dir)
+           for f in ("rgb.exr", "object_id.exr", "source_point.exr")}
+    runs = np.stack([read_exr(os.path.join(out, f"catoptric_run{r}", "reference", "frame_0000", "rgb.exr"))[:, :, :3]
+                     for r in range(a.catoptric_runs)])
+    cat_mean = runs.mean(axis=0)
+    cat_var_mean = runs.var(axis=0, ddof=1) / a.catoptric_runs
+
+    log(f"variant {variant}, rendering {a.passes} passes of {a.spp} spp")
+    scene = mi.load_file(os.path.join(exp, "scene.xml"))
+
+    # Colour: K independent passes.
+    t0 = time.perf_counter()
+    passes = []
+    for k in range(a.passes):
+        img = mi.render(scene, spp=a.spp, seed=k)
+        passes.append(np.array(img, dtype=np.float64)[:, :, :3])
+    t_mi = time.perf_counter() - t0
+    stack = np.stack(passes)
+    mean = stack.mean(axis=0)
+    var_mean = stack.var(axis=0, ddof=1) / a.passes
+    h, w = mean.shape[:2]
+    n_tests = h * w * 3
+    alpha_px = 1.0 - (1.0 - a.alpha) ** (1.0 / n_tests)
+    from math import erfc, sqrt
+
+    def z_test(ours, ours_var_mean):
+        d = ours - mean
+        # A floor for the f32 pipelines (Mitsuba's scalar_rgb, EXR buffers, f32 uv in PLY):
+        # differences below 1e-3 relative are rounding, not rendering.
+        sd = np.sqrt(var_mean + ours_var_mean + (a.precision_floor * np.abs(mean)) ** 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.abs(d) / sd
+        # Pixels without variance must match to rounding.
+        zero = sd < 1e-12
+        exact_ok = np.abs(d) <= 1e-4 * (1.0 + np.abs(mean))
+        p = np.vectorize(lambda x: erfc(x / sqrt(2.0)))(np.where(zero, 0.0, z))
+        fail = np.where(zero, ~exact_ok, p < alpha_px)
+        worst = [(int(x), int(y), int(c), float(ours[y, x, c]), float(mean[y, x, c]), float(sd[y, x, c]))
+                 for y, x, c in zip(*np.nonzero(fail))][:20]
+        return int(fail.sum()), float(np.nanmin(np.where(zero, 1.0, p))), worst
+
+    log("colour test")
+    ref_rgb = cat_mean
+    fwd_rgb = buf[(fwd_dir, "rgb.exr")][:, :, :3]
+    ref_fail, ref_pmin, ref_worst = z_test(ref_rgb, cat_var_mean)
+    # The forward renderer samples pixel centres only: it is tested against the same estimate
+    # with catoptric's reference variance (its edge pixels are expected to fail).
+    fwd_fail, fwd_pmin, _ = z_test(fwd_rgb, cat_var_mean)
+    srgb = lambda c: np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(np.clip(c, 0, None), 1 / 2.4) - 0.055)
+    write_png(os.path.join(out, "mitsuba.png"), srgb(mean))
+    mi.util.write_bitmap(os.path.join(out, "mitsuba.exr"), mean.astype(np.float32))
+    write_png(os.path.join(out, "difference_reference.png"), 4 * np.abs(ref_rgb - mean))
+    write_png(os.path.join(out, "difference_forward.png"), 4 * np.abs(fwd_rgb - mean))
+
+    log("geometry")
+    # Geometry: reflected rays through every pixel centre (scalar loop: works in every variant).
+    sensor = scene.sensors()[0]
+    shapes = list(scene.shapes())
+    ids = [s.id() for s in shapes]
+    n = w * h
+    on_mirror = np.zeros(n, dtype=bool)
+    mi_obj = np.zeros(n, dtype=int)
+    p2 = np.full((n, 3), np.nan)
+    scalar = mi.variant().startswith("scalar")
+    for k in range(n):
+        x, y = k % w, k // w
+        ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f((x + 0.5) / w, (y + 0.5) / h), mi.Point2f(0.5, 0.5))
+        si = scene.ray_intersect(ray)
+        if not bool(si.is_valid()) or si.shape.id() != "mirror":
+            continue
+        on_mirror[k] = True
+        nrm = si.sh_frame.n
+        d = ray.d
+        refl = d - 2.0 * dr.dot(d, nrm) * nrm
+        # Not si.spawn_ray: its offset along the normal (~1e-4 of the scene scale in f32) would
+        # shift the reflected ray sideways; moving along the ray itself leaves its line exact.
+        p = si.p
+        scale = 1.0 + max(abs(float(p[0])), abs(float(p[1])), abs(float(p[2])))
+        si2 = scene.ray_intersect(mi.Ray3f(p + refl * (1e-4 * scale), refl))
+        if bool(si2.is_valid()):
+            sid = si2.shape.id()
+            mi_obj[k] = int(sid.split("_")[1]) + 1 if sid.startswith("obj_") else -1
+            p2[k] = [float(si2.p[0]), float(si2.p[1]), float(si2.p[2])]
+        if not scalar and k == 0:
+            raise SystemExit("the geometry loop needs a scalar variant")
+
+    log("comparing buffers")
+    cat_ids = buf[(ref_dir, "object_id.exr")]
+    cat_obj = cat_ids[:, :, 0].ravel().round().astype(int)
+    cat_mirror = cat_ids[:, :, 1].ravel() > 0.5
+    cat_src = buf[(ref_dir, "source_point.exr")][:, :, :3].reshape(n, 3)
+    fwd_ids = buf[(fwd_dir, "object_id.exr")][:, :, 0].ravel().round().astype(int)
+    fwd_src = buf[(fwd_dir, "source_point.exr")][:, :, :3].reshape(n, 3)
+
+    both = on_mirror & cat_mirror
+    same = both & (mi_obj == cat_obj)
+    seen = same & (cat_obj > 0)
+    dist = np.linalg.norm(p2 - cat_src, axis=1)
+    fdist = np.linalg.norm(p2 - fwd_src, axis=1)
+    tol = a.point_tolerance
+    if tol is None:
+        tol = 1e-4 if meta.get("mirror_mesh") is None else 2e-2
+    # The f32 EXR buffers carry ~7 digits: a floor of 1e-6 relative to the coordinates.
+    floor = 1e-6 * (1.0 + np.abs(cat_src).max(axis=1))
+    close = seen & (dist <= tol + floor)
+    mirror_px = int(both.sum())
+    frac_same = float(same.sum()) / max(mirror_px, 1)
+    frac_close = float(close.sum() + (same & (cat_obj == 0)).sum()) / max(mirror_px, 1)
+    fwd_same = both & (fwd_ids == mi_obj) & (mi_obj > 0)
+    summary = {
+        "scene": name,
+        "variant": variant,
+        "resolution": [w, h],
+        "mirror": "analytic sphere" if meta.get("mirror_mesh") is None else f"mesh {meta['mirror_mesh']['segments']} x {meta['mirror_mesh']['rings']} quads, analytic vertex normals",
+        "curved_objects_level": meta["curved_object_level"],
+        "mirror_pixels": mirror_px,
+        "mask_mismatch": int((on_mirror != cat_mirror).sum()),
+        "same_object_fraction": frac_same,
+        "point_tolerance": tol,
+        "same_object_and_point_fraction": frac_close,
+        "source_point_error_median": float(np.median(dist[seen])) if seen.any() else 0.0,
+        "source_point_error_p99": float(np.quantile(dist[seen], 0.99)) if seen.any() else 0.0,
+        "forward_same_object_fraction": float(fwd_same.sum()) / max(int((both & (mi_obj > 0)).sum()), 1),
+        "forward_source_point_error_median": float(np.median(fdist[fwd_same])) if fwd_same.any() else 0.0,
+        "forward_source_point_error_p95": float(np.quantile(fdist[fwd_same], 0.95)) if fwd_same.any() else 0.0,
+        "colour_alpha": a.alpha,
+        "colour_precision_floor": a.precision_floor,
+        "colour_alpha_per_test_sidak": alpha_px,
+        "colour_reference_failing_tests": ref_fail,
+        "colour_reference_min_p": ref_pmin,
+        "colour_reference_failing_pixels": ref_worst,
+        "colour_forward_failing_tests": fwd_fail,
+        "colour_forward_min_p": fwd_pmin,
+        "mitsuba_spp_total": a.spp * a.passes,
+        "mitsuba_render_s": t_mi,
+        "mitsuba_s_per_spp": t_mi / (a.spp * a.passes),
+        "catoptric_spp_total": a.catoptric_spp * a.catoptric_runs,
+        "catoptric_wall_s_per_spp": t_cat_wall / a.catoptric_spp,
+        "catoptric_centre_trace_s": cat_timing["timings_s"]["trace"],
+    }
+    summary["geometry_pass"] = bool(frac_close >= 0.999)
+    summary["colour_pass"] = bool(ref_fail == 0)
+    summary["pass"] = summary["geometry_pass"] and summary["colour_pass"]
+    json.dump(summary, open(os.path.join(out, "summary.json"), "w"), indent=2)
+    for k, v in summary.items():
+        print(f"{k:40} {v}")
+    # Geometry gates the exit code; the colour verdict is reported (its known differences —
+    # the resampled environment map, the tessellated mirror's silhouette — are in the README).
+    return 0 if summary["geometry_pass"] or not a.strict_geometry else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

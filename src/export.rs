@@ -1,0 +1,394 @@
+//! `catoptric export mitsuba`: everything Mitsuba 3 needs to render the same view, for the
+//! independent cross-check in `scripts/mitsuba_check.py`.
+//!
+//! - Objects: their real triangles (those the reference traces; curved primitives at level 32) as
+//!   binary PLY with normals and uv, one file per object and material. Surfaces are black diffuse
+//!   **area emitters** whose radiance is the material's albedo (colour × texture or checker), so
+//!   Mitsuba's image is exactly catoptric's unlit shading (`catoptric render --unlit`): the check
+//!   compares geometry, textures, the mirror and the environment, not light transport models.
+//!   Images are written as linear EXR; a checker becomes a `cells × cells` EXR looked up with
+//!   nearest filtering (exact squares). PLY v is written as 1 − v because Mitsuba's bitmap lookup
+//!   puts uv (0, 0) at the image's top-left.
+//! - The mirror: Mitsuba's analytic `sphere` for a whole sphere; any other quadric (or a cut
+//!   sphere) a mesh of `MIRROR_SEGMENTS × MIRROR_RINGS` quads, evenly spaced in azimuth and in
+//!   arc length along the meridian, with the analytic normals as vertex normals. BSDF: a
+//!   two-sided `conductor` with `material = none` (a perfect mirror).
+//! - The environment: `constant`, or an `envmap` resampled from catoptric's z-up latitude–
+//!   longitude map into Mitsuba's y-up convention (`u = atan2(x, −z)/2π`, `v = acos(y)/π`).
+//! - The camera: `perspective`, `fov_axis = y` (Mitsuba's default is x), near clip 1e-4 of the
+//!   scene size, a box reconstruction filter, `hdrfilm` at the scene's resolution.
+
+use crate::frame::write_exr;
+use crate::project::write_atomically;
+use crate::scene::{Environment, Material, Pattern, Scene, Shape};
+use crate::tessellate::{object_triangles, RealTriangle, REFERENCE_CURVED_LEVEL};
+use glam::DVec3;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Azimuthal segments of a tessellated mirror.
+pub const MIRROR_SEGMENTS: usize = 512;
+/// Rings (along the meridian) of a tessellated mirror.
+pub const MIRROR_RINGS: usize = 256;
+
+/// Errors of the export.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("cannot write {path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("object {object}: {what} cannot be exported to Mitsuba yet")]
+    Unsupported { object: String, what: String },
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ExportError + '_ {
+    move |e| ExportError::Io {
+        path: path.display().to_string(),
+        source: e,
+    }
+}
+
+/// Binary little-endian PLY of unindexed triangles with normals and uv (v flipped, see above).
+fn ply(tris: &[([DVec3; 3], [DVec3; 3], [[f64; 2]; 3])]) -> Vec<u8> {
+    let mut out = format!(
+        "ply\nformat binary_little_endian 1.0\ncomment catoptric export\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nproperty float u\nproperty float v\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        3 * tris.len(),
+        tris.len()
+    )
+    .into_bytes();
+    for (p, n, uv) in tris {
+        for k in 0..3 {
+            for x in [
+                p[k].x,
+                p[k].y,
+                p[k].z,
+                n[k].x,
+                n[k].y,
+                n[k].z,
+                uv[k][0],
+                1.0 - uv[k][1],
+            ] {
+                out.extend_from_slice(&(x as f32).to_le_bytes());
+            }
+        }
+    }
+    for f in 0..tris.len() as i32 {
+        out.push(3);
+        for k in 0..3 {
+            out.extend_from_slice(&(3 * f + k).to_le_bytes());
+        }
+    }
+    out
+}
+
+/// The emitted radiance of a material as Mitsuba XML (and the texture it writes).
+fn radiance_xml(m: &Material, dir: &Path, stem: &str, object: &str) -> Result<String, ExportError> {
+    if m.lightmap.is_some() {
+        return Err(ExportError::Unsupported {
+            object: object.into(),
+            what: "a lightmap".into(),
+        });
+    }
+    let rgb = |c: DVec3| {
+        format!(
+            "<rgb name=\"radiance\" value=\"{:.9}, {:.9}, {:.9}\"/>",
+            c.x, c.y, c.z
+        )
+    };
+    let bitmap = |file: &str, filter: &str| {
+        format!(
+            "<texture type=\"bitmap\" name=\"radiance\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"raw\" value=\"true\"/><string name=\"filter_type\" value=\"{filter}\"/><string name=\"wrap_mode\" value=\"repeat\"/></texture>"
+        )
+    };
+    match &m.pattern {
+        Pattern::Plain => Ok(rgb(m.color)),
+        Pattern::Image(t) => {
+            let file = format!("{stem}.exr");
+            let px: Vec<[f32; 3]> = t
+                .texels
+                .iter()
+                .map(|c| {
+                    [
+                        c[0] * m.color.x as f32,
+                        c[1] * m.color.y as f32,
+                        c[2] * m.color.z as f32,
+                    ]
+                })
+                .collect();
+            let p = dir.join(&file);
+            write_exr(&p, t.width, t.height, &px).map_err(io(&p))?;
+            Ok(bitmap(&file, "bilinear"))
+        }
+        Pattern::Checker { colors, cells } => {
+            let n = *cells;
+            let file = format!("{stem}.exr");
+            // Texel (i, row): u-cell i, v-cell n − 1 − row (row 0 at the top, v = 1).
+            let px: Vec<[f32; 3]> = (0..n * n)
+                .map(|k| {
+                    let (i, row) = (k % n, k / n);
+                    let j = n - 1 - row;
+                    let c = m.color * colors[((i + j) % 2) as usize];
+                    [c.x as f32, c.y as f32, c.z as f32]
+                })
+                .collect();
+            let p = dir.join(&file);
+            write_exr(&p, n, n, &px).map_err(io(&p))?;
+            Ok(bitmap(&file, "nearest"))
+        }
+    }
+}
+
+/// The mirror as Mitsuba XML (writing its mesh when it is not a whole sphere).
+fn mirror_xml(scene: &Scene, dir: &Path) -> Result<String, ExportError> {
+    let m = &scene.mirror;
+    let q = &m.quadric;
+    let bsdf = "<bsdf type=\"twosided\"><bsdf type=\"conductor\"><string name=\"material\" value=\"none\"/></bsdf></bsdf>";
+    let whole_sphere =
+        q.kind() == crate::quadric::QuadricKind::Sphere && m.extent.aperture_radius.is_none() && {
+            let r = (q.c + 0.25 * q.b * q.b).sqrt();
+            let zc = -0.5 * q.b;
+            m.extent.z_min <= zc - r && m.extent.z_max >= zc + r
+        };
+    if whole_sphere {
+        let r = (q.c + 0.25 * q.b * q.b).sqrt();
+        let c = m
+            .world_from_mirror
+            .transform_point3(DVec3::new(0.0, 0.0, -0.5 * q.b));
+        return Ok(format!(
+            "<shape type=\"sphere\" id=\"mirror\"><point name=\"center\" x=\"{}\" y=\"{}\" z=\"{}\"/><float name=\"radius\" value=\"{r}\"/>{bsdf}</shape>",
+            c.x, c.y, c.z
+        ));
+    }
+    // The meridian z ↦ ρ(z) inside the extent, resampled evenly in arc length.
+    let (z0, z1) = (m.extent.z_min, m.extent.z_max);
+    let ap2 = m.extent.aperture_radius.map_or(f64::INFINITY, |a| a * a);
+    let fine = 1 << 14;
+    let mut curve: Vec<(f64, f64)> = (0..=fine)
+        .map(|i| z0 + (z1 - z0) * i as f64 / fine as f64)
+        .filter_map(|z| {
+            let r2 = q.radius_squared_at(z);
+            (r2 >= 0.0 && r2 <= ap2).then(|| (z, r2.sqrt()))
+        })
+        .collect();
+    if curve.len() < 2 {
+        curve = vec![(z0, 0.0), (z1, 0.0)];
+    }
+    let mut arc = vec![0.0];
+    for w in curve.windows(2) {
+        let d = ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt();
+        arc.push(arc.last().unwrap() + d);
+    }
+    let total = *arc.last().unwrap();
+    let ring: Vec<(f64, f64)> = (0..=MIRROR_RINGS)
+        .map(|k| {
+            let s = total * k as f64 / MIRROR_RINGS as f64;
+            let i = arc.partition_point(|&a| a < s).clamp(1, arc.len() - 1);
+            let t = if arc[i] > arc[i - 1] {
+                (s - arc[i - 1]) / (arc[i] - arc[i - 1])
+            } else {
+                0.0
+            };
+            let (za, ra) = curve[i - 1];
+            let (zb, rb) = curve[i];
+            (za + t * (zb - za), ra + t * (rb - ra))
+        })
+        .collect();
+    let w = m.world_from_mirror;
+    let point = |j: usize, k: usize| {
+        let phi = std::f64::consts::TAU * j as f64 / MIRROR_SEGMENTS as f64;
+        let (z, r) = ring[k];
+        let local = DVec3::new(r * phi.cos(), r * phi.sin(), z);
+        let n = q.normal(local);
+        let n = if n.length() > 0.0 {
+            n.normalize()
+        } else {
+            DVec3::Z
+        } * m.face.sigma();
+        (
+            w.transform_point3(local),
+            w.transform_vector3(n).normalize(),
+        )
+    };
+    let mut tris = Vec::with_capacity(2 * MIRROR_SEGMENTS * MIRROR_RINGS);
+    for k in 0..MIRROR_RINGS {
+        for j in 0..MIRROR_SEGMENTS {
+            let a = point(j, k);
+            let b = point(j + 1, k);
+            let c = point(j + 1, k + 1);
+            let d = point(j, k + 1);
+            for t in [[a, b, c], [a, c, d]] {
+                tris.push((
+                    [t[0].0, t[1].0, t[2].0],
+                    [t[0].1, t[1].1, t[2].1],
+                    [[0.0; 2]; 3],
+                ));
+            }
+        }
+    }
+    let p = dir.join("mirror.ply");
+    write_atomically(&p, &ply(&tris)).map_err(io(&p))?;
+    Ok(format!(
+        "<shape type=\"ply\" id=\"mirror\"><string name=\"filename\" value=\"mirror.ply\"/><boolean name=\"face_normals\" value=\"false\"/>{bsdf}</shape>"
+    ))
+}
+
+/// Writes the Mitsuba scene of frame 0 into `dir`; returns the path of `scene.xml`.
+pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, ExportError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let cam = scene.camera_at(0);
+    let mut xml = String::from("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- catoptric export: the unlit view of frame 0 (see catoptric::export) -->\n<scene version=\"3.0.0\">\n");
+    let _ = writeln!(
+        xml,
+        "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"4\"/></integrator>"
+    );
+    let (centre, radius) = crate::tessellate::mirror_bounds(scene);
+    let size = (cam.eye - centre).length() + radius;
+    let _ = writeln!(
+        xml,
+        "  <sensor type=\"perspective\"><float name=\"fov\" value=\"{}\"/><string name=\"fov_axis\" value=\"y\"/><float name=\"near_clip\" value=\"{}\"/><float name=\"far_clip\" value=\"{}\"/><transform name=\"to_world\"><lookat origin=\"{}, {}, {}\" target=\"{}, {}, {}\" up=\"{}, {}, {}\"/></transform><sampler type=\"independent\"><integer name=\"sample_count\" value=\"{spp}\"/></sampler><film type=\"hdrfilm\"><integer name=\"width\" value=\"{}\"/><integer name=\"height\" value=\"{}\"/><string name=\"pixel_format\" value=\"rgb\"/><rfilter type=\"box\"/></film></sensor>",
+        cam.fov_y_deg, 1e-4 * size, 1e4 * size,
+        cam.eye.x, cam.eye.y, cam.eye.z, cam.target.x, cam.target.y, cam.target.z, cam.up.x, cam.up.y, cam.up.z,
+        cam.width, cam.height
+    );
+    // Objects: one emissive PLY per object and material.
+    let tris = object_triangles(scene, 0, REFERENCE_CURVED_LEVEL);
+    for obj in &scene.objects {
+        let materials: Vec<&Material> = match &obj.shape {
+            Shape::Mesh(m) => m.materials.iter().collect(),
+            _ => vec![&obj.material],
+        };
+        for (mi, mat) in materials.iter().enumerate() {
+            let mine: Vec<&RealTriangle> = tris
+                .iter()
+                .filter(|t| t.object == obj.id && t.material as usize == mi)
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let stem = format!("object_{}_{}", obj.id, mi);
+            // Mitsuba's area emitters emit from the front side only, catoptric's surfaces are
+            // two-sided: closed primitives keep their outward winding; open ones (quads, discs)
+            // face the mirror, and mesh triangles face away from the mesh's centroid.
+            let open = matches!(obj.shape, Shape::Quad { .. } | Shape::Disc { .. });
+            let centroid = mine
+                .iter()
+                .map(|t| (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0)
+                .sum::<DVec3>()
+                / mine.len() as f64;
+            let is_mesh = matches!(obj.shape, Shape::Mesh(_));
+            let data: Vec<_> = mine
+                .iter()
+                .map(|t| {
+                    let p = t.positions;
+                    let n = (p[1] - p[0]).cross(p[2] - p[0]);
+                    let toward = if open {
+                        centre - p[0]
+                    } else if is_mesh {
+                        p[0] - centroid
+                    } else {
+                        n
+                    };
+                    if n.dot(toward) < 0.0 {
+                        (
+                            [p[0], p[2], p[1]],
+                            [t.normals[0], t.normals[2], t.normals[1]],
+                            [t.uvs[0], t.uvs[2], t.uvs[1]],
+                        )
+                    } else {
+                        (p, t.normals, t.uvs)
+                    }
+                })
+                .collect();
+            let p = dir.join(format!("{stem}.ply"));
+            write_atomically(&p, &ply(&data)).map_err(io(&p))?;
+            let radiance = radiance_xml(mat, dir, &stem, &obj.name)?;
+            let _ = writeln!(
+                xml,
+                "  <shape type=\"ply\" id=\"obj_{}_{}\"><string name=\"filename\" value=\"{stem}.ply\"/><boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0, 0, 0\"/></bsdf><emitter type=\"area\">{radiance}</emitter></shape>",
+                obj.id, mi
+            );
+        }
+    }
+    // Particles alive at frame 0: camera-facing squares emitting the emitter's colour.
+    if let Some(e) = &scene.emitter {
+        let quads = crate::tessellate::particle_quads(scene, 0);
+        if !quads.is_empty() {
+            let data: Vec<_> = quads
+                .iter()
+                .flat_map(|q| {
+                    [[0usize, 1, 2], [0, 2, 3]].map(|i| {
+                        (
+                            i.map(|k| q[k].position),
+                            i.map(|k| q[k].normal),
+                            i.map(|k| q[k].uv),
+                        )
+                    })
+                })
+                .collect();
+            let id = scene.objects.len();
+            let p = dir.join("particles.ply");
+            write_atomically(&p, &ply(&data)).map_err(io(&p))?;
+            let _ = writeln!(
+                xml,
+                "  <shape type=\"ply\" id=\"obj_{id}_0\"><string name=\"filename\" value=\"particles.ply\"/><boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0, 0, 0\"/></bsdf><emitter type=\"area\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter></shape>",
+                e.color.x, e.color.y, e.color.z
+            );
+        }
+    }
+    let _ = writeln!(xml, "  {}", mirror_xml(scene, dir)?);
+    match &scene.environment {
+        Environment::Color(c) => {
+            let _ = writeln!(xml, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter>", c.x, c.y, c.z);
+        }
+        Environment::Map(t) => {
+            let (w, h) = (2 * t.width.max(64), 2 * t.height.max(32));
+            let px: Vec<[f32; 3]> = (0..w * h)
+                .map(|k| {
+                    let (i, j) = (k % w, k / w);
+                    let u = (i as f64 + 0.5) / w as f64;
+                    let v = (j as f64 + 0.5) / h as f64;
+                    let (theta, phi) = (v * std::f64::consts::PI, u * std::f64::consts::TAU);
+                    let d = DVec3::new(
+                        theta.sin() * phi.sin(),
+                        theta.cos(),
+                        -theta.sin() * phi.cos(),
+                    );
+                    let c = scene.environment.radiance(d);
+                    [c.x as f32, c.y as f32, c.z as f32]
+                })
+                .collect();
+            let p = dir.join("environment.exr");
+            write_exr(&p, w, h, &px).map_err(io(&p))?;
+            let _ = writeln!(xml, "  <emitter type=\"envmap\"><string name=\"filename\" value=\"environment.exr\"/></emitter>");
+        }
+    }
+    xml.push_str("</scene>\n");
+    let p = dir.join("scene.xml");
+    write_atomically(&p, xml.as_bytes()).map_err(io(&p))?;
+    // The object names, for the check's report.
+    let names: Vec<(String, u32)> = scene
+        .objects
+        .iter()
+        .map(|o| (o.name.clone(), o.id + 1))
+        .collect();
+    let meta = serde_json::json!({
+        "scene": scene.name,
+        "objects": names,
+        "mirror_mesh": if dir.join("mirror.ply").exists() { serde_json::json!({"segments": MIRROR_SEGMENTS, "rings": MIRROR_RINGS}) } else { serde_json::Value::Null },
+        "curved_object_level": REFERENCE_CURVED_LEVEL,
+        "width": cam.width,
+        "height": cam.height,
+    });
+    let p = dir.join("export.json");
+    write_atomically(
+        &p,
+        serde_json::to_string_pretty(&meta)
+            .expect("json")
+            .as_bytes(),
+    )
+    .map_err(io(&p))?;
+    Ok(dir.join("scene.xml"))
+}
