@@ -51,8 +51,11 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> ExportError + '_ {
     }
 }
 
+/// One triangle for PLY: corners, vertex normals, corner uvs.
+type PlyTriangle = ([DVec3; 3], [DVec3; 3], [[f64; 2]; 3]);
+
 /// Binary little-endian PLY of unindexed triangles with normals and uv (v flipped, see above).
-fn ply(tris: &[([DVec3; 3], [DVec3; 3], [[f64; 2]; 3])]) -> Vec<u8> {
+fn ply(tris: &[PlyTriangle]) -> Vec<u8> {
     let mut out = format!(
         "ply\nformat binary_little_endian 1.0\ncomment catoptric export\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nproperty float u\nproperty float v\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
         3 * tris.len(),
