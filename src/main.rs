@@ -774,25 +774,13 @@ fn bench_forward_cmd(
     }
     eprint!("\r{:60}\r", "");
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rows).map_err(|e| Err(e.into()))?
-        );
-        return Ok(());
+        return print_json(&rows);
     }
     println!(
         "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8}",
         "scene", "px", "verts", "level", "cpvv", "reflection ms [95%]", "frame ms [95%]", "fps"
     );
     for r in rows {
-        let t = |x: &catoptric::compare::Timing| {
-            format!(
-                "{:.2} [{:.2}, {:.2}]",
-                1e3 * x.median_s,
-                1e3 * x.ci95_low_s,
-                1e3 * x.ci95_high_s
-            )
-        };
         println!(
             "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8.1}",
             r.scene,
@@ -800,8 +788,8 @@ fn bench_forward_cmd(
             r.vertices,
             r.base_level,
             if r.cpvv { "on" } else { "off" },
-            t(&r.reflection_update),
-            t(&r.frame),
+            ms_interval(&r.reflection_update),
+            ms_interval(&r.frame),
             r.fps_median
         );
     }
@@ -830,11 +818,7 @@ fn bench_reference_cmd(
         .map(|s| catoptric::bench::bench_reference(s, w, h, repeats))
         .collect();
     if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&rows).map_err(|e| Err(e.into()))?
-        );
-        return Ok(());
+        return print_json(&rows);
     }
     println!(
         "{:<18} {:>9} {:>9} {:>10} {:>26} {:>12}",
@@ -847,12 +831,7 @@ fn bench_reference_cmd(
             format!("{}x{}", r.width, r.height),
             r.triangles,
             1e3 * r.bvh_build_s,
-            format!(
-                "{:.2} [{:.2}, {:.2}]",
-                1e3 * r.trace.median_s,
-                1e3 * r.trace.ci95_low_s,
-                1e3 * r.trace.ci95_high_s
-            ),
+            ms_interval(&r.trace),
             r.rays_per_s_median / 1e6
         );
     }
@@ -871,4 +850,23 @@ fn export_mitsuba(
     })?;
     eprintln!("Mitsuba scene → {}", xml.display());
     Ok(())
+}
+
+/// Prints rows as one pretty JSON array.
+fn print_json<T: serde::Serialize>(rows: &[T]) -> Result<(), Result<InputError, anyhow::Error>> {
+    println!(
+        "{}",
+        serde_json::to_string_pretty(rows).map_err(|e| Err(e.into()))?
+    );
+    Ok(())
+}
+
+/// `median [low, high]` of a timing, in milliseconds.
+fn ms_interval(t: &catoptric::compare::Timing) -> String {
+    format!(
+        "{:.2} [{:.2}, {:.2}]",
+        1e3 * t.median_s,
+        1e3 * t.ci95_low_s,
+        1e3 * t.ci95_high_s
+    )
 }

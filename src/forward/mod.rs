@@ -417,6 +417,15 @@ impl<'a> ForwardRenderer<'a> {
         self.scratch = scratch;
     }
 
+    /// Each object's rotation at `frame` (for normals).
+    fn rotations(&self, frame: u32) -> Vec<glam::DQuat> {
+        self.scene
+            .objects
+            .iter()
+            .map(|o| o.rotation_at(frame))
+            .collect()
+    }
+
     /// The virtual meshes (and particles) as seen directly by the camera.
     fn direct_geometry(
         &self,
@@ -425,12 +434,7 @@ impl<'a> ForwardRenderer<'a> {
         world: &[DVec3],
         particles: &[[crate::tessellate::Sample; 4]],
     ) -> (Vec<RasterVertex>, Vec<RasterTri>) {
-        let rot: Vec<glam::DQuat> = self
-            .scene
-            .objects
-            .iter()
-            .map(|o| o.rotation_at(frame))
-            .collect();
+        let rot = self.rotations(frame);
         let frame_rot = |o: u32| {
             rot.get(o as usize)
                 .copied()
@@ -497,12 +501,7 @@ impl<'a> ForwardRenderer<'a> {
         particles: &[[crate::tessellate::Sample; 4]],
         particle_solutions: &[[Solutions; 4]],
     ) -> (Vec<RasterVertex>, Vec<RasterTri>, u64, u64) {
-        let rot: Vec<glam::DQuat> = self
-            .scene
-            .objects
-            .iter()
-            .map(|o| o.rotation_at(frame))
-            .collect();
+        let rot = self.rotations(frame);
         let mut verts: Vec<RasterVertex> = Vec::new();
         let projector = cam.projector();
         // Index of the first raster vertex of each virtual vertex's solutions.
