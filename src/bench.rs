@@ -427,7 +427,7 @@ pub fn bench_reference(
     height: u32,
     repeats: usize,
 ) -> ReferenceBench {
-    use crate::reference::{render_with, SceneBvh, TraceParams};
+    use crate::reference::{render_into, SceneBvh, TraceParams};
     use crate::shade::{Occluder, Shader};
     let mut s = scene.clone();
     s.camera.width = width;
@@ -437,9 +437,10 @@ pub fn bench_reference(
     let cam = s.camera_at(0);
     let mut times = Vec::new();
     let mut rays = 0;
+    let mut f = crate::frame::Frame::new(cam.width, cam.height);
     for _ in 0..repeats.max(1) {
         let shader = Shader::new(&s, shadows.then_some(&bvh as &dyn Occluder));
-        let f = render_with(&s, &cam, &bvh, &shader, &TraceParams::default());
+        render_into(&s, &cam, &bvh, &shader, &TraceParams::default(), &mut f);
         times.push(f.timings["trace"]);
         rays = f.counters["rays"];
     }

@@ -392,8 +392,28 @@ pub fn render_with(
     shader: &Shader,
     params: &TraceParams,
 ) -> Frame {
-    let start = Instant::now();
     let mut frame = Frame::new(cam.width, cam.height);
+    render_into(scene, cam, bvh, shader, params, &mut frame);
+    frame
+}
+
+/// [`render_with`] into an existing frame of the camera's size (reused buffers).
+pub fn render_into(
+    scene: &Scene,
+    cam: &Camera,
+    bvh: &SceneBvh,
+    shader: &Shader,
+    params: &TraceParams,
+    frame: &mut Frame,
+) {
+    assert_eq!(
+        (frame.width, frame.height),
+        (cam.width, cam.height),
+        "frame size"
+    );
+    frame.timings.clear();
+    frame.counters.clear();
+    let start = Instant::now();
     let k = (params.spp.max(1) as f64).sqrt().ceil() as u32;
     let gen = cam.rays();
     let (mut rays, second): (u64, u64) = frame
@@ -456,7 +476,6 @@ pub fn render_with(
     frame
         .counters
         .insert("rays_per_s".into(), (rays as f64 / trace.max(1e-9)) as u64);
-    frame
 }
 
 /// Per-vertex ground truth: the exact image positions `(px, py)` of the reflections of the world
