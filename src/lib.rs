@@ -48,4 +48,5 @@ pub mod reference;
 pub mod report;
 pub mod scene;
 pub mod shade;
+pub mod stability;
 pub mod tessellate;

@@ -45,6 +45,16 @@ enum Command {
     /// OUT/<method>/frame_NNNN/{rgb.png, rgb.exr, mirror_mask.png, object_id.png,
     /// source_point.exr, reflection_point.exr, frame.json}.
     Render(RenderArgs),
+    /// The stability suite: hard-case families swept toward their limits, every solver in f64 and
+    /// f32 against a double-double truth. Writes OUT/{stability.json, stability.md, *.png}.
+    Stability {
+        /// Output directory.
+        #[arg(long, default_value = "reports/stability")]
+        out: PathBuf,
+        /// Print the summaries as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Export a scene for an independent renderer.
     Export {
         #[command(subcommand)]
@@ -354,6 +364,7 @@ fn main() -> ExitCode {
         Command::Check { scene, json } => check(&scene, json),
         Command::Render(args) => render(args),
         Command::Sweep(args) => sweep(args),
+        Command::Stability { out, json } => stability(&out, json),
         Command::Export {
             what: ExportWhat::Mitsuba { scene, out, spp },
         } => export_mitsuba(&scene, &out, spp),
@@ -869,4 +880,32 @@ fn ms_interval(t: &catoptric::compare::Timing) -> String {
         1e3 * t.ci95_low_s,
         1e3 * t.ci95_high_s
     )
+}
+
+fn stability(out: &std::path::Path, json: bool) -> Result<(), Result<InputError, anyhow::Error>> {
+    let (rows, summaries) = catoptric::stability::run();
+    let page = catoptric::report::stability_page::write(out, &rows, &summaries)
+        .with_context(|| format!("cannot write {}", out.display()))
+        .map_err(Err)?;
+    if json {
+        return print_json(&summaries);
+    }
+    println!(
+        "{:<52} {:<22} {:<4} {:>10} {:>10} {:>14}",
+        "family", "solver", "prec", "max err", "max res", "first failure"
+    );
+    for s in &summaries {
+        println!(
+            "{:<52} {:<22} {:<4} {:>10.1e} {:>10.1e} {:>14}",
+            s.family,
+            s.solver,
+            s.precision,
+            s.max_error,
+            s.max_residual_rad,
+            s.first_failure
+                .map_or("—".to_string(), |v| format!("{v:.0e}"))
+        );
+    }
+    println!("stability page → {}", page.display());
+    Ok(())
 }

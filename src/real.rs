@@ -11,9 +11,7 @@ use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 /// A floating-point scalar the solvers can run in (`f64` or `f32`).
-pub trait Real:
-    Float + Debug + Send + Sync + AddAssign + SubAssign + Default + std::iter::Sum + 'static
-{
+pub trait Real: Float + Debug + Send + Sync + AddAssign + SubAssign + Default + 'static {
     /// The precision's name as written in CSV/JSON (`"f64"` / `"f32"`).
     const NAME: &'static str;
     /// Converts an `f64` constant (rounding to nearest for `f32`).
@@ -203,4 +201,18 @@ pub fn discriminant<R: Real>(a: R, b: R, c: R) -> R {
     let e = (-a).mul_add(c, w); // w − a·c exactly (the rounding error of w)
     let f = b.mul_add(b, -w);
     f + e
+}
+
+/// Double-double (≈ 106-bit) arithmetic from `twofloat`, for the high-precision references of the
+/// stability suite: the same generic solver code, evaluated with about 32 significant digits.
+impl Real for twofloat::TwoFloat {
+    const NAME: &'static str = "dd";
+    #[inline(always)]
+    fn k(x: f64) -> Self {
+        twofloat::TwoFloat::from(x)
+    }
+    #[inline(always)]
+    fn f64(self) -> f64 {
+        f64::from(self)
+    }
 }

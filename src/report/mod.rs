@@ -9,6 +9,7 @@
 
 pub mod images;
 pub mod plots;
+pub mod stability_page;
 pub mod sweep;
 mod write;
 

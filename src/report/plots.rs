@@ -79,6 +79,8 @@ pub fn xy_plot(
             c.configure_mesh()
                 .x_desc(x_label)
                 .y_desc(y_label)
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
                 .label_style(("sans-serif", 13))
                 .draw()?;
             for s in series {
@@ -113,6 +115,19 @@ pub fn xy_plot(
     }
     root.present()?;
     Ok(())
+}
+
+/// A tick label: plain for moderate magnitudes, scientific otherwise.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 {
+        "0".into()
+    } else if !(1e-2..1e4).contains(&a) {
+        format!("{v:.0e}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
 }
 
 /// A horizontal colour bar for a heatmap scale `[0, max]` with its unit.
