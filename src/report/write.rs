@@ -581,6 +581,7 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             "\n![cpvv error](cpvv_error.png)\n\n![cpvv speed](cpvv_speed.png)\n"
         );
     }
+    let _ = writeln!(s, "## See also\n\n- The solvers' stability suite: `catoptric stability` writes `reports/stability/stability.html` (hard-case families swept to their limits, f64 and f32 against a double-double truth).\n- The Mitsuba 3 cross-check: `scripts/mitsuba_check.py` writes `reports/<scene>/mitsuba/summary.json`.\n");
     let _ = writeln!(s, "## Files\n\n`metrics.json` (deterministic metrics, then timings), `headline.csv`, `tessellation.csv`, `cpvv.csv`, the PNG images above.\n");
     s
 }
