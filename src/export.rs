@@ -13,8 +13,9 @@
 //!   sphere) a mesh of `MIRROR_SEGMENTS × MIRROR_RINGS` quads, evenly spaced in azimuth and in
 //!   arc length along the meridian, with the analytic normals as vertex normals. BSDF: a
 //!   two-sided `conductor` with `material = none` (a perfect mirror).
-//! - The environment: `constant`, or an `envmap` resampled from catoptric's z-up latitude–
-//!   longitude map into Mitsuba's y-up convention (`u = atan2(x, −z)/2π`, `v = acos(y)/π`).
+//! - The environment: `constant`, or an `envmap` holding catoptric's own texels (columns mirrored)
+//!   under a `to_world` rotation that maps Mitsuba's y-up convention (`u = atan2(x, −z)/2π`,
+//!   `v = acos(y)/π`) onto catoptric's z-up one.
 //! - The camera: `perspective`, `fov_axis = y` (Mitsuba's default is x), near clip 1e-4 of the
 //!   scene size, a box reconstruction filter, `hdrfilm` at the scene's resolution.
 
@@ -347,25 +348,20 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
             let _ = writeln!(xml, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter>", c.x, c.y, c.z);
         }
         Environment::Map(t) => {
-            let (w, h) = (2 * t.width.max(64), 2 * t.height.max(32));
+            // Mitsuba's envmap reads v = acos(y_l)/π, u = atan2(x_l, −z_l)/2π in its local frame.
+            // With to_world (x_w, y_w, z_w) = (z_l, x_l, y_l) (a proper rotation) its rows are
+            // catoptric's rows and its u is 1 − catoptric's u: the texels are exported with the
+            // columns mirrored, so both renderers filter exactly the same texels.
+            let (w, h) = (t.width, t.height);
             let px: Vec<[f32; 3]> = (0..w * h)
                 .map(|k| {
                     let (i, j) = (k % w, k / w);
-                    let u = (i as f64 + 0.5) / w as f64;
-                    let v = (j as f64 + 0.5) / h as f64;
-                    let (theta, phi) = (v * std::f64::consts::PI, u * std::f64::consts::TAU);
-                    let d = DVec3::new(
-                        theta.sin() * phi.sin(),
-                        theta.cos(),
-                        -theta.sin() * phi.cos(),
-                    );
-                    let c = scene.environment.radiance(d);
-                    [c.x as f32, c.y as f32, c.z as f32]
+                    t.texels[(j * w + (w - 1 - i)) as usize]
                 })
                 .collect();
             let p = dir.join("environment.exr");
             write_exr(&p, w, h, &px).map_err(io(&p))?;
-            let _ = writeln!(xml, "  <emitter type=\"envmap\"><string name=\"filename\" value=\"environment.exr\"/></emitter>");
+            let _ = writeln!(xml, "  <emitter type=\"envmap\"><string name=\"filename\" value=\"environment.exr\"/><transform name=\"to_world\"><matrix value=\"0 0 1 0  1 0 0 0  0 1 0 0  0 0 0 1\"/></transform></emitter>");
         }
     }
     xml.push_str("</scene>\n");
