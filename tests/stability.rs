@@ -31,3 +31,18 @@ fn every_family_is_stable_in_f64_outside_the_measured_bands() {
         }
     }
 }
+
+#[test]
+fn the_stability_page_names_only_files_it_wrote() {
+    let (rows, summaries) = run();
+    let dir = tempfile::tempdir().unwrap();
+    let index = catoptric::report::stability_page::write(dir.path(), &rows, &summaries).unwrap();
+    let html = std::fs::read_to_string(index).unwrap();
+    let mut n = 0;
+    for part in html.split("src=\"").skip(1) {
+        let src = &part[..part.find('"').unwrap()];
+        assert!(dir.path().join(src).is_file(), "missing {src}");
+        n += 1;
+    }
+    assert_eq!(n, 11);
+}

@@ -87,7 +87,7 @@ pub fn write(dir: &Path, rows: &[Row], summaries: &[Summary]) -> std::io::Result
         } else if let Some(h) = line.strip_prefix("# ") {
             html += &format!("<h1>{h}</h1>\n");
         } else if line.starts_with("![") {
-            let src = &line[line.find('(').map_or(0, |k| k + 1)..line.len() - 1];
+            let src = &line[line.find("](").map_or(0, |k| k + 2)..line.len() - 1];
             html += &format!("<p><img src=\"{src}\" alt=\"plot\"></p>\n");
         } else if line.starts_with('|') {
             if line.contains("---") {

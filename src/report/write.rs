@@ -622,8 +622,8 @@ fn html(r: &Report, md: &str) -> String {
         } else if let Some(h) = l.strip_prefix("# ") {
             body += &format!("<h1>{}</h1>\n", inline(h));
         } else if l.starts_with("![") {
-            let alt = &l[2..l.find(']').unwrap_or(2)];
-            let src = &l[l.find('(').map_or(0, |k| k + 1)..l.len().saturating_sub(1)];
+            let alt = &l[2..l.find("](").unwrap_or(2)];
+            let src = &l[l.find("](").map_or(0, |k| k + 2)..l.len().saturating_sub(1)];
             body += &format!("<p><img src=\"{src}\" alt=\"{alt}\"></p>\n");
         } else if l.starts_with('|') {
             body += "<table>\n";
