@@ -82,6 +82,18 @@ fn unit_sphere() -> Mirror {
     Mirror::sphere(1.0).expect("valid")
 }
 
+/// The unit sphere's case at R = (0.6, 0, 0.8), camera at angle `alpha` from the normal.
+fn sphere_case(alpha: f64, d_c: f64, d_p: f64) -> Case {
+    backwards(
+        unit_sphere(),
+        DVec3::new(0.6, 0.0, 0.8),
+        DVec3::Y,
+        alpha,
+        d_c,
+        d_p,
+    )
+}
+
 /// The catalogue.
 pub fn catalogue() -> Vec<Family> {
     let decades = |a: i32, b: i32| -> Vec<f64> { (a..=b).map(|k| 10f64.powi(k)).collect() };
@@ -90,16 +102,7 @@ pub fn catalogue() -> Vec<Family> {
             name: "grazing incidence (sphere)",
             parameter: "n̂·û_c",
             values: decades(-12, -2).into_iter().rev().collect(),
-            build: |g| {
-                backwards(
-                    unit_sphere(),
-                    DVec3::new(0.6, 0.0, 0.8),
-                    DVec3::Y,
-                    g.acos(),
-                    3.0,
-                    3.0,
-                )
-            },
+            build: |g| sphere_case(g.acos(), 3.0, 3.0),
         },
         Family {
             name: "grazing incidence (prolate ellipsoid 2:1)",
@@ -115,46 +118,19 @@ pub fn catalogue() -> Vec<Family> {
             name: "point near the surface (sphere)",
             parameter: "distance of P",
             values: decades(-12, -1).into_iter().rev().collect(),
-            build: |d| {
-                backwards(
-                    unit_sphere(),
-                    DVec3::new(0.6, 0.0, 0.8),
-                    DVec3::Y,
-                    0.7,
-                    3.0,
-                    d,
-                )
-            },
+            build: |d| sphere_case(0.7, 3.0, d),
         },
         Family {
             name: "far point (sphere)",
             parameter: "distance of P / radius",
             values: decades(0, 12),
-            build: |d| {
-                backwards(
-                    unit_sphere(),
-                    DVec3::new(0.6, 0.0, 0.8),
-                    DVec3::Y,
-                    0.7,
-                    3.0,
-                    d,
-                )
-            },
+            build: |d| sphere_case(0.7, 3.0, d),
         },
         Family {
             name: "far camera (sphere)",
             parameter: "distance of c / radius",
             values: decades(0, 12),
-            build: |d| {
-                backwards(
-                    unit_sphere(),
-                    DVec3::new(0.6, 0.0, 0.8),
-                    DVec3::Y,
-                    0.7,
-                    d,
-                    3.0,
-                )
-            },
+            build: |d| sphere_case(0.7, d, 3.0),
         },
         Family {
             name: "A → 1⁻ (prolate, nearly a sphere)",

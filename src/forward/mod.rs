@@ -24,6 +24,7 @@
 pub mod raster;
 
 use crate::frame::{Frame, PixelSample, NONE};
+use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::{Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
@@ -279,7 +280,8 @@ impl<'a> ForwardRenderer<'a> {
 
         // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
         let t1 = Instant::now();
-        let (direct_verts, direct_tris) = self.direct_geometry(&cam, frame, &world, &particles);
+        let normals = self.mesh.world_normals(scene, frame);
+        let (direct_verts, direct_tris) = self.direct_geometry(&cam, &world, &normals, &particles);
         visibility(
             &cam,
             &direct_verts,
@@ -297,7 +299,7 @@ impl<'a> ForwardRenderer<'a> {
         // 3. Reflection: the reflected triangles on the mirror pixels.
         let t2 = Instant::now();
         let (refl_verts, refl_tris, dropped_invisible, dropped_branch) =
-            self.reflected_geometry(&cam, frame, &world, &particles, &particle_solutions);
+            self.reflected_geometry(&cam, &world, &normals, &particles, &particle_solutions);
         let painter = self.params.occlusion == Occlusion::Painter;
         // Only the rows where the mirror's reflective face is seen.
         let w = cam.width as usize;
@@ -355,7 +357,7 @@ impl<'a> ForwardRenderer<'a> {
                     let dir = gen.direction(px_x, px_y);
                     let (point, normal) = probe
                         .hit(dir, f64::INFINITY)
-                        .map_or((NONE, DVec3::Z), |h| (h.0, h.1));
+                        .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
                     let kr = (j - mirror_rows.start as usize) * w + i;
                     match scratch.reflected[kr].hit() {
                         Some(t) => {
@@ -417,29 +419,14 @@ impl<'a> ForwardRenderer<'a> {
         self.scratch = scratch;
     }
 
-    /// Each object's rotation at `frame` (for normals).
-    fn rotations(&self, frame: u32) -> Vec<glam::DQuat> {
-        self.scene
-            .objects
-            .iter()
-            .map(|o| o.rotation_at(frame))
-            .collect()
-    }
-
     /// The virtual meshes (and particles) as seen directly by the camera.
     fn direct_geometry(
         &self,
         cam: &Camera,
-        frame: u32,
         world: &[DVec3],
+        normals: &[DVec3],
         particles: &[[crate::tessellate::Sample; 4]],
     ) -> (Vec<RasterVertex>, Vec<RasterTri>) {
-        let rot = self.rotations(frame);
-        let frame_rot = |o: u32| {
-            rot.get(o as usize)
-                .copied()
-                .unwrap_or(glam::DQuat::IDENTITY)
-        };
         let projector = cam.projector();
         let project = |p: DVec3| projector.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
         let mut verts = Vec::with_capacity(world.len());
@@ -452,7 +439,7 @@ impl<'a> ForwardRenderer<'a> {
                 depth: z,
                 source: *p,
                 mirror_point: NONE,
-                normal: frame_rot(o) * self.mesh.normals[k],
+                normal: normals[k],
                 uv: self.mesh.uvs[k],
                 object: o,
                 material: self.mesh.material[k],
@@ -496,12 +483,11 @@ impl<'a> ForwardRenderer<'a> {
     fn reflected_geometry(
         &self,
         cam: &Camera,
-        frame: u32,
         world: &[DVec3],
+        normals: &[DVec3],
         particles: &[[crate::tessellate::Sample; 4]],
         particle_solutions: &[[Solutions; 4]],
     ) -> (Vec<RasterVertex>, Vec<RasterTri>, u64, u64) {
-        let rot = self.rotations(frame);
         let mut verts: Vec<RasterVertex> = Vec::new();
         let projector = cam.projector();
         // Index of the first raster vertex of each virtual vertex's solutions.
@@ -539,7 +525,7 @@ impl<'a> ForwardRenderer<'a> {
         };
         for (k, p) in world.iter().enumerate() {
             let o = self.mesh.object[k];
-            let n = rot.get(o as usize).copied().unwrap_or_default() * self.mesh.normals[k];
+            let n = normals[k];
             push(
                 &mut verts,
                 *p,
@@ -728,44 +714,24 @@ fn interpolate_mirror(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> DVe
 
 /// Exact camera-ray intersections with the mirror.
 struct MirrorProbe {
-    mirror_from_world: glam::DAffine3,
-    world_from_mirror: glam::DAffine3,
-    surface: crate::quadric::Surface<f64>,
-    eye_local: crate::real::V3<f64>,
+    mirror: WorldMirror,
+    eye: DVec3,
     /// The mirror's bounding sphere (world).
     bounds: (DVec3, f64),
 }
 
 impl MirrorProbe {
     fn new(scene: &Scene, cam: &Camera) -> Self {
-        let m = scene.mirror.mirror_from_world();
         Self {
-            mirror_from_world: m,
-            world_from_mirror: scene.mirror.world_from_mirror,
-            surface: scene.mirror.surface::<f64>(),
-            eye_local: crate::real::V3::from_dvec3(m.transform_point3(cam.eye)),
+            mirror: WorldMirror::new(&scene.mirror),
+            eye: cam.eye,
             bounds: mirror_bounds(scene),
         }
     }
 
-    /// The first mirror hit of the camera ray along unit `d` before `t_max`: world point and unit
-    /// normal toward the reflective side, and whether it is the reflective face.
-    fn hit_face(&self, d: DVec3, t_max: f64) -> Option<(DVec3, DVec3, bool)> {
-        let ld = crate::real::V3::from_dvec3(self.mirror_from_world.transform_vector3(d));
-        let hit = self.surface.intersect_ray(self.eye_local, ld, 0.0, t_max)?;
-        let n = self.surface.normal(hit.point).normalize() * self.surface.sigma;
-        Some((
-            self.world_from_mirror
-                .transform_point3(hit.point.to_dvec3()),
-            self.world_from_mirror
-                .transform_vector3(n.to_dvec3())
-                .normalize(),
-            hit.on_reflective_face,
-        ))
-    }
-
-    fn hit(&self, d: DVec3, t_max: f64) -> Option<(DVec3, DVec3)> {
-        self.hit_face(d, t_max).map(|h| (h.0, h.1))
+    /// The first mirror hit of the camera ray along unit `d` before `t_max`.
+    fn hit(&self, d: DVec3, t_max: f64) -> Option<MirrorHit> {
+        self.mirror.hit(self.eye, d, 0.0, t_max)
     }
 }
 
@@ -791,9 +757,9 @@ fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mu
             let d = gen.direction(px, py);
             // The nearest object along the ray, from the direct view's depth.
             let t_obj = direct[j * w + i].depth / d.dot(f);
-            *state = match probe.hit_face(d, t_obj) {
+            *state = match probe.hit(d, t_obj) {
                 None => MIRROR_NONE,
-                Some((_, _, true)) => MIRROR_FRONT,
+                Some(h) if h.on_reflective_face => MIRROR_FRONT,
                 Some(_) => MIRROR_BACK,
             };
         }

@@ -386,3 +386,50 @@ fn positive(field: &str, v: f64) -> Result<(), GeometryError> {
         Ok(())
     }
 }
+
+/// A mirror ready for world-space ray casts: its f64 surface and both transforms, computed once
+/// (per scene or frame, never per ray).
+#[derive(Clone, Copy, Debug)]
+pub struct WorldMirror {
+    pub surface: Surface<f64>,
+    pub mirror_from_world: DAffine3,
+    pub world_from_mirror: DAffine3,
+}
+
+/// A ray's first hit on the mirror, in world coordinates. The pose is rigid, so `t` is the same
+/// in both frames.
+#[derive(Clone, Copy, Debug)]
+pub struct MirrorHit {
+    pub t: f64,
+    pub point: DVec3,
+    /// Unit normal toward the reflective side (σ n̂).
+    pub normal: DVec3,
+    pub on_reflective_face: bool,
+}
+
+impl WorldMirror {
+    pub fn new(mirror: &Mirror) -> Self {
+        Self {
+            surface: mirror.surface::<f64>(),
+            mirror_from_world: mirror.mirror_from_world(),
+            world_from_mirror: mirror.world_from_mirror,
+        }
+    }
+
+    /// The first hit of the world ray `o + t d` with `t_min < t < t_max` inside the extent.
+    pub fn hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<MirrorHit> {
+        use crate::real::V3;
+        let m = &self.mirror_from_world;
+        let lo = V3::from_dvec3(m.transform_point3(o));
+        let ld = V3::from_dvec3(m.transform_vector3(d));
+        let h = self.surface.intersect_ray(lo, ld, t_min, t_max)?;
+        let n_local = self.surface.normal(h.point).normalize() * self.surface.sigma;
+        let w = &self.world_from_mirror;
+        Some(MirrorHit {
+            t: h.t,
+            point: w.transform_point3(h.point.to_dvec3()),
+            normal: w.transform_vector3(n_local.to_dvec3()).normalize(),
+            on_reflective_face: h.on_reflective_face,
+        })
+    }
+}

@@ -12,12 +12,13 @@
 //! Benthin and Wald (JCGT 2013) [WBW13], so that rays through shared edges never slip through.
 
 use crate::frame::{Frame, PixelSample, NONE};
-use crate::quadric::Mirror;
+pub use crate::quadric::MirrorHit;
+use crate::quadric::{Mirror, WorldMirror};
 use crate::reflect::{Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, SurfacePoint};
 use crate::tessellate::{scene_triangles, RealTriangle};
-use glam::{DAffine3, DVec3};
+use glam::DVec3;
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::{Ray, RayHit};
 use std::time::{Duration, Instant};
@@ -137,20 +138,10 @@ pub struct SceneBvh {
     /// f32 edges for the conservative pre-test: `(v0, v1 − v0, v2 − v0)`.
     prefilter: Vec<[glam::Vec3A; 3]>,
     pub mirror: Mirror,
-    mirror_from_world: DAffine3,
+    world_mirror: WorldMirror,
     /// The mirror's bounding sphere, for a cheap miss test.
     mirror_bounds: (DVec3, f64),
     pub build_time_s: f64,
-}
-
-/// A mirror hit in world coordinates.
-#[derive(Clone, Copy, Debug)]
-pub struct MirrorHit {
-    pub t: f64,
-    pub point: DVec3,
-    /// Unit normal toward the reflective side (σ n̂).
-    pub normal: DVec3,
-    pub on_reflective_face: bool,
 }
 
 impl SceneBvh {
@@ -195,7 +186,7 @@ impl SceneBvh {
             positions,
             prefilter,
             mirror: scene.mirror,
-            mirror_from_world: scene.mirror.mirror_from_world(),
+            world_mirror: WorldMirror::new(&scene.mirror),
             mirror_bounds: crate::tessellate::mirror_bounds(scene),
             build_time_s: start.elapsed().as_secs_f64(),
         }
@@ -250,19 +241,7 @@ impl SceneBvh {
         if miss2 > r_pad * r_pad || along < -r_pad {
             return None;
         }
-        let m = &self.mirror_from_world;
-        let s = self.mirror.surface::<f64>();
-        let lo = crate::real::V3::from_dvec3(m.transform_point3(o));
-        let ld = crate::real::V3::from_dvec3(m.transform_vector3(d));
-        let h = s.intersect_ray(lo, ld, t_min, t_max)?;
-        let n_local = s.normal(h.point).normalize() * s.sigma;
-        let w = self.mirror.world_from_mirror;
-        Some(MirrorHit {
-            t: h.t,
-            point: w.transform_point3(h.point.to_dvec3()),
-            normal: w.transform_vector3(n_local.to_dvec3()).normalize(),
-            on_reflective_face: h.on_reflective_face,
-        })
+        self.world_mirror.hit(o, d, t_min, t_max)
     }
 
     /// The shading attributes at a triangle hit.

@@ -184,13 +184,14 @@ fn forward_params(occlusion: Occlusion, cpvv: bool) -> ForwardParams {
 }
 
 /// Frame 0 rendered `repeats` times (after one warm-up frame) by one forward renderer with full
-/// projection, into one reused frame buffer: the frame and the timings of the whole frame and
-/// of the reflection update. Tessellation is preprocessing (paper §3.1) and not timed.
-fn timed_forward(
-    scene: &Scene,
+/// projection, into one reused frame buffer: the frame, the timings of the whole frame and of
+/// the reflection update, and the renderer (its reflection points are frame 0's). Tessellation
+/// is preprocessing (paper §3.1) and not timed.
+fn timed_forward<'a>(
+    scene: &'a Scene,
     occlusion: Occlusion,
     repeats: usize,
-) -> Result<(Frame, Timing, Timing), TessellateError> {
+) -> Result<(Frame, Timing, Timing, ForwardRenderer<'a>), TessellateError> {
     let mut total = Vec::new();
     let mut refl = Vec::new();
     let mut r = ForwardRenderer::new(scene, forward_params(occlusion, false))?;
@@ -200,7 +201,7 @@ fn timed_forward(
         total.push(f.timings["total"]);
         refl.push(f.timings["reflection_update"]);
     }
-    Ok((f, Timing::of(&total), Timing::of(&refl)))
+    Ok((f, Timing::of(&total), Timing::of(&refl), r))
 }
 
 /// The reference's per-frame time: the trace, plus the BVH rebuild when objects move.
@@ -269,17 +270,14 @@ pub fn analyze(
 
     // The forward renderer at the scene's settings, both occlusion modes.
     progress("forward (scene settings)");
-    let (forward, fwd_time, fwd_refl) = timed_forward(scene, Occlusion::Exact, opts.repeats)?;
+    let (forward, fwd_time, fwd_refl, r) = timed_forward(scene, Occlusion::Exact, opts.repeats)?;
     let (main, error_images) = compare_frames(mirror, &cam, &forward, &reference);
-    let (painter_frame, painter_time, painter_refl) =
+    let (painter_frame, painter_time, painter_refl, _) =
         timed_forward(scene, Occlusion::Painter, opts.repeats)?;
     let (painter, _) = compare_frames(mirror, &cam, &painter_frame, &reference);
 
     // Per vertex: the reflection points the forward renderer used, against the reference solver.
     progress("per-vertex check");
-    let r = ForwardRenderer::new(scene, forward_params(Occlusion::Exact, false))?;
-    let mut r = r;
-    r.render(0);
     let world = r.mesh.world_positions(scene, 0);
     let stride = (world.len() / 2000).max(1);
     let picks: Vec<usize> = (0..world.len()).step_by(stride).collect();
@@ -297,7 +295,7 @@ pub fn analyze(
         let mut s = scene.clone();
         s.tessellation.base_level = level;
         s.tessellation.max_level = s.tessellation.max_level.max(level * 2);
-        let (f, ft, rt) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
+        let (f, ft, rt, _) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
         levels.push(LevelRow {
             base_level: level,

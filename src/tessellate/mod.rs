@@ -401,6 +401,16 @@ impl VirtualMesh {
             .map(|(p, &o)| xf[o as usize].transform_point3(*p))
             .collect()
     }
+
+    /// World (unit) normals at `frame`.
+    pub fn world_normals(&self, scene: &Scene, frame: u32) -> Vec<DVec3> {
+        let rot: Vec<glam::DQuat> = scene.objects.iter().map(|o| o.rotation_at(frame)).collect();
+        self.normals
+            .iter()
+            .zip(&self.object)
+            .map(|(n, &o)| rot[o as usize] * *n)
+            .collect()
+    }
 }
 
 /// A piece with its chosen level and its distance to the mirror.
