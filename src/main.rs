@@ -864,7 +864,9 @@ fn export_mitsuba(
 }
 
 /// Prints rows as one pretty JSON array.
-fn print_json<T: serde::Serialize>(rows: &[T]) -> Result<(), Result<InputError, anyhow::Error>> {
+fn print_json<T: serde::Serialize + ?Sized>(
+    rows: &T,
+) -> Result<(), Result<InputError, anyhow::Error>> {
     println!(
         "{}",
         serde_json::to_string_pretty(rows).map_err(|e| Err(e.into()))?
@@ -883,20 +885,21 @@ fn ms_interval(t: &catoptric::compare::Timing) -> String {
 }
 
 fn stability(out: &std::path::Path, json: bool) -> Result<(), Result<InputError, anyhow::Error>> {
-    let (rows, summaries) = catoptric::stability::run();
-    let page = catoptric::report::stability_page::write(out, &rows, &summaries)
+    let results = catoptric::stability::run();
+    let summaries = &results.summaries;
+    let page = catoptric::report::stability_page::write(out, &results)
         .with_context(|| format!("cannot write {}", out.display()))
         .map_err(Err)?;
     if json {
-        return print_json(&summaries);
+        return print_json(&results);
     }
     println!(
-        "{:<52} {:<22} {:<4} {:>10} {:>10} {:>14}",
+        "{:<52} {:<22} {:<7} {:>10} {:>10} {:>14}",
         "family", "solver", "prec", "max err", "max res", "first failure"
     );
-    for s in &summaries {
+    for s in summaries {
         println!(
-            "{:<52} {:<22} {:<4} {:>10.1e} {:>10.1e} {:>14}",
+            "{:<52} {:<22} {:<7} {:>10.1e} {:>10.1e} {:>14}",
             s.family,
             s.solver,
             s.precision,

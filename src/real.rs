@@ -203,16 +203,17 @@ pub fn discriminant<R: Real>(a: R, b: R, c: R) -> R {
     f + e
 }
 
-/// Double-double (≈ 106-bit) arithmetic from `twofloat`, for the high-precision references of the
-/// stability suite: the same generic solver code, evaluated with about 32 significant digits.
-impl Real for twofloat::TwoFloat {
+/// Double-double (≈ 106-bit) arithmetic ([`crate::double_double::Dd`]), for the high-precision
+/// references of the stability suite: the same generic solver code, evaluated with about 32
+/// significant digits.
+impl Real for crate::double_double::Dd {
     const NAME: &'static str = "dd";
     #[inline(always)]
     fn k(x: f64) -> Self {
-        twofloat::TwoFloat::from(x)
+        Self::new(x)
     }
     #[inline(always)]
     fn f64(self) -> f64 {
-        f64::from(self)
+        self.to_f64()
     }
 }

@@ -59,11 +59,27 @@ pub fn solve<R: Real>(
         let v = to_mirror(V3::new(R::zero(), R::zero(), R::k(z)));
         if p.validate(v, check_occlusion).is_ok() && !out.vertices.is_full() {
             let point = v.to_dvec3();
-            out.vertices.push(ReflectionPoint {
+            let mut rp = ReflectionPoint::evaluated(
+                check,
                 point,
-                residual_rad: check.law_residual(V3::from_dvec3(point)),
-                iterations: 0,
-            });
+                check.law_residual(V3::from_dvec3(point)),
+                0,
+                super::problem::unit_roundoff::<R>(),
+            );
+            // c and P were taken to be on the axis: R carries their (first-order) distance
+            // from it.
+            let off_axis = |x: V3<R>| {
+                let d = x - origin;
+                (d - axis * d.dot(axis)).length().f64()
+            };
+            let target_offset = match p.target {
+                Target::Point(q) => off_axis(q),
+                Target::Direction(d) => (d - axis * d.dot(axis)).length().f64(),
+            };
+            rp.sensitivity.add_error(
+                rp.sensitivity.to_eye * off_axis(p.eye) + rp.sensitivity.to_target * target_offset,
+            );
+            out.vertices.push(rp);
         }
     }
 

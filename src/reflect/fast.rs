@@ -75,11 +75,13 @@ fn settle<R: Real>(
                 check.law_residual(V3::from_dvec3(point))
             };
             let mut v = ArrayVec::new();
-            v.push(ReflectionPoint {
+            v.push(ReflectionPoint::evaluated(
+                check,
                 point,
                 residual_rad,
-                iterations: iters,
-            });
+                iters,
+                super::problem::unit_roundoff::<R>(),
+            ));
             Some(Reflection::Visible(v))
         }
         // The unique solution of the convex sheet is outside the mirror's extent.

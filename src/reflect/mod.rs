@@ -24,6 +24,7 @@
 //! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `reference.rs` |
 //! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to Quadric Intersection | `fast.rs` |
 
+pub mod condition;
 mod degenerate;
 pub mod fast;
 pub mod polynomial;
@@ -60,6 +61,28 @@ pub struct ReflectionPoint {
     pub residual_rad: f64,
     /// Iterations spent on this point (search refinement + polish).
     pub iterations: u32,
+    /// Its sensitivity to the inputs and the error that predicts for the precision solved in
+    /// ([`condition`]).
+    pub sensitivity: condition::Sensitivity,
+}
+
+impl ReflectionPoint {
+    /// A solver's point with its sensitivity evaluated in f64 by `check` (the same problem in
+    /// f64) for a solve in arithmetic of unit roundoff `unit_roundoff`.
+    pub fn evaluated(
+        check: &Problem<f64>,
+        point: DVec3,
+        residual_rad: f64,
+        iterations: u32,
+        unit_roundoff: f64,
+    ) -> Self {
+        Self {
+            point,
+            residual_rad,
+            iterations,
+            sensitivity: check.sensitivity(V3::from_dvec3(point), unit_roundoff),
+        }
+    }
 }
 
 /// Why a point has no reflection point.
@@ -213,6 +236,40 @@ pub fn solve_reflection_points(
     }
 }
 
+/// How far the f32 solvers' observed error may exceed the first-order estimate (the stability
+/// suite measured at most 10^1.22 ≈ 17×, on the fast sphere path near grazing incidence).
+pub const F32_ESTIMATE_SAFETY: f64 = 32.0;
+
+/// The f32 strategy catoptric uses where f32 speed matters (the stability suite measured why):
+/// solve in f32, and re-solve in f64 wherever the f32 answer cannot be trusted — a point whose
+/// predicted image error ([`condition::Sensitivity::image_error_rad`], times
+/// [`F32_ESTIMATE_SAFETY`]) exceeds `max_image_error_rad`, or any answer other than visible
+/// points. Returns the answer and whether it came
+/// from the f64 fallback.
+pub fn solve_f32_checked(
+    solver: Solver,
+    surface: &Surface<f64>,
+    eye: DVec3,
+    target: Target,
+    max_image_error_rad: f64,
+) -> (Reflection, bool) {
+    let fast = solve_in::<f32>(solver, &surface.cast(), eye, target);
+    // Only visible answers are trusted: f32 misses solutions near the contour and classifies
+    // near-axis configurations with a coarse tolerance, and its answer is then "not visible" or
+    // "degenerate" where f64 finds the point.
+    let trusted = match &fast {
+        Reflection::Visible(v) => v
+            .iter()
+            .all(|p| F32_ESTIMATE_SAFETY * p.sensitivity.image_error_rad <= max_image_error_rad),
+        _ => false,
+    };
+    if trusted {
+        (fast, false)
+    } else {
+        (solve_in::<f64>(solver, surface, eye, target), true)
+    }
+}
+
 /// [`solve_reflection_points`] in the precision `R`.
 pub fn solve_in<R: Real>(
     solver: Solver,
@@ -250,20 +307,56 @@ impl crate::quadric::Mirror {
         eye: DVec3,
         target: Target,
     ) -> Reflection {
+        self.solve_in_mirror_frame(eye, target, |s, e, t| {
+            solve_reflection_points(solver, precision, s, e, t)
+        })
+    }
+
+    /// [`solve_f32_checked`] in world coordinates (`max_image_error_rad` as seen from `eye`).
+    pub fn reflection_points_f32_checked(
+        &self,
+        solver: Solver,
+        eye: DVec3,
+        target: Target,
+        max_image_error_rad: f64,
+    ) -> (Reflection, bool) {
+        let mut fell_back = false;
+        let r = self.solve_in_mirror_frame(eye, target, |s, e, t| {
+            let (r, f) = solve_f32_checked(solver, s, e, t, max_image_error_rad);
+            fell_back = f;
+            r
+        });
+        (r, fell_back)
+    }
+
+    /// Runs `solve` in the mirror frame and maps its answer (points, rings, sensitivities) back
+    /// to world coordinates.
+    fn solve_in_mirror_frame(
+        &self,
+        eye: DVec3,
+        target: Target,
+        solve: impl FnOnce(&Surface<f64>, DVec3, Target) -> Reflection,
+    ) -> Reflection {
         let m = self.mirror_from_world();
         let local_target = match target {
             Target::Point(p) => Target::Point(m.transform_point3(p)),
             Target::Direction(d) => Target::Direction(m.transform_vector3(d)),
         };
-        let r = solve_reflection_points(
-            solver,
-            precision,
-            &self.surface(),
-            m.transform_point3(eye),
-            local_target,
-        );
+        let r = solve(&self.surface(), m.transform_point3(eye), local_target);
         let w = self.world_from_mirror;
-        let to_world = |p: &mut ReflectionPoint| p.point = w.transform_point3(p.point);
+        let target_world = match target {
+            Target::Point(p) => p.length(),
+            Target::Direction(_) => 0.0,
+        };
+        // The identity pose transforms exactly; any other rounds every coordinate once.
+        let rounds = w != glam::DAffine3::IDENTITY;
+        let to_world = |p: &mut ReflectionPoint| {
+            p.point = w.transform_point3(p.point);
+            if rounds {
+                p.sensitivity
+                    .add_pose_rounding(eye.length(), target_world, p.point.length());
+            }
+        };
         match r {
             Reflection::Visible(mut v) => {
                 v.iter_mut().for_each(to_world);

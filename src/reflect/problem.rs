@@ -53,6 +53,47 @@ pub struct Problem<R> {
     pub target: Target<R>,
 }
 
+/// The residual ε = û_P − r̂ linearised at a point R: unit normal n̂ (and |n|), unit directions
+/// to c and P with their distances, μ = n̂·û_c and a tangent basis (t₁, t₂).
+#[derive(Clone, Copy, Debug)]
+pub struct Linearization<R> {
+    a: R,
+    pub nh: V3<R>,
+    pub nl: R,
+    pub uc: V3<R>,
+    pub lc: R,
+    pub up: V3<R>,
+    /// `+∞` for a direction target.
+    pub lp: R,
+    pub mu: R,
+    pub t1: V3<R>,
+    pub t2: V3<R>,
+}
+
+impl<R: Real> Linearization<R> {
+    /// The directional derivative `Dε · v` of ε as a function of R (c, P and the surface fixed):
+    ///
+    /// ```text
+    /// dû_c = −(I − û_c û_cᵀ) v / |c − R|        dn̂ = (I − n̂ n̂ᵀ) diag(1, 1, A) v / |n|
+    /// dr̂  = 2 (dn̂·û_c + n̂·dû_c) n̂ + 2 (n̂·û_c) dn̂ − dû_c        dε = dû_P − dr̂
+    /// ```
+    #[inline(always)]
+    pub fn d_eps(&self, v: V3<R>) -> V3<R> {
+        let two = R::k(2.0);
+        let duc = (v - self.uc * self.uc.dot(v)) * (-R::one() / self.lc);
+        let dup = if self.lp.is_finite() {
+            (v - self.up * self.up.dot(v)) * (-R::one() / self.lp)
+        } else {
+            V3::zero()
+        };
+        let dn = V3::new(v.x, v.y, self.a * v.z);
+        let dnh = (dn - self.nh * self.nh.dot(dn)) / self.nl;
+        let dmu = dnh.dot(self.uc) + self.nh.dot(duc);
+        let dr = self.nh * (two * dmu) + dnh * (two * self.mu) - duc;
+        dup - dr
+    }
+}
+
 /// Result of polishing one candidate.
 #[derive(Clone, Copy, Debug)]
 pub struct Polished<R> {
@@ -142,7 +183,6 @@ impl<R: Real> Problem<R> {
     /// dr̂  = 2 (dn̂·û_c + n̂·dû_c) n̂ + 2 (n̂·û_c) dn̂ − dû_c        dε = dû_P − dr̂
     /// ```
     pub fn polish(&self, start: V3<R>, max_iterations: u32) -> Polished<R> {
-        let two = R::k(2.0);
         let mut r = self.retract(start);
         let mut eps = self.eps(r);
         let mut norm = eps.length();
@@ -153,28 +193,10 @@ impl<R: Real> Problem<R> {
             if !(norm > R::epsilon()) {
                 break;
             }
-            let nv = self.s.normal(r);
-            let (nh, nl) = nv.normalize_len();
-            let (uc, lc) = (self.eye - r).normalize_len();
-            let (up, lp) = self.u_target(r);
-            let mu = nh.dot(uc);
-            let t1 = nh.any_orthonormal();
-            let t2 = nh.cross(t1);
-            let d_eps = |v: V3<R>| -> V3<R> {
-                let duc = (v - uc * uc.dot(v)) * (-R::one() / lc);
-                let dup = if lp.is_finite() {
-                    (v - up * up.dot(v)) * (-R::one() / lp)
-                } else {
-                    V3::zero()
-                };
-                let dn = V3::new(v.x, v.y, self.s.a * v.z);
-                let dnh = (dn - nh * nh.dot(dn)) / nl;
-                let dmu = dnh.dot(uc) + nh.dot(duc);
-                let dr = nh * (two * dmu) + dnh * (two * mu) - duc;
-                dup - dr
-            };
-            let j1 = d_eps(t1);
-            let j2 = d_eps(t2);
+            let lin = self.linearize(r);
+            let (t1, t2) = (lin.t1, lin.t2);
+            let j1 = lin.d_eps(t1);
+            let j2 = lin.d_eps(t2);
             let (a11, a12, a22) = (j1.dot(j1), j1.dot(j2), j2.dot(j2));
             let (b1, b2) = (-j1.dot(eps), -j2.dot(eps));
             let det = a11 * a22 - a12 * a12;
@@ -213,6 +235,27 @@ impl<R: Real> Problem<R> {
             point: r,
             iterations: it,
             residual: norm,
+        }
+    }
+
+    /// The quantities at `r` that the derivative of ε needs (see [`Linearization::d_eps`]).
+    #[inline(always)]
+    pub fn linearize(&self, r: V3<R>) -> Linearization<R> {
+        let (nh, nl) = self.s.normal(r).normalize_len();
+        let (uc, lc) = (self.eye - r).normalize_len();
+        let (up, lp) = self.u_target(r);
+        let t1 = nh.any_orthonormal();
+        Linearization {
+            a: self.s.a,
+            nh,
+            nl,
+            uc,
+            lc,
+            up,
+            lp,
+            mu: nh.dot(uc),
+            t1,
+            t2: nh.cross(t1),
         }
     }
 
@@ -314,11 +357,13 @@ impl<R: Real> Problem<R> {
                         (V3::<f64>::from_dvec3(q.point) - V3::from_dvec3(point)).length()
                             <= dedupe_tol.f64()
                     });
-                    let rp = ReflectionPoint {
+                    let rp = ReflectionPoint::evaluated(
+                        check,
                         point,
-                        residual_rad: check.law_residual(V3::from_dvec3(point)),
-                        iterations: search_iterations + p.iterations,
-                    };
+                        check.law_residual(V3::from_dvec3(point)),
+                        search_iterations + p.iterations,
+                        unit_roundoff::<R>(),
+                    );
                     match dup {
                         Some(i) if found[i].residual_rad <= rp.residual_rad => {}
                         Some(i) => found[i] = rp,
@@ -502,11 +547,23 @@ impl<R: Real> Problem<R> {
         {
             return Some(Reflection::NotVisible(NotVisibleReason::SelfOccluded));
         }
+        // R = P: the point moves with P along the surface, and is rounded once.
+        let u = unit_roundoff::<R>();
+        let lc = (self.eye - q).length().f64();
+        let error = u * q.length().f64();
+        let scale = self.s.scale.f64().max(f64::MIN_POSITIVE);
         let mut v = ArrayVec::new();
         v.push(ReflectionPoint {
             point: q.to_dvec3(),
             residual_rad: 0.0,
             iterations: 0,
+            sensitivity: super::condition::Sensitivity {
+                to_eye: 0.0,
+                to_target: 1.0,
+                condition: error / (u * scale),
+                error,
+                image_error_rad: error / lc,
+            },
         });
         Some(Reflection::Visible(v))
     }
@@ -531,6 +588,11 @@ impl<R: Real> Problem<R> {
         self.push_foot_seeds(&mut cands);
         self.finalize(&cands, iters, check)
     }
+}
+
+/// The unit roundoff of the arithmetic `R` (2⁻⁵³ for f64, 2⁻²⁴ for f32).
+pub fn unit_roundoff<R: Real>() -> f64 {
+    0.5 * R::epsilon().f64()
 }
 
 /// Which rejection to report when several candidates fail: the one closest to being a solution.

@@ -586,9 +586,14 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     s
 }
 
-/// A small Markdown-to-HTML conversion for the report's own Markdown (headings, paragraphs,
-/// tables, lists, images, bold and code), so that the HTML says exactly what the Markdown says.
 fn html(r: &Report, md: &str) -> String {
+    markdown_to_html(&format!("catoptric — {}", r.metrics.scene), md)
+}
+
+/// A small Markdown-to-HTML conversion for catoptric's own Markdown (headings, paragraphs,
+/// tables, lists, images, links, bold and code), so that the HTML says exactly what the Markdown
+/// says.
+pub(crate) fn markdown_to_html(title: &str, md: &str) -> String {
     let mut body = String::new();
     let inline = |t: &str| -> String {
         let mut out = String::new();
@@ -607,6 +612,25 @@ fn html(r: &Report, md: &str) -> String {
             } else if ch == '`' {
                 out += if code { "</code>" } else { "<code>" };
                 code = !code;
+            } else if ch == '[' && !code {
+                // A link `[text](href)`; anything else is literal.
+                let rest: String = chars.clone().collect();
+                let link = rest.find("](").and_then(|k| {
+                    let close = rest[k + 2..].find(')')?;
+                    Some((
+                        rest[..k].to_string(),
+                        rest[k + 2..k + 2 + close].to_string(),
+                    ))
+                });
+                match link {
+                    Some((text, href)) if !text.contains('[') => {
+                        out += &format!("<a href=\"{href}\">{text}</a>");
+                        for _ in 0..text.chars().count() + href.chars().count() + 3 {
+                            chars.next();
+                        }
+                    }
+                    _ => out.push(ch),
+                }
             } else {
                 out.push(ch);
             }
@@ -657,7 +681,6 @@ fn html(r: &Report, md: &str) -> String {
         i += 1;
     }
     format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>catoptric — {}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}th{{background:#f3f3f3}}td:first-child,td:nth-child(2){{text-align:left}}img{{max-width:100%;image-rendering:pixelated}}code{{background:#f3f3f3}}</style></head>\n<body>\n{body}</body></html>\n",
-        r.metrics.scene
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}th{{background:#f3f3f3}}td:first-child,td:nth-child(2){{text-align:left}}img{{max-width:100%;image-rendering:pixelated}}code{{background:#f3f3f3}}</style></head>\n<body>\n{body}</body></html>\n"
     )
 }
