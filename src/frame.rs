@@ -29,6 +29,11 @@ pub struct Frame {
     pub source: Vec<DVec3>,
     /// Point of the mirror at this pixel (mirror pixels only; NaN elsewhere).
     pub reflection: Vec<DVec3>,
+    /// The numerical error the solver's condition estimate predicts for the image position of
+    /// what this pixel reflects (px; the worst of the reflected triangle's vertices,
+    /// [`crate::reflect::condition`]); NaN where no solver was involved (direct view,
+    /// environment, the ray-traced reference).
+    pub predicted_error_px: Vec<f32>,
     /// Seconds per stage.
     pub timings: BTreeMap<String, f64>,
     pub counters: BTreeMap<String, u64>,
@@ -44,6 +49,8 @@ pub struct PixelSample {
     pub object: u32,
     pub source: DVec3,
     pub reflection: DVec3,
+    /// See [`Frame::predicted_error_px`].
+    pub predicted_error_px: f32,
 }
 
 impl Frame {
@@ -57,6 +64,7 @@ impl Frame {
             object: vec![0; n],
             source: vec![NONE; n],
             reflection: vec![NONE; n],
+            predicted_error_px: vec![f32::NAN; n],
             timings: BTreeMap::new(),
             counters: BTreeMap::new(),
         }
@@ -69,6 +77,7 @@ impl Frame {
         self.object[k] = s.object;
         self.source[k] = s.source;
         self.reflection[k] = s.reflection;
+        self.predicted_error_px[k] = s.predicted_error_px;
     }
 
     /// Fills every pixel from `f(i, j)` in parallel over rows, writing straight into the buffers;
@@ -85,20 +94,24 @@ impl Frame {
             .zip(self.object.par_chunks_mut(w))
             .zip(self.source.par_chunks_mut(w))
             .zip(self.reflection.par_chunks_mut(w))
+            .zip(self.predicted_error_px.par_chunks_mut(w))
             .enumerate()
-            .map(|(j, ((((rgb, mirror), object), source), reflection))| {
-                (0..w)
-                    .map(|i| {
-                        let (p, t) = f(i, j);
-                        rgb[i] = [p.rgb.x as f32, p.rgb.y as f32, p.rgb.z as f32];
-                        mirror[i] = p.mirror;
-                        object[i] = p.object;
-                        source[i] = p.source;
-                        reflection[i] = p.reflection;
-                        t
-                    })
-                    .sum::<T>()
-            })
+            .map(
+                |(j, (((((rgb, mirror), object), source), reflection), error))| {
+                    (0..w)
+                        .map(|i| {
+                            let (p, t) = f(i, j);
+                            rgb[i] = [p.rgb.x as f32, p.rgb.y as f32, p.rgb.z as f32];
+                            mirror[i] = p.mirror;
+                            object[i] = p.object;
+                            source[i] = p.source;
+                            reflection[i] = p.reflection;
+                            error[i] = p.predicted_error_px;
+                            t
+                        })
+                        .sum::<T>()
+                },
+            )
             .sum()
     }
 
@@ -124,8 +137,10 @@ impl Frame {
 
     /// Writes `rgb.png`, `rgb.exr`, `mirror_mask.png`, `object_id.png` (false colour),
     /// `object_id.exr` (R: object id, G: mirror mask, exact as f32),
-    /// `source_point.exr` and `reflection_point.exr` (xyz in the RGB channels, NaN where none)
-    /// and `frame.json` (timings, counters) into `dir`, each atomically.
+    /// `source_point.exr` and `reflection_point.exr` (xyz in the RGB channels, NaN where none),
+    /// `predicted_error_px.exr` (R: the predicted image error in px, G: 1 where it exceeds
+    /// [`crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX`]; only when a solver made the
+    /// frame) and `frame.json` (timings, counters) into `dir`, each atomically.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
         write_png(&dir.join("rgb.png"), &self.rgb8())?;
@@ -164,6 +179,20 @@ impl Frame {
             self.height,
             &f(&self.reflection),
         )?;
+        if self.predicted_error_px.iter().any(|e| e.is_finite()) {
+            let limit = crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX as f32;
+            let e: Vec<[f32; 3]> = self
+                .predicted_error_px
+                .iter()
+                .map(|&e| [e, if e > limit { 1.0 } else { 0.0 }, 0.0])
+                .collect();
+            write_exr(
+                &dir.join("predicted_error_px.exr"),
+                self.width,
+                self.height,
+                &e,
+            )?;
+        }
         #[derive(Serialize)]
         struct Meta<'a> {
             width: u32,

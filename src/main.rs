@@ -230,6 +230,10 @@ struct RenderArgs {
     /// Forward: the reflection-point solver.
     #[arg(long, value_enum, default_value_t = SolverArg::Fast)]
     solver: SolverArg,
+    /// Forward: solver arithmetic. f32 re-solves in f64 every vertex whose predicted image
+    /// error exceeds 0.025 px (counted as vertices_f64_fallback in frame.json).
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+    precision: PrecisionArg,
     /// Output directory (default: reports/<scene>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -316,6 +320,13 @@ enum SolverArg {
 enum PrecisionArg {
     F64,
     F32,
+}
+
+fn precision_of(p: PrecisionArg) -> Precision {
+    match p {
+        PrecisionArg::F64 => Precision::F64,
+        PrecisionArg::F32 => Precision::F32,
+    }
 }
 
 fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
@@ -450,10 +461,7 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         SolverArg::Reference => Solver::Reference,
         SolverArg::Fast => Solver::Fast,
     };
-    let precision = match a.precision {
-        PrecisionArg::F64 => Precision::F64,
-        PrecisionArg::F32 => Precision::F32,
-    };
+    let precision = precision_of(a.precision);
     let eye = DVec3::from_array(a.eye);
     let reflections = project_points(&mirror, eye, &points, solver, precision);
     let mut buf = Vec::new();
@@ -583,7 +591,7 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
                     OcclusionArg::Exact => Occlusion::Exact,
                 },
                 cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
-                ..Default::default()
+                precision: precision_of(a.precision),
             };
             let mut r = ForwardRenderer::new(&scene, params).map_err(|e| input(e.into()))?;
             // CPVV staleness depends on the frames before: render from frame 0, write the asked.

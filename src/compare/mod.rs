@@ -321,15 +321,27 @@ pub struct VertexComparison {
     pub error_scene_units: Stats,
     pub error_px: Stats,
     pub law_residual_rad: Stats,
+    /// The image error the condition estimate predicted for these vertices (px).
+    pub predicted_error_px: Stats,
+    /// Vertices flagged unreliable: predicted error above
+    /// [`crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX`].
+    pub unreliable: usize,
+    /// Share of vertices whose observed error (px) is at most the predicted one. Meaningful when
+    /// the compared solve is less precise than the reference solver (f32 against f64); in f64
+    /// both are at the rounding floor.
+    pub within_prediction: f64,
 }
 
 /// Compares the reflection points `solutions[k]` used for world points `points[k]` with the
-/// reference solver's (matched nearest-first), and reports their law residuals.
+/// reference solver's (matched nearest-first), and reports their law residuals and how the
+/// image errors compare with those the condition estimate predicted (`predicted_px[k]`, the
+/// worst over the vertex's points).
 pub fn compare_vertices(
     mirror: &Mirror,
     cam: &Camera,
     points: &[DVec3],
     solutions: &[Vec<DVec3>],
+    predicted_px: &[f32],
 ) -> VertexComparison {
     // Per vertex: count mismatch, (error in scene units, in px) per used point, residuals.
     type Row = (bool, Vec<(f64, f64)>, Vec<f64>);
@@ -371,12 +383,30 @@ pub fn compare_vertices(
     let e: Vec<f64> = rows.iter().flat_map(|r| r.1.iter().map(|x| x.0)).collect();
     let px: Vec<f64> = rows.iter().flat_map(|r| r.1.iter().map(|x| x.1)).collect();
     let res: Vec<f64> = rows.iter().flat_map(|r| r.2.iter().copied()).collect();
+    let predicted: Vec<f64> = rows
+        .iter()
+        .zip(predicted_px)
+        .filter(|(r, _)| !r.1.is_empty())
+        .map(|(_, &p)| p as f64)
+        .collect();
+    let within = rows
+        .iter()
+        .zip(predicted_px)
+        .filter(|(r, _)| !r.1.is_empty())
+        .filter(|(r, &p)| r.1.iter().all(|x| x.1 <= p as f64))
+        .count();
     VertexComparison {
         vertices: points.len(),
         count_mismatch,
         error_scene_units: Stats::of(&e),
         error_px: Stats::of(&px),
         law_residual_rad: Stats::of(&res),
+        unreliable: predicted
+            .iter()
+            .filter(|&&p| p > crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX)
+            .count(),
+        within_prediction: within as f64 / predicted.len().max(1) as f64,
+        predicted_error_px: Stats::of(&predicted),
     }
 }
 

@@ -26,6 +26,7 @@ pub mod raster;
 use crate::frame::{Frame, PixelSample, NONE};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
+use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
 use crate::reflect::{Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, SurfacePoint};
@@ -53,6 +54,9 @@ pub enum Occlusion {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ForwardParams {
     pub solver: Solver,
+    /// f64, or f32 with catoptric's f32 strategy: vertices whose predicted image error exceeds
+    /// [`UNRELIABLE_IMAGE_ERROR_PX`] (or that f32 finds no visible point for) are re-solved in
+    /// f64 ([`crate::reflect::solve_f32_checked`]).
     pub precision: Precision,
     pub occlusion: Occlusion,
     /// Overrides the scene's `cpvv.enabled` when set.
@@ -85,6 +89,9 @@ pub struct ForwardRenderer<'a> {
     schedule: CpvvSchedule,
     /// Last reflection points per virtual vertex (stale where not re-projected).
     pub solutions: Vec<Solutions>,
+    /// The predicted image error (px) of each vertex's reflection points, worst over its
+    /// solutions (0 where it has none; [`crate::reflect::condition`]).
+    pub vertex_error_px: Vec<f32>,
     /// Draw order of objects in Painter mode (farthest from the mirror first).
     painter_rank: Vec<u32>,
     /// The virtual vertices the last rendered frame re-projected.
@@ -93,6 +100,23 @@ pub struct ForwardRenderer<'a> {
     /// The BVH for shadow rays (only when the scene declares shadows) and the frame it was
     /// built for.
     shadow_bvh: Option<(u32, SceneBvh)>,
+}
+
+/// What [`ForwardRenderer::solve`] found for one vertex.
+struct Solved {
+    points: Solutions,
+    /// Predicted image error (px), worst over `points`.
+    error_px: f32,
+    status: Status,
+    /// The f32 strategy re-solved it in f64.
+    fell_back: bool,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Status {
+    Visible,
+    NotVisible,
+    Degenerate,
 }
 
 /// A vertex as the rasteriser sees it.
@@ -109,6 +133,8 @@ struct RasterVertex {
     uv: [f64; 2],
     object: u32,
     material: u32,
+    /// Predicted image error of `mirror_point` (px; 0 in the direct view).
+    error_px: f32,
 }
 
 /// A triangle to rasterise: three indices into the vertex table, and its draw rank.
@@ -183,6 +209,7 @@ impl<'a> ForwardRenderer<'a> {
             params,
             schedule,
             solutions: vec![Solutions::new(); n],
+            vertex_error_px: vec![0.0; n],
             painter_rank,
             projected_last_frame: Vec::new(),
             scratch: Scratch::default(),
@@ -190,30 +217,40 @@ impl<'a> ForwardRenderer<'a> {
         })
     }
 
-    fn solve(&self, eye: DVec3, p: DVec3) -> (Solutions, u8) {
-        let mut out = Solutions::new();
-        let r = self.scene.mirror.reflection_points(
-            self.params.solver,
-            self.params.precision,
-            eye,
-            Target::Point(p),
-        );
-        let status = match r {
-            Reflection::Visible(v) => {
-                for rp in v.iter().take(MAX_BRANCHES) {
-                    out.push(rp.point);
-                }
-                0
-            }
-            Reflection::NotVisible(_) => 1,
-            Reflection::Degenerate(d) => {
-                for rp in d.vertices.iter().take(MAX_BRANCHES) {
-                    out.push(rp.point);
-                }
-                2
-            }
+    /// The reflection points of world point `p` seen from `eye`, with their predicted image
+    /// error (px, for a camera of `focal_px`) and the answer's kind.
+    fn solve(&self, eye: DVec3, p: DVec3, focal_px: f64) -> Solved {
+        let mirror = &self.scene.mirror;
+        let (r, fell_back) = match self.params.precision {
+            Precision::F64 => (
+                mirror.reflection_points(self.params.solver, Precision::F64, eye, Target::Point(p)),
+                false,
+            ),
+            Precision::F32 => mirror.reflection_points_f32_checked(
+                self.params.solver,
+                eye,
+                Target::Point(p),
+                UNRELIABLE_IMAGE_ERROR_PX / focal_px,
+            ),
         };
-        (out, status)
+        let status = match r {
+            Reflection::Visible(_) => Status::Visible,
+            Reflection::NotVisible(_) => Status::NotVisible,
+            Reflection::Degenerate(_) => Status::Degenerate,
+        };
+        let mut out = Solved {
+            points: Solutions::new(),
+            error_px: 0.0,
+            status,
+            fell_back,
+        };
+        for rp in r.points().iter().take(MAX_BRANCHES) {
+            out.points.push(rp.point);
+            out.error_px = out
+                .error_px
+                .max((rp.sensitivity.image_error_rad * focal_px) as f32);
+        }
+        out
     }
 
     /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
@@ -245,25 +282,25 @@ impl<'a> ForwardRenderer<'a> {
         let world = self.mesh.world_positions(scene, frame);
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
         self.projected_last_frame.clone_from(&due);
-        let solved: Vec<(u32, Solutions, u8)> = due
+        let focal_px = cam.focal_px();
+        let solved: Vec<(u32, Solved)> = due
             .par_iter()
             .with_min_len(64)
-            .map(|&v| {
-                let (s, st) = self.solve(cam.eye, world[v as usize]);
-                (v, s, st)
-            })
+            .map(|&v| (v, self.solve(cam.eye, world[v as usize], focal_px)))
             .collect();
-        let mut not_visible = 0u64;
-        let mut degenerate = 0u64;
-        for (v, s, st) in solved {
-            self.solutions[v as usize] = s;
-            not_visible += (st == 1) as u64;
-            degenerate += (st == 2) as u64;
+        let (mut not_visible, mut degenerate, mut fell_back, mut unreliable) = (0u64, 0, 0, 0);
+        for (v, s) in solved {
+            not_visible += (s.status == Status::NotVisible) as u64;
+            degenerate += (s.status == Status::Degenerate) as u64;
+            fell_back += s.fell_back as u64;
+            unreliable += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
+            self.solutions[v as usize] = s.points;
+            self.vertex_error_px[v as usize] = s.error_px;
         }
         let particles = particle_quads(scene, frame);
-        let particle_solutions: Vec<[Solutions; 4]> = particles
+        let particle_solutions: Vec<[Solved; 4]> = particles
             .par_iter()
-            .map(|q| q.map(|c| self.solve(cam.eye, c.position).0))
+            .map(|q| q.map(|c| self.solve(cam.eye, c.position, focal_px)))
             .collect();
         out.timings
             .insert("project".into(), t0.elapsed().as_secs_f64());
@@ -277,6 +314,14 @@ impl<'a> ForwardRenderer<'a> {
             .insert("vertices_not_visible".into(), not_visible);
         out.counters
             .insert("vertices_degenerate".into(), degenerate);
+        // Flagged by the condition estimate: the numerical error alone could move the image of
+        // these vertices' reflections by more than UNRELIABLE_IMAGE_ERROR_PX.
+        out.counters
+            .insert("vertices_unreliable".into(), unreliable);
+        if self.params.precision == Precision::F32 {
+            out.counters
+                .insert("vertices_f64_fallback".into(), fell_back);
+        }
 
         // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
         let t1 = Instant::now();
@@ -347,6 +392,7 @@ impl<'a> ForwardRenderer<'a> {
             object,
             source,
             reflection,
+            predicted_error_px: f32::NAN,
         };
         let gen = cam.rays();
         out.fill(|i, j| {
@@ -363,14 +409,22 @@ impl<'a> ForwardRenderer<'a> {
                         Some(t) => {
                             let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
                             let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
-                            let r = interpolate_mirror(&refl_verts, &refl_tris[t as usize], b);
-                            px(
-                                shader.radiance(&sp, point),
-                                true,
-                                sp.object + 1,
-                                sp.position,
-                                r,
-                            )
+                            let tri = &refl_tris[t as usize];
+                            let r = interpolate_mirror(&refl_verts, tri, b);
+                            PixelSample {
+                                predicted_error_px: tri
+                                    .v
+                                    .iter()
+                                    .map(|&v| refl_verts[v as usize].error_px)
+                                    .fold(0.0, f32::max),
+                                ..px(
+                                    shader.radiance(&sp, point),
+                                    true,
+                                    sp.object + 1,
+                                    sp.position,
+                                    r,
+                                )
+                            }
                         }
                         None => {
                             let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
@@ -443,6 +497,7 @@ impl<'a> ForwardRenderer<'a> {
                 uv: self.mesh.uvs[k],
                 object: o,
                 material: self.mesh.material[k],
+                error_px: 0.0,
             });
         }
         let mut tris: Vec<RasterTri> = self
@@ -467,6 +522,7 @@ impl<'a> ForwardRenderer<'a> {
                     uv: c.uv,
                     object: pid,
                     material: 0,
+                    error_px: 0.0,
                 });
             }
             for idx in [[0, 1, 2], [0, 2, 3]] {
@@ -486,7 +542,7 @@ impl<'a> ForwardRenderer<'a> {
         world: &[DVec3],
         normals: &[DVec3],
         particles: &[[crate::tessellate::Sample; 4]],
-        particle_solutions: &[[Solutions; 4]],
+        particle_solutions: &[[Solved; 4]],
     ) -> (Vec<RasterVertex>, Vec<RasterTri>, u64, u64) {
         let mut verts: Vec<RasterVertex> = Vec::new();
         let projector = cam.projector();
@@ -495,6 +551,7 @@ impl<'a> ForwardRenderer<'a> {
         let mut push = |verts: &mut Vec<RasterVertex>,
                         p: DVec3,
                         sols: &Solutions,
+                        error_px: f32,
                         normal: DVec3,
                         uv: [f64; 2],
                         object: u32,
@@ -520,6 +577,7 @@ impl<'a> ForwardRenderer<'a> {
                     uv,
                     object,
                     material,
+                    error_px,
                 });
             }
         };
@@ -530,6 +588,7 @@ impl<'a> ForwardRenderer<'a> {
                 &mut verts,
                 *p,
                 &self.solutions[k],
+                self.vertex_error_px[k],
                 n,
                 self.mesh.uvs[k],
                 o,
@@ -539,7 +598,9 @@ impl<'a> ForwardRenderer<'a> {
         let pid = self.scene.objects.len() as u32;
         for (q, sols) in particles.iter().zip(particle_solutions) {
             for (c, s) in q.iter().zip(sols) {
-                push(&mut verts, c.position, s, c.normal, c.uv, pid, 0);
+                push(
+                    &mut verts, c.position, &s.points, s.error_px, c.normal, c.uv, pid, 0,
+                );
             }
         }
         first.push(verts.len() as u32);

@@ -435,6 +435,7 @@ pub fn render_into(
                 object: c.object,
                 source: c.source,
                 reflection: c.reflection,
+                predicted_error_px: f32::NAN,
             };
             (sample, Counts(rays, c.second_bounce as u64))
         })

@@ -116,6 +116,10 @@ pub struct Metrics {
     pub painter: FrameComparison,
     pub reference_self_displacement_px: Stats,
     pub vertices: VertexComparison,
+    /// The same check with the f32 strategy.
+    pub vertices_f32: VertexComparison,
+    /// Share of the f32 strategy's vertices re-solved in f64.
+    pub f32_fallback_share: f64,
     pub verdicts: Vec<Verdict>,
     /// Fitted exponent k of mean displacement ∝ h^k (h = 1 / base level).
     pub tessellation_rate_k: f64,
@@ -158,6 +162,9 @@ pub struct Report {
     /// Same, against the forward reflection update alone.
     pub speedup_reflection_at_half_px: Option<f64>,
     pub threads: usize,
+    /// How the solvers' condition estimate tracked the observed error in the stability suite
+    /// (written beside the report by [`run`]; empty from [`analyze`] alone).
+    pub stability_tracking: Vec<crate::stability::Tracking>,
     #[serde(skip)]
     pub frames: Option<(Frame, Frame, Frame, ErrorImages)>,
 }
@@ -283,7 +290,24 @@ pub fn analyze(
     let picks: Vec<usize> = (0..world.len()).step_by(stride).collect();
     let points: Vec<_> = picks.iter().map(|&k| world[k]).collect();
     let used: Vec<Vec<_>> = picks.iter().map(|&k| r.solutions[k].to_vec()).collect();
-    let vertices = compare_vertices(mirror, &cam, &points, &used);
+    let predicted: Vec<f32> = picks.iter().map(|&k| r.vertex_error_px[k]).collect();
+    let vertices = compare_vertices(mirror, &cam, &points, &used, &predicted);
+    // The same vertices with the f32 strategy (f32, condition-guided f64 fallback).
+    progress("per-vertex check, f32");
+    let mut r32 = ForwardRenderer::new(
+        scene,
+        ForwardParams {
+            precision: crate::reflect::Precision::F32,
+            ..forward_params(Occlusion::Exact, false)
+        },
+    )?;
+    let f32_frame = r32.render(0);
+    let used: Vec<Vec<_>> = picks.iter().map(|&k| r32.solutions[k].to_vec()).collect();
+    let predicted: Vec<f32> = picks.iter().map(|&k| r32.vertex_error_px[k]).collect();
+    let vertices_f32 = compare_vertices(mirror, &cam, &points, &used, &predicted);
+    let f32_fallback_share = f32_frame.counters["vertices_f64_fallback"] as f64
+        / f32_frame.counters["vertices_projected"].max(1) as f64;
+    drop(r32);
     let virtual_vertices = r.mesh.vertex_count();
     let cpvv_vertices = r.mesh.cpvv_count();
     drop(r);
@@ -482,6 +506,8 @@ pub fn analyze(
         painter,
         reference_self_displacement_px: reference_self,
         vertices,
+        vertices_f32,
+        f32_fallback_share,
         verdicts,
         tessellation_rate_k: rate_k,
         levels: levels
@@ -518,6 +544,7 @@ pub fn analyze(
         speedup_frame_at_half_px,
         speedup_reflection_at_half_px,
         threads: rayon::current_num_threads(),
+        stability_tracking: Vec::new(),
         frames: Some((forward, reference, reference_spp, error_images)),
     })
 }
@@ -529,7 +556,17 @@ pub fn run(
     opts: &ReportOptions,
     progress: &dyn Fn(&str),
 ) -> Result<(Report, PathBuf), ReportError> {
-    let report = analyze(scene, opts, progress)?;
+    let mut report = analyze(scene, opts, progress)?;
+    // The solvers' stability suite (scene-independent, < 1 s) beside the report, so that its
+    // link always resolves.
+    progress("stability suite");
+    let stability = crate::stability::run();
+    let stability_dir = opts.out_dir.join("stability");
+    stability_page::write(&stability_dir, &stability).map_err(|e| ReportError::Io {
+        dir: stability_dir.display().to_string(),
+        source: e,
+    })?;
+    report.stability_tracking = stability.tracking;
     progress("writing");
     let index =
         write::write_report(scene, &report, &opts.out_dir).map_err(|e| ReportError::Io {

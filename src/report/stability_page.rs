@@ -127,7 +127,8 @@ fn plot(path: &Path, fam: &str, unit: &str, rows: &[Row]) -> std::io::Result<()>
                 } else {
                     r.error
                 };
-                (r.parameter, y.max(1e-18))
+                // Exact answers sit on the floor; failures (NaN) are left out, not drawn as exact.
+                (r.parameter, if y.is_nan() { y } else { y.max(1e-18) })
             })
             .collect()
     };

@@ -478,6 +478,30 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     );
     let _ = writeln!(
         s,
+        "{}",
+        row(
+            "per-vertex predicted error (px, condition estimate)",
+            &m.vertices.predicted_error_px
+        )
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        row(
+            "per-vertex R error, f32 strategy (px)",
+            &m.vertices_f32.error_px
+        )
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        row(
+            "per-vertex predicted error, f32 strategy (px)",
+            &m.vertices_f32.predicted_error_px
+        )
+    );
+    let _ = writeln!(
+        s,
         "{}\n",
         row(
             "reference's own displacement (px, sanity)",
@@ -486,8 +510,9 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     );
     let _ = writeln!(
         s,
-        "Mirror pixels {}: cracks {} ({:.2} %), spurious {} ({:.2} %), object mismatch {} ({:.2} %), mask mismatch {}; drawn points with no exact reflection {}. Colour: PSNR {:.1} dB (image), {:.1} dB (mirror), SSIM {:.4}. Per-vertex solution-count mismatches: {} of {}.\n",
-        c.mirror_pixels, c.cracks, 100.0 * c.crack_fraction, c.spurious, 100.0 * c.spurious_fraction, c.object_mismatch, 100.0 * c.object_mismatch_fraction, c.mask_mismatch, c.unprojectable, c.psnr_image_db, c.psnr_mirror_db, c.ssim_image, m.vertices.count_mismatch, m.vertices.vertices
+        "Mirror pixels {}: cracks {} ({:.2} %), spurious {} ({:.2} %), object mismatch {} ({:.2} %), mask mismatch {}; drawn points with no exact reflection {}. Colour: PSNR {:.1} dB (image), {:.1} dB (mirror), SSIM {:.4}. Per-vertex solution-count mismatches: {} of {}; flagged unreliable by the condition estimate (predicted image error > {} px): {} in f64, {} with the f32 strategy, which re-solved {:.1} % of the vertices in f64 and kept {:.1} % of the checked vertices within their predicted error.\n",
+        c.mirror_pixels, c.cracks, 100.0 * c.crack_fraction, c.spurious, 100.0 * c.spurious_fraction, c.object_mismatch, 100.0 * c.object_mismatch_fraction, c.mask_mismatch, c.unprojectable, c.psnr_image_db, c.psnr_mirror_db, c.ssim_image, m.vertices.count_mismatch, m.vertices.vertices,
+        crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX, m.vertices.unreliable, m.vertices_f32.unreliable, 100.0 * m.f32_fallback_share, 100.0 * m.vertices_f32.within_prediction
     );
     let _ = writeln!(s, "Displacement error per pixel (dark grey: no drawn point):\n\n![displacement](displacement_heatmap.png)\n\n![scale](displacement_scale.png)\n");
     let _ = writeln!(s, "Coverage errors (red: cracks, blue: spurious, yellow: object mismatch, grey: correct):\n\n![coverage](coverage.png)\n");
@@ -581,7 +606,11 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             "\n![cpvv error](cpvv_error.png)\n\n![cpvv speed](cpvv_speed.png)\n"
         );
     }
-    let _ = writeln!(s, "## See also\n\n- The solvers' stability suite: `catoptric stability` writes `reports/stability/stability.html` (hard-case families swept to their limits, f64 and f32 against a double-double truth).\n- The Mitsuba 3 cross-check: `scripts/mitsuba_check.py` writes `reports/<scene>/mitsuba/summary.json`.\n");
+    let _ = writeln!(s, "## See also\n\n- [The solvers' stability suite](stability/stability.html): hard-case families swept to their limits, every solver in f64, f32 and the f32 strategy against a double-double truth, with the measured bands (`catoptric stability` writes it alone).");
+    for t in &r.stability_tracking {
+        let _ = writeln!(s, "- Condition estimate, {}: observed error ≤ predicted in {:.1} % of {} cases, median observed/predicted 10^{:.2}, log–log correlation {:.2}.", t.precision, 100.0 * t.within_prediction, t.rows, t.log10_ratio_median, t.correlation);
+    }
+    let _ = writeln!(s, "- The Mitsuba 3 cross-check: `scripts/mitsuba_check.py` writes `reports/<scene>/mitsuba/summary.json`.\n");
     let _ = writeln!(s, "## Files\n\n`metrics.json` (deterministic metrics, then timings), `headline.csv`, `tessellation.csv`, `cpvv.csv`, the PNG images above.\n");
     s
 }

@@ -33,6 +33,12 @@ impl Camera {
         (0.5 * self.fov_y_deg.to_radians()).tan()
     }
 
+    /// The focal length in pixels, `(height / 2) / tan(fov_y / 2)`: image distances (px) per unit
+    /// of tangent, so that a small angle θ (rad) at the image centre spans `θ · focal_px` pixels.
+    pub fn focal_px(&self) -> f64 {
+        0.5 * self.height as f64 / self.tan_half()
+    }
+
     pub fn aspect(&self) -> f64 {
         self.width as f64 / self.height as f64
     }
