@@ -67,6 +67,33 @@ fn the_report_writes_every_file_its_html_names() {
         images += 1;
     }
     assert!(images >= 10, "{images}");
+    // Links (the stability suite written beside the report) resolve too.
+    let mut links = 0;
+    for part in html.split("href=\"").skip(1) {
+        let href = &part[..part.find('"').unwrap()];
+        assert!(
+            dir.path().join(href).is_file(),
+            "index.html links {href}, which is missing"
+        );
+        links += 1;
+    }
+    assert!(
+        html.contains("href=\"stability/stability.html\""),
+        "no link to the stability page"
+    );
+    assert!(links >= 1);
+    // Condition estimates per vertex: tiny in f64, f32-sized with the f32 strategy, which keeps
+    // its points within their prediction.
+    let v = &report.metrics.vertices;
+    assert!(
+        v.predicted_error_px.max > 0.0 && v.predicted_error_px.max < 1e-9,
+        "{v:?}"
+    );
+    assert_eq!(v.unreliable, 0);
+    let v32 = &report.metrics.vertices_f32;
+    assert!(v32.predicted_error_px.median > 1e-8, "{v32:?}");
+    assert!(v32.within_prediction >= 0.95, "{v32:?}");
+    assert!(v32.error_px.max < 0.025, "{v32:?}");
     for f in [
         "metrics.json",
         "report.md",
