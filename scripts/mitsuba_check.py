@@ -8,13 +8,14 @@
    the pixel-centre attribute buffers) and the forward renderer.
 2. Colour: Mitsuba renders K independent passes and catoptric M independent jittered-stratified
    runs; per pixel the difference of the means over its standard error (both variances of the
-   mean) is a two-sided Z-test, Šidák-corrected over all pixels and channels at significance
-   0.01 (the test Mitsuba uses for its own renders).
+   mean) is Mitsuba's two-sided Z-test, Šidák-corrected over all pixels and channels at
+   significance 0.01, with Student's t (Welch–Satterthwaite degrees of freedom) in place of the
+   normal because both variances come from a few passes.
 3. Geometry: through every pixel centre Mitsuba's `scene.ray_intersect` finds the mirror, the ray
    is reflected about the shading normal and traced again; the object and the point it hits are
    compared with catoptric's object-id and source-point buffers.
-4. Writes summary.json, difference images, and prints the verdicts. Exit code 1 when the
-   geometry check fails (the colour verdict is reported in summary.json).
+4. Writes summary.json, difference images, colour_failures_*.png (where the colour test rejects),
+   and prints the verdicts. Exit code 1 when the geometry or the colour check fails.
 """
 import argparse
 import json
@@ -60,7 +61,8 @@ def main():
     ap.add_argument("--catoptric-runs", type=int, default=4, help="independent jittered catoptric runs")
     ap.add_argument("--catoptric", default=os.environ.get("CATOPTRIC_BIN", "target/release/catoptric"))
     ap.add_argument("--alpha", type=float, default=0.01)
-    ap.add_argument("--strict-geometry", action="store_true", default=True)
+    ap.add_argument("--no-strict", dest="strict", action="store_false",
+                    help="exit 0 even when a check fails (the verdicts stay in summary.json)")
     ap.add_argument("--precision-floor", type=float, default=1e-3,
                     help="relative standard-error floor of the Z-test (f32 rounding)")
     ap.add_argument("--variant", default="scalar_rgb",
@@ -112,36 +114,50 @@ def main():
     h, w = mean.shape[:2]
     n_tests = h * w * 3
     alpha_px = 1.0 - (1.0 - a.alpha) ** (1.0 / n_tests)
-    from math import erfc, sqrt
+    from scipy.stats import t as student_t
 
-    def z_test(ours, ours_var_mean):
+    def z_test(ours, ours_var_mean, ours_dof):
+        """Mitsuba's per-pixel test of a render against a reference: the difference of the means
+        over its standard error. Both variances are estimated from a few independent passes, so
+        the statistic is Student-t distributed with the Welch–Satterthwaite degrees of freedom,
+        not normal: with the normal tail, ~1e-3 of the tests would reject by chance at 7 degrees
+        of freedom, against the Šidák level of 4e-8."""
         d = ours - mean
         # A floor for the f32 pipelines (Mitsuba's scalar_rgb, EXR buffers, f32 uv in PLY):
         # differences below 1e-3 relative are rounding, not rendering.
-        sd = np.sqrt(var_mean + ours_var_mean + (a.precision_floor * np.abs(mean)) ** 2)
+        floor = (a.precision_floor * np.abs(mean)) ** 2
+        sd = np.sqrt(var_mean + ours_var_mean + floor)
         with np.errstate(divide="ignore", invalid="ignore"):
             z = np.abs(d) / sd
+            va, vb = var_mean, ours_var_mean + floor
+            dof = (va + vb) ** 2 / (va ** 2 / (a.passes - 1) + vb ** 2 / ours_dof)
+        dof = np.where(np.isfinite(dof), np.clip(dof, min(a.passes - 1, ours_dof), None), a.passes - 1)
         # Pixels without variance must match to rounding.
         zero = sd < 1e-12
         exact_ok = np.abs(d) <= 1e-4 * (1.0 + np.abs(mean))
-        p = np.vectorize(lambda x: erfc(x / sqrt(2.0)))(np.where(zero, 0.0, z))
+        p = 2.0 * student_t.sf(np.where(zero, 0.0, z), dof)
         fail = np.where(zero, ~exact_ok, p < alpha_px)
         worst = [(int(x), int(y), int(c), float(ours[y, x, c]), float(mean[y, x, c]), float(sd[y, x, c]))
                  for y, x, c in zip(*np.nonzero(fail))][:20]
-        return int(fail.sum()), float(np.nanmin(np.where(zero, 1.0, p))), worst
+        return int(fail.sum()), float(np.nanmin(np.where(zero, 1.0, p))), worst, fail.any(axis=2)
 
     log("colour test")
     ref_rgb = cat_mean
     fwd_rgb = buf[(fwd_dir, "rgb.exr")][:, :, :3]
-    ref_fail, ref_pmin, ref_worst = z_test(ref_rgb, cat_var_mean)
+    ref_fail, ref_pmin, ref_worst, ref_mask = z_test(ref_rgb, cat_var_mean, a.catoptric_runs - 1)
     # The forward renderer samples pixel centres only: it is tested against the same estimate
     # with catoptric's reference variance (its edge pixels are expected to fail).
-    fwd_fail, fwd_pmin, _ = z_test(fwd_rgb, cat_var_mean)
+    fwd_fail, fwd_pmin, _, fwd_mask = z_test(fwd_rgb, cat_var_mean, a.catoptric_runs - 1)
     srgb = lambda c: np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(np.clip(c, 0, None), 1 / 2.4) - 0.055)
     write_png(os.path.join(out, "mitsuba.png"), srgb(mean))
     mi.util.write_bitmap(os.path.join(out, "mitsuba.exr"), mean.astype(np.float32))
     write_png(os.path.join(out, "difference_reference.png"), 4 * np.abs(ref_rgb - mean))
     write_png(os.path.join(out, "difference_forward.png"), 4 * np.abs(fwd_rgb - mean))
+    # Where the colour test rejects (red) over the Mitsuba image in grey.
+    for name, m in (("colour_failures_reference.png", ref_mask), ("colour_failures_forward.png", fwd_mask)):
+        grey = np.repeat(srgb(mean).mean(axis=2, keepdims=True), 3, axis=2) * 0.6
+        grey[m] = [1.0, 0.0, 0.0]
+        write_png(os.path.join(out, name), grey)
 
     log("geometry")
     # Geometry: reflected rays through every pixel centre (scalar loop: works in every variant).
@@ -168,7 +184,9 @@ def main():
         p = si.p
         scale = 1.0 + max(abs(float(p[0])), abs(float(p[1])), abs(float(p[2])))
         si2 = scene.ray_intersect(mi.Ray3f(p + refl * (1e-4 * scale), refl))
-        if bool(si2.is_valid()):
+        # A reflected ray that meets the mirror again would need a second bounce, which catoptric
+        # does not simulate (it records no object there, as for the environment).
+        if bool(si2.is_valid()) and si2.shape.id() != "mirror":
             sid = si2.shape.id()
             mi_obj[k] = int(sid.split("_")[1]) + 1 if sid.startswith("obj_") else -1
             p2[k] = [float(si2.p[0]), float(si2.p[1]), float(si2.p[2])]
@@ -197,7 +215,10 @@ def main():
     mirror_px = int(both.sum())
     frac_same = float(same.sum()) / max(mirror_px, 1)
     frac_close = float(close.sum() + (same & (cat_obj == 0)).sum()) / max(mirror_px, 1)
-    fwd_same = both & (fwd_ids == mi_obj) & (mi_obj > 0)
+    # The forward renderer against Mitsuba over the same mirror pixels (object or nothing), as
+    # the reference; its points only where both see an object.
+    fwd_agree = both & (fwd_ids == mi_obj)
+    fwd_same = fwd_agree & (mi_obj > 0)
     summary = {
         "scene": name,
         "variant": variant,
@@ -211,7 +232,7 @@ def main():
         "same_object_and_point_fraction": frac_close,
         "source_point_error_median": float(np.median(dist[seen])) if seen.any() else 0.0,
         "source_point_error_p99": float(np.quantile(dist[seen], 0.99)) if seen.any() else 0.0,
-        "forward_same_object_fraction": float(fwd_same.sum()) / max(int((both & (mi_obj > 0)).sum()), 1),
+        "forward_same_object_fraction": float(fwd_agree.sum()) / max(mirror_px, 1),
         "forward_source_point_error_median": float(np.median(fdist[fwd_same])) if fwd_same.any() else 0.0,
         "forward_source_point_error_p95": float(np.quantile(fdist[fwd_same], 0.95)) if fwd_same.any() else 0.0,
         "colour_alpha": a.alpha,
@@ -237,7 +258,7 @@ def main():
         print(f"{k:40} {v}")
     # Geometry gates the exit code; the colour verdict is reported (its known differences —
     # the resampled environment map, the tessellated mirror's silhouette — are in the README).
-    return 0 if summary["geometry_pass"] or not a.strict_geometry else 1
+    return 0 if summary["pass"] or not a.strict else 1
 
 
 if __name__ == "__main__":

@@ -6,15 +6,20 @@
 //!   **area emitters** whose radiance is the material's albedo (colour × texture or checker), so
 //!   Mitsuba's image is exactly catoptric's unlit shading (`catoptric render --unlit`): the check
 //!   compares geometry, textures, the mirror and the environment, not light transport models.
+//!   The integrator is `path` with `max_depth = 2`: emission seen directly or after one mirror
+//!   bounce, catoptric's single-bounce model (a reflected ray that meets the mirror again is
+//!   black in both).
 //!   Images are written as linear EXR; a checker becomes a `cells × cells` EXR looked up with
 //!   nearest filtering (exact squares). PLY v is written as 1 − v because Mitsuba's bitmap lookup
 //!   puts uv (0, 0) at the image's top-left.
 //! - The mirror: Mitsuba's analytic `sphere` for a whole sphere; any other quadric (or a cut
 //!   sphere) a mesh of `MIRROR_SEGMENTS × MIRROR_RINGS` quads, evenly spaced in azimuth and in
-//!   arc length along the meridian, with the analytic normals as vertex normals. BSDF: a
-//!   two-sided `conductor` with `material = none` (a perfect mirror).
-//! - The environment: `constant`, or an `envmap` holding catoptric's own texels (columns mirrored)
-//!   under a `to_world` rotation that maps Mitsuba's y-up convention (`u = atan2(x, −z)/2π`,
+//!   arc length along the meridian, with the analytic normals as vertex normals. Its reflective
+//!   face is a `conductor` with `material = none` (a perfect mirror), its other face catoptric's
+//!   opaque unlit grey 0.2 (an area emitter over a black BSDF, inside a `twosided`).
+//! - The environment: `constant`, or an `envmap` resampled so that Mitsuba's bilinear lookup equals
+//!   ours exactly (columns mirrored, 2h + 1 rows: see the code), under a `to_world` rotation that
+//!   maps Mitsuba's y-up convention (`u = atan2(x, −z)/2π`,
 //!   `v = acos(y)/π`) onto catoptric's z-up one.
 //! - The camera: `perspective`, `fov_axis = y` (Mitsuba's default is x), near clip 1e-4 of the
 //!   scene size, a box reconstruction filter, `hdrfilm` at the scene's resolution.
@@ -149,7 +154,11 @@ fn radiance_xml(m: &Material, dir: &Path, stem: &str, object: &str) -> Result<St
 fn mirror_xml(scene: &Scene, dir: &Path) -> Result<String, ExportError> {
     let m = &scene.mirror;
     let q = &m.quadric;
-    let bsdf = "<bsdf type=\"twosided\"><bsdf type=\"conductor\"><string name=\"material\" value=\"none\"/></bsdf></bsdf>";
+    // The shape's front (where its normals point) is the mirror's non-reflective side: there it
+    // is catoptric's opaque unlit grey (a black diffuse BSDF under a one-sided area emitter of
+    // 0.2); its back, the reflective face, is a perfect conductor (Mitsuba's `twosided` takes the
+    // front BSDF first and flips the frame for the back).
+    let bsdf = "<bsdf type=\"twosided\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0, 0, 0\"/></bsdf><bsdf type=\"conductor\"><string name=\"material\" value=\"none\"/></bsdf></bsdf><emitter type=\"area\"><rgb name=\"radiance\" value=\"0.2, 0.2, 0.2\"/></emitter>";
     let whole_sphere =
         q.kind() == crate::quadric::QuadricKind::Sphere && m.extent.aperture_radius.is_none() && {
             let r = (q.c + 0.25 * q.b * q.b).sqrt();
@@ -162,8 +171,12 @@ fn mirror_xml(scene: &Scene, dir: &Path) -> Result<String, ExportError> {
             .world_from_mirror
             .transform_point3(DVec3::new(0.0, 0.0, -0.5 * q.b));
         return Ok(format!(
-            "<shape type=\"sphere\" id=\"mirror\"><point name=\"center\" x=\"{}\" y=\"{}\" z=\"{}\"/><float name=\"radius\" value=\"{r}\"/>{bsdf}</shape>",
-            c.x, c.y, c.z
+            "<shape type=\"sphere\" id=\"mirror\"><point name=\"center\" x=\"{}\" y=\"{}\" z=\"{}\"/><float name=\"radius\" value=\"{r}\"/><boolean name=\"flip_normals\" value=\"{}\"/>{bsdf}</shape>",
+            c.x,
+            c.y,
+            c.z,
+            // Outward normals are the front; the reflective outside must be the back.
+            m.face == crate::quadric::Face::Positive
         ));
     }
     // The meridian z ↦ ρ(z) inside the extent, resampled evenly in arc length.
@@ -210,7 +223,7 @@ fn mirror_xml(scene: &Scene, dir: &Path) -> Result<String, ExportError> {
             n.normalize()
         } else {
             DVec3::Z
-        } * m.face.sigma();
+        } * -m.face.sigma(); // toward the non-reflective side: the shape's front
         (
             w.transform_point3(local),
             w.transform_vector3(n).normalize(),
@@ -223,7 +236,13 @@ fn mirror_xml(scene: &Scene, dir: &Path) -> Result<String, ExportError> {
             let b = point(j + 1, k);
             let c = point(j + 1, k + 1);
             let d = point(j, k + 1);
-            for t in [[a, b, c], [a, c, d]] {
+            for mut t in [[a, b, c], [a, c, d]] {
+                // Wound so that the geometric normal agrees with the vertex normals (front =
+                // non-reflective side).
+                let g = (t[1].0 - t[0].0).cross(t[2].0 - t[0].0);
+                if g.dot(t[0].1 + t[1].1 + t[2].1) < 0.0 {
+                    t.swap(1, 2);
+                }
                 tris.push((
                     [t[0].0, t[1].0, t[2].0],
                     [t[0].1, t[1].1, t[2].1],
@@ -246,7 +265,7 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
     let mut xml = String::from("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- catoptric export: the unlit view of frame 0 (see catoptric::export) -->\n<scene version=\"3.0.0\">\n");
     let _ = writeln!(
         xml,
-        "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"4\"/></integrator>"
+        "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"2\"/></integrator>"
     );
     let (centre, radius) = crate::tessellate::mirror_bounds(scene);
     let size = (cam.eye - centre).length() + radius;
@@ -348,15 +367,22 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
             let _ = writeln!(xml, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter>", c.x, c.y, c.z);
         }
         Environment::Map(t) => {
-            // Mitsuba's envmap reads v = acos(y_l)/π, u = atan2(x_l, −z_l)/2π in its local frame.
-            // With to_world (x_w, y_w, z_w) = (z_l, x_l, y_l) (a proper rotation) its rows are
-            // catoptric's rows and its u is 1 − catoptric's u: the texels are exported with the
-            // columns mirrored, so both renderers filter exactly the same texels.
-            let (w, h) = (t.width, t.height);
+            // Mitsuba's envmap (3.9) reads u = atan2(x_l, −z_l)/2π, θ = acos(y_l) in its local
+            // frame and interpolates bilinearly with texel column i centred at u = (i + ½)/w (as
+            // ours) but row k at θ = π k/(h − 1), poles included (ours: row j at θ = π (j + ½)/h).
+            // With to_world (x_w, y_w, z_w) = (z_l, x_l, y_l) (a proper rotation) its u is 1 − ours
+            // and its θ is ours. The export therefore mirrors the columns and writes 2h + 1 rows at
+            // θ = π k/(2h) — our row centres (k odd) and the midpoints between them (k even), each
+            // our own lookup there — so that Mitsuba's piecewise-bilinear map equals ours
+            // everywhere, poles (where ours clamps) included.
+            let (w, h) = (t.width, 2 * t.height + 1);
             let px: Vec<[f32; 3]> = (0..w * h)
                 .map(|k| {
-                    let (i, j) = (k % w, k / w);
-                    t.texels[(j * w + (w - 1 - i)) as usize]
+                    let (i, row) = (k % w, k / w);
+                    let u = 1.0 - (i as f64 + 0.5) / w as f64;
+                    let v = 1.0 - row as f64 / (h - 1) as f64;
+                    let c = t.sample_lat_long(u, v);
+                    [c.x as f32, c.y as f32, c.z as f32]
                 })
                 .collect();
             let p = dir.join("environment.exr");

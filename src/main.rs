@@ -155,6 +155,10 @@ struct ReportArgs {
     /// Frames of the camera path in the CPVV study (default: the scene's, at most 24).
     #[arg(long)]
     cpvv_frames: Option<u32>,
+    /// Include the Mitsuba 3 cross-check from DIR/summary.json (scripts/mitsuba_check.py's
+    /// output; default: OUT/<scene>/mitsuba/ when it exists). With several scenes, DIR/<scene>/.
+    #[arg(long)]
+    mitsuba: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -368,6 +372,7 @@ fn main() -> ExitCode {
         levels: vec![2, 4, 8, 16, 32, 64],
         spp: 4,
         cpvv_frames: None,
+        mitsuba: None,
     }));
     let result = match command {
         Command::Project(args) => project(args),
@@ -649,6 +654,14 @@ fn report(a: ReportArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         opts.levels = a.levels.clone();
         opts.spp = a.spp;
         opts.cpvv_frames = a.cpvv_frames;
+        opts.mitsuba = a.mitsuba.as_ref().map(|d| {
+            if loaded.len() > 1 || !d.join("summary.json").exists() && d.join(&scene.name).is_dir()
+            {
+                d.join(&scene.name)
+            } else {
+                d.clone()
+            }
+        });
         let bar = indicatif::ProgressBar::new_spinner();
         bar.set_style(
             indicatif::ProgressStyle::with_template("{spinner} {elapsed:>4} {msg}")
@@ -662,6 +675,7 @@ fn report(a: ReportArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         bar.finish_and_clear();
         let (rep, index) = result.map_err(|e| match e {
             catoptric::report::ReportError::Tessellate(t) => input(t.into()),
+            catoptric::report::ReportError::Mitsuba(m) => input(m.into()),
             other => Err(other.into()),
         })?;
         print!("{}", summary(&rep, &index));

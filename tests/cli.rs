@@ -191,3 +191,55 @@ fn check_prints_the_summary_or_the_located_error() {
         )
     );
 }
+
+#[test]
+fn report_with_a_bad_mitsuba_directory_exits_2_before_measuring() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let missing = dir.path().join("nothing");
+    let (code, _, err) = catoptric(&[
+        "report",
+        "--out",
+        out.to_str().unwrap(),
+        "--mitsuba",
+        missing.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert_eq!(
+        err.trim(),
+        format!(
+            "error: {}: not found (run scripts/mitsuba_check.py first, see README)",
+            missing.join("summary.json").display()
+        )
+    );
+    let bad = dir.path().join("bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::write(bad.join("summary.json"), "{\"mirror\":\n 3,,}").unwrap();
+    let (code, _, err) = catoptric(&[
+        "report",
+        "--out",
+        out.to_str().unwrap(),
+        "--mitsuba",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("summary.json:2:4: not a Mitsuba check summary"),
+        "{err}"
+    );
+    std::fs::write(bad.join("summary.json"), "{\"mirror\": 3}").unwrap();
+    let (code, _, err) = catoptric(&[
+        "report",
+        "--out",
+        out.to_str().unwrap(),
+        "--mitsuba",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("summary.json: field `mirror` is missing or not a string"),
+        "{err}"
+    );
+    // Nothing was measured or written.
+    assert!(!out.exists());
+}

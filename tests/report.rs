@@ -54,8 +54,23 @@ fn metrics_are_identical_for_one_and_two_threads_and_between_runs() {
 fn the_report_writes_every_file_its_html_names() {
     let scene = toy_room();
     let dir = tempfile::tempdir().unwrap();
-    let (report, index) =
-        catoptric::report::run(&scene, &small_options(dir.path()), &|_| {}).unwrap();
+    // A Mitsuba check's output (as scripts/mitsuba_check.py writes it) to include.
+    let check = tempfile::tempdir().unwrap();
+    std::fs::write(
+        check.path().join("summary.json"),
+        r#"{"variant": "scalar_rgb", "resolution": [320, 240], "mirror": "analytic sphere",
+            "mirror_pixels": 7788, "same_object_fraction": 1.0, "point_tolerance": 0.0001,
+            "same_object_and_point_fraction": 1.0, "colour_reference_failing_tests": 0,
+            "colour_forward_failing_tests": 748, "geometry_pass": true, "colour_pass": true,
+            "pass": true, "mitsuba_s_per_spp": 0.041, "catoptric_wall_s_per_spp": 0.012}"#,
+    )
+    .unwrap();
+    image::RgbImage::new(4, 3)
+        .save(check.path().join("mitsuba.png"))
+        .unwrap();
+    let mut opts = small_options(dir.path());
+    opts.mitsuba = Some(check.path().to_path_buf());
+    let (report, index) = catoptric::report::run(&scene, &opts, &|_| {}).unwrap();
     let html = std::fs::read_to_string(&index).unwrap();
     let mut images = 0;
     for part in html.split("src=\"").skip(1) {

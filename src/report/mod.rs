@@ -8,6 +8,7 @@
 //! Timings are medians with 95 % intervals over `repeats`; everything else is deterministic.
 
 pub mod images;
+pub mod mitsuba;
 pub mod plots;
 pub mod stability_page;
 pub mod sweep;
@@ -37,6 +38,9 @@ pub struct ReportOptions {
     pub spp: u32,
     /// Frames of the camera path for the CPVV study (default: the scene's, at most 24).
     pub cpvv_frames: Option<u32>,
+    /// A directory with `scripts/mitsuba_check.py`'s `summary.json` to include (default: the
+    /// script's own `OUT/<scene>/mitsuba/` when it holds one).
+    pub mitsuba: Option<PathBuf>,
 }
 
 impl ReportOptions {
@@ -47,6 +51,7 @@ impl ReportOptions {
             levels: vec![2, 4, 8, 16, 32, 64],
             spp: 4,
             cpvv_frames: None,
+            mitsuba: None,
         }
     }
 }
@@ -165,6 +170,9 @@ pub struct Report {
     /// How the solvers' condition estimate tracked the observed error in the stability suite
     /// (written beside the report by [`run`]; empty from [`analyze`] alone).
     pub stability_tracking: Vec<crate::stability::Tracking>,
+    /// The Mitsuba 3 cross-check shown in the report, when there is one.
+    #[serde(skip)]
+    pub mitsuba: Option<mitsuba::MitsubaCheck>,
     #[serde(skip)]
     pub frames: Option<(Frame, Frame, Frame, ErrorImages)>,
 }
@@ -174,6 +182,8 @@ pub struct Report {
 pub enum ReportError {
     #[error(transparent)]
     Tessellate(#[from] TessellateError),
+    #[error(transparent)]
+    Mitsuba(#[from] mitsuba::MitsubaError),
     #[error("cannot write the report into {dir}: {source}")]
     Io {
         dir: String,
@@ -545,6 +555,7 @@ pub fn analyze(
         speedup_reflection_at_half_px,
         threads: rayon::current_num_threads(),
         stability_tracking: Vec::new(),
+        mitsuba: None,
         frames: Some((forward, reference, reference_spp, error_images)),
     })
 }
@@ -556,7 +567,13 @@ pub fn run(
     opts: &ReportOptions,
     progress: &dyn Fn(&str),
 ) -> Result<(Report, PathBuf), ReportError> {
+    // The Mitsuba check is read first: a bad --mitsuba directory fails before any measurement.
+    let mitsuba = match &opts.mitsuba {
+        Some(dir) => Some(mitsuba::MitsubaCheck::load(dir)?),
+        None => mitsuba::MitsubaCheck::load(&opts.out_dir.join("mitsuba")).ok(),
+    };
     let mut report = analyze(scene, opts, progress)?;
+    report.mitsuba = mitsuba;
     // The solvers' stability suite (scene-independent, < 1 s) beside the report, so that its
     // link always resolves.
     progress("stability suite");

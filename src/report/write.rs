@@ -380,7 +380,12 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
         &serde_json::to_vec_pretty(&json).map_err(io)?,
     )?;
 
-    let md = markdown(scene, r);
+    let mut md = markdown(scene, r);
+    if let Some(check) = &r.mitsuba {
+        let section = check.section(dir)?;
+        let at = md.find("## See also").unwrap_or(md.len());
+        md.insert_str(at, &section);
+    }
     write_atomically(&dir.join("report.md"), md.as_bytes())?;
     let index = dir.join("index.html");
     write_atomically(&index, html(r, &md).as_bytes())?;

@@ -110,10 +110,24 @@ impl Texture {
         DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64)
     }
 
-    /// Bilinear sample at `uv` (repeat wrapping, v up).
+    /// Bilinear sample at `uv` (repeat wrapping, v up); texel (i, j) is centred at
+    /// `u = (i + ½)/w`, `v = 1 − (j + ½)/h`.
     pub fn sample(&self, u: f64, v: f64) -> DVec3 {
+        self.bilinear(u, v, false)
+    }
+
+    /// [`Texture::sample`] for a latitude–longitude map: u wraps (the seam), v clamps (the poles
+    /// are not neighbours of each other).
+    pub fn sample_lat_long(&self, u: f64, v: f64) -> DVec3 {
+        self.bilinear(u, v, true)
+    }
+
+    fn bilinear(&self, u: f64, v: f64, clamp_rows: bool) -> DVec3 {
         let x = u * self.width as f64 - 0.5;
-        let y = (1.0 - v) * self.height as f64 - 0.5;
+        let mut y = (1.0 - v) * self.height as f64 - 0.5;
+        if clamp_rows {
+            y = y.clamp(0.0, (self.height - 1) as f64);
+        }
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (i, j) = (x0 as i64, y0 as i64);
@@ -191,7 +205,7 @@ impl Environment {
             Self::Map(t) => {
                 let u = d.y.atan2(d.x) / std::f64::consts::TAU + 0.5;
                 let v = 1.0 - d.z.clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
-                t.sample(u, v)
+                t.sample_lat_long(u, v)
             }
         }
     }
@@ -213,6 +227,22 @@ mod tests {
         assert!((t.sample(0.5, 0.5).x - 0.5).abs() < 1e-12);
         // Wrapping: u = 0 is halfway between the last and the first texel.
         assert!((t.sample(0.0, 0.5).x - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn latitude_longitude_sampling_clamps_at_the_poles() {
+        // Rows 0 (v = 1, north) = 0 and 1 (south) = 1: beyond the first and last row centres the
+        // value is that row's, never a blend with the other pole.
+        let t = Texture {
+            width: 1,
+            height: 2,
+            texels: vec![[0.0; 3], [1.0; 3]],
+        };
+        assert_eq!(t.sample_lat_long(0.3, 1.0).x, 0.0);
+        assert_eq!(t.sample_lat_long(0.3, 0.0).x, 1.0);
+        assert!((t.sample_lat_long(0.3, 0.5).x - 0.5).abs() < 1e-12);
+        // The plain sampler repeats: at the north pole it blends in the south row.
+        assert!((t.sample(0.3, 1.0).x - 0.5).abs() < 1e-12);
     }
 
     #[test]
