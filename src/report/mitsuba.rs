@@ -160,7 +160,7 @@ impl MitsubaCheck {
         };
         let (w, h) = (res(0), res(1));
         let mut md = String::new();
-        let _ = writeln!(md, "## Against Mitsuba 3\n\n`scripts/mitsuba_check.py` ({}, {}): the same unlit view rendered by Mitsuba; the mirror as {}. Geometry: the object and point Mitsuba's own reflected ray meets through each pixel centre, against catoptric's buffers. Colour: Mitsuba's per-pixel Z-test (Student-t at the Welch–Satterthwaite degrees of freedom), Šidák-corrected at {} over every pixel and channel ({} tests).\n", s["variant"].as_str().unwrap_or("?"), format!("{w} × {h} px"), s["mirror"].as_str().unwrap_or("?"), s["colour_alpha"].as_f64().unwrap_or(0.01), 3 * w * h);
+        let _ = writeln!(md, "## Against Mitsuba 3\n\n`scripts/mitsuba_check.py` ({}, {w} × {h} px): the same unlit view rendered by Mitsuba; the mirror as {}. Geometry: the object and point Mitsuba's own reflected ray meets through each pixel centre, against catoptric's buffers. Colour: Mitsuba's per-pixel Z-test (Student-t at the Welch–Satterthwaite degrees of freedom), Šidák-corrected at {} over every pixel and channel ({} tests).\n", s["variant"].as_str().unwrap_or("?"), s["mirror"].as_str().unwrap_or("?"), s["colour_alpha"].as_f64().unwrap_or(0.01), 3 * w * h);
         let _ = writeln!(
             md,
             "| check | catoptric reference | catoptric forward |\n|---|---|---|"
