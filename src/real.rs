@@ -175,6 +175,18 @@ impl<R: Real> AddAssign for V3<R> {
     }
 }
 
+/// √(x² + y²), falling back to the scaled `hypot` only when the squares leave the normal range
+/// (the plain form is several times faster).
+#[inline(always)]
+pub fn hypot<R: Real>(x: R, y: R) -> R {
+    let l2 = x * x + y * y;
+    if l2.is_normal() && l2 < R::max_value() {
+        l2.sqrt()
+    } else {
+        x.hypot(y)
+    }
+}
+
 /// Angle between two vectors, accurate at all angles (from |a×b| and a·b, never acos).
 #[inline(always)]
 pub fn angle_between<R: Real>(a: V3<R>, b: V3<R>) -> R {

@@ -98,7 +98,7 @@ impl Problem<f64> {
         let (a11, a12, a22) = (j1.dot(j1), j1.dot(j2), j2.dot(j2));
         // λ_min of the symmetric 2×2 JᵀJ, without cancellation: det / λ_max.
         let mean = 0.5 * (a11 + a22);
-        let lam_max = mean + (0.5 * (a11 - a22)).hypot(a12);
+        let lam_max = mean + crate::real::hypot(0.5 * (a11 - a22), a12);
         let lam_min = if lam_max > 0.0 {
             (a11 * a22 - a12 * a12).max(0.0) / lam_max
         } else {

@@ -135,11 +135,16 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
     } else {
         (vl - p1) / p2
     };
-    let theta_p = two * t_p.atan();
     let gc = (c1 - one) / c1;
     let gp = if finite { (vl - one) / vl } else { one };
-    let mut t = (R::k(0.5) * theta_p * gc / (gc + gp)).tan();
+    // The seed tan(w θ_P/2), w = g_c/(g_c + g_p), without trigonometry: the half-angle form
+    // 2 w t/(1 + √(1 + (1 − w²) t²)) is exact at w = 1, within 15 % of it elsewhere — enough
+    // for Newton, which the bracket keeps safe anyway.
+    let w = gc / (gc + gp);
+    let mut t = two * w * t_p / (one + (one + (one - w * w) * t_p * t_p).sqrt());
     let (mut lo, mut hi) = (R::zero(), t_p);
+    // θ_P = 2 atan(t_P) ≤ min(2 t_P, π): the step tolerance in θ.
+    let theta_p = (two * t_p).min(R::k(std::f64::consts::PI));
     let tol = two * R::epsilon() * theta_p;
     let mut it = 0;
     let (mut cs, mut sn);
@@ -271,13 +276,4 @@ fn gauss_map_point<R: Real>(p: &Problem<R>, n: V3<R>) -> Option<V3<R>> {
     r.is_finite().then_some(r)
 }
 
-/// √(x² + y²), falling back to `hypot` only when the squares leave the normal range.
-#[inline(always)]
-fn len2<R: Real>(x: R, y: R) -> R {
-    let l2 = x * x + y * y;
-    if l2.is_normal() && l2 < R::max_value() {
-        l2.sqrt()
-    } else {
-        x.hypot(y)
-    }
-}
+use crate::real::hypot as len2;
