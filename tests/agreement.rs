@@ -125,8 +125,9 @@ fn solvers_agree_on_random_configurations() {
                 "{}",
                 report.last().unwrap()
             );
+            // The fast path is exact on convex faces and the polynomial solver elsewhere.
             assert!(
-                dis[2] as f64 <= limit_conf * total as f64 + 1.0,
+                dis[2] as f64 <= 5e-4 * total as f64 + 1.0,
                 "{}",
                 report.last().unwrap()
             );

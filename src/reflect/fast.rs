@@ -2,7 +2,8 @@
 //! paraboloid or hyperboloid sheet seen from outside, where a point has at most one reflection
 //! point. The answer is exact because it is validated like every other (signed law to 1e-9 rad
 //! before the f64 residual is reported; in practice ~1e-16); anything the fast path cannot settle
-//! falls back to the Quadric Intersection solver.
+//! falls back to the polynomial solver (which finds every solution, and faster than the curve
+//! search).
 //!
 //! **Sphere**, in the plane of the centre O, c and P (lengths in units of r, θ from e₁ = ĉ):
 //!
@@ -40,7 +41,7 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
             }
         }
     }
-    p.solve_with(Solver::QuadricIntersection, check)
+    p.solve_with(Solver::Polynomial, check)
 }
 
 /// Polishes once more if needed, validates, and turns a converged fast-path point into the

@@ -22,7 +22,7 @@
 //! | [`Solver::QuadricIntersection`] | zeros of the equal-angle residual along Q ∩ S, S the quadric of [GON10] | `quadric_intersection.rs` |
 //! | [`Solver::Polynomial`] | real roots of the case's polynomial in z: degree 4 sphere, 5/6 planar, 7 paraboloid, 8 general [AGR11] | `polynomial.rs` |
 //! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `reference.rs` |
-//! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to Quadric Intersection | `fast.rs` |
+//! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to the polynomial solver | `fast.rs` |
 
 pub mod condition;
 mod degenerate;
@@ -180,7 +180,7 @@ pub enum Solver {
     /// Slow, careful multistart Gauss–Newton: the ground truth of tests and of the harness.
     Reference,
     /// Exact fast path for a convex face seen from outside (one solution); falls back to
-    /// Quadric Intersection otherwise.
+    /// the polynomial solver otherwise.
     Fast,
 }
 
