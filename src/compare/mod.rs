@@ -117,6 +117,10 @@ pub struct FrameComparison {
     pub rmse_image: f64,
     pub psnr_image_db: f64,
     pub ssim_image: f64,
+    /// NVIDIA's ꟻLIP perceptual difference (Andersson et al. 2020, `nv-flip`), 0 = identical,
+    /// 1 = maximal, at 67 pixels per degree: the mean over the image and over the mirror pixels.
+    pub flip_image_mean: f64,
+    pub flip_mirror_mean: f64,
 }
 
 /// Per-pixel error images of a comparison (NaN where undefined).
@@ -126,6 +130,17 @@ pub struct ErrorImages {
     pub source_error: Vec<f64>,
     /// 0 ok, 1 crack, 2 spurious, 3 object mismatch.
     pub coverage: Vec<u8>,
+    /// The ꟻLIP error per pixel (0–1).
+    pub flip: Vec<f32>,
+}
+
+/// The ꟻLIP error map of `test` against `reference` (sRGB 8-bit renditions of both, the default
+/// 67 pixels per degree: a 0.7 m wide monitor of 4K seen from 0.7 m).
+pub fn flip_map(test: &Frame, reference: &Frame) -> Vec<f32> {
+    let (w, h) = (reference.width, reference.height);
+    let a = nv_flip::FlipImageRgb8::with_data(w, h, reference.rgb8().as_raw());
+    let b = nv_flip::FlipImageRgb8::with_data(w, h, test.rgb8().as_raw());
+    nv_flip::flip(a, b, nv_flip::DEFAULT_PIXELS_PER_DEGREE).to_vec()
 }
 
 fn psnr(rmse: f64) -> f64 {
@@ -209,6 +224,15 @@ pub fn compare_frames(
         image_compare::gray_similarity_structure(&image_compare::Algorithm::MSSIMSimple, &a, &b)
             .map_or(f64::NAN, |s| s.score)
     };
+    let flip = flip_map(forward, reference);
+    let flip_mirror_mean = {
+        let (sum, n) = flip
+            .iter()
+            .zip(&reference.mirror)
+            .filter(|(_, &m)| m)
+            .fold((0.0, 0usize), |(s, n), (&f, _)| (s + f as f64, n + 1));
+        sum / n.max(1) as f64
+    };
     (
         FrameComparison {
             mirror_pixels,
@@ -227,11 +251,14 @@ pub fn compare_frames(
             rmse_image: ri,
             psnr_image_db: psnr(ri),
             ssim_image: ssim,
+            flip_image_mean: flip.iter().map(|&f| f as f64).sum::<f64>() / flip.len().max(1) as f64,
+            flip_mirror_mean,
         },
         ErrorImages {
             displacement_px: finite_disp,
             source_error,
             coverage,
+            flip,
         },
     )
 }

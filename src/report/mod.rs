@@ -609,12 +609,13 @@ pub fn summary(report: &Report, index: &Path) -> String {
         m.main.displacement_px.max
     );
     s += &format!(
-        "  cracks {:.2} %  spurious {:.2} %  object mismatch {:.2} %  PSNR {:.1} dB  SSIM {:.3}\n",
+        "  cracks {:.2} %  spurious {:.2} %  object mismatch {:.2} %  PSNR {:.1} dB  SSIM {:.3}  FLIP {:.4}\n",
         100.0 * m.main.crack_fraction,
         100.0 * m.main.spurious_fraction,
         100.0 * m.main.object_mismatch_fraction,
         m.main.psnr_image_db,
-        m.main.ssim_image
+        m.main.ssim_image,
+        m.main.flip_image_mean
     );
     s += &format!(
         "  tessellation rate: mean displacement ∝ h^{:.2}\n",
