@@ -196,14 +196,17 @@ fn check_prints_the_summary_or_the_located_error() {
 fn report_with_a_bad_mitsuba_directory_exits_2_before_measuring() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
+    let report_with = |mitsuba: &Path| {
+        catoptric(&[
+            "report",
+            "--out",
+            out.to_str().unwrap(),
+            "--mitsuba",
+            mitsuba.to_str().unwrap(),
+        ])
+    };
     let missing = dir.path().join("nothing");
-    let (code, _, err) = catoptric(&[
-        "report",
-        "--out",
-        out.to_str().unwrap(),
-        "--mitsuba",
-        missing.to_str().unwrap(),
-    ]);
+    let (code, _, err) = report_with(&missing);
     assert_eq!(code, 2);
     assert_eq!(
         err.trim(),
@@ -215,26 +218,14 @@ fn report_with_a_bad_mitsuba_directory_exits_2_before_measuring() {
     let bad = dir.path().join("bad");
     std::fs::create_dir_all(&bad).unwrap();
     std::fs::write(bad.join("summary.json"), "{\"mirror\":\n 3,,}").unwrap();
-    let (code, _, err) = catoptric(&[
-        "report",
-        "--out",
-        out.to_str().unwrap(),
-        "--mitsuba",
-        bad.to_str().unwrap(),
-    ]);
+    let (code, _, err) = report_with(&bad);
     assert_eq!(code, 2);
     assert!(
         err.contains("summary.json:2:4: not a Mitsuba check summary"),
         "{err}"
     );
     std::fs::write(bad.join("summary.json"), "{\"mirror\": 3}").unwrap();
-    let (code, _, err) = catoptric(&[
-        "report",
-        "--out",
-        out.to_str().unwrap(),
-        "--mitsuba",
-        bad.to_str().unwrap(),
-    ]);
+    let (code, _, err) = report_with(&bad);
     assert_eq!(code, 2);
     assert!(
         err.contains("summary.json: field `mirror` is missing or not a string"),

@@ -457,68 +457,42 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             num(st.max)
         )
     };
-    let _ = writeln!(s, "{}", row("displacement error (px)", &c.displacement_px));
-    let _ = writeln!(
-        s,
-        "{}",
-        row("source-point error (scene units)", &c.source_error)
-    );
-    let _ = writeln!(
-        s,
-        "{}",
-        row(
+    let rows: [(&str, &crate::compare::Stats); 9] = [
+        ("displacement error (px)", &c.displacement_px),
+        ("source-point error (scene units)", &c.source_error),
+        (
             "per-vertex R error vs reference solver (px)",
-            &m.vertices.error_px
-        )
-    );
-    let _ = writeln!(
-        s,
-        "{}",
-        row(
+            &m.vertices.error_px,
+        ),
+        (
             "per-vertex R error (scene units)",
-            &m.vertices.error_scene_units
-        )
-    );
-    let _ = writeln!(
-        s,
-        "{}",
-        row(
+            &m.vertices.error_scene_units,
+        ),
+        (
             "per-vertex law residual (rad)",
-            &m.vertices.law_residual_rad
-        )
-    );
-    let _ = writeln!(
-        s,
-        "{}",
-        row(
+            &m.vertices.law_residual_rad,
+        ),
+        (
             "per-vertex predicted error (px, condition estimate)",
-            &m.vertices.predicted_error_px
-        )
-    );
-    let _ = writeln!(
-        s,
-        "{}",
-        row(
+            &m.vertices.predicted_error_px,
+        ),
+        (
             "per-vertex R error, f32 strategy (px)",
-            &m.vertices_f32.error_px
-        )
-    );
-    let _ = writeln!(
-        s,
-        "{}",
-        row(
+            &m.vertices_f32.error_px,
+        ),
+        (
             "per-vertex predicted error, f32 strategy (px)",
-            &m.vertices_f32.predicted_error_px
-        )
-    );
-    let _ = writeln!(
-        s,
-        "{}\n",
-        row(
+            &m.vertices_f32.predicted_error_px,
+        ),
+        (
             "reference's own displacement (px, sanity)",
-            &m.reference_self_displacement_px
-        )
-    );
+            &m.reference_self_displacement_px,
+        ),
+    ];
+    for (name, st) in rows {
+        let _ = writeln!(s, "{}", row(name, st));
+    }
+    s.push('\n');
     let _ = writeln!(
         s,
         "Mirror pixels {}: cracks {} ({:.2} %), spurious {} ({:.2} %), object mismatch {} ({:.2} %), mask mismatch {}; drawn points with no exact reflection {}. Colour: PSNR {:.1} dB (image), {:.1} dB (mirror), SSIM {:.4}, ꟻLIP mean {:.4} (image), {:.4} (mirror). Per-vertex solution-count mismatches: {} of {}; flagged unreliable by the condition estimate (predicted image error > {} px): {} in f64, {} with the f32 strategy, which re-solved {:.1} % of the vertices in f64 and kept {:.1} % of the checked vertices within their predicted error.\n",
