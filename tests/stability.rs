@@ -81,13 +81,13 @@ fn the_concave_bands_are_where_they_were_measured() {
     // Fold: the polynomial and reference solvers resolve the merging pair down to δ = 1e-6
     // (pair 1.8e-6 apart); closer pairs are reported as one (deduplication at 1e-7, a double
     // root being determined only to √ε ≈ 1e-8 in f64). The curve search misses the partner
-    // from δ = 1e-2.
+    // from δ = 1e-3 (pair 1.8e-3 apart; its close-pair test resolves δ = 1e-2).
     for solver in ["polynomial", "reference"] {
         let s = summary("fold of a concave sphere", solver, "f64");
         assert_eq!(s.first_failure, Some(1e-7), "{s:?}");
     }
     let s = summary("fold of a concave sphere", "quadric-intersection", "f64");
-    assert_eq!(s.first_failure, Some(1e-2), "{s:?}");
+    assert_eq!(s.first_failure, Some(1e-3), "{s:?}");
     // Ring breaking: at δ = 0 every solver reports the ring; the polynomial solver keeps the
     // four points down to δ = 1e-10 except where their azimuth is only determined to ε/δ (1e-9,
     // flagged by the condition estimate); the reference's grid misses the off-axis pair from

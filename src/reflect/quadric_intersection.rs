@@ -32,9 +32,11 @@ use super::problem::{Config, Problem, Target};
 use super::Candidates;
 use crate::real::{Real, V3};
 
-/// Samples along each curve parameter range (z, angle). Roots closer than ≈ range/SAMPLES on one
-/// branch (near folds, where two solutions merge) can be missed: that is the documented band.
-pub const SAMPLES: usize = 64;
+/// Samples along each curve parameter range (z, angle). Two roots within one step on one branch
+/// leave no sign change; the search then relies on its close-pair test (a dip of |g| between
+/// three samples is minimised), and pairs it cannot separate are the documented band (README,
+/// "Reflection-point solvers"; the stability suite's fold family).
+pub const SAMPLES: usize = 128;
 
 /// Appends candidate reflection points found along Q ∩ S; returns the refinement iterations used.
 pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
@@ -141,6 +143,8 @@ fn curve_search<R: Real>(
     let n = SAMPLES;
     let step = (hi - lo) / R::k(n as f64);
     let mut prev: Option<(R, bool, R, R)> = None; // z, real, g+, g−
+                                                  // The real sample before `prev` (z, g+, g−), for the close-pair test.
+    let mut before: Option<(R, R, R)> = None;
     for i in 0..=n {
         let z = if i == n {
             hi
@@ -161,6 +165,31 @@ fn curve_search<R: Real>(
                         let (zr, k) = bracket_root(|z| g(z, sign), z0, z, f0, f1);
                         iters += k;
                         push(out, point(zr, sign * t2(zr).max(R::zero()).sqrt()));
+                    }
+                }
+                // Two roots closer than a step leave no sign change, only a dip of |g| toward
+                // zero at the middle of three samples: minimise there, and where the minimum
+                // crosses zero, bracket both roots.
+                if let Some((zb, gpb, gmb)) = before {
+                    for (sign, fb, f0, f1) in [(R::one(), gpb, gp0, gp), (-R::one(), gmb, gm0, gm)]
+                    {
+                        let dip = !sign_change(fb, f0)
+                            && !sign_change(f0, f1)
+                            && f0.abs() < fb.abs()
+                            && f0.abs() < f1.abs();
+                        if !dip {
+                            continue;
+                        }
+                        let s = if f0 > R::zero() { R::one() } else { -R::one() };
+                        let (zm, fm, k) = golden_min(|z| s * g(z, sign), zb, z);
+                        iters += k;
+                        if fm < R::zero() {
+                            for (a, b, fa, fb) in [(zb, zm, s * fb, fm), (zm, z, fm, s * f1)] {
+                                let (zr, k) = bracket_root(|z| s * g(z, sign), a, b, fa, fb);
+                                iters += k;
+                                push(out, point(zr, sign * t2(zr).max(R::zero()).sqrt()));
+                            }
+                        }
                     }
                 }
             } else if real0 != real {
@@ -190,9 +219,48 @@ fn curve_search<R: Real>(
                 }
             }
         }
+        before = match prev {
+            Some((z0, true, gp0, gm0)) if real => Some((z0, gp0, gm0)),
+            _ => None,
+        };
         prev = Some((z, real, gp, gm));
     }
     iters
+}
+
+/// The minimum of `f` on [a, b] by golden-section search (f unimodal there in practice: a dip
+/// between two samples); returns its position, value and the evaluations spent.
+fn golden_min<R: Real>(f: impl Fn(R) -> R, mut a: R, mut b: R) -> (R, R, u32) {
+    let r = R::k(0.618_033_988_749_894_9);
+    let mut x1 = b - r * (b - a);
+    let mut x2 = a + r * (b - a);
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    let mut k = 2;
+    // 1e-7 of the bracket: enough to see a crossing of pairs closer than the step.
+    while k < 40 {
+        if f1 < R::zero() || f2 < R::zero() {
+            break;
+        }
+        if f1 < f2 {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - r * (b - a);
+            f1 = f(x1);
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + r * (b - a);
+            f2 = f(x2);
+        }
+        k += 1;
+    }
+    if f1 < f2 {
+        (x1, f1, k)
+    } else {
+        (x2, f2, k)
+    }
 }
 
 /// The height where t² changes sign between z0 and z1 (bisection).
