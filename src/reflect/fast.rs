@@ -157,20 +157,21 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
         sn = two * t * den;
         // a = c − R, b = P − R (or b̂ = D), t̂ = (−sin, cos).
         let (ax, ay) = (c1 - cs, -sn);
-        let la = len2(ax, ay);
-        let ta = (-sn * ax + cs * ay) / la;
+        // One reciprocal per length: the loop's divisions are its cost.
+        let ia = one / len2(ax, ay);
+        let ta = (-sn * ax + cs * ay) * ia;
         let ra = cs * ax + sn * ay;
         let (tb, dtb) = if finite {
             let (bx, by) = (p1 - cs, p2 - sn);
-            let lb = len2(bx, by);
-            let tb = (-sn * bx + cs * by) / lb;
-            (tb, (tb * tb - (cs * bx + sn * by) - one) / lb)
+            let ib = one / len2(bx, by);
+            let tb = (-sn * bx + cs * by) * ib;
+            (tb, (tb * tb - (cs * bx + sn * by) - one) * ib)
         } else {
             (-sn * p1 + cs * p2, -(cs * p1 + sn * p2))
         };
         let f = ta + tb;
         // df/dθ, and the Newton step in t (dθ/dt = 2/(1 + t²)).
-        let df = (ta * ta - ra - one) / la + dtb;
+        let df = (ta * ta - ra - one) * ia + dtb;
         if f == R::zero() {
             break;
         }
