@@ -9,9 +9,10 @@ use super::problem::Problem;
 use super::Candidates;
 use crate::real::{Real, V3};
 
-/// Grid size: azimuths × heights.
-pub const N_PHI: usize = 48;
-pub const N_Z: usize = 40;
+/// Grid size: azimuths × heights (96 × 80: a 48 × 40 grid missed 1.0–3.2 % of the concave
+/// configurations' solutions, this one 0.1–1.0 %, at 4× the cost).
+pub const N_PHI: usize = 96;
+pub const N_Z: usize = 80;
 
 /// Appends the multistart seeds (grid local minima of |ε|); returns grid evaluations / 100.
 pub fn candidates<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
@@ -20,8 +21,8 @@ pub fn candidates<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
         return 0;
     }
     let inf = R::infinity();
-    let mut grid = [inf; N_PHI * N_Z];
-    let mut pts = [V3::zero(); N_PHI * N_Z];
+    let mut grid = vec![inf; N_PHI * N_Z];
+    let mut pts = vec![V3::zero(); N_PHI * N_Z];
     for j in 0..N_Z {
         // Cell centres in z, denser toward the ends (where ellipsoids curve fastest).
         let u = R::k(((j as f64 + 0.5) / N_Z as f64 * std::f64::consts::PI).cos());
