@@ -21,8 +21,9 @@ pub fn candidates<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
         return 0;
     }
     let inf = R::infinity();
-    let mut grid = vec![inf; N_PHI * N_Z];
-    let mut pts = vec![V3::zero(); N_PHI * N_Z];
+    // 7 680 cells (≈ 250 kB with their points): on the heap, not on a rayon worker's stack.
+    let mut grid: Vec<R> = std::iter::repeat_n(inf, N_PHI * N_Z).collect();
+    let mut pts: Vec<V3<R>> = std::iter::repeat_n(V3::zero(), N_PHI * N_Z).collect();
     for j in 0..N_Z {
         // Cell centres in z, denser toward the ends (where ellipsoids curve fastest).
         let u = R::k(((j as f64 + 0.5) / N_Z as f64 * std::f64::consts::PI).cos());
