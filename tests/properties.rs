@@ -102,8 +102,8 @@ proptest! {
                 prop_assert!(m.quadric.value(p.point).abs() <= 1e-12 * (1.0 + p.point.length_squared()));
                 let e = p.sensitivity;
                 prop_assert!(e.error.is_finite() && e.error > 0.0, "{e:?}");
-                prop_assert!(e.to_eye.is_finite() && e.to_target.is_finite() && e.condition.is_finite());
-                prop_assert!(e.image_error_rad >= 0.0 && e.image_error_rad.is_finite());
+                prop_assert!(e.to_eye.is_finite() && e.to_target.is_finite() && e.condition().is_finite());
+                prop_assert!(e.image_error_rad() >= 0.0 && e.image_error_rad().is_finite());
             }
         }
     }
@@ -122,7 +122,7 @@ proptest! {
             let e = p.sensitivity;
             // Away from folds and the contour (where the first-order picture breaks down over a
             // step of 1e-6, and solutions may appear or vanish).
-            if e.condition > 1e3 {
+            if e.condition() > 1e3 {
                 continue;
             }
             let slack = 1e-12 + 1e3 * h * h;
@@ -158,7 +158,7 @@ proptest! {
             let (pa, pb) = (a.points(), b.points());
             // Solution counts may differ only for a point the estimate flags (a near-double root).
             if pa.len() != pb.len() {
-                prop_assert!(pa.iter().chain(pb).any(|p| p.sensitivity.condition > 1e6), "{a:?} vs {b:?}");
+                prop_assert!(pa.iter().chain(pb).any(|p| p.sensitivity.condition() > 1e6), "{a:?} vs {b:?}");
                 continue;
             }
             for p in pa {

@@ -128,7 +128,7 @@ fn the_condition_estimate_tracks_the_observed_error() {
     for t in &results().tracking {
         assert!(t.rows >= 200, "{t:?}");
         // Observed errors are at most the prediction in ≥ 95 % of rows, and at most 10^2.1 above
-        // it anywhere (the fast path near grazing incidence is the worst).
+        // it anywhere (f64: the fast path near grazing incidence; f32: P 1e-6 from the sphere).
         assert!(t.within_prediction >= 0.95, "{t:?}");
         assert!(t.log10_ratio_max <= 2.1, "{t:?}");
         // A pessimistic but informative estimate: the median ratio is within a decade.

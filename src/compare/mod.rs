@@ -410,18 +410,14 @@ pub fn compare_vertices(
     let e: Vec<f64> = rows.iter().flat_map(|r| r.1.iter().map(|x| x.0)).collect();
     let px: Vec<f64> = rows.iter().flat_map(|r| r.1.iter().map(|x| x.1)).collect();
     let res: Vec<f64> = rows.iter().flat_map(|r| r.2.iter().copied()).collect();
-    let predicted: Vec<f64> = rows
+    // Per vertex with reflection points: its prediction, and whether every point kept within it.
+    let (predicted, within): (Vec<f64>, Vec<bool>) = rows
         .iter()
         .zip(predicted_px)
         .filter(|(r, _)| !r.1.is_empty())
-        .map(|(_, &p)| p as f64)
-        .collect();
-    let within = rows
-        .iter()
-        .zip(predicted_px)
-        .filter(|(r, _)| !r.1.is_empty())
-        .filter(|(r, &p)| r.1.iter().all(|x| x.1 <= p as f64))
-        .count();
+        .map(|(r, &p)| (p as f64, r.1.iter().all(|x| x.1 <= p as f64)))
+        .unzip();
+    let within = within.iter().filter(|&&w| w).count();
     VertexComparison {
         vertices: points.len(),
         count_mismatch,

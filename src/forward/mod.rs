@@ -248,7 +248,7 @@ impl<'a> ForwardRenderer<'a> {
             out.points.push(rp.point);
             out.error_px = out
                 .error_px
-                .max((rp.sensitivity.image_error_rad * focal_px) as f32);
+                .max(rp.sensitivity.image_error_px(focal_px) as f32);
         }
         out
     }

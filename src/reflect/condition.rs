@@ -38,7 +38,8 @@ use crate::real::V3;
 use serde::Serialize;
 
 /// The sensitivity of one reflection point and the error it predicts (evaluated in f64 at the
-/// returned point, for the precision the solver ran in).
+/// returned point, for the precision the solver ran in). The image error and the condition
+/// number derive from the stored error, distance and rounding unit.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Sensitivity {
     /// `‖∂R/∂c‖₂` bound (scene units of R per scene unit of the camera centre).
@@ -46,40 +47,37 @@ pub struct Sensitivity {
     /// `‖∂R/∂P‖₂` bound (per scene unit of P; per radian of the direction for a point at
     /// infinity).
     pub to_target: f64,
-    /// Relative condition number κ: relative error of R per unit relative input error.
-    pub condition: f64,
     /// Predicted error of R (scene units) for the precision solved in.
     pub error: f64,
-    /// Predicted error of the image of R seen from the camera (rad): `error / |c − R|`.
-    pub image_error_rad: f64,
+    /// `|c − R|` (scene units).
+    pub eye_distance: f64,
+    /// `u · scale`: the error of a perfectly conditioned answer (unit roundoff × mirror size).
+    pub rounding_unit: f64,
 }
 
 impl Sensitivity {
+    /// Relative condition number κ = error / (u · scale): relative error of R per unit relative
+    /// input error.
+    pub fn condition(&self) -> f64 {
+        self.error / self.rounding_unit
+    }
+
+    /// Predicted error of the image of R seen from the camera (rad): `error / |c − R|`.
+    pub fn image_error_rad(&self) -> f64 {
+        self.error / self.eye_distance
+    }
+
+    /// The predicted image error in pixels for a camera of `focal_px` pixels per unit tangent.
+    pub fn image_error_px(&self, focal_px: f64) -> f64 {
+        self.image_error_rad() * focal_px
+    }
+
     /// Adds the rounding of the world → mirror transform (unit roundoff `u` of f64, on world
     /// coordinates of magnitude `|c_w|`, `|P_w|`): the mirror-frame inputs carry an extra error of
     /// `u |c_w|` and `u |P_w|`, and R is handed back rounded at `u |R_w|`.
     pub fn add_pose_rounding(&mut self, eye_world: f64, target_world: f64, point_world: f64) {
         let u = f64::EPSILON * 0.5;
-        self.add_error(u * (self.to_eye * eye_world + self.to_target * target_world + point_world));
-    }
-
-    /// Adds `extra` scene units to the predicted error of R (and the matching image error and
-    /// condition number): e.g. the distance by which a degenerate configuration was snapped onto
-    /// its axis.
-    pub fn add_error(&mut self, extra: f64) {
-        if self.error > 0.0 {
-            // |c − R| and the mirror scale are implied by the ratios already stored.
-            let distance = self.error / self.image_error_rad;
-            let scale = self.error / self.condition;
-            self.error += extra;
-            self.image_error_rad = self.error / distance;
-            self.condition = self.error / scale;
-        }
-    }
-
-    /// The predicted image error in pixels for a camera of `focal_px` pixels per unit tangent.
-    pub fn image_error_px(&self, focal_px: f64) -> f64 {
-        self.image_error_rad * focal_px
+        self.error += u * (self.to_eye * eye_world + self.to_target * target_world + point_world);
     }
 }
 
@@ -129,14 +127,12 @@ impl Problem<f64> {
         };
         let normal_term = lin.d_eps(lin.nh).length() * shift + turn;
         let tangential = pinv * ((self.eye.length() + lr) / lin.lc + target_term + normal_term);
-        let error = u * (tangential + shift + lr);
-        let scale = s.scale.max(f64::MIN_POSITIVE);
         Sensitivity {
             to_eye,
             to_target,
-            condition: error / (u * scale),
-            error,
-            image_error_rad: error / lin.lc,
+            error: u * (tangential + shift + lr),
+            eye_distance: lin.lc,
+            rounding_unit: u * s.scale.max(f64::MIN_POSITIVE),
         }
     }
 }

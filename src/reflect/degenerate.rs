@@ -76,9 +76,8 @@ pub fn solve<R: Real>(
                 Target::Point(q) => off_axis(q),
                 Target::Direction(d) => (d - axis * d.dot(axis)).length().f64(),
             };
-            rp.sensitivity.add_error(
-                rp.sensitivity.to_eye * off_axis(p.eye) + rp.sensitivity.to_target * target_offset,
-            );
+            rp.sensitivity.error +=
+                rp.sensitivity.to_eye * off_axis(p.eye) + rp.sensitivity.to_target * target_offset;
             out.vertices.push(rp);
         }
     }

@@ -22,7 +22,7 @@
 use super::problem::{Problem, Target};
 use super::{NotVisibleReason, Reflection, ReflectionPoint, Solver};
 use crate::quadric::QuadricKind;
-use crate::real::{Real, V3};
+use crate::real::{hypot as len2, Real, V3};
 use arrayvec::ArrayVec;
 
 pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
@@ -136,16 +136,14 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
     } else {
         (vl - p1) / p2
     };
+    let theta_p = two * t_p.atan();
     let gc = (c1 - one) / c1;
     let gp = if finite { (vl - one) / vl } else { one };
-    // The seed tan(w θ_P/2), w = g_c/(g_c + g_p), without trigonometry: the half-angle form
-    // 2 w t/(1 + √(1 + (1 − w²) t²)) is exact at w = 1, within 15 % of it elsewhere — enough
-    // for Newton, which the bracket keeps safe anyway.
-    let w = gc / (gc + gp);
-    let mut t = two * w * t_p / (one + (one + (one - w * w) * t_p * t_p).sqrt());
+    // The seed tan(w θ_P/2), w = g_c/(g_c + g_p). (A trigonometry-free half-angle approximation
+    // of it was ≈ 12 % faster in `bench solvers`, 5.0 vs 4.5 M points/s, but lost f32 solutions
+    // from grazing n̂·û_c = 1e-5 instead of 1e-7.)
+    let mut t = (R::k(0.5) * theta_p * gc / (gc + gp)).tan();
     let (mut lo, mut hi) = (R::zero(), t_p);
-    // θ_P = 2 atan(t_P) ≤ min(2 t_P, π): the step tolerance in θ.
-    let theta_p = (two * t_p).min(R::k(std::f64::consts::PI));
     let tol = two * R::epsilon() * theta_p;
     let mut it = 0;
     let (mut cs, mut sn);
@@ -157,21 +155,20 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
         sn = two * t * den;
         // a = c − R, b = P − R (or b̂ = D), t̂ = (−sin, cos).
         let (ax, ay) = (c1 - cs, -sn);
-        // One reciprocal per length: the loop's divisions are its cost.
-        let ia = one / len2(ax, ay);
-        let ta = (-sn * ax + cs * ay) * ia;
+        let la = len2(ax, ay);
+        let ta = (-sn * ax + cs * ay) / la;
         let ra = cs * ax + sn * ay;
         let (tb, dtb) = if finite {
             let (bx, by) = (p1 - cs, p2 - sn);
-            let ib = one / len2(bx, by);
-            let tb = (-sn * bx + cs * by) * ib;
-            (tb, (tb * tb - (cs * bx + sn * by) - one) * ib)
+            let lb = len2(bx, by);
+            let tb = (-sn * bx + cs * by) / lb;
+            (tb, (tb * tb - (cs * bx + sn * by) - one) / lb)
         } else {
             (-sn * p1 + cs * p2, -(cs * p1 + sn * p2))
         };
         let f = ta + tb;
         // df/dθ, and the Newton step in t (dθ/dt = 2/(1 + t²)).
-        let df = (ta * ta - ra - one) * ia + dtb;
+        let df = (ta * ta - ra - one) / la + dtb;
         if f == R::zero() {
             break;
         }
@@ -277,5 +274,3 @@ fn gauss_map_point<R: Real>(p: &Problem<R>, n: V3<R>) -> Option<V3<R>> {
     let r = V3::new(x, y, z);
     r.is_finite().then_some(r)
 }
-
-use crate::real::hypot as len2;

@@ -237,7 +237,7 @@ pub fn solve_reflection_points(
 }
 
 /// How far the f32 solvers' observed error may exceed the first-order estimate (the stability
-/// suite measured at most 10^1.22 ≈ 17×, on the fast sphere path near grazing incidence).
+/// suite measured at most 10^1.22 ≈ 17×, for a point 1e-6 from a sphere).
 pub const F32_ESTIMATE_SAFETY: f64 = 32.0;
 
 /// The f32 strategy catoptric uses where f32 speed matters (the stability suite measured why):
@@ -260,7 +260,7 @@ pub fn solve_f32_checked(
     let trusted = match &fast {
         Reflection::Visible(v) => v
             .iter()
-            .all(|p| F32_ESTIMATE_SAFETY * p.sensitivity.image_error_rad <= max_image_error_rad),
+            .all(|p| F32_ESTIMATE_SAFETY * p.sensitivity.image_error_rad() <= max_image_error_rad),
         _ => false,
     };
     if trusted {

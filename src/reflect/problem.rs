@@ -549,9 +549,6 @@ impl<R: Real> Problem<R> {
         }
         // R = P: the point moves with P along the surface, and is rounded once.
         let u = unit_roundoff::<R>();
-        let lc = (self.eye - q).length().f64();
-        let error = u * q.length().f64();
-        let scale = self.s.scale.f64().max(f64::MIN_POSITIVE);
         let mut v = ArrayVec::new();
         v.push(ReflectionPoint {
             point: q.to_dvec3(),
@@ -560,9 +557,9 @@ impl<R: Real> Problem<R> {
             sensitivity: super::condition::Sensitivity {
                 to_eye: 0.0,
                 to_target: 1.0,
-                condition: error / (u * scale),
-                error,
-                image_error_rad: error / lc,
+                error: u * q.length().f64(),
+                eye_distance: (self.eye - q).length().f64(),
+                rounding_unit: u * self.s.scale.f64().max(f64::MIN_POSITIVE),
             },
         });
         Some(Reflection::Visible(v))

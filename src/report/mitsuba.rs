@@ -57,14 +57,24 @@ pub enum MitsubaError {
     },
 }
 
-/// The fields the section needs, with their JSON kinds.
-const REQUIRED: [(&str, &str); 6] = [
-    ("mirror", "a string"),
-    ("mirror_pixels", "a number"),
-    ("same_object_and_point_fraction", "a number"),
-    ("point_tolerance", "a number"),
-    ("colour_reference_failing_tests", "a number"),
-    ("pass", "a boolean"),
+/// A field the section needs: its name, its kind (for the message) and the test of that kind.
+type Field = (&'static str, &'static str, fn(&Value) -> bool);
+
+const REQUIRED: [Field; 6] = [
+    ("mirror", "a string", Value::is_string),
+    ("mirror_pixels", "a number", Value::is_number),
+    (
+        "same_object_and_point_fraction",
+        "a number",
+        Value::is_number,
+    ),
+    ("point_tolerance", "a number", Value::is_number),
+    (
+        "colour_reference_failing_tests",
+        "a number",
+        Value::is_number,
+    ),
+    ("pass", "a boolean", Value::is_boolean),
 ];
 
 impl MitsubaCheck {
@@ -90,14 +100,8 @@ impl MitsubaCheck {
             column: e.column(),
             message: e.to_string(),
         })?;
-        for (field, kind) in REQUIRED {
-            let v = &summary[field];
-            let ok = match kind {
-                "a string" => v.is_string(),
-                "a boolean" => v.is_boolean(),
-                _ => v.is_number(),
-            };
-            if !ok {
+        for (field, kind, is_kind) in REQUIRED {
+            if !is_kind(&summary[field]) {
                 return Err(MitsubaError::Field {
                     path: shown,
                     field,
