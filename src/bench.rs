@@ -2,7 +2,8 @@
 //! solver × mirror × precision × thread count, median points/s with a 95 % interval over repeats.
 
 use crate::quadric::{Face, Mirror, Sheet};
-use crate::reflect::{solve_reflection_points, Precision, Reflection, Solver, Target};
+use crate::reflect::batch::solve_batch_into;
+use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -158,16 +159,25 @@ pub fn measure(
         .build()
         .expect("thread pool");
     let surface = mirror.surface::<f64>();
+    let items: Vec<(DVec3, Target)> = configs.iter().map(|c| (c.eye, c.target)).collect();
+    // Batches of 64 through the batched API (the path the renderer takes), one reused output
+    // buffer per rayon job.
     let run = || {
         pool.install(|| {
-            configs
-                .par_iter()
-                .with_min_len(256)
-                .map(|c| {
-                    match solve_reflection_points(solver, precision, &surface, c.eye, c.target) {
-                        Reflection::Visible(v) => v.len(),
-                        _ => 0,
-                    }
+            items
+                .par_chunks(64)
+                .map_init(Vec::new, |out, chunk| {
+                    out.resize(
+                        chunk.len(),
+                        Reflection::NotVisible(NotVisibleReason::NoConvergence),
+                    );
+                    solve_batch_into(solver, precision, &surface, chunk, out);
+                    out.iter()
+                        .map(|r| match r {
+                            Reflection::Visible(v) => v.len(),
+                            _ => 0,
+                        })
+                        .sum::<usize>()
                 })
                 .sum::<usize>()
         })

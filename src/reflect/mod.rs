@@ -24,6 +24,7 @@
 //! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `reference.rs` |
 //! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to the polynomial solver | `fast.rs` |
 
+pub mod batch;
 pub mod condition;
 mod degenerate;
 pub mod fast;

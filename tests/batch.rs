@@ -1,0 +1,138 @@
+//! The batched API returns what the scalar solvers return, configuration by configuration: the
+//! same status (and reason), the same number of points, the points within 1e-9 of the mirror
+//! size and their error estimates within 1e-6 relative, every f64 law residual ≤ 1e-12 rad, and no
+//! NaN — on the seeded workloads of every mirror kind and face (near points, far points and
+//! directions), for block lengths that are not a multiple of the lane count.
+
+// `!(x <= bound)` on purpose: a NaN must fail the check.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use catoptric::bench::{face_name, workload, MirrorCase};
+use catoptric::reflect::batch::{solve_batch, solve_batch_into};
+use catoptric::reflect::{
+    solve_reflection_points, NotVisibleReason, Precision, Reflection, Solver, Target,
+};
+use catoptric::Face;
+use glam::DVec3;
+
+fn same_answer(
+    batch: &Reflection,
+    scalar: &Reflection,
+    scale: f64,
+    max_residual: f64,
+) -> Result<(), String> {
+    match (batch, scalar) {
+        (Reflection::Visible(a), Reflection::Visible(b)) => {
+            if a.len() != b.len() {
+                return Err(format!("{} points vs {}", a.len(), b.len()));
+            }
+            for (p, q) in a.iter().zip(b) {
+                let d = (p.point - q.point).length();
+                if !(d <= 1e-9 * scale) {
+                    return Err(format!(
+                        "points {:?} vs {:?} ({d:e} apart)",
+                        p.point, q.point
+                    ));
+                }
+                let e = (p.sensitivity.error / q.sensitivity.error - 1.0).abs();
+                if !(e <= 1e-6) {
+                    return Err(format!(
+                        "error estimates {:e} vs {:e}",
+                        p.sensitivity.error, q.sensitivity.error
+                    ));
+                }
+                if !(p.residual_rad <= max_residual.max(q.residual_rad)) {
+                    return Err(format!("residual {:e}", p.residual_rad));
+                }
+            }
+            Ok(())
+        }
+        (Reflection::NotVisible(a), Reflection::NotVisible(b)) if a == b => Ok(()),
+        (Reflection::Degenerate(_), Reflection::Degenerate(_)) => (batch == scalar)
+            .then_some(())
+            .ok_or_else(|| "degenerate answers differ".into()),
+        _ => Err(format!("{} vs {}", batch.status(), scalar.status())),
+    }
+}
+
+#[test]
+fn batches_return_the_scalar_answers() {
+    for case in MirrorCase::ALL {
+        for face in [Face::Positive, Face::Negative] {
+            let (m, cfgs) = workload(case, face, 6000, 77);
+            let s = m.surface::<f64>();
+            let scale = m.extent.z_max - m.extent.z_min;
+            let items: Vec<(DVec3, Target)> = cfgs.iter().map(|c| (c.eye, c.target)).collect();
+            for (solver, precision, n) in [
+                (Solver::Fast, Precision::F64, items.len()),
+                (Solver::Fast, Precision::F32, 600),
+                (Solver::Polynomial, Precision::F64, 300),
+                (Solver::QuadricIntersection, Precision::F64, 300),
+            ] {
+                // Odd block lengths: every lane position and the padded tail are exercised.
+                let mut out = Vec::new();
+                for block in items[..n].chunks(61) {
+                    solve_batch(solver, precision, &s, block, &mut out);
+                }
+                assert_eq!(out.len(), n);
+                let mut visible = 0;
+                for (k, (answer, &(eye, target))) in out.iter().zip(&items).enumerate() {
+                    let scalar = solve_reflection_points(solver, precision, &s, eye, target);
+                    visible += matches!(scalar, Reflection::Visible(_)) as usize;
+                    let max_residual = if precision == Precision::F64 {
+                        1e-12
+                    } else {
+                        0.0
+                    };
+                    if let Err(why) = same_answer(answer, &scalar, scale, max_residual) {
+                        panic!(
+                            "{} {} {} {}: configuration {k} ({eye:?}, {target:?}): {why}",
+                            solver.name(),
+                            precision.name(),
+                            case.name(),
+                            face_name(face)
+                        );
+                    }
+                }
+                // The workloads are not degenerate: most configurations have a point.
+                assert!(
+                    visible * 4 > n,
+                    "{} {}: {visible} of {n} visible",
+                    case.name(),
+                    face_name(face)
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn batches_overwrite_earlier_answers_in_place() {
+    let (m, cfgs) = workload(MirrorCase::Sphere, Face::Positive, 256, 5);
+    let s = m.surface::<f64>();
+    let items: Vec<(DVec3, Target)> = cfgs.iter().map(|c| (c.eye, c.target)).collect();
+    let mut fresh = Vec::new();
+    solve_batch(Solver::Fast, Precision::F64, &s, &items, &mut fresh);
+    // Answers of another frame (shifted by one) are overwritten with this frame's.
+    let mut reused = vec![Reflection::NotVisible(NotVisibleReason::NoConvergence); items.len()];
+    solve_batch_into(
+        Solver::Fast,
+        Precision::F64,
+        &s,
+        &items[1..],
+        &mut reused[1..],
+    );
+    solve_batch_into(Solver::Fast, Precision::F64, &s, &items, &mut reused);
+    assert_eq!(fresh, reused);
+    // Non-finite input is an answer like any other.
+    let bad = [(
+        DVec3::new(f64::NAN, 0.0, 3.0),
+        Target::Point(DVec3::new(0.0, 2.0, 2.0)),
+    )];
+    let mut out = Vec::new();
+    solve_batch(Solver::Fast, Precision::F64, &s, &bad, &mut out);
+    assert_eq!(
+        out,
+        vec![Reflection::NotVisible(NotVisibleReason::InvalidInput)]
+    );
+}
