@@ -1,13 +1,17 @@
 //! The batched API returns what the scalar solvers return, configuration by configuration: the
 //! same status (and reason), the same number of points, the points within 1e-9 of the mirror
 //! size and their error estimates within 1e-6 relative, every f64 law residual ≤ 1e-12 rad, and no
-//! NaN — on the seeded workloads of every mirror kind and face (near points, far points and
+//! NaN (one documented exception: a solution outside the extent that the scalar path's
+//! polynomial fallback calls "behind" (or gives up on) is "outside extent" for the batch, and must
+//! show on the
+//! same mirror with a 100 times wider extent) — on the seeded workloads of every mirror kind and face (near points, far points and
 //! directions), for block lengths that are not a multiple of the lane count.
 
 // `!(x <= bound)` on purpose: a NaN must fail the check.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use catoptric::bench::{face_name, workload, MirrorCase};
+use catoptric::quadric::Surface;
 use catoptric::reflect::batch::{solve_batch, solve_batch_into};
 use catoptric::reflect::{
     solve_reflection_points, NotVisibleReason, Precision, Reflection, Solver, Target,
@@ -20,6 +24,7 @@ fn same_answer(
     scalar: &Reflection,
     scale: f64,
     max_residual: f64,
+    widened: impl Fn() -> Reflection,
 ) -> Result<(), String> {
     match (batch, scalar) {
         (Reflection::Visible(a), Reflection::Visible(b)) => {
@@ -48,10 +53,24 @@ fn same_answer(
             Ok(())
         }
         (Reflection::NotVisible(a), Reflection::NotVisible(b)) if a == b => Ok(()),
+        // The polynomial solver (the scalar fast path's fallback) searches the extent only and
+        // calls a solution outside it "behind"; the batched Gauss–Newton finds it on the whole
+        // sheet. The same mirror with its extent widened 100-fold must then show it (to the
+        // polynomial or the reference solver).
+        // (Likewise where the scalar path gave up: `no_convergence`.)
+        (
+            Reflection::NotVisible(NotVisibleReason::OutsideExtent),
+            Reflection::NotVisible(NotVisibleReason::Behind | NotVisibleReason::NoConvergence),
+        ) => match widened() {
+            Reflection::Visible(_) => Ok(()),
+            other => Err(format!(
+                "outside_extent vs behind; the widened mirror says {other:?}"
+            )),
+        },
         (Reflection::Degenerate(_), Reflection::Degenerate(_)) => (batch == scalar)
             .then_some(())
             .ok_or_else(|| "degenerate answers differ".into()),
-        _ => Err(format!("{} vs {}", batch.status(), scalar.status())),
+        _ => Err(format!("{batch:?} vs {scalar:?}")),
     }
 }
 
@@ -84,7 +103,26 @@ fn batches_return_the_scalar_answers() {
                     } else {
                         0.0
                     };
-                    if let Err(why) = same_answer(answer, &scalar, scale, max_residual) {
+                    let widened = || {
+                        let w = Surface {
+                            z_min: if case == MirrorCase::HyperboloidSheet {
+                                s.z_min
+                            } else {
+                                s.z_min - 100.0 * scale
+                            },
+                            z_max: s.z_max + 100.0 * scale,
+                            aperture_squared: f64::INFINITY,
+                            ..s
+                        };
+                        let found = |solver| {
+                            solve_reflection_points(solver, Precision::F64, &w, eye, target)
+                        };
+                        match found(Solver::Polynomial) {
+                            Reflection::Visible(v) => Reflection::Visible(v),
+                            _ => found(Solver::Reference),
+                        }
+                    };
+                    if let Err(why) = same_answer(answer, &scalar, scale, max_residual, widened) {
                         panic!(
                             "{} {} {} {}: configuration {k} ({eye:?}, {target:?}): {why}",
                             solver.name(),

@@ -34,6 +34,10 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
         } else if !matches!(p.classify(), super::problem::Config::Degenerate { .. })
             && p.target_on_mirror().is_none()
         {
+            if p.target_point().is_none_or(|q| p.s.value(q) > R::zero()) && p.segment_enters_body()
+            {
+                return Reflection::NotVisible(NotVisibleReason::Behind);
+            }
             if let Some((r, iters)) = gauss_newton(p) {
                 if let Some(done) = settle(p, check, r, iters, false) {
                     return done;

@@ -325,6 +325,49 @@ impl<R: Real> Problem<R> {
         self.s.kind.is_convex() && self.s.sigma > R::zero() && self.extent_in_one_sheet()
     }
 
+    /// For a convex face seen from outside ([`Problem::occlusion_impossible`], c and P outside
+    /// the convex body K of the mirror's sheet): whether the segment c–P (for a point at
+    /// infinity, the ray from c along its direction) enters K clearly (deeper than 1e-9 of the
+    /// mirror size). Then P has no reflection point (`Behind`): the ellipsoid of foci c, P
+    /// through a reflection point touches K from outside and is separated from it by the
+    /// tangent plane, so it — and the segment inside it — never enters K; conversely, when the
+    /// segment misses K the smallest such ellipsoid touching K touches it at a reflection point.
+    pub fn segment_enters_body(&self) -> bool {
+        let s = &self.s;
+        let c = self.eye;
+        let (d, t_max) = match self.target {
+            Target::Point(p) => (p - c, R::one()),
+            Target::Direction(d) => (d, R::infinity()),
+        };
+        // f(t) = F(c + t d) = qa t² + 2 qb t + qc, lowest at t = −qb/qa when qa > 0.
+        let qa = d.x * d.x + d.y * d.y + s.a * d.z * d.z;
+        let qb = c.x * d.x + c.y * d.y + s.a * c.z * d.z + s.half() * s.b * d.z;
+        let mid = s.half() * (s.z_min + s.z_max);
+        if qa < R::zero() && s.kind == QuadricKind::HyperboloidTwoSheets && t_max.is_infinite() {
+            // A direction in the asymptotic cone: the ray ends inside the sheet it points to
+            // (and never dips into the other one before).
+            let z0 = -s.b / (R::k(2.0) * s.a);
+            return d.z * (mid - z0) > R::zero();
+        }
+        if !(qa > R::zero()) {
+            return false;
+        }
+        let t_min = -qb / qa;
+        if !(t_min > R::zero() && t_min < t_max) {
+            return false;
+        }
+        let x = c + d * t_min;
+        let depth = -(s.value(c) - qb * qb / qa) / (R::k(2.0) * s.normal(x).length());
+        let on_sheet = match s.kind {
+            QuadricKind::HyperboloidTwoSheets => {
+                let z0 = -s.b / (R::k(2.0) * s.a);
+                (x.z - z0) * (mid - z0) > R::zero()
+            }
+            _ => true,
+        };
+        on_sheet && depth > R::k(1e-9) * s.scale
+    }
+
     fn extent_in_one_sheet(&self) -> bool {
         match self.s.kind {
             QuadricKind::HyperboloidTwoSheets => {

@@ -1,0 +1,462 @@
+//! The convex face of an ellipsoid, paraboloid or hyperboloid sheet seen from outside, batched:
+//! the Gauss–Newton iteration of [`crate::reflect::fast`] from its Gauss-map seed, [`LANES`]
+//! configurations per vector.
+//!
+//! Before iterating, each configuration gets the test that settles most invisible ones at once:
+//! with c and P outside the convex body K bounded by the mirror's sheet, P has a reflection point
+//! on the sheet **iff the segment c–P does not enter K** (the ellipsoid of foci c, P through a
+//! reflection point touches K there from outside, so it and K lie on either side of the tangent
+//! plane; conversely the smallest such ellipsoid that touches K touches it at a reflection
+//! point). For a point at infinity the segment is the ray from c along its direction. So when
+//! `f(t) = F(c + t (P − c))` dips below zero inside (0, 1) on the mirror's sheet, the answer is
+//! `Behind` — the scalar fast path applies the same test ([`crate::reflect::problem::Problem::
+//! segment_enters_body`]).
+//!
+//! Gauss–Newton: `FIXED_STEPS` full steps on every lane with no branch on the data (a lane stops
+//! moving once its residual is at rounding level or its step is small enough for quadratic
+//! convergence to finish), [`super::GROUPS`] vectors interleaved; the stragglers continue
+//! gathered, with the scalar polish's backtracking, up to its 30 steps; then the shared
+//! validation and error estimate.
+
+use super::lanes::{flag, lane, normal, select, splat, value, Lin, Mask, F, V};
+use super::{settle_lanes, write_answer, Inputs, BLOCK, GROUPS, LANES};
+use crate::quadric::{QuadricKind, Surface};
+use crate::reflect::{Reflection, Target};
+use arrayvec::ArrayVec;
+use glam::DVec3;
+use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
+
+/// Gauss–Newton steps every lane takes before the stragglers are gathered (the convex workloads
+/// of `bench solvers` converge in 4–6 steps for 95 % of their visible configurations).
+const FIXED_STEPS: u32 = 6;
+
+/// The scalar fast path's own iteration limit.
+const MAX_ITERATIONS: u32 = 30;
+
+/// What the kernel knows of the mirror (constants of the surface).
+struct Body {
+    /// A point inside K on the axis (centre, or the focus inside the sheet) seeding the
+    /// Gauss map.
+    interior_z: f64,
+    /// For a hyperboloid: the centre z₀ and the side of it the mirror's sheet is on (±1).
+    sheet: Option<(f64, f64)>,
+}
+
+impl Body {
+    /// Lanes whose point `x` is on the mirror's sheet (always, but for a hyperboloid).
+    #[inline(always)]
+    fn on_sheet(&self, x: V) -> Mask {
+        match self.sheet {
+            Some((z0, side)) => ((x.z - z0) * side).cmp_gt(splat(0.0)),
+            None => splat(f64::from_bits(u64::MAX)),
+        }
+    }
+
+    fn new(s: &Surface<f64>) -> Body {
+        match s.kind {
+            QuadricKind::Paraboloid => Body {
+                interior_z: -s.c / s.b - s.b * 0.25,
+                sheet: None,
+            },
+            QuadricKind::HyperboloidTwoSheets => {
+                let z0 = -s.b / (2.0 * s.a);
+                let k = s.c + s.b * s.b / (4.0 * s.a);
+                let focal = (k / s.a - k).sqrt();
+                let side = if 0.5 * (s.z_min + s.z_max) > z0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                Body {
+                    interior_z: z0 + side * focal,
+                    sheet: Some((z0, side)),
+                }
+            }
+            _ => Body {
+                interior_z: -s.b / (2.0 * s.a),
+                sheet: None,
+            },
+        }
+    }
+}
+
+/// The Gauss–Newton state of [`LANES`] configurations.
+#[derive(Clone, Copy)]
+struct Lanes {
+    inputs: Inputs,
+    r: V,
+    active: Mask,
+    iterations: F,
+}
+
+/// The set-up: which lanes the kernel takes (`simple`), which the segment test settles
+/// (`behind`), and the Gauss-map seed of the others.
+#[inline(always)]
+fn setup(s: &Surface<f64>, body: &Body, configs: &[(DVec3, Target)]) -> (Lanes, Mask, Mask) {
+    let eps = f64::EPSILON;
+    let (one, zero) = (splat(1.0), splat(0.0));
+    let inp = Inputs::gather(configs);
+    let (c, finite) = (inp.eye, inp.finite);
+    let max_abs = |v: V| v.x.abs().max(v.y.abs()).max(v.z.abs());
+    // Clearly outside K (as the scalar path's "target on the mirror" test, 250× wider).
+    let outside = |x: V| {
+        let tol = (normal(s, x).length() * (max_abs(x) + s.scale) + s.c.abs()) * (1e3 * eps);
+        value(s, x).cmp_gt(tol)
+    };
+    // c and P both near the axis: the degenerate configurations are the scalar path's.
+    let near_axis = |x: V, size: F| (x.x * x.x + x.y * x.y).cmp_le(size * size * 1e-18);
+    let degenerate = near_axis(c, max_abs(c) + s.scale)
+        & select(
+            finite,
+            near_axis(inp.raw, max_abs(inp.raw) + s.scale),
+            near_axis(inp.dir, one),
+        );
+    // The segment test: f(t) = qa t² + 2 qb t + qc along d = P − c (or the direction).
+    let d = V::select(finite, inp.raw.sub(c), inp.dir);
+    let qa = d.x * d.x + d.y * d.y + d.z * d.z * s.a;
+    let qb = c.x * d.x + c.y * d.y + c.z * d.z * s.a + d.z * (0.5 * s.b);
+    let qc = value(s, c);
+    let t_min = -qb / qa;
+    let x_min = c.add(d.scale(t_min));
+    let f_min = qc - qb * qb / qa;
+    // Depth of the dip below the surface (≈ f / |∇F|), beyond rounding.
+    let depth = -f_min / (normal(s, x_min).length() * 2.0);
+    let on_sheet = body.on_sheet(x_min);
+    let t_max = select(finite, one, splat(f64::INFINITY));
+    let dips = qa.cmp_gt(zero)
+        & t_min.cmp_gt(zero)
+        & t_min.cmp_lt(t_max)
+        & depth.cmp_gt(splat(1e-9 * s.scale))
+        & on_sheet;
+    // A direction in a hyperboloid's asymptotic cone (qa < 0): the ray ends inside the sheet it
+    // points to, and never dips into the other. Toward the mirror's sheet, P is inside K.
+    let cone = !finite & qa.cmp_lt(zero);
+    let into_mirror_sheet = match body.sheet {
+        Some((_, side)) => (inp.dir.z * side).cmp_gt(zero),
+        None => zero,
+    };
+    let behind = dips | (cone & into_mirror_sheet);
+    let simple = inp.all_finite()
+        & outside(c)
+        & (!finite | outside(inp.raw))
+        & !degenerate
+        & (finite | qa.cmp_gt(zero) | (cone & splat(body.sheet.map_or(0.0, |_| 1.0)).cmp_gt(zero)));
+    // The Gauss-map seed: the point whose outward normal bisects the directions of c and P seen
+    // from the interior point.
+    let o = V {
+        x: zero,
+        y: zero,
+        z: splat(body.interior_z),
+    };
+    let dir_p = V::select(finite, inp.raw.sub(o).normalize_len().0, inp.dir);
+    let n = c.sub(o).normalize_len().0.add(dir_p).normalize_len().0;
+    // Candidate seeds, the one of smallest residual taken: that Gauss-map point; where the
+    // ray from the interior point along the same normal leaves K; where the segment from the
+    // interior point to c does (it always does: c is outside); and the foot of the normal
+    // from P (a point near the mirror reflects near it).
+    let (gauss, gauss_ok) = gauss_map_point(s, n);
+    let (along_n, along_n_ok) = exit_point(s, o, n);
+    let (toward_c, toward_c_ok) = exit_point(s, o, c.sub(o));
+    let foot = retract(s, inp.raw);
+    let foot_ok = finite & Lanes::usable(body, foot) & value(s, foot).abs().cmp_le(splat(1e-9));
+    let probe = Lanes {
+        inputs: inp,
+        r: toward_c,
+        active: zero,
+        iterations: zero,
+    };
+    let mut seed = toward_c;
+    let mut best = select(
+        toward_c_ok,
+        probe.residual_at(s, toward_c),
+        splat(f64::INFINITY),
+    );
+    for (cand, ok) in [(gauss, gauss_ok), (along_n, along_n_ok), (foot, foot_ok)] {
+        let res = probe.residual_at(s, cand);
+        let better = ok & Lanes::usable(body, cand) & res.cmp_lt(best);
+        seed = V::select(better, cand, seed);
+        best = select(better, res, best);
+    }
+    let seeded = best.cmp_lt(splat(f64::INFINITY));
+    let lanes = Lanes {
+        inputs: inp,
+        r: seed,
+        active: simple & seeded & !behind,
+        iterations: zero,
+    };
+    (lanes, simple & (seeded | behind), behind & simple)
+}
+
+/// The surface point whose outward (σ = +1) normal is the unit `n` ([`crate::reflect::fast`]'s
+/// Gauss map), and the lanes where it exists.
+#[inline(always)]
+fn gauss_map_point(s: &Surface<f64>, n: V) -> (V, Mask) {
+    let zero = splat(0.0);
+    let hn = n.x * n.x + n.y * n.y;
+    let lam = if s.a == 0.0 {
+        n.z.recip_or_zero() * (0.5 * s.b)
+    } else {
+        let k = s.c + s.b * s.b / (4.0 * s.a);
+        ((hn * s.a + n.z * n.z).recip_or_zero() * (k * s.a)).sqrt()
+    };
+    let (x, y) = (n.x * lam, n.y * lam);
+    let z = if s.a == 0.0 {
+        (splat(s.c) - x * x - y * y) / s.b
+    } else {
+        (n.z * lam - 0.5 * s.b) / s.a
+    };
+    let r = V { x, y, z };
+    let ok = lam.cmp_gt(zero) & lam.is_finite() & z.is_finite();
+    (r, ok)
+}
+
+/// Where the ray `o + t d`, t > 0, from the point `o` inside K leaves it (F(o) < 0: the
+/// positive root of `F(o + t d) = 0`), and the lanes where it does.
+#[inline(always)]
+fn exit_point(s: &Surface<f64>, o: V, d: V) -> (V, Mask) {
+    let zero = splat(0.0);
+    let qa = d.x * d.x + d.y * d.y + d.z * d.z * s.a;
+    let qb = o.x * d.x + o.y * d.y + o.z * d.z * s.a + d.z * (0.5 * s.b);
+    let qc = value(s, o);
+    let disc = qb * qb - qa * qc;
+    let root = disc.max(zero).sqrt();
+    // Roots q/qa and qc/q, q = −(qb + sign(qb) √disc), without cancellation.
+    let q = -(qb + select(qb.cmp_lt(zero), -root, root));
+    let (t1, t2) = (q / qa, qc / q);
+    let t = select(t1.cmp_gt(zero), t1, t2);
+    let ok = disc.cmp_ge(zero) & t.cmp_gt(zero) & t.is_finite();
+    (o.add(d.scale(t)), ok)
+}
+
+/// `1/x`, 0 where x = 0 (so that a failed seed is a masked lane, not a NaN).
+trait RecipOrZero {
+    fn recip_or_zero(self) -> Self;
+}
+
+impl RecipOrZero for F {
+    #[inline(always)]
+    fn recip_or_zero(self) -> F {
+        let zero = splat(0.0);
+        select(self.cmp_eq_zero(), zero, splat(1.0) / self)
+    }
+}
+
+trait CmpEqZero {
+    fn cmp_eq_zero(self) -> Mask;
+}
+
+impl CmpEqZero for F {
+    #[inline(always)]
+    fn cmp_eq_zero(self) -> Mask {
+        use wide::CmpEq;
+        self.cmp_eq(splat(0.0))
+    }
+}
+
+/// Moves `x` onto the surface along the normal at `x` by the root of smallest magnitude of
+/// `F(x + t n) = 0` (as [`crate::reflect::problem::Problem::retract`]; `x` unchanged where the
+/// normal line misses the surface).
+#[inline(always)]
+fn retract(s: &Surface<f64>, x: V) -> V {
+    let zero = splat(0.0);
+    let n = normal(s, x);
+    let qa = n.x * n.x + n.y * n.y + n.z * n.z * s.a;
+    let qb = x.x * n.x + x.y * n.y + x.z * n.z * s.a + n.z * (0.5 * s.b);
+    let qc = value(s, x);
+    let disc = qb * qb - qa * qc;
+    // q = −(qb + sign(qb) √disc); the small root is qc/q.
+    let root = disc.max(zero).sqrt();
+    let q = -(qb + select(qb.cmp_lt(zero), -root, root));
+    let t = select(disc.cmp_lt(zero) | q.cmp_eq_zero(), zero, qc / q);
+    x.add(n.scale(t))
+}
+
+impl Lanes {
+    /// The residual ε at `r` and its linearisation.
+    #[inline(always)]
+    fn linearize(&self, s: &Surface<f64>, r: V) -> Lin {
+        let (one, zero) = (splat(1.0), splat(0.0));
+        let inp = &self.inputs;
+        let (nh, nl) = normal(s, r).normalize_len();
+        let to_eye = inp.eye.sub(r);
+        let inv_lc = one / to_eye.length();
+        let to_p = inp.raw.sub(r);
+        let inv_lp = select(inp.finite, one / to_p.length(), zero);
+        let uc = to_eye.scale(inv_lc);
+        Lin {
+            a: s.a,
+            nh,
+            inv_nl: one / nl,
+            uc,
+            inv_lc,
+            up: V::select(inp.finite, to_p.scale(inv_lp), inp.dir),
+            inv_lp,
+            mu: nh.dot(uc),
+        }
+    }
+
+    /// |ε| at `r`.
+    #[inline(always)]
+    fn residual_at(&self, s: &Surface<f64>, r: V) -> F {
+        self.linearize(s, r).eps().length()
+    }
+
+    /// The Gauss–Newton step of [`crate::reflect::problem::Problem::polish`] (least squares in
+    /// the tangent plane, never more than half the mirror — or, far out on an unbounded sheet,
+    /// half the distance from the origin) and its length.
+    #[inline(always)]
+    fn gauss_newton_step(s: &Surface<f64>, lin: &Lin, e: V, r: V) -> (V, F) {
+        let one = splat(1.0);
+        let t1 = lin.nh.any_orthonormal();
+        let t2 = lin.nh.cross(t1);
+        let j1 = lin.d_eps(t1);
+        let j2 = lin.d_eps(t2);
+        let (a11, a12, a22) = (j1.dot(j1), j1.dot(j2), j2.dot(j2));
+        let (b1, b2) = (-j1.dot(e), -j2.dot(e));
+        let inv_det = one / (a11 * a22 - a12 * a12);
+        let (d1, d2) = (
+            (b1 * a22 - b2 * a12) * inv_det,
+            (a11 * b2 - a12 * b1) * inv_det,
+        );
+        let step = t1.scale(d1).add(t2.scale(d2));
+        let sl = step.length();
+        let max_step = (r.length() + s.scale) * 0.5;
+        let clamp = select(sl.cmp_gt(max_step), max_step / sl, one);
+        (step.scale(clamp), sl * clamp)
+    }
+
+    /// Whether a retracted point can be taken: finite and on the mirror's sheet (the retraction
+    /// may land on a hyperboloid's other sheet).
+    #[inline(always)]
+    fn usable(body: &Body, x: V) -> Mask {
+        x.x.is_finite() & x.y.is_finite() & x.z.is_finite() & body.on_sheet(x)
+    }
+
+    /// One full Gauss–Newton step on the active lanes. A lane stops once its residual is at
+    /// rounding level, or after a step so small (10⁻⁸ of the mirror) that quadratic
+    /// convergence has put the error at rounding; a lane whose step is unusable stays put and
+    /// active (a straggler, for [`Lanes::damped_step`]).
+    #[inline(always)]
+    fn step(&mut self, s: &Surface<f64>, body: &Body) {
+        let lin = self.linearize(s, self.r);
+        let e = lin.eps();
+        let converged_now = e.length().cmp_le(splat(4.0 * f64::EPSILON));
+        let (step, sl) = Self::gauss_newton_step(s, &lin, e, self.r);
+        let next = retract(s, self.r.add(step));
+        let moving = self.active & !converged_now & Self::usable(body, next);
+        self.r = V::select(moving, next, self.r);
+        self.iterations += self.active & splat(1.0);
+        let small = sl.cmp_le(splat(1e-8 * s.scale));
+        self.active &= !converged_now & !(moving & small);
+    }
+
+    /// One Gauss–Newton step with the scalar polish's backtracking: the step is halved until
+    /// the residual does not grow (at most 12 times); a lane that cannot move stops.
+    #[inline(always)]
+    fn damped_step(&mut self, s: &Surface<f64>, body: &Body) {
+        let tiny = splat(4.0 * f64::EPSILON);
+        let lin = self.linearize(s, self.r);
+        let e = lin.eps();
+        let norm = e.length();
+        let converged_now = norm.cmp_le(tiny);
+        let (mut step, sl) = Self::gauss_newton_step(s, &lin, e, self.r);
+        let mut pending = self.active & !converged_now;
+        let mut accepted = splat(0.0);
+        for _ in 0..12 {
+            if !pending.any() {
+                break;
+            }
+            let cand = retract(s, self.r.add(step));
+            let cand_norm = self.linearize(s, cand).eps().length();
+            let ok = pending
+                & Self::usable(body, cand)
+                & (cand_norm.cmp_le(norm) | cand_norm.cmp_le(tiny));
+            self.r = V::select(ok, cand, self.r);
+            accepted |= ok;
+            pending &= !ok;
+            step = step.scale(splat(0.5));
+        }
+        self.iterations += self.active & splat(1.0);
+        let small = sl.cmp_le(splat(1e-8 * s.scale));
+        self.active &= !converged_now & accepted & !small;
+    }
+}
+
+/// The convex face seen from outside, up to [`BLOCK`] configurations (module docs). Writes one
+/// answer per configuration into `out`.
+pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [Reflection]) {
+    let n = configs.len();
+    let body = Body::new(s);
+    let mut lanes = ArrayVec::<Lanes, { BLOCK / LANES }>::new();
+    let mut taken = ArrayVec::<Mask, { BLOCK / LANES }>::new();
+    let mut behind = ArrayVec::<Mask, { BLOCK / LANES }>::new();
+    for chunk in configs.chunks(LANES) {
+        let (l, t, b) = setup(s, &body, chunk);
+        lanes.push(l);
+        taken.push(t);
+        behind.push(b);
+    }
+    for group in lanes.chunks_mut(GROUPS) {
+        for _ in 0..FIXED_STEPS {
+            for l in group.iter_mut() {
+                l.step(s, &body);
+            }
+        }
+    }
+    // The stragglers, gathered LANES at a time.
+    let stragglers: ArrayVec<(usize, usize), BLOCK> = (0..n)
+        .filter(|&k| flag(lanes[k / LANES].active, k % LANES))
+        .map(|k| (k / LANES, k % LANES))
+        .collect();
+    for group in stragglers.chunks(LANES) {
+        let at = |i: usize| group[i.min(group.len() - 1)];
+        let pick = |f: &dyn Fn(&Lanes) -> F| {
+            F::new(std::array::from_fn(|i| {
+                let (k, j) = at(i);
+                lane(f(&lanes[k]), j)
+            }))
+        };
+        let pick_v = |f: &dyn Fn(&Lanes) -> V| V {
+            x: pick(&|l| f(l).x),
+            y: pick(&|l| f(l).y),
+            z: pick(&|l| f(l).z),
+        };
+        let mut g = Lanes {
+            inputs: Inputs {
+                eye: pick_v(&|l| l.inputs.eye),
+                raw: pick_v(&|l| l.inputs.raw),
+                dir: pick_v(&|l| l.inputs.dir),
+                finite: pick(&|l| l.inputs.finite),
+            },
+            r: pick_v(&|l| l.r),
+            active: pick(&|l| l.active),
+            iterations: pick(&|l| l.iterations),
+        };
+        for _ in FIXED_STEPS..MAX_ITERATIONS {
+            if !g.active.any() {
+                break;
+            }
+            g.damped_step(s, &body);
+        }
+        for (i, &(k, j)) in group.iter().enumerate() {
+            let put = |dst: &mut F, src: F| dst.as_array_mut()[j] = lane(src, i);
+            let l = &mut lanes[k];
+            put(&mut l.r.x, g.r.x);
+            put(&mut l.r.y, g.r.y);
+            put(&mut l.r.z, g.r.z);
+            put(&mut l.active, g.active);
+            put(&mut l.iterations, g.iterations);
+        }
+    }
+    // Validation and the error estimate.
+    for (k, l) in lanes.iter().enumerate() {
+        let answers = settle_lanes(s, &l.inputs, l.r, None, behind[k]);
+        let on_sheet = body.on_sheet(l.r) | behind[k];
+        for (i, answer) in answers.into_iter().enumerate().take(n - k * LANES) {
+            let idx = k * LANES + i;
+            let settled = flag(taken[k], i) && !flag(l.active, i) && flag(on_sheet, i);
+            let iterations = lane(l.iterations, i) as u32;
+            write_answer(s, configs[idx], answer, settled, iterations, &mut out[idx]);
+        }
+    }
+}

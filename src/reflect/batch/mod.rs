@@ -1,0 +1,272 @@
+//! Batched solves: many configurations at once, [`LANES`] of them side by side in SIMD lanes
+//! where the configuration allows it.
+//!
+//! The scalar solvers spend most of their time waiting on the latency of one Newton step's
+//! divisions and square roots. A batch runs the same iteration for [`LANES`] independent
+//! configurations side by side (structure of arrays, branch-free: masks and selects), which the
+//! `wide` crate maps to AVX (the build targets x86-64-v3, `.cargo/config.toml`; SSE2 pairs or
+//! scalar code elsewhere). Division and square root dominate, and their throughput is what
+//! vectors buy; [`GROUPS`] independent vectors are kept in flight so that their latencies
+//! overlap.
+//!
+//! * **Sphere, convex face seen from outside** (the common case of [`Solver::Fast`] in f64): the
+//!   bracketed Newton iteration of [`super::fast`] in the plane of the centre, c and P — same
+//!   function, same bracket — with the seed `tan(w θ_P/2)` replaced by the rational
+//!   interpolation `w t_P / (1 + (1 − w)(√(1 + t_P²) − 1))`, `t_P = tan(θ_P/2)` (exact at
+//!   w = 0, ½, 1, no trigonometry), and a stopping rule that also ends on a step small enough
+//!   for quadratic convergence to finish the job; then the same validation (law residual
+//!   ≤ 5·10⁻¹³ rad, on the surface, both points on the reflective side, extent) and the same
+//!   first-order error estimate ([`super::condition`]) evaluated lane-wise.
+//! * Every lane the vector kernel does not settle (the configuration is not the simple one, the
+//!   iteration did not converge within the scalar path's 60 steps, a grazing face test), and every
+//!   other solver, mirror or precision, is solved by the scalar path: a batch returns what
+//!   [`super::solve_reflection_points`] returns for each configuration, up to the last digits of
+//!   a converged point (tests/batch.rs checks it).
+
+pub mod convex;
+mod lanes;
+mod sphere;
+
+use super::condition::Sensitivity;
+use super::problem::Problem;
+use super::{
+    solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
+    Target,
+};
+use crate::quadric::{QuadricKind, Surface};
+use crate::real::V3;
+use arrayvec::ArrayVec;
+use glam::DVec3;
+use lanes::{flag, lane, select, sensitivity, splat, Jacobian, Lin, Mask, V};
+use wide::{CmpGe, CmpGt, CmpLe};
+
+/// Configurations solved side by side (4 f64: one AVX register).
+pub const LANES: usize = 4;
+
+/// Configurations per block of the sphere kernel.
+const BLOCK: usize = 64;
+
+/// Independent vectors the iterations keep in flight, so that one step's division and
+/// square-root latency overlaps the others'.
+const GROUPS: usize = 4;
+
+/// Solves every `(eye, target)` configuration (mirror frame of `surface`) and appends the answers
+/// to `out`, in order: the same answers as [`solve_reflection_points`] one by one.
+pub fn solve_batch(
+    solver: Solver,
+    precision: Precision,
+    surface: &Surface<f64>,
+    configs: &[(DVec3, Target)],
+    out: &mut Vec<Reflection>,
+) {
+    let start = out.len();
+    out.resize(
+        start + configs.len(),
+        Reflection::NotVisible(NotVisibleReason::NoConvergence),
+    );
+    solve_batch_into(solver, precision, surface, configs, &mut out[start..]);
+}
+
+/// [`solve_batch`] into existing answers (`out.len() == configs.len()`), overwriting them in
+/// place: what a render loop that re-projects the same vertices every frame uses (an answer is
+/// written without moving the whole [`Reflection`]).
+pub fn solve_batch_into(
+    solver: Solver,
+    precision: Precision,
+    surface: &Surface<f64>,
+    configs: &[(DVec3, Target)],
+    out: &mut [Reflection],
+) {
+    assert_eq!(configs.len(), out.len(), "one answer per configuration");
+    let fast_f64 = solver == Solver::Fast && precision == Precision::F64;
+    // The convex face seen from outside, where the fast path applies (one solution at most).
+    let convex = fast_f64
+        && Problem::new(
+            *surface,
+            V3::zero(),
+            super::problem::Target::Point(V3::zero()),
+        )
+        .occlusion_impossible();
+    if convex && surface.kind == QuadricKind::Sphere {
+        for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+            sphere::block(surface, block, answers);
+        }
+    } else if convex {
+        for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+            convex::block(surface, block, answers);
+        }
+    } else {
+        for (&(eye, target), answer) in configs.iter().zip(out) {
+            *answer = solve_reflection_points(solver, precision, surface, eye, target);
+        }
+    }
+}
+
+/// Sets `answer` to the single point `p` in place.
+#[inline(always)]
+fn set_single_point(answer: &mut Reflection, p: ReflectionPoint) {
+    if !matches!(answer, Reflection::Visible(_)) {
+        *answer = Reflection::Visible(ArrayVec::new());
+    }
+    if let Reflection::Visible(v) = answer {
+        v.clear();
+        v.push(p);
+    }
+}
+
+/// What a kernel made of one configuration.
+#[derive(Clone, Copy, Debug)]
+enum Lane {
+    Point(ReflectionPoint),
+    NotVisible(NotVisibleReason),
+    /// Not settled here: the scalar path decides.
+    Scalar,
+}
+
+/// The inputs of [`LANES`] configurations in the mirror frame.
+#[derive(Clone, Copy)]
+struct Inputs {
+    eye: V,
+    /// The target as given (point, or direction before normalisation).
+    raw: V,
+    /// The unit direction of a point at infinity (of `raw` for a point: unused).
+    dir: V,
+    /// Lanes whose target is a finite point.
+    finite: Mask,
+}
+
+impl Inputs {
+    #[inline(always)]
+    fn gather(configs: &[(DVec3, Target)]) -> Inputs {
+        let at = |i: usize| configs[i.min(configs.len() - 1)];
+        let targets: [Target; LANES] = std::array::from_fn(|i| at(i).1);
+        let raw = V::gather(targets.map(|t| match t {
+            Target::Point(p) | Target::Direction(p) => p,
+        }));
+        Inputs {
+            eye: V::gather(std::array::from_fn(|i| at(i).0)),
+            raw,
+            dir: raw.normalize_len().0,
+            finite: lanes::mask_from(targets.map(|t| matches!(t, Target::Point(_)))),
+        }
+    }
+
+    /// Lanes whose coordinates are all finite.
+    #[inline(always)]
+    fn all_finite(&self) -> Mask {
+        let ok = |v: V| v.x.is_finite() & v.y.is_finite() & v.z.is_finite();
+        ok(self.eye) & ok(self.raw)
+    }
+}
+
+/// The validation of [`super::problem::Problem::validate_with_residual`] and the error estimate
+/// of [`LANES`] converged points `r` (the law residual taken as the chord |û_P − r̂|, equal to
+/// the angle to rounding below the 5·10⁻¹³ rad required). `sphere_basis` is, on a sphere, an
+/// orthonormal tangent basis at `r`. Lanes in `behind` are answered `Behind`; lanes that fail a
+/// test other than the extent go to the scalar path, which polishes or falls back.
+#[inline(never)]
+fn settle_lanes(
+    s: &Surface<f64>,
+    inp: &Inputs,
+    r: V,
+    sphere_basis: Option<(V, V)>,
+    behind: Mask,
+) -> [Lane; LANES] {
+    let eps = f64::EPSILON;
+    let (one, zero) = (splat(1.0), splat(0.0));
+    let (nh, nl) = lanes::normal(s, r).normalize_len();
+    let to_eye = inp.eye.sub(r);
+    let lc = to_eye.length();
+    let inv_lc = one / lc;
+    let to_p = inp.raw.sub(r);
+    let inv_lp = select(inp.finite, one / to_p.length(), zero);
+    let uc = to_eye.scale(inv_lc);
+    let up = V::select(inp.finite, to_p.scale(inv_lp), inp.dir);
+    let lin = Lin {
+        a: s.a,
+        nh,
+        inv_nl: one / nl,
+        uc,
+        inv_lc,
+        up,
+        inv_lp,
+        mu: nh.dot(uc),
+    };
+    let residual = lin.eps().length();
+    let r_max = r.x.abs().max(r.y.abs()).max(r.z.abs());
+    let surface_tol = (nl * (r_max + s.scale) + s.c.abs()) * (1e3 * eps);
+    let jac = match sphere_basis {
+        Some((t1, t2)) => Jacobian {
+            j1: lin.d_eps_sphere_tangent(t1),
+            j2: lin.d_eps_sphere_tangent(t2),
+            jn: lin.d_eps_sphere_normal(),
+        },
+        None => {
+            let t1 = nh.any_orthonormal();
+            Jacobian {
+                j1: lin.d_eps(t1),
+                j2: lin.d_eps(nh.cross(t1)),
+                jn: lin.d_eps(nh),
+            }
+        }
+    };
+    let sens = sensitivity(s, &lin, &jac, inp.eye, inp.raw, inp.finite, r);
+    let valid = residual.cmp_le(splat(5e-13))
+        & lanes::value(s, r).abs().cmp_le(surface_tol)
+        & (lin.mu * s.sigma).cmp_gt(zero)
+        & (nh.dot(up) * s.sigma).cmp_gt(zero)
+        & sens.error.is_finite();
+    let slack = 16.0 * eps * s.scale;
+    let in_z = r.z.cmp_ge(splat(s.z_min - slack)) & r.z.cmp_le(splat(s.z_max + slack));
+    let inside = if s.aperture_squared.is_infinite() {
+        in_z
+    } else {
+        in_z & (r.x * r.x + r.y * r.y).cmp_le(splat(s.aperture_squared * (1.0 + 32.0 * eps)))
+    };
+    std::array::from_fn(|i| {
+        if flag(behind, i) {
+            Lane::NotVisible(NotVisibleReason::Behind)
+        } else if !flag(valid, i) {
+            Lane::Scalar
+        } else if !flag(inside, i) {
+            Lane::NotVisible(NotVisibleReason::OutsideExtent)
+        } else {
+            Lane::Point(ReflectionPoint {
+                point: r.lane(i),
+                residual_rad: lane(residual, i),
+                iterations: 0,
+                sensitivity: Sensitivity {
+                    to_eye: lane(sens.to_eye, i),
+                    to_target: lane(sens.to_target, i),
+                    error: lane(sens.error, i),
+                    eye_distance: lane(lc, i),
+                    rounding_unit: sens.rounding_unit,
+                },
+            })
+        }
+    })
+}
+
+/// Writes one configuration's answer: the lane's own where it settled (`converged`), the scalar
+/// path's otherwise.
+#[inline(always)]
+fn write_answer(
+    s: &Surface<f64>,
+    config: (DVec3, Target),
+    lane: Lane,
+    converged: bool,
+    iterations: u32,
+    answer: &mut Reflection,
+) {
+    match lane {
+        Lane::Point(mut pt) if converged => {
+            pt.iterations = iterations;
+            set_single_point(answer, pt);
+        }
+        Lane::NotVisible(reason) if converged => *answer = Reflection::NotVisible(reason),
+        _ => {
+            let (eye, target) = config;
+            *answer = solve_reflection_points(Solver::Fast, Precision::F64, s, eye, target)
+        }
+    }
+}
