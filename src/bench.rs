@@ -337,6 +337,8 @@ pub struct ForwardBench {
     pub cpvv: bool,
     pub frames: usize,
     pub reflection_update: crate::compare::Timing,
+    /// Median time of each of [`FORWARD_STAGES`] (ms).
+    pub stage_medians_ms: std::collections::BTreeMap<String, f64>,
     pub frame: crate::compare::Timing,
     pub fps_median: f64,
 }
@@ -365,6 +367,10 @@ pub fn level_for_vertex_count(scene: &crate::scene::Scene, target: usize) -> (u3
     (best, best_n)
 }
 
+/// The forward renderer's stages (`Frame::timings` keys): the reflection update is `project` +
+/// `raster`, the frame all four.
+pub const FORWARD_STAGES: [&str; 4] = ["project", "raster", "direct", "shade"];
+
 /// Frame times of the forward renderer on `scene` at `width × height`, near `target` virtual
 /// vertices, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times).
 pub fn bench_forward(
@@ -390,6 +396,7 @@ pub fn bench_forward(
     // One frame buffer for the whole run, as a real-time loop would keep.
     let mut f = r.render(0); // warm-up (and the first full projection of a CPVV run)
     let (mut refl, mut total) = (Vec::new(), Vec::new());
+    let mut stages: [Vec<f64>; 4] = Default::default();
     for k in 0..frames.max(1) {
         let frame = if cpvv {
             (1 + k as u32) % s.frames.max(1)
@@ -399,6 +406,9 @@ pub fn bench_forward(
         r.render_into(frame, &mut f);
         refl.push(f.timings["reflection_update"]);
         total.push(f.timings["total"]);
+        for (v, name) in stages.iter_mut().zip(FORWARD_STAGES) {
+            v.push(f.timings[name]);
+        }
     }
     let frame = crate::compare::Timing::of(&total);
     Ok(ForwardBench {
@@ -411,6 +421,16 @@ pub fn bench_forward(
         cpvv,
         frames: frames.max(1),
         reflection_update: crate::compare::Timing::of(&refl),
+        stage_medians_ms: FORWARD_STAGES
+            .iter()
+            .zip(&stages)
+            .map(|(name, v)| {
+                (
+                    name.to_string(),
+                    1e3 * crate::compare::Timing::of(v).median_s,
+                )
+            })
+            .collect(),
         frame,
         fps_median: 1.0 / frame.median_s,
     })

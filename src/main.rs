@@ -810,12 +810,16 @@ fn bench_forward_cmd(
         return print_json(&rows);
     }
     println!(
-        "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8}",
+        "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8}  stage medians ms",
         "scene", "px", "verts", "level", "cpvv", "reflection ms [95%]", "frame ms [95%]", "fps"
     );
     for r in rows {
+        let stages: Vec<String> = catoptric::bench::FORWARD_STAGES
+            .iter()
+            .map(|name| format!("{name} {:.2}", r.stage_medians_ms[*name]))
+            .collect();
         println!(
-            "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8.1}",
+            "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8.1}  {}",
             r.scene,
             format!("{}x{}", r.width, r.height),
             r.vertices,
@@ -823,7 +827,8 @@ fn bench_forward_cmd(
             if r.cpvv { "on" } else { "off" },
             ms_interval(&r.reflection_update),
             ms_interval(&r.frame),
-            r.fps_median
+            r.fps_median,
+            stages.join(", ")
         );
     }
     println!("paper (GTX 680): 61 fps at 7400 CPVVs (toy room), 203 fps at 7500 vertices (ancient), 49 fps (several objects)");

@@ -27,7 +27,7 @@ use crate::frame::{Frame, PixelSample, NONE};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
-use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, SurfacePoint};
 use crate::tessellate::{
@@ -103,6 +103,7 @@ pub struct ForwardRenderer<'a> {
 }
 
 /// What [`ForwardRenderer::solve`] found for one vertex.
+#[derive(Clone, Default)]
 struct Solved {
     points: Solutions,
     /// Predicted image error (px), worst over `points`.
@@ -112,11 +113,35 @@ struct Solved {
     fell_back: bool,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
+#[derive(Clone, Copy, PartialEq, Eq, Default)]
 enum Status {
+    #[default]
     Visible,
     NotVisible,
     Degenerate,
+}
+
+/// A solver's answer for one vertex as the renderer keeps it (up to [`MAX_BRANCHES`] points and
+/// their worst predicted image error for a camera of `focal_px`).
+fn solved_from(r: &Reflection, fell_back: bool, focal_px: f64) -> Solved {
+    let status = match r {
+        Reflection::Visible(_) => Status::Visible,
+        Reflection::NotVisible(_) => Status::NotVisible,
+        Reflection::Degenerate(_) => Status::Degenerate,
+    };
+    let mut out = Solved {
+        points: Solutions::new(),
+        error_px: 0.0,
+        status,
+        fell_back,
+    };
+    for rp in r.points().iter().take(MAX_BRANCHES) {
+        out.points.push(rp.point);
+        out.error_px = out
+            .error_px
+            .max(rp.sensitivity.image_error_px(focal_px) as f32);
+    }
+    out
 }
 
 /// A vertex as the rasteriser sees it.
@@ -171,6 +196,7 @@ const MIRROR_FRONT: u8 = 2;
 /// Per-frame buffers kept across frames (no reallocation, no page faults).
 #[derive(Default)]
 struct Scratch {
+    solved: Vec<Solved>,
     direct: Vec<Visible>,
     reflected: Vec<Visible>,
     mirror: Vec<u8>,
@@ -233,24 +259,7 @@ impl<'a> ForwardRenderer<'a> {
                 UNRELIABLE_IMAGE_ERROR_PX / focal_px,
             ),
         };
-        let status = match r {
-            Reflection::Visible(_) => Status::Visible,
-            Reflection::NotVisible(_) => Status::NotVisible,
-            Reflection::Degenerate(_) => Status::Degenerate,
-        };
-        let mut out = Solved {
-            points: Solutions::new(),
-            error_px: 0.0,
-            status,
-            fell_back,
-        };
-        for rp in r.points().iter().take(MAX_BRANCHES) {
-            out.points.push(rp.point);
-            out.error_px = out
-                .error_px
-                .max(rp.sensitivity.image_error_px(focal_px) as f32);
-        }
-        out
+        solved_from(&r, fell_back, focal_px)
     }
 
     /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
@@ -283,20 +292,53 @@ impl<'a> ForwardRenderer<'a> {
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
         self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
-        let solved: Vec<(u32, Solved)> = due
-            .par_iter()
-            .with_min_len(64)
-            .map(|&v| (v, self.solve(cam.eye, world[v as usize], focal_px)))
-            .collect();
+        let mut solved = std::mem::take(&mut scratch.solved);
+        solved.clear();
+        solved.resize(due.len(), Solved::default());
+        if self.params.precision == Precision::F64 {
+            // Through the batched solvers, a block of vertices at a time, the answers
+            // overwritten in place in buffers kept per rayon job.
+            solved
+                .par_chunks_mut(256)
+                .zip(due.par_chunks(256))
+                .for_each_init(
+                    || (Vec::with_capacity(256), Vec::with_capacity(256)),
+                    |(targets, answers), (out, chunk)| {
+                        targets.clear();
+                        targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
+                        answers.resize(
+                            chunk.len(),
+                            Reflection::NotVisible(NotVisibleReason::NoConvergence),
+                        );
+                        scene.mirror.reflection_points_batch_into(
+                            self.params.solver,
+                            Precision::F64,
+                            cam.eye,
+                            targets,
+                            &mut answers[..chunk.len()],
+                        );
+                        for (o, r) in out.iter_mut().zip(answers.iter()) {
+                            *o = solved_from(r, false, focal_px);
+                        }
+                    },
+                );
+        } else {
+            solved
+                .par_iter_mut()
+                .zip(due.par_iter())
+                .with_min_len(64)
+                .for_each(|(o, &v)| *o = self.solve(cam.eye, world[v as usize], focal_px));
+        }
         let (mut not_visible, mut degenerate, mut fell_back, mut unreliable) = (0u64, 0, 0, 0);
-        for (v, s) in solved {
+        for (&v, s) in due.iter().zip(&solved) {
             not_visible += (s.status == Status::NotVisible) as u64;
             degenerate += (s.status == Status::Degenerate) as u64;
             fell_back += s.fell_back as u64;
             unreliable += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
-            self.solutions[v as usize] = s.points;
+            self.solutions[v as usize] = s.points.clone();
             self.vertex_error_px[v as usize] = s.error_px;
         }
+        scratch.solved = solved;
         let particles = particle_quads(scene, frame);
         let particle_solutions: Vec<[Solved; 4]> = particles
             .par_iter()

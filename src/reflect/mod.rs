@@ -297,6 +297,14 @@ fn solver_target<R: Real>(t: Target) -> GTarget<R> {
     }
 }
 
+/// `target` in the frame `m` maps into.
+fn to_frame(m: &glam::DAffine3, target: Target) -> Target {
+    match target {
+        Target::Point(p) => Target::Point(m.transform_point3(p)),
+        Target::Direction(d) => Target::Direction(m.transform_vector3(d)),
+    }
+}
+
 impl crate::quadric::Mirror {
     /// All visible reflection points of a world-space `target` seen from a world-space `eye`, in
     /// world coordinates (the pose is applied on the way in and out; the solve runs in the mirror
@@ -330,6 +338,34 @@ impl crate::quadric::Mirror {
         (r, fell_back)
     }
 
+    /// [`crate::quadric::Mirror::reflection_points`] for many world-space targets seen from one
+    /// eye, through the batched solvers ([`batch`]), into `out` (one answer per target,
+    /// overwritten in place: keep `out` from call to call, as a render loop does, and no
+    /// answer is moved whole).
+    pub fn reflection_points_batch_into(
+        &self,
+        solver: Solver,
+        precision: Precision,
+        eye: DVec3,
+        targets: &[Target],
+        out: &mut [Reflection],
+    ) {
+        let m = self.mirror_from_world();
+        let local_eye = m.transform_point3(eye);
+        let surface = self.surface();
+        // Blocks of 64 configurations on the stack.
+        for (block, answers) in targets.chunks(64).zip(out.chunks_mut(64)) {
+            let configs: arrayvec::ArrayVec<(DVec3, Target), 64> = block
+                .iter()
+                .map(|&t| (local_eye, to_frame(&m, t)))
+                .collect();
+            batch::solve_batch_into(solver, precision, &surface, &configs, answers);
+        }
+        for (r, &t) in out.iter_mut().zip(targets) {
+            self.answer_to_world(r, eye, t);
+        }
+    }
+
     /// Runs `solve` in the mirror frame and maps its answer (points, rings, sensitivities) back
     /// to world coordinates.
     fn solve_in_mirror_frame(
@@ -339,11 +375,18 @@ impl crate::quadric::Mirror {
         solve: impl FnOnce(&Surface<f64>, DVec3, Target) -> Reflection,
     ) -> Reflection {
         let m = self.mirror_from_world();
-        let local_target = match target {
-            Target::Point(p) => Target::Point(m.transform_point3(p)),
-            Target::Direction(d) => Target::Direction(m.transform_vector3(d)),
-        };
-        let r = solve(&self.surface(), m.transform_point3(eye), local_target);
+        let mut r = solve(
+            &self.surface(),
+            m.transform_point3(eye),
+            to_frame(&m, target),
+        );
+        self.answer_to_world(&mut r, eye, target);
+        r
+    }
+
+    /// Maps a mirror-frame answer for the world-space `eye` and `target` back to world
+    /// coordinates (in place).
+    fn answer_to_world(&self, r: &mut Reflection, eye: DVec3, target: Target) {
         let w = self.world_from_mirror;
         let target_world = match target {
             Target::Point(p) => p.length(),
@@ -359,20 +402,16 @@ impl crate::quadric::Mirror {
             }
         };
         match r {
-            Reflection::Visible(mut v) => {
-                v.iter_mut().for_each(to_world);
-                Reflection::Visible(v)
-            }
-            Reflection::Degenerate(mut d) => {
+            Reflection::Visible(v) => v.iter_mut().for_each(to_world),
+            Reflection::Degenerate(d) => {
                 d.vertices.iter_mut().for_each(to_world);
                 for ring in d.rings.iter_mut() {
                     ring.center = w.transform_point3(ring.center);
                     ring.sample = w.transform_point3(ring.sample);
                     ring.axis = w.transform_vector3(ring.axis);
                 }
-                Reflection::Degenerate(d)
             }
-            other => other,
+            Reflection::NotVisible(_) => {}
         }
     }
 }

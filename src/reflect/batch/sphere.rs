@@ -136,11 +136,13 @@ impl Newton {
         let newton = t - f * sec2 / (df * 2.0);
         let inside = newton.cmp_gt(lo) & newton.cmp_lt(hi);
         let next = select(inside, newton, (lo + hi) * 0.5);
-        // Done when the step is below tolerance, or so small that quadratic convergence puts the
-        // next error far below it (|e₊| ≈ K·step², step ≤ 10⁻⁴·√tol): that saves the step that
-        // would only confirm convergence. Validation checks the residual either way.
+
+        // Done when the step is below tolerance, or when a Newton step (not a bisection) is so
+        // small that quadratic convergence puts the next error far below it (|e₊| ≈ K·step²,
+        // step ≤ 10⁻⁴·√tol): that saves the step that would only confirm convergence.
+        // Validation checks the residual either way.
         let step = (next - t).abs() * inv_sec2 * 2.0;
-        let done = step.cmp_le(self.tol) | (step * step).cmp_le(self.tol * 1e-8);
+        let done = step.cmp_le(self.tol) | (inside & (step * step).cmp_le(self.tol * 1e-8));
         self.lo = select(moving, lo, self.lo);
         self.hi = select(moving, hi, self.hi);
         self.t = select(moving, next, t);
