@@ -370,12 +370,12 @@ impl<'a> ForwardRenderer<'a> {
         let normals = self.mesh.world_normals(scene, frame);
         let (direct_verts, direct_tris) = self.direct_geometry(&cam, &world, &normals, &particles);
         visibility(
-            &cam,
+            cam.width,
             &direct_verts,
             &direct_tris,
             None,
             false,
-            0..cam.height,
+            (0..cam.height, 0..cam.width),
             &mut scratch.direct,
         );
         let probe = MirrorProbe::new(scene, &cam);
@@ -388,22 +388,23 @@ impl<'a> ForwardRenderer<'a> {
         let (refl_verts, refl_tris, dropped_invisible, dropped_branch) =
             self.reflected_geometry(&cam, &world, &normals, &particles, &particle_solutions);
         let painter = self.params.occlusion == Occlusion::Painter;
-        // Only the rows where the mirror's reflective face is seen.
-        let w = cam.width as usize;
-        let front_row = |j: &usize| scratch.mirror[j * w..(j + 1) * w].contains(&MIRROR_FRONT);
-        let r0 = (0..cam.height as usize).find(front_row).unwrap_or(0);
-        let r1 = (0..cam.height as usize)
-            .rev()
-            .find(front_row)
-            .map_or(0, |j| j + 1);
-        let mirror_rows = r0 as u32..r1.max(r0) as u32;
+        // Only the window of rows and columns where the mirror can be seen (its projected
+        // bounds, as `mirror_pixels` uses them).
+        let (x0, x1, y0, y1) = mirror_pixel_bounds(&probe, &cam);
+        let window = |lo: f64, hi: f64, n: u32| {
+            let a = (lo - 0.5).floor().clamp(0.0, n as f64) as u32;
+            let b = (hi + 0.5).ceil().clamp(0.0, n as f64) as u32;
+            a..b.max(a)
+        };
+        let mirror_rows = window(y0, y1, cam.height);
+        let mirror_cols = window(x0, x1, cam.width);
         visibility(
-            &cam,
+            cam.width,
             &refl_verts,
             &refl_tris,
             Some(&scratch.mirror),
             painter,
-            mirror_rows.clone(),
+            (mirror_rows.clone(), mirror_cols.clone()),
             &mut scratch.reflected,
         );
         out.timings
@@ -446,7 +447,8 @@ impl<'a> ForwardRenderer<'a> {
                     let (point, normal) = probe
                         .hit(dir, f64::INFINITY)
                         .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
-                    let kr = (j - mirror_rows.start as usize) * w + i;
+                    let kr = (j - mirror_rows.start as usize) * mirror_cols.len()
+                        + (i - mirror_cols.start as usize);
                     match scratch.reflected[kr].hit() {
                         Some(t) => {
                             let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
@@ -705,19 +707,21 @@ impl<'a> ForwardRenderer<'a> {
     }
 }
 
-/// Rasterises triangles into the visibility buffer `buf` (in parallel over bands of rows). With
-/// `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn. `painter`: later
+/// Rasterises triangles into the visibility buffer `buf` of the window `(rows, cols)` (row-major,
+/// `cols.len()` per row; in parallel over bands of rows). With `mask`, only pixels whose mirror
+/// state is [`MIRROR_FRONT`] are drawn. `painter`: later
 /// triangles overwrite (they must come sorted); otherwise the smallest interpolated depth wins.
 fn visibility(
-    cam: &Camera,
+    width: u32,
     verts: &[RasterVertex],
     tris: &[RasterTri],
     mask: Option<&[u8]>,
     painter: bool,
-    rows: std::ops::Range<u32>,
+    (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
     buf: &mut Vec<Visible>,
 ) {
-    let w = cam.width;
+    let w = width;
+    let (c0, cw) = (cols.start, cols.end.saturating_sub(cols.start));
     let (r0, r1) = (rows.start, rows.end.max(rows.start));
     let h = r1 - r0;
     let band = 8u32;
@@ -738,8 +742,11 @@ fn visibility(
         }
     }
     buf.clear();
-    buf.resize((w * h) as usize, NO_HIT);
-    buf.par_chunks_mut((w * band) as usize)
+    buf.resize((cw * h) as usize, NO_HIT);
+    if cw == 0 {
+        return;
+    }
+    buf.par_chunks_mut((cw * band) as usize)
         .zip(bins.par_iter())
         .enumerate()
         .for_each(|(b, (chunk, bin))| {
@@ -754,12 +761,15 @@ fn visibility(
                     w,
                     y0..y1,
                     |i, j, l| {
+                        if i < c0 || i >= cols.end {
+                            return;
+                        }
                         if let Some(m) = mask {
                             if m[(j * w + i) as usize] != MIRROR_FRONT {
                                 return;
                             }
                         }
-                        let k = ((j - y0) * w + i) as usize;
+                        let k = ((j - y0) * cw + (i - c0)) as usize;
                         let bary = perspective_correct(l, depth_z);
                         let depth =
                             bary[0] * v[0].depth + bary[1] * v[1].depth + bary[2] * v[2].depth;
