@@ -1,8 +1,12 @@
 //! Criterion benches of the solvers on the same seeded workloads as `catoptric bench solvers`
-//! (single thread; throughput in points).
+//! (single thread; throughput in points): one configuration at a time, and the fast path through
+//! the batched API (`reflect::batch`).
 
 use catoptric::bench::{workload, MirrorCase};
-use catoptric::reflect::{solve_reflection_points, Precision, Solver};
+use catoptric::reflect::batch::solve_batch_into;
+use catoptric::reflect::{
+    solve_reflection_points, NotVisibleReason, Precision, Reflection, Solver,
+};
 use catoptric::Face;
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -39,6 +43,14 @@ fn solvers(c: &mut Criterion) {
                 });
             }
         }
+        let items: Vec<_> = configs.iter().map(|c| (c.eye, c.target)).collect();
+        let mut answers = vec![Reflection::NotVisible(NotVisibleReason::NoConvergence); n];
+        group.bench_function(BenchmarkId::new("fast-batched", "f64"), |b| {
+            b.iter(|| {
+                solve_batch_into(Solver::Fast, Precision::F64, &surface, &items, &mut answers);
+                black_box(&answers);
+            })
+        });
         group.finish();
     }
 }
