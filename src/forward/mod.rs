@@ -197,6 +197,8 @@ const MIRROR_FRONT: u8 = 2;
 #[derive(Default)]
 struct Scratch {
     solved: Vec<Solved>,
+    refl_verts: Vec<RasterVertex>,
+    refl_tris: Vec<RasterTri>,
     direct: Vec<Visible>,
     reflected: Vec<Visible>,
     mirror: Vec<u8>,
@@ -385,8 +387,18 @@ impl<'a> ForwardRenderer<'a> {
 
         // 3. Reflection: the reflected triangles on the mirror pixels.
         let t2 = Instant::now();
-        let (refl_verts, refl_tris, dropped_invisible, dropped_branch) =
-            self.reflected_geometry(&cam, &world, &normals, &particles, &particle_solutions);
+        let (mut refl_verts, mut refl_tris) = (
+            std::mem::take(&mut scratch.refl_verts),
+            std::mem::take(&mut scratch.refl_tris),
+        );
+        let (dropped_invisible, dropped_branch) = self.reflected_geometry(
+            &cam,
+            &world,
+            &normals,
+            (&particles, &particle_solutions),
+            &mut refl_verts,
+            &mut refl_tris,
+        );
         let painter = self.params.occlusion == Occlusion::Painter;
         // Only the window of rows and columns where the mirror can be seen (its projected
         // bounds, as `mirror_pixels` uses them).
@@ -510,6 +522,8 @@ impl<'a> ForwardRenderer<'a> {
             .insert("shade".into(), t3.elapsed().as_secs_f64());
         out.timings
             .insert("total".into(), t_start.elapsed().as_secs_f64());
+        scratch.refl_verts = refl_verts;
+        scratch.refl_tris = refl_tris;
         out.timings.insert(
             "reflection_update".into(),
             out.timings["project"] + out.timings["raster"],
@@ -580,15 +594,20 @@ impl<'a> ForwardRenderer<'a> {
     }
 
     /// The reflected triangles: one per consistent branch of each virtual triangle.
+    /// The reflected triangles into `verts` and `tris` (cleared first; their allocations are
+    /// kept from frame to frame). Returns the triangles dropped because a vertex has no
+    /// reflection point, and because its vertices' branches do not match.
     fn reflected_geometry(
         &self,
         cam: &Camera,
         world: &[DVec3],
         normals: &[DVec3],
-        particles: &[[crate::tessellate::Sample; 4]],
-        particle_solutions: &[[Solved; 4]],
-    ) -> (Vec<RasterVertex>, Vec<RasterTri>, u64, u64) {
-        let mut verts: Vec<RasterVertex> = Vec::new();
+        (particles, particle_solutions): (&[[crate::tessellate::Sample; 4]], &[[Solved; 4]]),
+        verts: &mut Vec<RasterVertex>,
+        tris: &mut Vec<RasterTri>,
+    ) -> (u64, u64) {
+        verts.clear();
+        tris.clear();
         let projector = cam.projector();
         // Index of the first raster vertex of each virtual vertex's solutions.
         let mut first = Vec::with_capacity(world.len() + 1);
@@ -629,7 +648,7 @@ impl<'a> ForwardRenderer<'a> {
             let o = self.mesh.object[k];
             let n = normals[k];
             push(
-                &mut verts,
+                verts,
                 *p,
                 &self.solutions[k],
                 self.vertex_error_px[k],
@@ -643,13 +662,12 @@ impl<'a> ForwardRenderer<'a> {
         for (q, sols) in particles.iter().zip(particle_solutions) {
             for (c, s) in q.iter().zip(sols) {
                 push(
-                    &mut verts, c.position, &s.points, s.error_px, c.normal, c.uv, pid, 0,
+                    verts, c.position, &s.points, s.error_px, c.normal, c.uv, pid, 0,
                 );
             }
         }
         first.push(verts.len() as u32);
         let range = |v: usize| first[v]..first[v + 1];
-        let mut tris = Vec::new();
         let (mut dropped_invisible, mut dropped_branch) = (0u64, 0u64);
         let mut emit = |a: usize, b: usize, c: usize, object: u32, tris: &mut Vec<RasterTri>| {
             let (ra, rb, rc) = (range(a), range(b), range(c));
@@ -691,19 +709,19 @@ impl<'a> ForwardRenderer<'a> {
         };
         for t in &self.mesh.triangles {
             let o = self.mesh.object[t[0] as usize];
-            emit(t[0] as usize, t[1] as usize, t[2] as usize, o, &mut tris);
+            emit(t[0] as usize, t[1] as usize, t[2] as usize, o, tris);
         }
         let nv = world.len();
         for q in 0..particles.len() {
             let b = nv + 4 * q;
-            emit(b, b + 1, b + 2, pid, &mut tris);
-            emit(b, b + 2, b + 3, pid, &mut tris);
+            emit(b, b + 1, b + 2, pid, tris);
+            emit(b, b + 2, b + 3, pid, tris);
         }
         tris.retain(|t| t.v.iter().all(|&k| verts[k as usize].view_depth > 0.0));
         if self.params.occlusion == Occlusion::Painter {
             tris.sort_by_key(|t| t.rank);
         }
-        (verts, tris, dropped_invisible, dropped_branch)
+        (dropped_invisible, dropped_branch)
     }
 }
 
