@@ -24,7 +24,7 @@ use crate::quadric::{QuadricKind, Surface};
 use crate::reflect::{Reflection, Target};
 use arrayvec::ArrayVec;
 use glam::DVec3;
-use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
+use wide::{CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// Gauss–Newton steps every lane takes before the stragglers are gathered (the convex workloads
 /// of `bench solvers` converge in 4–6 steps for 95 % of their visible configurations).
@@ -194,10 +194,10 @@ fn gauss_map_point(s: &Surface<f64>, n: V) -> (V, Mask) {
     let zero = splat(0.0);
     let hn = n.x * n.x + n.y * n.y;
     let lam = if s.a == 0.0 {
-        n.z.recip_or_zero() * (0.5 * s.b)
+        recip_or_zero(n.z) * (0.5 * s.b)
     } else {
         let k = s.c + s.b * s.b / (4.0 * s.a);
-        ((hn * s.a + n.z * n.z).recip_or_zero() * (k * s.a)).sqrt()
+        (recip_or_zero(hn * s.a + n.z * n.z) * (k * s.a)).sqrt()
     };
     let (x, y) = (n.x * lam, n.y * lam);
     let z = if s.a == 0.0 {
@@ -210,64 +210,47 @@ fn gauss_map_point(s: &Surface<f64>, n: V) -> (V, Mask) {
     (r, ok)
 }
 
-/// Where the ray `o + t d`, t > 0, from the point `o` inside K leaves it (F(o) < 0: the
-/// positive root of `F(o + t d) = 0`), and the lanes where it does.
+/// `F(o + t d) = qa t² + 2 qb t + qc` along the line `o + t d`: returns `qa`, `qc`,
+/// `q = −(qb + sign(qb) √(qb² − qa qc))` (its roots are `q/qa` and `qc/q`, without cancellation
+/// [PBRT4 §B.2]) and the lanes where the roots are real.
 #[inline(always)]
-fn exit_point(s: &Surface<f64>, o: V, d: V) -> (V, Mask) {
+fn line_quadratic(s: &Surface<f64>, o: V, d: V) -> (F, F, F, Mask) {
     let zero = splat(0.0);
     let qa = d.x * d.x + d.y * d.y + d.z * d.z * s.a;
     let qb = o.x * d.x + o.y * d.y + o.z * d.z * s.a + d.z * (0.5 * s.b);
     let qc = value(s, o);
     let disc = qb * qb - qa * qc;
     let root = disc.max(zero).sqrt();
-    // Roots q/qa and qc/q, q = −(qb + sign(qb) √disc), without cancellation.
     let q = -(qb + select(qb.cmp_lt(zero), -root, root));
+    (qa, qc, q, disc.cmp_ge(zero))
+}
+
+/// Where the ray `o + t d`, t > 0, from the point `o` inside K leaves it (F(o) < 0: the
+/// positive root of `F(o + t d) = 0`), and the lanes where it does.
+#[inline(always)]
+fn exit_point(s: &Surface<f64>, o: V, d: V) -> (V, Mask) {
+    let zero = splat(0.0);
+    let (qa, qc, q, real) = line_quadratic(s, o, d);
     let (t1, t2) = (q / qa, qc / q);
     let t = select(t1.cmp_gt(zero), t1, t2);
-    let ok = disc.cmp_ge(zero) & t.cmp_gt(zero) & t.is_finite();
-    (o.add(d.scale(t)), ok)
+    (o.add(d.scale(t)), real & t.cmp_gt(zero) & t.is_finite())
 }
 
 /// `1/x`, 0 where x = 0 (so that a failed seed is a masked lane, not a NaN).
-trait RecipOrZero {
-    fn recip_or_zero(self) -> Self;
-}
-
-impl RecipOrZero for F {
-    #[inline(always)]
-    fn recip_or_zero(self) -> F {
-        let zero = splat(0.0);
-        select(self.cmp_eq_zero(), zero, splat(1.0) / self)
-    }
-}
-
-trait CmpEqZero {
-    fn cmp_eq_zero(self) -> Mask;
-}
-
-impl CmpEqZero for F {
-    #[inline(always)]
-    fn cmp_eq_zero(self) -> Mask {
-        use wide::CmpEq;
-        self.cmp_eq(splat(0.0))
-    }
+#[inline(always)]
+fn recip_or_zero(x: F) -> F {
+    select(x.cmp_eq(splat(0.0)), splat(0.0), splat(1.0) / x)
 }
 
 /// Moves `x` onto the surface along the normal at `x` by the root of smallest magnitude of
-/// `F(x + t n) = 0` (as [`crate::reflect::problem::Problem::retract`]; `x` unchanged where the
-/// normal line misses the surface).
+/// `F(x + t n) = 0`, `qc/q` (as [`crate::reflect::problem::Problem::retract`]; `x` unchanged
+/// where the normal line misses the surface).
 #[inline(always)]
 fn retract(s: &Surface<f64>, x: V) -> V {
     let zero = splat(0.0);
     let n = normal(s, x);
-    let qa = n.x * n.x + n.y * n.y + n.z * n.z * s.a;
-    let qb = x.x * n.x + x.y * n.y + x.z * n.z * s.a + n.z * (0.5 * s.b);
-    let qc = value(s, x);
-    let disc = qb * qb - qa * qc;
-    // q = −(qb + sign(qb) √disc); the small root is qc/q.
-    let root = disc.max(zero).sqrt();
-    let q = -(qb + select(qb.cmp_lt(zero), -root, root));
-    let t = select(disc.cmp_lt(zero) | q.cmp_eq_zero(), zero, qc / q);
+    let (_, qc, q, real) = line_quadratic(s, x, n);
+    let t = select(!real | q.cmp_eq(zero), zero, qc / q);
     x.add(n.scale(t))
 }
 
