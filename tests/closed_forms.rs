@@ -385,3 +385,43 @@ fn solution_outside_the_extent_is_reported_as_such() {
         );
     }
 }
+
+/// A mirror whose z range is far wider than the configuration (a paraboloid z = ρ² cut at
+/// z = 10⁴ and 10⁶): the polynomial solver (and the fast path's fallback) still finds the
+/// reflection point it finds on the same mirror cut at z = 10 — interpolated over the whole
+/// range, the degree-7 polynomial lost it in rounding.
+#[test]
+fn very_wide_mirror_keeps_its_reflection_point() {
+    use catoptric::bench::MirrorCase;
+    use catoptric::quadric::Surface;
+    let base = MirrorCase::Paraboloid
+        .mirror(Face::Positive)
+        .surface::<f64>();
+    let eye = DVec3::new(2.0155262736413535, 1.0935371843700488, 1.495991426992969);
+    let target = Target::Point(glam::DVec3::new(
+        -0.6039816078187256,
+        3.714657855602485,
+        4.421919036513813,
+    ));
+    let point = |z_max: f64, solver| {
+        let s = Surface { z_max, ..base };
+        match solve_reflection_points(solver, Precision::F64, &s, eye, target).points() {
+            [p] => {
+                assert!(p.residual_rad <= 1e-12, "residual {:e}", p.residual_rad);
+                p.point
+            }
+            other => panic!("z_max {z_max}, {}: {} points", solver.name(), other.len()),
+        }
+    };
+    let expected = point(10.0, Solver::Polynomial);
+    assert!((expected.z - 2.81186094641918).abs() < 1e-9, "{expected:?}");
+    for z_max in [1e4, 1e6] {
+        for solver in [Solver::Polynomial, Solver::Fast] {
+            let p = point(z_max, solver);
+            assert!(
+                (p - expected).length() <= 1e-9,
+                "z_max {z_max}: {p:?} vs {expected:?}"
+            );
+        }
+    }
+}

@@ -48,6 +48,7 @@ use super::roots::{chebyshev_nodes, chebyshev_vandermonde_inverse, eval, real_ro
 use super::Candidates;
 use crate::quadric::Surface;
 use crate::real::{Real, V3};
+use arrayvec::ArrayVec;
 use std::sync::OnceLock;
 
 /// Appends candidates from the polynomial of the configuration's case; returns the work count
@@ -60,13 +61,22 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
             crossing_circle_z,
         } => {
             let (lo, hi) = p.search_interval();
-            let mut n = meridian(p, e, lo, hi, out);
+            let mut n = 0;
+            for (a, b) in search_pieces(p, lo, hi) {
+                n += meridian(p, e, a, b, out);
+            }
             if let Some(zs) = crossing_circle_z {
                 n += circle_candidates(p, zs, out);
             }
             n
         }
-        Config::General => general(p, out),
+        Config::General => {
+            let (lo, hi) = p.search_interval();
+            search_pieces(p, lo, hi)
+                .into_iter()
+                .map(|(a, b)| general(p, a, b, out))
+                .sum()
+        }
         Config::Degenerate { .. } => 0,
     }
 }
@@ -258,9 +268,59 @@ pub fn meridian<R: Real>(p: &Problem<R>, e: V3<R>, lo: R, hi: R, out: &mut Candi
     7
 }
 
-/// The general degree-8 (7) polynomial, interpolated at Chebyshev nodes of the search interval.
-fn general<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
-    let (lo, hi) = p.search_interval();
+/// The pieces of the search interval `[lo, hi]` each polynomial is interpolated and solved on.
+/// One piece for a mirror of the configuration's own size; for a z range much wider than the
+/// configuration (length `L` = the largest of |c|, |P| and the quadric's own lengths), pieces of
+/// width `8L` around the heights of c and P, doubling outward: interpolated over the whole range,
+/// a polynomial of degree 8 spans so many orders of magnitude that the roots near c and P are lost
+/// in rounding (a paraboloid with z ∈ [0, 10⁴] lost its reflection point at z = 2.8). Neighbouring
+/// pieces overlap by 10⁻⁹ of their width (a root on the seam is found twice, and deduplicated).
+pub fn search_pieces<R: Real>(p: &Problem<R>, lo: R, hi: R) -> ArrayVec<(R, R), 64> {
+    let mut out = ArrayVec::new();
+    if !(hi > lo) {
+        return out;
+    }
+    let s = &p.s;
+    let mut len = p.eye.length().max(s.c.abs().sqrt()).max(s.b.abs());
+    let mut centre = p.eye.z;
+    if let Target::Point(q) = p.target {
+        len = len.max(q.length());
+        centre = R::k(0.5) * (centre + q.z);
+    }
+    let width = R::k(8.0) * len;
+    if !(width > R::zero()) || hi - lo <= width || !width.is_finite() {
+        out.push((lo, hi));
+        return out;
+    }
+    let centre = centre.max(lo).min(hi);
+    // Boundaries centre ± width·(2ᵏ − 1)/2 … clipped to [lo, hi].
+    let mut cuts: ArrayVec<R, 66> = ArrayVec::new();
+    cuts.push(lo);
+    let mut below: ArrayVec<R, 32> = ArrayVec::new();
+    let mut above: ArrayVec<R, 32> = ArrayVec::new();
+    let mut step = R::k(0.5) * width;
+    while below.len() < 31 && centre - step > lo {
+        below.push(centre - step);
+        step = step * R::k(2.0);
+    }
+    step = R::k(0.5) * width;
+    while above.len() < 31 && centre + step < hi {
+        above.push(centre + step);
+        step = step * R::k(2.0);
+    }
+    cuts.extend(below.into_iter().rev());
+    cuts.extend(above);
+    cuts.push(hi);
+    for w in cuts.windows(2) {
+        let pad = R::k(1e-9) * (w[1] - w[0]);
+        out.push(((w[0] - pad).max(lo), (w[1] + pad).min(hi)));
+    }
+    out
+}
+
+/// The general degree-8 (7) polynomial, interpolated at Chebyshev nodes of the search interval
+/// `[lo, hi]`.
+fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u32 {
     if !(hi > lo) {
         return 0;
     }
