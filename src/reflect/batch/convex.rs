@@ -9,8 +9,8 @@
 //! plane; conversely the smallest such ellipsoid that touches K touches it at a reflection
 //! point). For a point at infinity the segment is the ray from c along its direction. So when
 //! `f(t) = F(c + t (P − c))` dips below zero inside (0, 1) on the mirror's sheet, the answer is
-//! `Behind` — the scalar fast path applies the same test ([`crate::reflect::problem::Problem::
-//! segment_enters_body`]).
+//! `Behind` — the scalar fast path applies the same test
+//! ([`crate::reflect::problem::Problem::segment_enters_body`]).
 //!
 //! Gauss–Newton: `FIXED_STEPS` full steps on every lane with no branch on the data (a lane stops
 //! moving once its residual is at rounding level or its step is small enough for quadratic

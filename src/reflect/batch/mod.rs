@@ -6,7 +6,7 @@
 //! configurations side by side (structure of arrays, branch-free: masks and selects), which the
 //! `wide` crate maps to AVX (the build targets x86-64-v3, `.cargo/config.toml`; SSE2 pairs or
 //! scalar code elsewhere). Division and square root dominate, and their throughput is what
-//! vectors buy; [`GROUPS`] independent vectors are kept in flight so that their latencies
+//! vectors buy; `GROUPS` (4) independent vectors are kept in flight so that their latencies
 //! overlap.
 //!
 //! * **Sphere, convex face seen from outside** (the common case of [`Solver::Fast`] in f64): the
@@ -17,13 +17,15 @@
 //!   for quadratic convergence to finish the job; then the same validation (law residual
 //!   ≤ 5·10⁻¹³ rad, on the surface, both points on the reflective side, extent) and the same
 //!   first-order error estimate ([`super::condition`]) evaluated lane-wise.
-//! * Every lane the vector kernel does not settle (the configuration is not the simple one, the
+//! * **Ellipsoid, paraboloid, hyperboloid sheet, convex face seen from outside**: the segment
+//!   test and Gauss–Newton from the best of four seeds (`convex.rs`).
+//! * Every lane the vector kernels do not settle (the configuration is not the simple one, the
 //!   iteration did not converge within the scalar path's 60 steps, a grazing face test), and every
 //!   other solver, mirror or precision, is solved by the scalar path: a batch returns what
 //!   [`super::solve_reflection_points`] returns for each configuration, up to the last digits of
 //!   a converged point (tests/batch.rs checks it).
 
-pub mod convex;
+mod convex;
 mod lanes;
 mod sphere;
 
@@ -43,7 +45,7 @@ use wide::{CmpGe, CmpGt, CmpLe};
 /// Configurations solved side by side (4 f64: one AVX register).
 pub const LANES: usize = 4;
 
-/// Configurations per block of the sphere kernel.
+/// Configurations per block of a kernel.
 const BLOCK: usize = 64;
 
 /// Independent vectors the iterations keep in flight, so that one step's division and
