@@ -89,6 +89,42 @@ impl<R: Real> Surface<R> {
         self.c - (self.a * z + self.b) * z
     }
 
+    /// For a two-sheet hyperboloid, its centre z₀ = −B/(2A) and the side of it (±1) the mirror's
+    /// sheet is on (that of the extent's mid-height); `None` for every other kind.
+    pub fn mirror_sheet(&self) -> Option<(R, R)> {
+        (self.kind == QuadricKind::HyperboloidTwoSheets).then(|| {
+            let z0 = -self.b / (R::k(2.0) * self.a);
+            let mid = self.half() * (self.z_min + self.z_max);
+            (z0, if mid > z0 { R::one() } else { -R::one() })
+        })
+    }
+
+    /// The height of a point on the axis inside the convex body a convex sheet bounds: the
+    /// centre of an ellipsoid, the focus of a paraboloid, the focus inside the mirror's sheet of
+    /// a hyperboloid (√(a² + b²) from its centre).
+    pub fn interior_point_z(&self) -> R {
+        match (self.kind, self.mirror_sheet()) {
+            (QuadricKind::Paraboloid, _) => -self.c / self.b - self.b * R::k(0.25),
+            (QuadricKind::HyperboloidTwoSheets, Some((z0, side))) => {
+                let k = self.c + self.b * self.b / (R::k(4.0) * self.a);
+                z0 + side * (k / self.a - k).sqrt()
+            }
+            _ => -self.b / (R::k(2.0) * self.a),
+        }
+    }
+
+    /// The reflective face is convex and the extent within one sheet: seen from the reflective
+    /// side, no segment from a point of the mirror can meet the mirror again (no self-occlusion,
+    /// at most one reflection point).
+    pub fn occlusion_impossible(&self) -> bool {
+        let one_sheet = match self.mirror_sheet() {
+            // The gap between the sheets is around the centre z₀.
+            Some((z0, _)) => self.z_min > z0 || self.z_max < z0,
+            None => true,
+        };
+        self.kind.is_convex() && self.sigma > R::zero() && one_sheet
+    }
+
     /// Whether a point of the surface lies inside the extent (heights and aperture), with a
     /// relative tolerance `tol` in units of the mirror's scale.
     #[inline(always)]

@@ -210,23 +210,7 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
 /// Gauss–Newton from the Gauss-map seed (convex, non-spherical quadrics).
 fn gauss_newton<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
     let s = &p.s;
-    let h = s.half();
-    let interior = match s.kind {
-        QuadricKind::Paraboloid => -s.c / s.b - s.b * R::k(0.25), // focus
-        QuadricKind::HyperboloidTwoSheets => {
-            let z0 = -s.b / (R::k(2.0) * s.a);
-            let k = s.c + s.b * s.b / (R::k(4.0) * s.a);
-            let f = (k / s.a - k).sqrt(); // √(a² + b²): centre-to-focus distance
-            let mid = h * (s.z_min + s.z_max);
-            if mid > z0 {
-                z0 + f
-            } else {
-                z0 - f
-            }
-        }
-        _ => -s.b / (R::k(2.0) * s.a), // centre
-    };
-    let o = V3::new(R::zero(), R::zero(), interior);
+    let o = V3::new(R::zero(), R::zero(), s.interior_point_z());
     let dir_p = match p.target {
         Target::Point(q) => (q - o).normalize(),
         Target::Direction(d) => d,

@@ -322,7 +322,7 @@ impl<R: Real> Problem<R> {
     /// Whether a convex face is seen from outside so that no segment can meet the mirror again
     /// (one convex sheet, σ = +1): the occlusion test can then be skipped.
     pub fn occlusion_impossible(&self) -> bool {
-        self.s.kind.is_convex() && self.s.sigma > R::zero() && self.extent_in_one_sheet()
+        self.s.occlusion_impossible()
     }
 
     /// For a convex face seen from outside ([`Problem::occlusion_impossible`], c and P outside
@@ -335,6 +335,12 @@ impl<R: Real> Problem<R> {
     pub fn segment_enters_body(&self) -> bool {
         let s = &self.s;
         let c = self.eye;
+        if self
+            .target_point()
+            .is_some_and(|q| !(s.value(q) > R::zero()))
+        {
+            return false; // P not outside K: the test does not apply
+        }
         let (d, t_max) = match self.target {
             Target::Point(p) => (p - c, R::one()),
             Target::Direction(d) => (d, R::infinity()),
@@ -342,12 +348,11 @@ impl<R: Real> Problem<R> {
         // f(t) = F(c + t d) = qa t² + 2 qb t + qc, lowest at t = −qb/qa when qa > 0.
         let qa = d.x * d.x + d.y * d.y + s.a * d.z * d.z;
         let qb = c.x * d.x + c.y * d.y + s.a * c.z * d.z + s.half() * s.b * d.z;
-        let mid = s.half() * (s.z_min + s.z_max);
-        if qa < R::zero() && s.kind == QuadricKind::HyperboloidTwoSheets && t_max.is_infinite() {
+        let sheet = s.mirror_sheet();
+        if let (true, Some((_, side))) = (qa < R::zero() && t_max.is_infinite(), sheet) {
             // A direction in the asymptotic cone: the ray ends inside the sheet it points to
             // (and never dips into the other one before).
-            let z0 = -s.b / (R::k(2.0) * s.a);
-            return d.z * (mid - z0) > R::zero();
+            return d.z * side > R::zero();
         }
         if !(qa > R::zero()) {
             return false;
@@ -358,25 +363,8 @@ impl<R: Real> Problem<R> {
         }
         let x = c + d * t_min;
         let depth = -(s.value(c) - qb * qb / qa) / (R::k(2.0) * s.normal(x).length());
-        let on_sheet = match s.kind {
-            QuadricKind::HyperboloidTwoSheets => {
-                let z0 = -s.b / (R::k(2.0) * s.a);
-                (x.z - z0) * (mid - z0) > R::zero()
-            }
-            _ => true,
-        };
+        let on_sheet = sheet.is_none_or(|(z0, side)| (x.z - z0) * side > R::zero());
         on_sheet && depth > R::k(1e-9) * s.scale
-    }
-
-    fn extent_in_one_sheet(&self) -> bool {
-        match self.s.kind {
-            QuadricKind::HyperboloidTwoSheets => {
-                // The gap between the sheets is around the centre z₀ = −B/(2A).
-                let z0 = -self.s.b / (R::k(2.0) * self.s.a);
-                self.s.z_min > z0 || self.s.z_max < z0
-            }
-            _ => true,
-        }
     }
 
     /// Polishes, validates and deduplicates candidates; residuals are re-evaluated in f64 by

@@ -20,7 +20,7 @@
 
 use super::lanes::{flag, lane, normal, select, splat, value, Lin, Mask, F, V};
 use super::{settle_lanes, write_answer, Inputs, BLOCK, GROUPS, LANES};
-use crate::quadric::{QuadricKind, Surface};
+use crate::quadric::Surface;
 use crate::reflect::{Reflection, Target};
 use arrayvec::ArrayVec;
 use glam::DVec3;
@@ -53,29 +53,9 @@ impl Body {
     }
 
     fn new(s: &Surface<f64>) -> Body {
-        match s.kind {
-            QuadricKind::Paraboloid => Body {
-                interior_z: -s.c / s.b - s.b * 0.25,
-                sheet: None,
-            },
-            QuadricKind::HyperboloidTwoSheets => {
-                let z0 = -s.b / (2.0 * s.a);
-                let k = s.c + s.b * s.b / (4.0 * s.a);
-                let focal = (k / s.a - k).sqrt();
-                let side = if 0.5 * (s.z_min + s.z_max) > z0 {
-                    1.0
-                } else {
-                    -1.0
-                };
-                Body {
-                    interior_z: z0 + side * focal,
-                    sheet: Some((z0, side)),
-                }
-            }
-            _ => Body {
-                interior_z: -s.b / (2.0 * s.a),
-                sheet: None,
-            },
+        Body {
+            interior_z: s.interior_point_z(),
+            sheet: s.mirror_sheet(),
         }
     }
 }

@@ -30,13 +30,11 @@ mod lanes;
 mod sphere;
 
 use super::condition::Sensitivity;
-use super::problem::Problem;
 use super::{
     solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
     Target,
 };
 use crate::quadric::{QuadricKind, Surface};
-use crate::real::V3;
 use arrayvec::ArrayVec;
 use glam::DVec3;
 use lanes::{flag, lane, select, sensitivity, splat, Jacobian, Lin, Mask, V};
@@ -82,13 +80,7 @@ pub fn solve_batch_into(
     assert_eq!(configs.len(), out.len(), "one answer per configuration");
     let fast_f64 = solver == Solver::Fast && precision == Precision::F64;
     // The convex face seen from outside, where the fast path applies (one solution at most).
-    let convex = fast_f64
-        && Problem::new(
-            *surface,
-            V3::zero(),
-            super::problem::Target::Point(V3::zero()),
-        )
-        .occlusion_impossible();
+    let convex = fast_f64 && surface.occlusion_impossible();
     if convex && surface.kind == QuadricKind::Sphere {
         for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
             sphere::block(surface, block, answers);
