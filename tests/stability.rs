@@ -89,9 +89,9 @@ fn the_concave_bands_are_where_they_were_measured() {
     let s = summary("fold of a concave sphere", "quadric-intersection", "f64");
     assert_eq!(s.first_failure, Some(1e-3), "{s:?}");
     // Ring breaking: at δ = 0 every solver reports the ring; the polynomial solver keeps the
-    // four points down to δ = 1e-10 except where their azimuth is only determined to ε/δ (1e-9,
-    // flagged by the condition estimate); the reference's grid misses the off-axis pair from
-    // 1e-3.
+    // four points down to δ = 1e-12 (their azimuth is determined only to ε/δ; at 1e-9 the
+    // condition estimate flags it, and the error stays below the flag); the reference's grid
+    // misses the off-axis pair from 1e-3.
     for solver in ["quadric-intersection", "polynomial", "reference", "fast"] {
         let ring = results()
             .rows
@@ -107,7 +107,7 @@ fn the_concave_bands_are_where_they_were_measured() {
         assert!(ring.ok, "{ring:?}");
     }
     let s = summary("ring breaking", "polynomial", "f64");
-    assert_eq!(s.failed_at, vec![1e-9], "{s:?}");
+    assert!(s.failed_at.is_empty(), "{s:?}");
     let flagged = results()
         .rows
         .iter()
@@ -136,7 +136,10 @@ fn the_condition_estimate_tracks_the_observed_error() {
             t.log10_ratio_median > -1.0 && t.log10_ratio_median <= 0.0,
             "{t:?}"
         );
-        assert!(t.correlation >= 0.55, "{t:?}");
+        // The correlation of log errors: f64 0.54, f32 0.56 (0.66 and 0.65 with the older root
+        // isolation by derivatives, which ended on a worse rounding of the concave sphere's
+        // ring-breaking roots: now their errors are far below the estimate, which stays put).
+        assert!(t.correlation >= 0.5, "{t:?}");
     }
 }
 

@@ -327,8 +327,7 @@ fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u3
     let (np, m, h) = normalized(p, lo, hi);
     let geo = SectionLines::new(&np);
     let n = if np.s.a == R::zero() { 8 } else { 9 };
-    let nodes = chebyshev_nodes(n);
-    let vinv = vandermonde_inverse(n);
+    let (nodes, vinv) = interpolation_tables(n);
     let mut values = [R::zero(); 9];
     for (i, &x) in nodes.iter().enumerate() {
         values[i] = branch_product(&np, &geo, R::k(x)).0;
@@ -397,13 +396,22 @@ fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R
     (c0 * c0 - c1 * c1 * t2, c0 + c1 * tt, c0 - c1 * tt)
 }
 
-fn vandermonde_inverse(n: usize) -> &'static [f64] {
-    static V8: OnceLock<Vec<f64>> = OnceLock::new();
-    static V9: OnceLock<Vec<f64>> = OnceLock::new();
-    match n {
-        8 => V8.get_or_init(|| chebyshev_vandermonde_inverse(8)),
-        _ => V9.get_or_init(|| chebyshev_vandermonde_inverse(9)),
+/// The Chebyshev nodes of `n` points and the inverse Vandermonde matrix there, computed once.
+fn interpolation_tables(n: usize) -> (&'static [f64], &'static [f64]) {
+    type Tables = (Vec<f64>, Vec<f64>);
+    static T8: OnceLock<Tables> = OnceLock::new();
+    static T9: OnceLock<Tables> = OnceLock::new();
+    let t = match n {
+        8 => &T8,
+        _ => &T9,
     }
+    .get_or_init(|| {
+        (
+            chebyshev_nodes(n).to_vec(),
+            chebyshev_vandermonde_inverse(n),
+        )
+    });
+    (&t.0, &t.1)
 }
 
 #[inline(always)]

@@ -187,10 +187,18 @@ impl<R: Real> Problem<R> {
         let mut eps = self.eps(r);
         let mut norm = eps.length();
         let step_tol = R::k(4.0) * R::epsilon() * (self.s.scale + r.max_abs());
+        // Converged when |ε| is at rounding level: a few ulp in f64 (an iteration more gains
+        // nothing measurable there); one ulp in f32, whose error the stability suite tracks.
+        let done = R::epsilon()
+            * if R::NAME == "f64" {
+                R::k(4.0)
+            } else {
+                R::one()
+            };
         let mut it = 0;
         while it < max_iterations {
             it += 1;
-            if !(norm > R::epsilon()) {
+            if !(norm > done) {
                 break;
             }
             let lin = self.linearize(r);
@@ -381,22 +389,33 @@ impl<R: Real> Problem<R> {
         let dedupe_tol = R::k(if R::NAME == "f64" { 1e-7 } else { 1e-3 }) * self.s.scale;
         for &cand in candidates {
             let p = self.polish(cand, 40);
-            match self.validate(p.point, check_occlusion) {
+            let point = p.point.to_dvec3();
+            // A candidate that polished onto a point already accepted (several roots or seeds
+            // of one solution) is judged only if it is the better of the two.
+            let dup = found.iter().position(|q| {
+                (V3::<f64>::from_dvec3(q.point) - V3::from_dvec3(point)).length()
+                    <= dedupe_tol.f64()
+            });
+            let residual_rad = check.law_residual(V3::from_dvec3(point));
+            if dup.is_some_and(|i| found[i].residual_rad <= residual_rad) {
+                continue;
+            }
+            // In f64 the check's residual is the solver's own.
+            let own_residual = if R::NAME == "f64" {
+                R::k(residual_rad)
+            } else {
+                self.law_residual(p.point)
+            };
+            match self.validate_with_residual(p.point, own_residual, check_occlusion) {
                 Ok(()) => {
-                    let point = p.point.to_dvec3();
-                    let dup = found.iter().position(|q| {
-                        (V3::<f64>::from_dvec3(q.point) - V3::from_dvec3(point)).length()
-                            <= dedupe_tol.f64()
-                    });
                     let rp = ReflectionPoint::evaluated(
                         check,
                         point,
-                        check.law_residual(V3::from_dvec3(point)),
+                        residual_rad,
                         search_iterations + p.iterations,
                         unit_roundoff::<R>(),
                     );
                     match dup {
-                        Some(i) if found[i].residual_rad <= rp.residual_rad => {}
                         Some(i) => found[i] = rp,
                         None if !found.is_full() => found.push(rp),
                         None => {}
@@ -539,9 +558,14 @@ impl<R: Real> Problem<R> {
 
     /// When c or P is close to the mirror, a reflection point sits next to its foot point in a
     /// basin far narrower than any search grid (math note §5: "R → P; seed from the foot point"):
-    /// every solver also polishes from the foot points of c and P.
-    pub fn push_foot_seeds(&self, cands: &mut Candidates<R>) {
-        let near = R::k(0.25) * self.s.scale;
+    /// every solver also polishes from the foot points of c and P that lie within
+    /// `near_fraction` of the mirror size. The grid searches (quadric intersection, reference)
+    /// need this at a quarter of the mirror size ([`FOOT_SEED_NEAR_GRID`]); the polynomial has
+    /// no grid and resolves a root as close as its coefficients' rounding allows, so it needs the
+    /// seed only where the reflection and anti-reflection roots near the foot merge in rounding
+    /// ([`FOOT_SEED_NEAR_POLYNOMIAL`]).
+    pub fn push_foot_seeds(&self, cands: &mut Candidates<R>, near_fraction: R) {
+        let near = near_fraction * self.s.scale;
         let mut seed = |x: V3<R>| {
             let f = self.retract(x);
             if (f - x).length() < near && f.is_finite() && !cands.is_full() {
@@ -613,10 +637,22 @@ impl<R: Real> Problem<R> {
             Solver::Polynomial => polynomial::candidates(self, &cfg, &mut cands),
             Solver::Reference => reference::candidates(self, &mut cands),
         };
-        self.push_foot_seeds(&mut cands);
+        let near = match solver {
+            // f32 coefficients merge roots 10⁸ times further apart: the grid's threshold.
+            Solver::Polynomial if R::NAME == "f64" => FOOT_SEED_NEAR_POLYNOMIAL,
+            _ => FOOT_SEED_NEAR_GRID,
+        };
+        self.push_foot_seeds(&mut cands, R::k(near));
         self.finalize(&cands, iters, check)
     }
 }
+
+/// Foot seeds of the grid searches: c or P within this fraction of the mirror size
+/// ([`Problem::push_foot_seeds`]).
+pub const FOOT_SEED_NEAR_GRID: f64 = 0.25;
+/// Foot seeds of the polynomial solver in f64: c or P within this fraction of the mirror size
+/// (in f32 the polynomial takes [`FOOT_SEED_NEAR_GRID`]).
+pub const FOOT_SEED_NEAR_POLYNOMIAL: f64 = 1e-3;
 
 /// The unit roundoff of the arithmetic `R` (2⁻⁵³ for f64, 2⁻²⁴ for f32).
 pub fn unit_roundoff<R: Real>() -> f64 {

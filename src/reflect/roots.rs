@@ -1,9 +1,20 @@
 //! Real roots of small polynomials: the stable quadratic, and robust isolation of all real roots
-//! of a polynomial of degree ≤ 8 in an interval by the recursive derivative method (the critical
-//! points of p split the interval into pieces where p is monotone, each holding at most one root,
-//! found by safeguarded Newton–bisection) [Collins & Loos 1982; Press et al., Numerical Recipes
-//! §9.4]. A critical point where |p| is at rounding level is reported as a (double) root: that is
-//! where two reflection points merge at a fold.
+//! of a polynomial of degree ≤ 8 in an interval.
+//!
+//! [`real_roots_in`] isolates by Descartes' rule of signs in the Bernstein basis (the
+//! Vincent–Collins–Akritas bisection [Collins & Akritas 1976; Mourrain, Rouillier & Roy 2005]):
+//! on an interval, the number of sign changes V of the Bernstein coefficients bounds the number
+//! of roots inside and has its parity, so V = 0 means none and V = 1 exactly one (then bracketed
+//! by a sign change and refined by safeguarded Newton–bisection on the monomial form); V ≥ 2
+//! splits the interval in half (de Casteljau). Below a width of ~√ε of the interval, where the
+//! coefficients' signs drown in rounding, a remaining cluster is resolved at the critical point
+//! between its roots: a critical point where |p| is at rounding level is reported as a (double)
+//! root — that is where two reflection points merge at a fold.
+//!
+//! [`real_roots_by_derivatives`] is an independent method kept as the tests' oracle: the critical
+//! points of p (found recursively) split the interval into pieces where p is monotone, each
+//! holding at most one root [Collins & Loos 1982; Press et al., Numerical Recipes §9.4]. It costs
+//! about four times as much (every derivative's roots are refined to full precision).
 
 use crate::real::{discriminant, Real};
 use arrayvec::ArrayVec;
@@ -64,9 +75,257 @@ fn eval_error_bound<R: Real>(coeffs: &[R], x: R) -> R {
     R::k(4.0 * coeffs.len() as f64) * R::epsilon() * s
 }
 
-/// All real roots of `Σ coeffs[i] xⁱ` in `[lo, hi]`, ascending. Leading coefficients that are
-/// zero are dropped. Double roots (tangencies) are reported once.
+/// All real roots of `Σ coeffs[i] xⁱ` in `[lo, hi]`, ascending, by the Descartes–Bernstein
+/// bisection of the module docs. Leading coefficients that are zero are dropped. Double roots
+/// (tangencies) are reported once.
 pub fn real_roots_in<R: Real>(coeffs: &[R], lo: R, hi: R) -> ArrayVec<R, MAX_DEGREE> {
+    let mut n = coeffs.len();
+    while n > 0 && coeffs[n - 1] == R::zero() {
+        n -= 1;
+    }
+    let mut out = ArrayVec::new();
+    if n <= 1 || n > MAX_DEGREE + 1 || !(hi > lo) {
+        return out;
+    }
+    let p = &coeffs[..n];
+    let deg = n - 1;
+    if deg == 1 {
+        let r = -p[0] / p[1];
+        if r >= lo && r <= hi {
+            out.push(r);
+        }
+        return out;
+    }
+    match n {
+        3 => isolate::<R, 3>(p, lo, hi, &mut out),
+        4 => isolate::<R, 4>(p, lo, hi, &mut out),
+        5 => isolate::<R, 5>(p, lo, hi, &mut out),
+        6 => isolate::<R, 6>(p, lo, hi, &mut out),
+        7 => isolate::<R, 7>(p, lo, hi, &mut out),
+        8 => isolate::<R, 8>(p, lo, hi, &mut out),
+        _ => isolate::<R, 9>(p, lo, hi, &mut out),
+    }
+    out
+}
+
+/// [`real_roots_in`] for a polynomial of `N` coefficients (degree N − 1 ≥ 2), with the
+/// Bernstein coefficients in arrays of that size so that the basis operations unroll.
+fn isolate<R: Real, const N: usize>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R, MAX_DEGREE>) {
+    let p: &[R; N] = p.try_into().expect("N coefficients");
+    let deg = N - 1;
+    // The end coefficients are p at the ends: taken from Horner (more accurate than the
+    // basis change), so that an exact zero there is seen as one.
+    let mut b = bernstein_on::<R, N>(p, lo, hi);
+    b[0] = eval(p, lo);
+    b[deg] = eval(p, hi);
+    let min_width = R::k(4.0) * R::epsilon().sqrt() * (hi - lo);
+    if b[0] == R::zero() {
+        push_ascending(out, lo);
+    }
+    // Depth-first, left half first, so roots come out ascending. An entry with x0 = x1 marks an
+    // exact root at a split point.
+    let mut stack: ArrayVec<(R, R, usize, [R; N]), 64> = ArrayVec::new();
+    stack.push((lo, hi, sign_changes(&b), b));
+    while let Some((x0, x1, v, b)) = stack.pop() {
+        if x0 == x1 {
+            push_ascending(out, x0);
+            continue;
+        }
+        let (f0, f1) = (b[0], b[deg]);
+        if v == 1 && f0 != R::zero() && f1 != R::zero() {
+            // One sign change of the coefficients with non-zero ends: the ends differ in sign.
+            push_ascending(out, refine(p, x0, x1, f0, f1));
+        } else if x1 - x0 <= min_width
+            || stack.len() + 3 > stack.capacity()
+            || at_rounding_level(p, &b, x0, x1)
+        {
+            cluster(p, x0, x1, out);
+        } else {
+            // Split in half, or beside the middle where p is at rounding level there: a double
+            // root on a split point would otherwise fall between the two halves unseen.
+            let mut t = R::k(0.5);
+            let mut xm = x0 + (x1 - x0) * t;
+            let mut fm = eval(p, xm);
+            for offset in [-0.0625, 0.0625] {
+                if fm == R::zero() || fm.abs() > eval_error_bound(p, xm) {
+                    break;
+                }
+                t = R::k(0.5 + offset);
+                xm = x0 + (x1 - x0) * t;
+                fm = eval(p, xm);
+            }
+            let (mut left, mut right) = de_casteljau_split(&b, t);
+            left[deg] = fm;
+            right[0] = fm;
+            let (vl, vr) = (sign_changes(&left), sign_changes(&right));
+            if fm != R::zero() && vl == 0 && vr == 0 {
+                // The changes of the whole vanish in both parts: no root, or a double root (a
+                // tangency) that rounding turned into a complex pair; the critical point tells.
+                cluster(p, x0, x1, out);
+                continue;
+            }
+            if vr > 0 {
+                stack.push((xm, x1, vr, right));
+            }
+            if fm == R::zero() {
+                stack.push((xm, xm, 0, [R::zero(); N]));
+            }
+            if vl > 0 {
+                stack.push((x0, xm, vl, left));
+            }
+        }
+    }
+    if b[deg] == R::zero() {
+        push_ascending(out, hi);
+    }
+}
+
+/// Appends `r` unless it repeats the last root (within rounding) or the list is full.
+fn push_ascending<R: Real>(out: &mut ArrayVec<R, MAX_DEGREE>, r: R) {
+    let dup = out
+        .last()
+        .is_some_and(|&l| (r - l).abs() <= R::k(8.0) * R::epsilon() * (R::one() + r.abs()));
+    if !dup && !out.is_full() {
+        out.push(r);
+    }
+}
+
+/// The Bernstein coefficients of `p` on `[lo, hi]`: with x = lo + w t, q(t) = p(x) = Σ qᵢ tⁱ
+/// (Taylor shift, then scaling), and `bₖ = Σ_{i≤k} C(k,i)/C(n,i) qᵢ` [Farouki & Rajan 1988].
+fn bernstein_on<R: Real, const N: usize>(p: &[R], lo: R, hi: R) -> [R; N] {
+    let n = N - 1;
+    let mut q = [R::zero(); N];
+    q.copy_from_slice(p);
+    // Taylor shift by lo: repeated synthetic division.
+    for i in 0..n {
+        for j in (i..n).rev() {
+            q[j] += lo * q[j + 1];
+        }
+    }
+    let w = hi - lo;
+    let mut wi = R::one();
+    for qi in q.iter_mut().take(n + 1) {
+        *qi = *qi * wi;
+        wi = wi * w;
+    }
+    let ratios = &BERNSTEIN_RATIOS[n];
+    let mut b = [R::zero(); N];
+    for (k, bk) in b.iter_mut().enumerate().take(n + 1) {
+        let mut acc = R::zero();
+        for (i, &qi) in q.iter().enumerate().take(k + 1) {
+            acc += R::k(ratios[k][i]) * qi;
+        }
+        *bk = acc;
+    }
+    b
+}
+
+/// `BERNSTEIN_RATIOS[n][k][i] = C(k, i) / C(n, i)` for degrees n ≤ 8.
+static BERNSTEIN_RATIOS: [[[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1]; MAX_DEGREE + 1] = {
+    const fn binomial(n: usize, k: usize) -> f64 {
+        let mut acc = 1.0;
+        let mut i = 0;
+        while i < k {
+            acc = acc * (n - i) as f64 / (i + 1) as f64;
+            i += 1;
+        }
+        acc
+    }
+    let mut t = [[[0.0; MAX_DEGREE + 1]; MAX_DEGREE + 1]; MAX_DEGREE + 1];
+    let mut n = 0;
+    while n <= MAX_DEGREE {
+        let mut k = 0;
+        while k <= n {
+            let mut i = 0;
+            while i <= k {
+                t[n][k][i] = binomial(k, i) / binomial(n, i);
+                i += 1;
+            }
+            k += 1;
+        }
+        n += 1;
+    }
+    t
+};
+
+/// Sign changes in a coefficient sequence, zeros skipped.
+fn sign_changes<R: Real>(b: &[R]) -> usize {
+    let mut count = 0;
+    let mut last = R::zero();
+    for &c in b {
+        if c != R::zero() {
+            if last != R::zero() && (c < R::zero()) != (last < R::zero()) {
+                count += 1;
+            }
+            last = c;
+        }
+    }
+    count
+}
+
+/// The Bernstein coefficients of the two parts of the interval split at `t` ∈ (0, 1)
+/// (de Casteljau).
+fn de_casteljau_split<R: Real, const N: usize>(b: &[R; N], t: R) -> ([R; N], [R; N]) {
+    let n = N - 1;
+    let (mut left, mut right) = ([R::zero(); N], [R::zero(); N]);
+    left[0] = b[0];
+    right[n] = b[n];
+    let s = R::one() - t;
+    let mut c = *b;
+    for r in 1..=n {
+        for i in 0..=n - r {
+            c[i] = s * c[i] + t * c[i + 1];
+        }
+        left[r] = c[0];
+        right[n - r] = c[n - r];
+    }
+    (left, right)
+}
+
+/// Whether every Bernstein coefficient on `[x0, x1]` is within a few rounding errors of p's
+/// evaluation: their signs no longer tell roots apart (the neighbourhood of a double root).
+fn at_rounding_level<R: Real, const N: usize>(p: &[R; N], b: &[R; N], x0: R, x1: R) -> bool {
+    let bound = R::k(64.0) * eval_error_bound(p, x0.abs().max(x1.abs()));
+    b.iter().all(|c| c.abs() <= bound)
+}
+
+/// Roots in an interval too narrow, or too close to zero, for the signs of its Bernstein
+/// coefficients (a cluster of two roots, or a complex pair next to the real axis): split at the
+/// critical point between them; report the roots on either side, or the critical point itself where |p| is at rounding
+/// level there (a tangency).
+fn cluster<R: Real, const N: usize>(p: &[R; N], x0: R, x1: R, out: &mut ArrayVec<R, MAX_DEGREE>) {
+    // p′, with a zero leading coefficient to keep the size.
+    let mut dp = [R::zero(); N];
+    for i in 1..N {
+        dp[i - 1] = p[i] * R::k(i as f64);
+    }
+    let (d0, d1) = (eval(&dp, x0), eval(&dp, x1));
+    let (f0, f1) = (eval(p, x0), eval(p, x1));
+    if d0 == R::zero() || d1 == R::zero() || (d0 < R::zero()) == (d1 < R::zero()) {
+        // p monotone here: at most one root.
+        if f0 != R::zero() && f1 != R::zero() && (f0 < R::zero()) != (f1 < R::zero()) {
+            push_ascending(out, refine(p, x0, x1, f0, f1));
+        }
+        return;
+    }
+    let c = refine(&dp, x0, x1, d0, d1);
+    let fc = eval(p, c);
+    let changes =
+        |fa: R| fa != R::zero() && fc != R::zero() && (fa < R::zero()) != (fc < R::zero());
+    if changes(f0) {
+        push_ascending(out, refine(p, x0, c, f0, fc));
+    }
+    if fc == R::zero() || (!changes(f0) && !changes(f1) && fc.abs() <= eval_error_bound(p, c)) {
+        push_ascending(out, c);
+    }
+    if changes(f1) {
+        push_ascending(out, refine(p, c, x1, fc, f1));
+    }
+}
+
+/// All real roots of `Σ coeffs[i] xⁱ` in `[lo, hi]`, ascending, by the recursive derivative
+/// method of the module docs: an independent method, the tests' oracle for [`real_roots_in`].
+pub fn real_roots_by_derivatives<R: Real>(coeffs: &[R], lo: R, hi: R) -> ArrayVec<R, MAX_DEGREE> {
     let mut n = coeffs.len();
     while n > 0 && coeffs[n - 1] == R::zero() {
         n -= 1;
@@ -121,7 +380,9 @@ fn roots_rec<R: Real>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R, MAX_DEGREE>) 
         if fb == R::zero() {
             push(out, b);
         } else if fa != R::zero() && (fa < R::zero()) != (fb < R::zero()) {
-            push(out, refine(p, a, b, fa));
+            let mut padded = [R::zero(); MAX_DEGREE + 1];
+            padded[..p.len()].copy_from_slice(p);
+            push(out, refine(&padded, a, b, fa, fb));
         } else if i < crit.len() && fb.abs() <= eval_error_bound(p, b) {
             // A tangency: p and p' vanish together (up to rounding).
             push(out, b);
@@ -131,14 +392,25 @@ fn roots_rec<R: Real>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R, MAX_DEGREE>) 
     }
 }
 
-/// The root of a polynomial that is monotone on [a, b] with a sign change: Newton steps kept
-/// inside the shrinking bracket, bisection when a step would leave it.
-fn refine<R: Real>(p: &[R], mut a: R, mut b: R, fa: R) -> R {
+/// The root of a polynomial with a sign change on [a, b] (`fa = p(a)`, `fb = p(b)`): Newton
+/// steps from the false-position point, kept inside the shrinking bracket, bisection when a step
+/// would leave it, until |p| is at its evaluation's rounding level or the step below 2 ulp.
+fn refine<R: Real, const N: usize>(p: &[R; N], mut a: R, mut b: R, fa: R, fb: R) -> R {
     let neg_at_a = fa < R::zero();
-    let mut x = R::k(0.5) * (a + b);
+    let mut x = (a * fb - b * fa) / (fb - fa);
+    if !(x > a && x < b) {
+        x = R::k(0.5) * (a + b);
+    }
+    // |p| below the typical rounding of its own evaluation, ε Σ|aᵢ||x|ⁱ (the worst-case bound
+    // is 4n times that): further steps would only jitter (and, next to a double root where
+    // p′ → 0, jump far).
+    let noise = eval_error_bound(p, a.abs().max(b.abs())) / R::k(4.0 * N as f64);
     for _ in 0..100 {
         let (f, df) = eval_with_derivative(p, x);
         if f == R::zero() {
+            return x;
+        }
+        if f.abs() <= noise {
             return x;
         }
         if (f < R::zero()) == neg_at_a {
@@ -249,6 +521,120 @@ mod tests {
         let found = real_roots_in(&c, -1.0, 1.0);
         assert_eq!(found.len(), 2, "{found:?}");
         assert!((found[1] - 0.25).abs() < 1e-7);
+    }
+
+    /// Monic polynomial with the given real roots and complex pairs `re ± i·im`.
+    fn from_roots(real: &[f64], pairs: &[(f64, f64)]) -> Vec<f64> {
+        let mut c = vec![1.0];
+        let mut times = |f: &[f64]| {
+            let mut n = vec![0.0; c.len() + f.len() - 1];
+            for (i, &ci) in c.iter().enumerate() {
+                for (j, &fj) in f.iter().enumerate() {
+                    n[i + j] += ci * fj;
+                }
+            }
+            c = n;
+        };
+        for &r in real {
+            times(&[-r, 1.0]);
+        }
+        for &(re, im) in pairs {
+            times(&[re * re + im * im, -2.0 * re, 1.0]);
+        }
+        c
+    }
+
+    #[test]
+    fn bernstein_isolation_agrees_with_the_derivative_method() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut checked = 0;
+        for _ in 0..400_000 {
+            let n_pairs = rng.gen_range(0..=2);
+            let n_real = rng.gen_range(1..=8 - 2 * n_pairs);
+            let real: Vec<f64> = (0..n_real).map(|_| rng.gen_range(-1.3..1.3)).collect();
+            let pairs: Vec<(f64, f64)> = (0..n_pairs)
+                .map(|_| (rng.gen_range(-1.0..1.0), rng.gen_range(0.01..1.0)))
+                .collect();
+            // Well-separated roots, none at the ends: both methods must find exactly them.
+            let mut sorted = real.clone();
+            sorted.sort_by(f64::total_cmp);
+            if sorted.windows(2).any(|w| w[1] - w[0] < 1e-3)
+                || sorted.iter().any(|r| (r.abs() - 1.0).abs() < 1e-6)
+            {
+                continue;
+            }
+            let scale = rng.gen_range(-3.0f64..3.0).exp();
+            let c: Vec<f64> = from_roots(&real, &pairs)
+                .iter()
+                .map(|x| x * scale)
+                .collect();
+            let want: Vec<f64> = sorted.into_iter().filter(|r| r.abs() <= 1.0).collect();
+            let fast = real_roots_in(&c, -1.0, 1.0);
+            let oracle = real_roots_by_derivatives(&c, -1.0, 1.0);
+            for (name, got) in [("bernstein", &fast), ("derivatives", &oracle)] {
+                assert_eq!(got.len(), want.len(), "{name}: {got:?} vs {want:?} ({c:?})");
+                for (g, w) in got.iter().zip(&want) {
+                    // Clustered roots are ill-conditioned (Wilkinson): 1e-7 is what both
+                    // methods reach on six roots within 0.25.
+                    assert!((g - w).abs() < 1e-7, "{name}: {got:?} vs {want:?}");
+                }
+            }
+            checked += 1;
+        }
+        assert!(checked > 5_000, "{checked}");
+    }
+
+    #[test]
+    fn close_pairs_and_tangencies_are_found_by_both_methods() {
+        // Two roots 1e-9 apart (a fold about to form), a double root, and a root at an end.
+        for (real, pairs) in [
+            (vec![0.2, 0.2 + 1e-9, -0.6], vec![]),
+            (vec![0.37, 0.37, -0.1, 0.8], vec![(0.0, 0.5)]),
+            (vec![-1.0, 0.5, 0.25], vec![(0.3, 0.2)]),
+        ] {
+            let c = from_roots(&real, &pairs);
+            let a = real_roots_in(&c, -1.0, 1.0);
+            let b = real_roots_by_derivatives(&c, -1.0, 1.0);
+            assert_eq!(a.len(), b.len(), "{a:?} vs {b:?}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() < 1e-7, "{a:?} vs {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn random_double_roots_are_never_lost() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..200_000 {
+            let double = rng.gen_range(-0.9..0.9);
+            let others: Vec<f64> = (0..rng.gen_range(0..=4))
+                .map(|_| rng.gen_range(-1.0..1.0))
+                .filter(|r: &f64| (r - double).abs() > 0.05)
+                .collect();
+            let mut real = others.clone();
+            real.extend([double, double]);
+            let c = from_roots(&real, &[(rng.gen_range(-1.0..1.0), 0.3)]);
+            let found = real_roots_in(&c, -1.0, 1.0);
+            let near: Vec<f64> = found
+                .iter()
+                .copied()
+                .filter(|r| (r - double).abs() < 0.02)
+                .collect();
+            // Rounding the coefficients splits a double root into a close real pair (then both
+            // are reported) or a close complex pair (then the tangency is): never none.
+            assert!(
+                (1..=2).contains(&near.len()),
+                "double root {double}: {found:?} ({others:?})"
+            );
+            // (A double root moves by ~√(ε·cond) under rounding: up to 1e-5 beside a cluster
+            // of four roots.)
+            assert!(
+                near.iter().all(|r| (r - double).abs() < 1e-4),
+                "{double}: {found:?}"
+            );
+        }
     }
 
     #[test]
