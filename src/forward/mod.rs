@@ -35,7 +35,7 @@ use crate::tessellate::{
 };
 use arrayvec::ArrayVec;
 use glam::{DVec2, DVec3};
-use raster::{perspective_correct, rasterize};
+use raster::{perspective_correct, rasterize_edges};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -172,13 +172,15 @@ struct RasterTri {
 /// The visibility buffer entry of a pixel.
 #[derive(Clone, Copy, Debug)]
 struct Visible {
-    depth: f64,
+    /// Depth of the drawn point (f32 keeps the entry at 8 bytes: clearing and filling the buffer
+    /// is memory-bound; 6e-8 relative is far below any depth gap between two surfaces).
+    depth: f32,
     /// Triangle index; `u32::MAX` = nothing drawn.
     tri: u32,
 }
 
 const NO_HIT: Visible = Visible {
-    depth: f64::INFINITY,
+    depth: f32::INFINITY,
     tri: u32::MAX,
 };
 
@@ -742,7 +744,7 @@ fn visibility(
     let (c0, cw) = (cols.start, cols.end.saturating_sub(cols.start));
     let (r0, r1) = (rows.start, rows.end.max(rows.start));
     let h = r1 - r0;
-    let band = 8u32;
+    let band = 16u32;
     let bands = h.div_ceil(band).max(1);
     // Bin triangles by the bands their bounds overlap (keeps their order within a band).
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands as usize];
@@ -759,7 +761,8 @@ fn visibility(
             bins[b as usize].push(ti as u32);
         }
     }
-    buf.clear();
+    // Cleared band by band below, in parallel and just before the band is drawn (clearing the
+    // whole buffer up front measured 0.6 ms for a 550 × 550 window: memory bandwidth).
     buf.resize((cw * h) as usize, NO_HIT);
     if cw == 0 {
         return;
@@ -768,29 +771,34 @@ fn visibility(
         .zip(bins.par_iter())
         .enumerate()
         .for_each(|(b, (chunk, bin))| {
+            chunk.fill(NO_HIT);
             let y0 = r0 + b as u32 * band;
             let y1 = (y0 + band).min(r1);
             for &ti in bin {
                 let t = &tris[ti as usize];
                 let v = t.v.map(|k| &verts[k as usize]);
-                let depth_z = [v[0].view_depth, v[1].view_depth, v[2].view_depth];
-                rasterize(
+                // Perspective-correct depth from screen-space edge values eₖ ∝ λₖ:
+                // d = Σ (λₖ/zₖ) dₖ / Σ λₖ/zₖ — one division per pixel.
+                let inv_z = v.map(|x| 1.0 / x.view_depth);
+                let d_over_z = [
+                    v[0].depth * inv_z[0],
+                    v[1].depth * inv_z[1],
+                    v[2].depth * inv_z[2],
+                ];
+                rasterize_edges(
                     [v[0].screen, v[1].screen, v[2].screen],
-                    w,
+                    cols.clone(),
                     y0..y1,
-                    |i, j, l| {
-                        if i < c0 || i >= cols.end {
-                            return;
-                        }
+                    |i, j, e, _area| {
                         if let Some(m) = mask {
                             if m[(j * w + i) as usize] != MIRROR_FRONT {
                                 return;
                             }
                         }
                         let k = ((j - y0) * cw + (i - c0)) as usize;
-                        let bary = perspective_correct(l, depth_z);
-                        let depth =
-                            bary[0] * v[0].depth + bary[1] * v[1].depth + bary[2] * v[2].depth;
+                        let depth = ((e[0] * d_over_z[0] + e[1] * d_over_z[1] + e[2] * d_over_z[2])
+                            / (e[0] * inv_z[0] + e[1] * inv_z[1] + e[2] * inv_z[2]))
+                            as f32;
                         if painter || depth < chunk[k].depth {
                             chunk[k] = Visible { depth, tri: ti };
                         }
@@ -887,7 +895,7 @@ fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mu
             }
             let d = gen.direction(px, py);
             // The nearest object along the ray, from the direct view's depth.
-            let t_obj = direct[j * w + i].depth / d.dot(f);
+            let t_obj = direct[j * w + i].depth as f64 / d.dot(f);
             *state = match probe.hit(d, t_obj) {
                 None => MIRROR_NONE,
                 Some(h) if h.on_reflective_face => MIRROR_FRONT,

@@ -23,6 +23,22 @@ pub fn rasterize(
     rows: std::ops::Range<u32>,
     mut visit: impl FnMut(u32, u32, [f64; 3]),
 ) {
+    rasterize_edges(v, 0..width, rows, |i, j, e, area| {
+        let inv = 1.0 / area;
+        visit(i, j, [e[0] * inv, e[1] * inv, e[2] * inv])
+    });
+}
+
+/// The core of [`rasterize`], clipped to the columns `cols` and rows `rows`: calls
+/// `visit(i, j, e, area)` with the three edge functions at the pixel centre (λₖ = eₖ / area, in
+/// the vertices' own order whatever the winding), so a caller that only needs ratios of
+/// barycentrics — perspective-correct depth, say — saves the divisions.
+pub fn rasterize_edges(
+    v: [DVec2; 3],
+    cols: std::ops::Range<u32>,
+    rows: std::ops::Range<u32>,
+    mut visit: impl FnMut(u32, u32, [f64; 3], f64),
+) {
     if !v
         .iter()
         .all(|p| p.is_finite() && p.abs().max_element() < LIMIT_PX)
@@ -57,8 +73,8 @@ pub fn rasterize(
     let first =
         |lo: i64| (lo - SUB / 2).div_euclid(SUB) + ((lo - SUB / 2).rem_euclid(SUB) != 0) as i64;
     let last = |hi: i64| (hi - SUB / 2).div_euclid(SUB);
-    let i0 = first(min_x).max(0);
-    let i1 = last(max_x).min(width as i64 - 1);
+    let i0 = first(min_x).max(cols.start as i64);
+    let i1 = last(max_x).min(cols.end as i64 - 1);
     let j0 = first(min_y).max(rows.start as i64);
     let j1 = last(max_y).min(rows.end as i64 - 1);
     if i0 > i1 || j0 > j1 {
@@ -81,14 +97,14 @@ pub fn rasterize(
         let owns = dy < 0 || (dy == 0 && dx > 0);
         bias[k] = if owns { 0 } else { -1 };
     }
-    let inv = 1.0 / area as f64;
+    let area = area as f64;
     for j in j0..=j1 {
         let mut e = row_start;
         for i in i0..=i1 {
             if e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0 {
-                let l = [e[0] as f64 * inv, e[1] as f64 * inv, e[2] as f64 * inv];
+                let l = [e[0] as f64, e[1] as f64, e[2] as f64];
                 let l = if swapped { [l[0], l[2], l[1]] } else { l };
-                visit(i as u32, j as u32, l);
+                visit(i as u32, j as u32, l, area);
             }
             for k in 0..3 {
                 e[k] += step_x[k];

@@ -104,12 +104,6 @@ impl Texture {
         })
     }
 
-    fn texel(&self, i: i64, j: i64) -> DVec3 {
-        let (w, h) = (self.width as i64, self.height as i64);
-        let t = self.texels[(j.rem_euclid(h) * w + i.rem_euclid(w)) as usize];
-        DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64)
-    }
-
     /// Bilinear sample at `uv` (repeat wrapping, v up); texel (i, j) is centred at
     /// `u = (i + ½)/w`, `v = 1 − (j + ½)/h`.
     pub fn sample(&self, u: f64, v: f64) -> DVec3 {
@@ -130,9 +124,19 @@ impl Texture {
         }
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        let (i, j) = (x0 as i64, y0 as i64);
-        let top = self.texel(i, j).lerp(self.texel(i + 1, j), fx);
-        let bottom = self.texel(i, j + 1).lerp(self.texel(i + 1, j + 1), fx);
+        // Wrapped once per axis (the neighbour is the next index, or 0 past the end).
+        let wrap = |i: f64, n: u32| {
+            let i = (i as i64).rem_euclid(n as i64) as usize;
+            (i, if i + 1 == n as usize { 0 } else { i + 1 })
+        };
+        let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
+        let w = self.width as usize;
+        let t = |i: usize, j: usize| {
+            let c = self.texels[j * w + i];
+            DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)
+        };
+        let top = t(i0, j0).lerp(t(i1, j0), fx);
+        let bottom = t(i0, j1).lerp(t(i1, j1), fx);
         top.lerp(bottom, fy)
     }
 }
