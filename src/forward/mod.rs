@@ -35,7 +35,7 @@ use crate::tessellate::{
 };
 use arrayvec::ArrayVec;
 use glam::{DVec2, DVec3};
-use raster::{perspective_correct, rasterize_edges};
+use raster::{perspective_correct, Setup};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -204,6 +204,8 @@ struct Scratch {
     direct: Vec<Visible>,
     reflected: Vec<Visible>,
     mirror: Vec<u8>,
+    /// Triangle setups of the visibility passes.
+    prepared: Vec<Option<Prepared>>,
 }
 
 impl<'a> ForwardRenderer<'a> {
@@ -380,6 +382,7 @@ impl<'a> ForwardRenderer<'a> {
             None,
             false,
             (0..cam.height, 0..cam.width),
+            &mut scratch.prepared,
             &mut scratch.direct,
         );
         let probe = MirrorProbe::new(scene, &cam);
@@ -419,6 +422,7 @@ impl<'a> ForwardRenderer<'a> {
             Some(&scratch.mirror),
             painter,
             (mirror_rows.clone(), mirror_cols.clone()),
+            &mut scratch.prepared,
             &mut scratch.reflected,
         );
         out.timings
@@ -727,10 +731,23 @@ impl<'a> ForwardRenderer<'a> {
     }
 }
 
+/// A triangle set up for a visibility pass: its rasteriser setup and the weights of its
+/// perspective-correct depth, `d = Σ eₖ (dₖ/zₖ) / Σ eₖ (1/zₖ)` from the edge functions eₖ ∝ λₖ
+/// (one division per pixel).
+#[derive(Clone, Copy, Debug)]
+struct Prepared {
+    setup: Setup,
+    inv_z: [f64; 3],
+    d_over_z: [f64; 3],
+}
+
 /// Rasterises triangles into the visibility buffer `buf` of the window `(rows, cols)` (row-major,
-/// `cols.len()` per row; in parallel over bands of rows). With `mask`, only pixels whose mirror
-/// state is [`MIRROR_FRONT`] are drawn. `painter`: later
-/// triangles overwrite (they must come sorted); otherwise the smallest interpolated depth wins.
+/// `cols.len()` per row). Every triangle is set up once (in parallel, into `prepared`, a buffer
+/// kept across frames), binned by the bands of rows it covers, and the bands are drawn in
+/// parallel. With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
+/// `painter`: later triangles overwrite (they must come sorted); otherwise the smallest
+/// interpolated depth wins.
+#[allow(clippy::too_many_arguments)]
 fn visibility(
     width: u32,
     verts: &[RasterVertex],
@@ -738,6 +755,7 @@ fn visibility(
     mask: Option<&[u8]>,
     painter: bool,
     (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
+    prepared: &mut Vec<Option<Prepared>>,
     buf: &mut Vec<Visible>,
 ) {
     let w = width;
@@ -746,19 +764,35 @@ fn visibility(
     let h = r1 - r0;
     let band = 16u32;
     let bands = h.div_ceil(band).max(1);
-    // Bin triangles by the bands their bounds overlap (keeps their order within a band).
+    tris.par_iter()
+        .with_min_len(1024)
+        .map(|t| {
+            let v = t.v.map(|k| &verts[k as usize]);
+            let setup = Setup::new(
+                [v[0].screen, v[1].screen, v[2].screen],
+                cols.clone(),
+                r0..r1,
+            )?;
+            let inv_z = v.map(|x| 1.0 / x.view_depth);
+            Some(Prepared {
+                setup,
+                inv_z,
+                d_over_z: [
+                    v[0].depth * inv_z[0],
+                    v[1].depth * inv_z[1],
+                    v[2].depth * inv_z[2],
+                ],
+            })
+        })
+        .collect_into_vec(prepared);
+    // Bin triangles by the bands their rows overlap (keeps their order within a band).
     let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands as usize];
-    for (ti, t) in tris.iter().enumerate() {
-        let ys = t.v.map(|k| verts[k as usize].screen.y);
-        let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if !(lo.is_finite() && hi.is_finite()) || hi < r0 as f64 || lo > r1 as f64 {
-            continue;
-        }
-        let b0 = (((lo - 0.5).max(r0 as f64) - r0 as f64) / band as f64) as u32;
-        let b1 = ((((hi - 0.5).max(r0 as f64) - r0 as f64) / band as f64) as u32).min(bands - 1);
-        for b in b0..=b1 {
-            bins[b as usize].push(ti as u32);
+    for (ti, p) in prepared.iter().enumerate() {
+        if let Some(p) = p {
+            let (j0, j1) = p.setup.rows();
+            for b in (j0 - r0) / band..=((j1 - r0) / band).min(bands - 1) {
+                bins[b as usize].push(ti as u32);
+            }
         }
     }
     // Cleared band by band below, in parallel and just before the band is drawn (clearing the
@@ -767,6 +801,7 @@ fn visibility(
     if cw == 0 {
         return;
     }
+    let prepared = &*prepared;
     buf.par_chunks_mut((cw * band) as usize)
         .zip(bins.par_iter())
         .enumerate()
@@ -775,35 +810,24 @@ fn visibility(
             let y0 = r0 + b as u32 * band;
             let y1 = (y0 + band).min(r1);
             for &ti in bin {
-                let t = &tris[ti as usize];
-                let v = t.v.map(|k| &verts[k as usize]);
-                // Perspective-correct depth from screen-space edge values eₖ ∝ λₖ:
-                // d = Σ (λₖ/zₖ) dₖ / Σ λₖ/zₖ — one division per pixel.
-                let inv_z = v.map(|x| 1.0 / x.view_depth);
-                let d_over_z = [
-                    v[0].depth * inv_z[0],
-                    v[1].depth * inv_z[1],
-                    v[2].depth * inv_z[2],
-                ];
-                rasterize_edges(
-                    [v[0].screen, v[1].screen, v[2].screen],
-                    cols.clone(),
-                    y0..y1,
-                    |i, j, e, _area| {
-                        if let Some(m) = mask {
-                            if m[(j * w + i) as usize] != MIRROR_FRONT {
-                                return;
-                            }
+                let Some(p) = &prepared[ti as usize] else {
+                    continue;
+                };
+                let (iz, dz) = (p.inv_z, p.d_over_z);
+                p.setup.walk(y0..y1, |i, j, e| {
+                    if let Some(m) = mask {
+                        if m[(j * w + i) as usize] != MIRROR_FRONT {
+                            return;
                         }
-                        let k = ((j - y0) * cw + (i - c0)) as usize;
-                        let depth = ((e[0] * d_over_z[0] + e[1] * d_over_z[1] + e[2] * d_over_z[2])
-                            / (e[0] * inv_z[0] + e[1] * inv_z[1] + e[2] * inv_z[2]))
-                            as f32;
-                        if painter || depth < chunk[k].depth {
-                            chunk[k] = Visible { depth, tri: ti };
-                        }
-                    },
-                );
+                    }
+                    let k = ((j - y0) * cw + (i - c0)) as usize;
+                    let depth = ((e[0] * dz[0] + e[1] * dz[1] + e[2] * dz[2])
+                        / (e[0] * iz[0] + e[1] * iz[1] + e[2] * iz[2]))
+                        as f32;
+                    if painter || depth < chunk[k].depth {
+                        chunk[k] = Visible { depth, tri: ti };
+                    }
+                });
             }
         });
 }

@@ -23,95 +23,149 @@ pub fn rasterize(
     rows: std::ops::Range<u32>,
     mut visit: impl FnMut(u32, u32, [f64; 3]),
 ) {
-    rasterize_edges(v, 0..width, rows, |i, j, e, area| {
-        let inv = 1.0 / area;
-        visit(i, j, [e[0] * inv, e[1] * inv, e[2] * inv])
-    });
+    if let Some(t) = Setup::new(v, 0..width, rows.clone()) {
+        let inv = 1.0 / t.area();
+        t.walk(rows, |i, j, e| {
+            visit(i, j, [e[0] * inv, e[1] * inv, e[2] * inv])
+        });
+    }
 }
 
-/// The core of [`rasterize`], clipped to the columns `cols` and rows `rows`: calls
-/// `visit(i, j, e, area)` with the three edge functions at the pixel centre (λₖ = eₖ / area, in
-/// the vertices' own order whatever the winding), so a caller that only needs ratios of
-/// barycentrics — perspective-correct depth, say — saves the divisions.
-pub fn rasterize_edges(
-    v: [DVec2; 3],
-    cols: std::ops::Range<u32>,
-    rows: std::ops::Range<u32>,
-    mut visit: impl FnMut(u32, u32, [f64; 3], f64),
-) {
-    if !v
-        .iter()
-        .all(|p| p.is_finite() && p.abs().max_element() < LIMIT_PX)
-    {
-        return;
+/// A triangle ready to be walked: vertices snapped to the sub-pixel grid and ordered
+/// counter-clockwise, its pixel bounds (clipped to the columns and rows it was set up for) and the
+/// top-left rule's biases. Set up once, it can be walked over any band of rows.
+#[derive(Clone, Copy, Debug)]
+pub struct Setup {
+    q: [(i64, i64); 3],
+    /// Pixel bounds, inclusive.
+    i0: i32,
+    i1: i32,
+    j0: i32,
+    j1: i32,
+    /// −1 where the edge does not own its ties.
+    bias: [i8; 3],
+    /// The vertices were reordered (clockwise input): edge values come back in input order.
+    swapped: bool,
+}
+
+impl Setup {
+    /// The triangle of screen positions `v` clipped to `cols` × `rows`; `None` when it is
+    /// degenerate, covers no pixel centre there, or has a vertex beyond ±2²² px.
+    pub fn new(
+        v: [DVec2; 3],
+        cols: std::ops::Range<u32>,
+        rows: std::ops::Range<u32>,
+    ) -> Option<Self> {
+        if !v
+            .iter()
+            .all(|p| p.is_finite() && p.abs().max_element() < LIMIT_PX)
+        {
+            return None;
+        }
+        let snap = |p: DVec2| {
+            (
+                (p.x * SUB as f64).round() as i64,
+                (p.y * SUB as f64).round() as i64,
+            )
+        };
+        let mut q = [snap(v[0]), snap(v[1]), snap(v[2])];
+        let area = (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0);
+        if area == 0 {
+            return None;
+        }
+        let swapped = area < 0;
+        if swapped {
+            q.swap(1, 2);
+        }
+        let (min_x, max_x) = (
+            q[0].0.min(q[1].0).min(q[2].0),
+            q[0].0.max(q[1].0).max(q[2].0),
+        );
+        let (min_y, max_y) = (
+            q[0].1.min(q[1].1).min(q[2].1),
+            q[0].1.max(q[1].1).max(q[2].1),
+        );
+        // Pixel ranges whose centres i·SUB + SUB/2 lie in the bounds.
+        let first =
+            |lo: i64| (lo - SUB / 2).div_euclid(SUB) + ((lo - SUB / 2).rem_euclid(SUB) != 0) as i64;
+        let last = |hi: i64| (hi - SUB / 2).div_euclid(SUB);
+        let i0 = first(min_x).max(cols.start as i64);
+        let i1 = last(max_x).min(cols.end as i64 - 1);
+        let j0 = first(min_y).max(rows.start as i64);
+        let j1 = last(max_y).min(rows.end as i64 - 1);
+        if i0 > i1 || j0 > j1 {
+            return None;
+        }
+        let mut bias = [0i8; 3];
+        for (k, b) in bias.iter_mut().enumerate() {
+            let (a, c) = (q[(k + 1) % 3], q[(k + 2) % 3]);
+            let (dx, dy) = (c.0 - a.0, c.1 - a.1);
+            // Top-left rule: ties belong to edges going up, or horizontally to the right.
+            let owns = dy < 0 || (dy == 0 && dx > 0);
+            *b = if owns { 0 } else { -1 };
+        }
+        Some(Self {
+            q,
+            i0: i0 as i32,
+            i1: i1 as i32,
+            j0: j0 as i32,
+            j1: j1 as i32,
+            bias,
+            swapped,
+        })
     }
-    let snap = |p: DVec2| {
-        (
-            (p.x * SUB as f64).round() as i64,
-            (p.y * SUB as f64).round() as i64,
-        )
-    };
-    let mut q = [snap(v[0]), snap(v[1]), snap(v[2])];
-    let area = (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0);
-    if area == 0 {
-        return;
+
+    /// Twice the triangle's area in sub-pixel units squared: the sum of the three edge values.
+    pub fn area(&self) -> f64 {
+        let q = &self.q;
+        ((q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0)) as f64
     }
-    let swapped = area < 0;
-    if swapped {
-        q.swap(1, 2);
+
+    /// The rows `[j0, j1]` the triangle covers (inclusive).
+    pub fn rows(&self) -> (u32, u32) {
+        (self.j0 as u32, self.j1 as u32)
     }
-    let area = area.abs();
-    let (min_x, max_x) = (
-        q.iter().map(|p| p.0).min().unwrap(),
-        q.iter().map(|p| p.0).max().unwrap(),
-    );
-    let (min_y, max_y) = (
-        q.iter().map(|p| p.1).min().unwrap(),
-        q.iter().map(|p| p.1).max().unwrap(),
-    );
-    // Pixel ranges whose centres i·SUB + SUB/2 lie in the bounds.
-    let first =
-        |lo: i64| (lo - SUB / 2).div_euclid(SUB) + ((lo - SUB / 2).rem_euclid(SUB) != 0) as i64;
-    let last = |hi: i64| (hi - SUB / 2).div_euclid(SUB);
-    let i0 = first(min_x).max(cols.start as i64);
-    let i1 = last(max_x).min(cols.end as i64 - 1);
-    let j0 = first(min_y).max(rows.start as i64);
-    let j1 = last(max_y).min(rows.end as i64 - 1);
-    if i0 > i1 || j0 > j1 {
-        return;
-    }
-    // Edge k is opposite vertex k: (a, b) = (q[k+1], q[k+2]).
-    let edges = [(q[1], q[2]), (q[2], q[0]), (q[0], q[1])];
-    let px0 = i0 * SUB + SUB / 2;
-    let py0 = j0 * SUB + SUB / 2;
-    let mut row_start = [0i64; 3];
-    let mut step_x = [0i64; 3];
-    let mut step_y = [0i64; 3];
-    let mut bias = [0i64; 3];
-    for (k, &(a, b)) in edges.iter().enumerate() {
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        row_start[k] = dx * (py0 - a.1) - dy * (px0 - a.0);
-        step_x[k] = -dy * SUB;
-        step_y[k] = dx * SUB;
-        // Top-left rule: ties belong to edges going up, or horizontally to the right.
-        let owns = dy < 0 || (dy == 0 && dx > 0);
-        bias[k] = if owns { 0 } else { -1 };
-    }
-    let area = area as f64;
-    for j in j0..=j1 {
-        let mut e = row_start;
-        for i in i0..=i1 {
-            if e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0 {
-                let l = [e[0] as f64, e[1] as f64, e[2] as f64];
-                let l = if swapped { [l[0], l[2], l[1]] } else { l };
-                visit(i as u32, j as u32, l, area);
+
+    /// Calls `visit(i, j, e)` for every covered pixel centre in `rows`, with the three edge
+    /// functions there (λₖ = eₖ / [`Setup::area`], in the input vertices' order), stepped
+    /// incrementally along rows.
+    pub fn walk(&self, rows: std::ops::Range<u32>, mut visit: impl FnMut(u32, u32, [f64; 3])) {
+        let j0 = (self.j0 as i64).max(rows.start as i64);
+        let j1 = (self.j1 as i64).min(rows.end as i64 - 1);
+        if j0 > j1 {
+            return;
+        }
+        let (i0, i1) = (self.i0 as i64, self.i1 as i64);
+        let q = &self.q;
+        let px0 = i0 * SUB + SUB / 2;
+        let py0 = j0 * SUB + SUB / 2;
+        let mut row_start = [0i64; 3];
+        let mut step_x = [0i64; 3];
+        let mut step_y = [0i64; 3];
+        let bias = self.bias.map(i64::from);
+        for k in 0..3 {
+            // Edge k is opposite vertex k: (a, b) = (q[k+1], q[k+2]).
+            let (a, b) = (q[(k + 1) % 3], q[(k + 2) % 3]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            row_start[k] = dx * (py0 - a.1) - dy * (px0 - a.0);
+            step_x[k] = -dy * SUB;
+            step_y[k] = dx * SUB;
+        }
+        for j in j0..=j1 {
+            let mut e = row_start;
+            for i in i0..=i1 {
+                if e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0 {
+                    let l = [e[0] as f64, e[1] as f64, e[2] as f64];
+                    let l = if self.swapped { [l[0], l[2], l[1]] } else { l };
+                    visit(i as u32, j as u32, l);
+                }
+                for k in 0..3 {
+                    e[k] += step_x[k];
+                }
             }
             for k in 0..3 {
-                e[k] += step_x[k];
+                row_start[k] += step_y[k];
             }
-        }
-        for k in 0..3 {
-            row_start[k] += step_y[k];
         }
     }
 }
