@@ -188,3 +188,37 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(config(256))]
+
+    /// Inside an ellipsoid the occlusion test is skipped (the segments from a mirror point to
+    /// interior points stay inside the convex body): on a partial mirror (a z band), no returned
+    /// point of any solver has a segment to c or P that meets the mirror again.
+    #[test]
+    fn inside_an_ellipsoid_no_returned_point_is_occluded(
+        along in 0.5f64..2.0,
+        (z0, z1) in (-1.0f64..0.2, 0.3f64..1.0),
+        u in vec3(0.45), v in vec3(0.45),
+    ) {
+        let m = catoptric::Mirror::ellipsoid(along, 1.0)
+            .unwrap()
+            .with_face(Face::Negative)
+            .with_z_range(z0 * along, z1 * along)
+            .unwrap();
+        // Scale the unit-box samples into the ellipsoid.
+        let (eye, point) = (u * DVec3::new(1.0, 1.0, along), v * DVec3::new(1.0, 1.0, along));
+        prop_assume!(m.quadric.value(eye) < 0.0 && m.quadric.value(point) < 0.0);
+        let s = m.surface::<f64>();
+        for solver in [Solver::QuadricIntersection, Solver::Polynomial, Solver::Fast, Solver::Reference] {
+            let r = solve_reflection_points(solver, Precision::F64, &s, eye, Target::Point(point));
+            for p in r.points() {
+                let x = catoptric::real::V3::from_dvec3(p.point);
+                for q in [eye, point] {
+                    let (d, l) = catoptric::real::V3::from_dvec3(q - p.point).normalize_len();
+                    prop_assert!(!s.segment_hits_mirror(x, d, l), "{solver:?} {p:?} to {q}");
+                }
+            }
+        }
+    }
+}

@@ -327,10 +327,17 @@ impl<R: Real> Problem<R> {
         Ok(())
     }
 
-    /// Whether a convex face is seen from outside so that no segment can meet the mirror again
-    /// (one convex sheet, σ = +1): the occlusion test can then be skipped.
+    /// Whether no segment R→c or R→P can meet the mirror again, so that the occlusion test can
+    /// be skipped: a convex face seen from outside (one convex sheet, σ = +1), or c and a finite
+    /// P both strictly inside an ellipsoid (A > 0; its body K = {F ≤ 0} is convex, and the open
+    /// segment from a point R of ∂K to a point of K's interior lies in the interior — whatever
+    /// part of ∂K the extent keeps as mirror).
     pub fn occlusion_impossible(&self) -> bool {
-        self.s.occlusion_impossible()
+        let s = &self.s;
+        s.occlusion_impossible()
+            || (s.a > R::zero()
+                && s.value(self.eye) < R::zero()
+                && self.target_point().is_some_and(|q| s.value(q) < R::zero()))
     }
 
     /// For a convex face seen from outside ([`Problem::occlusion_impossible`], c and P outside
