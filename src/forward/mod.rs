@@ -144,6 +144,32 @@ fn solved_from(r: &Reflection, fell_back: bool, focal_px: f64) -> Solved {
     out
 }
 
+/// The reflection points of world point `p` seen from `eye`, with their predicted image error
+/// (px, for a camera of `focal_px`) and the answer's kind, one point at a time (the f32
+/// strategy, and the particles).
+fn solve_vertex(
+    scene: &Scene,
+    params: ForwardParams,
+    eye: DVec3,
+    p: DVec3,
+    focal_px: f64,
+) -> Solved {
+    let mirror = &scene.mirror;
+    let (r, fell_back) = match params.precision {
+        Precision::F64 => (
+            mirror.reflection_points(params.solver, Precision::F64, eye, Target::Point(p)),
+            false,
+        ),
+        Precision::F32 => mirror.reflection_points_f32_checked(
+            params.solver,
+            eye,
+            Target::Point(p),
+            UNRELIABLE_IMAGE_ERROR_PX / focal_px,
+        ),
+    };
+    solved_from(&r, fell_back, focal_px)
+}
+
 /// A vertex as the rasteriser sees it.
 #[derive(Clone, Copy, Debug)]
 struct RasterVertex {
@@ -198,7 +224,6 @@ const MIRROR_FRONT: u8 = 2;
 /// Per-frame buffers kept across frames (no reallocation, no page faults).
 #[derive(Default)]
 struct Scratch {
-    solved: Vec<Solved>,
     refl_verts: Vec<RasterVertex>,
     refl_tris: Vec<RasterTri>,
     direct: Vec<Visible>,
@@ -249,27 +274,6 @@ impl<'a> ForwardRenderer<'a> {
         })
     }
 
-    /// The reflection points of world point `p` seen from `eye`, with their predicted image
-    /// error (px, for a camera of `focal_px`) and the answer's kind.
-    fn solve(&self, eye: DVec3, p: DVec3, focal_px: f64) -> Solved {
-        let mirror = &self.scene.mirror;
-        let (r, fell_back) = match self.params.precision {
-            Precision::F64 => (
-                mirror.reflection_points(self.params.solver, Precision::F64, eye, Target::Point(p)),
-                false,
-            ),
-            Precision::F32 => mirror.reflection_points_f32_checked(
-                self.params.solver,
-                eye,
-                Target::Point(p),
-                UNRELIABLE_IMAGE_ERROR_PX / focal_px,
-            ),
-        };
-        solved_from(&r, fell_back, focal_px)
-    }
-
-    /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
-    /// previous ones).
     pub fn render(&mut self, frame: u32) -> Frame {
         let cam = self.scene.camera_at(frame);
         let mut out = Frame::new(cam.width, cam.height);
@@ -298,57 +302,71 @@ impl<'a> ForwardRenderer<'a> {
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
         self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
-        let mut solved = std::mem::take(&mut scratch.solved);
-        solved.clear();
-        solved.resize(due.len(), Solved::default());
-        if self.params.precision == Precision::F64 {
-            // Through the batched solvers, a block of vertices at a time, the answers
-            // overwritten in place in buffers kept per rayon job.
-            solved
-                .par_chunks_mut(256)
-                .zip(due.par_chunks(256))
-                .for_each_init(
-                    || (Vec::with_capacity(256), Vec::with_capacity(256)),
-                    |(targets, answers), (out, chunk)| {
+        // `due` is ascending and unique: each block of it owns a disjoint window of the
+        // per-vertex arrays, so the answers are written in place, in parallel.
+        const BLOCK: usize = 256;
+        let mut jobs = Vec::with_capacity(due.len().div_ceil(BLOCK));
+        let (mut sols, mut errs) = (&mut self.solutions[..], &mut self.vertex_error_px[..]);
+        let mut base = 0usize;
+        for chunk in due.chunks(BLOCK) {
+            let end = *chunk.last().expect("chunks are non-empty") as usize + 1;
+            let (s_here, s_rest) = std::mem::take(&mut sols).split_at_mut(end - base);
+            let (e_here, e_rest) = std::mem::take(&mut errs).split_at_mut(end - base);
+            jobs.push((chunk, base, s_here, e_here));
+            (sols, errs, base) = (s_rest, e_rest, end);
+        }
+        let (params, mirror) = (self.params, &scene.mirror);
+        // Counts of (not visible, degenerate, f64 fallbacks, unreliable).
+        let counts = jobs
+            .into_par_iter()
+            .map_init(
+                || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
+                |(targets, answers), (chunk, base, sols, errs)| {
+                    let mut c = [0u64; 4];
+                    let mut keep = |v: u32, s: Solved| {
+                        c[0] += (s.status == Status::NotVisible) as u64;
+                        c[1] += (s.status == Status::Degenerate) as u64;
+                        c[2] += s.fell_back as u64;
+                        c[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
+                        sols[v as usize - base] = s.points;
+                        errs[v as usize - base] = s.error_px;
+                    };
+                    if params.precision == Precision::F64 {
+                        // Through the batched solvers, answers overwritten in place in
+                        // buffers kept per rayon job.
                         targets.clear();
                         targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
                         answers.resize(
                             chunk.len(),
                             Reflection::NotVisible(NotVisibleReason::NoConvergence),
                         );
-                        scene.mirror.reflection_points_batch_into(
-                            self.params.solver,
+                        mirror.reflection_points_batch_into(
+                            params.solver,
                             Precision::F64,
                             cam.eye,
                             targets,
                             &mut answers[..chunk.len()],
                         );
-                        for (o, r) in out.iter_mut().zip(answers.iter()) {
-                            *o = solved_from(r, false, focal_px);
+                        for (&v, r) in chunk.iter().zip(answers.iter()) {
+                            keep(v, solved_from(r, false, focal_px));
                         }
-                    },
-                );
-        } else {
-            solved
-                .par_iter_mut()
-                .zip(due.par_iter())
-                .with_min_len(64)
-                .for_each(|(o, &v)| *o = self.solve(cam.eye, world[v as usize], focal_px));
-        }
-        let (mut not_visible, mut degenerate, mut fell_back, mut unreliable) = (0u64, 0, 0, 0);
-        for (&v, s) in due.iter().zip(&solved) {
-            not_visible += (s.status == Status::NotVisible) as u64;
-            degenerate += (s.status == Status::Degenerate) as u64;
-            fell_back += s.fell_back as u64;
-            unreliable += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
-            self.solutions[v as usize] = s.points.clone();
-            self.vertex_error_px[v as usize] = s.error_px;
-        }
-        scratch.solved = solved;
+                    } else {
+                        for &v in chunk {
+                            keep(
+                                v,
+                                solve_vertex(scene, params, cam.eye, world[v as usize], focal_px),
+                            );
+                        }
+                    }
+                    c
+                },
+            )
+            .reduce(|| [0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]));
+        let [not_visible, degenerate, fell_back, unreliable] = counts;
         let particles = particle_quads(scene, frame);
         let particle_solutions: Vec<[Solved; 4]> = particles
             .par_iter()
-            .map(|q| q.map(|c| self.solve(cam.eye, c.position, focal_px)))
+            .map(|q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)))
             .collect();
         out.timings
             .insert("project".into(), t0.elapsed().as_secs_f64());
