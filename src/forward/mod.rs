@@ -302,66 +302,7 @@ impl<'a> ForwardRenderer<'a> {
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
         self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
-        // `due` is ascending and unique: each block of it owns a disjoint window of the
-        // per-vertex arrays, so the answers are written in place, in parallel.
-        const BLOCK: usize = 256;
-        let mut jobs = Vec::with_capacity(due.len().div_ceil(BLOCK));
-        let (mut sols, mut errs) = (&mut self.solutions[..], &mut self.vertex_error_px[..]);
-        let mut base = 0usize;
-        for chunk in due.chunks(BLOCK) {
-            let end = *chunk.last().expect("chunks are non-empty") as usize + 1;
-            let (s_here, s_rest) = std::mem::take(&mut sols).split_at_mut(end - base);
-            let (e_here, e_rest) = std::mem::take(&mut errs).split_at_mut(end - base);
-            jobs.push((chunk, base, s_here, e_here));
-            (sols, errs, base) = (s_rest, e_rest, end);
-        }
-        let (params, mirror) = (self.params, &scene.mirror);
-        // Counts of (not visible, degenerate, f64 fallbacks, unreliable).
-        let counts = jobs
-            .into_par_iter()
-            .map_init(
-                || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
-                |(targets, answers), (chunk, base, sols, errs)| {
-                    let mut c = [0u64; 4];
-                    let mut keep = |v: u32, s: Solved| {
-                        c[0] += (s.status == Status::NotVisible) as u64;
-                        c[1] += (s.status == Status::Degenerate) as u64;
-                        c[2] += s.fell_back as u64;
-                        c[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
-                        sols[v as usize - base] = s.points;
-                        errs[v as usize - base] = s.error_px;
-                    };
-                    if params.precision == Precision::F64 {
-                        // Through the batched solvers, answers overwritten in place in
-                        // buffers kept per rayon job.
-                        targets.clear();
-                        targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
-                        answers.resize(
-                            chunk.len(),
-                            Reflection::NotVisible(NotVisibleReason::NoConvergence),
-                        );
-                        mirror.reflection_points_batch_into(
-                            params.solver,
-                            Precision::F64,
-                            cam.eye,
-                            targets,
-                            &mut answers[..chunk.len()],
-                        );
-                        for (&v, r) in chunk.iter().zip(answers.iter()) {
-                            keep(v, solved_from(r, false, focal_px));
-                        }
-                    } else {
-                        for &v in chunk {
-                            keep(
-                                v,
-                                solve_vertex(scene, params, cam.eye, world[v as usize], focal_px),
-                            );
-                        }
-                    }
-                    c
-                },
-            )
-            .reduce(|| [0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]));
+        let counts = self.project_vertices(cam.eye, &world, &due, focal_px);
         let [not_visible, degenerate, fell_back, unreliable] = counts;
         let particles = particle_quads(scene, frame);
         let particle_solutions: Vec<[Solved; 4]> = particles
@@ -553,6 +494,78 @@ impl<'a> ForwardRenderer<'a> {
             out.timings["project"] + out.timings["raster"],
         );
         self.scratch = scratch;
+    }
+
+    /// Solves the reflection points of the vertices `due` (ascending, unique) seen from `eye`
+    /// into the per-vertex arrays; returns the counts of (not visible, degenerate, f64
+    /// fallbacks, unreliable).
+    fn project_vertices(
+        &mut self,
+        eye: DVec3,
+        world: &[DVec3],
+        due: &[u32],
+        focal_px: f64,
+    ) -> [u64; 4] {
+        let scene = self.scene;
+        // `due` is ascending and unique: each block of it owns a disjoint window of the
+        // per-vertex arrays, so the answers are written in place, in parallel.
+        const BLOCK: usize = 256;
+        let mut jobs = Vec::with_capacity(due.len().div_ceil(BLOCK));
+        let (mut sols, mut errs) = (&mut self.solutions[..], &mut self.vertex_error_px[..]);
+        let mut base = 0usize;
+        for chunk in due.chunks(BLOCK) {
+            let end = *chunk.last().expect("chunks are non-empty") as usize + 1;
+            let (s_here, s_rest) = std::mem::take(&mut sols).split_at_mut(end - base);
+            let (e_here, e_rest) = std::mem::take(&mut errs).split_at_mut(end - base);
+            jobs.push((chunk, base, s_here, e_here));
+            (sols, errs, base) = (s_rest, e_rest, end);
+        }
+        let (params, mirror) = (self.params, &scene.mirror);
+        // Counts of (not visible, degenerate, f64 fallbacks, unreliable).
+        jobs.into_par_iter()
+            .map_init(
+                || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
+                |(targets, answers), (chunk, base, sols, errs)| {
+                    let mut c = [0u64; 4];
+                    let mut keep = |v: u32, s: Solved| {
+                        c[0] += (s.status == Status::NotVisible) as u64;
+                        c[1] += (s.status == Status::Degenerate) as u64;
+                        c[2] += s.fell_back as u64;
+                        c[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
+                        sols[v as usize - base] = s.points;
+                        errs[v as usize - base] = s.error_px;
+                    };
+                    if params.precision == Precision::F64 {
+                        // Through the batched solvers, answers overwritten in place in
+                        // buffers kept per rayon job.
+                        targets.clear();
+                        targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
+                        answers.resize(
+                            chunk.len(),
+                            Reflection::NotVisible(NotVisibleReason::NoConvergence),
+                        );
+                        mirror.reflection_points_batch_into(
+                            params.solver,
+                            Precision::F64,
+                            eye,
+                            targets,
+                            &mut answers[..chunk.len()],
+                        );
+                        for (&v, r) in chunk.iter().zip(answers.iter()) {
+                            keep(v, solved_from(r, false, focal_px));
+                        }
+                    } else {
+                        for &v in chunk {
+                            keep(
+                                v,
+                                solve_vertex(scene, params, eye, world[v as usize], focal_px),
+                            );
+                        }
+                    }
+                    c
+                },
+            )
+            .reduce(|| [0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]))
     }
 
     /// The virtual meshes (and particles) as seen directly by the camera.
