@@ -102,8 +102,8 @@ pub struct ForwardRenderer<'a> {
     shadow_bvh: Option<(u32, SceneBvh)>,
 }
 
-/// What [`ForwardRenderer::solve`] found for one vertex.
-#[derive(Clone, Default)]
+/// What the solver found for one vertex ([`solved_from`]).
+#[derive(Clone)]
 struct Solved {
     points: Solutions,
     /// Predicted image error (px), worst over `points`.
@@ -113,9 +113,8 @@ struct Solved {
     fell_back: bool,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 enum Status {
-    #[default]
     Visible,
     NotVisible,
     Degenerate,
@@ -274,6 +273,8 @@ impl<'a> ForwardRenderer<'a> {
         })
     }
 
+    /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
+    /// previous ones).
     pub fn render(&mut self, frame: u32) -> Frame {
         let cam = self.scene.camera_at(frame);
         let mut out = Frame::new(cam.width, cam.height);
@@ -302,8 +303,8 @@ impl<'a> ForwardRenderer<'a> {
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
         self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
-        let counts = self.project_vertices(cam.eye, &world, &due, focal_px);
-        let [not_visible, degenerate, fell_back, unreliable] = counts;
+        let [not_visible, degenerate, fell_back, unreliable] =
+            self.project_vertices(cam.eye, &world, &due, focal_px);
         let particles = particle_quads(scene, frame);
         let particle_solutions: Vec<[Solved; 4]> = particles
             .par_iter()
@@ -521,7 +522,6 @@ impl<'a> ForwardRenderer<'a> {
             (sols, errs, base) = (s_rest, e_rest, end);
         }
         let (params, mirror) = (self.params, &scene.mirror);
-        // Counts of (not visible, degenerate, f64 fallbacks, unreliable).
         jobs.into_par_iter()
             .map_init(
                 || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
@@ -795,6 +795,10 @@ fn visibility(
     let h = r1 - r0;
     let band = 16u32;
     let bands = h.div_ceil(band).max(1);
+    if cw == 0 {
+        buf.clear();
+        return;
+    }
     tris.par_iter()
         .with_min_len(1024)
         .map(|t| {
@@ -829,9 +833,6 @@ fn visibility(
     // Cleared band by band below, in parallel and just before the band is drawn (clearing the
     // whole buffer up front measured 0.6 ms for a 550 × 550 window: memory bandwidth).
     buf.resize((cw * h) as usize, NO_HIT);
-    if cw == 0 {
-        return;
-    }
     let prepared = &*prepared;
     buf.par_chunks_mut((cw * band) as usize)
         .zip(bins.par_iter())

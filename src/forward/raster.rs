@@ -69,7 +69,7 @@ impl Setup {
             )
         };
         let mut q = [snap(v[0]), snap(v[1]), snap(v[2])];
-        let area = (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0);
+        let area = twice_area(&q);
         if area == 0 {
             return None;
         }
@@ -117,8 +117,7 @@ impl Setup {
 
     /// Twice the triangle's area in sub-pixel units squared: the sum of the three edge values.
     pub fn area(&self) -> f64 {
-        let q = &self.q;
-        ((q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0)) as f64
+        twice_area(&self.q) as f64
     }
 
     /// The rows `[j0, j1]` the triangle covers (inclusive).
@@ -168,6 +167,11 @@ impl Setup {
             }
         }
     }
+}
+
+/// Twice the signed area of the snapped triangle `q` (positive counter-clockwise).
+fn twice_area(q: &[(i64, i64); 3]) -> i64 {
+    (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[1].1 - q[0].1) * (q[2].0 - q[0].0)
 }
 
 /// Perspective-correct barycentrics from screen-space ones and the vertices' view depths.

@@ -189,12 +189,7 @@ impl<R: Real> Problem<R> {
         let step_tol = R::k(4.0) * R::epsilon() * (self.s.scale + r.max_abs());
         // Converged when |ε| is at rounding level: a few ulp in f64 (an iteration more gains
         // nothing measurable there); one ulp in f32, whose error the stability suite tracks.
-        let done = R::epsilon()
-            * if R::NAME == "f64" {
-                R::k(4.0)
-            } else {
-                R::one()
-            };
+        let done = R::k(if R::NAME == "f64" { 4.0 } else { 1.0 }) * R::epsilon();
         let mut it = 0;
         while it < max_iterations {
             it += 1;
@@ -397,13 +392,13 @@ impl<R: Real> Problem<R> {
         for &cand in candidates {
             let p = self.polish(cand, 40);
             let point = p.point.to_dvec3();
+            let x = V3::<f64>::from_dvec3(point);
             // A candidate that polished onto a point already accepted (several roots or seeds
             // of one solution) is judged only if it is the better of the two.
-            let dup = found.iter().position(|q| {
-                (V3::<f64>::from_dvec3(q.point) - V3::from_dvec3(point)).length()
-                    <= dedupe_tol.f64()
-            });
-            let residual_rad = check.law_residual(V3::from_dvec3(point));
+            let dup = found
+                .iter()
+                .position(|q| (V3::<f64>::from_dvec3(q.point) - x).length() <= dedupe_tol.f64());
+            let residual_rad = check.law_residual(x);
             if dup.is_some_and(|i| found[i].residual_rad <= residual_rad) {
                 continue;
             }

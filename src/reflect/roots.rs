@@ -14,7 +14,8 @@
 //! [`real_roots_by_derivatives`] is an independent method kept as the tests' oracle: the critical
 //! points of p (found recursively) split the interval into pieces where p is monotone, each
 //! holding at most one root [Collins & Loos 1982; Press et al., Numerical Recipes §9.4]. It costs
-//! about four times as much (every derivative's roots are refined to full precision).
+//! about three times as much (every derivative's roots are refined to full precision: 21.7 k
+//! against 7.1 k instructions per configuration of the concave prolate benchmark, callgrind).
 
 use crate::real::{discriminant, Real};
 use arrayvec::ArrayVec;
@@ -204,13 +205,13 @@ fn bernstein_on<R: Real, const N: usize>(p: &[R], lo: R, hi: R) -> [R; N] {
     }
     let w = hi - lo;
     let mut wi = R::one();
-    for qi in q.iter_mut().take(n + 1) {
+    for qi in q.iter_mut() {
         *qi = *qi * wi;
         wi = wi * w;
     }
     let ratios = &BERNSTEIN_RATIOS[n];
     let mut b = [R::zero(); N];
-    for (k, bk) in b.iter_mut().enumerate().take(n + 1) {
+    for (k, bk) in b.iter_mut().enumerate() {
         let mut acc = R::zero();
         for (i, &qi) in q.iter().enumerate().take(k + 1) {
             acc += R::k(ratios[k][i]) * qi;
@@ -291,8 +292,8 @@ fn at_rounding_level<R: Real, const N: usize>(p: &[R; N], b: &[R; N], x0: R, x1:
 
 /// Roots in an interval too narrow, or too close to zero, for the signs of its Bernstein
 /// coefficients (a cluster of two roots, or a complex pair next to the real axis): split at the
-/// critical point between them; report the roots on either side, or the critical point itself where |p| is at rounding
-/// level there (a tangency).
+/// critical point between them; report the roots on either side, or the critical point itself
+/// where |p| is at rounding level there (a tangency).
 fn cluster<R: Real, const N: usize>(p: &[R; N], x0: R, x1: R, out: &mut ArrayVec<R, MAX_DEGREE>) {
     // p′, with a zero leading coefficient to keep the size.
     let mut dp = [R::zero(); N];
@@ -407,9 +408,6 @@ fn refine<R: Real, const N: usize>(p: &[R; N], mut a: R, mut b: R, fa: R, fb: R)
     let noise = eval_error_bound(p, a.abs().max(b.abs())) / R::k(4.0 * N as f64);
     for _ in 0..100 {
         let (f, df) = eval_with_derivative(p, x);
-        if f == R::zero() {
-            return x;
-        }
         if f.abs() <= noise {
             return x;
         }
