@@ -362,36 +362,58 @@ fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u3
     n as u32
 }
 
-/// `(p₈(z), E(t₊), E(t₋))`: the product of w·E_z over the two branch points, computed in real
-/// arithmetic from the cubic in t (sampled at t = −σ, 0, σ, 2σ and reduced by t² = t²(z)).
+/// `(p₈(z), E(t₊), E(t₋))`: the product of w·E_z over the two branch points, in real arithmetic
+/// from the cubic's coefficients in t, reduced by t² = t²(z) (valid for either sign of t²).
+///
+/// On the section line at height z, `R(t) = R₀ + t v` with `v = (−β, α, 0)`, so u = u₀ + t v,
+/// a = a₀ − t v and b = b₀ − κ t v (κ = 1 for a point, 0 for a direction, whose b is constant).
+/// With `[x, y] = (x × y)_z` (and `[v, v] = 0`):
+///
+/// ```text
+/// (u × b)_z = l₀ + l₁ t      l₀ = [u₀, b₀]      l₁ = [v, b₀] − κ [u₀, v]
+/// (a × b)_z = m₀ + m₁ t      m₀ = [a₀, b₀]      m₁ = −[v, b₀] − κ [a₀, v]
+/// u·a = q₀ + q₁ t + q₂ t²    |u|² = s₀ + s₁ t + s₂ t²
+/// E_z = 2 (u·a)(u × b)_z − |u|² (a × b)_z = f₀ + f₁ t + f₂ t² + f₃ t³
+/// c₀ = f₀ + f₂ t²,  c₁ = f₁ + f₃ t²,  p₈ = w² (c₀² − c₁² t²),  E(±√t²) = w (c₀ ± c₁ √t²)
+/// ```
+#[inline(always)]
 fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R, R) {
     let s = &p.s;
     let k = (R::one() - s.a) * z - s.half() * s.b;
-    let nk = V3::new(R::zero(), R::zero(), k);
-    let (al, be, _) = geo.line(z);
+    let (al, be, ga) = geo.line(z);
     let w = al * al + be * be;
-    let ez = |t: R| -> R {
-        let r = geo.point(z, t);
-        let u = r - nk;
-        let a = p.eye - r;
-        let (uxb, axb) = match p.target {
-            Target::Point(q) => (u.cross(q - r), a.cross(q - r)),
-            Target::Direction(d) => (u.cross(d), a.cross(d)),
-        };
-        let uu = u.length_squared();
-        (uxb * (R::k(2.0) * u.dot(a)) - axb * uu).z * w
+    let t2 = (geo.rho2(z) * w - ga * ga) / (w * w);
+    let g = ga / w;
+    // R₀ = (−g α, −g β, z); v = (−β, α, 0).
+    let (r0x, r0y) = (-g * al, -g * be);
+    let (vx, vy) = (-be, al);
+    let cz = |x0: R, y0: R, x1: R, y1: R| x0 * y1 - y0 * x1;
+    let (u0x, u0y, u0z) = (r0x, r0y, z - k);
+    let (a0x, a0y, a0z) = (p.eye.x - r0x, p.eye.y - r0y, p.eye.z - z);
+    // Only the z components of the cross products enter: b₀'s z does not.
+    let (b0x, b0y, kappa) = match p.target {
+        Target::Point(q) => (q.x - r0x, q.y - r0y, R::one()),
+        Target::Direction(d) => (d.x, d.y, R::zero()),
     };
-    let t2 = geo.t2(z);
-    let sig = t2.abs().sqrt().max(R::k(1e-3));
-    let (em, e0, ep, e2) = (ez(-sig), ez(R::zero()), ez(sig), ez(sig + sig));
-    let f0 = e0;
-    let f2 = R::k(0.5) * (ep + em) - f0;
-    let odd = R::k(0.5) * (ep - em); // f1 σ + f3 σ³
-    let q = R::k(0.5) * (e2 - f0 - R::k(4.0) * f2); // f1 σ + 4 f3 σ³
-    let f3s = (q - odd) / R::k(3.0); // f3 σ³
-    let f1s = odd - f3s; // f1 σ
-    let (f1, f3) = (f1s / sig, f3s / (sig * sig * sig));
-    let (c0, c1) = (f0 + f2 / (sig * sig) * t2, f1 + f3 * t2);
+    let v_b0 = cz(vx, vy, b0x, b0y);
+    let l0 = cz(u0x, u0y, b0x, b0y);
+    let l1 = v_b0 - kappa * cz(u0x, u0y, vx, vy);
+    let m0 = cz(a0x, a0y, b0x, b0y);
+    let m1 = -v_b0 - kappa * cz(a0x, a0y, vx, vy);
+    let v_a0 = vx * a0x + vy * a0y;
+    let u0_v = u0x * vx + u0y * vy;
+    let q0 = u0x * a0x + u0y * a0y + u0z * a0z;
+    let q1 = v_a0 - u0_v;
+    let q2 = -w;
+    let s0 = u0x * u0x + u0y * u0y + u0z * u0z;
+    let s1 = R::k(2.0) * u0_v;
+    let s2 = w;
+    let two = R::k(2.0);
+    let f0 = two * q0 * l0 - s0 * m0;
+    let f1 = two * (q0 * l1 + q1 * l0) - (s0 * m1 + s1 * m0);
+    let f2 = two * (q1 * l1 + q2 * l0) - (s1 * m1 + s2 * m0);
+    let f3 = two * q2 * l1 - s2 * m1;
+    let (c0, c1) = ((f0 + f2 * t2) * w, (f1 + f3 * t2) * w);
     let tt = t2.max(R::zero()).sqrt();
     (c0 * c0 - c1 * c1 * t2, c0 + c1 * tt, c0 - c1 * tt)
 }
