@@ -220,7 +220,10 @@ impl Precision {
 }
 
 /// Candidate reflection points (not yet polished or validated).
-pub type Candidates<R> = ArrayVec<V3<R>, 24>;
+pub type Candidates<R> = ArrayVec<V3<R>, MAX_CANDIDATES>;
+
+/// The most candidates a solver hands to [`problem::Problem::finalize`].
+pub const MAX_CANDIDATES: usize = 24;
 
 /// Solves for all visible reflection points of `target` seen from `eye`, both in the mirror frame
 /// of `surface` (given in f64; cast to the requested precision).

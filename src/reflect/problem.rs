@@ -5,7 +5,7 @@
 use super::NotVisibleReason;
 use super::{
     degenerate, polynomial, quadric_intersection, reference, Candidates, Reflection,
-    ReflectionPoint, Solver, MAX_SOLUTIONS,
+    ReflectionPoint, Solver, MAX_CANDIDATES, MAX_SOLUTIONS,
 };
 use crate::quadric::{QuadricKind, Surface};
 use crate::real::{angle_between, Real, V3};
@@ -314,12 +314,22 @@ impl<R: Real> Problem<R> {
         if !self.s.in_extent(r, R::k(16.0) * R::epsilon()) {
             return Err(NotVisibleReason::OutsideExtent);
         }
-        if check_occlusion
-            && (self.s.segment_hits_mirror(r, uc, lc) || self.s.segment_hits_mirror(r, up, lp))
-        {
+        if check_occlusion && self.segments_occluded(r, (uc, lc), (up, lp)) {
             return Err(NotVisibleReason::SelfOccluded);
         }
         Ok(())
+    }
+
+    /// Whether the mirror blocks R→c or R→P (unit directions and distances from R).
+    #[inline(always)]
+    fn segments_occluded(&self, r: V3<R>, to_eye: (V3<R>, R), to_target: (V3<R>, R)) -> bool {
+        self.s.segment_hits_mirror(r, to_eye.0, to_eye.1)
+            || self.s.segment_hits_mirror(r, to_target.0, to_target.1)
+    }
+
+    /// Whether the mirror blocks R→c or R→P.
+    pub fn segment_occluded(&self, r: V3<R>) -> bool {
+        self.segments_occluded(r, (self.eye - r).normalize_len(), self.u_target(r))
     }
 
     /// Whether no segment R→c or R→P can meet the mirror again, so that the occlusion test can
@@ -377,8 +387,30 @@ impl<R: Real> Problem<R> {
         on_sheet && depth > R::k(1e-9) * s.scale
     }
 
+    /// Polishes and validates one candidate (the scalar path of [`Problem::finalize`]).
+    fn settle(&self, cand: V3<R>, check: &Problem<f64>, check_occlusion: bool) -> Settled {
+        let p = self.polish(cand, POLISH_ITERATIONS);
+        let point = p.point.to_dvec3();
+        let residual_rad = check.law_residual(V3::<f64>::from_dvec3(point));
+        // In f64 the check's residual is the solver's own.
+        let own_residual = if R::NAME == "f64" {
+            R::k(residual_rad)
+        } else {
+            self.law_residual(p.point)
+        };
+        Settled {
+            point,
+            residual_rad,
+            polish_residual: p.residual.f64(),
+            iterations: p.iterations,
+            verdict: self.validate_with_residual(p.point, own_residual, check_occlusion),
+            sensitivity: None,
+        }
+    }
+
     /// Polishes, validates and deduplicates candidates; residuals are re-evaluated in f64 by
-    /// `check` (the same problem in f64).
+    /// `check` (the same problem in f64). In f64 the candidates are polished and judged
+    /// [`crate::reflect::batch::LANES`] at a time ([`crate::reflect::batch::settle_candidates`]).
     pub fn finalize(
         &self,
         candidates: &[V3<R>],
@@ -386,37 +418,45 @@ impl<R: Real> Problem<R> {
         check: &Problem<f64>,
     ) -> Reflection {
         let check_occlusion = !self.occlusion_impossible();
+        let mut settled: ArrayVec<Settled, MAX_CANDIDATES> = ArrayVec::new();
+        use std::any::Any;
+        match (self as &dyn Any).downcast_ref::<Problem<f64>>() {
+            Some(p64) => {
+                // R is f64 here: the candidates convert one to one.
+                let cands: Candidates<f64> = candidates
+                    .iter()
+                    .filter_map(|c| (c as &dyn Any).downcast_ref::<V3<f64>>().copied())
+                    .collect();
+                super::batch::settle_candidates(p64, &cands, check_occlusion, &mut settled);
+            }
+            None => settled.extend(
+                candidates
+                    .iter()
+                    .map(|&c| self.settle(c, check, check_occlusion)),
+            ),
+        }
         let mut found: ArrayVec<ReflectionPoint, MAX_SOLUTIONS> = ArrayVec::new();
         let mut worst = None::<NotVisibleReason>;
         let dedupe_tol = R::k(if R::NAME == "f64" { 1e-7 } else { 1e-3 }) * self.s.scale;
-        for &cand in candidates {
-            let p = self.polish(cand, 40);
-            let point = p.point.to_dvec3();
-            let x = V3::<f64>::from_dvec3(point);
+        for c in settled {
             // A candidate that polished onto a point already accepted (several roots or seeds
-            // of one solution) is judged only if it is the better of the two.
+            // of one solution) counts only if it is the better of the two.
             let dup = found
                 .iter()
-                .position(|q| (V3::<f64>::from_dvec3(q.point) - x).length() <= dedupe_tol.f64());
-            let residual_rad = check.law_residual(x);
-            if dup.is_some_and(|i| found[i].residual_rad <= residual_rad) {
+                .position(|q| q.point.distance(c.point) <= dedupe_tol.f64());
+            if dup.is_some_and(|i| found[i].residual_rad <= c.residual_rad) {
                 continue;
             }
-            // In f64 the check's residual is the solver's own.
-            let own_residual = if R::NAME == "f64" {
-                R::k(residual_rad)
-            } else {
-                self.law_residual(p.point)
-            };
-            match self.validate_with_residual(p.point, own_residual, check_occlusion) {
+            match c.verdict {
                 Ok(()) => {
-                    let rp = ReflectionPoint::evaluated(
-                        check,
-                        point,
-                        residual_rad,
-                        search_iterations + p.iterations,
-                        unit_roundoff::<R>(),
-                    );
+                    let rp = ReflectionPoint {
+                        point: c.point,
+                        residual_rad: c.residual_rad,
+                        iterations: search_iterations + c.iterations,
+                        sensitivity: c.sensitivity.unwrap_or_else(|| {
+                            check.sensitivity(V3::from_dvec3(c.point), unit_roundoff::<R>())
+                        }),
+                    };
                     match dup {
                         Some(i) => found[i] = rp,
                         None if !found.is_full() => found.push(rp),
@@ -425,7 +465,7 @@ impl<R: Real> Problem<R> {
                 }
                 // A candidate that polishes nowhere near a solution was spurious (an
                 // anti-reflection, a piercing point): not a failure.
-                Err(NotVisibleReason::NoConvergence) if !(p.residual < R::k(1e-3)) => {}
+                Err(NotVisibleReason::NoConvergence) if !(c.polish_residual < 1e-3) => {}
                 Err(reason) => worst = Some(merge_reason(worst, reason)),
             }
         }
@@ -647,6 +687,26 @@ impl<R: Real> Problem<R> {
         self.push_foot_seeds(&mut cands, R::k(near));
         self.finalize(&cands, iters, check)
     }
+}
+
+/// The polish's iteration limit for a candidate.
+pub const POLISH_ITERATIONS: u32 = 40;
+
+/// A candidate polished and judged by [`Problem::finalize`].
+#[derive(Clone, Copy, Debug)]
+pub struct Settled {
+    /// The polished point.
+    pub point: glam::DVec3,
+    /// Its law residual (rad), evaluated in f64.
+    pub residual_rad: f64,
+    /// `|ε|` where the polish stopped, in the solver's precision.
+    pub polish_residual: f64,
+    pub iterations: u32,
+    /// The visibility tests ([`Problem::validate`]).
+    pub verdict: Result<(), NotVisibleReason>,
+    /// The error estimate, where already evaluated (else [`Problem::sensitivity`] computes it
+    /// for the points kept).
+    pub sensitivity: Option<super::condition::Sensitivity>,
 }
 
 /// Foot seeds of the grid searches: c or P within this fraction of the mirror size

@@ -18,13 +18,16 @@
 //! gathered, with the scalar polish's backtracking, up to its 30 steps; then the shared
 //! validation and error estimate.
 
-use super::lanes::{flag, lane, normal, select, splat, value, Lin, Mask, F, V};
+use super::lanes::{
+    flag, gauss_newton_step, lane, line_quadratic, normal, retract, select, splat, value, Lin,
+    Mask, F, V,
+};
 use super::{settle_lanes, write_answer, Inputs, BLOCK, GROUPS, LANES};
 use crate::quadric::Surface;
 use crate::reflect::{Reflection, Target};
 use arrayvec::ArrayVec;
 use glam::DVec3;
-use wide::{CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
+use wide::{CmpEq, CmpGt, CmpLe, CmpLt};
 
 /// Gauss–Newton steps every lane takes before the stragglers are gathered (the convex workloads
 /// of `bench solvers` converge in 4–6 steps for 95 % of their visible configurations).
@@ -190,21 +193,6 @@ fn gauss_map_point(s: &Surface<f64>, n: V) -> (V, Mask) {
     (r, ok)
 }
 
-/// `F(o + t d) = qa t² + 2 qb t + qc` along the line `o + t d`: returns `qa`, `qc`,
-/// `q = −(qb + sign(qb) √(qb² − qa qc))` (its roots are `q/qa` and `qc/q`, without cancellation
-/// [PBRT4 §B.2]) and the lanes where the roots are real.
-#[inline(always)]
-fn line_quadratic(s: &Surface<f64>, o: V, d: V) -> (F, F, F, Mask) {
-    let zero = splat(0.0);
-    let qa = d.x * d.x + d.y * d.y + d.z * d.z * s.a;
-    let qb = o.x * d.x + o.y * d.y + o.z * d.z * s.a + d.z * (0.5 * s.b);
-    let qc = value(s, o);
-    let disc = qb * qb - qa * qc;
-    let root = disc.max(zero).sqrt();
-    let q = -(qb + select(qb.cmp_lt(zero), -root, root));
-    (qa, qc, q, disc.cmp_ge(zero))
-}
-
 /// Where the ray `o + t d`, t > 0, from the point `o` inside K leaves it (F(o) < 0: the
 /// positive root of `F(o + t d) = 0`), and the lanes where it does.
 #[inline(always)]
@@ -222,70 +210,17 @@ fn recip_or_zero(x: F) -> F {
     select(x.cmp_eq(splat(0.0)), splat(0.0), splat(1.0) / x)
 }
 
-/// Moves `x` onto the surface along the normal at `x` by the root of smallest magnitude of
-/// `F(x + t n) = 0`, `qc/q` (as [`crate::reflect::problem::Problem::retract`]; `x` unchanged
-/// where the normal line misses the surface).
-#[inline(always)]
-fn retract(s: &Surface<f64>, x: V) -> V {
-    let zero = splat(0.0);
-    let n = normal(s, x);
-    let (_, qc, q, real) = line_quadratic(s, x, n);
-    let t = select(!real | q.cmp_eq(zero), zero, qc / q);
-    x.add(n.scale(t))
-}
-
 impl Lanes {
     /// The residual ε at `r` and its linearisation.
     #[inline(always)]
     fn linearize(&self, s: &Surface<f64>, r: V) -> Lin {
-        let (one, zero) = (splat(1.0), splat(0.0));
-        let inp = &self.inputs;
-        let (nh, nl) = normal(s, r).normalize_len();
-        let to_eye = inp.eye.sub(r);
-        let inv_lc = one / to_eye.length();
-        let to_p = inp.raw.sub(r);
-        let inv_lp = select(inp.finite, one / to_p.length(), zero);
-        let uc = to_eye.scale(inv_lc);
-        Lin {
-            a: s.a,
-            nh,
-            inv_nl: one / nl,
-            uc,
-            inv_lc,
-            up: V::select(inp.finite, to_p.scale(inv_lp), inp.dir),
-            inv_lp,
-            mu: nh.dot(uc),
-        }
+        self.inputs.linearize(s, r)
     }
 
     /// |ε| at `r`.
     #[inline(always)]
     fn residual_at(&self, s: &Surface<f64>, r: V) -> F {
         self.linearize(s, r).eps().length()
-    }
-
-    /// The Gauss–Newton step of [`crate::reflect::problem::Problem::polish`] (least squares in
-    /// the tangent plane, never more than half the mirror — or, far out on an unbounded sheet,
-    /// half the distance from the origin) and its length.
-    #[inline(always)]
-    fn gauss_newton_step(s: &Surface<f64>, lin: &Lin, e: V, r: V) -> (V, F) {
-        let one = splat(1.0);
-        let t1 = lin.nh.any_orthonormal();
-        let t2 = lin.nh.cross(t1);
-        let j1 = lin.d_eps(t1);
-        let j2 = lin.d_eps(t2);
-        let (a11, a12, a22) = (j1.dot(j1), j1.dot(j2), j2.dot(j2));
-        let (b1, b2) = (-j1.dot(e), -j2.dot(e));
-        let inv_det = one / (a11 * a22 - a12 * a12);
-        let (d1, d2) = (
-            (b1 * a22 - b2 * a12) * inv_det,
-            (a11 * b2 - a12 * b1) * inv_det,
-        );
-        let step = t1.scale(d1).add(t2.scale(d2));
-        let sl = step.length();
-        let max_step = (r.length() + s.scale) * 0.5;
-        let clamp = select(sl.cmp_gt(max_step), max_step / sl, one);
-        (step.scale(clamp), sl * clamp)
     }
 
     /// Whether a retracted point can be taken: finite and on the mirror's sheet (the retraction
@@ -304,7 +239,9 @@ impl Lanes {
         let lin = self.linearize(s, self.r);
         let e = lin.eps();
         let converged_now = e.length().cmp_le(splat(4.0 * f64::EPSILON));
-        let (step, sl) = Self::gauss_newton_step(s, &lin, e, self.r);
+        // Never more than half the mirror — or, far out on an unbounded sheet, half the
+        // distance from the origin.
+        let (step, sl) = gauss_newton_step(&lin, e, (self.r.length() + s.scale) * 0.5);
         let next = retract(s, self.r.add(step));
         let moving = self.active & !converged_now & Self::usable(body, next);
         self.r = V::select(moving, next, self.r);
@@ -322,7 +259,7 @@ impl Lanes {
         let e = lin.eps();
         let norm = e.length();
         let converged_now = norm.cmp_le(tiny);
-        let (mut step, sl) = Self::gauss_newton_step(s, &lin, e, self.r);
+        let (mut step, sl) = gauss_newton_step(&lin, e, (self.r.length() + s.scale) * 0.5); // as in `step`
         let mut pending = self.active & !converged_now;
         let mut accepted = splat(0.0);
         for _ in 0..12 {

@@ -5,7 +5,7 @@
 use super::LANES;
 use crate::quadric::Surface;
 use glam::DVec3;
-use wide::{f64x4, CmpGt, CmpLt};
+use wide::{f64x4, CmpEq, CmpGe, CmpGt, CmpLt};
 
 /// [`LANES`] f64 values, one per configuration.
 pub type F = f64x4;
@@ -151,6 +151,56 @@ pub fn value(s: &Surface<f64>, r: V) -> F {
     r.x * r.x + r.y * r.y + (r.z * s.a + s.b) * r.z - s.c
 }
 
+/// `F(o + t d) = qa t² + 2 qb t + qc` along the line `o + t d`: returns `qa`, `qc`,
+/// `q = −(qb + sign(qb) √(qb² − qa qc))` (its roots are `q/qa` and `qc/q`, without cancellation
+/// [PBRT4 §B.2]) and the lanes where the roots are real.
+#[inline(always)]
+pub fn line_quadratic(s: &Surface<f64>, o: V, d: V) -> (F, F, F, Mask) {
+    let zero = splat(0.0);
+    let qa = d.x * d.x + d.y * d.y + d.z * d.z * s.a;
+    let qb = o.x * d.x + o.y * d.y + o.z * d.z * s.a + d.z * (0.5 * s.b);
+    let qc = value(s, o);
+    let disc = qb * qb - qa * qc;
+    let root = disc.max(zero).sqrt();
+    let q = -(qb + select(qb.cmp_lt(zero), -root, root));
+    (qa, qc, q, disc.cmp_ge(zero))
+}
+
+/// Moves `x` onto the surface along the normal at `x` by the root of smallest magnitude of
+/// `F(x + t n) = 0`, `qc/q` (as [`crate::reflect::problem::Problem::retract`]; `x` unchanged
+/// where the normal line misses the surface).
+#[inline(always)]
+pub fn retract(s: &Surface<f64>, x: V) -> V {
+    let zero = splat(0.0);
+    let n = normal(s, x);
+    let (_, qc, q, real) = line_quadratic(s, x, n);
+    let t = select(!real | q.cmp_eq(zero), zero, qc / q);
+    x.add(n.scale(t))
+}
+
+/// The Gauss–Newton step of [`crate::reflect::problem::Problem::polish`] for the residual `e`
+/// at the linearisation `lin` (least squares in the tangent plane), shortened to at most
+/// `max_step`, and its length.
+#[inline(always)]
+pub fn gauss_newton_step(lin: &Lin, e: V, max_step: F) -> (V, F) {
+    let one = splat(1.0);
+    let t1 = lin.nh.any_orthonormal();
+    let t2 = lin.nh.cross(t1);
+    let j1 = lin.d_eps(t1);
+    let j2 = lin.d_eps(t2);
+    let (a11, a12, a22) = (j1.dot(j1), j1.dot(j2), j2.dot(j2));
+    let (b1, b2) = (-j1.dot(e), -j2.dot(e));
+    let inv_det = one / (a11 * a22 - a12 * a12);
+    let (d1, d2) = (
+        (b1 * a22 - b2 * a12) * inv_det,
+        (a11 * b2 - a12 * b1) * inv_det,
+    );
+    let step = t1.scale(d1).add(t2.scale(d2));
+    let sl = step.length();
+    let clamp = select(sl.cmp_gt(max_step), max_step / sl, one);
+    (step.scale(clamp), sl * clamp)
+}
+
 /// The residual's linearisation at R per lane (as [`crate::reflect::problem::Linearization`]),
 /// with the reciprocals of the distances and of |n| taken once.
 pub struct Lin {
@@ -166,6 +216,21 @@ pub struct Lin {
 }
 
 impl Lin {
+    /// `m ? a : b` per lane.
+    #[inline(always)]
+    pub fn select(m: Mask, a: &Lin, b: &Lin) -> Lin {
+        Lin {
+            a: a.a,
+            nh: V::select(m, a.nh, b.nh),
+            inv_nl: select(m, a.inv_nl, b.inv_nl),
+            uc: V::select(m, a.uc, b.uc),
+            inv_lc: select(m, a.inv_lc, b.inv_lc),
+            up: V::select(m, a.up, b.up),
+            inv_lp: select(m, a.inv_lp, b.inv_lp),
+            mu: select(m, a.mu, b.mu),
+        }
+    }
+
     /// `Dε · v` ([`crate::reflect::problem::Linearization::d_eps`]):
     ///
     /// ```text

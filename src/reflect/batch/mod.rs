@@ -25,9 +25,12 @@
 //!   [`super::solve_reflection_points`] returns for each configuration, up to the last digits of
 //!   a converged point (tests/batch.rs checks it).
 
+mod candidates;
 mod convex;
 mod lanes;
 mod sphere;
+
+pub use candidates::settle_candidates;
 
 use super::condition::Sensitivity;
 use super::{
@@ -142,6 +145,28 @@ impl Inputs {
             raw,
             dir: raw.normalize_len().0,
             finite: lanes::mask_from(targets.map(|t| matches!(t, Target::Point(_)))),
+        }
+    }
+
+    /// The residual ε at `r` and its linearisation ([`Lin`]; reciprocals taken once).
+    #[inline(always)]
+    fn linearize(&self, s: &Surface<f64>, r: V) -> Lin {
+        let (one, zero) = (splat(1.0), splat(0.0));
+        let (nh, nl) = lanes::normal(s, r).normalize_len();
+        let to_eye = self.eye.sub(r);
+        let inv_lc = one / to_eye.length();
+        let to_p = self.raw.sub(r);
+        let inv_lp = select(self.finite, one / to_p.length(), zero);
+        let uc = to_eye.scale(inv_lc);
+        Lin {
+            a: s.a,
+            nh,
+            inv_nl: one / nl,
+            uc,
+            inv_lc,
+            up: V::select(self.finite, to_p.scale(inv_lp), self.dir),
+            inv_lp,
+            mu: nh.dot(uc),
         }
     }
 
