@@ -61,10 +61,7 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
             crossing_circle_z,
         } => {
             let (lo, hi) = p.search_interval();
-            let mut n = 0;
-            for (a, b) in search_pieces(p, lo, hi) {
-                n += meridian(p, e, a, b, out);
-            }
+            let mut n = search_pieces(p, lo, hi, |a, b| meridian(p, e, a, b, out));
             if let Some(zs) = crossing_circle_z {
                 n += circle_candidates(p, zs, out);
             }
@@ -72,10 +69,7 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
         }
         Config::General => {
             let (lo, hi) = p.search_interval();
-            search_pieces(p, lo, hi)
-                .into_iter()
-                .map(|(a, b)| general(p, a, b, out))
-                .sum()
+            search_pieces(p, lo, hi, |a, b| general(p, a, b, out))
         }
         Config::Degenerate { .. } => 0,
     }
@@ -275,10 +269,15 @@ pub fn meridian<R: Real>(p: &Problem<R>, e: V3<R>, lo: R, hi: R, out: &mut Candi
 /// a polynomial of degree 8 spans so many orders of magnitude that the roots near c and P are lost
 /// in rounding (a paraboloid with z ∈ [0, 10⁴] lost its reflection point at z = 2.8). Neighbouring
 /// pieces overlap by 10⁻⁹ of their width (a root on the seam is found twice, and deduplicated).
-pub fn search_pieces<R: Real>(p: &Problem<R>, lo: R, hi: R) -> ArrayVec<(R, R), 64> {
-    let mut out = ArrayVec::new();
+/// Calls `solve` on each piece, lowest first, and returns the sum of what it returns.
+pub fn search_pieces<R: Real>(
+    p: &Problem<R>,
+    lo: R,
+    hi: R,
+    mut solve: impl FnMut(R, R) -> u32,
+) -> u32 {
     if !(hi > lo) {
-        return out;
+        return 0;
     }
     let s = &p.s;
     let mut len = p.eye.length().max(s.c.abs().sqrt()).max(s.b.abs());
@@ -289,8 +288,7 @@ pub fn search_pieces<R: Real>(p: &Problem<R>, lo: R, hi: R) -> ArrayVec<(R, R), 
     }
     let width = R::k(8.0) * len;
     if !(width > R::zero()) || hi - lo <= width || !width.is_finite() {
-        out.push((lo, hi));
-        return out;
+        return solve(lo, hi);
     }
     let centre = centre.max(lo).min(hi);
     // Boundaries centre ± width·(2ᵏ − 1)/2 … clipped to [lo, hi].
@@ -311,11 +309,12 @@ pub fn search_pieces<R: Real>(p: &Problem<R>, lo: R, hi: R) -> ArrayVec<(R, R), 
     cuts.extend(below.into_iter().rev());
     cuts.extend(above);
     cuts.push(hi);
+    let mut work = 0;
     for w in cuts.windows(2) {
         let pad = R::k(1e-9) * (w[1] - w[0]);
-        out.push(((w[0] - pad).max(lo), (w[1] + pad).min(hi)));
+        work += solve((w[0] - pad).max(lo), (w[1] + pad).min(hi));
     }
-    out
+    work
 }
 
 /// The general degree-8 (7) polynomial, interpolated at Chebyshev nodes of the search interval

@@ -422,12 +422,7 @@ impl<R: Real> Problem<R> {
         use std::any::Any;
         match (self as &dyn Any).downcast_ref::<Problem<f64>>() {
             Some(p64) => {
-                // R is f64 here: the candidates convert one to one.
-                let cands: Candidates<f64> = candidates
-                    .iter()
-                    .filter_map(|c| (c as &dyn Any).downcast_ref::<V3<f64>>().copied())
-                    .collect();
-                super::batch::settle_candidates(p64, &cands, check_occlusion, &mut settled);
+                super::batch::settle_candidates(p64, candidates, check_occlusion, &mut settled);
             }
             None => settled.extend(
                 candidates
@@ -438,7 +433,7 @@ impl<R: Real> Problem<R> {
         let mut found: ArrayVec<ReflectionPoint, MAX_SOLUTIONS> = ArrayVec::new();
         let mut worst = None::<NotVisibleReason>;
         let dedupe_tol = R::k(if R::NAME == "f64" { 1e-7 } else { 1e-3 }) * self.s.scale;
-        for c in settled {
+        for c in &settled {
             // A candidate that polished onto a point already accepted (several roots or seeds
             // of one solution) counts only if it is the better of the two.
             let dup = found

@@ -16,7 +16,7 @@
 
 use super::lanes::{gauss_newton_step, lane, retract, select, sensitivity, splat, Jacobian, V};
 use super::{Inputs, LANES};
-use crate::real::V3;
+use crate::real::{Real, V3};
 use crate::reflect::condition::Sensitivity;
 use crate::reflect::problem::{Problem, Settled, Target, POLISH_ITERATIONS};
 use crate::reflect::{NotVisibleReason, MAX_CANDIDATES};
@@ -30,9 +30,9 @@ const LANE_STEPS: u32 = 3;
 
 /// Polishes and judges `cands` (candidates of `p`), appending one [`Settled`] per candidate in
 /// order.
-pub fn settle_candidates(
+pub fn settle_candidates<R: Real>(
     p: &Problem<f64>,
-    cands: &[V3<f64>],
+    cands: &[V3<R>],
     check_occlusion: bool,
     out: &mut ArrayVec<Settled, MAX_CANDIDATES>,
 ) {
