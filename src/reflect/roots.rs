@@ -120,8 +120,17 @@ fn isolate<R: Real, const N: usize>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R,
     b[0] = eval(p, lo);
     b[deg] = eval(p, hi);
     let min_width = R::k(4.0) * R::epsilon().sqrt() * (hi - lo);
+    // The roots in ascending order as they are found; the bracketed ones are refined at the
+    // end, LANES at a time.
+    let mut found: ArrayVec<Found<R>, 32> = ArrayVec::new();
+    let mut brackets: ArrayVec<Bracket<R>, 32> = ArrayVec::new();
+    let add = |f: Found<R>, found: &mut ArrayVec<Found<R>, 32>| {
+        if !found.is_full() {
+            found.push(f);
+        }
+    };
     if b[0] == R::zero() {
-        push_ascending(out, lo);
+        add(Found::Root(lo), &mut found);
     }
     // Depth-first, left half first, so roots come out ascending. An entry with x0 = x1 marks an
     // exact root at a split point.
@@ -129,18 +138,28 @@ fn isolate<R: Real, const N: usize>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R,
     stack.push((lo, hi, sign_changes(&b), b));
     while let Some((x0, x1, v, b)) = stack.pop() {
         if x0 == x1 {
-            push_ascending(out, x0);
+            add(Found::Root(x0), &mut found);
             continue;
         }
         let (f0, f1) = (b[0], b[deg]);
         if v == 1 && f0 != R::zero() && f1 != R::zero() {
             // One sign change of the coefficients with non-zero ends: the ends differ in sign.
-            push_ascending(out, refine(p, x0, x1, f0, f1));
+            if !brackets.is_full() {
+                add(Found::Bracketed(brackets.len()), &mut found);
+                brackets.push(Bracket {
+                    a: x0,
+                    b: x1,
+                    fa: f0,
+                    fb: f1,
+                });
+            }
         } else if x1 - x0 <= min_width
             || stack.len() + 3 > stack.capacity()
             || at_rounding_level(p, &b, x0, x1)
         {
-            cluster(p, x0, x1, out);
+            for r in cluster(p, x0, x1) {
+                add(Found::Root(r), &mut found);
+            }
         } else {
             // Split in half, or beside the middle where p is at rounding level there: a double
             // root on a split point would otherwise fall between the two halves unseen.
@@ -162,7 +181,9 @@ fn isolate<R: Real, const N: usize>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R,
             if fm != R::zero() && vl == 0 && vr == 0 {
                 // The changes of the whole vanish in both parts: no root, or a double root (a
                 // tangency) that rounding turned into a complex pair; the critical point tells.
-                cluster(p, x0, x1, out);
+                for r in cluster(p, x0, x1) {
+                    add(Found::Root(r), &mut found);
+                }
                 continue;
             }
             if vr > 0 {
@@ -177,8 +198,41 @@ fn isolate<R: Real, const N: usize>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R,
         }
     }
     if b[deg] == R::zero() {
-        push_ascending(out, hi);
+        add(Found::Root(hi), &mut found);
     }
+    let mut refined: ArrayVec<R, 32> = ArrayVec::new();
+    for group in brackets.chunks(LANES) {
+        refined.extend(refine_lanes(p, group).into_iter().take(group.len()));
+    }
+    for f in found {
+        push_ascending(
+            out,
+            match f {
+                Found::Root(r) => r,
+                Found::Bracketed(i) => refined[i],
+            },
+        );
+    }
+}
+
+/// Roots refined side by side: independent Newton iterations interleave in the pipeline
+/// (each step is a chain of dependent multiply-adds and a division).
+const LANES: usize = 4;
+
+/// A root of [`isolate`]'s: found at once, or bracketed (index into the brackets).
+#[derive(Clone, Copy)]
+enum Found<R> {
+    Root(R),
+    Bracketed(usize),
+}
+
+/// An interval with a sign change of p and one root: `p(a) = fa`, `p(b) = fb`.
+#[derive(Clone, Copy)]
+struct Bracket<R> {
+    a: R,
+    b: R,
+    fa: R,
+    fb: R,
 }
 
 /// Appends `r` unless it repeats the last root (within rounding) or the list is full.
@@ -209,12 +263,14 @@ fn bernstein_on<R: Real, const N: usize>(p: &[R], lo: R, hi: R) -> [R; N] {
         *qi = *qi * wi;
         wi = wi * w;
     }
+    // bₖ = Σᵢ C(k,i)/C(n,i) qᵢ over the whole row (the table is zero for i > k).
     let ratios = &BERNSTEIN_RATIOS[n];
     let mut b = [R::zero(); N];
     for (k, bk) in b.iter_mut().enumerate() {
+        let row = &ratios[k];
         let mut acc = R::zero();
-        for (i, &qi) in q.iter().enumerate().take(k + 1) {
-            acc += R::k(ratios[k][i]) * qi;
+        for i in 0..N {
+            acc += R::k(row[i]) * q[i];
         }
         *bk = acc;
     }
@@ -249,8 +305,16 @@ static BERNSTEIN_RATIOS: [[[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1]; MAX_DEGREE + 
     t
 };
 
-/// Sign changes in a coefficient sequence, zeros skipped.
-fn sign_changes<R: Real>(b: &[R]) -> usize {
+/// Sign changes in a coefficient sequence, zeros skipped. Without zeros (the rule) the count is
+/// taken without branches on the data.
+#[inline(always)]
+fn sign_changes<R: Real, const N: usize>(b: &[R; N]) -> usize {
+    if b.iter().all(|&c| c != R::zero()) {
+        return b
+            .windows(2)
+            .map(|w| ((w[0] < R::zero()) != (w[1] < R::zero())) as usize)
+            .sum();
+    }
     let mut count = 0;
     let mut last = R::zero();
     for &c in b {
@@ -274,7 +338,9 @@ fn de_casteljau_split<R: Real, const N: usize>(b: &[R; N], t: R) -> ([R; N], [R;
     let s = R::one() - t;
     let mut c = *b;
     for r in 1..=n {
-        for i in 0..=n - r {
+        // Level r needs c[0..=n−r]; the whole row is updated (fixed bounds, so the loop
+        // unrolls and vectorises): entries past n − r are never read.
+        for i in 0..n {
             c[i] = s * c[i] + t * c[i + 1];
         }
         left[r] = c[0];
@@ -294,7 +360,8 @@ fn at_rounding_level<R: Real, const N: usize>(p: &[R; N], b: &[R; N], x0: R, x1:
 /// coefficients (a cluster of two roots, or a complex pair next to the real axis): split at the
 /// critical point between them; report the roots on either side, or the critical point itself
 /// where |p| is at rounding level there (a tangency).
-fn cluster<R: Real, const N: usize>(p: &[R; N], x0: R, x1: R, out: &mut ArrayVec<R, MAX_DEGREE>) {
+fn cluster<R: Real, const N: usize>(p: &[R; N], x0: R, x1: R) -> ArrayVec<R, 3> {
+    let mut out = ArrayVec::new();
     // p′, with a zero leading coefficient to keep the size.
     let mut dp = [R::zero(); N];
     for i in 1..N {
@@ -305,23 +372,24 @@ fn cluster<R: Real, const N: usize>(p: &[R; N], x0: R, x1: R, out: &mut ArrayVec
     if d0 == R::zero() || d1 == R::zero() || (d0 < R::zero()) == (d1 < R::zero()) {
         // p monotone here: at most one root.
         if f0 != R::zero() && f1 != R::zero() && (f0 < R::zero()) != (f1 < R::zero()) {
-            push_ascending(out, refine(p, x0, x1, f0, f1));
+            out.push(refine(p, x0, x1, f0, f1));
         }
-        return;
+        return out;
     }
     let c = refine(&dp, x0, x1, d0, d1);
     let fc = eval(p, c);
     let changes =
         |fa: R| fa != R::zero() && fc != R::zero() && (fa < R::zero()) != (fc < R::zero());
     if changes(f0) {
-        push_ascending(out, refine(p, x0, c, f0, fc));
+        out.push(refine(p, x0, c, f0, fc));
     }
     if fc == R::zero() || (!changes(f0) && !changes(f1) && fc.abs() <= eval_error_bound(p, c)) {
-        push_ascending(out, c);
+        out.push(c);
     }
     if changes(f1) {
-        push_ascending(out, refine(p, c, x1, fc, f1));
+        out.push(refine(p, c, x1, fc, f1));
     }
+    out
 }
 
 /// All real roots of `Σ coeffs[i] xⁱ` in `[lo, hi]`, ascending, by the recursive derivative
@@ -411,11 +479,13 @@ fn refine<R: Real, const N: usize>(p: &[R; N], mut a: R, mut b: R, fa: R, fb: R)
         if f.abs() <= noise {
             return x;
         }
-        if (f < R::zero()) == neg_at_a {
-            a = x;
-        } else {
-            b = x;
-        }
+        // The bracket's update, as selects (which side is data-dependent: a branch would
+        // mispredict half the time).
+        let right_of_root = (f < R::zero()) != neg_at_a;
+        (a, b) = (
+            if right_of_root { a } else { x },
+            if right_of_root { x } else { b },
+        );
         let newton = x - f / df;
         let next = if df != R::zero() && newton > a && newton < b {
             newton
@@ -428,6 +498,62 @@ fn refine<R: Real, const N: usize>(p: &[R; N], mut a: R, mut b: R, fa: R, fb: R)
             return next;
         }
         x = next;
+    }
+    x
+}
+
+/// [`refine`] for up to [`LANES`] brackets at once, lane by lane the same iterates (and so the
+/// same roots): the evaluations of all lanes first, then each lane's update. Lanes past
+/// `brackets.len()` repeat the last bracket.
+fn refine_lanes<R: Real, const N: usize>(p: &[R; N], brackets: &[Bracket<R>]) -> [R; LANES] {
+    let at = |l: usize| brackets[l.min(brackets.len() - 1)];
+    let mut a: [R; LANES] = std::array::from_fn(|l| at(l).a);
+    let mut b: [R; LANES] = std::array::from_fn(|l| at(l).b);
+    let neg_at_a: [bool; LANES] = std::array::from_fn(|l| at(l).fa < R::zero());
+    let noise: [R; LANES] = std::array::from_fn(|l| {
+        eval_error_bound(p, a[l].abs().max(b[l].abs())) / R::k(4.0 * N as f64)
+    });
+    let mut x: [R; LANES] = std::array::from_fn(|l| {
+        let Bracket { a, b, fa, fb } = at(l);
+        let x = (a * fb - b * fa) / (fb - fa);
+        if x > a && x < b {
+            x
+        } else {
+            R::k(0.5) * (a + b)
+        }
+    });
+    let mut active = [true; LANES];
+    for _ in 0..100 {
+        let fd: [(R, R); LANES] = std::array::from_fn(|l| eval_with_derivative(p, x[l]));
+        for l in 0..LANES {
+            if !active[l] {
+                continue;
+            }
+            let (f, df) = fd[l];
+            if f.abs() <= noise[l] {
+                active[l] = false;
+                continue;
+            }
+            let right_of_root = (f < R::zero()) != neg_at_a[l];
+            (a[l], b[l]) = (
+                if right_of_root { a[l] } else { x[l] },
+                if right_of_root { x[l] } else { b[l] },
+            );
+            let newton = x[l] - f / df;
+            let next = if df != R::zero() && newton > a[l] && newton < b[l] {
+                newton
+            } else {
+                R::k(0.5) * (a[l] + b[l])
+            };
+            let ulp = R::epsilon() * x[l].abs().max(R::min_positive_value());
+            if (next - x[l]).abs() <= ulp + ulp || a[l] >= b[l] {
+                active[l] = false;
+            }
+            x[l] = next;
+        }
+        if !active.iter().any(|&on| on) {
+            break;
+        }
     }
     x
 }
