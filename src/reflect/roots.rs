@@ -15,7 +15,8 @@
 //! points of p (found recursively) split the interval into pieces where p is monotone, each
 //! holding at most one root [Collins & Loos 1982; Press et al., Numerical Recipes §9.4]. It costs
 //! about three times as much (every derivative's roots are refined to full precision: 21.7 k
-//! against 7.1 k instructions per configuration of the concave prolate benchmark, callgrind).
+//! against 7.1 k instructions per configuration of the concave prolate benchmark, callgrind, when
+//! it was replaced).
 
 use crate::real::{discriminant, Real};
 use arrayvec::ArrayVec;
