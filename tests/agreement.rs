@@ -115,10 +115,12 @@ fn solvers_agree_on_random_configurations() {
                 report.last().unwrap()
             );
             // Convex faces: one solution at most, the solvers must agree everywhere but in the
-            // band at the occluding contour (measured at 10⁵: ≤ 0.03 %).
+            // band at the occluding contour (measured at 10⁵: ≤ 0.03 %). Concave faces: the
+            // curve search (the paper's method) misses close roots (measured ≤ 1.3 %); the
+            // reference grid with its valley seeds ≤ 0.02 % (close pairs near a pole).
             let (limit_conf, limit_ref) = match face {
                 Face::Positive => (5e-4, 5e-4),
-                Face::Negative => (0.06, 0.05),
+                Face::Negative => (0.06, 2e-3),
             };
             assert!(
                 dis[0] as f64 <= limit_conf * total as f64 + 1.0,
@@ -186,4 +188,43 @@ fn f32_error_against_f64_is_measured_and_bounded() {
         }
     }
     println!("{}", lines.join("\n"));
+}
+
+/// Found by the reference solver: a concave oblate ellipsoid, P 0.12 from the mirror, whose two
+/// reflection points lie at almost the same height (5·10⁻⁵ apart) on the two branches of the
+/// S-section. The polynomial solver picked the branch of each root by the smaller |E|, and the
+/// branch near P (small P − R, so small E everywhere) won both: the point across the mirror was
+/// lost. Judged scale-free (E over |u|² |a| |b|), every solver finds both.
+#[test]
+fn two_roots_at_one_height_on_different_branches_are_both_kept() {
+    let (m, _) = workload(MirrorCase::ALL[2], Face::Negative, 1, 2026);
+    let s = m.surface::<f64>();
+    let eye = glam::DVec3::new(
+        -0.09151259263314593,
+        0.30375039124883907,
+        0.06514478544780689,
+    );
+    let target = Target::Point(glam::DVec3::new(
+        0.24073297246055914,
+        -0.8447054140405266,
+        -0.007791092115594367,
+    ));
+    let across = glam::DVec3::new(0.0022227630225729, 0.999560856243352, -0.0147745895933053);
+    let near_p = glam::DVec3::new(0.2734628862794997, -0.9614317457830123, -0.0147228396404591);
+    for solver in [
+        Solver::Polynomial,
+        Solver::Fast,
+        Solver::QuadricIntersection,
+        Solver::Reference,
+    ] {
+        let r = solve_reflection_points(solver, Precision::F64, &s, eye, target);
+        let pts = r.points();
+        assert_eq!(pts.len(), 2, "{solver:?}: {r:?}");
+        for want in [across, near_p] {
+            assert!(
+                pts.iter().any(|p| (p.point - want).length() < 1e-12),
+                "{solver:?} lacks {want:?}: {r:?}"
+            );
+        }
+    }
 }

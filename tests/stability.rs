@@ -90,8 +90,9 @@ fn the_concave_bands_are_where_they_were_measured() {
     assert_eq!(s.first_failure, Some(1e-3), "{s:?}");
     // Ring breaking: at δ = 0 every solver reports the ring; the polynomial solver keeps the
     // four points down to δ = 1e-12 (their azimuth is determined only to ε/δ; at 1e-9 the
-    // condition estimate flags it, and the error stays below the flag); the reference's grid
-    // misses the off-axis pair from 1e-3.
+    // condition estimate flags it, and the error stays below the flag); the reference (grid
+    // minima and valley seeds) misses the off-axis pair from 1e-7 (from 1e-3 with grid minima
+    // alone).
     for solver in ["quadric-intersection", "polynomial", "reference", "fast"] {
         let ring = results()
             .rows
@@ -120,7 +121,7 @@ fn the_concave_bands_are_where_they_were_measured() {
         .unwrap();
     assert!(flagged.predicted_error >= flagged.error, "{flagged:?}");
     let s = summary("ring breaking", "reference", "f64");
-    assert_eq!(s.first_failure, Some(1e-3), "{s:?}");
+    assert_eq!(s.first_failure, Some(1e-7), "{s:?}");
 }
 
 #[test]

@@ -222,8 +222,9 @@ impl Precision {
 /// Candidate reflection points (not yet polished or validated).
 pub type Candidates<R> = ArrayVec<V3<R>, MAX_CANDIDATES>;
 
-/// The most candidates a solver hands to [`problem::Problem::finalize`].
-pub const MAX_CANDIDATES: usize = 24;
+/// The most candidates a solver hands to [`problem::Problem::finalize`] (the reference grid's
+/// minima and valley seeds on a concave face: tens of them).
+pub const MAX_CANDIDATES: usize = 64;
 
 /// Solves for all visible reflection points of `target` seen from `eye`, both in the mirror frame
 /// of `surface` (given in f64; cast to the requested precision).

@@ -347,15 +347,24 @@ fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u3
         }
         let t = t2.max(zero).sqrt();
         let (_, e_plus, e_minus) = branch_product(&np, &geo, z);
+        let (rp, rm) = (geo.point(z, t), geo.point(z, -t));
+        // The root is the zero of one branch's E; judged scale-free: E over the size of its terms,
+        // |u|² |a| |b| (a branch point near P has a small b, and so a small E everywhere: in
+        // absolute terms it would win over the branch whose zero this is).
+        // (Squared, and cross-multiplied: no square roots or divisions.)
+        let (g_plus, g_minus) = (
+            e_plus * e_plus * branch_scale_squared(&np, z, rm),
+            e_minus * e_minus * branch_scale_squared(&np, z, rp),
+        );
         let back = |x: V3<R>| x * h + V3::new(zero, zero, m);
-        let (a, b) = (back(geo.point(z, t)), back(geo.point(z, -t)));
-        if e_plus.abs() <= e_minus.abs() {
+        let (a, b) = (back(rp), back(rm));
+        if g_plus <= g_minus {
             push(out, a);
         } else {
             push(out, b);
         }
-        if (e_plus.abs() - e_minus.abs()).abs() <= R::k(1e-6) * (e_plus.abs() + e_minus.abs()) {
-            push(out, if e_plus.abs() <= e_minus.abs() { b } else { a });
+        if (g_plus - g_minus).abs() <= R::k(2e-6) * (g_plus + g_minus) {
+            push(out, if g_plus <= g_minus { b } else { a });
         }
     }
     n as u32
@@ -415,6 +424,19 @@ fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R
     let (c0, c1) = ((f0 + f2 * t2) * w, (f1 + f3 * t2) * w);
     let tt = t2.max(R::zero()).sqrt();
     (c0 * c0 - c1 * c1 * t2, c0 + c1 * tt, c0 - c1 * tt)
+}
+
+/// `(|u|² |a| |b|)²` at the branch point `r` of height z: the squared size of the terms of E
+/// (|2 (u·a)(u × b)| ≤ 2 |u|² |a| |b|, ||u|² (a × b)| ≤ |u|² |a| |b|).
+fn branch_scale_squared<R: Real>(p: &Problem<R>, z: R, r: V3<R>) -> R {
+    let s = &p.s;
+    let k = (R::one() - s.a) * z - s.half() * s.b;
+    let uu = (r - V3::new(R::zero(), R::zero(), k)).length_squared();
+    let bb = match p.target {
+        Target::Point(q) => (q - r).length_squared(),
+        Target::Direction(_) => R::one(),
+    };
+    (uu * uu * (p.eye - r).length_squared() * bb).max(R::min_positive_value())
 }
 
 /// The Chebyshev nodes of `n` points and the inverse Vandermonde matrix there, computed once.
