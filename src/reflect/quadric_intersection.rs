@@ -35,8 +35,12 @@ use crate::real::{Real, V3};
 /// Samples along each curve parameter range (z, angle). Two roots within one step on one branch
 /// leave no sign change; the search then relies on its close-pair test (a dip of |g| between
 /// three samples is minimised), and pairs it cannot separate are the documented band (README,
-/// "Reflection-point solvers"; the stability suite's fold family).
-pub const SAMPLES: usize = 128;
+/// "Reflection-point solvers"; the stability suite's fold family). On concave faces, 10⁵ seeded
+/// configurations per kind: with 128 samples it missed solutions in 1.3 / 1.2 / 0.44 / 0.12 %
+/// of them (prolate, oblate, paraboloid, hyperboloid), with 512 in 0.21 / 0.24 / 0.064 /
+/// 0.016 % (what is left: near the poles and near the junctions of the two branches), at about
+/// a third of the speed.
+pub const SAMPLES: usize = 512;
 
 /// Appends candidate reflection points found along Q ∩ S; returns the refinement iterations used.
 pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
