@@ -116,12 +116,12 @@ fn solvers_agree_on_random_configurations() {
             );
             // Convex faces: one solution at most, the solvers must agree everywhere but in the
             // band at the occluding contour (measured at 10⁵: ≤ 0.03 %). Concave faces: the
-            // curve search (the paper's method) misses roots near the poles and near the
-            // junctions of its two branches (measured ≤ 0.25 % with 512 samples); the reference
-            // grid with its valley seeds ≤ 0.02 % (close pairs near a pole).
+            // curve search (the paper's method, with its junction arcs sampled and its level
+            // stretches subdivided) ≤ 0.012 %; the reference grid with its valley seeds ≤ 0.02 %
+            // (close pairs near a pole).
             let (limit_conf, limit_ref) = match face {
                 Face::Positive => (5e-4, 5e-4),
-                Face::Negative => (0.01, 2e-3),
+                Face::Negative => (1e-3, 2e-3),
             };
             assert!(
                 dis[0] as f64 <= limit_conf * total as f64 + 1.0,

@@ -36,11 +36,22 @@ use crate::real::{Real, V3};
 /// leave no sign change; the search then relies on its close-pair test (a dip of |g| between
 /// three samples is minimised), and pairs it cannot separate are the documented band (README,
 /// "Reflection-point solvers"; the stability suite's fold family). On concave faces, 10⁵ seeded
-/// configurations per kind: with 128 samples it missed solutions in 1.3 / 1.2 / 0.44 / 0.12 %
-/// of them (prolate, oblate, paraboloid, hyperboloid), with 512 in 0.21 / 0.24 / 0.064 /
-/// 0.016 % (what is left: near the poles and near the junctions of the two branches), at about
-/// a third of the speed.
-pub const SAMPLES: usize = 512;
+/// configurations per kind (prolate, oblate, paraboloid, hyperboloid): these samples alone
+/// missed solutions in 1.3 / 1.2 / 0.44 / 0.12 % of them, 512 samples in 0.21 / 0.24 / 0.064 /
+/// 0.016 % (near the poles, at branch junctions and where the curve runs almost level); with
+/// the junction arcs sampled ([`JUNCTION_SAMPLES`]) and the steps subdivided where a branch
+/// point moves far ([`MAX_SAMPLE_MOVE`]), 0.008 / 0.012 / 0.003 / 0.004 %.
+pub const SAMPLES: usize = 128;
+
+/// The most a branch point may move between two heights of the curve search (fraction of the
+/// mirror size); a step it moves further across is subdivided, into at most
+/// [`MAX_SUBDIVISION`] parts.
+const MAX_SAMPLE_MOVE: f64 = 0.01;
+const MAX_SUBDIVISION: usize = 64;
+
+/// Samples along the arc through a junction of the two branches (where the curve turns back in
+/// z), from one branch at the nearest real sample to the other.
+const JUNCTION_SAMPLES: usize = 16;
 
 /// Appends candidate reflection points found along Q ∩ S; returns the refinement iterations used.
 pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
@@ -149,12 +160,45 @@ fn curve_search<R: Real>(
     let mut prev: Option<(R, bool, R, R)> = None; // z, real, g+, g−
                                                   // The real sample before `prev` (z, g+, g−), for the close-pair test.
     let mut before: Option<(R, R, R)> = None;
-    for i in 0..=n {
-        let z = if i == n {
+    // The heights: n uniform steps, each subdivided where a branch point moves by more than
+    // `MAX_SAMPLE_MOVE` of the mirror size across it. Where the curve runs almost level (the two
+    // branches pass close to each other, t² has a shallow positive minimum) the branch points
+    // sweep round the mirror within one step, and so would the roots on it.
+    let branch_points = |z: R| {
+        let tt = t2(z);
+        (tt >= R::zero() && tt.is_finite()).then(|| {
+            let t = tt.sqrt();
+            (point(z, t), point(z, -t))
+        })
+    };
+    let uniform = |i: usize| {
+        if i == n {
             hi
         } else {
             lo + step * R::k(i as f64)
-        };
+        }
+    };
+    let max_move = R::k(MAX_SAMPLE_MOVE) * p.s.scale;
+    let mut heights: Vec<R> = Vec::with_capacity(n + 64);
+    let mut prev_points = branch_points(lo);
+    for i in 0..n {
+        let (z0, z1) = (uniform(i), uniform(i + 1));
+        heights.push(z0);
+        let next_points = branch_points(z1);
+        if let (Some((a0, b0)), Some((a1, b1))) = (prev_points, next_points) {
+            let moved = (a1 - a0).length().max((b1 - b0).length());
+            if moved > max_move {
+                let m = (moved / max_move).ceil().min(R::k(MAX_SUBDIVISION as f64));
+                let m = m.to_usize().unwrap_or(1).max(1);
+                for k in 1..m {
+                    heights.push(z0 + (z1 - z0) * R::k(k as f64 / m as f64));
+                }
+            }
+        }
+        prev_points = next_points;
+    }
+    heights.push(hi);
+    for &z in &heights {
         let tt = t2(z);
         let real = tt >= R::zero() && tt.is_finite();
         let (gp, gm) = if real {
@@ -210,17 +254,26 @@ fn curve_search<R: Real>(
                     let t = t2(zz).max(R::zero()).sqrt();
                     point(zz, if s < R::zero() { -t } else { t })
                 };
-                if sign_change(gmr, gpr) {
-                    let (s, k) = bracket_root(
-                        |s| p.equal_angle_residual(along(s)),
-                        -R::one(),
-                        R::one(),
-                        gmr,
-                        gpr,
-                    );
-                    iters += k;
-                    push(out, along(s));
+                // Sampled along the arc (two roots on it, one each side of the turn, leave the
+                // ends with equal signs).
+                let g_along = |s: R| p.equal_angle_residual(along(s));
+                let mut s0 = -R::one();
+                let mut f0 = gmr;
+                for i in 1..=JUNCTION_SAMPLES {
+                    let s1 = R::k(-1.0 + 2.0 * i as f64 / JUNCTION_SAMPLES as f64);
+                    let f1 = if i == JUNCTION_SAMPLES {
+                        gpr
+                    } else {
+                        g_along(s1)
+                    };
+                    if sign_change(f0, f1) {
+                        let (s, k) = bracket_root(g_along, s0, s1, f0, f1);
+                        iters += k;
+                        push(out, along(s));
+                    }
+                    (s0, f0) = (s1, f1);
                 }
+                iters += JUNCTION_SAMPLES as u32;
             }
         }
         before = match prev {
