@@ -14,7 +14,9 @@
 //! test (when the configuration needs one) stays scalar. The law residual is the chord
 //! |û_P − r̂|, equal to the angle to rounding at the residuals accepted.
 
-use super::lanes::{gauss_newton_step, lane, retract, select, sensitivity, splat, Jacobian, V};
+use super::lanes::{
+    gauss_newton_step, in_extent, lane, retract, select, sensitivity, splat, Jacobian, V,
+};
 use super::{Inputs, LANES};
 use crate::real::{Real, V3};
 use crate::reflect::condition::Sensitivity;
@@ -22,7 +24,7 @@ use crate::reflect::problem::{Problem, Settled, Target, POLISH_ITERATIONS};
 use crate::reflect::{NotVisibleReason, MAX_CANDIDATES};
 use arrayvec::ArrayVec;
 use glam::DVec3;
-use wide::{CmpGe, CmpGt, CmpLe};
+use wide::{CmpGt, CmpLe};
 
 /// Gauss–Newton steps taken in the lanes before a lane still moving goes to the scalar polish
 /// (the polynomial's roots are accurate to 10⁻¹⁴–10⁻¹⁰ rad: one or two steps finish them).
@@ -125,19 +127,8 @@ pub fn settle_candidates<R: Real>(
         let converged = on_surface & residual.cmp_le(law_tolerance);
         let face = (lin.mu * s.sigma).cmp_gt(splat(0.0))
             & (lin.nh.dot(lin.up) * s.sigma).cmp_gt(splat(0.0));
-        let slack = 16.0 * eps * s.scale;
-        let in_z = r.z.cmp_ge(splat(s.z_min - slack)) & r.z.cmp_le(splat(s.z_max + slack));
-        let inside = if s.aperture_squared.is_infinite() {
-            in_z
-        } else {
-            in_z & (r.x * r.x + r.y * r.y).cmp_le(splat(s.aperture_squared * (1.0 + 32.0 * eps)))
-        };
-        let t1 = lin.nh.any_orthonormal();
-        let jac = Jacobian {
-            j1: lin.d_eps(t1),
-            j2: lin.d_eps(lin.nh.cross(t1)),
-            jn: lin.d_eps(lin.nh),
-        };
+        let inside = in_extent(s, r);
+        let jac = Jacobian::at(&lin);
         let sens = sensitivity(s, &lin, &jac, inp.eye, inp.raw, inp.finite, r);
         let flag = super::lanes::flag;
         for (i, &point) in points.iter().enumerate().take(chunk.len()) {

@@ -5,7 +5,7 @@
 use super::LANES;
 use crate::quadric::Surface;
 use glam::DVec3;
-use wide::{f64x4, CmpEq, CmpGe, CmpGt, CmpLt};
+use wide::{f64x4, CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// [`LANES`] f64 values, one per configuration.
 pub type F = f64x4;
@@ -142,6 +142,20 @@ pub fn normal(s: &Surface<f64>, r: V) -> V {
         x: r.x,
         y: r.y,
         z: r.z * s.a + 0.5 * s.b,
+    }
+}
+
+/// Lanes whose `r` is within the mirror's extent, with the slack of
+/// [`crate::quadric::Surface::in_extent`] at tolerance 16 ε.
+#[inline(always)]
+pub fn in_extent(s: &Surface<f64>, r: V) -> Mask {
+    let eps = f64::EPSILON;
+    let slack = 16.0 * eps * s.scale;
+    let in_z = r.z.cmp_ge(splat(s.z_min - slack)) & r.z.cmp_le(splat(s.z_max + slack));
+    if s.aperture_squared.is_infinite() {
+        in_z
+    } else {
+        in_z & (r.x * r.x + r.y * r.y).cmp_le(splat(s.aperture_squared * (1.0 + 32.0 * eps)))
     }
 }
 
@@ -302,6 +316,19 @@ pub struct Jacobian {
     pub j1: V,
     pub j2: V,
     pub jn: V,
+}
+
+impl Jacobian {
+    /// At the linearisation `lin`, in the tangent basis of [`V::any_orthonormal`].
+    #[inline(always)]
+    pub fn at(lin: &Lin) -> Jacobian {
+        let t1 = lin.nh.any_orthonormal();
+        Jacobian {
+            j1: lin.d_eps(t1),
+            j2: lin.d_eps(lin.nh.cross(t1)),
+            jn: lin.d_eps(lin.nh),
+        }
+    }
 }
 
 /// The first-order error estimate of [`crate::reflect::condition`] (f64 solve), lane-wise: the

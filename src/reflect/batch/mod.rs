@@ -41,7 +41,7 @@ use crate::quadric::{QuadricKind, Surface};
 use arrayvec::ArrayVec;
 use glam::DVec3;
 use lanes::{flag, lane, select, sensitivity, splat, Jacobian, Lin, Mask, V};
-use wide::{CmpGe, CmpGt, CmpLe};
+use wide::{CmpGt, CmpLe};
 
 /// Configurations solved side by side (4 f64: one AVX register).
 pub const LANES: usize = 4;
@@ -220,14 +220,7 @@ fn settle_lanes(
             j2: lin.d_eps_sphere_tangent(t2),
             jn: lin.d_eps_sphere_normal(),
         },
-        None => {
-            let t1 = nh.any_orthonormal();
-            Jacobian {
-                j1: lin.d_eps(t1),
-                j2: lin.d_eps(nh.cross(t1)),
-                jn: lin.d_eps(nh),
-            }
-        }
+        None => Jacobian::at(&lin),
     };
     let sens = sensitivity(s, &lin, &jac, inp.eye, inp.raw, inp.finite, r);
     let valid = residual.cmp_le(splat(5e-13))
@@ -235,13 +228,7 @@ fn settle_lanes(
         & (lin.mu * s.sigma).cmp_gt(zero)
         & (nh.dot(up) * s.sigma).cmp_gt(zero)
         & sens.error.is_finite();
-    let slack = 16.0 * eps * s.scale;
-    let in_z = r.z.cmp_ge(splat(s.z_min - slack)) & r.z.cmp_le(splat(s.z_max + slack));
-    let inside = if s.aperture_squared.is_infinite() {
-        in_z
-    } else {
-        in_z & (r.x * r.x + r.y * r.y).cmp_le(splat(s.aperture_squared * (1.0 + 32.0 * eps)))
-    };
+    let inside = lanes::in_extent(s, r);
     std::array::from_fn(|i| {
         if flag(behind, i) {
             Lane::NotVisible(NotVisibleReason::Behind)
