@@ -353,8 +353,8 @@ fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u3
         // absolute terms it would win over the branch whose zero this is).
         // (Squared, and cross-multiplied: no square roots or divisions.)
         let (g_plus, g_minus) = (
-            e_plus * e_plus * branch_scale_squared(&np, z, rm),
-            e_minus * e_minus * branch_scale_squared(&np, z, rp),
+            e_plus * e_plus * branch_scale_squared(&np, &geo, z, rm),
+            e_minus * e_minus * branch_scale_squared(&np, &geo, z, rp),
         );
         let back = |x: V3<R>| x * h + V3::new(zero, zero, m);
         let (a, b) = (back(rp), back(rm));
@@ -386,11 +386,11 @@ fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u3
 /// ```
 #[inline(always)]
 fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R, R) {
-    let s = &p.s;
-    let k = (R::one() - s.a) * z - s.half() * s.b;
-    let (al, be, ga) = geo.line(z);
+    let k = geo.axis_height(z);
+    let line = geo.line(z);
+    let (al, be, ga) = line;
     let w = al * al + be * be;
-    let t2 = (geo.rho2(z) * w - ga * ga) / (w * w);
+    let t2 = geo.t2_on(z, line);
     let g = ga / w;
     // R₀ = (−g α, −g β, z); v = (−β, α, 0).
     let (r0x, r0y) = (-g * al, -g * be);
@@ -412,11 +412,11 @@ fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R
     let u0_v = u0x * vx + u0y * vy;
     let q0 = u0x * a0x + u0y * a0y + u0z * a0z;
     let q1 = v_a0 - u0_v;
+    let two = R::k(2.0);
     let q2 = -w;
     let s0 = u0x * u0x + u0y * u0y + u0z * u0z;
-    let s1 = R::k(2.0) * u0_v;
+    let s1 = two * u0_v;
     let s2 = w;
-    let two = R::k(2.0);
     let f0 = two * q0 * l0 - s0 * m0;
     let f1 = two * (q0 * l1 + q1 * l0) - (s0 * m1 + s1 * m0);
     let f2 = two * (q1 * l1 + q2 * l0) - (s1 * m1 + s2 * m0);
@@ -428,10 +428,8 @@ fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R
 
 /// `(|u|² |a| |b|)²` at the branch point `r` of height z: the squared size of the terms of E
 /// (|2 (u·a)(u × b)| ≤ 2 |u|² |a| |b|, ||u|² (a × b)| ≤ |u|² |a| |b|).
-fn branch_scale_squared<R: Real>(p: &Problem<R>, z: R, r: V3<R>) -> R {
-    let s = &p.s;
-    let k = (R::one() - s.a) * z - s.half() * s.b;
-    let uu = (r - V3::new(R::zero(), R::zero(), k)).length_squared();
+fn branch_scale_squared<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R, r: V3<R>) -> R {
+    let uu = (r - V3::new(R::zero(), R::zero(), geo.axis_height(z))).length_squared();
     let bb = match p.target {
         Target::Point(q) => (q - r).length_squared(),
         Target::Direction(_) => R::one(),

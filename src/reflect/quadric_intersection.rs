@@ -106,11 +106,17 @@ impl<R: Real> SectionLines<R> {
             c: p.s.c,
         }
     }
+    /// The height k of the point N = (0, 0, k) where the normal at a surface point of height z
+    /// meets the axis: k = (1 − A) z − B/2.
+    #[inline(always)]
+    pub fn axis_height(&self, z: R) -> R {
+        (R::one() - self.a) * z - R::k(0.5) * self.b
+    }
     /// (α, β, γ) at height z.
     #[inline(always)]
     pub fn line(&self, z: R) -> (R, R, R) {
         let h = R::k(0.5) * self.b;
-        let k = (R::one() - self.a) * z - h;
+        let k = self.axis_height(z);
         (
             -k * self.d.y - self.m.x,
             k * self.d.x - self.m.y,
@@ -124,7 +130,11 @@ impl<R: Real> SectionLines<R> {
     /// t² = (ρ² w − γ²)/w².
     #[inline(always)]
     pub fn t2(&self, z: R) -> R {
-        let (al, be, ga) = self.line(z);
+        self.t2_on(z, self.line(z))
+    }
+    /// [`SectionLines::t2`] with the line at z already evaluated.
+    #[inline(always)]
+    pub fn t2_on(&self, z: R, (al, be, ga): (R, R, R)) -> R {
         let w = al * al + be * be;
         (self.rho2(z) * w - ga * ga) / (w * w)
     }

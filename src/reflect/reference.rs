@@ -31,16 +31,10 @@ pub fn candidates<R: Real>(p: &Problem<R>, out: &mut Candidates<R>) -> u32 {
     let mut grid: Vec<R> = std::iter::repeat_n(inf, N_PHI * N_Z).collect();
     let mut pts: Vec<V3<R>> = std::iter::repeat_n(V3::zero(), N_PHI * N_Z).collect();
     for j in 0..N_Z {
-        let z = row_z(j as f64, (lo, hi));
-        let r2 = p.s.radius_squared_at(z);
-        if !(r2 >= R::zero()) {
-            continue;
-        }
-        let rho = r2.sqrt();
         for i in 0..N_PHI {
-            let phi = R::k(std::f64::consts::TAU * (i as f64 + 0.5) / N_PHI as f64);
-            let (s, c) = phi.sin_cos();
-            let x = V3::new(rho * c, rho * s, z);
+            let Some(x) = grid_point(p, j as f64, i as f64, (lo, hi)) else {
+                break; // no surface at this row's height
+            };
             let e = p.eps(x).length();
             if e.is_finite() {
                 grid[j * N_PHI + i] = e;
@@ -106,11 +100,20 @@ fn sampled_interval<R: Real>(p: &Problem<R>) -> (R, R) {
     (lo, hi)
 }
 
-/// The height of grid row `j` (cell centres, denser toward the ends where ellipsoids curve
-/// fastest) in the search interval `[lo, hi]`; `j` may be fractional.
-fn row_z<R: Real>(j: f64, (lo, hi): (R, R)) -> R {
+/// The surface point of grid row `j` and column `i` (cell centres; fractional positions
+/// between them): rows at heights denser toward the ends of `[lo, hi]` (where ellipsoids curve
+/// fastest), columns at azimuths φ = 2π (i + ½)/N_φ. `None` where the surface has no point at
+/// that height.
+fn grid_point<R: Real>(p: &Problem<R>, j: f64, i: f64, (lo, hi): (R, R)) -> Option<V3<R>> {
     let u = R::k(((j + 0.5) / N_Z as f64 * std::f64::consts::PI).cos());
-    R::k(0.5) * (lo + hi) - R::k(0.5) * (hi - lo) * u
+    let z = R::k(0.5) * (lo + hi) - R::k(0.5) * (hi - lo) * u;
+    let r2 = p.s.radius_squared_at(z);
+    if !(r2 >= R::zero()) {
+        return None;
+    }
+    let rho = r2.sqrt();
+    let (s, c) = R::k(std::f64::consts::TAU * (i + 0.5) / N_PHI as f64).sin_cos();
+    Some(V3::new(rho * c, rho * s, z))
 }
 
 /// Seeds along the valleys of |ε|. Near a solution |ε| is small along a curve (where n̂, û_c
@@ -123,10 +126,43 @@ fn row_z<R: Real>(j: f64, (lo, hi): (R, R)) -> R {
 /// (rows') floors within two cells.
 fn valley_seeds<R: Real>(p: &Problem<R>, grid: &[R], interval: (R, R), out: &mut Candidates<R>) {
     let at = |j: usize, i: usize| grid[j * N_PHI + i].f64();
-    // (column or row, fractional position across, floor value)
-    let mut floors: Vec<(usize, f64, f64)> = Vec::new();
-    // Across the valley |ε|² ≈ F² + s² (x − x₀)² (|ε| itself is V-shaped where F is small): the
-    // parabola through the squared samples gives the floor F² and its position x₀.
+    // (floor, row, column) of the valley seeds: valleys crossed along z (floors per column,
+    // compared along φ, which wraps) and along φ (floors per row, compared along z).
+    let mut seeds: Vec<(f64, f64, f64)> = Vec::new();
+    for (floor, i, j) in track_minima(N_PHI, N_Z, true, false, |i, j| at(j, i)) {
+        seeds.push((floor, j, i as f64));
+    }
+    for (floor, j, i) in track_minima(N_Z, N_PHI, false, true, at) {
+        seeds.push((floor, j as f64, i));
+    }
+    seeds.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Seeds closer than a cell to a candidate already there add nothing.
+    let cell = R::k(0.5 * std::f64::consts::TAU / N_PHI as f64) * p.s.scale;
+    for (_, j, i) in seeds {
+        if out.is_full() {
+            break;
+        }
+        if let Some(x) = grid_point(p, j, i, interval) {
+            if out.iter().all(|&q| (q - x).length() > cell) {
+                out.push(x);
+            }
+        }
+    }
+}
+
+/// For samples `value(line, k)` on `lines` lines of `along` samples each: every local minimum
+/// along a line, refined to the vertex of the parabola through the squared samples — across a
+/// valley |ε|² ≈ F² + s² (x − x₀)² (|ε| itself is V-shaped where F is small), so the vertex gives
+/// the floor F² and its position x₀ — and kept where that floor is the lowest of the floors on
+/// the neighbouring lines within two samples. Returns `(floor², line, position)`. `wrap_lines`:
+/// the first and last lines are neighbours; `wrap_along`: so are a line's first and last samples.
+fn track_minima(
+    lines: usize,
+    along: usize,
+    wrap_lines: bool,
+    wrap_along: bool,
+    value: impl Fn(usize, usize) -> f64,
+) -> Vec<(f64, usize, f64)> {
     let parabola = |a: f64, b: f64, c: f64| -> (f64, f64) {
         let (a, b, c) = (a * a, b * b, c * c);
         let den = a - 2.0 * b + c;
@@ -136,71 +172,47 @@ fn valley_seeds<R: Real>(p: &Problem<R>, grid: &[R], interval: (R, R), out: &mut
         let t = (0.5 * (a - c) / den).clamp(-0.5, 0.5);
         (t, b - 0.25 * (a - c) * t)
     };
-    // (floor, row, column) of the valley seeds, lowest floors first into the candidates.
-    let mut seeds: Vec<(f64, f64, f64)> = Vec::new();
-    // Valleys crossed along z: floors per column, compared along φ.
-    for i in 0..N_PHI {
-        for j in 1..N_Z - 1 {
-            let (a, b, c) = (at(j - 1, i), at(j, i), at(j + 1, i));
-            if b.is_finite() && a.is_finite() && c.is_finite() && b < a && b <= c {
-                let (t, floor) = parabola(a, b, c);
-                floors.push((i, j as f64 + t, floor));
-            }
-        }
-    }
-    let lowest_near = |floors: &[(usize, f64, f64)], k: usize, n: usize, wrap: bool| {
-        let (line, pos, value) = floors[k];
-        floors.iter().all(|&(l, q, v)| {
-            let d = line.abs_diff(l);
-            let adjacent = d == 1 || (wrap && d == n - 1);
-            !adjacent || (q - pos).abs() > 2.0 || v >= value
-        })
-    };
-    for k in 0..floors.len() {
-        if lowest_near(&floors, k, N_PHI, true) {
-            let (i, j, floor) = floors[k];
-            seeds.push((floor, j, i as f64));
-        }
-    }
-    // Valleys crossed along φ: floors per row, compared along z.
-    floors.clear();
-    for j in 0..N_Z {
-        for i in 0..N_PHI {
+    // Floors in line order, and where each line's floors start.
+    let mut floors: Vec<(usize, f64, f64)> = Vec::new();
+    let mut starts = Vec::with_capacity(lines + 1);
+    for line in 0..lines {
+        starts.push(floors.len());
+        let ks = if wrap_along { 0..along } else { 1..along - 1 };
+        for k in ks {
             let (a, b, c) = (
-                at(j, (i + N_PHI - 1) % N_PHI),
-                at(j, i),
-                at(j, (i + 1) % N_PHI),
+                value(line, (k + along - 1) % along),
+                value(line, k),
+                value(line, (k + 1) % along),
             );
             if b.is_finite() && a.is_finite() && c.is_finite() && b < a && b <= c {
                 let (t, floor) = parabola(a, b, c);
-                floors.push((j, i as f64 + t, floor));
+                floors.push((line, k as f64 + t, floor));
             }
         }
     }
-    for k in 0..floors.len() {
-        if lowest_near(&floors, k, N_Z, false) {
-            let (j, i, floor) = floors[k];
-            seeds.push((floor, j as f64, i));
-        }
-    }
-    seeds.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // Seeds closer than a cell to a candidate already there add nothing.
-    let cell = R::k(0.5 * std::f64::consts::TAU / N_PHI as f64) * p.s.scale;
-    for (_, j, i) in seeds {
-        if out.is_full() {
-            break;
-        }
-        let z = row_z(j, interval);
-        let r2 = p.s.radius_squared_at(z);
-        if !(r2 >= R::zero()) {
-            continue;
-        }
-        let phi = R::k(std::f64::consts::TAU * (i + 0.5) / N_PHI as f64);
-        let (s, c) = phi.sin_cos();
-        let rho = r2.sqrt();
-        let x = V3::new(rho * c, rho * s, z);
-        if out.iter().all(|&q| (q - x).length() > cell) {
-            out.push(x);
-        }
-    }
+    starts.push(floors.len());
+    let neighbours = |line: usize| {
+        let below = if line > 0 {
+            Some(line - 1)
+        } else {
+            wrap_lines.then_some(lines - 1)
+        };
+        let above = if line + 1 < lines {
+            Some(line + 1)
+        } else {
+            wrap_lines.then_some(0)
+        };
+        [below, above].into_iter().flatten()
+    };
+    floors
+        .iter()
+        .filter(|&&(line, pos, value)| {
+            neighbours(line).all(|l| {
+                floors[starts[l]..starts[l + 1]]
+                    .iter()
+                    .all(|&(_, q, v)| (q - pos).abs() > 2.0 || v >= value)
+            })
+        })
+        .map(|&(line, pos, value)| (value, line, pos))
+        .collect()
 }

@@ -203,7 +203,11 @@ fn isolate<R: Real, const N: usize>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R,
     }
     let mut refined: ArrayVec<R, 32> = ArrayVec::new();
     for group in brackets.chunks(LANES) {
-        refined.extend(refine_lanes(p, group).into_iter().take(group.len()));
+        refined.extend(
+            refine_lanes::<R, N, LANES>(p, group)
+                .into_iter()
+                .take(group.len()),
+        );
     }
     for f in found {
         push_ascending(
@@ -465,56 +469,29 @@ fn roots_rec<R: Real>(p: &[R], lo: R, hi: R, out: &mut ArrayVec<R, MAX_DEGREE>) 
 /// The root of a polynomial with a sign change on [a, b] (`fa = p(a)`, `fb = p(b)`): Newton
 /// steps from the false-position point, kept inside the shrinking bracket, bisection when a step
 /// would leave it, until |p| is at its evaluation's rounding level or the step below 2 ulp.
-fn refine<R: Real, const N: usize>(p: &[R; N], mut a: R, mut b: R, fa: R, fb: R) -> R {
-    let neg_at_a = fa < R::zero();
-    let mut x = (a * fb - b * fa) / (fb - fa);
-    if !(x > a && x < b) {
-        x = R::k(0.5) * (a + b);
-    }
+fn refine<R: Real, const N: usize>(p: &[R; N], a: R, b: R, fa: R, fb: R) -> R {
+    refine_lanes::<R, N, 1>(p, &[Bracket { a, b, fa, fb }])[0]
+}
+
+/// [`refine`] for up to `L` brackets at once, lane by lane the same iterates (and so the same
+/// roots): the evaluations of all lanes first, then each lane's update, so that the lanes'
+/// chains of dependent multiply-adds and divisions interleave. Lanes past `brackets.len()`
+/// repeat the last bracket.
+fn refine_lanes<R: Real, const N: usize, const L: usize>(
+    p: &[R; N],
+    brackets: &[Bracket<R>],
+) -> [R; L] {
+    let at = |l: usize| brackets[l.min(brackets.len() - 1)];
+    let mut a: [R; L] = std::array::from_fn(|l| at(l).a);
+    let mut b: [R; L] = std::array::from_fn(|l| at(l).b);
+    let neg_at_a: [bool; L] = std::array::from_fn(|l| at(l).fa < R::zero());
     // |p| below the typical rounding of its own evaluation, ε Σ|aᵢ||x|ⁱ (the worst-case bound
     // is 4n times that): further steps would only jitter (and, next to a double root where
     // p′ → 0, jump far).
-    let noise = eval_error_bound(p, a.abs().max(b.abs())) / R::k(4.0 * N as f64);
-    for _ in 0..100 {
-        let (f, df) = eval_with_derivative(p, x);
-        if f.abs() <= noise {
-            return x;
-        }
-        // The bracket's update, as selects (which side is data-dependent: a branch would
-        // mispredict half the time).
-        let right_of_root = (f < R::zero()) != neg_at_a;
-        (a, b) = (
-            if right_of_root { a } else { x },
-            if right_of_root { x } else { b },
-        );
-        let newton = x - f / df;
-        let next = if df != R::zero() && newton > a && newton < b {
-            newton
-        } else {
-            R::k(0.5) * (a + b)
-        };
-        if (next - x).abs() <= R::k(2.0) * R::epsilon() * x.abs().max(R::min_positive_value())
-            || a >= b
-        {
-            return next;
-        }
-        x = next;
-    }
-    x
-}
-
-/// [`refine`] for up to [`LANES`] brackets at once, lane by lane the same iterates (and so the
-/// same roots): the evaluations of all lanes first, then each lane's update. Lanes past
-/// `brackets.len()` repeat the last bracket.
-fn refine_lanes<R: Real, const N: usize>(p: &[R; N], brackets: &[Bracket<R>]) -> [R; LANES] {
-    let at = |l: usize| brackets[l.min(brackets.len() - 1)];
-    let mut a: [R; LANES] = std::array::from_fn(|l| at(l).a);
-    let mut b: [R; LANES] = std::array::from_fn(|l| at(l).b);
-    let neg_at_a: [bool; LANES] = std::array::from_fn(|l| at(l).fa < R::zero());
-    let noise: [R; LANES] = std::array::from_fn(|l| {
+    let noise: [R; L] = std::array::from_fn(|l| {
         eval_error_bound(p, a[l].abs().max(b[l].abs())) / R::k(4.0 * N as f64)
     });
-    let mut x: [R; LANES] = std::array::from_fn(|l| {
+    let mut x: [R; L] = std::array::from_fn(|l| {
         let Bracket { a, b, fa, fb } = at(l);
         let x = (a * fb - b * fa) / (fb - fa);
         if x > a && x < b {
@@ -523,10 +500,10 @@ fn refine_lanes<R: Real, const N: usize>(p: &[R; N], brackets: &[Bracket<R>]) ->
             R::k(0.5) * (a + b)
         }
     });
-    let mut active = [true; LANES];
+    let mut active = [true; L];
     for _ in 0..100 {
-        let fd: [(R, R); LANES] = std::array::from_fn(|l| eval_with_derivative(p, x[l]));
-        for l in 0..LANES {
+        let fd: [(R, R); L] = std::array::from_fn(|l| eval_with_derivative(p, x[l]));
+        for l in 0..L {
             if !active[l] {
                 continue;
             }
@@ -535,6 +512,8 @@ fn refine_lanes<R: Real, const N: usize>(p: &[R; N], brackets: &[Bracket<R>]) ->
                 active[l] = false;
                 continue;
             }
+            // The bracket's update, as selects (which side is data-dependent: a branch would
+            // mispredict half the time).
             let right_of_root = (f < R::zero()) != neg_at_a[l];
             (a[l], b[l]) = (
                 if right_of_root { a[l] } else { x[l] },
