@@ -336,6 +336,7 @@ pub struct ForwardBench {
     pub vertices: usize,
     pub cpvv: bool,
     pub frames: usize,
+    pub outputs: crate::frame::Outputs,
     pub reflection_update: crate::compare::Timing,
     /// Median time of each of [`FORWARD_STAGES`] (ms).
     pub stage_medians_ms: std::collections::BTreeMap<String, f64>,
@@ -372,14 +373,15 @@ pub fn level_for_vertex_count(scene: &crate::scene::Scene, target: usize) -> (u3
 pub const FORWARD_STAGES: [&str; 4] = ["project", "raster", "direct", "shade"];
 
 /// Frame times of the forward renderer on `scene` at `width × height`, near `target` virtual
-/// vertices, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times).
+/// vertices, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times),
+/// each frame computing `outputs`.
 pub fn bench_forward(
     scene: &crate::scene::Scene,
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
     target: usize,
     cpvv: bool,
     frames: usize,
+    outputs: crate::frame::Outputs,
 ) -> Result<ForwardBench, crate::tessellate::TessellateError> {
     use crate::forward::{ForwardParams, ForwardRenderer};
     let mut s = scene.clone();
@@ -394,7 +396,8 @@ pub fn bench_forward(
     };
     let mut r = ForwardRenderer::new(&s, params)?;
     // One frame buffer for the whole run, as a real-time loop would keep.
-    let mut f = r.render(0); // warm-up (and the first full projection of a CPVV run)
+    let mut f = crate::frame::Frame::with_outputs(width, height, outputs);
+    r.render_into(0, &mut f); // warm-up (and the first full projection of a CPVV run)
     let (mut refl, mut total) = (Vec::new(), Vec::new());
     let mut stages: [Vec<f64>; 4] = Default::default();
     for k in 0..frames.max(1) {
@@ -420,6 +423,7 @@ pub fn bench_forward(
         vertices: r.mesh.vertex_count(),
         cpvv,
         frames: frames.max(1),
+        outputs,
         reflection_update: crate::compare::Timing::of(&refl),
         stage_medians_ms: FORWARD_STAGES
             .iter()

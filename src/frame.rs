@@ -14,11 +14,24 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// Which per-pixel outputs a [`Frame`] holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outputs {
+    /// RGB and every attribute (mask, object id, source point, reflection point, predicted
+    /// error): what the comparison and the reports read.
+    All,
+    /// RGB only (the attribute vectors stay empty): what an interactive loop displays. The
+    /// forward renderer shades it in f32 (`forward::realtime`).
+    Rgb,
+}
+
 /// One rendered frame with its per-pixel attributes.
 #[derive(Clone, Debug)]
 pub struct Frame {
     pub width: u32,
     pub height: u32,
+    pub outputs: Outputs,
     /// Linear RGB.
     pub rgb: Vec<[f32; 3]>,
     /// The camera sees the mirror's reflective face here.
@@ -54,17 +67,25 @@ pub struct PixelSample {
 }
 
 impl Frame {
+    /// A frame with every output ([`Outputs::All`]).
     pub fn new(width: u32, height: u32) -> Self {
+        Self::with_outputs(width, height, Outputs::All)
+    }
+
+    /// A frame holding `outputs`; with [`Outputs::Rgb`] the attribute vectors are empty.
+    pub fn with_outputs(width: u32, height: u32, outputs: Outputs) -> Self {
         let n = (width as usize) * (height as usize);
+        let m = if outputs == Outputs::All { n } else { 0 };
         Self {
             width,
             height,
+            outputs,
             rgb: vec![[0.0; 3]; n],
-            mirror: vec![false; n],
-            object: vec![0; n],
-            source: vec![NONE; n],
-            reflection: vec![NONE; n],
-            predicted_error_px: vec![f32::NAN; n],
+            mirror: vec![false; m],
+            object: vec![0; m],
+            source: vec![NONE; m],
+            reflection: vec![NONE; m],
+            predicted_error_px: vec![f32::NAN; m],
             timings: BTreeMap::new(),
             counters: BTreeMap::new(),
         }
@@ -81,12 +102,14 @@ impl Frame {
     }
 
     /// Fills every pixel from `f(i, j)` in parallel over rows, writing straight into the buffers;
-    /// returns the sum of the per-pixel values `f` also gives (ray counts and the like).
+    /// returns the sum of the per-pixel values `f` also gives (ray counts and the like). The
+    /// frame must hold [`Outputs::All`].
     pub fn fill<T: Send + std::iter::Sum<T>>(
         &mut self,
         f: impl Fn(usize, usize) -> (PixelSample, T) + Sync,
     ) -> T {
         use rayon::prelude::*;
+        assert_eq!(self.outputs, Outputs::All, "Frame::fill needs every output");
         let w = self.width as usize;
         self.rgb
             .par_chunks_mut(w)
@@ -140,10 +163,15 @@ impl Frame {
     /// `source_point.exr` and `reflection_point.exr` (xyz in the RGB channels, NaN where none),
     /// `predicted_error_px.exr` (R: the predicted image error in px, G: 1 where it exceeds
     /// [`crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX`]; only when a solver made the
-    /// frame) and `frame.json` (timings, counters) into `dir`, each atomically.
+    /// frame) and `frame.json` (timings, counters) into `dir`, each atomically. A frame of
+    /// [`Outputs::Rgb`] writes `rgb.png`, `rgb.exr` and `frame.json` only.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
         write_png(&dir.join("rgb.png"), &self.rgb8())?;
+        if self.outputs == Outputs::Rgb {
+            write_exr(&dir.join("rgb.exr"), self.width, self.height, &self.rgb)?;
+            return self.write_meta(dir);
+        }
         let mask = image::RgbImage::from_fn(self.width, self.height, |x, y| {
             let m = self.mirror[(y * self.width + x) as usize];
             image::Rgb([if m { 255 } else { 0 }; 3])
@@ -193,18 +221,27 @@ impl Frame {
                 &e,
             )?;
         }
+        self.write_meta(dir)
+    }
+
+    /// `frame.json`: size, outputs, mirror pixels, timings and counters.
+    fn write_meta(&self, dir: &Path) -> std::io::Result<()> {
         #[derive(Serialize)]
         struct Meta<'a> {
             width: u32,
             height: u32,
-            mirror_pixels: usize,
+            outputs: Outputs,
+            /// Not known to an RGB-only frame (its renderer counts them in `counters`).
+            #[serde(skip_serializing_if = "Option::is_none")]
+            mirror_pixels: Option<usize>,
             timings_s: &'a BTreeMap<String, f64>,
             counters: &'a BTreeMap<String, u64>,
         }
         let meta = Meta {
             width: self.width,
             height: self.height,
-            mirror_pixels: self.mirror_pixels(),
+            outputs: self.outputs,
+            mirror_pixels: (self.outputs == Outputs::All).then(|| self.mirror_pixels()),
             timings_s: &self.timings,
             counters: &self.counters,
         };

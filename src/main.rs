@@ -100,6 +100,9 @@ enum BenchWhat {
         /// Timed frames per measurement.
         #[arg(long, default_value_t = 12)]
         frames: usize,
+        /// Per-pixel outputs each frame computes.
+        #[arg(long, value_enum, default_value_t = OutputsArg::Rgb)]
+        outputs: OutputsArg,
         #[arg(long)]
         json: bool,
     },
@@ -238,6 +241,10 @@ struct RenderArgs {
     /// error exceeds 0.025 px (counted as vertices_f64_fallback in frame.json).
     #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
     precision: PrecisionArg,
+    /// Forward: per-pixel outputs. `rgb` is the real-time pass (f32 shading; writes rgb.png,
+    /// rgb.exr and frame.json only).
+    #[arg(long, value_enum, default_value_t = OutputsArg::All)]
+    outputs: OutputsArg,
     /// Output directory (default: reports/<scene>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -257,6 +264,25 @@ enum MethodArg {
 enum OnOff {
     On,
     Off,
+}
+
+/// Which per-pixel outputs a forward frame computes.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum OutputsArg {
+    /// RGB only, shaded in f32: the real-time path.
+    Rgb,
+    /// RGB and every attribute (mask, object id, P, R, predicted error), in f64: the analysis
+    /// path.
+    All,
+}
+
+impl OutputsArg {
+    fn outputs(self) -> catoptric::frame::Outputs {
+        match self {
+            Self::Rgb => catoptric::frame::Outputs::Rgb,
+            Self::All => catoptric::frame::Outputs::All,
+        }
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, ValueEnum)]
@@ -402,9 +428,17 @@ fn main() -> ExitCode {
                     height,
                     vertices,
                     frames,
+                    outputs,
                     json,
                 },
-        } => bench_forward_cmd(&scenes, width, height, &vertices, frames, json),
+        } => bench_forward_cmd(
+            &scenes,
+            (width, height),
+            &vertices,
+            frames,
+            outputs.outputs(),
+            json,
+        ),
         Command::Bench {
             what:
                 BenchWhat::Reference {
@@ -599,9 +633,12 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
                 precision: precision_of(a.precision),
             };
             let mut r = ForwardRenderer::new(&scene, params).map_err(|e| input(e.into()))?;
+            let cam = scene.camera_at(0);
+            let mut f =
+                catoptric::frame::Frame::with_outputs(cam.width, cam.height, a.outputs.outputs());
             // CPVV staleness depends on the frames before: render from frame 0, write the asked.
             for frame in 0..f1 {
-                let f = r.render(frame);
+                r.render_into(frame, &mut f);
                 if frame >= f0 {
                     write(frame, &f)?;
                     bar.set_message(format!("{:.1} ms", 1e3 * f.timings["total"]));
@@ -783,10 +820,10 @@ fn check_resolution(w: u32, h: u32) -> Result<(), Result<InputError, anyhow::Err
 
 fn bench_forward_cmd(
     scenes: &[PathBuf],
-    w: u32,
-    h: u32,
+    (w, h): (u32, u32),
     vertices: &[usize],
     frames: usize,
+    outputs: catoptric::frame::Outputs,
     json: bool,
 ) -> Result<(), Result<InputError, anyhow::Error>> {
     check_resolution(w, h)?;
@@ -799,7 +836,7 @@ fn bench_forward_cmd(
         for &n in vertices {
             for cpvv in [false, true] {
                 eprint!("\r{} {n} vertices cpvv {cpvv}   ", s.name);
-                let r = catoptric::bench::bench_forward(s, w, h, n, cpvv, frames)
+                let r = catoptric::bench::bench_forward(s, (w, h), n, cpvv, frames, outputs)
                     .map_err(|e| Ok(InputError(e.into())))?;
                 rows.push(r);
             }

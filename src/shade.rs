@@ -10,8 +10,9 @@
 //! with `n'` the normal turned toward the viewer (surfaces are two-sided), ambient `k_a = 0.1`,
 //! and `V_l` the shadow-ray visibility, traced only for lights with `shadows = true`.
 
+use crate::scene::texture::{Pattern, Texture};
 use crate::scene::{LightKind, Material, Scene, Shape};
-use glam::DVec3;
+use glam::{DVec3, Vec3A};
 
 /// Ambient term when the scene has lights.
 pub const AMBIENT: f64 = 0.1;
@@ -108,5 +109,297 @@ impl<'a> Shader<'a> {
             light += l.intensity * (cos * falloff);
         }
         albedo * light
+    }
+}
+
+/// [`Shader::radiance`] compiled for the real-time path: the same model, the same texels and
+/// weights, in f32 (16-byte vectors), with every object's materials flattened into one table so
+/// that a pixel's material is one index. Shadow rays go to the same [`Occluder`] in f64, counted
+/// in the same [`Shader::shadow_rays`].
+///
+/// Single precision moves a colour by ≈ 1e-6 relative (tests: `f32_shading_matches_f64`).
+pub struct ShaderF32<'a> {
+    shader: &'a Shader<'a>,
+    materials: Vec<MaterialF32<'a>>,
+    /// Per object, the index of its own material in `materials`; a mesh's materials follow it.
+    first_material: Vec<u32>,
+    /// Per object, how many mesh materials follow its own.
+    mesh_materials: Vec<u32>,
+    lights: Vec<LightF32>,
+}
+
+/// A material in f32.
+struct MaterialF32<'a> {
+    color: Vec3A,
+    pattern: PatternF32<'a>,
+    lightmap: Option<&'a Texture>,
+}
+
+enum PatternF32<'a> {
+    Plain,
+    Image(&'a Texture),
+    Checker { colors: [Vec3A; 2], cells: f32 },
+}
+
+/// A light in f32: a point light's position, or a directional light's direction *toward* it.
+struct LightF32 {
+    point: bool,
+    position_or_direction: Vec3A,
+    intensity: Vec3A,
+    shadows: bool,
+}
+
+impl<'a> MaterialF32<'a> {
+    fn new(m: &'a Material) -> Self {
+        Self {
+            color: m.color.as_vec3a(),
+            pattern: match &m.pattern {
+                Pattern::Plain => PatternF32::Plain,
+                Pattern::Image(t) => PatternF32::Image(t),
+                Pattern::Checker { colors, cells } => PatternF32::Checker {
+                    colors: colors.map(|c| c.as_vec3a()),
+                    cells: *cells as f32,
+                },
+            },
+            lightmap: m.lightmap.as_deref(),
+        }
+    }
+
+    /// [`Material::albedo`] in f32.
+    #[inline]
+    fn albedo(&self, u: f32, v: f32) -> Vec3A {
+        let base = match &self.pattern {
+            PatternF32::Plain => self.color,
+            PatternF32::Image(t) => self.color * t.sample_f32(u, v),
+            PatternF32::Checker { colors, cells } => {
+                let parity = ((u * cells).floor() as i64 + (v * cells).floor() as i64) & 1;
+                self.color * colors[parity as usize]
+            }
+        };
+        match self.lightmap {
+            Some(l) => base * l.sample_f32(u, v),
+            None => base,
+        }
+    }
+}
+
+impl<'a> ShaderF32<'a> {
+    pub fn new(shader: &'a Shader<'a>) -> Self {
+        let scene = shader.scene;
+        let (mut materials, mut first_material, mut mesh_materials) =
+            (Vec::new(), Vec::new(), Vec::new());
+        for obj in &scene.objects {
+            first_material.push(materials.len() as u32);
+            materials.push(MaterialF32::new(&obj.material));
+            let extra = match &obj.shape {
+                Shape::Mesh(m) => {
+                    materials.extend(m.materials.iter().map(MaterialF32::new));
+                    m.materials.len()
+                }
+                _ => 0,
+            };
+            mesh_materials.push(extra as u32);
+        }
+        // Particles: the emitter's colour, untextured.
+        first_material.push(materials.len() as u32);
+        mesh_materials.push(0);
+        materials.push(MaterialF32 {
+            color: scene
+                .emitter
+                .as_ref()
+                .map_or(DVec3::ONE, |e| e.color)
+                .as_vec3a(),
+            pattern: PatternF32::Plain,
+            lightmap: None,
+        });
+        let lights = scene
+            .lights
+            .iter()
+            .map(|l| match l.kind {
+                LightKind::Point(p) => LightF32 {
+                    point: true,
+                    position_or_direction: p.as_vec3a(),
+                    intensity: l.intensity.as_vec3a(),
+                    shadows: l.shadows,
+                },
+                LightKind::Directional(d) => LightF32 {
+                    point: false,
+                    position_or_direction: (-d).as_vec3a(),
+                    intensity: l.intensity.as_vec3a(),
+                    shadows: l.shadows,
+                },
+            })
+            .collect();
+        Self {
+            shader,
+            materials,
+            first_material,
+            mesh_materials,
+            lights,
+        }
+    }
+
+    /// The material-table index of `(object, material)` as [`SurfacePoint`] names them: a mesh's
+    /// material `k` when it has one, the object's own otherwise (as [`Shader::radiance`] looks
+    /// them up); particles (object `objects.len()`) the emitter's colour.
+    pub fn material_index(&self, object: u32, material: u32) -> u32 {
+        let o = (object as usize).min(self.first_material.len() - 1);
+        let first = self.first_material[o];
+        if material < self.mesh_materials[o] {
+            first + 1 + material
+        } else {
+            first
+        }
+    }
+
+    /// [`Shader::radiance`] for the surface point at `position` with unit `normal`, texture
+    /// coordinates `(u, v)` and material-table index `material`, seen from `viewer`.
+    #[inline]
+    pub fn radiance(
+        &self,
+        position: Vec3A,
+        normal: Vec3A,
+        (u, v): (f32, f32),
+        material: u32,
+        viewer: Vec3A,
+    ) -> Vec3A {
+        let albedo = self.materials[material as usize].albedo(u, v);
+        if self.lights.is_empty() {
+            return albedo;
+        }
+        let n = if normal.dot(viewer - position) >= 0.0 {
+            normal
+        } else {
+            -normal
+        };
+        let mut light = Vec3A::splat(AMBIENT as f32);
+        for l in &self.lights {
+            let (dir, dist, falloff) = if l.point {
+                let to = l.position_or_direction - position;
+                let d2 = to.length_squared();
+                let d = d2.sqrt();
+                (to / d, d, 1.0 / d2)
+            } else {
+                (l.position_or_direction, f32::INFINITY, 1.0)
+            };
+            let cos = n.dot(dir);
+            if cos <= 0.0 {
+                continue;
+            }
+            if l.shadows && self.occluded(position, n, dir, dist) {
+                continue;
+            }
+            light += l.intensity * (cos * falloff);
+        }
+        albedo * light
+    }
+
+    /// The shadow ray of [`Shader::radiance`], in f64.
+    #[cold]
+    fn occluded(&self, position: Vec3A, n: Vec3A, dir: Vec3A, dist: f32) -> bool {
+        let Some(occ) = self.shader.occluder else {
+            return false;
+        };
+        self.shader
+            .shadow_rays
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let p = position.as_dvec3();
+        let eps = 1e-7 * (1.0 + p.abs().max_element());
+        occ.occluded(
+            p + n.as_dvec3() * eps,
+            dir.as_dvec3().normalize(),
+            dist as f64,
+        )
+    }
+}
+
+/// Eight surface points of one material, one per lane (a run of pixels of one triangle): the
+/// input of [`ShaderF32::radiance_x8`].
+pub struct Lanes8 {
+    pub position: [wide::f32x8; 3],
+    /// Unit normals.
+    pub normal: [wide::f32x8; 3],
+    pub u: wide::f32x8,
+    pub v: wide::f32x8,
+}
+
+impl ShaderF32<'_> {
+    /// [`ShaderF32::radiance`] of the first `lanes` (≤ 8) points of `s`, all of material-table
+    /// index `material`, seen from `viewer`, into `out`: the geometry of the light model runs
+    /// eight lanes wide, the texel lookups and any shadow rays lane by lane.
+    pub fn radiance_x8(
+        &self,
+        s: &Lanes8,
+        material: u32,
+        viewer: Vec3A,
+        lanes: usize,
+        out: &mut [[f32; 3]],
+    ) {
+        use wide::{f32x8, CmpGe, CmpGt};
+        let m = &self.materials[material as usize];
+        let (u, v) = (s.u.to_array(), s.v.to_array());
+        let albedo = |k: usize| m.albedo(u[k], v[k]);
+        if self.lights.is_empty() {
+            for (k, o) in out.iter_mut().enumerate().take(lanes) {
+                *o = albedo(k).to_array();
+            }
+            return;
+        }
+        let [px, py, pz] = s.position;
+        let [nx, ny, nz] = s.normal;
+        // Two-sided: the normal turned toward the viewer.
+        let facing = nx * (f32x8::splat(viewer.x) - px)
+            + ny * (f32x8::splat(viewer.y) - py)
+            + nz * (f32x8::splat(viewer.z) - pz);
+        let sign = facing.cmp_ge(f32x8::ZERO).blend(f32x8::ONE, -f32x8::ONE);
+        let (nx, ny, nz) = (nx * sign, ny * sign, nz * sign);
+        let ambient = f32x8::splat(AMBIENT as f32);
+        let mut light = [ambient; 3];
+        for l in &self.lights {
+            let q = l.position_or_direction;
+            let (cos, falloff, dist) = if l.point {
+                let (tx, ty, tz) = (
+                    f32x8::splat(q.x) - px,
+                    f32x8::splat(q.y) - py,
+                    f32x8::splat(q.z) - pz,
+                );
+                let d2 = tx * tx + ty * ty + tz * tz;
+                let d = d2.sqrt();
+                ((nx * tx + ny * ty + nz * tz) / d, f32x8::ONE / d2, d)
+            } else {
+                (
+                    nx * q.x + ny * q.y + nz * q.z,
+                    f32x8::ONE,
+                    f32x8::splat(f32::INFINITY),
+                )
+            };
+            let lit = cos.cmp_gt(f32x8::ZERO);
+            let mut weight = lit.blend(cos * falloff, f32x8::ZERO);
+            if l.shadows && self.shader.occluder.is_some() {
+                let (w, c, d) = (weight.as_array_mut(), cos.to_array(), dist.to_array());
+                let (p, n) = (
+                    [px.to_array(), py.to_array(), pz.to_array()],
+                    [nx.to_array(), ny.to_array(), nz.to_array()],
+                );
+                for k in 0..lanes {
+                    if c[k] > 0.0 {
+                        let pk = Vec3A::new(p[0][k], p[1][k], p[2][k]);
+                        let nk = Vec3A::new(n[0][k], n[1][k], n[2][k]);
+                        let dir = if l.point { (q - pk) / d[k] } else { q };
+                        if self.occluded(pk, nk, dir, d[k]) {
+                            w[k] = 0.0;
+                        }
+                    }
+                }
+            }
+            for (c, i) in light.iter_mut().zip(l.intensity.to_array()) {
+                *c = weight.mul_add(f32x8::splat(i), *c);
+            }
+        }
+        let light = light.map(|c| c.to_array());
+        for (k, o) in out.iter_mut().enumerate().take(lanes) {
+            let a = albedo(k);
+            *o = [a.x * light[0][k], a.y * light[1][k], a.z * light[2][k]];
+        }
     }
 }

@@ -250,3 +250,44 @@ fn forward_and_reference_agree_on_the_toy_room() {
         assert!(v.pass, "{v:?}");
     }
 }
+
+/// The real-time pass (RGB only, f32, eight pixels a lane group) shows what the analysis pass
+/// (every output, f64) shows: on every shipped scene, at a few frames, the colours agree to
+/// single precision except where a shadow ray grazes an edge and the two precisions decide
+/// differently.
+#[test]
+fn the_real_time_rgb_pass_matches_the_analysis_pass() {
+    use catoptric::frame::{Frame, Outputs};
+    for name in ["toy_room", "ancient_corridor", "particles"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.toml"));
+        let mut s = Scene::load(&path).unwrap();
+        s.camera.width = 192;
+        s.camera.height = 108;
+        let mut all = ForwardRenderer::new(&s, ForwardParams::default()).unwrap();
+        let mut rgb = ForwardRenderer::new(&s, ForwardParams::default()).unwrap();
+        for frame in [0, 3] {
+            let a = all.render(frame);
+            let mut b = Frame::with_outputs(s.camera.width, s.camera.height, Outputs::Rgb);
+            rgb.render_into(frame, &mut b);
+            assert!(b.source.is_empty() && b.mirror.is_empty());
+            let (mut close, mut worst) = (0usize, 0f32);
+            for (p, q) in a.rgb.iter().zip(&b.rgb) {
+                let d = (0..3)
+                    .map(|c| (p[c] - q[c]).abs() / p[c].abs().max(0.05))
+                    .fold(0f32, f32::max);
+                if d <= 1e-4 {
+                    close += 1;
+                } else {
+                    worst = worst.max(d);
+                }
+            }
+            let share = 1.0 - close as f64 / a.len() as f64;
+            assert!(
+                share <= 1e-3,
+                "{name} frame {frame}: {:.4} % of pixels differ (worst {worst})",
+                100.0 * share
+            );
+            assert_eq!(a.counters["triangles_drawn"], b.counters["triangles_drawn"]);
+        }
+    }
+}

@@ -22,14 +22,15 @@
 //!    object get the environment along the exact reflected direction of the pixel.
 
 pub mod raster;
+mod realtime;
 
-use crate::frame::{Frame, PixelSample, NONE};
+use crate::frame::{Frame, Outputs, PixelSample, NONE};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
 use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
-use crate::shade::{Occluder, Shader, SurfacePoint};
+use crate::shade::{Occluder, Shader, ShaderF32, SurfacePoint};
 use crate::tessellate::{
     mirror_bounds, particle_quads, tessellate, CpvvSchedule, TessellateError, VirtualMesh,
 };
@@ -230,6 +231,9 @@ struct Scratch {
     mirror: Vec<u8>,
     /// Triangle setups of the visibility passes.
     prepared: Vec<Option<Prepared>>,
+    /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
+    shade_direct: Vec<realtime::ShadeTri>,
+    shade_reflected: Vec<realtime::ShadeTri>,
 }
 
 impl<'a> ForwardRenderer<'a> {
@@ -406,78 +410,103 @@ impl<'a> ForwardRenderer<'a> {
         }
         let bvh = self.shadow_bvh.as_ref().map(|(_, b)| b);
         let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
-        let w = cam.width as usize;
-        let px = |rgb, mirror, object, source, reflection| PixelSample {
-            rgb,
-            mirror,
-            object,
-            source,
-            reflection,
-            predicted_error_px: f32::NAN,
-        };
-        let gen = cam.rays();
-        out.fill(|i, j| {
-            let k = j * w + i;
-            let (px_x, px_y) = (i as f64 + 0.5, j as f64 + 0.5);
-            let sample = match scratch.mirror[k] {
-                MIRROR_FRONT => {
-                    let dir = gen.direction(px_x, px_y);
-                    let (point, normal) = probe
-                        .hit(dir, f64::INFINITY)
-                        .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
-                    let kr = (j - mirror_rows.start as usize) * mirror_cols.len()
-                        + (i - mirror_cols.start as usize);
-                    match scratch.reflected[kr].hit() {
-                        Some(t) => {
-                            let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
-                            let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
-                            let tri = &refl_tris[t as usize];
-                            let r = interpolate_mirror(&refl_verts, tri, b);
-                            PixelSample {
-                                predicted_error_px: tri
-                                    .v
-                                    .iter()
-                                    .map(|&v| refl_verts[v as usize].error_px)
-                                    .fold(0.0, f32::max),
-                                ..px(
-                                    shader.radiance(&sp, point),
-                                    true,
-                                    sp.object + 1,
-                                    sp.position,
-                                    r,
-                                )
+        if out.outputs == Outputs::Rgb {
+            let fast = ShaderF32::new(&shader);
+            let prepare = |verts: &[RasterVertex], tris: &[RasterTri], into: &mut Vec<_>| {
+                tris.par_iter()
+                    .with_min_len(1024)
+                    .map(|t| realtime::ShadeTri::new(verts, t, &fast))
+                    .collect_into_vec(into)
+            };
+            prepare(&direct_verts, &direct_tris, &mut scratch.shade_direct);
+            prepare(&refl_verts, &refl_tris, &mut scratch.shade_reflected);
+            realtime::RgbPass {
+                cam: &cam,
+                environment: &scene.environment,
+                probe: &probe,
+                mirror: &scratch.mirror,
+                direct: &scratch.direct,
+                reflected: &scratch.reflected,
+                window: (mirror_rows.clone(), mirror_cols.clone()),
+                direct_tris: &scratch.shade_direct,
+                reflected_tris: &scratch.shade_reflected,
+                shader: &fast,
+            }
+            .run(&mut out.rgb);
+        } else {
+            let w = cam.width as usize;
+            let px = |rgb, mirror, object, source, reflection| PixelSample {
+                rgb,
+                mirror,
+                object,
+                source,
+                reflection,
+                predicted_error_px: f32::NAN,
+            };
+            let gen = cam.rays();
+            out.fill(|i, j| {
+                let k = j * w + i;
+                let (px_x, px_y) = (i as f64 + 0.5, j as f64 + 0.5);
+                let sample = match scratch.mirror[k] {
+                    MIRROR_FRONT => {
+                        let dir = gen.direction(px_x, px_y);
+                        let (point, normal) = probe
+                            .hit(dir, f64::INFINITY)
+                            .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
+                        let kr = (j - mirror_rows.start as usize) * mirror_cols.len()
+                            + (i - mirror_cols.start as usize);
+                        match scratch.reflected[kr].hit() {
+                            Some(t) => {
+                                let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
+                                let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
+                                let tri = &refl_tris[t as usize];
+                                let r = interpolate_mirror(&refl_verts, tri, b);
+                                PixelSample {
+                                    predicted_error_px: tri
+                                        .v
+                                        .iter()
+                                        .map(|&v| refl_verts[v as usize].error_px)
+                                        .fold(0.0, f32::max),
+                                    ..px(
+                                        shader.radiance(&sp, point),
+                                        true,
+                                        sp.object + 1,
+                                        sp.position,
+                                        r,
+                                    )
+                                }
+                            }
+                            None => {
+                                let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
+                                px(scene.environment.radiance(rd), true, 0, NONE, point)
                             }
                         }
-                        None => {
-                            let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
-                            px(scene.environment.radiance(rd), true, 0, NONE, point)
+                    }
+                    MIRROR_BACK => px(DVec3::splat(0.2), false, 0, NONE, NONE),
+                    _ => match scratch.direct[k].hit() {
+                        Some(t) => {
+                            let b = bary_at(&direct_verts, &direct_tris[t as usize], px_x, px_y);
+                            let sp = interpolate(&direct_verts, &direct_tris[t as usize], b);
+                            px(
+                                shader.radiance(&sp, cam.eye),
+                                false,
+                                sp.object + 1,
+                                sp.position,
+                                NONE,
+                            )
                         }
-                    }
-                }
-                MIRROR_BACK => px(DVec3::splat(0.2), false, 0, NONE, NONE),
-                _ => match scratch.direct[k].hit() {
-                    Some(t) => {
-                        let b = bary_at(&direct_verts, &direct_tris[t as usize], px_x, px_y);
-                        let sp = interpolate(&direct_verts, &direct_tris[t as usize], b);
-                        px(
-                            shader.radiance(&sp, cam.eye),
+                        None => px(
+                            scene.environment.radiance(gen.direction(px_x, px_y)),
                             false,
-                            sp.object + 1,
-                            sp.position,
+                            0,
                             NONE,
-                        )
-                    }
-                    None => px(
-                        scene.environment.radiance(gen.direction(px_x, px_y)),
-                        false,
-                        0,
-                        NONE,
-                        NONE,
-                    ),
-                },
-            };
-            (sample, 0u64)
-        });
+                            NONE,
+                        ),
+                    },
+                };
+                (sample, 0u64)
+            });
+        }
         out.counters.insert(
             "shadow_rays".into(),
             shader
@@ -931,7 +960,8 @@ impl MirrorProbe {
 }
 
 /// Per-pixel mirror state (exact ray–quadric intersection inside the projected bounding sphere
-/// of the mirror, against the direct view's depth) into `out`.
+/// of the mirror, against the direct view's depth) into `out`. Each row is probed only across
+/// the columns whose rays meet the bounding sphere ([`sphere_row_span`]).
 fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mut Vec<u8>) {
     let (w, h) = (cam.width as usize, cam.height as usize);
     let (x0, x1, y0, y1) = mirror_pixel_bounds(probe, cam);
@@ -944,12 +974,15 @@ fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mu
         if py < y0 || py > y1 {
             return;
         }
-        for (i, state) in row.iter_mut().enumerate() {
-            let px = i as f64 + 0.5;
-            if px < x0 || px > x1 {
-                continue;
-            }
-            let d = gen.direction(px, py);
+        let Some((s0, s1)) = sphere_row_span(&gen, cam.eye, probe.bounds, py) else {
+            return;
+        };
+        let (s0, s1) = (s0.max(x0), s1.min(x1));
+        // Columns whose centres i + ½ lie in [s0, s1], widened by one for rounding.
+        let first = ((s0 - 0.5).floor() - 1.0).max(0.0) as usize;
+        let last = ((s1 - 0.5).ceil() + 1.0).clamp(0.0, w as f64 - 1.0) as usize;
+        for (i, state) in row.iter_mut().enumerate().take(last + 1).skip(first) {
+            let d = gen.direction(i as f64 + 0.5, py);
             // The nearest object along the ray, from the direct view's depth.
             let t_obj = direct[j * w + i].depth as f64 / d.dot(f);
             *state = match probe.hit(d, t_obj) {
@@ -959,6 +992,43 @@ fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mu
             };
         }
     });
+}
+
+/// The pixel x-interval of row `py` whose rays from `eye` meet the sphere `(centre, radius)`;
+/// `None` when none does. Rays `d(x) = a + x b` (unnormalised, [`RayGenerator::unnormalised`])
+/// meet it where `(m·d)² − |d|² (|m|² − r²) ≥ 0` with `m = centre − eye` and `m·d > 0`: a
+/// quadratic in x. With the sphere wholly in front of the camera its cone of rays meets the
+/// image plane in an ellipse and the quadratic holds between its roots; otherwise (the eye
+/// inside the sphere, the sphere reaching the camera's plane) the whole row `(−∞, ∞)`.
+fn sphere_row_span(
+    gen: &crate::scene::camera::RayGenerator,
+    eye: DVec3,
+    (centre, radius): (DVec3, f64),
+    py: f64,
+) -> Option<(f64, f64)> {
+    let all = Some((f64::NEG_INFINITY, f64::INFINITY));
+    let m = centre - eye;
+    let k = m.length_squared() - radius * radius;
+    if k <= 0.0 || m.dot(gen.forward) <= radius {
+        return all;
+    }
+    let a = gen.unnormalised(0.0, py);
+    let b = gen.unnormalised(1.0, py) - a;
+    let (ma, mb) = (m.dot(a), m.dot(b));
+    let q2 = mb * mb - k * b.length_squared();
+    let q1 = 2.0 * (ma * mb - k * a.dot(b));
+    let q0 = ma * ma - k * a.length_squared();
+    if q2 >= 0.0 {
+        return all;
+    }
+    let disc = q1 * q1 - 4.0 * q2 * q0;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = disc.sqrt();
+    // q2 < 0: the quadratic is non-negative between its roots.
+    let (r0, r1) = ((-q1 + s) / (2.0 * q2), (-q1 - s) / (2.0 * q2));
+    Some((r0.min(r1), r0.max(r1)))
 }
 
 /// Pixel bounds `(x0, x1, y0, y1)` of the mirror's projected bounding sphere (the whole image

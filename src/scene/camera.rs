@@ -93,7 +93,13 @@ pub struct RayGenerator {
 impl RayGenerator {
     #[inline]
     pub fn direction(&self, px: f64, py: f64) -> DVec3 {
-        (self.origin + self.right * px + self.down * py).normalize()
+        self.unnormalised(px, py).normalize()
+    }
+
+    /// `o + px·right + py·down`: the ray direction before normalisation, affine in `(px, py)`.
+    #[inline]
+    pub fn unnormalised(&self, px: f64, py: f64) -> DVec3 {
+        self.origin + self.right * px + self.down * py
     }
 }
 

@@ -4,7 +4,7 @@
 //! (IEC 61966-2-1); EXR is linear. uv: `u` to the right, `v` up (OBJ convention), repeat wrapping;
 //! bilinear filtering between texel centres `((i + ½)/w, (j + ½)/h)`.
 
-use glam::DVec3;
+use glam::{DVec3, Vec3A};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -14,6 +14,8 @@ pub struct Texture {
     pub width: u32,
     pub height: u32,
     pub texels: Vec<[f32; 3]>,
+    /// The texels again, one 16-byte vector each (what the f32 sampler loads).
+    texels_simd: Vec<Vec3A>,
 }
 
 /// sRGB transfer function, decoded.
@@ -36,6 +38,22 @@ pub fn linear_to_srgb(c: f64) -> f64 {
 }
 
 impl Texture {
+    /// A texture of `width × height` linear RGB texels, row 0 at the top.
+    pub fn new(width: u32, height: u32, texels: Vec<[f32; 3]>) -> Self {
+        assert_eq!(
+            texels.len(),
+            width as usize * height as usize,
+            "texel count"
+        );
+        let texels_simd = texels.iter().map(|&c| Vec3A::from_array(c)).collect();
+        Self {
+            width,
+            height,
+            texels,
+            texels_simd,
+        }
+    }
+
     /// Loads PNG, JPEG (sRGB, decoded to linear) or EXR (linear). The message names what failed.
     pub fn load(path: &Path) -> Result<Self, String> {
         if path
@@ -72,11 +90,7 @@ impl Texture {
                 }
             })
             .collect();
-        Ok(Self {
-            width,
-            height,
-            texels,
-        })
+        Ok(Self::new(width, height, texels))
     }
 
     /// Reads the first RGB(A) layer of an OpenEXR file (linear).
@@ -97,11 +111,7 @@ impl Texture {
         if w == 0 || h == 0 {
             return Err("the image has zero size".into());
         }
-        Ok(Self {
-            width: w as u32,
-            height: h as u32,
-            texels,
-        })
+        Ok(Self::new(w as u32, h as u32, texels))
     }
 
     /// Bilinear sample at `uv` (repeat wrapping, v up); texel (i, j) is centred at
@@ -137,6 +147,53 @@ impl Texture {
         };
         let top = t(i0, j0).lerp(t(i1, j0), fx);
         let bottom = t(i0, j1).lerp(t(i1, j1), fx);
+        top.lerp(bottom, fy)
+    }
+
+    /// [`Texture::sample`] in f32 (the real-time shading path): the same texels and weights, the
+    /// wrap done in floating point (no integer division).
+    #[inline]
+    pub fn sample_f32(&self, u: f32, v: f32) -> Vec3A {
+        self.bilinear_f32(u, v, false)
+    }
+
+    /// [`Texture::sample_lat_long`] in f32.
+    #[inline]
+    pub fn sample_lat_long_f32(&self, u: f32, v: f32) -> Vec3A {
+        self.bilinear_f32(u, v, true)
+    }
+
+    #[inline]
+    fn bilinear_f32(&self, u: f32, v: f32, clamp_rows: bool) -> Vec3A {
+        let (w, h) = (self.width as f32, self.height as f32);
+        // Wrapped before scaling: x = (u − ⌊u⌋) w − ½ ∈ [−½, w − ½], so ⌊x⌋ ∈ [−1, w − 1] (w
+        // where u − ⌊u⌋ rounds to 1) and one compare folds it into the texture.
+        let x = (u - u.floor()) * w - 0.5;
+        let y = if clamp_rows {
+            ((1.0 - v) * h - 0.5).clamp(0.0, h - 1.0)
+        } else {
+            let t = 1.0 - v;
+            (t - t.floor()) * h - 0.5
+        };
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let wrap = |i: f32, n: u32| {
+            let (i, n) = (i as i32, n as i32);
+            let i = if i < 0 {
+                i + n
+            } else if i >= n {
+                i - n
+            } else {
+                i
+            } as usize;
+            (i, if i + 1 == n as usize { 0 } else { i + 1 })
+        };
+        let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
+        let stride = self.width as usize;
+        let t = &self.texels_simd;
+        let (r0, r1) = (j0 * stride, j1 * stride);
+        let top = t[r0 + i0].lerp(t[r0 + i1], fx);
+        let bottom = t[r1 + i0].lerp(t[r1 + i1], fx);
         top.lerp(bottom, fy)
     }
 }
@@ -221,11 +278,7 @@ mod tests {
 
     #[test]
     fn bilinear_sampling_hits_texel_centres_and_wraps() {
-        let t = Texture {
-            width: 2,
-            height: 1,
-            texels: vec![[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]],
-        };
+        let t = Texture::new(2, 1, vec![[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]]);
         assert_eq!(t.sample(0.25, 0.5).x, 0.0);
         assert_eq!(t.sample(0.75, 0.5).x, 1.0);
         assert!((t.sample(0.5, 0.5).x - 0.5).abs() < 1e-12);
@@ -237,16 +290,47 @@ mod tests {
     fn latitude_longitude_sampling_clamps_at_the_poles() {
         // Rows 0 (v = 1, north) = 0 and 1 (south) = 1: beyond the first and last row centres the
         // value is that row's, never a blend with the other pole.
-        let t = Texture {
-            width: 1,
-            height: 2,
-            texels: vec![[0.0; 3], [1.0; 3]],
-        };
+        let t = Texture::new(1, 2, vec![[0.0; 3], [1.0; 3]]);
         assert_eq!(t.sample_lat_long(0.3, 1.0).x, 0.0);
         assert_eq!(t.sample_lat_long(0.3, 0.0).x, 1.0);
         assert!((t.sample_lat_long(0.3, 0.5).x - 0.5).abs() < 1e-12);
         // The plain sampler repeats: at the north pole it blends in the south row.
         assert!((t.sample(0.3, 1.0).x - 0.5).abs() < 1e-12);
+    }
+
+    /// The f32 sampler (wrap before scaling, no integer division) reads the same texels with
+    /// the same weights as the f64 one, for uv far outside [0, 1] and on both sides of zero.
+    #[test]
+    fn f32_sampling_matches_f64() {
+        let texels = (0..5 * 3)
+            .map(|k| [k as f32 / 15.0, ((k * 7) % 15) as f32 / 15.0, 0.5])
+            .collect();
+        let t = Texture::new(5, 3, texels);
+        let mut worst = 0f64;
+        for a in -40..40 {
+            for b in -40..40 {
+                let (u, v) = (a as f64 * 0.0917 + 0.013, b as f64 * 0.0731 - 0.021);
+                for (x, y) in [
+                    (t.sample(u, v), t.sample_f32(u as f32, v as f32)),
+                    (
+                        t.sample_lat_long(u, v),
+                        t.sample_lat_long_f32(u as f32, v as f32),
+                    ),
+                ] {
+                    worst = worst.max((x - y.as_dvec3()).abs().max_element());
+                }
+            }
+        }
+        assert!(worst < 1e-5, "{worst}");
+        // NaN and infinite coordinates index inside the texture (NaN weights give NaN, as in
+        // f64); a huge finite one wraps to a texel.
+        for u in [f32::NAN, f32::INFINITY, -f32::INFINITY] {
+            assert_eq!(
+                t.sample_f32(u, 0.3).x.is_nan(),
+                t.sample(u as f64, 0.3).x.is_nan()
+            );
+        }
+        assert!(t.sample_f32(1e30, 0.3).x.is_finite());
     }
 
     #[test]

@@ -1,0 +1,252 @@
+//! The real-time shading pass: RGB only, in f32 — what an interactive loop needs of a frame.
+//!
+//! The visibility buffers, the mirror mask and the exact mirror hit per pixel are the same as the
+//! analysis pass uses (`Frame` with every output, f64); only the per-pixel interpolation and the
+//! shading differ in precision. Each drawn triangle is prepared once per frame ([`ShadeTri`]):
+//! the perspective-correct barycentrics are planes in screen space,
+//!
+//! ```text
+//! wₖ(x, y) = λₖ(x, y) / zₖ = ∂ₓwₖ (x − x₀) + ∂ᵧwₖ (y − y₀) + δₖ₀ / z₀,    bₖ = wₖ / Σ wₖ
+//! ```
+//!
+//! (λₖ the screen-space barycentrics, zₖ the vertices' view depths — for a reflected triangle the
+//! depth along the unfolded ray — and (x₀, y₀) vertex 0's pixel position, which keeps the
+//! planes' values small), so a pixel costs two fused multiply-adds and one division before the
+//! attributes are interpolated with `bₖ`, exactly as the f64 pass's `bary_at` and `interpolate`
+//! do (same weights, same material choice: the vertex of largest weight).
+
+use super::{
+    MirrorProbe, RasterTri, RasterVertex, Visible, MIRROR_BACK, MIRROR_FRONT, MIRROR_NONE,
+};
+use crate::frame::NONE;
+use crate::scene::texture::Environment;
+use crate::scene::Camera;
+use crate::shade::{Lanes8, ShaderF32};
+use glam::{DVec3, Vec2, Vec3A};
+use rayon::prelude::*;
+use std::ops::Range;
+use wide::{f32x8, CmpGt};
+
+/// A drawn triangle ready for f32 shading (module docs).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct ShadeTri {
+    origin: Vec2,
+    grad_x: Vec3A,
+    grad_y: Vec3A,
+    at_origin: Vec3A,
+    position: [Vec3A; 3],
+    normal: [Vec3A; 3],
+    u: Vec3A,
+    v: Vec3A,
+    /// Material-table indices ([`ShaderF32::material_index`]) of the three vertices.
+    material: [u32; 3],
+}
+
+impl ShadeTri {
+    pub(super) fn new(verts: &[RasterVertex], t: &RasterTri, shader: &ShaderF32) -> Self {
+        let v = t.v.map(|k| &verts[k as usize]);
+        let s = [v[0].screen, v[1].screen, v[2].screen];
+        let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[1].y - s[0].y) * (s[2].x - s[0].x);
+        let inv_area = if area != 0.0 { 1.0 / area } else { 0.0 };
+        let (mut gx, mut gy) = ([0f32; 3], [0f32; 3]);
+        for k in 0..3 {
+            // λₖ = e(p, q) / area over the edge (p, q) opposite vertex k, with
+            // e(p, q) = (q.x − p.x)(y − p.y) − (q.y − p.y)(x − p.x).
+            let (p, q) = (s[(k + 1) % 3], s[(k + 2) % 3]);
+            let iz = inv_area / v[k].view_depth;
+            gx[k] = (-(q.y - p.y) * iz) as f32;
+            gy[k] = ((q.x - p.x) * iz) as f32;
+        }
+        Self {
+            origin: s[0].as_vec2(),
+            grad_x: Vec3A::from_array(gx),
+            grad_y: Vec3A::from_array(gy),
+            at_origin: Vec3A::new((1.0 / v[0].view_depth) as f32, 0.0, 0.0),
+            position: v.map(|x| x.source.as_vec3a()),
+            normal: v.map(|x| x.normal.as_vec3a()),
+            u: Vec3A::new(v[0].uv[0] as f32, v[1].uv[0] as f32, v[2].uv[0] as f32),
+            v: Vec3A::new(v[0].uv[1] as f32, v[1].uv[1] as f32, v[2].uv[1] as f32),
+            material: v.map(|x| shader.material_index(x.object, x.material)),
+        }
+    }
+
+    /// Perspective-correct barycentrics at pixel position `(x, y)`.
+    #[inline]
+    fn barycentrics(&self, x: f32, y: f32) -> Vec3A {
+        let w = self.grad_x.mul_add(
+            Vec3A::splat(x - self.origin.x),
+            self.grad_y
+                .mul_add(Vec3A::splat(y - self.origin.y), self.at_origin),
+        );
+        w / (w.x + w.y + w.z)
+    }
+
+    /// The radiance of the surface point this triangle shows at pixel position `(x, y)`, seen
+    /// from `viewer`.
+    #[inline]
+    pub(super) fn radiance(&self, shader: &ShaderF32, x: f32, y: f32, viewer: Vec3A) -> Vec3A {
+        let b = self.barycentrics(x, y);
+        let lerp = |a: &[Vec3A; 3]| a[0] * b.x + a[1] * b.y + a[2] * b.z;
+        let position = lerp(&self.position);
+        let normal = lerp(&self.normal).normalize_or_zero();
+        let main = if b.x >= b.y && b.x >= b.z {
+            0
+        } else if b.y >= b.z {
+            1
+        } else {
+            2
+        };
+        shader.radiance(
+            position,
+            normal,
+            (self.u.dot(b), self.v.dot(b)),
+            self.material[main],
+            viewer,
+        )
+    }
+
+    /// [`ShadeTri::radiance`] of the `out.len()` pixels of row `y` (centre ordinate) starting at
+    /// column `first` — a run the triangle covers — seen from `viewer`, eight lanes at a time
+    /// (scalar where the vertices' materials differ, as the material is chosen per pixel then).
+    pub(super) fn radiance_run(
+        &self,
+        shader: &ShaderF32,
+        first: usize,
+        y: f32,
+        viewer: Vec3A,
+        out: &mut [[f32; 3]],
+    ) {
+        let [m0, m1, m2] = self.material;
+        if m0 != m1 || m0 != m2 {
+            for (k, o) in out.iter_mut().enumerate() {
+                let x = (first + k) as f32 + 0.5;
+                *o = self.radiance(shader, x, y, viewer).to_array();
+            }
+            return;
+        }
+        let dy = y - self.origin.y;
+        // wₖ = ∂ₓwₖ (x − x₀) + [∂ᵧwₖ (y − y₀) + δₖ₀/z₀]: the bracket is constant along the row.
+        let (gx, row) = (
+            self.grad_x.to_array(),
+            self.grad_y
+                .mul_add(Vec3A::splat(dy), self.at_origin)
+                .to_array(),
+        );
+        let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
+        let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
+        let (pos, nrm) = (split(&self.position), split(&self.normal));
+        let (us, vs) = (self.u.to_array(), self.v.to_array());
+        for (c, chunk) in out.chunks_mut(8).enumerate() {
+            let dx = lane + f32x8::splat((first + 8 * c) as f32 - self.origin.x);
+            let w: [f32x8; 3] =
+                std::array::from_fn(|k| f32x8::splat(gx[k]).mul_add(dx, f32x8::splat(row[k])));
+            let inv = f32x8::ONE / (w[0] + w[1] + w[2]);
+            let b = w.map(|wk| wk * inv);
+            let lerp = |a: &[[f32x8; 3]; 3], axis: usize| {
+                b[0].mul_add(a[0][axis], b[1].mul_add(a[1][axis], b[2] * a[2][axis]))
+            };
+            let position = [lerp(&pos, 0), lerp(&pos, 1), lerp(&pos, 2)];
+            let n = [lerp(&nrm, 0), lerp(&nrm, 1), lerp(&nrm, 2)];
+            // normalize_or_zero: zero where 1/|n| is not a finite positive number.
+            let r = f32x8::ONE / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
+            let scalar3 = |x: [f32; 3]| x.map(f32x8::splat);
+            let (u3, v3) = (scalar3(us), scalar3(vs));
+            let lanes = Lanes8 {
+                position,
+                normal: n.map(|c| c * r),
+                u: b[0].mul_add(u3[0], b[1].mul_add(u3[1], b[2] * u3[2])),
+                v: b[0].mul_add(v3[0], b[1].mul_add(v3[1], b[2] * v3[2])),
+            };
+            let len = chunk.len();
+            shader.radiance_x8(&lanes, m0, viewer, len, chunk);
+        }
+    }
+}
+
+/// Everything the RGB pass reads (built by [`super::ForwardRenderer::render_into`]).
+pub(super) struct RgbPass<'a> {
+    pub cam: &'a Camera,
+    pub environment: &'a Environment,
+    pub probe: &'a MirrorProbe,
+    pub mirror: &'a [u8],
+    pub direct: &'a [Visible],
+    pub reflected: &'a [Visible],
+    /// Rows and columns of the reflected visibility buffer.
+    pub window: (Range<u32>, Range<u32>),
+    pub direct_tris: &'a [ShadeTri],
+    pub reflected_tris: &'a [ShadeTri],
+    pub shader: &'a ShaderF32<'a>,
+}
+
+impl RgbPass<'_> {
+    /// Shades every pixel into `rgb` (row-major, the camera's size), in parallel over rows. Mirror
+    /// pixels are shaded as seen from the exact mirror point of the pixel, and show the
+    /// environment along the exact reflected direction where no object is drawn, as in the
+    /// analysis pass.
+    pub(super) fn run(&self, rgb: &mut [[f32; 3]]) {
+        let w = self.cam.width as usize;
+        let gen = self.cam.rays();
+        let eye = self.cam.eye.as_vec3a();
+        let (rows, cols) = (&self.window.0, &self.window.1);
+        rgb.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+            let y = j as f32 + 0.5;
+            let mut i = 0;
+            while i < w {
+                let k = j * w + i;
+                // A run of object pixels seen directly through one triangle: shaded 8 wide.
+                if self.mirror[k] == MIRROR_NONE {
+                    if let Some(t) = self.direct[k].hit() {
+                        let mut end = i + 1;
+                        while end < w
+                            && self.mirror[j * w + end] == MIRROR_NONE
+                            && self.direct[j * w + end].tri == t
+                        {
+                            end += 1;
+                        }
+                        self.direct_tris[t as usize].radiance_run(
+                            self.shader,
+                            i,
+                            y,
+                            eye,
+                            &mut row[i..end],
+                        );
+                        i = end;
+                        continue;
+                    }
+                }
+                let x = i as f32 + 0.5;
+                let c = match self.mirror[k] {
+                    MIRROR_FRONT => {
+                        let dir = gen.direction(i as f64 + 0.5, j as f64 + 0.5);
+                        let (point, normal) = self
+                            .probe
+                            .hit(dir, f64::INFINITY)
+                            .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
+                        let kr = (j - rows.start as usize) * cols.len() + (i - cols.start as usize);
+                        match self.reflected[kr].hit() {
+                            Some(t) => self.reflected_tris[t as usize].radiance(
+                                self.shader,
+                                x,
+                                y,
+                                point.as_vec3a(),
+                            ),
+                            None => {
+                                let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
+                                self.environment.radiance(rd).as_vec3a()
+                            }
+                        }
+                    }
+                    MIRROR_BACK => Vec3A::splat(0.2),
+                    // No object, no mirror.
+                    _ => self
+                        .environment
+                        .radiance(gen.direction(i as f64 + 0.5, j as f64 + 0.5))
+                        .as_vec3a(),
+                };
+                row[i] = c.to_array();
+                i += 1;
+            }
+        });
+    }
+}
