@@ -183,6 +183,39 @@ impl<'a> MaterialF32<'a> {
     }
 }
 
+impl MaterialF32<'_> {
+    /// [`MaterialF32::albedo`] of the first `lanes` of eight uv pairs.
+    #[inline]
+    fn albedo_x8(&self, u: wide::f32x8, v: wide::f32x8, lanes: usize) -> [Vec3A; 8] {
+        let mut out = [self.color; 8];
+        match &self.pattern {
+            PatternF32::Plain => {}
+            PatternF32::Image(t) => {
+                let mut texel = [Vec3A::ZERO; 8];
+                t.sample_x8(u, v, lanes, &mut texel);
+                for (o, t) in out.iter_mut().zip(texel) {
+                    *o *= t;
+                }
+            }
+            PatternF32::Checker { colors, cells } => {
+                let c = wide::f32x8::splat(*cells);
+                let (cu, cv) = ((u * c).floor().to_array(), (v * c).floor().to_array());
+                for (k, o) in out.iter_mut().enumerate().take(lanes) {
+                    *o *= colors[((cu[k] as i64 + cv[k] as i64) & 1) as usize];
+                }
+            }
+        }
+        if let Some(l) = self.lightmap {
+            let mut texel = [Vec3A::ZERO; 8];
+            l.sample_x8(u, v, lanes, &mut texel);
+            for (o, t) in out.iter_mut().zip(texel) {
+                *o *= t;
+            }
+        }
+        out
+    }
+}
+
 impl<'a> ShaderF32<'a> {
     pub fn new(shader: &'a Shader<'a>) -> Self {
         let scene = shader.scene;
@@ -336,12 +369,10 @@ impl ShaderF32<'_> {
         out: &mut [[f32; 3]],
     ) {
         use wide::{f32x8, CmpGe, CmpGt};
-        let m = &self.materials[material as usize];
-        let (u, v) = (s.u.to_array(), s.v.to_array());
-        let albedo = |k: usize| m.albedo(u[k], v[k]);
+        let albedo = self.materials[material as usize].albedo_x8(s.u, s.v, lanes);
         if self.lights.is_empty() {
-            for (k, o) in out.iter_mut().enumerate().take(lanes) {
-                *o = albedo(k).to_array();
+            for (o, a) in out.iter_mut().zip(albedo).take(lanes) {
+                *o = a.to_array();
             }
             return;
         }
@@ -397,8 +428,7 @@ impl ShaderF32<'_> {
             }
         }
         let light = light.map(|c| c.to_array());
-        for (k, o) in out.iter_mut().enumerate().take(lanes) {
-            let a = albedo(k);
+        for (k, (o, a)) in out.iter_mut().zip(albedo).enumerate().take(lanes) {
             *o = [a.x * light[0][k], a.y * light[1][k], a.z * light[2][k]];
         }
     }

@@ -7,6 +7,7 @@
 use glam::{DVec3, Vec3A};
 use std::path::Path;
 use std::sync::Arc;
+use wide::{f32x8, i32x8, CmpEq, CmpLt};
 
 /// A decoded image, linear RGB, row 0 at the top (v = 1).
 #[derive(Clone, Debug, PartialEq)]
@@ -161,6 +162,40 @@ impl Texture {
     #[inline]
     pub fn sample_lat_long_f32(&self, u: f32, v: f32) -> Vec3A {
         self.bilinear_f32(u, v, true)
+    }
+
+    /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once: the coordinates, weights and
+    /// wrapped texel indices computed eight wide, then four texel loads and three lerps per lane,
+    /// for the first `lanes` lanes (the rest of `out` is left as it was).
+    #[inline]
+    pub fn sample_x8(&self, u: f32x8, v: f32x8, lanes: usize, out: &mut [Vec3A; 8]) {
+        let (w, h) = (self.width as f32, self.height as f32);
+        let x = (u - u.floor()) * w - 0.5;
+        let t = f32x8::ONE - v;
+        let y = (t - t.floor()) * h - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = ((x - x0).to_array(), (y - y0).to_array());
+        // As in `bilinear_f32`: ⌊x⌋ ∈ [−1, w], folded into [0, w − 1]; NaN gives index 0.
+        let wrap = |i: f32x8, n: u32| {
+            let n = i32x8::splat(n as i32);
+            let i = i.fast_trunc_int();
+            let i = i + (i.cmp_lt(i32x8::ZERO) & n);
+            let i = i - (!i.cmp_lt(n) & n);
+            let i = i.max(i32x8::ZERO).min(n - i32x8::ONE);
+            let next = i + i32x8::ONE;
+            (i, next & !next.cmp_eq(n))
+        };
+        let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
+        let stride = i32x8::splat(self.width as i32);
+        let (r0, r1) = (j0 * stride, j1 * stride);
+        let taps = [r0 + i0, r0 + i1, r1 + i0, r1 + i1].map(|k| k.to_array());
+        let t = &self.texels_simd;
+        for k in 0..lanes {
+            let at = |q: usize| t[taps[q][k] as usize];
+            let top = at(0).lerp(at(1), fx[k]);
+            let bottom = at(2).lerp(at(3), fx[k]);
+            out[k] = top.lerp(bottom, fy[k]);
+        }
     }
 
     #[inline]
