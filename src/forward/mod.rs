@@ -229,6 +229,8 @@ struct Scratch {
     direct: Vec<Visible>,
     reflected: Vec<Visible>,
     mirror: Vec<u8>,
+    /// Hit distance of the camera ray at each front mirror pixel (window-sized).
+    mirror_t: Vec<f32>,
     /// Triangle setups of the visibility passes.
     prepared: Vec<Option<Prepared>>,
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
@@ -350,7 +352,15 @@ impl<'a> ForwardRenderer<'a> {
             &mut scratch.direct,
         );
         let probe = MirrorProbe::new(scene, &cam);
-        mirror_pixels(&probe, &cam, &scratch.direct, &mut scratch.mirror);
+        let region = MirrorRegion::new(&probe, &cam);
+        mirror_pixels(
+            &probe,
+            &cam,
+            &region,
+            &scratch.direct,
+            &mut scratch.mirror,
+            &mut scratch.mirror_t,
+        );
         out.timings
             .insert("direct".into(), t1.elapsed().as_secs_f64());
 
@@ -368,17 +378,10 @@ impl<'a> ForwardRenderer<'a> {
             &mut refl_verts,
             &mut refl_tris,
         );
+        let tg = t2.elapsed().as_secs_f64();
         let painter = self.params.occlusion == Occlusion::Painter;
-        // Only the window of rows and columns where the mirror can be seen (its projected
-        // bounds, as `mirror_pixels` uses them).
-        let (x0, x1, y0, y1) = mirror_pixel_bounds(&probe, &cam);
-        let window = |lo: f64, hi: f64, n: u32| {
-            let a = (lo - 0.5).floor().clamp(0.0, n as f64) as u32;
-            let b = (hi + 0.5).ceil().clamp(0.0, n as f64) as u32;
-            a..b.max(a)
-        };
-        let mirror_rows = window(y0, y1, cam.height);
-        let mirror_cols = window(x0, x1, cam.width);
+        // Only the window of rows and columns where the mirror can be seen.
+        let (mirror_rows, mirror_cols) = (region.rows.clone(), region.cols.clone());
         visibility(
             cam.width,
             &refl_verts,
@@ -391,6 +394,15 @@ impl<'a> ForwardRenderer<'a> {
         );
         out.timings
             .insert("raster".into(), t2.elapsed().as_secs_f64());
+        if std::env::var("CATOPTRIC_DEBUG_T").is_ok() {
+            eprintln!(
+                "refl geometry {:.3} ms, visibility {:.3} ms, window {}x{}",
+                tg * 1e3,
+                (t2.elapsed().as_secs_f64() - tg) * 1e3,
+                mirror_cols.len(),
+                mirror_rows.len()
+            );
+        }
         out.counters
             .insert("triangles_drawn".into(), refl_tris.len() as u64);
         out.counters
@@ -427,7 +439,8 @@ impl<'a> ForwardRenderer<'a> {
                 mirror: &scratch.mirror,
                 direct: &scratch.direct,
                 reflected: &scratch.reflected,
-                window: (mirror_rows.clone(), mirror_cols.clone()),
+                region: &region,
+                mirror_t: &scratch.mirror_t,
                 direct_tris: &scratch.shade_direct,
                 reflected_tris: &scratch.shade_reflected,
                 shader: &fast,
@@ -453,8 +466,7 @@ impl<'a> ForwardRenderer<'a> {
                         let (point, normal) = probe
                             .hit(dir, f64::INFINITY)
                             .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
-                        let kr = (j - mirror_rows.start as usize) * mirror_cols.len()
-                            + (i - mirror_cols.start as usize);
+                        let kr = region.index(i, j);
                         match scratch.reflected[kr].hit() {
                             Some(t) => {
                                 let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
@@ -940,7 +952,8 @@ fn interpolate_mirror(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> DVe
 struct MirrorProbe {
     mirror: WorldMirror,
     eye: DVec3,
-    /// The mirror's bounding sphere (world).
+    /// The smallest sphere about the extent's mid-axis point holding the mirror (world;
+    /// [`enclosing_sphere`]).
     bounds: (DVec3, f64),
 }
 
@@ -949,7 +962,7 @@ impl MirrorProbe {
         Self {
             mirror: WorldMirror::new(&scene.mirror),
             eye: cam.eye,
-            bounds: mirror_bounds(scene),
+            bounds: enclosing_sphere(&scene.mirror),
         }
     }
 
@@ -959,39 +972,153 @@ impl MirrorProbe {
     }
 }
 
-/// Per-pixel mirror state (exact ray–quadric intersection inside the projected bounding sphere
-/// of the mirror, against the direct view's depth) into `out`. Each row is probed only across
-/// the columns whose rays meet the bounding sphere ([`sphere_row_span`]).
-fn mirror_pixels(probe: &MirrorProbe, cam: &Camera, direct: &[Visible], out: &mut Vec<u8>) {
-    let (w, h) = (cam.width as usize, cam.height as usize);
-    let (x0, x1, y0, y1) = mirror_pixel_bounds(probe, cam);
+/// A sphere holding the mirror, centred on its axis at the extent's mid-height z_c: radius² =
+/// the largest `f(z) = ρ²(z) + (z − z_c)²` (ρ²(z) = C − Bz − Az²) over the heights where the
+/// mirror has points — z in `[z₀, z₁]` with 0 ≤ ρ² ≤ a² (a the aperture) — found exactly among
+/// its candidates: the ends of those intervals (z₀, z₁ and the roots of ρ² = 0 and ρ² = a²) and
+/// the critical point z* = (B + 2z_c) / (2(1 − A)). For a sphere mirror it is the sphere itself
+/// (`mirror_bounds`, the tessellation's, bounds the extent's cylinder instead: √2 × wider).
+fn enclosing_sphere(m: &crate::quadric::Mirror) -> (DVec3, f64) {
+    let (z0, z1) = (m.extent.z_min, m.extent.z_max);
+    let zc = 0.5 * (z0 + z1);
+    let q = &m.quadric;
+    let aperture2 = m.extent.aperture_radius.map_or(f64::INFINITY, |a| a * a);
+    let mut candidates: ArrayVec<f64, 7> = ArrayVec::new();
+    candidates.extend([z0, z1]);
+    if q.a != 1.0 {
+        candidates.push((q.b + 2.0 * zc) / (2.0 * (1.0 - q.a)));
+    }
+    // Roots of C − Bz − Az² = level, i.e. Az² + Bz + (level − C) = 0.
+    for level in [0.0, aperture2] {
+        if !level.is_finite() {
+            continue;
+        }
+        let (qa, qb, qc) = (q.a, q.b, level - q.c);
+        if qa == 0.0 {
+            if qb != 0.0 {
+                candidates.push(-qc / qb);
+            }
+        } else {
+            let disc = qb * qb - 4.0 * qa * qc;
+            if disc >= 0.0 {
+                let s = disc.sqrt();
+                candidates.extend([(-qb + s) / (2.0 * qa), (-qb - s) / (2.0 * qa)]);
+            }
+        }
+    }
+    let scale = 1.0 + q.c.abs() + z0.abs().max(z1.abs());
+    let tol = 1e-9 * scale * scale;
+    let r2 = candidates
+        .iter()
+        .map(|&z| z.clamp(z0, z1))
+        .filter(|&z| {
+            let rho2 = q.radius_squared_at(z);
+            rho2 >= -tol && rho2 <= aperture2 + tol
+        })
+        .map(|z| q.radius_squared_at(z).max(0.0) + (z - zc) * (z - zc))
+        .fold(f64::NAN, f64::max);
+    if !r2.is_finite() {
+        return crate::tessellate::mirror_bounds_of(m);
+    }
+    let centre = m
+        .world_from_mirror
+        .transform_point3(DVec3::new(0.0, 0.0, zc));
+    // A hair wider than the exact bound, for rounding.
+    (centre, r2.sqrt() * (1.0 + 1e-9) + 1e-9 * scale)
+}
+
+/// The pixels where the mirror can be seen: per row, the columns whose rays meet the mirror's
+/// bounding sphere ([`sphere_row_span`], widened by a pixel for rounding) inside its projected
+/// bounding box ([`mirror_pixel_bounds`]), and the window of rows and columns holding them all.
+struct MirrorRegion {
+    /// Per image row, the half-open column range to probe (empty where none).
+    spans: Vec<(u32, u32)>,
+    rows: std::ops::Range<u32>,
+    cols: std::ops::Range<u32>,
+}
+
+impl MirrorRegion {
+    fn new(probe: &MirrorProbe, cam: &Camera) -> Self {
+        let (w, h) = (cam.width, cam.height);
+        let (x0, x1, y0, y1) = mirror_pixel_bounds(probe, cam);
+        let gen = cam.rays();
+        let spans: Vec<(u32, u32)> = (0..h)
+            .map(|j| {
+                let py = j as f64 + 0.5;
+                if py < y0 || py > y1 {
+                    return (0, 0);
+                }
+                let Some((s0, s1)) = sphere_row_span(&gen, cam.eye, probe.bounds, py) else {
+                    return (0, 0);
+                };
+                let (s0, s1) = (s0.max(x0), s1.min(x1));
+                if s0 > s1 {
+                    return (0, 0);
+                }
+                // Columns whose centres i + ½ lie in [s0, s1], widened by one.
+                let first = ((s0 - 0.5).floor() - 1.0).clamp(0.0, w as f64) as u32;
+                let end = ((s1 - 0.5).ceil() + 2.0).clamp(0.0, w as f64) as u32;
+                (first, end.max(first))
+            })
+            .collect();
+        let used = || spans.iter().enumerate().filter(|(_, s)| s.1 > s.0);
+        let rows = match (used().next(), used().last()) {
+            (Some((a, _)), Some((b, _))) => a as u32..b as u32 + 1,
+            _ => 0..0,
+        };
+        let cols = used().map(|(_, s)| s.0).min().unwrap_or(0)
+            ..used().map(|(_, s)| s.1).max().unwrap_or(0);
+        Self { spans, rows, cols }
+    }
+
+    /// Index of pixel `(i, j)` (inside the window) in a window-sized buffer.
+    #[inline]
+    fn index(&self, i: usize, j: usize) -> usize {
+        (j - self.rows.start as usize) * self.cols.len() + (i - self.cols.start as usize)
+    }
+}
+
+/// Per-pixel mirror state (exact ray–quadric intersection across the region's spans, against
+/// the direct view's depth) into `state` (image-sized), and the hit distance along the unit
+/// camera ray of each [`MIRROR_FRONT`] pixel into `hit_t` (window-sized, written only there).
+fn mirror_pixels(
+    probe: &MirrorProbe,
+    cam: &Camera,
+    region: &MirrorRegion,
+    direct: &[Visible],
+    state: &mut Vec<u8>,
+    hit_t: &mut Vec<f32>,
+) {
+    let w = cam.width as usize;
     let (f, _, _) = cam.basis();
     let gen = cam.rays();
-    out.clear();
-    out.resize(w * h, MIRROR_NONE);
-    out.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-        let py = j as f64 + 0.5;
-        if py < y0 || py > y1 {
-            return;
-        }
-        let Some((s0, s1)) = sphere_row_span(&gen, cam.eye, probe.bounds, py) else {
-            return;
-        };
-        let (s0, s1) = (s0.max(x0), s1.min(x1));
-        // Columns whose centres i + ½ lie in [s0, s1], widened by one for rounding.
-        let first = ((s0 - 0.5).floor() - 1.0).max(0.0) as usize;
-        let last = ((s1 - 0.5).ceil() + 1.0).clamp(0.0, w as f64 - 1.0) as usize;
-        for (i, state) in row.iter_mut().enumerate().take(last + 1).skip(first) {
-            let d = gen.direction(i as f64 + 0.5, py);
-            // The nearest object along the ray, from the direct view's depth.
-            let t_obj = direct[j * w + i].depth as f64 / d.dot(f);
-            *state = match probe.hit(d, t_obj) {
-                None => MIRROR_NONE,
-                Some(h) if h.on_reflective_face => MIRROR_FRONT,
-                Some(_) => MIRROR_BACK,
-            };
-        }
-    });
+    state.clear();
+    state.resize(w * cam.height as usize, MIRROR_NONE);
+    hit_t.resize(region.rows.len() * region.cols.len(), f32::NAN);
+    let cw = region.cols.len().max(1);
+    let rows = region.rows.start as usize..region.rows.end as usize;
+    state[rows.start * w..rows.end * w]
+        .par_chunks_mut(w)
+        .zip(hit_t.par_chunks_mut(cw))
+        .enumerate()
+        .for_each(|(r, (row, ts))| {
+            let j = rows.start + r;
+            let py = j as f64 + 0.5;
+            let (first, end) = region.spans[j];
+            for i in first as usize..end as usize {
+                let d = gen.direction(i as f64 + 0.5, py);
+                // The nearest object along the ray, from the direct view's depth.
+                let t_obj = direct[j * w + i].depth as f64 / d.dot(f);
+                row[i] = match probe.hit(d, t_obj) {
+                    None => MIRROR_NONE,
+                    Some(h) if h.on_reflective_face => {
+                        ts[i - region.cols.start as usize] = h.t as f32;
+                        MIRROR_FRONT
+                    }
+                    Some(_) => MIRROR_BACK,
+                };
+            }
+        });
 }
 
 /// The pixel x-interval of row `py` whose rays from `eye` meet the sphere `(centre, radius)`;
@@ -1070,4 +1197,65 @@ fn mirror_pixel_bounds(probe: &MirrorProbe, cam: &Camera) -> (f64, f64, f64, f64
         y1 = y1.max(y);
     }
     (x0.max(0.0), x1.min(w), y0.max(0.0), y1.min(h))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::{Extent, Face, Mirror, Quadric};
+
+    /// Every surface point inside the extent lies in the enclosing sphere, which is tight: the
+    /// farthest sampled point is within 0.1 % of its radius (exactly the sphere for a sphere).
+    #[test]
+    fn the_enclosing_sphere_holds_the_mirror_and_is_tight() {
+        let cases = [
+            ((1.0, 0.0, 0.2025), (-0.45, 0.45, None)),
+            ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8))),
+            ((0.4, 0.0, 1.0), (-1.5, 1.2, None)),
+            ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9))),
+            ((0.0, -1.0, 0.5), (-0.5, 2.0, None)),
+            ((-1.0, 0.0, -1.0), (1.0, 3.0, Some(2.0))),
+            ((-0.5, 0.2, 1.0), (-2.0, 2.0, None)),
+        ];
+        for ((a, b, c), (z_min, z_max, aperture_radius)) in cases {
+            let m = Mirror::new(
+                Quadric { a, b, c },
+                Extent {
+                    z_min,
+                    z_max,
+                    aperture_radius,
+                },
+                Face::Positive,
+            )
+            .unwrap();
+            let (centre, r) = enclosing_sphere(&m);
+            let mut farthest: f64 = 0.0;
+            for i in 0..=2000 {
+                let z = z_min + (z_max - z_min) * i as f64 / 2000.0;
+                let rho2 = m.quadric.radius_squared_at(z);
+                if rho2 < 0.0 || aperture_radius.is_some_and(|a| rho2 > a * a) {
+                    continue;
+                }
+                let p = DVec3::new(rho2.sqrt(), 0.0, z);
+                farthest = farthest.max((p - centre).length());
+            }
+            assert!(farthest <= r, "{a} {b} {c}: {farthest} > {r}");
+            assert!(farthest > 0.999 * r, "{a} {b} {c}: {farthest} ≪ {r}");
+        }
+        let sphere = Mirror::new(
+            Quadric {
+                a: 1.0,
+                b: 0.0,
+                c: 0.2025,
+            },
+            Extent {
+                z_min: -0.45,
+                z_max: 0.45,
+                aperture_radius: None,
+            },
+            Face::Positive,
+        )
+        .unwrap();
+        assert!((enclosing_sphere(&sphere).1 - 0.45).abs() < 1e-8);
+    }
 }

@@ -16,15 +16,14 @@
 //! do (same weights, same material choice: the vertex of largest weight).
 
 use super::{
-    MirrorProbe, RasterTri, RasterVertex, Visible, MIRROR_BACK, MIRROR_FRONT, MIRROR_NONE,
+    MirrorProbe, MirrorRegion, RasterTri, RasterVertex, Visible, MIRROR_BACK, MIRROR_FRONT,
+    MIRROR_NONE,
 };
-use crate::frame::NONE;
 use crate::scene::texture::Environment;
 use crate::scene::Camera;
 use crate::shade::{Lanes8, ShaderF32};
 use glam::{DVec3, Vec2, Vec3A};
 use rayon::prelude::*;
-use std::ops::Range;
 use wide::{f32x8, CmpGt};
 
 /// A drawn triangle ready for f32 shading (module docs).
@@ -172,8 +171,10 @@ pub(super) struct RgbPass<'a> {
     pub mirror: &'a [u8],
     pub direct: &'a [Visible],
     pub reflected: &'a [Visible],
-    /// Rows and columns of the reflected visibility buffer.
-    pub window: (Range<u32>, Range<u32>),
+    /// The window of the reflected visibility buffer and of `mirror_t`.
+    pub region: &'a MirrorRegion,
+    /// Camera-ray distance to the mirror at each front mirror pixel (window-sized).
+    pub mirror_t: &'a [f32],
     pub direct_tris: &'a [ShadeTri],
     pub reflected_tris: &'a [ShadeTri],
     pub shader: &'a ShaderF32<'a>,
@@ -188,7 +189,6 @@ impl RgbPass<'_> {
         let w = self.cam.width as usize;
         let gen = self.cam.rays();
         let eye = self.cam.eye.as_vec3a();
-        let (rows, cols) = (&self.window.0, &self.window.1);
         rgb.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
             let y = j as f32 + 0.5;
             let mut i = 0;
@@ -219,19 +219,18 @@ impl RgbPass<'_> {
                 let c = match self.mirror[k] {
                     MIRROR_FRONT => {
                         let dir = gen.direction(i as f64 + 0.5, j as f64 + 0.5);
-                        let (point, normal) = self
-                            .probe
-                            .hit(dir, f64::INFINITY)
-                            .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
-                        let kr = (j - rows.start as usize) * cols.len() + (i - cols.start as usize);
+                        let kr = self.region.index(i, j);
                         match self.reflected[kr].hit() {
-                            Some(t) => self.reflected_tris[t as usize].radiance(
-                                self.shader,
-                                x,
-                                y,
-                                point.as_vec3a(),
-                            ),
+                            Some(t) => {
+                                // Seen from the exact mirror point of the pixel.
+                                let point = eye + dir.as_vec3a() * self.mirror_t[kr];
+                                self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
+                            }
                             None => {
+                                let normal = self
+                                    .probe
+                                    .hit(dir, f64::INFINITY)
+                                    .map_or(DVec3::Z, |h| h.normal);
                                 let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
                                 self.environment.radiance(rd).as_vec3a()
                             }

@@ -317,7 +317,11 @@ pub fn level_for_distance(p: &TessellationParams, d: f64) -> u32 {
 
 /// The mirror's bounding sphere (world frame): centre and radius.
 pub fn mirror_bounds(scene: &Scene) -> (DVec3, f64) {
-    let m = &scene.mirror;
+    mirror_bounds_of(&scene.mirror)
+}
+
+/// [`mirror_bounds`] of a mirror.
+pub fn mirror_bounds_of(m: &crate::quadric::Mirror) -> (DVec3, f64) {
     let (z0, z1) = (m.extent.z_min, m.extent.z_max);
     let mut rho2: f64 = 0.0;
     for i in 0..=64 {
