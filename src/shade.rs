@@ -184,31 +184,27 @@ impl<'a> MaterialF32<'a> {
 }
 
 impl MaterialF32<'_> {
-    /// [`MaterialF32::albedo`] of the first `lanes` of eight uv pairs.
+    /// [`MaterialF32::albedo`] of eight uv pairs.
     #[inline]
-    fn albedo_x8(&self, u: wide::f32x8, v: wide::f32x8, lanes: usize) -> [Vec3A; 8] {
+    fn albedo_x8(&self, u: wide::f32x8, v: wide::f32x8) -> [Vec3A; 8] {
         let mut out = [self.color; 8];
         match &self.pattern {
             PatternF32::Plain => {}
             PatternF32::Image(t) => {
-                let mut texel = [Vec3A::ZERO; 8];
-                t.sample_x8(u, v, lanes, &mut texel);
-                for (o, t) in out.iter_mut().zip(texel) {
+                for (o, t) in out.iter_mut().zip(t.sample_x8(u, v)) {
                     *o *= t;
                 }
             }
             PatternF32::Checker { colors, cells } => {
                 let c = wide::f32x8::splat(*cells);
                 let (cu, cv) = ((u * c).floor().to_array(), (v * c).floor().to_array());
-                for (k, o) in out.iter_mut().enumerate().take(lanes) {
+                for (k, o) in out.iter_mut().enumerate() {
                     *o *= colors[((cu[k] as i64 + cv[k] as i64) & 1) as usize];
                 }
             }
         }
         if let Some(l) = self.lightmap {
-            let mut texel = [Vec3A::ZERO; 8];
-            l.sample_x8(u, v, lanes, &mut texel);
-            for (o, t) in out.iter_mut().zip(texel) {
+            for (o, t) in out.iter_mut().zip(l.sample_x8(u, v)) {
                 *o *= t;
             }
         }
@@ -369,7 +365,7 @@ impl ShaderF32<'_> {
         out: &mut [[f32; 3]],
     ) {
         use wide::{f32x8, CmpGe, CmpGt};
-        let albedo = self.materials[material as usize].albedo_x8(s.u, s.v, lanes);
+        let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
         if self.lights.is_empty() {
             for (o, a) in out.iter_mut().zip(albedo).take(lanes) {
                 *o = a.to_array();

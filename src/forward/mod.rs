@@ -341,6 +341,7 @@ impl<'a> ForwardRenderer<'a> {
         let t1 = Instant::now();
         let normals = self.mesh.world_normals(scene, frame);
         let (direct_verts, direct_tris) = self.direct_geometry(&cam, &world, &normals, &particles);
+        let td0 = t1.elapsed().as_secs_f64();
         visibility(
             cam.width,
             &direct_verts,
@@ -351,6 +352,7 @@ impl<'a> ForwardRenderer<'a> {
             &mut scratch.prepared,
             &mut scratch.direct,
         );
+        let td1 = t1.elapsed().as_secs_f64();
         let probe = MirrorProbe::new(scene, &cam);
         let region = MirrorRegion::new(&probe, &cam);
         mirror_pixels(
@@ -363,6 +365,15 @@ impl<'a> ForwardRenderer<'a> {
         );
         out.timings
             .insert("direct".into(), t1.elapsed().as_secs_f64());
+        // Sub-stages (seconds), for profiling.
+        let now = t1.elapsed().as_secs_f64();
+        for (name, t) in [
+            ("direct_geometry", td0),
+            ("direct_visibility", td1 - td0),
+            ("mirror_probe", now - td1),
+        ] {
+            out.timings.insert(name.into(), t);
+        }
 
         // 3. Reflection: the reflected triangles on the mirror pixels.
         let t2 = Instant::now();
@@ -394,15 +405,13 @@ impl<'a> ForwardRenderer<'a> {
         );
         out.timings
             .insert("raster".into(), t2.elapsed().as_secs_f64());
-        if std::env::var("CATOPTRIC_DEBUG_T").is_ok() {
-            eprintln!(
-                "refl geometry {:.3} ms, visibility {:.3} ms, window {}x{}",
-                tg * 1e3,
-                (t2.elapsed().as_secs_f64() - tg) * 1e3,
-                mirror_cols.len(),
-                mirror_rows.len()
-            );
-        }
+        let now = t2.elapsed().as_secs_f64();
+        out.timings.insert("reflected_geometry".into(), tg);
+        out.timings.insert("reflected_visibility".into(), now - tg);
+        out.counters.insert(
+            "mirror_window_pixels".into(),
+            (mirror_rows.len() * mirror_cols.len()) as u64,
+        );
         out.counters
             .insert("triangles_drawn".into(), refl_tris.len() as u64);
         out.counters
@@ -887,18 +896,25 @@ fn visibility(
                     continue;
                 };
                 let (iz, dz) = (p.inv_z, p.d_over_z);
-                p.setup.walk(y0..y1, |i, j, e| {
-                    if let Some(m) = mask {
-                        if m[(j * w + i) as usize] != MIRROR_FRONT {
-                            return;
+                let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+                p.setup.walk_runs(y0..y1, |j, i, n, e, de| {
+                    // The depth's numerator and denominator are affine in the edge functions:
+                    // stepped along the run.
+                    let (mut num, mut den) = (dot(e, dz), dot(e, iz));
+                    let (dnum, dden) = (dot(de, dz), dot(de, iz));
+                    let base = ((j - y0) * cw + (i - c0)) as usize;
+                    let row = (j * w + i) as usize;
+                    for m in 0..n as usize {
+                        let drawn = mask.is_none_or(|mk| mk[row + m] == MIRROR_FRONT);
+                        if drawn {
+                            let depth = (num / den) as f32;
+                            let cell = &mut chunk[base + m];
+                            if painter || depth < cell.depth {
+                                *cell = Visible { depth, tri: ti };
+                            }
                         }
-                    }
-                    let k = ((j - y0) * cw + (i - c0)) as usize;
-                    let depth = ((e[0] * dz[0] + e[1] * dz[1] + e[2] * dz[2])
-                        / (e[0] * iz[0] + e[1] * iz[1] + e[2] * iz[2]))
-                        as f32;
-                    if painter || depth < chunk[k].depth {
-                        chunk[k] = Visible { depth, tri: ti };
+                        num += dnum;
+                        den += dden;
                     }
                 });
             }
@@ -1062,7 +1078,7 @@ impl MirrorRegion {
             })
             .collect();
         let used = || spans.iter().enumerate().filter(|(_, s)| s.1 > s.0);
-        let rows = match (used().next(), used().last()) {
+        let rows = match (used().next(), used().next_back()) {
             (Some((a, _)), Some((b, _))) => a as u32..b as u32 + 1,
             _ => 0..0,
         };

@@ -129,6 +129,27 @@ impl Setup {
     /// functions there (λₖ = eₖ / [`Setup::area`], in the input vertices' order), stepped
     /// incrementally along rows.
     pub fn walk(&self, rows: std::ops::Range<u32>, mut visit: impl FnMut(u32, u32, [f64; 3])) {
+        self.walk_runs(rows, |j, i, n, e, de| {
+            for m in 0..n {
+                let s = m as f64;
+                visit(
+                    i + m,
+                    j,
+                    [e[0] + s * de[0], e[1] + s * de[1], e[2] + s * de[2]],
+                );
+            }
+        });
+    }
+
+    /// The covered pixel centres of `rows` as runs along rows: `visit(j, i, n, e, de)` for the
+    /// `n` centres `(i, j) … (i + n − 1, j)`, with the edge functions `e` at the first and their
+    /// change `de` per pixel (exact integers as f64, in the input vertices' order), so that a
+    /// caller can step any affine function of them along the run.
+    pub fn walk_runs(
+        &self,
+        rows: std::ops::Range<u32>,
+        mut visit: impl FnMut(u32, u32, u32, [f64; 3], [f64; 3]),
+    ) {
         let j0 = (self.j0 as i64).max(rows.start as i64);
         let j1 = (self.j1 as i64).min(rows.end as i64 - 1);
         if j0 > j1 {
@@ -150,17 +171,84 @@ impl Setup {
             step_x[k] = -dy * SUB;
             step_y[k] = dx * SUB;
         }
-        for j in j0..=j1 {
-            let mut e = row_start;
-            for i in i0..=i1 {
-                if e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0 {
-                    let l = [e[0] as f64, e[1] as f64, e[2] as f64];
-                    let l = if self.swapped { [l[0], l[2], l[1]] } else { l };
-                    visit(i as u32, j as u32, l);
+        let covered =
+            |e: &[i64; 3]| e[0] + bias[0] >= 0 && e[1] + bias[1] >= 0 && e[2] + bias[2] >= 0;
+        let in_order = |e: [i64; 3]| {
+            let l = [e[0] as f64, e[1] as f64, e[2] as f64];
+            if self.swapped {
+                [l[0], l[2], l[1]]
+            } else {
+                l
+            }
+        };
+        let de = in_order(step_x);
+        if i1 - i0 < SPAN_MIN_WIDTH {
+            // Narrow: test every centre of the bounds.
+            for j in j0..=j1 {
+                let mut e = row_start;
+                for i in i0..=i1 {
+                    if covered(&e) {
+                        visit(j as u32, i as u32, 1, in_order(e), de);
+                    }
+                    for k in 0..3 {
+                        e[k] += step_x[k];
+                    }
                 }
                 for k in 0..3 {
-                    e[k] += step_x[k];
+                    row_start[k] += step_y[k];
                 }
+            }
+            return;
+        }
+        // Wide: each row's covered run [n0, n1] (steps from i0) from the three edges' bounds,
+        // each first estimated in floating point and then settled by the exact integer test.
+        let width = i1 - i0;
+        for j in j0..=j1 {
+            let (mut n0, mut n1) = (0i64, width);
+            for k in 0..3 {
+                let (e, sx) = (row_start[k] + bias[k], step_x[k]);
+                // Edge k holds for the steps n with e + n·sx ≥ 0.
+                if sx == 0 {
+                    if e < 0 {
+                        n1 = -1;
+                    }
+                } else {
+                    let holds = |n: i64| e + n * sx >= 0;
+                    let mut n = (-(e as f64) / sx as f64).clamp(-1.0, width as f64 + 1.0) as i64;
+                    if sx > 0 {
+                        // Smallest n that holds.
+                        while n > -1 && holds(n - 1) {
+                            n -= 1;
+                        }
+                        while !holds(n) && n <= width {
+                            n += 1;
+                        }
+                        n0 = n0.max(n);
+                    } else {
+                        // Largest n that holds.
+                        while n < width + 1 && holds(n + 1) {
+                            n += 1;
+                        }
+                        while !holds(n) && n >= 0 {
+                            n -= 1;
+                        }
+                        n1 = n1.min(n);
+                    }
+                }
+            }
+            if n0 <= n1 {
+                let e: [i64; 3] = std::array::from_fn(|k| row_start[k] + n0 * step_x[k]);
+                debug_assert!(covered(&e));
+                debug_assert!(covered(&std::array::from_fn(
+                    |k| e[k] + (n1 - n0) * step_x[k]
+                )));
+                visit(
+                    j as u32,
+                    (i0 + n0) as u32,
+                    (n1 - n0 + 1) as u32,
+                    in_order(e),
+                    de,
+                );
             }
             for k in 0..3 {
                 row_start[k] += step_y[k];
@@ -168,6 +256,10 @@ impl Setup {
         }
     }
 }
+
+/// Triangles whose pixel bounds are at least this many columns wide are walked row by row over
+/// their exact covered runs; narrower ones test every centre of their bounds.
+const SPAN_MIN_WIDTH: i64 = 6;
 
 /// Twice the signed area of the snapped triangle `q` (positive counter-clockwise).
 fn twice_area(q: &[(i64, i64); 3]) -> i64 {
@@ -226,6 +318,55 @@ mod tests {
             }
         }
         assert!(hits.iter().all(|&k| k <= 1));
+    }
+
+    /// The run walk (wide triangles) and the bounds walk (narrow ones) cover exactly the centres
+    /// the snapped edge functions and the top-left rule say, with the right edge values: checked
+    /// against a brute-force test of every centre, for seeded random triangles of every size
+    /// and both windings.
+    #[test]
+    fn runs_cover_exactly_the_centres_the_edge_functions_cover() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (w, h) = (64u32, 48u32);
+        for case in 0..3000 {
+            let size = [2.0, 6.0, 20.0, 90.0][case % 4];
+            let c = DVec2::new(rng.gen_range(-10.0..74.0), rng.gen_range(-10.0..58.0));
+            let v: [DVec2; 3] = std::array::from_fn(|_| {
+                c + DVec2::new(rng.gen_range(-size..size), rng.gen_range(-size..size))
+            });
+            let Some(t) = Setup::new(v, 0..w, 0..h) else {
+                continue;
+            };
+            let mut walked = std::collections::BTreeMap::new();
+            t.walk(0..h, |i, j, e| {
+                assert!(
+                    walked.insert((i, j), e).is_none(),
+                    "case {case}: ({i}, {j}) twice"
+                );
+            });
+            // Brute force: snapped edge functions at every centre, ties to the owning edges.
+            let q = t.q;
+            for j in 0..h {
+                for i in 0..w {
+                    let (px, py) = (i as i64 * SUB + SUB / 2, j as i64 * SUB + SUB / 2);
+                    let e: [i64; 3] = std::array::from_fn(|k| {
+                        let (a, b) = (q[(k + 1) % 3], q[(k + 2) % 3]);
+                        (b.0 - a.0) * (py - a.1) - (b.1 - a.1) * (px - a.0)
+                    });
+                    let inside = (0..3).all(|k| e[k] + t.bias[k] as i64 >= 0);
+                    match walked.get(&(i, j)) {
+                        Some(got) => {
+                            assert!(inside, "case {case}: ({i}, {j}) walked but outside");
+                            let e = e.map(|x| x as f64);
+                            let e = if t.swapped { [e[0], e[2], e[1]] } else { e };
+                            assert_eq!(*got, e, "case {case}: ({i}, {j})");
+                        }
+                        None => assert!(!inside, "case {case}: ({i}, {j}) missed"),
+                    }
+                }
+            }
+        }
     }
 
     #[test]

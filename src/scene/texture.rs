@@ -165,10 +165,9 @@ impl Texture {
     }
 
     /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once: the coordinates, weights and
-    /// wrapped texel indices computed eight wide, then four texel loads and three lerps per lane,
-    /// for the first `lanes` lanes (the rest of `out` is left as it was).
+    /// wrapped texel indices computed eight wide, then four texel loads and three lerps per lane.
     #[inline]
-    pub fn sample_x8(&self, u: f32x8, v: f32x8, lanes: usize, out: &mut [Vec3A; 8]) {
+    pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [Vec3A; 8] {
         let (w, h) = (self.width as f32, self.height as f32);
         let x = (u - u.floor()) * w - 0.5;
         let t = f32x8::ONE - v;
@@ -190,12 +189,15 @@ impl Texture {
         let (r0, r1) = (j0 * stride, j1 * stride);
         let taps = [r0 + i0, r0 + i1, r1 + i0, r1 + i1].map(|k| k.to_array());
         let t = &self.texels_simd;
-        for k in 0..lanes {
-            let at = |q: usize| t[taps[q][k] as usize];
+        debug_assert_eq!(t.len(), self.width as usize * self.height as usize);
+        std::array::from_fn(|k| {
+            // SAFETY: `wrap` clamps every index into [0, n − 1] (NaN and out-of-range
+            // conversions included), so j·width + i < width·height = t.len().
+            let at = |q: usize| unsafe { *t.get_unchecked(taps[q][k] as usize) };
             let top = at(0).lerp(at(1), fx[k]);
             let bottom = at(2).lerp(at(3), fx[k]);
-            out[k] = top.lerp(bottom, fy[k]);
-        }
+            top.lerp(bottom, fy[k])
+        })
     }
 
     #[inline]
@@ -357,6 +359,16 @@ mod tests {
             }
         }
         assert!(worst < 1e-5, "{worst}");
+        // Eight lanes at a time: exactly the scalar f32 sampler, lane by lane.
+        for a in -10..10 {
+            let u: [f32; 8] = std::array::from_fn(|k| a as f32 * 0.37 + k as f32 * 0.113);
+            let v: [f32; 8] = std::array::from_fn(|k| -(a as f32) * 0.29 + k as f32 * 0.071);
+            let lanes = t.sample_x8(f32x8::from(u), f32x8::from(v));
+            for k in 0..8 {
+                let one = t.sample_f32(u[k], v[k]);
+                assert!((lanes[k] - one).abs().max_element() < 1e-6, "{a} {k}");
+            }
+        }
         // NaN and infinite coordinates index inside the texture (NaN weights give NaN, as in
         // f64); a huge finite one wraps to a texel.
         for u in [f32::NAN, f32::INFINITY, -f32::INFINITY] {
