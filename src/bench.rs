@@ -338,7 +338,8 @@ pub struct ForwardBench {
     pub frames: usize,
     pub outputs: crate::frame::Outputs,
     pub reflection_update: crate::compare::Timing,
-    /// Median time of each of [`FORWARD_STAGES`] (ms).
+    /// Median time of each stage and sub-stage in `Frame::timings` (ms; the table shows
+    /// [`FORWARD_STAGES`]).
     pub stage_medians_ms: std::collections::BTreeMap<String, f64>,
     pub frame: crate::compare::Timing,
     pub fps_median: f64,
@@ -399,7 +400,7 @@ pub fn bench_forward(
     let mut f = crate::frame::Frame::with_outputs(width, height, outputs);
     r.render_into(0, &mut f); // warm-up (and the first full projection of a CPVV run)
     let (mut refl, mut total) = (Vec::new(), Vec::new());
-    let mut stages: [Vec<f64>; 4] = Default::default();
+    let mut stages: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
     for k in 0..frames.max(1) {
         let frame = if cpvv {
             (1 + k as u32) % s.frames.max(1)
@@ -409,8 +410,8 @@ pub fn bench_forward(
         r.render_into(frame, &mut f);
         refl.push(f.timings["reflection_update"]);
         total.push(f.timings["total"]);
-        for (v, name) in stages.iter_mut().zip(FORWARD_STAGES) {
-            v.push(f.timings[name]);
+        for (name, t) in &f.timings {
+            stages.entry(name.clone()).or_default().push(*t);
         }
     }
     let frame = crate::compare::Timing::of(&total);
@@ -425,15 +426,9 @@ pub fn bench_forward(
         frames: frames.max(1),
         outputs,
         reflection_update: crate::compare::Timing::of(&refl),
-        stage_medians_ms: FORWARD_STAGES
+        stage_medians_ms: stages
             .iter()
-            .zip(&stages)
-            .map(|(name, v)| {
-                (
-                    name.to_string(),
-                    1e3 * crate::compare::Timing::of(v).median_s,
-                )
-            })
+            .map(|(name, v)| (name.clone(), 1e3 * crate::compare::Timing::of(v).median_s))
             .collect(),
         frame,
         fps_median: 1.0 / frame.median_s,

@@ -441,6 +441,8 @@ impl<'a> ForwardRenderer<'a> {
             };
             prepare(&direct_verts, &direct_tris, &mut scratch.shade_direct);
             prepare(&refl_verts, &refl_tris, &mut scratch.shade_reflected);
+            out.timings
+                .insert("shade_prepare".into(), t3.elapsed().as_secs_f64());
             realtime::RgbPass {
                 cam: &cam,
                 environment: &scene.environment,
@@ -968,6 +970,8 @@ fn interpolate_mirror(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> DVe
 struct MirrorProbe {
     mirror: WorldMirror,
     eye: DVec3,
+    /// The eye in the mirror frame.
+    eye_local: crate::real::V3<f64>,
     /// The smallest sphere about the extent's mid-axis point holding the mirror (world;
     /// [`enclosing_sphere`]).
     bounds: (DVec3, f64),
@@ -975,11 +979,27 @@ struct MirrorProbe {
 
 impl MirrorProbe {
     fn new(scene: &Scene, cam: &Camera) -> Self {
+        let mirror = WorldMirror::new(&scene.mirror);
         Self {
-            mirror: WorldMirror::new(&scene.mirror),
+            eye_local: crate::real::V3::from_dvec3(
+                mirror.mirror_from_world.transform_point3(cam.eye),
+            ),
+            mirror,
             eye: cam.eye,
             bounds: enclosing_sphere(&scene.mirror),
         }
+    }
+
+    /// The distance to the first mirror hit of the camera ray along unit `d` before `t_max`, and
+    /// whether it is on the reflective face: [`MirrorProbe::hit`] without the hit point and
+    /// normal in world coordinates (what the mirror mask needs).
+    #[inline]
+    fn hit_distance(&self, d: DVec3, t_max: f64) -> Option<(f64, bool)> {
+        let ld = crate::real::V3::from_dvec3(self.mirror.mirror_from_world.transform_vector3(d));
+        self.mirror
+            .surface
+            .intersect_ray(self.eye_local, ld, 0.0, t_max)
+            .map(|h| (h.t, h.on_reflective_face))
     }
 
     /// The first mirror hit of the camera ray along unit `d` before `t_max`.
@@ -1125,13 +1145,13 @@ fn mirror_pixels(
                 let d = gen.direction(i as f64 + 0.5, py);
                 // The nearest object along the ray, from the direct view's depth.
                 let t_obj = direct[j * w + i].depth as f64 / d.dot(f);
-                row[i] = match probe.hit(d, t_obj) {
+                row[i] = match probe.hit_distance(d, t_obj) {
                     None => MIRROR_NONE,
-                    Some(h) if h.on_reflective_face => {
-                        ts[i - region.cols.start as usize] = h.t as f32;
+                    Some((t, true)) => {
+                        ts[i - region.cols.start as usize] = t as f32;
                         MIRROR_FRONT
                     }
-                    Some(_) => MIRROR_BACK,
+                    Some((_, false)) => MIRROR_BACK,
                 };
             }
         });

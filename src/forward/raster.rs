@@ -186,13 +186,23 @@ impl Setup {
             // Narrow: test every centre of the bounds.
             for j in j0..=j1 {
                 let mut e = row_start;
+                // The covered centres of a row are consecutive (a triangle is convex): one run.
+                let mut run: Option<(i64, [i64; 3], u32)> = None;
                 for i in i0..=i1 {
                     if covered(&e) {
-                        visit(j as u32, i as u32, 1, in_order(e), de);
+                        match &mut run {
+                            Some((_, _, n)) => *n += 1,
+                            None => run = Some((i, e, 1)),
+                        }
+                    } else if run.is_some() {
+                        break;
                     }
                     for k in 0..3 {
                         e[k] += step_x[k];
                     }
+                }
+                if let Some((i, e, n)) = run {
+                    visit(j as u32, i as u32, n, in_order(e), de);
                 }
                 for k in 0..3 {
                     row_start[k] += step_y[k];
