@@ -195,24 +195,25 @@ struct RasterTri {
     rank: u32,
 }
 
-/// The visibility buffer entry of a pixel.
-#[derive(Clone, Copy, Debug)]
+/// A visibility buffer: per pixel of its window, the depth of the drawn point and the triangle
+/// drawn, in two arrays (the depth test reads eight depths at once; shading reads only the
+/// triangles). f32 depth: clearing and filling the buffer is memory-bound, and 6e-8 relative
+/// is far below any depth gap between two surfaces.
+#[derive(Default)]
 struct Visible {
-    /// Depth of the drawn point (f32 keeps the entry at 8 bytes: clearing and filling the buffer
-    /// is memory-bound; 6e-8 relative is far below any depth gap between two surfaces).
-    depth: f32,
-    /// Triangle index; `u32::MAX` = nothing drawn.
-    tri: u32,
+    depth: Vec<f32>,
+    /// Triangle index; [`NO_TRIANGLE`] = nothing drawn.
+    tri: Vec<u32>,
 }
 
-const NO_HIT: Visible = Visible {
-    depth: f32::INFINITY,
-    tri: u32::MAX,
-};
+const NO_TRIANGLE: u32 = u32::MAX;
 
 impl Visible {
-    fn hit(&self) -> Option<u32> {
-        (self.tri != u32::MAX).then_some(self.tri)
+    /// The triangle drawn at `k`, if any.
+    #[inline]
+    fn hit(&self, k: usize) -> Option<u32> {
+        let t = self.tri[k];
+        (t != NO_TRIANGLE).then_some(t)
     }
 }
 
@@ -226,8 +227,8 @@ const MIRROR_FRONT: u8 = 2;
 struct Scratch {
     refl_verts: Vec<RasterVertex>,
     refl_tris: Vec<RasterTri>,
-    direct: Vec<Visible>,
-    reflected: Vec<Visible>,
+    direct: Visible,
+    reflected: Visible,
     mirror: Vec<u8>,
     /// Hit distance of the camera ray at each front mirror pixel (window-sized).
     mirror_t: Vec<f32>,
@@ -478,7 +479,7 @@ impl<'a> ForwardRenderer<'a> {
                             .hit(dir, f64::INFINITY)
                             .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
                         let kr = region.index(i, j);
-                        match scratch.reflected[kr].hit() {
+                        match scratch.reflected.hit(kr) {
                             Some(t) => {
                                 let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
                                 let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
@@ -506,7 +507,7 @@ impl<'a> ForwardRenderer<'a> {
                         }
                     }
                     MIRROR_BACK => px(DVec3::splat(0.2), false, 0, NONE, NONE),
-                    _ => match scratch.direct[k].hit() {
+                    _ => match scratch.direct.hit(k) {
                         Some(t) => {
                             let b = bary_at(&direct_verts, &direct_tris[t as usize], px_x, px_y);
                             let sp = interpolate(&direct_verts, &direct_tris[t as usize], b);
@@ -839,7 +840,7 @@ fn visibility(
     painter: bool,
     (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
     prepared: &mut Vec<Option<Prepared>>,
-    buf: &mut Vec<Visible>,
+    buf: &mut Visible,
 ) {
     let w = width;
     let (c0, cw) = (cols.start, cols.end.saturating_sub(cols.start));
@@ -848,7 +849,8 @@ fn visibility(
     let band = 16u32;
     let bands = h.div_ceil(band).max(1);
     if cw == 0 {
-        buf.clear();
+        buf.depth.clear();
+        buf.tri.clear();
         return;
     }
     tris.par_iter()
@@ -884,13 +886,18 @@ fn visibility(
     }
     // Cleared band by band below, in parallel and just before the band is drawn (clearing the
     // whole buffer up front measured 0.6 ms for a 550 × 550 window: memory bandwidth).
-    buf.resize((cw * h) as usize, NO_HIT);
+    let n = (cw * h) as usize;
+    buf.depth.resize(n, f32::INFINITY);
+    buf.tri.resize(n, NO_TRIANGLE);
     let prepared = &*prepared;
-    buf.par_chunks_mut((cw * band) as usize)
+    buf.depth
+        .par_chunks_mut((cw * band) as usize)
+        .zip(buf.tri.par_chunks_mut((cw * band) as usize))
         .zip(bins.par_iter())
         .enumerate()
-        .for_each(|(b, (chunk, bin))| {
-            chunk.fill(NO_HIT);
+        .for_each(|(b, ((depths, drawn), bin))| {
+            depths.fill(f32::INFINITY);
+            drawn.fill(NO_TRIANGLE);
             let y0 = r0 + b as u32 * band;
             let y1 = (y0 + band).min(r1);
             for &ti in bin {
@@ -902,17 +909,19 @@ fn visibility(
                 p.setup.walk_runs(y0..y1, |j, i, n, e, de| {
                     // The depth's numerator and denominator are affine in the edge functions:
                     // stepped along the run.
-                    let (mut num, mut den) = (dot(e, dz), dot(e, iz));
+                    let (num0, den0) = (dot(e, dz), dot(e, iz));
                     let (dnum, dden) = (dot(de, dz), dot(de, iz));
                     let base = ((j - y0) * cw + (i - c0)) as usize;
                     let row = (j * w + i) as usize;
-                    for m in 0..n as usize {
-                        let drawn = mask.is_none_or(|mk| mk[row + m] == MIRROR_FRONT);
-                        if drawn {
+                    let n = n as usize;
+                    let front = |m: usize| mask.is_none_or(|mk| mk[row + m] == MIRROR_FRONT);
+                    let (mut num, mut den) = (num0, den0);
+                    for m in 0..n {
+                        if front(m) {
                             let depth = (num / den) as f32;
-                            let cell = &mut chunk[base + m];
-                            if painter || depth < cell.depth {
-                                *cell = Visible { depth, tri: ti };
+                            if painter || depth < depths[base + m] {
+                                depths[base + m] = depth;
+                                drawn[base + m] = ti;
                             }
                         }
                         num += dnum;
@@ -1121,7 +1130,7 @@ fn mirror_pixels(
     probe: &MirrorProbe,
     cam: &Camera,
     region: &MirrorRegion,
-    direct: &[Visible],
+    direct: &Visible,
     state: &mut Vec<u8>,
     hit_t: &mut Vec<f32>,
 ) {
@@ -1144,7 +1153,7 @@ fn mirror_pixels(
             for i in first as usize..end as usize {
                 let d = gen.direction(i as f64 + 0.5, py);
                 // The nearest object along the ray, from the direct view's depth.
-                let t_obj = direct[j * w + i].depth as f64 / d.dot(f);
+                let t_obj = direct.depth[j * w + i] as f64 / d.dot(f);
                 row[i] = match probe.hit_distance(d, t_obj) {
                     None => MIRROR_NONE,
                     Some((t, true)) => {

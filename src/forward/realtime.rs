@@ -169,8 +169,8 @@ pub(super) struct RgbPass<'a> {
     pub environment: &'a Environment,
     pub probe: &'a MirrorProbe,
     pub mirror: &'a [u8],
-    pub direct: &'a [Visible],
-    pub reflected: &'a [Visible],
+    pub direct: &'a Visible,
+    pub reflected: &'a Visible,
     /// The window of the reflected visibility buffer and of `mirror_t`.
     pub region: &'a MirrorRegion,
     /// Camera-ray distance to the mirror at each front mirror pixel (window-sized).
@@ -196,11 +196,11 @@ impl RgbPass<'_> {
                 let k = j * w + i;
                 // A run of object pixels seen directly through one triangle: shaded 8 wide.
                 if self.mirror[k] == MIRROR_NONE {
-                    if let Some(t) = self.direct[k].hit() {
+                    if let Some(t) = self.direct.hit(k) {
                         let mut end = i + 1;
                         while end < w
                             && self.mirror[j * w + end] == MIRROR_NONE
-                            && self.direct[j * w + end].tri == t
+                            && self.direct.tri[j * w + end] == t
                         {
                             end += 1;
                         }
@@ -220,7 +220,7 @@ impl RgbPass<'_> {
                     MIRROR_FRONT => {
                         let dir = gen.direction(i as f64 + 0.5, j as f64 + 0.5);
                         let kr = self.region.index(i, j);
-                        match self.reflected[kr].hit() {
+                        match self.reflected.hit(kr) {
                             Some(t) => {
                                 // Seen from the exact mirror point of the pixel.
                                 let point = eye + dir.as_vec3a() * self.mirror_t[kr];
