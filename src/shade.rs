@@ -184,28 +184,34 @@ impl<'a> MaterialF32<'a> {
 }
 
 impl MaterialF32<'_> {
-    /// [`MaterialF32::albedo`] of eight uv pairs.
+    /// [`MaterialF32::albedo`] of eight uv pairs, as three channel vectors (R, G, B).
     #[inline]
-    fn albedo_x8(&self, u: wide::f32x8, v: wide::f32x8) -> [Vec3A; 8] {
-        let mut out = [self.color; 8];
-        match &self.pattern {
-            PatternF32::Plain => {}
+    fn albedo_x8(&self, u: wide::f32x8, v: wide::f32x8) -> [wide::f32x8; 3] {
+        use wide::f32x8;
+        let color = self.color.to_array().map(f32x8::splat);
+        let mut out = match &self.pattern {
+            PatternF32::Plain => color,
             PatternF32::Image(t) => {
-                for (o, t) in out.iter_mut().zip(t.sample_x8(u, v)) {
-                    *o *= t;
-                }
+                let s = t.sample_x8(u, v);
+                std::array::from_fn(|c| color[c] * s[c])
             }
             PatternF32::Checker { colors, cells } => {
-                let c = wide::f32x8::splat(*cells);
-                let (cu, cv) = ((u * c).floor().to_array(), (v * c).floor().to_array());
-                for (k, o) in out.iter_mut().enumerate() {
-                    *o *= colors[((cu[k] as i64 + cv[k] as i64) & 1) as usize];
-                }
+                let n = f32x8::splat(*cells);
+                let (cu, cv) = ((u * n).floor().to_array(), (v * n).floor().to_array());
+                let odd: [bool; 8] =
+                    std::array::from_fn(|k| (cu[k] as i64 + cv[k] as i64) & 1 == 1);
+                std::array::from_fn(|c| {
+                    let pick = f32x8::from(std::array::from_fn::<f32, 8, _>(|k| {
+                        colors[odd[k] as usize].to_array()[c]
+                    }));
+                    color[c] * pick
+                })
             }
-        }
+        };
         if let Some(l) = self.lightmap {
-            for (o, t) in out.iter_mut().zip(l.sample_x8(u, v)) {
-                *o *= t;
+            let s = l.sample_x8(u, v);
+            for (o, s) in out.iter_mut().zip(s) {
+                *o *= s;
             }
         }
         out
@@ -366,10 +372,14 @@ impl ShaderF32<'_> {
     ) {
         use wide::{f32x8, CmpGe, CmpGt};
         let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
-        if self.lights.is_empty() {
-            for (o, a) in out.iter_mut().zip(albedo).take(lanes) {
-                *o = a.to_array();
+        let store = |rgb: [wide::f32x8; 3], out: &mut [[f32; 3]]| {
+            let [r, g, b] = rgb.map(|c| c.to_array());
+            for (k, o) in out.iter_mut().enumerate().take(lanes) {
+                *o = [r[k], g[k], b[k]];
             }
+        };
+        if self.lights.is_empty() {
+            store(albedo, out);
             return;
         }
         let [px, py, pz] = s.position;
@@ -423,9 +433,6 @@ impl ShaderF32<'_> {
                 *c = weight.mul_add(f32x8::splat(i), *c);
             }
         }
-        let light = light.map(|c| c.to_array());
-        for (k, (o, a)) in out.iter_mut().zip(albedo).enumerate().take(lanes) {
-            *o = [a.x * light[0][k], a.y * light[1][k], a.z * light[2][k]];
-        }
+        store(std::array::from_fn(|c| albedo[c] * light[c]), out);
     }
 }

@@ -15,8 +15,10 @@ pub struct Texture {
     pub width: u32,
     pub height: u32,
     pub texels: Vec<[f32; 3]>,
-    /// The texels again, one 16-byte vector each (what the f32 sampler loads).
+    /// The texels again, one 16-byte vector each (what the scalar f32 sampler loads).
     texels_simd: Vec<Vec3A>,
+    /// And as three planes R, G, B (what the eight-lane sampler gathers from).
+    planes: [Vec<f32>; 3],
 }
 
 /// sRGB transfer function, decoded.
@@ -47,11 +49,13 @@ impl Texture {
             "texel count"
         );
         let texels_simd = texels.iter().map(|&c| Vec3A::from_array(c)).collect();
+        let planes = std::array::from_fn(|c| texels.iter().map(|t| t[c]).collect());
         Self {
             width,
             height,
             texels,
             texels_simd,
+            planes,
         }
     }
 
@@ -164,16 +168,17 @@ impl Texture {
         self.bilinear_f32(u, v, true)
     }
 
-    /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once: the coordinates, weights and
-    /// wrapped texel indices computed eight wide, then four texel loads and three lerps per lane.
+    /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once, as three channel vectors
+    /// (R, G, B): the coordinates, weights and wrapped texel indices computed eight wide, the
+    /// four taps of each channel gathered from its plane, the lerps eight wide.
     #[inline]
-    pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [Vec3A; 8] {
+    pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [f32x8; 3] {
         let (w, h) = (self.width as f32, self.height as f32);
         let x = (u - u.floor()) * w - 0.5;
         let t = f32x8::ONE - v;
         let y = (t - t.floor()) * h - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = ((x - x0).to_array(), (y - y0).to_array());
+        let (fx, fy) = (x - x0, y - y0);
         // As in `bilinear_f32`: ⌊x⌋ ∈ [−1, w], folded into [0, w − 1]; NaN gives index 0.
         let wrap = |i: f32x8, n: u32| {
             let n = i32x8::splat(n as i32);
@@ -187,16 +192,12 @@ impl Texture {
         let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
         let stride = i32x8::splat(self.width as i32);
         let (r0, r1) = (j0 * stride, j1 * stride);
-        let taps = [r0 + i0, r0 + i1, r1 + i0, r1 + i1].map(|k| k.to_array());
-        let t = &self.texels_simd;
-        debug_assert_eq!(t.len(), self.width as usize * self.height as usize);
-        std::array::from_fn(|k| {
-            // SAFETY: `wrap` clamps every index into [0, n − 1] (NaN and out-of-range
-            // conversions included), so j·width + i < width·height = t.len().
-            let at = |q: usize| unsafe { *t.get_unchecked(taps[q][k] as usize) };
-            let top = at(0).lerp(at(1), fx[k]);
-            let bottom = at(2).lerp(at(3), fx[k]);
-            top.lerp(bottom, fy[k])
+        let taps = [r0 + i0, r0 + i1, r1 + i0, r1 + i1];
+        let lerp = |a: f32x8, b: f32x8, s: f32x8| a * (f32x8::ONE - s) + b * s;
+        std::array::from_fn(|c| {
+            let plane = &self.planes[c];
+            let [t00, t01, t10, t11] = taps.map(|k| gather(plane, k));
+            lerp(lerp(t00, t01, fx), lerp(t10, t11, fx), fy)
         })
     }
 
@@ -232,6 +233,29 @@ impl Texture {
         let top = t[r0 + i0].lerp(t[r0 + i1], fx);
         let bottom = t[r1 + i0].lerp(t[r1 + i1], fx);
         top.lerp(bottom, fy)
+    }
+}
+
+/// `plane[idx[k]]` for the eight lanes. Every index must be in `[0, plane.len())` (the samplers
+/// clamp them there).
+#[inline(always)]
+fn gather(plane: &[f32], idx: i32x8) -> f32x8 {
+    let i = idx.to_array();
+    debug_assert!(i.iter().all(|&k| (k as usize) < plane.len()));
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        use std::arch::x86_64::{__m256, __m256i, _mm256_i32gather_ps};
+        // SAFETY: AVX2 is enabled for this build; every index is in bounds (asserted above in
+        // debug builds, guaranteed by the callers' clamping).
+        unsafe {
+            let offsets: __m256i = std::mem::transmute::<[i32; 8], __m256i>(i);
+            let g = _mm256_i32gather_ps::<4>(plane.as_ptr(), offsets);
+            f32x8::from(std::mem::transmute::<__m256, [f32; 8]>(g))
+        }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        f32x8::from(std::array::from_fn::<f32, 8, _>(|k| plane[i[k] as usize]))
     }
 }
 
@@ -363,10 +387,14 @@ mod tests {
         for a in -10..10 {
             let u: [f32; 8] = std::array::from_fn(|k| a as f32 * 0.37 + k as f32 * 0.113);
             let v: [f32; 8] = std::array::from_fn(|k| -(a as f32) * 0.29 + k as f32 * 0.071);
-            let lanes = t.sample_x8(f32x8::from(u), f32x8::from(v));
+            let lanes = t
+                .sample_x8(f32x8::from(u), f32x8::from(v))
+                .map(|c| c.to_array());
             for k in 0..8 {
-                let one = t.sample_f32(u[k], v[k]);
-                assert!((lanes[k] - one).abs().max_element() < 1e-6, "{a} {k}");
+                let one = t.sample_f32(u[k], v[k]).to_array();
+                for c in 0..3 {
+                    assert!((lanes[c][k] - one[c]).abs() < 1e-6, "{a} {k} {c}");
+                }
             }
         }
         // NaN and infinite coordinates index inside the texture (NaN weights give NaN, as in
