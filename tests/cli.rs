@@ -234,3 +234,55 @@ fn report_with_a_bad_mitsuba_directory_exits_2_before_measuring() {
     // Nothing was measured or written.
     assert!(!out.exists());
 }
+
+/// `render --outputs rgb` (the real-time pass) writes the colour image and the frame's
+/// metadata only; the default writes every output. The frame's timings name its sub-stages.
+#[test]
+fn render_outputs_rgb_writes_only_the_colour_image() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = |name: &str| dir.path().join(name);
+    for (outputs, name) in [("rgb", "rgb"), ("all", "all")] {
+        let target = out(name);
+        let (code, _, err) = catoptric(&[
+            "render",
+            "scenes/toy_room.toml",
+            "--frames",
+            "0",
+            "--outputs",
+            outputs,
+            "--out",
+            target.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let frame = target.join("forward/frame_0000");
+        let mut files: Vec<String> = std::fs::read_dir(&frame)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        files.sort();
+        if outputs == "rgb" {
+            assert_eq!(files, ["frame.json", "rgb.exr", "rgb.png"]);
+        } else {
+            for f in [
+                "mirror_mask.png",
+                "source_point.exr",
+                "reflection_point.exr",
+            ] {
+                assert!(files.iter().any(|x| x == f), "{files:?}");
+            }
+        }
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(frame.join("frame.json")).unwrap())
+                .unwrap();
+        assert_eq!(meta["outputs"], outputs);
+        for stage in [
+            "project",
+            "raster",
+            "direct_visibility",
+            "mirror_probe",
+            "shade",
+        ] {
+            assert!(meta["timings_s"][stage].as_f64().unwrap() >= 0.0, "{stage}");
+        }
+    }
+}

@@ -19,7 +19,15 @@
 //!    its own image: the three vertices' solutions are matched as mutual nearest neighbours on the
 //!    mirror, and triangles without a consistent match are not drawn (counted).
 //! 4. **Shade** with [`crate::shade`], exactly as the reference does; mirror pixels that show no
-//!    object get the environment along the exact reflected direction of the pixel.
+//!    object get the environment along the exact reflected direction of the pixel. A frame of
+//!    [`Outputs::All`] is interpolated and shaded in f64 with every per-pixel output written; a
+//!    frame of [`Outputs::Rgb`] (the real-time pass, `forward::realtime`) only gets its colours, shaded
+//!    in f32 eight pixels at a time from the same visibility buffers.
+//!
+//! `Frame::timings` holds the stages (`project`, `direct`, `raster`, `shade`, `total`,
+//! `reflection_update` = `project` + `raster`) and their parts (`direct_geometry`,
+//! `direct_visibility`, `mirror_probe`, `reflected_geometry`, `reflected_visibility`,
+//! `shade_prepare`), in seconds.
 
 pub mod raster;
 mod realtime;
