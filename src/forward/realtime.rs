@@ -1,8 +1,9 @@
 //! The real-time shading pass: RGB only, in f32 — what an interactive loop needs of a frame.
 //!
-//! The visibility buffers, the mirror mask and the exact mirror hit per pixel are the same as the
-//! analysis pass uses (`Frame` with every output, f64); only the per-pixel interpolation and the
-//! shading differ in precision. Each drawn triangle is prepared once per frame ([`ShadeTri`]):
+//! The visibility buffers and the mirror mask are the ones the analysis pass uses (`Frame` with
+//! every output, f64); a mirror pixel's viewpoint is its exact mirror hit, here from the hit
+//! distance the mask's probe kept (f32) instead of a second probe. Only the per-pixel
+//! interpolation and the shading differ in precision. Each drawn triangle is prepared once per frame ([`ShadeTri`]):
 //! the perspective-correct barycentrics are planes in screen space,
 //!
 //! ```text
