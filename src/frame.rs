@@ -231,7 +231,7 @@ impl Frame {
             width: u32,
             height: u32,
             outputs: Outputs,
-            /// Not known to an RGB-only frame (its renderer counts them in `counters`).
+            /// Not kept by an RGB-only frame (it has no mask).
             #[serde(skip_serializing_if = "Option::is_none")]
             mirror_pixels: Option<usize>,
             timings_s: &'a BTreeMap<String, f64>,

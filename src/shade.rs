@@ -117,7 +117,9 @@ impl<'a> Shader<'a> {
 /// that a pixel's material is one index. Shadow rays go to the same [`Occluder`] in f64, counted
 /// in the same [`Shader::shadow_rays`].
 ///
-/// Single precision moves a colour by ≈ 1e-6 relative (tests: `f32_shading_matches_f64`).
+/// The forward renderer's RGB frames shaded this way agree with its f64 frames to 1e-4 relative
+/// on at least 99.9 % of the pixels of every shipped scene (test
+/// `the_real_time_rgb_pass_matches_the_analysis_pass`).
 pub struct ShaderF32<'a> {
     shader: &'a Shader<'a>,
     materials: Vec<MaterialF32<'a>>,
@@ -181,9 +183,7 @@ impl<'a> MaterialF32<'a> {
             None => base,
         }
     }
-}
 
-impl MaterialF32<'_> {
     /// [`MaterialF32::albedo`] of eight uv pairs, as three channel vectors (R, G, B).
     #[inline]
     fn albedo_x8(&self, u: wide::f32x8, v: wide::f32x8) -> [wide::f32x8; 3] {

@@ -36,6 +36,7 @@ use crate::frame::{Frame, Outputs, PixelSample, NONE};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
+use crate::reflect::roots::quadratic_roots;
 use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, ShaderF32, SurfacePoint};
@@ -204,8 +205,8 @@ struct RasterTri {
 }
 
 /// A visibility buffer: per pixel of its window, the depth of the drawn point and the triangle
-/// drawn, in two arrays (the depth test reads eight depths at once; shading reads only the
-/// triangles). f32 depth: clearing and filling the buffer is memory-bound, and 6e-8 relative
+/// drawn, in two arrays (the mirror probe reads only the depths, shading only the triangles).
+/// f32 depth: clearing and filling the buffer is memory-bound, and 6e-8 relative
 /// is far below any depth gap between two surfaces.
 #[derive(Default)]
 struct Visible {
@@ -372,11 +373,10 @@ impl<'a> ForwardRenderer<'a> {
             &mut scratch.mirror,
             &mut scratch.mirror_t,
         );
-        out.timings
-            .insert("direct".into(), t1.elapsed().as_secs_f64());
-        // Sub-stages (seconds), for profiling.
+        // The stage and its parts (seconds).
         let now = t1.elapsed().as_secs_f64();
         for (name, t) in [
+            ("direct", now),
             ("direct_geometry", td0),
             ("direct_visibility", td1 - td0),
             ("mirror_probe", now - td1),
@@ -412,9 +412,8 @@ impl<'a> ForwardRenderer<'a> {
             &mut scratch.prepared,
             &mut scratch.reflected,
         );
-        out.timings
-            .insert("raster".into(), t2.elapsed().as_secs_f64());
         let now = t2.elapsed().as_secs_f64();
+        out.timings.insert("raster".into(), now);
         out.timings.insert("reflected_geometry".into(), tg);
         out.timings.insert("reflected_visibility".into(), now - tg);
         out.counters.insert(
@@ -917,13 +916,12 @@ fn visibility(
                 p.setup.walk_runs(y0..y1, |j, i, n, e, de| {
                     // The depth's numerator and denominator are affine in the edge functions:
                     // stepped along the run.
-                    let (num0, den0) = (dot(e, dz), dot(e, iz));
+                    let (mut num, mut den) = (dot(e, dz), dot(e, iz));
                     let (dnum, dden) = (dot(de, dz), dot(de, iz));
                     let base = ((j - y0) * cw + (i - c0)) as usize;
                     let row = (j * w + i) as usize;
                     let n = n as usize;
                     let front = |m: usize| mask.is_none_or(|mk| mk[row + m] == MIRROR_FRONT);
-                    let (mut num, mut den) = (num0, den0);
                     for m in 0..n {
                         if front(m) {
                             let depth = (num / den) as f32;
@@ -1043,27 +1041,16 @@ fn enclosing_sphere(m: &crate::quadric::Mirror) -> (DVec3, f64) {
     }
     // Roots of C − Bz − Az² = level, i.e. Az² + Bz + (level − C) = 0.
     for level in [0.0, aperture2] {
-        if !level.is_finite() {
-            continue;
-        }
-        let (qa, qb, qc) = (q.a, q.b, level - q.c);
-        if qa == 0.0 {
-            if qb != 0.0 {
-                candidates.push(-qc / qb);
-            }
-        } else {
-            let disc = qb * qb - 4.0 * qa * qc;
-            if disc >= 0.0 {
-                let s = disc.sqrt();
-                candidates.extend([(-qb + s) / (2.0 * qa), (-qb - s) / (2.0 * qa)]);
-            }
+        if level.is_finite() {
+            candidates.extend(quadratic_roots(q.a, q.b, level - q.c));
         }
     }
     let scale = 1.0 + q.c.abs() + z0.abs().max(z1.abs());
     let tol = 1e-9 * scale * scale;
     let r2 = candidates
         .iter()
-        .map(|&z| z.clamp(z0, z1))
+        .copied()
+        .filter(|z| (z0..=z1).contains(z))
         .filter(|&z| {
             let rho2 = q.radius_squared_at(z);
             rho2 >= -tol && rho2 <= aperture2 + tol
@@ -1081,8 +1068,8 @@ fn enclosing_sphere(m: &crate::quadric::Mirror) -> (DVec3, f64) {
 }
 
 /// The pixels where the mirror can be seen: per row, the columns whose rays meet the mirror's
-/// bounding sphere ([`sphere_row_span`], widened by a pixel for rounding) inside its projected
-/// bounding box ([`mirror_pixel_bounds`]), and the window of rows and columns holding them all.
+/// enclosing sphere ([`sphere_row_span`], widened by a pixel for rounding), and the window of
+/// rows and columns holding them all.
 struct MirrorRegion {
     /// Per image row, the half-open column range to probe (empty where none).
     spans: Vec<(u32, u32)>,
@@ -1093,21 +1080,13 @@ struct MirrorRegion {
 impl MirrorRegion {
     fn new(probe: &MirrorProbe, cam: &Camera) -> Self {
         let (w, h) = (cam.width, cam.height);
-        let (x0, x1, y0, y1) = mirror_pixel_bounds(probe, cam);
         let gen = cam.rays();
         let spans: Vec<(u32, u32)> = (0..h)
             .map(|j| {
                 let py = j as f64 + 0.5;
-                if py < y0 || py > y1 {
-                    return (0, 0);
-                }
                 let Some((s0, s1)) = sphere_row_span(&gen, cam.eye, probe.bounds, py) else {
                     return (0, 0);
                 };
-                let (s0, s1) = (s0.max(x0), s1.min(x1));
-                if s0 > s1 {
-                    return (0, 0);
-                }
                 // Columns whose centres i + ½ lie in [s0, s1], widened by one.
                 let first = ((s0 - 0.5).floor() - 1.0).clamp(0.0, w as f64) as u32;
                 let end = ((s1 - 0.5).ceil() + 2.0).clamp(0.0, w as f64) as u32;
@@ -1201,55 +1180,9 @@ fn sphere_row_span(
     if q2 >= 0.0 {
         return all;
     }
-    let disc = q1 * q1 - 4.0 * q2 * q0;
-    if disc < 0.0 {
-        return None;
-    }
-    let s = disc.sqrt();
-    // q2 < 0: the quadratic is non-negative between its roots.
-    let (r0, r1) = ((-q1 + s) / (2.0 * q2), (-q1 - s) / (2.0 * q2));
-    Some((r0.min(r1), r0.max(r1)))
-}
-
-/// Pixel bounds `(x0, x1, y0, y1)` of the mirror's projected bounding sphere (the whole image
-/// when the camera is inside it or the sphere reaches behind the camera): the projections of
-/// the corners of the sphere's bounding cube aligned with the camera.
-fn mirror_pixel_bounds(probe: &MirrorProbe, cam: &Camera) -> (f64, f64, f64, f64) {
-    let (w, h) = (cam.width as f64, cam.height as f64);
-    let all = (0.0, w, 0.0, h);
-    let (centre, radius) = probe.bounds;
-    let (f, r, u) = cam.basis();
-    if (cam.eye - centre).length() <= radius || (centre - cam.eye).dot(f) <= radius {
-        return all;
-    }
-    let mut corners = Vec::with_capacity(8);
-    for s in [-1.0, 1.0] {
-        for t in [-1.0, 1.0] {
-            for q in [-1.0, 1.0] {
-                corners.push(centre + (r * s + u * t + f * q) * radius);
-            }
-        }
-    }
-    let Some(pr) = corners
-        .iter()
-        .map(|p| cam.project(*p).map(|(x, y, _)| (x, y)))
-        .collect::<Option<Vec<_>>>()
-    else {
-        return all;
-    };
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for (x, y) in pr {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    (x0.max(0.0), x1.min(w), y0.max(0.0), y1.min(h))
+    // q2 < 0: the quadratic is non-negative between its roots (sorted).
+    let r = quadratic_roots(q2, q1, q0);
+    Some((*r.first()?, *r.last()?))
 }
 
 #[cfg(test)]

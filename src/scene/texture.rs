@@ -15,7 +15,7 @@ pub struct Texture {
     pub width: u32,
     pub height: u32,
     pub texels: Vec<[f32; 3]>,
-    /// The texels again, one 16-byte vector each (what the scalar f32 sampler loads).
+    /// The texels again, one 16-byte vector each (one load a tap for the scalar f32 sampler).
     texels_simd: Vec<Vec3A>,
     /// And as three planes R, G, B (what the eight-lane sampler gathers from).
     planes: [Vec<f32>; 3],
@@ -155,19 +155,6 @@ impl Texture {
         top.lerp(bottom, fy)
     }
 
-    /// [`Texture::sample`] in f32 (the real-time shading path): the same texels and weights, the
-    /// wrap done in floating point (no integer division).
-    #[inline]
-    pub fn sample_f32(&self, u: f32, v: f32) -> Vec3A {
-        self.bilinear_f32(u, v, false)
-    }
-
-    /// [`Texture::sample_lat_long`] in f32.
-    #[inline]
-    pub fn sample_lat_long_f32(&self, u: f32, v: f32) -> Vec3A {
-        self.bilinear_f32(u, v, true)
-    }
-
     /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once, as three channel vectors
     /// (R, G, B): the coordinates, weights and wrapped texel indices computed eight wide, the
     /// four taps of each channel gathered from its plane, the lerps eight wide.
@@ -179,7 +166,7 @@ impl Texture {
         let y = (t - t.floor()) * h - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
-        // As in `bilinear_f32`: ⌊x⌋ ∈ [−1, w], folded into [0, w − 1]; NaN gives index 0.
+        // As in `sample_f32`: ⌊x⌋ ∈ [−1, w], folded into [0, w − 1]; NaN gives index 0.
         let wrap = |i: f32x8, n: u32| {
             let n = i32x8::splat(n as i32);
             let i = i.fast_trunc_int();
@@ -201,18 +188,16 @@ impl Texture {
         })
     }
 
+    /// [`Texture::sample`] in f32 (the real-time shading path): the same texels and weights, the
+    /// wrap done in floating point (no integer division).
     #[inline]
-    fn bilinear_f32(&self, u: f32, v: f32, clamp_rows: bool) -> Vec3A {
+    pub fn sample_f32(&self, u: f32, v: f32) -> Vec3A {
         let (w, h) = (self.width as f32, self.height as f32);
         // Wrapped before scaling: x = (u − ⌊u⌋) w − ½ ∈ [−½, w − ½], so ⌊x⌋ ∈ [−1, w − 1] (w
         // where u − ⌊u⌋ rounds to 1) and one compare folds it into the texture.
         let x = (u - u.floor()) * w - 0.5;
-        let y = if clamp_rows {
-            ((1.0 - v) * h - 0.5).clamp(0.0, h - 1.0)
-        } else {
-            let t = 1.0 - v;
-            (t - t.floor()) * h - 0.5
-        };
+        let t = 1.0 - v;
+        let y = (t - t.floor()) * h - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let wrap = |i: f32, n: u32| {
@@ -371,15 +356,8 @@ mod tests {
         for a in -40..40 {
             for b in -40..40 {
                 let (u, v) = (a as f64 * 0.0917 + 0.013, b as f64 * 0.0731 - 0.021);
-                for (x, y) in [
-                    (t.sample(u, v), t.sample_f32(u as f32, v as f32)),
-                    (
-                        t.sample_lat_long(u, v),
-                        t.sample_lat_long_f32(u as f32, v as f32),
-                    ),
-                ] {
-                    worst = worst.max((x - y.as_dvec3()).abs().max_element());
-                }
+                let (x, y) = (t.sample(u, v), t.sample_f32(u as f32, v as f32));
+                worst = worst.max((x - y.as_dvec3()).abs().max_element());
             }
         }
         assert!(worst < 1e-5, "{worst}");
