@@ -987,6 +987,8 @@ struct MirrorProbe {
     eye: DVec3,
     /// The eye in the mirror frame.
     eye_local: crate::real::V3<f64>,
+    /// The quadric's value at the eye (the constant term of every camera ray's quadratic).
+    eye_value: f64,
     /// The smallest sphere about the extent's mid-axis point holding the mirror (world;
     /// [`enclosing_sphere`]).
     bounds: (DVec3, f64),
@@ -994,27 +996,92 @@ struct MirrorProbe {
 
 impl MirrorProbe {
     fn new(scene: &Scene, cam: &Camera) -> Self {
-        let mirror = WorldMirror::new(&scene.mirror);
+        Self::of(&scene.mirror, cam.eye)
+    }
+
+    fn of(m: &crate::quadric::Mirror, eye: DVec3) -> Self {
+        let mirror = WorldMirror::new(m);
         Self {
-            eye_local: crate::real::V3::from_dvec3(
-                mirror.mirror_from_world.transform_point3(cam.eye),
-            ),
+            eye_local: crate::real::V3::from_dvec3(mirror.mirror_from_world.transform_point3(eye)),
+            eye_value: mirror.surface.value(crate::real::V3::from_dvec3(
+                mirror.mirror_from_world.transform_point3(eye),
+            )),
             mirror,
-            eye: cam.eye,
-            bounds: enclosing_sphere(&scene.mirror),
+            eye,
+            bounds: enclosing_sphere(m),
         }
     }
 
-    /// The distance to the first mirror hit of the camera ray along unit `d` before `t_max`, and
-    /// whether it is on the reflective face: [`MirrorProbe::hit`] without the hit point and
-    /// normal in world coordinates (what the mirror mask needs).
+    /// The camera rays of pixel row `py` in the mirror frame: `d(x) = a + x b` for the pixel
+    /// centre abscissa `x`, the generator's unnormalised directions
+    /// ([`crate::scene::camera::RayGenerator::unnormalised`], forward component 1, so that the
+    /// ray `eye + s d` reaches view depth `s`) rotated into the mirror frame. Returns `(a, b)`.
+    fn row_rays(
+        &self,
+        gen: &crate::scene::camera::RayGenerator,
+        py: f64,
+    ) -> (crate::real::V3<f64>, crate::real::V3<f64>) {
+        let m = &self.mirror.mirror_from_world;
+        let a = gen.unnormalised(0.0, py);
+        let b = gen.unnormalised(1.0, py) - a;
+        (
+            crate::real::V3::from_dvec3(m.transform_vector3(a)),
+            crate::real::V3::from_dvec3(m.transform_vector3(b)),
+        )
+    }
+
+    /// The first mirror hit of the camera ray `eye + s d` (`d` in the mirror frame, any length)
+    /// with `0 < s < s_max`: its parameter `s` and whether it is on the reflective face — what the
+    /// mirror mask needs. The distance along the unit ray is `s |d|` (the pose is rigid). The
+    /// arithmetic of [`crate::quadric::surface::Surface::intersect_ray`] (same roots, same
+    /// order, same tests), written out in f64 for the per-pixel loop.
+    #[inline(always)]
+    fn hit_param(&self, d: crate::real::V3<f64>, s_max: f64) -> Option<(f64, bool)> {
+        let sf = &self.mirror.surface;
+        let o = self.eye_local;
+        let qa = d.x * d.x + d.y * d.y + sf.a * d.z * d.z;
+        let qb = o.x * d.x + o.y * d.y + (sf.a * o.z + 0.5 * sf.b) * d.z;
+        let qc = self.eye_value;
+        let (roots, n) = if qa.abs() <= f64::EPSILON * 8.0 * d.length_squared() {
+            if qb == 0.0 {
+                return None;
+            }
+            ([-qc / (qb + qb), 0.0], 1)
+        } else {
+            let disc = crate::real::discriminant(qa, qb, qc);
+            if disc < 0.0 {
+                return None;
+            }
+            let q = -(qb + disc.sqrt().copysign(qb));
+            let (t1, t2) = if q == 0.0 {
+                (0.0, 0.0)
+            } else {
+                (q / qa, qc / q)
+            };
+            ([t1.min(t2), t1.max(t2)], 2)
+        };
+        for &t in &roots[..n] {
+            if t > 0.0 && t < s_max {
+                let p = o + d * t;
+                if sf.in_extent(p, 0.0) {
+                    return Some((t, sf.sigma * sf.normal(p).dot(d) < 0.0));
+                }
+            }
+        }
+        None
+    }
+
+    /// The unit normal toward the reflective side at the mirror point `p` (world), from the
+    /// quadric's gradient there (no intersection).
     #[inline]
-    fn hit_distance(&self, d: DVec3, t_max: f64) -> Option<(f64, bool)> {
-        let ld = crate::real::V3::from_dvec3(self.mirror.mirror_from_world.transform_vector3(d));
+    fn normal_at(&self, p: DVec3) -> DVec3 {
+        let s = &self.mirror.surface;
+        let local = crate::real::V3::from_dvec3(self.mirror.mirror_from_world.transform_point3(p));
+        let n = s.normal(local).to_dvec3() * s.sigma;
         self.mirror
-            .surface
-            .intersect_ray(self.eye_local, ld, 0.0, t_max)
-            .map(|h| (h.t, h.on_reflective_face))
+            .world_from_mirror
+            .transform_vector3(n)
+            .normalize()
     }
 
     /// The first mirror hit of the camera ray along unit `d` before `t_max`.
@@ -1122,7 +1189,6 @@ fn mirror_pixels(
     hit_t: &mut Vec<f32>,
 ) {
     let w = cam.width as usize;
-    let (f, _, _) = cam.basis();
     let gen = cam.rays();
     state.clear();
     state.resize(w * cam.height as usize, MIRROR_NONE);
@@ -1135,16 +1201,16 @@ fn mirror_pixels(
         .enumerate()
         .for_each(|(r, (row, ts))| {
             let j = rows.start + r;
-            let py = j as f64 + 0.5;
+            let (a, b) = probe.row_rays(&gen, j as f64 + 0.5);
             let (first, end) = region.spans[j];
             for i in first as usize..end as usize {
-                let d = gen.direction(i as f64 + 0.5, py);
-                // The nearest object along the ray, from the direct view's depth.
-                let t_obj = direct.depth[j * w + i] as f64 / d.dot(f);
-                row[i] = match probe.hit_distance(d, t_obj) {
+                let d = a + b * (i as f64 + 0.5);
+                // The nearest object along the ray: its view depth is the ray parameter there.
+                let s_obj = direct.depth[j * w + i] as f64;
+                row[i] = match probe.hit_param(d, s_obj) {
                     None => MIRROR_NONE,
-                    Some((t, true)) => {
-                        ts[i - region.cols.start as usize] = t as f32;
+                    Some((s, true)) => {
+                        ts[i - region.cols.start as usize] = (s * d.length()) as f32;
                         MIRROR_FRONT
                     }
                     Some((_, false)) => MIRROR_BACK,
@@ -1243,5 +1309,86 @@ mod tests {
         )
         .unwrap();
         assert!((enclosing_sphere(&sphere).1 - 0.45).abs() < 1e-8);
+    }
+
+    /// The mask's written-out intersection (`MirrorProbe::hit_param`, rays of any length) finds
+    /// what `Surface::intersect_ray` finds for the unit ray: the same face and the same distance
+    /// (to 1e-12 relative), or no hit, on 7 mirrors (apertures, both faces, all kinds) from
+    /// 200 seeded eyes × 50 directions each, aimed around the mirror (about half the rays hit).
+    #[test]
+    fn the_mask_probe_agrees_with_the_ray_intersection() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let cases = [
+            ((1.0, 0.0, 0.2025), (-0.45, 0.45, None), Face::Positive),
+            ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8)), Face::Negative),
+            ((0.4, 0.0, 1.0), (-1.5, 1.2, None), Face::Positive),
+            ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9)), Face::Negative),
+            ((0.0, -1.0, 0.5), (-0.5, 2.0, None), Face::Positive),
+            ((-1.0, 0.0, -1.0), (1.0, 3.0, Some(2.0)), Face::Positive),
+            ((-0.5, 0.2, 1.0), (-2.0, 2.0, None), Face::Negative),
+        ];
+        let (mut hits, mut rays) = (0, 0);
+        for ((a, b, c), (z_min, z_max, aperture_radius), face) in cases {
+            let pose = glam::DAffine3::from_rotation_translation(
+                glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1),
+                DVec3::new(0.5, -0.2, 1.0),
+            );
+            let m = Mirror::new(
+                Quadric { a, b, c },
+                Extent {
+                    z_min,
+                    z_max,
+                    aperture_radius,
+                },
+                face,
+            )
+            .unwrap()
+            .with_pose(pose);
+            let (centre, radius) = enclosing_sphere(&m);
+            for _ in 0..200 {
+                let v = |rng: &mut rand_chacha::ChaCha8Rng| {
+                    DVec3::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                    )
+                };
+                let eye = centre + v(&mut rng).normalize() * radius * rng.gen_range(0.2..4.0);
+                let probe = MirrorProbe::of(&m, eye);
+                for _ in 0..50 {
+                    let aim = centre + v(&mut rng) * radius - eye;
+                    let unit = probe
+                        .mirror
+                        .mirror_from_world
+                        .transform_vector3(aim.normalize());
+                    let scale = rng.gen_range(0.5..3.0);
+                    let want = probe.mirror.surface.intersect_ray(
+                        probe.eye_local,
+                        crate::real::V3::from_dvec3(unit),
+                        0.0,
+                        f64::INFINITY,
+                    );
+                    let got =
+                        probe.hit_param(crate::real::V3::from_dvec3(unit * scale), f64::INFINITY);
+                    rays += 1;
+                    match (want, got) {
+                        (None, None) => {}
+                        (Some(w), Some((s, front))) => {
+                            hits += 1;
+                            assert_eq!(w.on_reflective_face, front, "{a} {b} {c} {eye}");
+                            assert!(
+                                (s * scale - w.t).abs() <= 1e-12 * w.t.max(1.0),
+                                "{} vs {}",
+                                s * scale,
+                                w.t
+                            );
+                        }
+                        (w, g) => panic!("{a} {b} {c} eye {eye} aim {aim}: {w:?} vs {g:?}"),
+                    }
+                }
+            }
+        }
+        assert!(hits > rays / 5 && hits < rays, "{hits} of {rays}");
     }
 }

@@ -23,7 +23,7 @@ use super::{
 use crate::scene::texture::Environment;
 use crate::scene::Camera;
 use crate::shade::{Lanes8, ShaderF32};
-use glam::{DVec3, Vec2, Vec3A};
+use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
 use wide::{f32x8, CmpGt};
 
@@ -228,10 +228,10 @@ impl RgbPass<'_> {
                                 self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
                             }
                             None => {
-                                let normal = self
-                                    .probe
-                                    .hit(dir, f64::INFINITY)
-                                    .map_or(DVec3::Z, |h| h.normal);
+                                // The mirror point from the mask's hit distance; its normal
+                                // from the quadric's gradient.
+                                let point = self.cam.eye + dir * self.mirror_t[kr] as f64;
+                                let normal = self.probe.normal_at(point);
                                 let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
                                 self.environment.radiance(rd).as_vec3a()
                             }
