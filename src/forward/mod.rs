@@ -241,8 +241,8 @@ struct Scratch {
     mirror: Vec<u8>,
     /// Hit distance of the camera ray at each front mirror pixel (window-sized).
     mirror_t: Vec<f32>,
-    /// Triangle setups of the visibility passes and their bins.
-    prepass: Prepass,
+    /// Triangle setups of the visibility passes.
+    prepared: Vec<Option<Prepared>>,
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
     shade_direct: Vec<realtime::ShadeTri>,
     shade_reflected: Vec<realtime::ShadeTri>,
@@ -359,7 +359,7 @@ impl<'a> ForwardRenderer<'a> {
             None,
             false,
             (0..cam.height, 0..cam.width),
-            &mut scratch.prepass,
+            &mut scratch.prepared,
             &mut scratch.direct,
         );
         let td1 = t1.elapsed().as_secs_f64();
@@ -409,7 +409,7 @@ impl<'a> ForwardRenderer<'a> {
             Some(&scratch.mirror),
             painter,
             (mirror_rows.clone(), mirror_cols.clone()),
-            &mut scratch.prepass,
+            &mut scratch.prepared,
             &mut scratch.reflected,
         );
         let now = t2.elapsed().as_secs_f64();
@@ -832,17 +832,10 @@ struct Prepared {
     d_over_z: [f64; 3],
 }
 
-/// A visibility pass's triangle setups (one per triangle, `None` where it covers no pixel centre)
-/// and, per chunk of triangles, the triangles of each band of rows (kept across frames).
-#[derive(Default)]
-struct Prepass {
-    setups: Vec<Option<Prepared>>,
-    bins: Vec<Vec<Vec<u32>>>,
-}
-
 /// Rasterises triangles into the visibility buffer `buf` of the window `(rows, cols)` (row-major,
-/// `cols.len()` per row). Every triangle is set up once and binned by the bands of rows it
-/// covers (in parallel, into `prepass`), and the bands are drawn in parallel. With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
+/// `cols.len()` per row). Every triangle is set up once (in parallel, into `prepared`, a buffer
+/// kept across frames), binned by the bands of rows it covers, and the bands are drawn in
+/// parallel. With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
 /// `painter`: later triangles overwrite (they must come sorted); otherwise the smallest
 /// interpolated depth wins.
 #[allow(clippy::too_many_arguments)]
@@ -853,7 +846,7 @@ fn visibility(
     mask: Option<&[u8]>,
     painter: bool,
     (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
-    prepass: &mut Prepass,
+    prepared: &mut Vec<Option<Prepared>>,
     buf: &mut Visible,
 ) {
     let w = width;
@@ -867,67 +860,55 @@ fn visibility(
         buf.tri.clear();
         return;
     }
-    // Set up and binned by the bands their rows overlap, in parallel by chunks of triangles;
-    // each chunk has its own bins (in triangle order), drawn chunk after chunk below, so that
-    // a band sees its triangles in their order.
-    const CHUNK: usize = 1024;
-    let Prepass { setups, bins } = prepass;
-    setups.resize(tris.len(), None);
-    bins.resize_with(tris.len().div_ceil(CHUNK), Vec::new);
-    setups
-        .par_chunks_mut(CHUNK)
-        .zip(tris.par_chunks(CHUNK))
-        .zip(bins.par_iter_mut())
-        .enumerate()
-        .for_each(|(c, ((setups, tris), bins))| {
-            bins.resize_with(bands as usize, Vec::new);
-            for b in bins.iter_mut() {
-                b.clear();
+    tris.par_iter()
+        .with_min_len(1024)
+        .map(|t| {
+            let v = t.v.map(|k| &verts[k as usize]);
+            let setup = Setup::new(
+                [v[0].screen, v[1].screen, v[2].screen],
+                cols.clone(),
+                r0..r1,
+            )?;
+            let inv_z = v.map(|x| 1.0 / x.view_depth);
+            Some(Prepared {
+                setup,
+                inv_z,
+                d_over_z: [
+                    v[0].depth * inv_z[0],
+                    v[1].depth * inv_z[1],
+                    v[2].depth * inv_z[2],
+                ],
+            })
+        })
+        .collect_into_vec(prepared);
+    // Bin triangles by the bands their rows overlap (keeps their order within a band).
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands as usize];
+    for (ti, p) in prepared.iter().enumerate() {
+        if let Some(p) = p {
+            let (j0, j1) = p.setup.rows();
+            for b in (j0 - r0) / band..=((j1 - r0) / band).min(bands - 1) {
+                bins[b as usize].push(ti as u32);
             }
-            for (k, (p, t)) in setups.iter_mut().zip(tris).enumerate() {
-                let v = t.v.map(|k| &verts[k as usize]);
-                *p = Setup::new(
-                    [v[0].screen, v[1].screen, v[2].screen],
-                    cols.clone(),
-                    r0..r1,
-                )
-                .map(|setup| {
-                    let inv_z = v.map(|x| 1.0 / x.view_depth);
-                    Prepared {
-                        setup,
-                        inv_z,
-                        d_over_z: [
-                            v[0].depth * inv_z[0],
-                            v[1].depth * inv_z[1],
-                            v[2].depth * inv_z[2],
-                        ],
-                    }
-                });
-                if let Some(p) = p {
-                    let (j0, j1) = p.setup.rows();
-                    for b in (j0 - r0) / band..=((j1 - r0) / band).min(bands - 1) {
-                        bins[b as usize].push((c * CHUNK + k) as u32);
-                    }
-                }
-            }
-        });
+        }
+    }
     // Cleared band by band below, in parallel and just before the band is drawn (clearing the
     // whole buffer up front measured 0.6 ms for a 550 × 550 window: memory bandwidth).
     let n = (cw * h) as usize;
     buf.depth.resize(n, f32::INFINITY);
     buf.tri.resize(n, NO_TRIANGLE);
-    let (setups, bins) = (&*setups, &*bins);
+    let prepared = &*prepared;
     buf.depth
         .par_chunks_mut((cw * band) as usize)
         .zip(buf.tri.par_chunks_mut((cw * band) as usize))
+        .zip(bins.par_iter())
         .enumerate()
-        .for_each(|(b, (depths, drawn))| {
+        .for_each(|(b, ((depths, drawn), bin))| {
             depths.fill(f32::INFINITY);
             drawn.fill(NO_TRIANGLE);
             let y0 = r0 + b as u32 * band;
             let y1 = (y0 + band).min(r1);
-            for &ti in bins.iter().flat_map(|chunk| &chunk[b]) {
-                let Some(p) = &setups[ti as usize] else {
+            for &ti in bin {
+                let Some(p) = &prepared[ti as usize] else {
                     continue;
                 };
                 let (iz, dz) = (p.inv_z, p.d_over_z);
