@@ -84,13 +84,35 @@ pub fn solve_batch_into(
     let fast_f64 = solver == Solver::Fast && precision == Precision::F64;
     // The convex face seen from outside, where the fast path applies (one solution at most).
     let convex = fast_f64 && surface.occlusion_impossible();
-    if convex && surface.kind == QuadricKind::Sphere {
+    if convex {
+        let cull = matches!(
+            surface.kind,
+            QuadricKind::Sphere
+                | QuadricKind::ProlateEllipsoid
+                | QuadricKind::OblateEllipsoid
+                | QuadricKind::Paraboloid
+        );
         for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-            sphere::block(surface, block, answers);
-        }
-    } else if convex {
-        for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-            convex::block(surface, block, answers);
+            // Targets the body hides from the eye are answered at once; the others are solved
+            // together.
+            let mut live = ArrayVec::<(DVec3, Target), BLOCK>::new();
+            let mut slots = ArrayVec::<&mut Reflection, BLOCK>::new();
+            for (&config, answer) in block.iter().zip(answers.iter_mut()) {
+                if cull && shadowed(surface, config) {
+                    *answer = Reflection::NotVisible(NotVisibleReason::Behind);
+                } else {
+                    live.push(config);
+                    slots.push(answer);
+                }
+            }
+            if live.is_empty() {
+                continue;
+            }
+            if surface.kind == QuadricKind::Sphere {
+                sphere::block(surface, &live, &mut slots);
+            } else {
+                convex::block(surface, &live, &mut slots);
+            }
         }
     } else {
         for (&(eye, target), answer) in configs.iter().zip(out) {
@@ -100,6 +122,36 @@ pub fn solve_batch_into(
 }
 
 /// Sets `answer` to the single point `p` in place.
+/// Whether the convex body `F < 0` bounded by the mirror's surface (sphere, ellipsoid or
+/// paraboloid, seen from outside: the σ = +1 face) hides the finite target from the eye: the
+/// segment from the eye c to P passes through the body's interior. Such a target has no
+/// reflection point: at a reflection point R seen from c and seeing P, c and P lie strictly on
+/// the outer side of the tangent plane at R, and so does the segment between them, while a
+/// strictly convex body lies on the inner side, touching the plane at R alone. So the segment
+/// would meet the body only at R, on it only for c, R and P collinear (a grazing ray).
+///
+/// With `F(c + t w) = qa t² + 2 qb t + qc` (w = P − c, F(c), F(P) > 0), the segment enters the
+/// interior where its minimum, at t* = −qb/qa ∈ (0, 1), is negative: qb² − qa qc > 0. Decided
+/// only with a margin (the discriminant above 10⁻⁶ qb², i.e. the chord through the body longer
+/// than 10⁻³ of the segment): targets near the grazing boundary are left to the solver.
+#[inline]
+fn shadowed(s: &Surface<f64>, (eye, target): (DVec3, Target)) -> bool {
+    let Target::Point(p) = target else {
+        return false;
+    };
+    let value = |x: DVec3| x.x * x.x + x.y * x.y + (s.a * x.z + s.b) * x.z - s.c;
+    let w = p - eye;
+    let qa = w.x * w.x + w.y * w.y + s.a * w.z * w.z;
+    let qb = eye.x * w.x + eye.y * w.y + (s.a * eye.z + 0.5 * s.b) * w.z;
+    let qc = value(eye);
+    qc > 0.0
+        && value(p) > 0.0
+        && qa > 0.0
+        && -qb > 0.0
+        && -qb < qa
+        && crate::real::discriminant(qa, qb, qc) > 1e-6 * qb * qb
+}
+
 #[inline(always)]
 fn set_single_point(answer: &mut Reflection, p: ReflectionPoint) {
     if !matches!(answer, Reflection::Visible(_)) {
@@ -273,6 +325,83 @@ fn write_answer(
         _ => {
             let (eye, target) = config;
             *answer = solve_reflection_points(Solver::Fast, Precision::F64, s, eye, target)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::{Extent, Face, Mirror, Quadric};
+    use rand::{Rng, SeedableRng};
+
+    /// Every target `shadowed` culls has no reflection point by the reference solver (the
+    /// robust one, not the batch it short-cuts), on a sphere, two ellipsoids and a paraboloid
+    /// with and without cut extents, from 4 000 seeded eye–target pairs each (half the targets
+    /// anywhere around the body, half behind it as the eye sees it); and the culling is not vacuous (at least a tenth of them culled).
+    #[test]
+    fn culled_targets_have_no_reflection_point() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let cases = [
+            ((1.0, 0.0, 0.2025), (-0.45, 0.45, None)),
+            ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8))),
+            ((0.4, 0.0, 1.0), (-1.5, 1.2, None)),
+            ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9))),
+            ((0.0, -1.0, 0.5), (-0.5, 2.0, None)),
+        ];
+        for ((a, b, c), (z_min, z_max, aperture_radius)) in cases {
+            let m = Mirror::new(
+                Quadric { a, b, c },
+                Extent {
+                    z_min,
+                    z_max,
+                    aperture_radius,
+                },
+                Face::Positive,
+            )
+            .unwrap();
+            let s = m.surface::<f64>();
+            let size = z_max - z_min;
+            let mid = DVec3::new(0.0, 0.0, 0.5 * (z_min + z_max));
+            let mut around = |reach: f64| {
+                mid + DVec3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * size
+                    * reach
+            };
+            let (mut culled, mut tried) = (0, 0);
+            for k in 0..4000 {
+                // Half the targets anywhere around, half behind the body as the eye sees it.
+                let eye = around(4.0);
+                let p = if k % 2 == 0 {
+                    around(3.0)
+                } else {
+                    let jitter = around(0.6) - mid;
+                    mid + (mid - eye).normalize() * size * 1.5 + jitter
+                };
+                let config = (eye, Target::Point(p));
+                if s.value(crate::real::V3::from_dvec3(eye)) <= 0.0 {
+                    continue;
+                }
+                tried += 1;
+                if shadowed(&s, config) {
+                    culled += 1;
+                    let r = solve_reflection_points(
+                        Solver::Reference,
+                        Precision::F64,
+                        &s,
+                        eye,
+                        Target::Point(p),
+                    );
+                    assert!(
+                        r.points().is_empty(),
+                        "{a} {b} {c}: eye {eye} target {p} culled, but {r:?}"
+                    );
+                }
+            }
+            assert!(culled * 10 > tried, "{a} {b} {c}: {culled} of {tried}");
         }
     }
 }

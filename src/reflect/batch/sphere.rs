@@ -153,7 +153,7 @@ impl Newton {
 
 /// The sphere's convex face seen from outside, up to [`BLOCK`] configurations (module docs).
 /// Writes one answer per configuration into `out`.
-pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [Reflection]) {
+pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [&mut Reflection]) {
     let n = configs.len();
     debug_assert!(n <= BLOCK);
     // Set-up, LANES at a time (the last chunk padded with its first configuration).
@@ -250,7 +250,7 @@ pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [Re
                 answer,
                 converged[idx],
                 iterations[idx],
-                &mut out[idx],
+                out[idx],
             );
         }
     }
