@@ -300,8 +300,22 @@ impl<'a> ForwardRenderer<'a> {
 
     /// [`ForwardRenderer::render`] into an existing frame of the camera's size (reused buffers:
     /// what a real-time loop does).
+    ///
+    /// The frame runs on a thread of rayon's pool (moved there once, when called from another
+    /// thread): a parallel stage started from inside the pool costs under a microsecond, one
+    /// started from outside it waits for a worker to wake — 17 to 80 µs each (measured on this
+    /// project's 2-core machine), a dozen times a frame. `total` includes the move.
     pub fn render_into(&mut self, frame: u32, out: &mut Frame) {
         let t_start = Instant::now();
+        if rayon::current_thread_index().is_some() {
+            self.render_on_worker(frame, out, t_start);
+        } else {
+            rayon::scope(|_| self.render_on_worker(frame, out, t_start));
+        }
+    }
+
+    /// [`ForwardRenderer::render_into`] on a thread of rayon's pool, timed from `t_start`.
+    fn render_on_worker(&mut self, frame: u32, out: &mut Frame, t_start: Instant) {
         let scene = self.scene;
         let cam = scene.camera_at(frame);
         assert_eq!(
