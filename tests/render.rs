@@ -291,3 +291,22 @@ fn the_real_time_rgb_pass_matches_the_analysis_pass() {
         }
     }
 }
+
+/// The renderer keeps the virtual vertices' world positions and normals from frame to frame and
+/// transforms only the animated objects' again: on the toy room (a spinning top among static
+/// toys) the kept ones equal a fresh transform exactly, frame after frame, backwards too.
+#[test]
+fn kept_world_positions_equal_a_fresh_transform() {
+    let s =
+        Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/toy_room.toml")).unwrap();
+    assert!(s.objects.iter().any(|o| o.animation.is_some()));
+    let mesh = catoptric::tessellate::tessellate(&s).unwrap();
+    let (mut world, mut normals) = (Vec::new(), Vec::new());
+    let mut last = None;
+    for frame in [0, 1, 2, 7, 3, 3, 0] {
+        mesh.update_world(&s, (last, frame), &mut world, &mut normals);
+        last = Some(frame);
+        assert_eq!(world, mesh.world_positions(&s, frame), "frame {frame}");
+        assert_eq!(normals, mesh.world_normals(&s, frame), "frame {frame}");
+    }
+}

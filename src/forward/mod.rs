@@ -106,6 +106,10 @@ pub struct ForwardRenderer<'a> {
     painter_rank: Vec<u32>,
     /// The virtual vertices the last rendered frame re-projected.
     pub projected_last_frame: Vec<u32>,
+    /// The virtual vertices' world positions and normals at frame `world_frame` (kept: only
+    /// animated objects' vertices move from frame to frame).
+    world: (Vec<DVec3>, Vec<DVec3>),
+    world_frame: Option<u32>,
     scratch: Scratch,
     /// The BVH for shadow rays (only when the scene declares shadows) and the frame it was
     /// built for.
@@ -284,6 +288,8 @@ impl<'a> ForwardRenderer<'a> {
             vertex_error_px: vec![0.0; n],
             painter_rank,
             projected_last_frame: Vec::new(),
+            world: Default::default(),
+            world_frame: None,
             scratch: Scratch::default(),
             shadow_bvh: None,
         })
@@ -329,7 +335,10 @@ impl<'a> ForwardRenderer<'a> {
 
         // 1. Project the scheduled vertices.
         let t0 = Instant::now();
-        let world = self.mesh.world_positions(scene, frame);
+        let (mut world, mut normals) = std::mem::take(&mut self.world);
+        self.mesh
+            .update_world(scene, (self.world_frame, frame), &mut world, &mut normals);
+        self.world_frame = Some(frame);
         let due = self.schedule.vertices_for_frame(frame, cam.eye);
         self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
@@ -363,7 +372,6 @@ impl<'a> ForwardRenderer<'a> {
 
         // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
         let t1 = Instant::now();
-        let normals = self.mesh.world_normals(scene, frame);
         let (direct_verts, direct_tris) = self.direct_geometry(&cam, &world, &normals, &particles);
         let td0 = t1.elapsed().as_secs_f64();
         visibility(
@@ -569,6 +577,7 @@ impl<'a> ForwardRenderer<'a> {
             out.timings["project"] + out.timings["raster"],
         );
         self.scratch = scratch;
+        self.world = (world, normals);
     }
 
     /// Solves the reflection points of the vertices `due` (ascending, unique) seen from `eye`

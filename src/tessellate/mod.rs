@@ -406,6 +406,46 @@ impl VirtualMesh {
             .collect()
     }
 
+    /// [`VirtualMesh::world_positions`] and [`VirtualMesh::world_normals`] at `frame` into
+    /// `world` and `normals`, which hold them at `last` (`None`: they hold nothing yet): only
+    /// the vertices of objects that move between the two frames (animated ones) are transformed
+    /// again.
+    pub fn update_world(
+        &self,
+        scene: &Scene,
+        (last, frame): (Option<u32>, u32),
+        world: &mut Vec<DVec3>,
+        normals: &mut Vec<DVec3>,
+    ) {
+        let fresh = last.is_none() || world.len() != self.positions.len();
+        if fresh {
+            *world = self.world_positions(scene, frame);
+            *normals = self.world_normals(scene, frame);
+            return;
+        }
+        if last == Some(frame) {
+            return;
+        }
+        let moving: Vec<Option<(DAffine3, glam::DQuat)>> = scene
+            .objects
+            .iter()
+            .map(|o| {
+                o.animation
+                    .is_some()
+                    .then(|| (o.world_from_object(frame), o.rotation_at(frame)))
+            })
+            .collect();
+        if moving.iter().all(Option::is_none) {
+            return;
+        }
+        for (k, &o) in self.object.iter().enumerate() {
+            if let Some((xf, rot)) = &moving[o as usize] {
+                world[k] = xf.transform_point3(self.positions[k]);
+                normals[k] = *rot * self.normals[k];
+            }
+        }
+    }
+
     /// World (unit) normals at `frame`.
     pub fn world_normals(&self, scene: &Scene, frame: u32) -> Vec<DVec3> {
         let rot: Vec<glam::DQuat> = scene.objects.iter().map(|o| o.rotation_at(frame)).collect();
