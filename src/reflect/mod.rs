@@ -294,7 +294,7 @@ pub fn solve_in<R: Real>(
 }
 
 /// The target in the solvers' precision (directions normalised).
-fn solver_target<R: Real>(t: Target) -> GTarget<R> {
+pub(crate) fn solver_target<R: Real>(t: Target) -> GTarget<R> {
     match t {
         Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
         Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),

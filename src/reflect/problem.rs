@@ -368,22 +368,28 @@ impl<R: Real> Problem<R> {
         // f(t) = F(c + t d) = qa t² + 2 qb t + qc, lowest at t = −qb/qa when qa > 0.
         let qa = d.x * d.x + d.y * d.y + s.a * d.z * d.z;
         let qb = c.x * d.x + c.y * d.y + s.a * c.z * d.z + s.half() * s.b * d.z;
-        let sheet = s.mirror_sheet();
-        if let (true, Some((_, side))) = (qa < R::zero() && t_max.is_infinite(), sheet) {
-            // A direction in the asymptotic cone: the ray ends inside the sheet it points to
-            // (and never dips into the other one before).
-            return d.z * side > R::zero();
+        if qa < R::zero() && t_max.is_infinite() {
+            if let Some((_, side)) = s.mirror_sheet() {
+                // A direction in the asymptotic cone: the ray ends inside the sheet it points
+                // to (and never dips into the other one before).
+                return d.z * side > R::zero();
+            }
         }
-        if !(qa > R::zero()) {
+        // The cheap refusals first (most segments): no minimum inside (0, t_max), or one that
+        // stays outside K (f_min = qc − qb²/qa ≥ 0).
+        let qc = s.value(c);
+        if !(qa > R::zero() && -qb > R::zero() && qb * qb > qa * qc) {
             return false;
         }
         let t_min = -qb / qa;
-        if !(t_min > R::zero() && t_min < t_max) {
+        if !(t_min < t_max) {
             return false;
         }
         let x = c + d * t_min;
-        let depth = -(s.value(c) - qb * qb / qa) / (R::k(2.0) * s.normal(x).length());
-        let on_sheet = sheet.is_none_or(|(z0, side)| (x.z - z0) * side > R::zero());
+        let depth = -(qc - qb * qb / qa) / (R::k(2.0) * s.normal(x).length());
+        let on_sheet = s
+            .mirror_sheet()
+            .is_none_or(|(z0, side)| (x.z - z0) * side > R::zero());
         on_sheet && depth > R::k(1e-9) * s.scale
     }
 

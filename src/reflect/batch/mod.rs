@@ -84,35 +84,28 @@ pub fn solve_batch_into(
     let fast_f64 = solver == Solver::Fast && precision == Precision::F64;
     // The convex face seen from outside, where the fast path applies (one solution at most).
     let convex = fast_f64 && surface.occlusion_impossible();
-    if convex {
-        let cull = matches!(
-            surface.kind,
-            QuadricKind::Sphere
-                | QuadricKind::ProlateEllipsoid
-                | QuadricKind::OblateEllipsoid
-                | QuadricKind::Paraboloid
-        );
+    if convex && surface.kind == QuadricKind::Sphere {
         for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-            // Targets the body hides from the eye are answered at once; the others are solved
-            // together.
+            // Targets the sphere hides from the eye are answered at once (the convex kernel
+            // tests its lanes itself); the others are solved together.
             let mut live = ArrayVec::<(DVec3, Target), BLOCK>::new();
             let mut slots = ArrayVec::<&mut Reflection, BLOCK>::new();
             for (&config, answer) in block.iter().zip(answers.iter_mut()) {
-                if cull && shadowed(surface, config) {
+                if hidden_by_body(surface, config) {
                     *answer = Reflection::NotVisible(NotVisibleReason::Behind);
                 } else {
                     live.push(config);
                     slots.push(answer);
                 }
             }
-            if live.is_empty() {
-                continue;
-            }
-            if surface.kind == QuadricKind::Sphere {
+            if !live.is_empty() {
                 sphere::block(surface, &live, &mut slots);
-            } else {
-                convex::block(surface, &live, &mut slots);
             }
+        }
+    } else if convex {
+        for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+            let mut slots: ArrayVec<&mut Reflection, BLOCK> = answers.iter_mut().collect();
+            convex::block(surface, block, &mut slots);
         }
     } else {
         for (&(eye, target), answer) in configs.iter().zip(out) {
@@ -122,34 +115,21 @@ pub fn solve_batch_into(
 }
 
 /// Sets `answer` to the single point `p` in place.
-/// Whether the convex body `F < 0` bounded by the mirror's surface (sphere, ellipsoid or
-/// paraboloid, seen from outside: the σ = +1 face) hides the finite target from the eye: the
-/// segment from the eye c to P passes through the body's interior. Such a target has no
-/// reflection point: at a reflection point R seen from c and seeing P, c and P lie strictly on
-/// the outer side of the tangent plane at R, and so does the segment between them, while a
-/// strictly convex body lies on the inner side, touching the plane at R alone. So the segment
-/// would meet the body only at R, on it only for c, R and P collinear (a grazing ray).
-///
-/// With `F(c + t w) = qa t² + 2 qb t + qc` (w = P − c, F(c), F(P) > 0), the segment enters the
-/// interior where its minimum, at t* = −qb/qa ∈ (0, 1), is negative: qb² − qa qc > 0. Decided
-/// only with a margin (the discriminant above 10⁻⁶ qb², i.e. the chord through the body longer
-/// than 10⁻³ of the segment): targets near the grazing boundary are left to the solver.
+/// Whether the scalar fast path answers `Behind` at once: c and P outside the convex body the
+/// mirror's sheet bounds and the segment c–P entering it
+/// ([`crate::reflect::problem::Problem::segment_enters_body`], which states why such a P has no
+/// reflection point).
 #[inline]
-fn shadowed(s: &Surface<f64>, (eye, target): (DVec3, Target)) -> bool {
-    let Target::Point(p) = target else {
-        return false;
-    };
-    let value = |x: DVec3| x.x * x.x + x.y * x.y + (s.a * x.z + s.b) * x.z - s.c;
-    let w = p - eye;
-    let qa = w.x * w.x + w.y * w.y + s.a * w.z * w.z;
-    let qb = eye.x * w.x + eye.y * w.y + (s.a * eye.z + 0.5 * s.b) * w.z;
-    let qc = value(eye);
-    qc > 0.0
-        && value(p) > 0.0
-        && qa > 0.0
-        && -qb > 0.0
-        && -qb < qa
-        && crate::real::discriminant(qa, qb, qc) > 1e-6 * qb * qb
+fn hidden_by_body(s: &Surface<f64>, (eye, target): (DVec3, Target)) -> bool {
+    use crate::real::V3;
+    let p = crate::reflect::problem::Problem::new(
+        *s,
+        V3::from_dvec3(eye),
+        super::solver_target(target),
+    );
+    s.value(p.eye) > 0.0
+        && p.target_point().is_none_or(|q| s.value(q) > 0.0)
+        && p.segment_enters_body()
 }
 
 #[inline(always)]
@@ -335,8 +315,8 @@ mod tests {
     use crate::quadric::{Extent, Face, Mirror, Quadric};
     use rand::{Rng, SeedableRng};
 
-    /// Every target `shadowed` culls has no reflection point by the reference solver (the
-    /// robust one, not the batch it short-cuts), on a sphere, two ellipsoids and a paraboloid
+    /// Every target `hidden_by_body` settles has no reflection point by the reference solver
+    /// (the robust one, not the batch it short-cuts), on a sphere, two ellipsoids and a paraboloid
     /// with and without cut extents, from 4 000 seeded eye–target pairs each (half the targets
     /// anywhere around the body, half behind it as the eye sees it); and the culling is not vacuous (at least a tenth of them culled).
     #[test]
@@ -386,7 +366,7 @@ mod tests {
                     continue;
                 }
                 tried += 1;
-                if shadowed(&s, config) {
+                if hidden_by_body(&s, config) {
                     culled += 1;
                     let r = solve_reflection_points(
                         Solver::Reference,
