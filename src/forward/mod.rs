@@ -245,8 +245,8 @@ struct Scratch {
     mirror: Vec<u8>,
     /// Hit distance of the camera ray at each front mirror pixel (window-sized).
     mirror_t: Vec<f32>,
-    /// Triangle setups of the visibility passes.
-    prepared: Vec<Option<Prepared>>,
+    /// Triangle setups and bins of the visibility passes.
+    prepass: Prepass,
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
     shade_direct: Vec<realtime::ShadeTri>,
     shade_reflected: Vec<realtime::ShadeTri>,
@@ -381,7 +381,7 @@ impl<'a> ForwardRenderer<'a> {
             None,
             false,
             (0..cam.height, 0..cam.width),
-            &mut scratch.prepared,
+            &mut scratch.prepass,
             &mut scratch.direct,
         );
         let td1 = t1.elapsed().as_secs_f64();
@@ -431,7 +431,7 @@ impl<'a> ForwardRenderer<'a> {
             Some(&scratch.mirror),
             painter,
             (mirror_rows.clone(), mirror_cols.clone()),
-            &mut scratch.prepared,
+            &mut scratch.prepass,
             &mut scratch.reflected,
         );
         let now = t2.elapsed().as_secs_f64();
@@ -855,10 +855,17 @@ struct Prepared {
     d_over_z: [f64; 3],
 }
 
+/// A visibility pass's triangle setups (`None` where a triangle covers no pixel centre) and the
+/// triangles of each band of rows (kept across frames).
+#[derive(Default)]
+struct Prepass {
+    setups: Vec<Option<Prepared>>,
+    bins: Vec<Vec<u32>>,
+}
+
 /// Rasterises triangles into the visibility buffer `buf` of the window `(rows, cols)` (row-major,
-/// `cols.len()` per row). Every triangle is set up once (in parallel, into `prepared`, a buffer
-/// kept across frames), binned by the bands of rows it covers, and the bands are drawn in
-/// parallel. With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
+/// `cols.len()` per row). Every triangle is set up once (in parallel), binned by the bands of rows
+/// it covers (both into `prepass`, kept across frames), and the bands are drawn in parallel. With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
 /// `painter`: later triangles overwrite (they must come sorted); otherwise the smallest
 /// interpolated depth wins.
 #[allow(clippy::too_many_arguments)]
@@ -869,7 +876,7 @@ fn visibility(
     mask: Option<&[u8]>,
     painter: bool,
     (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
-    prepared: &mut Vec<Option<Prepared>>,
+    prepass: &mut Prepass,
     buf: &mut Visible,
 ) {
     let w = width;
@@ -903,9 +910,14 @@ fn visibility(
                 ],
             })
         })
-        .collect_into_vec(prepared);
-    // Bin triangles by the bands their rows overlap (keeps their order within a band).
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); bands as usize];
+        .collect_into_vec(&mut prepass.setups);
+    // Bin triangles by the bands their rows overlap (keeps their order within a band; the bins
+    // are kept across frames).
+    let (prepared, bins) = (&mut prepass.setups, &mut prepass.bins);
+    bins.resize_with(bands as usize, Vec::new);
+    for b in bins.iter_mut() {
+        b.clear();
+    }
     for (ti, p) in prepared.iter().enumerate() {
         if let Some(p) = p {
             let (j0, j1) = p.setup.rows();
@@ -919,7 +931,7 @@ fn visibility(
     let n = (cw * h) as usize;
     buf.depth.resize(n, f32::INFINITY);
     buf.tri.resize(n, NO_TRIANGLE);
-    let prepared = &*prepared;
+    let (prepared, bins) = (&*prepared, &*bins);
     buf.depth
         .par_chunks_mut((cw * band) as usize)
         .zip(buf.tri.par_chunks_mut((cw * band) as usize))
