@@ -238,6 +238,8 @@ const MIRROR_FRONT: u8 = 2;
 /// Per-frame buffers kept across frames (no reallocation, no page faults).
 #[derive(Default)]
 struct Scratch {
+    direct_verts: Vec<RasterVertex>,
+    direct_tris: Vec<RasterTri>,
     refl_verts: Vec<RasterVertex>,
     refl_tris: Vec<RasterTri>,
     direct: Visible,
@@ -372,7 +374,16 @@ impl<'a> ForwardRenderer<'a> {
 
         // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
         let t1 = Instant::now();
-        let (direct_verts, direct_tris) = self.direct_geometry(&cam, &world, &normals, &particles);
+        let (mut direct_verts, mut direct_tris) = (
+            std::mem::take(&mut scratch.direct_verts),
+            std::mem::take(&mut scratch.direct_tris),
+        );
+        self.direct_geometry(
+            &cam,
+            (&world, &normals, &particles),
+            &mut direct_verts,
+            &mut direct_tris,
+        );
         let td0 = t1.elapsed().as_secs_f64();
         visibility(
             cam.width,
@@ -572,6 +583,8 @@ impl<'a> ForwardRenderer<'a> {
             .insert("total".into(), t_start.elapsed().as_secs_f64());
         scratch.refl_verts = refl_verts;
         scratch.refl_tris = refl_tris;
+        scratch.direct_verts = direct_verts;
+        scratch.direct_tris = direct_tris;
         out.timings.insert(
             "reflection_update".into(),
             out.timings["project"] + out.timings["raster"],
@@ -651,17 +664,19 @@ impl<'a> ForwardRenderer<'a> {
             .reduce(|| [0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]))
     }
 
-    /// The virtual meshes (and particles) as seen directly by the camera.
+    /// The virtual meshes (and particles) as seen directly by the camera, into `verts` and `tris`
+    /// (buffers kept across frames).
     fn direct_geometry(
         &self,
         cam: &Camera,
-        world: &[DVec3],
-        normals: &[DVec3],
-        particles: &[[crate::tessellate::Sample; 4]],
-    ) -> (Vec<RasterVertex>, Vec<RasterTri>) {
+        (world, normals, particles): (&[DVec3], &[DVec3], &[[crate::tessellate::Sample; 4]]),
+        verts: &mut Vec<RasterVertex>,
+        tris: &mut Vec<RasterTri>,
+    ) {
         let projector = cam.projector();
         let project = |p: DVec3| projector.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
-        let mut verts = Vec::with_capacity(world.len());
+        verts.clear();
+        tris.clear();
         for (k, p) in world.iter().enumerate() {
             let o = self.mesh.object[k];
             let (screen, z) = project(*p).unwrap_or((DVec2::NAN, f64::NAN));
@@ -678,13 +693,13 @@ impl<'a> ForwardRenderer<'a> {
                 error_px: 0.0,
             });
         }
-        let mut tris: Vec<RasterTri> = self
-            .mesh
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|&k| verts[k as usize].view_depth > 0.0))
-            .map(|t| RasterTri { v: *t, rank: 0 })
-            .collect();
+        tris.extend(
+            self.mesh
+                .triangles
+                .iter()
+                .filter(|t| t.iter().all(|&k| verts[k as usize].view_depth > 0.0))
+                .map(|t| RasterTri { v: *t, rank: 0 }),
+        );
         let pid = self.scene.objects.len() as u32;
         for q in particles {
             let base = verts.len() as u32;
@@ -710,7 +725,6 @@ impl<'a> ForwardRenderer<'a> {
                 }
             }
         }
-        (verts, tris)
     }
 
     /// The reflected triangles: one per consistent branch of each virtual triangle.
