@@ -1303,32 +1303,16 @@ fn sphere_row_span(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::quadric::test_mirrors::{mirror, CASES};
     use crate::quadric::{Extent, Face, Mirror, Quadric};
 
     /// Every surface point inside the extent lies in the enclosing sphere, which is tight: the
     /// farthest sampled point is within 0.1 % of its radius (exactly the sphere for a sphere).
     #[test]
     fn the_enclosing_sphere_holds_the_mirror_and_is_tight() {
-        let cases = [
-            ((1.0, 0.0, 0.2025), (-0.45, 0.45, None)),
-            ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8))),
-            ((0.4, 0.0, 1.0), (-1.5, 1.2, None)),
-            ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9))),
-            ((0.0, -1.0, 0.5), (-0.5, 2.0, None)),
-            ((-1.0, 0.0, -1.0), (1.0, 3.0, Some(2.0))),
-            ((-0.5, 0.2, 1.0), (-2.0, 2.0, None)),
-        ];
-        for ((a, b, c), (z_min, z_max, aperture_radius)) in cases {
-            let m = Mirror::new(
-                Quadric { a, b, c },
-                Extent {
-                    z_min,
-                    z_max,
-                    aperture_radius,
-                },
-                Face::Positive,
-            )
-            .unwrap();
+        for case in CASES {
+            let ((a, b, c), (z_min, z_max, aperture_radius)) = case;
+            let m = mirror(case, Face::Positive);
             let (centre, r) = enclosing_sphere(&m);
             let mut farthest: f64 = 0.0;
             for i in 0..=2000 {
@@ -1362,38 +1346,22 @@ mod tests {
 
     /// The mask's written-out intersection (`MirrorProbe::hit_param`, rays of any length) finds
     /// what `Surface::intersect_ray` finds for the unit ray: the same face and the same distance
-    /// (to 1e-12 relative), or no hit, on 7 mirrors (apertures, both faces, all kinds) from
-    /// 200 seeded eyes × 50 directions each, aimed around the mirror (about half the rays hit).
+    /// (to 1e-12 relative), or no hit, on the 7 test mirrors (apertures, both faces, every kind,
+    /// a rotated and shifted pose) from 200 seeded eyes × 50 directions each, aimed around the
+    /// mirror (more than a fifth of the rays must hit).
     #[test]
     fn the_mask_probe_agrees_with_the_ray_intersection() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let cases = [
-            ((1.0, 0.0, 0.2025), (-0.45, 0.45, None), Face::Positive),
-            ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8)), Face::Negative),
-            ((0.4, 0.0, 1.0), (-1.5, 1.2, None), Face::Positive),
-            ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9)), Face::Negative),
-            ((0.0, -1.0, 0.5), (-0.5, 2.0, None), Face::Positive),
-            ((-1.0, 0.0, -1.0), (1.0, 3.0, Some(2.0)), Face::Positive),
-            ((-0.5, 0.2, 1.0), (-2.0, 2.0, None), Face::Negative),
-        ];
+        let faces = [Face::Positive, Face::Negative];
         let (mut hits, mut rays) = (0, 0);
-        for ((a, b, c), (z_min, z_max, aperture_radius), face) in cases {
+        for (k, case) in CASES.into_iter().enumerate() {
+            let (a, b, c) = case.0;
             let pose = glam::DAffine3::from_rotation_translation(
                 glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1),
                 DVec3::new(0.5, -0.2, 1.0),
             );
-            let m = Mirror::new(
-                Quadric { a, b, c },
-                Extent {
-                    z_min,
-                    z_max,
-                    aperture_radius,
-                },
-                face,
-            )
-            .unwrap()
-            .with_pose(pose);
+            let m = mirror(case, faces[k % 2]).with_pose(pose);
             let (centre, radius) = enclosing_sphere(&m);
             for _ in 0..200 {
                 let v = |rng: &mut rand_chacha::ChaCha8Rng| {

@@ -183,9 +183,10 @@ pub(super) struct RgbPass<'a> {
 
 impl RgbPass<'_> {
     /// Shades every pixel into `rgb` (row-major, the camera's size), in parallel over rows. Mirror
-    /// pixels are shaded as seen from the exact mirror point of the pixel, and show the
-    /// environment along the exact reflected direction where no object is drawn, as in the
-    /// analysis pass.
+    /// pixels are shaded as seen from the mirror point of the pixel (the mask's exact hit, its
+    /// distance kept in f32), and show the environment along the direction reflected about the
+    /// quadric's normal there where no object is drawn, as the analysis pass does from its own
+    /// f64 intersection.
     pub(super) fn run(&self, rgb: &mut [[f32; 3]]) {
         let w = self.cam.width as usize;
         let gen = self.cam.rays();

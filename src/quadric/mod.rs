@@ -433,3 +433,38 @@ impl WorldMirror {
         })
     }
 }
+
+/// Mirrors for unit tests: one of every kind, with and without apertures.
+#[cfg(test)]
+pub(crate) mod test_mirrors {
+    use super::{Extent, Face, Mirror, Quadric};
+
+    /// `((A, B, C), (z_min, z_max, aperture radius))`.
+    pub type Case = ((f64, f64, f64), (f64, f64, Option<f64>));
+
+    /// Two spheres (one cut by an aperture), a prolate and an oblate ellipsoid piece, a
+    /// paraboloid, a two-sheet and a one-sheet hyperboloid.
+    pub const CASES: [Case; 7] = [
+        ((1.0, 0.0, 0.2025), (-0.45, 0.45, None)),
+        ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8))),
+        ((0.4, 0.0, 1.0), (-1.5, 1.2, None)),
+        ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9))),
+        ((0.0, -1.0, 0.5), (-0.5, 2.0, None)),
+        ((-1.0, 0.0, -1.0), (1.0, 3.0, Some(2.0))),
+        ((-0.5, 0.2, 1.0), (-2.0, 2.0, None)),
+    ];
+
+    /// The mirror of a case with reflective face `face` (identity pose).
+    pub fn mirror(((a, b, c), (z_min, z_max, aperture_radius)): Case, face: Face) -> Mirror {
+        Mirror::new(
+            Quadric { a, b, c },
+            Extent {
+                z_min,
+                z_max,
+                aperture_radius,
+            },
+            face,
+        )
+        .expect("a valid test mirror")
+    }
+}

@@ -312,34 +312,32 @@ fn write_answer(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::quadric::{Extent, Face, Mirror, Quadric};
+    use crate::quadric::test_mirrors::{mirror, CASES};
+    use crate::quadric::Face;
     use rand::{Rng, SeedableRng};
 
     /// Every target `hidden_by_body` settles has no reflection point by the reference solver
-    /// (the robust one, not the batch it short-cuts), on a sphere, two ellipsoids and a paraboloid
-    /// with and without cut extents, from 4 000 seeded eye–target pairs each (half the targets
-    /// anywhere around the body, half behind it as the eye sees it); and the culling is not vacuous (at least a tenth of them culled).
+    /// (the robust one, not the batch it short-cuts), on the test mirrors that bound a convex
+    /// body (two spheres, two ellipsoids, a paraboloid; cut extents and apertures), from 4 000
+    /// seeded eye–target pairs each (half the targets anywhere around the body, half behind it
+    /// as the eye sees it); and the culling is not vacuous (at least a tenth of them culled).
     #[test]
     fn culled_targets_have_no_reflection_point() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let cases = [
-            ((1.0, 0.0, 0.2025), (-0.45, 0.45, None)),
-            ((1.0, 0.0, 1.0), (-0.3, 1.0, Some(0.8))),
-            ((0.4, 0.0, 1.0), (-1.5, 1.2, None)),
-            ((2.5, 0.3, 1.0), (-0.7, 0.5, Some(0.9))),
-            ((0.0, -1.0, 0.5), (-0.5, 2.0, None)),
-        ];
-        for ((a, b, c), (z_min, z_max, aperture_radius)) in cases {
-            let m = Mirror::new(
-                Quadric { a, b, c },
-                Extent {
-                    z_min,
-                    z_max,
-                    aperture_radius,
-                },
-                Face::Positive,
+        // The kinds whose σ = +1 face bounds a convex body the segment test applies to.
+        let bounded = |m: &crate::quadric::Mirror| {
+            matches!(
+                m.quadric.kind(),
+                QuadricKind::Sphere
+                    | QuadricKind::ProlateEllipsoid
+                    | QuadricKind::OblateEllipsoid
+                    | QuadricKind::Paraboloid
             )
-            .unwrap();
+        };
+        let mirrors = CASES.map(|case| mirror(case, Face::Positive));
+        for m in mirrors.iter().filter(|m| bounded(m)) {
+            let (a, b, c) = (m.quadric.a, m.quadric.b, m.quadric.c);
+            let (z_min, z_max) = (m.extent.z_min, m.extent.z_max);
             let s = m.surface::<f64>();
             let size = z_max - z_min;
             let mid = DVec3::new(0.0, 0.0, 0.5 * (z_min + z_max));
