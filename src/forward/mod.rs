@@ -238,8 +238,10 @@ const MIRROR_FRONT: u8 = 2;
 /// Per-frame buffers kept across frames (no reallocation, no page faults).
 #[derive(Default)]
 struct Scratch {
+    /// The direct view's raster vertices and triangles.
     direct_verts: Vec<RasterVertex>,
     direct_tris: Vec<RasterTri>,
+    /// The reflection's.
     refl_verts: Vec<RasterVertex>,
     refl_tris: Vec<RasterTri>,
     direct: Visible,
@@ -879,7 +881,8 @@ struct Prepass {
 
 /// Rasterises triangles into the visibility buffer `buf` of the window `(rows, cols)` (row-major,
 /// `cols.len()` per row). Every triangle is set up once (in parallel), binned by the bands of rows
-/// it covers (both into `prepass`, kept across frames), and the bands are drawn in parallel. With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
+/// it covers (both into `prepass`, kept across frames), and the bands are drawn in parallel.
+/// With `mask`, only pixels whose mirror state is [`MIRROR_FRONT`] are drawn.
 /// `painter`: later triangles overwrite (they must come sorted); otherwise the smallest
 /// interpolated depth wins.
 #[allow(clippy::too_many_arguments)]
@@ -1050,11 +1053,10 @@ impl MirrorProbe {
 
     fn of(m: &crate::quadric::Mirror, eye: DVec3) -> Self {
         let mirror = WorldMirror::new(m);
+        let eye_local = crate::real::V3::from_dvec3(mirror.mirror_from_world.transform_point3(eye));
         Self {
-            eye_local: crate::real::V3::from_dvec3(mirror.mirror_from_world.transform_point3(eye)),
-            eye_value: mirror.surface.value(crate::real::V3::from_dvec3(
-                mirror.mirror_from_world.transform_point3(eye),
-            )),
+            eye_local,
+            eye_value: mirror.surface.value(eye_local),
             mirror,
             eye,
             bounds: enclosing_sphere(m),

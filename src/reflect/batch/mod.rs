@@ -114,7 +114,6 @@ pub fn solve_batch_into(
     }
 }
 
-/// Sets `answer` to the single point `p` in place.
 /// Whether the scalar fast path answers `Behind` at once: c and P outside the convex body the
 /// mirror's sheet bounds and the segment c–P entering it
 /// ([`crate::reflect::problem::Problem::segment_enters_body`], which states why such a P has no
@@ -132,6 +131,7 @@ fn hidden_by_body(s: &Surface<f64>, (eye, target): (DVec3, Target)) -> bool {
         && p.segment_enters_body()
 }
 
+/// Sets `answer` to the single point `p` in place.
 #[inline(always)]
 fn set_single_point(answer: &mut Reflection, p: ReflectionPoint) {
     if !matches!(answer, Reflection::Visible(_)) {
