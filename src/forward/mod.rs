@@ -247,8 +247,8 @@ struct Scratch {
     direct: Visible,
     reflected: Visible,
     mirror: Vec<u8>,
-    /// Hit distance of the camera ray at each front mirror pixel (window-sized).
-    mirror_t: Vec<f32>,
+    /// View depth of the mirror hit at each front mirror pixel (window-sized).
+    mirror_depth: Vec<f32>,
     /// Triangle setups and bins of the visibility passes.
     prepass: Prepass,
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
@@ -406,7 +406,7 @@ impl<'a> ForwardRenderer<'a> {
             &region,
             &scratch.direct,
             &mut scratch.mirror,
-            &mut scratch.mirror_t,
+            &mut scratch.mirror_depth,
         );
         // The stage and its parts (seconds).
         let now = t1.elapsed().as_secs_f64();
@@ -494,7 +494,7 @@ impl<'a> ForwardRenderer<'a> {
                 direct: &scratch.direct,
                 reflected: &scratch.reflected,
                 region: &region,
-                mirror_t: &scratch.mirror_t,
+                mirror_depth: &scratch.mirror_depth,
                 direct_tris: &scratch.shade_direct,
                 reflected_tris: &scratch.shade_reflected,
                 shader: &fast,
@@ -1229,28 +1229,28 @@ impl MirrorRegion {
 }
 
 /// Per-pixel mirror state (exact ray–quadric intersection across the region's spans, against
-/// the direct view's depth) into `state` (image-sized), and the hit distance along the unit
-/// camera ray of each [`MIRROR_FRONT`] pixel into `hit_t` (window-sized, written only there).
+/// the direct view's depth) into `state` (image-sized), and the view depth of the hit of each
+/// [`MIRROR_FRONT`] pixel into `hit_depth` (window-sized, written only there).
 fn mirror_pixels(
     probe: &MirrorProbe,
     cam: &Camera,
     region: &MirrorRegion,
     direct: &Visible,
     state: &mut Vec<u8>,
-    hit_t: &mut Vec<f32>,
+    hit_depth: &mut Vec<f32>,
 ) {
     let w = cam.width as usize;
     let gen = cam.rays();
     state.clear();
     state.resize(w * cam.height as usize, MIRROR_NONE);
-    hit_t.resize(region.rows.len() * region.cols.len(), f32::NAN);
+    hit_depth.resize(region.rows.len() * region.cols.len(), f32::NAN);
     let cw = region.cols.len().max(1);
     let rows = region.rows.start as usize..region.rows.end as usize;
     state[rows.start * w..rows.end * w]
         .par_chunks_mut(w)
-        .zip(hit_t.par_chunks_mut(cw))
+        .zip(hit_depth.par_chunks_mut(cw))
         .enumerate()
-        .for_each(|(r, (row, ts))| {
+        .for_each(|(r, (row, depths))| {
             let j = rows.start + r;
             let (a, b) = probe.row_rays(&gen, j as f64 + 0.5);
             let (first, end) = region.spans[j];
@@ -1261,7 +1261,7 @@ fn mirror_pixels(
                 row[i] = match probe.hit_param(d, s_obj) {
                     None => MIRROR_NONE,
                     Some((s, true)) => {
-                        ts[i - region.cols.start as usize] = (s * d.length()) as f32;
+                        depths[i - region.cols.start as usize] = s as f32;
                         MIRROR_FRONT
                     }
                     Some((_, false)) => MIRROR_BACK,

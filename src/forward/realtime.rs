@@ -1,10 +1,10 @@
 //! The real-time shading pass: RGB only, in f32 — what an interactive loop needs of a frame.
 //!
 //! The visibility buffers and the mirror mask are the ones the analysis pass uses (`Frame` with
-//! every output, f64); a mirror pixel's viewpoint is its exact mirror hit, here from the hit
-//! distance the mask's probe kept (f32) instead of a second probe. Only the per-pixel
-//! interpolation and the shading differ in precision. Each drawn triangle is prepared once per frame ([`ShadeTri`]):
-//! the perspective-correct barycentrics are planes in screen space,
+//! every output, f64); a mirror pixel's viewpoint is its exact mirror hit, here from the view
+//! depth the mask's probe kept (f32) instead of a second probe. Only the per-pixel
+//! interpolation and the shading differ in precision. Each drawn triangle is prepared once per
+//! frame ([`ShadeTri`]): the perspective-correct barycentrics are planes in screen space,
 //!
 //! ```text
 //! wₖ(x, y) = λₖ(x, y) / zₖ = ∂ₓwₖ (x − x₀) + ∂ᵧwₖ (y − y₀) + δₖ₀ / z₀,    bₖ = wₖ / Σ wₖ
@@ -172,10 +172,10 @@ pub(super) struct RgbPass<'a> {
     pub mirror: &'a [u8],
     pub direct: &'a Visible,
     pub reflected: &'a Visible,
-    /// The window of the reflected visibility buffer and of `mirror_t`.
+    /// The window of the reflected visibility buffer and of `mirror_depth`.
     pub region: &'a MirrorRegion,
-    /// Camera-ray distance to the mirror at each front mirror pixel (window-sized).
-    pub mirror_t: &'a [f32],
+    /// View depth of the mirror hit at each front mirror pixel (window-sized).
+    pub mirror_depth: &'a [f32],
     pub direct_tris: &'a [ShadeTri],
     pub reflected_tris: &'a [ShadeTri],
     pub shader: &'a ShaderF32<'a>,
@@ -193,6 +193,10 @@ impl RgbPass<'_> {
         let eye = self.cam.eye.as_vec3a();
         rgb.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
             let y = j as f32 + 0.5;
+            // The row's unnormalised camera rays u(x) = u₀ + x ∂ₓu: the mirror point of a pixel is
+            // eye + u s, s the view depth the mask kept.
+            let u0 = gen.unnormalised(0.0, j as f64 + 0.5);
+            let du = gen.unnormalised(1.0, j as f64 + 0.5) - u0;
             let mut i = 0;
             while i < w {
                 let k = j * w + i;
@@ -220,20 +224,20 @@ impl RgbPass<'_> {
                 let x = i as f32 + 0.5;
                 let c = match self.mirror[k] {
                     MIRROR_FRONT => {
-                        let dir = gen.direction(i as f64 + 0.5, j as f64 + 0.5);
                         let kr = self.region.index(i, j);
+                        let s = self.mirror_depth[kr];
                         match self.reflected.hit(kr) {
                             Some(t) => {
                                 // Seen from the exact mirror point of the pixel.
-                                let point = eye + dir.as_vec3a() * self.mirror_t[kr];
+                                let u = u0.as_vec3a() + du.as_vec3a() * x;
+                                let point = eye + u * s;
                                 self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
                             }
                             None => {
-                                // The mirror point from the mask's hit distance; its normal
-                                // from the quadric's gradient.
-                                let point = self.cam.eye + dir * self.mirror_t[kr] as f64;
-                                let normal = self.probe.normal_at(point);
-                                let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
+                                // The mirror point, its normal from the quadric's gradient.
+                                let u = u0 + du * (i as f64 + 0.5);
+                                let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
+                                let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
                                 self.environment.radiance(rd).as_vec3a()
                             }
                         }
