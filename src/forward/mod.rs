@@ -1039,8 +1039,6 @@ struct MirrorProbe {
     eye: DVec3,
     /// The eye in the mirror frame.
     eye_local: crate::real::V3<f64>,
-    /// The quadric's value at the eye (the constant term of every camera ray's quadratic).
-    eye_value: f64,
     /// The smallest sphere about the extent's mid-axis point holding the mirror (world;
     /// [`enclosing_sphere`]).
     bounds: (DVec3, f64),
@@ -1056,7 +1054,6 @@ impl MirrorProbe {
         let eye_local = crate::real::V3::from_dvec3(mirror.mirror_from_world.transform_point3(eye));
         Self {
             eye_local,
-            eye_value: mirror.surface.value(eye_local),
             mirror,
             eye,
             bounds: enclosing_sphere(m),
@@ -1083,43 +1080,13 @@ impl MirrorProbe {
 
     /// The first mirror hit of the camera ray `eye + s d` (`d` in the mirror frame, any length)
     /// with `0 < s < s_max`: its parameter `s` and whether it is on the reflective face — what the
-    /// mirror mask needs. The distance along the unit ray is `s |d|` (the pose is rigid). The
-    /// arithmetic of [`crate::quadric::surface::Surface::intersect_ray`] (same roots, same
-    /// order, same tests), written out in f64 for the per-pixel loop.
+    /// mirror mask needs. The distance along the unit ray is `s |d|` (the pose is rigid).
     #[inline(always)]
     fn hit_param(&self, d: crate::real::V3<f64>, s_max: f64) -> Option<(f64, bool)> {
-        let sf = &self.mirror.surface;
-        let o = self.eye_local;
-        let qa = d.x * d.x + d.y * d.y + sf.a * d.z * d.z;
-        let qb = o.x * d.x + o.y * d.y + (sf.a * o.z + 0.5 * sf.b) * d.z;
-        let qc = self.eye_value;
-        let (roots, n) = if qa.abs() <= f64::EPSILON * 8.0 * d.length_squared() {
-            if qb == 0.0 {
-                return None;
-            }
-            ([-qc / (qb + qb), 0.0], 1)
-        } else {
-            let disc = crate::real::discriminant(qa, qb, qc);
-            if disc < 0.0 {
-                return None;
-            }
-            let q = -(qb + disc.sqrt().copysign(qb));
-            let (t1, t2) = if q == 0.0 {
-                (0.0, 0.0)
-            } else {
-                (q / qa, qc / q)
-            };
-            ([t1.min(t2), t1.max(t2)], 2)
-        };
-        for &t in &roots[..n] {
-            if t > 0.0 && t < s_max {
-                let p = o + d * t;
-                if sf.in_extent(p, 0.0) {
-                    return Some((t, sf.sigma * sf.normal(p).dot(d) < 0.0));
-                }
-            }
-        }
-        None
+        self.mirror
+            .surface
+            .intersect_ray(self.eye_local, d, 0.0, s_max)
+            .map(|h| (h.t, h.on_reflective_face))
     }
 
     /// The unit normal toward the reflective side at the mirror point `p` (world), from the
@@ -1306,7 +1273,7 @@ fn sphere_row_span(
 mod tests {
     use super::*;
     use crate::quadric::test_mirrors::{mirror, CASES};
-    use crate::quadric::{Extent, Face, Mirror, Quadric};
+    use crate::quadric::Face;
 
     /// Every surface point inside the extent lies in the enclosing sphere, which is tight: the
     /// farthest sampled point is within 0.1 % of its radius (exactly the sphere for a sphere).
@@ -1329,25 +1296,14 @@ mod tests {
             assert!(farthest <= r, "{a} {b} {c}: {farthest} > {r}");
             assert!(farthest > 0.999 * r, "{a} {b} {c}: {farthest} ≪ {r}");
         }
-        let sphere = Mirror::new(
-            Quadric {
-                a: 1.0,
-                b: 0.0,
-                c: 0.2025,
-            },
-            Extent {
-                z_min: -0.45,
-                z_max: 0.45,
-                aperture_radius: None,
-            },
-            Face::Positive,
-        )
-        .unwrap();
+        // The first test mirror is the sphere of radius 0.45.
+        let sphere = mirror(CASES[0], Face::Positive);
         assert!((enclosing_sphere(&sphere).1 - 0.45).abs() < 1e-8);
     }
 
-    /// The mask's written-out intersection (`MirrorProbe::hit_param`, rays of any length) finds
-    /// what `Surface::intersect_ray` finds for the unit ray: the same face and the same distance
+    /// The mask's intersection of unnormalised rays (`MirrorProbe::hit_param`, rays of any
+    /// length) finds what `Surface::intersect_ray` finds for the unit ray: the same face and the
+    /// same distance
     /// (to 1e-12 relative), or no hit, on the 7 test mirrors (apertures, both faces, every kind,
     /// a rotated and shifted pose) from 200 seeded eyes × 50 directions each, aimed around the
     /// mirror (more than a fifth of the rays must hit).

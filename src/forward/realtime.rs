@@ -197,6 +197,7 @@ impl RgbPass<'_> {
             // eye + u s, s the view depth the mask kept.
             let u0 = gen.unnormalised(0.0, j as f64 + 0.5);
             let du = gen.unnormalised(1.0, j as f64 + 0.5) - u0;
+            let (u0_f32, du_f32) = (u0.as_vec3a(), du.as_vec3a());
             let mut i = 0;
             while i < w {
                 let k = j * w + i;
@@ -229,7 +230,7 @@ impl RgbPass<'_> {
                         match self.reflected.hit(kr) {
                             Some(t) => {
                                 // Seen from the exact mirror point of the pixel.
-                                let u = u0.as_vec3a() + du.as_vec3a() * x;
+                                let u = u0_f32 + du_f32 * x;
                                 let point = eye + u * s;
                                 self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
                             }

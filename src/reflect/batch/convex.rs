@@ -284,7 +284,7 @@ impl Lanes {
 
 /// The convex face seen from outside, up to [`BLOCK`] configurations (module docs). Writes one
 /// answer per configuration into `out`.
-pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [&mut Reflection]) {
+pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [Reflection]) {
     let n = configs.len();
     let body = Body::new(s);
     let mut lanes = ArrayVec::<Lanes, { BLOCK / LANES }>::new();
@@ -356,7 +356,7 @@ pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [&m
             let idx = k * LANES + i;
             let settled = flag(taken[k], i) && !flag(l.active, i) && flag(on_sheet, i);
             let iterations = lane(l.iterations, i) as u32;
-            write_answer(s, configs[idx], answer, settled, iterations, out[idx]);
+            write_answer(s, configs[idx], answer, settled, iterations, &mut out[idx]);
         }
     }
 }

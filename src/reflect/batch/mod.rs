@@ -104,8 +104,7 @@ pub fn solve_batch_into(
         }
     } else if convex {
         for (block, answers) in configs.chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-            let mut slots: ArrayVec<&mut Reflection, BLOCK> = answers.iter_mut().collect();
-            convex::block(surface, block, &mut slots);
+            convex::block(surface, block, answers);
         }
     } else {
         for (&(eye, target), answer) in configs.iter().zip(out) {
