@@ -235,3 +235,105 @@ fn particles_are_deterministic_and_live_their_lifetime() {
         .collect();
     assert!(same[0].center.z > at10.last().unwrap().center.z);
 }
+
+/// Twice the vector area of the triangles `tris` of `mesh` (the sum of their cross products: for
+/// a flat piece, twice its area along its normal).
+fn vector_area(mesh: &catoptric::tessellate::VirtualMesh, tris: &[[u32; 3]]) -> DVec3 {
+    tris.iter()
+        .map(|t| {
+            let p = t.map(|k| mesh.positions[k as usize]);
+            (p[1] - p[0]).cross(p[2] - p[0])
+        })
+        .sum()
+}
+
+#[test]
+fn the_direct_triangles_tile_each_piece_as_its_lattice_does() {
+    use catoptric::tessellate::PieceShape;
+    let objects = format!(
+        "{}[[objects]]\nkind = \"box\"\nsize = [0.5, 0.7, 0.3]\nposition = [0.0, -2.0, 0.0]\n\
+         [[objects]]\nkind = \"cylinder\"\nradius = 0.3\nheight = 0.5\nposition = [0.0, 2.0, 0.0]\n\
+         [[objects]]\nkind = \"mesh\"\npath = \"{}\"\ntessellation = 3\n",
+        quad_at(-1.5),
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes/assets/top.obj")
+            .display()
+    );
+    let mesh = tessellate(&scene(&objects, "")).unwrap();
+    let lattice: std::collections::HashSet<[u32; 3]> = mesh.triangles.iter().copied().collect();
+    let mut totals = Vec::new();
+    // Corners refused on one side of a plane through the scene (as the camera plane refuses the
+    // vertices behind it), and everywhere.
+    for (name, refuse) in [
+        (
+            "none refused",
+            Box::new(|_: DVec3| false) as Box<dyn Fn(DVec3) -> bool>,
+        ),
+        ("y > 0.1 refused", Box::new(|p: DVec3| p.y > 0.1)),
+        ("z < 0.05 refused", Box::new(|p: DVec3| p.z < 0.05)),
+        ("all refused", Box::new(|_: DVec3| true)),
+    ] {
+        let ok = |k: u32| !refuse(mesh.positions[k as usize]);
+        let mut by_piece = vec![Vec::new(); mesh.pieces.len()];
+        let mut piece = 0;
+        mesh.direct_triangles(ok, |t| {
+            // Pieces are emitted in order and own consecutive vertex ranges.
+            while t[0] >= mesh.pieces[piece].first_vertex + mesh.pieces[piece].vertex_count {
+                piece += 1;
+            }
+            by_piece[piece].push(t);
+        });
+        for (pc, tris) in mesh.pieces.iter().zip(&by_piece) {
+            let own = &mesh.triangles[pc.first_triangle as usize..][..pc.triangle_count as usize];
+            let in_piece =
+                |k: u32| (pc.first_vertex..pc.first_vertex + pc.vertex_count).contains(&k);
+            assert!(
+                tris.iter().flatten().all(|&k| in_piece(k)),
+                "{name}: {pc:?}"
+            );
+            // The same surface: equal vector areas (flat pieces), the same triangles (curved).
+            let (a, b) = (vector_area(&mesh, tris), vector_area(&mesh, own));
+            assert!(
+                (a - b).length() <= 1e-12 * b.length(),
+                "{name}: {a} vs {b}, {pc:?}"
+            );
+            match pc.shape {
+                PieceShape::Curved => assert!(tris.as_slice() == own, "{name}: {pc:?}"),
+                _ => {
+                    // Every triangle is the lattice's own or has only accepted corners, wound as
+                    // the lattice (the same normal direction).
+                    for t in tris {
+                        assert!(
+                            lattice.contains(t) || t.iter().all(|&k| ok(k)),
+                            "{name}: {t:?}"
+                        );
+                        let p = t.map(|k| mesh.positions[k as usize]);
+                        assert!(
+                            (p[1] - p[0]).cross(p[2] - p[0]).dot(b) > 0.0,
+                            "{name}: {t:?}"
+                        );
+                    }
+                    if name == "none refused" {
+                        let corners = if pc.shape == PieceShape::AffineQuad {
+                            2
+                        } else {
+                            1
+                        };
+                        assert_eq!(tris.len(), corners, "{pc:?}");
+                    }
+                    if name == "all refused" {
+                        // Split down to the lattice's cells: its own triangles, each once.
+                        let (mut a, mut b) = (tris.clone(), own.to_vec());
+                        a.sort_unstable();
+                        b.sort_unstable();
+                        assert!(a == b, "{pc:?}: {} vs {} triangles", a.len(), b.len());
+                    }
+                }
+            }
+        }
+        totals.push(by_piece.iter().map(Vec::len).sum::<usize>());
+    }
+    // Refusing more corners splits more: 6 700, 16 340, 22 100, 26 970 triangles here.
+    assert!(totals.windows(2).all(|w| w[0] < w[1]), "{totals:?}");
+    assert_eq!(totals[3], mesh.triangles.len());
+}

@@ -386,6 +386,8 @@ impl<'a> ForwardRenderer<'a> {
             &mut direct_verts,
             &mut direct_tris,
         );
+        out.counters
+            .insert("direct_triangles".into(), direct_tris.len() as u64);
         let td0 = t1.elapsed().as_secs_f64();
         visibility(
             cam.width,
@@ -695,13 +697,23 @@ impl<'a> ForwardRenderer<'a> {
                 error_px: 0.0,
             });
         }
-        tris.extend(
-            self.mesh
-                .triangles
-                .iter()
-                .filter(|t| t.iter().all(|&k| verts[k as usize].view_depth > 0.0))
-                .map(|t| RasterTri { v: *t, rank: 0 }),
-        );
+        // Affine pieces are drawn by their corners where those are in front of the camera and
+        // within a guard band of one image size around the image: there the rasteriser's fixed
+        // point and the f32 shading planes hold such a triangle exactly; elsewhere by smaller
+        // lattice rectangles, down to the lattice's cells.
+        let (w, h) = (cam.width as f64, cam.height as f64);
+        let corner_ok = |k: u32| {
+            let v = &verts[k as usize];
+            v.view_depth > 0.0
+                && (-w..=2.0 * w).contains(&v.screen.x)
+                && (-h..=2.0 * h).contains(&v.screen.y)
+        };
+        let in_front = |t: &[u32; 3]| t.iter().all(|&k| verts[k as usize].view_depth > 0.0);
+        self.mesh.direct_triangles(corner_ok, |t| {
+            if in_front(&t) {
+                tris.push(RasterTri { v: t, rank: 0 });
+            }
+        });
         let pid = self.scene.objects.len() as u32;
         for q in particles {
             let base = verts.len() as u32;

@@ -364,6 +364,25 @@ pub struct PieceInfo {
     pub distance: f64,
     pub first_vertex: u32,
     pub vertex_count: u32,
+    /// The piece's triangles: `triangles[first_triangle..][..triangle_count]`.
+    pub first_triangle: u32,
+    pub triangle_count: u32,
+    /// How the lattice is laid out and whether the surface is affine in its parameters.
+    pub shape: PieceShape,
+}
+
+/// A piece's lattice, as [`VirtualMesh::direct_triangles`] needs it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum PieceShape {
+    /// A quad whose position and uv are affine in its parameters `(s, t)` (the vertex of lattice
+    /// point `(i, j)` is `first_vertex + j (n_s + 1) + i`): any lattice rectangle is drawn exactly
+    /// by the two triangles of its corners — the same plane, the same affine uv, the same normal.
+    AffineQuad,
+    /// A mesh triangle (flat, uv affine in barycentrics): drawn exactly by its three corners.
+    AffineTriangle,
+    /// A curved piece (sphere face, cylinder side) or one whose outline the lattice only
+    /// approximates (a disc): only its lattice triangles draw it as the reflection sees it.
+    Curved,
 }
 
 /// The virtual objects of a scene, as one indexed mesh (object frames; see the module docs).
@@ -446,6 +465,68 @@ impl VirtualMesh {
         }
     }
 
+    /// Triangles that draw the same surface as [`VirtualMesh::triangles`] for a camera, as few as
+    /// the surface allows, passed to `emit`. An affine piece (a quad or a mesh triangle: position,
+    /// uv and normal affine in the lattice parameters) is exactly the triangles of its corners,
+    /// used when `corner_ok` holds at every corner (the caller's test: in front of the camera and
+    /// near the image, where its rasteriser draws a triangle exactly); otherwise a quad is split
+    /// along its longer side into lattice rectangles, down to single cells, and a mesh triangle
+    /// falls back to its lattice. Curved pieces are their lattice. The vertices are the lattice's
+    /// own, and a rectangle's two triangles are wound and split as its cells' are.
+    ///
+    /// The camera's direct view needs no finer mesh than this (the lattice is what the
+    /// reflection needs): the toy room's walls and floor become a few dozen triangles instead of
+    /// thousands.
+    pub fn direct_triangles(
+        &self,
+        corner_ok: impl Fn(u32) -> bool,
+        mut emit: impl FnMut([u32; 3]),
+    ) {
+        for pc in &self.pieces {
+            let lattice = &self.triangles
+                [pc.first_triangle as usize..(pc.first_triangle + pc.triangle_count) as usize];
+            match pc.shape {
+                PieceShape::AffineQuad => {
+                    let (ns, nt) = pc.cells;
+                    let idx = |i: u32, j: u32| pc.first_vertex + j * (ns + 1) + i;
+                    // Lattice rectangles [i0, i1] × [j0, j1] (cells) still to draw.
+                    let mut stack = vec![(0, ns, 0, nt)];
+                    while let Some((i0, i1, j0, j1)) = stack.pop() {
+                        let (a, b, c, d) = (idx(i0, j0), idx(i1, j0), idx(i1, j1), idx(i0, j1));
+                        let single = i1 - i0 == 1 && j1 - j0 == 1;
+                        if single || [a, b, c, d].into_iter().all(&corner_ok) {
+                            emit([a, b, c]);
+                            emit([a, c, d]);
+                        } else if i1 - i0 >= j1 - j0 {
+                            let m = (i0 + i1) / 2;
+                            stack.push((i0, m, j0, j1));
+                            stack.push((m, i1, j0, j1));
+                        } else {
+                            let m = (j0 + j1) / 2;
+                            stack.push((i0, i1, j0, m));
+                            stack.push((i0, i1, m, j1));
+                        }
+                    }
+                }
+                PieceShape::AffineTriangle => {
+                    // Lattice points (0, 0), (n, 0), (0, n): the first vertex, the end of the
+                    // first row, the last vertex.
+                    let corners = [
+                        pc.first_vertex,
+                        pc.first_vertex + pc.cells.0,
+                        pc.first_vertex + pc.vertex_count - 1,
+                    ];
+                    if corners.into_iter().all(&corner_ok) {
+                        emit(corners);
+                    } else {
+                        lattice.iter().for_each(|t| emit(*t));
+                    }
+                }
+                PieceShape::Curved => lattice.iter().for_each(|t| emit(*t)),
+            }
+        }
+    }
+
     /// World (unit) normals at `frame`.
     pub fn world_normals(&self, scene: &Scene, frame: u32) -> Vec<DVec3> {
         let rot: Vec<glam::DQuat> = scene.objects.iter().map(|o| o.rotation_at(frame)).collect();
@@ -503,6 +584,7 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
         for (patch, n, distance) in pieces {
             let cells = grid_cells(&patch, n);
             let first = mesh.positions.len() as u32;
+            let first_triangle = mesh.triangles.len() as u32;
             append_patch(&mut mesh, &patch, cells, object, animated);
             mesh.pieces.push(PieceInfo {
                 object,
@@ -511,6 +593,13 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
                 distance,
                 first_vertex: first,
                 vertex_count: mesh.positions.len() as u32 - first,
+                first_triangle,
+                triangle_count: mesh.triangles.len() as u32 - first_triangle,
+                shape: match patch {
+                    Patch::Quad { .. } => PieceShape::AffineQuad,
+                    Patch::Triangle { .. } => PieceShape::AffineTriangle,
+                    _ => PieceShape::Curved,
+                },
             });
         }
     }
