@@ -978,28 +978,104 @@ fn visibility(
                 let (iz, dz) = (p.inv_z, p.d_over_z);
                 let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
                 p.setup.walk_runs(y0..y1, |j, i, n, e, de| {
-                    // The depth's numerator and denominator are affine in the edge functions:
-                    // stepped along the run.
-                    let (mut num, mut den) = (dot(e, dz), dot(e, iz));
-                    let (dnum, dden) = (dot(de, dz), dot(de, iz));
                     let base = ((j - y0) * cw + (i - c0)) as usize;
                     let row = (j * w + i) as usize;
                     let n = n as usize;
-                    let front = |m: usize| mask.is_none_or(|mk| mk[row + m] == MIRROR_FRONT);
-                    for m in 0..n {
-                        if front(m) {
-                            let depth = (num / den) as f32;
-                            if painter || depth < depths[base + m] {
-                                depths[base + m] = depth;
-                                drawn[base + m] = ti;
-                            }
-                        }
-                        num += dnum;
-                        den += dden;
-                    }
+                    depth_test_run(
+                        (&mut depths[base..base + n], &mut drawn[base..base + n]),
+                        mask.map(|mk| &mk[row..row + n]),
+                        (painter, ti),
+                        // The depth's numerator and denominator are affine in the edge
+                        // functions, so along the run.
+                        (dot(e, dz), dot(e, iz)),
+                        (dot(de, dz), dot(de, iz)),
+                    );
                 });
             }
         });
+}
+
+/// The depth test of one run of a triangle: the perspective-correct depth `num / den` of the
+/// run's `k`-th pixel, `num = num₀ + k ∂num` and `den = den₀ + k ∂den` (the run's start and step
+/// in f64), wins where it is below `depths` (always with `painter`) and where `front` (the mirror
+/// mask, when given) is [`MIRROR_FRONT`]; the winners take depth and triangle `ti`. Eight pixels
+/// at a time: each group's start taken in f64 from the run's, its lanes stepped in f32 (a
+/// relative error of a few 1e-7 in the depth, as storing it in f32 makes), the rest one by one
+/// with the same arithmetic; runs shorter than eight stepped in f64.
+fn depth_test_run(
+    (depths, drawn): (&mut [f32], &mut [u32]),
+    front: Option<&[u8]>,
+    (painter, ti): (bool, u32),
+    (num, den): (f64, f64),
+    (dnum, dden): (f64, f64),
+) {
+    use wide::{f32x8, CmpGt, CmpLt};
+    let n = depths.len();
+    let is_front = |m: usize| front.is_none_or(|f| f[m] == MIRROR_FRONT);
+    if n < 8 {
+        // A short run (most reflected triangles cover a few pixels): stepped in f64.
+        let (mut num, mut den) = (num, den);
+        for m in 0..n {
+            if is_front(m) {
+                let depth = (num / den) as f32;
+                if painter || depth < depths[m] {
+                    depths[m] = depth;
+                    drawn[m] = ti;
+                }
+            }
+            num += dnum;
+            den += dden;
+        }
+        return;
+    }
+    let (dn, dd) = (dnum as f32, dden as f32);
+    let start = |m: usize| {
+        (
+            (num + m as f64 * dnum) as f32,
+            (den + m as f64 * dden) as f32,
+        )
+    };
+    let lane = f32x8::from([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let mut m = 0;
+    while m + 8 <= n {
+        let (n0, d0) = start(m);
+        let depth = (f32x8::splat(n0) + lane * f32x8::splat(dn))
+            / (f32x8::splat(d0) + lane * f32x8::splat(dd));
+        let old = f32x8::from(<[f32; 8]>::try_from(&depths[m..m + 8]).unwrap());
+        let mut win = if painter {
+            f32x8::ONE.cmp_gt(f32x8::ZERO)
+        } else {
+            depth.cmp_lt(old)
+        };
+        if front.is_some() {
+            let f = f32x8::from(std::array::from_fn(|k| is_front(m + k) as u8 as f32));
+            win &= f.cmp_gt(f32x8::ZERO);
+        }
+        let bits = win.move_mask();
+        if bits != 0 {
+            depths[m..m + 8].copy_from_slice(&win.blend(depth, old).to_array());
+            if bits == 0xFF {
+                drawn[m..m + 8].fill(ti);
+            } else {
+                for k in (0..8).filter(|k| bits >> k & 1 == 1) {
+                    drawn[m + k] = ti;
+                }
+            }
+        }
+        m += 8;
+    }
+    if m < n {
+        let (n0, d0) = start(m);
+        for k in 0..n - m {
+            if is_front(m + k) {
+                let depth = (n0 + k as f32 * dn) / (d0 + k as f32 * dd);
+                if painter || depth < depths[m + k] {
+                    depths[m + k] = depth;
+                    drawn[m + k] = ti;
+                }
+            }
+        }
+    }
 }
 
 /// Perspective-correct barycentrics of the pixel centre `(px, py)` in a drawn triangle.
