@@ -33,6 +33,7 @@ pub mod raster;
 mod realtime;
 
 use crate::frame::{Frame, Outputs, PixelSample, NONE};
+use crate::parallel::map_spinning;
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
@@ -478,11 +479,20 @@ impl<'a> ForwardRenderer<'a> {
         let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
         if out.outputs == Outputs::Rgb {
             let fast = ShaderF32::new(&shader);
+            // In parallel chunks written in place (the vectors are kept across frames).
             let prepare = |verts: &[RasterVertex], tris: &[RasterTri], into: &mut Vec<_>| {
-                tris.par_iter()
-                    .with_min_len(1024)
-                    .map(|t| realtime::ShadeTri::new(verts, t, &fast))
-                    .collect_into_vec(into)
+                const CHUNK: usize = 1024;
+                into.resize(tris.len(), realtime::ShadeTri::default());
+                let chunks: Vec<_> = tris.chunks(CHUNK).zip(into.chunks_mut(CHUNK)).collect();
+                map_spinning(
+                    chunks,
+                    || (),
+                    |_, (tris, out)| {
+                        for (t, o) in tris.iter().zip(out) {
+                            *o = realtime::ShadeTri::new(verts, t, &fast);
+                        }
+                    },
+                );
             };
             prepare(&direct_verts, &direct_tris, &mut scratch.shade_direct);
             prepare(&refl_verts, &refl_tris, &mut scratch.shade_reflected);
@@ -622,50 +632,51 @@ impl<'a> ForwardRenderer<'a> {
             (sols, errs, base) = (s_rest, e_rest, end);
         }
         let (params, mirror) = (self.params, &scene.mirror);
-        jobs.into_par_iter()
-            .map_init(
-                || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
-                |(targets, answers), (chunk, base, sols, errs)| {
-                    let mut c = [0u64; 4];
-                    let mut keep = |v: u32, s: Solved| {
-                        c[0] += (s.status == Status::NotVisible) as u64;
-                        c[1] += (s.status == Status::Degenerate) as u64;
-                        c[2] += s.fell_back as u64;
-                        c[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
-                        sols[v as usize - base] = s.points;
-                        errs[v as usize - base] = s.error_px;
-                    };
-                    if params.precision == Precision::F64 {
-                        // Through the batched solvers, answers overwritten in place in
-                        // buffers kept per rayon job.
-                        targets.clear();
-                        targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
-                        answers.resize(
-                            chunk.len(),
-                            Reflection::NotVisible(NotVisibleReason::NoConvergence),
-                        );
-                        mirror.reflection_points_batch_into(
-                            params.solver,
-                            Precision::F64,
-                            eye,
-                            targets,
-                            &mut answers[..chunk.len()],
-                        );
-                        for (&v, r) in chunk.iter().zip(answers.iter()) {
-                            keep(v, solved_from(r, false, focal_px));
-                        }
-                    } else {
-                        for &v in chunk {
-                            keep(
-                                v,
-                                solve_vertex(scene, params, eye, world[v as usize], focal_px),
-                            );
-                        }
+        crate::parallel::map_spinning(
+            jobs,
+            || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
+            |(targets, answers): &mut (Vec<Target>, Vec<Reflection>), (chunk, base, sols, errs)| {
+                let mut c = [0u64; 4];
+                let mut keep = |v: u32, s: Solved| {
+                    c[0] += (s.status == Status::NotVisible) as u64;
+                    c[1] += (s.status == Status::Degenerate) as u64;
+                    c[2] += s.fell_back as u64;
+                    c[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
+                    sols[v as usize - base] = s.points;
+                    errs[v as usize - base] = s.error_px;
+                };
+                if params.precision == Precision::F64 {
+                    // Through the batched solvers, answers overwritten in place in
+                    // buffers kept per rayon job.
+                    targets.clear();
+                    targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
+                    answers.resize(
+                        chunk.len(),
+                        Reflection::NotVisible(NotVisibleReason::NoConvergence),
+                    );
+                    mirror.reflection_points_batch_into(
+                        params.solver,
+                        Precision::F64,
+                        eye,
+                        targets,
+                        &mut answers[..chunk.len()],
+                    );
+                    for (&v, r) in chunk.iter().zip(answers.iter()) {
+                        keep(v, solved_from(r, false, focal_px));
                     }
-                    c
-                },
-            )
-            .reduce(|| [0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]))
+                } else {
+                    for &v in chunk {
+                        keep(
+                            v,
+                            solve_vertex(scene, params, eye, world[v as usize], focal_px),
+                        );
+                    }
+                }
+                c
+            },
+        )
+        .into_iter()
+        .fold([0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]))
     }
 
     /// The virtual meshes (and particles) as seen directly by the camera, into `verts` and `tris`
@@ -919,27 +930,40 @@ fn visibility(
         buf.tri.clear();
         return;
     }
-    tris.par_iter()
-        .with_min_len(1024)
-        .map(|t| {
-            let v = t.v.map(|k| &verts[k as usize]);
-            let setup = Setup::new(
-                [v[0].screen, v[1].screen, v[2].screen],
-                cols.clone(),
-                r0..r1,
-            )?;
-            let inv_z = v.map(|x| 1.0 / x.view_depth);
-            Some(Prepared {
-                setup,
-                inv_z,
-                d_over_z: [
-                    v[0].depth * inv_z[0],
-                    v[1].depth * inv_z[1],
-                    v[2].depth * inv_z[2],
-                ],
-            })
+    let prepare = |t: &RasterTri| {
+        let v = t.v.map(|k| &verts[k as usize]);
+        let setup = Setup::new(
+            [v[0].screen, v[1].screen, v[2].screen],
+            cols.clone(),
+            r0..r1,
+        )?;
+        let inv_z = v.map(|x| 1.0 / x.view_depth);
+        Some(Prepared {
+            setup,
+            inv_z,
+            d_over_z: [
+                v[0].depth * inv_z[0],
+                v[1].depth * inv_z[1],
+                v[2].depth * inv_z[2],
+            ],
         })
-        .collect_into_vec(&mut prepass.setups);
+    };
+    // Set up in parallel, in chunks written in place (the vector is kept across frames).
+    const SETUP_CHUNK: usize = 1024;
+    prepass.setups.resize(tris.len(), None);
+    let chunks: Vec<_> = tris
+        .chunks(SETUP_CHUNK)
+        .zip(prepass.setups.chunks_mut(SETUP_CHUNK))
+        .collect();
+    map_spinning(
+        chunks,
+        || (),
+        |_, (tris, setups)| {
+            for (t, s) in tris.iter().zip(setups) {
+                *s = prepare(t);
+            }
+        },
+    );
     // Bin triangles by the bands their rows overlap (keeps their order within a band; the bins
     // are kept across frames).
     let (prepared, bins) = (&mut prepass.setups, &mut prepass.bins);
@@ -961,12 +985,17 @@ fn visibility(
     buf.depth.resize(n, f32::INFINITY);
     buf.tri.resize(n, NO_TRIANGLE);
     let (prepared, bins) = (&*prepared, &*bins);
-    buf.depth
-        .par_chunks_mut((cw * band) as usize)
-        .zip(buf.tri.par_chunks_mut((cw * band) as usize))
-        .zip(bins.par_iter())
+    let bands: Vec<_> = buf
+        .depth
+        .chunks_mut((cw * band) as usize)
+        .zip(buf.tri.chunks_mut((cw * band) as usize))
+        .zip(bins.iter())
         .enumerate()
-        .for_each(|(b, ((depths, drawn), bin))| {
+        .collect();
+    map_spinning(
+        bands,
+        || (),
+        |_, (b, ((depths, drawn), bin))| {
             depths.fill(f32::INFINITY);
             drawn.fill(NO_TRIANGLE);
             let y0 = r0 + b as u32 * band;
@@ -992,7 +1021,8 @@ fn visibility(
                     );
                 });
             }
-        });
+        },
+    );
 }
 
 /// The depth test of one run of a triangle: the perspective-correct depth `num / den` of the
@@ -1301,28 +1331,38 @@ fn mirror_pixels(
     hit_depth.resize(region.rows.len() * region.cols.len(), f32::NAN);
     let cw = region.cols.len().max(1);
     let rows = region.rows.start as usize..region.rows.end as usize;
-    state[rows.start * w..rows.end * w]
-        .par_chunks_mut(w)
-        .zip(hit_depth.par_chunks_mut(cw))
+    // Four rows an item.
+    const ROWS: usize = 4;
+    let items: Vec<_> = state[rows.start * w..rows.end * w]
+        .chunks_mut(w * ROWS)
+        .zip(hit_depth.chunks_mut(cw * ROWS))
         .enumerate()
-        .for_each(|(r, (row, depths))| {
-            let j = rows.start + r;
-            let (a, b) = probe.row_rays(&gen, j as f64 + 0.5);
-            let (first, end) = region.spans[j];
-            for i in first as usize..end as usize {
-                let d = a + b * (i as f64 + 0.5);
-                // The nearest object along the ray: its view depth is the ray parameter there.
-                let s_obj = direct.depth[j * w + i] as f64;
-                row[i] = match probe.hit_param(d, s_obj) {
-                    None => MIRROR_NONE,
-                    Some((s, true)) => {
-                        depths[i - region.cols.start as usize] = s as f32;
-                        MIRROR_FRONT
-                    }
-                    Some((_, false)) => MIRROR_BACK,
-                };
+        .collect();
+    map_spinning(
+        items,
+        || (),
+        |_, (k, (state_rows, depth_rows))| {
+            let rows_here = state_rows.chunks_mut(w).zip(depth_rows.chunks_mut(cw));
+            for (r, (row, depths)) in rows_here.enumerate() {
+                let j = rows.start + k * ROWS + r;
+                let (a, b) = probe.row_rays(&gen, j as f64 + 0.5);
+                let (first, end) = region.spans[j];
+                for i in first as usize..end as usize {
+                    let d = a + b * (i as f64 + 0.5);
+                    // The nearest object along the ray: its view depth is the ray parameter there.
+                    let s_obj = direct.depth[j * w + i] as f64;
+                    row[i] = match probe.hit_param(d, s_obj) {
+                        None => MIRROR_NONE,
+                        Some((s, true)) => {
+                            depths[i - region.cols.start as usize] = s as f32;
+                            MIRROR_FRONT
+                        }
+                        Some((_, false)) => MIRROR_BACK,
+                    };
+                }
             }
-        });
+        },
+    );
 }
 
 /// The pixel x-interval of row `py` whose rays from `eye` meet the sphere `(centre, radius)`;

@@ -20,15 +20,15 @@ use super::{
     MirrorProbe, MirrorRegion, RasterTri, RasterVertex, Visible, MIRROR_BACK, MIRROR_FRONT,
     MIRROR_NONE,
 };
+use crate::parallel::map_spinning;
 use crate::scene::texture::Environment;
 use crate::scene::Camera;
 use crate::shade::{Lanes8, ShaderF32};
 use glam::{Vec2, Vec3A};
-use rayon::prelude::*;
 use wide::{f32x8, CmpGt};
 
 /// A drawn triangle ready for f32 shading (module docs).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub(super) struct ShadeTri {
     origin: Vec2,
     grad_x: Vec3A,
@@ -189,70 +189,85 @@ impl RgbPass<'_> {
     /// f64 intersection.
     pub(super) fn run(&self, rgb: &mut [[f32; 3]]) {
         let w = self.cam.width as usize;
+        // Four rows an item.
+        const ROWS: usize = 4;
+        let items: Vec<_> = rgb.chunks_mut(w * ROWS).enumerate().collect();
+        map_spinning(
+            items,
+            || (),
+            |_, (k, rows)| {
+                for (r, row) in rows.chunks_mut(w).enumerate() {
+                    self.shade_row(k * ROWS + r, row);
+                }
+            },
+        );
+    }
+
+    /// Shades row `j` into `row`.
+    fn shade_row(&self, j: usize, row: &mut [[f32; 3]]) {
+        let w = self.cam.width as usize;
         let gen = self.cam.rays();
         let eye = self.cam.eye.as_vec3a();
-        rgb.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-            let y = j as f32 + 0.5;
-            // The row's unnormalised camera rays u(x) = u₀ + x ∂ₓu: the mirror point of a pixel is
-            // eye + u s, s the view depth the mask kept.
-            let u0 = gen.unnormalised(0.0, j as f64 + 0.5);
-            let du = gen.unnormalised(1.0, j as f64 + 0.5) - u0;
-            let (u0_f32, du_f32) = (u0.as_vec3a(), du.as_vec3a());
-            let mut i = 0;
-            while i < w {
-                let k = j * w + i;
-                // A run of object pixels seen directly through one triangle: shaded 8 wide.
-                if self.mirror[k] == MIRROR_NONE {
-                    if let Some(t) = self.direct.hit(k) {
-                        let mut end = i + 1;
-                        while end < w
-                            && self.mirror[j * w + end] == MIRROR_NONE
-                            && self.direct.tri[j * w + end] == t
-                        {
-                            end += 1;
+        let y = j as f32 + 0.5;
+        // The row's unnormalised camera rays u(x) = u₀ + x ∂ₓu: the mirror point of a pixel is
+        // eye + u s, s the view depth the mask kept.
+        let u0 = gen.unnormalised(0.0, j as f64 + 0.5);
+        let du = gen.unnormalised(1.0, j as f64 + 0.5) - u0;
+        let (u0_f32, du_f32) = (u0.as_vec3a(), du.as_vec3a());
+        let mut i = 0;
+        while i < w {
+            let k = j * w + i;
+            // A run of object pixels seen directly through one triangle: shaded 8 wide.
+            if self.mirror[k] == MIRROR_NONE {
+                if let Some(t) = self.direct.hit(k) {
+                    let mut end = i + 1;
+                    while end < w
+                        && self.mirror[j * w + end] == MIRROR_NONE
+                        && self.direct.tri[j * w + end] == t
+                    {
+                        end += 1;
+                    }
+                    self.direct_tris[t as usize].radiance_run(
+                        self.shader,
+                        i,
+                        y,
+                        eye,
+                        &mut row[i..end],
+                    );
+                    i = end;
+                    continue;
+                }
+            }
+            let x = i as f32 + 0.5;
+            let c = match self.mirror[k] {
+                MIRROR_FRONT => {
+                    let kr = self.region.index(i, j);
+                    let s = self.mirror_depth[kr];
+                    match self.reflected.hit(kr) {
+                        Some(t) => {
+                            // Seen from the exact mirror point of the pixel.
+                            let u = u0_f32 + du_f32 * x;
+                            let point = eye + u * s;
+                            self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
                         }
-                        self.direct_tris[t as usize].radiance_run(
-                            self.shader,
-                            i,
-                            y,
-                            eye,
-                            &mut row[i..end],
-                        );
-                        i = end;
-                        continue;
+                        None => {
+                            // The mirror point, its normal from the quadric's gradient.
+                            let u = u0 + du * (i as f64 + 0.5);
+                            let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
+                            let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
+                            self.environment.radiance(rd).as_vec3a()
+                        }
                     }
                 }
-                let x = i as f32 + 0.5;
-                let c = match self.mirror[k] {
-                    MIRROR_FRONT => {
-                        let kr = self.region.index(i, j);
-                        let s = self.mirror_depth[kr];
-                        match self.reflected.hit(kr) {
-                            Some(t) => {
-                                // Seen from the exact mirror point of the pixel.
-                                let u = u0_f32 + du_f32 * x;
-                                let point = eye + u * s;
-                                self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
-                            }
-                            None => {
-                                // The mirror point, its normal from the quadric's gradient.
-                                let u = u0 + du * (i as f64 + 0.5);
-                                let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
-                                let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
-                                self.environment.radiance(rd).as_vec3a()
-                            }
-                        }
-                    }
-                    MIRROR_BACK => Vec3A::splat(0.2),
-                    // No object, no mirror.
-                    _ => self
-                        .environment
-                        .radiance(gen.direction(i as f64 + 0.5, j as f64 + 0.5))
-                        .as_vec3a(),
-                };
-                row[i] = c.to_array();
-                i += 1;
-            }
-        });
+                MIRROR_BACK => Vec3A::splat(0.2),
+                // No object, no mirror.
+                _ => self
+                    .environment
+                    .radiance(gen.direction(i as f64 + 0.5, j as f64 + 0.5))
+                    .as_vec3a(),
+            };
+            row[i] = c.to_array();
+            i += 1;
+        }
     }
 }
