@@ -310,3 +310,47 @@ fn kept_world_positions_equal_a_fresh_transform() {
         assert_eq!(normals, mesh.world_normals(&s, frame), "frame {frame}");
     }
 }
+
+#[test]
+fn the_shadow_rays_any_hit_answers_as_the_closest_hit_does() {
+    use rand::{Rng, SeedableRng};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/ancient_corridor.toml");
+    let s = Scene::load(&path).unwrap();
+    let bvh = SceneBvh::build(&s, 0);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
+    let (mut hits, mut misses) = (0, 0);
+    for _ in 0..20_000 {
+        let o = DVec3::new(
+            rng.gen_range(-2.0..2.0),
+            rng.gen_range(-8.0..4.0),
+            rng.gen_range(0.01..3.0),
+        );
+        let d = DVec3::new(
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+            rng.gen_range(-1.0..1.0),
+        )
+        .normalize();
+        // Finite segments (point lights) and whole rays (directional lights).
+        let t_max = if rng.gen_bool(0.5) {
+            rng.gen_range(0.01..6.0)
+        } else {
+            f64::INFINITY
+        };
+        let any = bvh.any_hit(o, d, 0.0, t_max);
+        assert_eq!(
+            any,
+            bvh.closest_hit(o, d, 0.0, t_max).is_some(),
+            "{o} {d} {t_max}"
+        );
+        if any {
+            hits += 1;
+        } else {
+            misses += 1;
+        }
+    }
+    assert!(
+        hits > 2_000 && misses > 2_000,
+        "{hits} hits, {misses} misses"
+    );
+}

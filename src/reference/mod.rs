@@ -229,6 +229,31 @@ impl SceneBvh {
         best
     }
 
+    /// Whether any triangle is hit with `t_min < t < t_max`: [`SceneBvh::closest_hit`]'s test,
+    /// stopped at the first hit (obvhs's `ray_traverse_miss`) — the same answer, without the
+    /// search for the nearest.
+    pub fn any_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> bool {
+        if self.triangles.is_empty() {
+            return false;
+        }
+        let far = if t_max.is_finite() {
+            (t_max * (1.0 + 1e-5)) as f32
+        } else {
+            f32::INFINITY
+        };
+        let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, far);
+        let (o32, d32) = (o.as_vec3a(), d.as_vec3a());
+        !self.bvh.ray_traverse_miss(ray, |_, id| {
+            if !prefilter_hit(o32, d32, &self.prefilter[id]) {
+                return f32::INFINITY;
+            }
+            match intersect_watertight(o, d, &self.positions[id], t_min, t_max) {
+                Some(_) => 0.0,
+                None => f32::INFINITY,
+            }
+        })
+    }
+
     /// The first mirror hit with `t_min < t < t_max` (world ray; the pose is rigid, so `t` is
     /// the same in both frames).
     pub fn mirror_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<MirrorHit> {
@@ -266,7 +291,7 @@ impl SceneBvh {
 impl Occluder for SceneBvh {
     fn occluded(&self, origin: DVec3, direction: DVec3, max_t: f64) -> bool {
         self.mirror_hit(origin, direction, 0.0, max_t).is_some()
-            || self.closest_hit(origin, direction, 0.0, max_t).is_some()
+            || self.any_hit(origin, direction, 0.0, max_t)
     }
 }
 
