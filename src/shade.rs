@@ -361,28 +361,24 @@ impl ShaderF32<'_> {
     }
 }
 
-/// Eight surface points of one material, one per lane (a run of pixels of one triangle): the
-/// input of [`ShaderF32::radiance_x8`].
+/// Eight surface points of one material, one per lane (a run of pixels of one triangle, or
+/// of mirror pixels showing one material), and the points they are seen from: the input of
+/// [`ShaderF32::radiance_x8`].
 pub struct Lanes8 {
     pub position: [wide::f32x8; 3],
     /// Unit normals.
     pub normal: [wide::f32x8; 3],
     pub u: wide::f32x8,
     pub v: wide::f32x8,
+    /// The viewer of each lane (the camera, or the mirror point the pixel sees it from).
+    pub viewer: [wide::f32x8; 3],
 }
 
 impl ShaderF32<'_> {
     /// [`ShaderF32::radiance`] of the first `lanes` (≤ 8) points of `s`, all of material-table
-    /// index `material`, seen from `viewer`, into `out`: the geometry of the light model runs
-    /// eight lanes wide, the texel lookups and any shadow rays lane by lane.
-    pub fn radiance_x8(
-        &self,
-        s: &Lanes8,
-        material: u32,
-        viewer: Vec3A,
-        lanes: usize,
-        out: &mut [[f32; 3]],
-    ) {
+    /// index `material`, each seen from its viewer, into `out`: the light model and the texel
+    /// lookups run eight lanes wide, any shadow rays lane by lane.
+    pub fn radiance_x8(&self, s: &Lanes8, material: u32, lanes: usize, out: &mut [[f32; 3]]) {
         use wide::{f32x8, CmpGe, CmpGt};
         let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
         let store = |rgb: [wide::f32x8; 3], out: &mut [[f32; 3]]| {
@@ -398,9 +394,8 @@ impl ShaderF32<'_> {
         let [px, py, pz] = s.position;
         let [nx, ny, nz] = s.normal;
         // Two-sided: the normal turned toward the viewer.
-        let facing = nx * (f32x8::splat(viewer.x) - px)
-            + ny * (f32x8::splat(viewer.y) - py)
-            + nz * (f32x8::splat(viewer.z) - pz);
+        let [vx, vy, vz] = s.viewer;
+        let facing = nx * (vx - px) + ny * (vy - py) + nz * (vz - pz);
         let sign = facing.cmp_ge(f32x8::ZERO).blend(f32x8::ONE, -f32x8::ONE);
         let (nx, ny, nz) = (nx * sign, ny * sign, nz * sign);
         let ambient = f32x8::splat(AMBIENT as f32);

@@ -787,12 +787,12 @@ impl<'a> ForwardRenderer<'a> {
                 // unfolded through the mirror: view depth of R × (|c − R| + |R − P|)/|c − R|.
                 // Exact for a plane mirror, where the reflected triangle is the image of the
                 // mirrored (virtual) triangle.
-                let lc = (*r - cam.eye).length();
-                let unfolded = z * (lc + (p - *r).length()) / lc;
+                let (lc, lp) = ((*r - cam.eye).length(), (p - *r).length());
+                let unfolded = z * (lc + lp) / lc;
                 verts.push(RasterVertex {
                     screen,
                     view_depth: unfolded,
-                    depth: (*r - p).length(),
+                    depth: lp,
                     source: p,
                     mirror_point: *r,
                     normal,

@@ -85,10 +85,16 @@ impl ShadeTri {
     /// from `viewer`.
     #[inline]
     pub(super) fn radiance(&self, shader: &ShaderF32, x: f32, y: f32, viewer: Vec3A) -> Vec3A {
+        let (position, normal, uv, material) = self.surface_at(x, y);
+        shader.radiance(position, normal, uv, material, viewer)
+    }
+
+    /// The surface point this triangle shows at pixel position `(x, y)`: position, unit normal,
+    /// uv and material-table index (that of the vertex of largest weight).
+    #[inline]
+    fn surface_at(&self, x: f32, y: f32) -> (Vec3A, Vec3A, (f32, f32), u32) {
         let b = self.barycentrics(x, y);
         let lerp = |a: &[Vec3A; 3]| a[0] * b.x + a[1] * b.y + a[2] * b.z;
-        let position = lerp(&self.position);
-        let normal = lerp(&self.normal).normalize_or_zero();
         let main = if b.x >= b.y && b.x >= b.z {
             0
         } else if b.y >= b.z {
@@ -96,12 +102,11 @@ impl ShadeTri {
         } else {
             2
         };
-        shader.radiance(
-            position,
-            normal,
+        (
+            lerp(&self.position),
+            lerp(&self.normal).normalize_or_zero(),
             (self.u.dot(b), self.v.dot(b)),
             self.material[main],
-            viewer,
         )
     }
 
@@ -132,6 +137,7 @@ impl ShadeTri {
                 .mul_add(Vec3A::splat(dy), self.at_origin)
                 .to_array(),
         );
+        let viewer = viewer.to_array().map(f32x8::splat);
         let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
         let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
         let (pos, nrm) = (split(&self.position), split(&self.normal));
@@ -157,9 +163,10 @@ impl ShadeTri {
                 normal: n.map(|c| c * r),
                 u: b[0].mul_add(u3[0], b[1].mul_add(u3[1], b[2] * u3[2])),
                 v: b[0].mul_add(v3[0], b[1].mul_add(v3[1], b[2] * v3[2])),
+                viewer,
             };
             let len = chunk.len();
-            shader.radiance_x8(&lanes, m0, viewer, len, chunk);
+            shader.radiance_x8(&lanes, m0, len, chunk);
         }
     }
 }
@@ -203,6 +210,57 @@ impl RgbPass<'_> {
         );
     }
 
+    /// Shades the mirror pixels of row `j` from column `i` on that show reflected objects, up to
+    /// eight consecutive ones of one material, into `out` (the row from column `i`), eight lanes
+    /// wide: each lane's surface point from its triangle's planes, seen from the pixel's exact
+    /// mirror point. Returns how many it shaded (0 when pixel `i` is not such a pixel).
+    fn shade_reflected_lanes(
+        &self,
+        j: usize,
+        i: usize,
+        (u0, du): (Vec3A, Vec3A),
+        out: &mut [[f32; 3]],
+    ) -> usize {
+        let w = self.cam.width as usize;
+        let (y, eye) = (j as f32 + 0.5, self.cam.eye.as_vec3a());
+        let mut lanes = [[0f32; 8]; 11];
+        let (mut n, mut material) = (0, None);
+        while n < 8 && i + n < w && self.mirror[j * w + i + n] == MIRROR_FRONT {
+            let kr = self.region.index(i + n, j);
+            let Some(t) = self.reflected.hit(kr) else {
+                break;
+            };
+            let x = (i + n) as f32 + 0.5;
+            let (p, nrm, (u, v), m) = self.reflected_tris[t as usize].surface_at(x, y);
+            if material.is_some_and(|first| first != m) {
+                break;
+            }
+            material = Some(m);
+            // Seen from the exact mirror point of the pixel.
+            let point = eye + (u0 + du * x) * self.mirror_depth[kr];
+            let values = [
+                p.x, p.y, p.z, nrm.x, nrm.y, nrm.z, u, v, point.x, point.y, point.z,
+            ];
+            for (lane, value) in lanes.iter_mut().zip(values) {
+                lane[n] = value;
+            }
+            n += 1;
+        }
+        let Some(material) = material else {
+            return 0;
+        };
+        let l = lanes.map(f32x8::from);
+        let s = Lanes8 {
+            position: [l[0], l[1], l[2]],
+            normal: [l[3], l[4], l[5]],
+            u: l[6],
+            v: l[7],
+            viewer: [l[8], l[9], l[10]],
+        };
+        self.shader.radiance_x8(&s, material, n, &mut out[..n]);
+        n
+    }
+
     /// Shades row `j` into `row`.
     fn shade_row(&self, j: usize, row: &mut [[f32; 3]]) {
         let w = self.cam.width as usize;
@@ -238,26 +296,22 @@ impl RgbPass<'_> {
                     continue;
                 }
             }
-            let x = i as f32 + 0.5;
+            // A run of mirror pixels showing reflected objects: eight lanes at a time.
+            let n = self.shade_reflected_lanes(j, i, (u0_f32, du_f32), &mut row[i..]);
+            if n > 0 {
+                i += n;
+                continue;
+            }
             let c = match self.mirror[k] {
+                // A mirror pixel showing no object (those that show one were shaded above):
+                // the environment along the direction reflected about the quadric's normal at
+                // the mirror point (its normal from the quadric's gradient).
                 MIRROR_FRONT => {
-                    let kr = self.region.index(i, j);
-                    let s = self.mirror_depth[kr];
-                    match self.reflected.hit(kr) {
-                        Some(t) => {
-                            // Seen from the exact mirror point of the pixel.
-                            let u = u0_f32 + du_f32 * x;
-                            let point = eye + u * s;
-                            self.reflected_tris[t as usize].radiance(self.shader, x, y, point)
-                        }
-                        None => {
-                            // The mirror point, its normal from the quadric's gradient.
-                            let u = u0 + du * (i as f64 + 0.5);
-                            let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
-                            let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
-                            self.environment.radiance(rd).as_vec3a()
-                        }
-                    }
+                    let s = self.mirror_depth[self.region.index(i, j)];
+                    let u = u0 + du * (i as f64 + 0.5);
+                    let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
+                    let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
+                    self.environment.radiance(rd).as_vec3a()
                 }
                 MIRROR_BACK => Vec3A::splat(0.2),
                 // No object, no mirror.
