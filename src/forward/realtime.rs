@@ -171,6 +171,32 @@ impl ShadeTri {
     }
 }
 
+/// How many pixels from the first of `mirror` (the rest of a row of the mirror mask) are off
+/// the mirror and show triangle `t` in `tri` (the direct view's triangle ids from the same
+/// pixel on): the run the first pixel starts. Eight pixels compared at a time.
+#[inline]
+fn run_length(mirror: &[u8], tri: &[u32], t: u32) -> usize {
+    use wide::{i32x8, CmpEq};
+    let n = mirror.len();
+    let mut m = 0;
+    while m + 8 <= n {
+        let ids = i32x8::from(std::array::from_fn::<i32, 8, _>(|k| tri[m + k] as i32));
+        let off = i32x8::from(std::array::from_fn::<i32, 8, _>(|k| {
+            (mirror[m + k] == MIRROR_NONE) as i32
+        }));
+        let same = ids.cmp_eq(i32x8::splat(t as i32)) & off.cmp_eq(i32x8::ONE);
+        let bits = same.move_mask();
+        if bits != 0xFF {
+            return m + bits.trailing_ones() as usize;
+        }
+        m += 8;
+    }
+    while m < n && mirror[m] == MIRROR_NONE && tri[m] == t {
+        m += 1;
+    }
+    m
+}
+
 /// Everything the RGB pass reads (built by [`super::ForwardRenderer::render_into`]).
 pub(super) struct RgbPass<'a> {
     pub cam: &'a Camera,
@@ -278,13 +304,7 @@ impl RgbPass<'_> {
             // A run of object pixels seen directly through one triangle: shaded 8 wide.
             if self.mirror[k] == MIRROR_NONE {
                 if let Some(t) = self.direct.hit(k) {
-                    let mut end = i + 1;
-                    while end < w
-                        && self.mirror[j * w + end] == MIRROR_NONE
-                        && self.direct.tri[j * w + end] == t
-                    {
-                        end += 1;
-                    }
+                    let end = i + run_length(&self.mirror[k..j * w + w], &self.direct.tri[k..], t);
                     self.direct_tris[t as usize].radiance_run(
                         self.shader,
                         i,
