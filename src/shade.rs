@@ -28,6 +28,36 @@ pub struct SurfacePoint {
     pub object: u32,
     /// Mesh material (0 = the object's own).
     pub material: u32,
+    /// Where this point's shadow rays start, relative to `position`, when lit on the side
+    /// `normal` points to (`[0]`) and on the other side (`[1]`): [`terminator_lift`].
+    pub shadow_lift: [DVec3; 2],
+}
+
+/// The shadow-ray origin of a point interpolated on a triangle of a tessellated curved surface,
+/// as a displacement from `p = Σ bᵢ pᵢ`, for the vertex normals `nᵢ` (`[0]`) and for `−nᵢ`
+/// (`[1]`, the back side): `p' − p = −Σ bᵢ min(0, (p − pᵢ)·nᵢ) nᵢ`, the point moved onto the
+/// vertices' tangent planes where it lies below them (J. Hanika, "Hacking the Shadow
+/// Terminator", Ray Tracing Gems II, ch. 4, 2021). A flat facet of a convex surface lies inside
+/// it, by up to its sagitta; a shadow ray started on the facet meets the occluder's own, finer
+/// tessellation of that surface and leaves lit points dark (the corridor's columns were so, with
+/// streaks along the lattice's vertex lines, where the two tessellations touch). The lifted
+/// point is outside the surface, by about the same amount. On a flat triangle (equal normals)
+/// the lift is zero.
+pub fn terminator_lift(
+    p: DVec3,
+    b: [f64; 3],
+    corners: [DVec3; 3],
+    normals: [DVec3; 3],
+) -> [DVec3; 2] {
+    let lift = |side: f64| {
+        (0..3)
+            .map(|i| {
+                let n = normals[i] * side;
+                -(n * ((p - corners[i]).dot(n).min(0.0) * b[i]))
+            })
+            .sum::<DVec3>()
+    };
+    [lift(1.0), lift(-1.0)]
 }
 
 /// Whether a segment toward a light is blocked (objects and the mirror).
@@ -72,11 +102,9 @@ impl<'a> Shader<'a> {
         if self.scene.lights.is_empty() {
             return albedo;
         }
-        let n = if sp.normal.dot(viewer - sp.position) >= 0.0 {
-            sp.normal
-        } else {
-            -sp.normal
-        };
+        let front = sp.normal.dot(viewer - sp.position) >= 0.0;
+        let n = if front { sp.normal } else { -sp.normal };
+        let shadow_origin = sp.position + sp.shadow_lift[usize::from(!front)];
         let mut light = DVec3::splat(AMBIENT);
         for l in &self.scene.lights {
             let (dir, dist) = match l.kind {
@@ -96,7 +124,9 @@ impl<'a> Shader<'a> {
                     self.shadow_rays
                         .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let eps = 1e-7 * (1.0 + sp.position.abs().max_element());
-                    if occ.occluded(sp.position + n * eps, dir, dist) {
+                    // The light's direction and distance from the shading point; the ray from
+                    // the lifted one (the lift is far below the distances to lights).
+                    if occ.occluded(shadow_origin + n * eps, dir, dist) {
                         continue;
                     }
                 }
@@ -297,16 +327,15 @@ impl<'a> ShaderF32<'a> {
         (u, v): (f32, f32),
         material: u32,
         viewer: Vec3A,
+        shadow_lift: [Vec3A; 2],
     ) -> Vec3A {
         let albedo = self.materials[material as usize].albedo(u, v);
         if self.lights.is_empty() {
             return albedo;
         }
-        let n = if normal.dot(viewer - position) >= 0.0 {
-            normal
-        } else {
-            -normal
-        };
+        let front = normal.dot(viewer - position) >= 0.0;
+        let n = if front { normal } else { -normal };
+        let lift = shadow_lift[usize::from(!front)];
         let mut light = Vec3A::splat(AMBIENT as f32);
         for l in &self.lights {
             let (dir, dist, falloff) = if l.point {
@@ -323,7 +352,7 @@ impl<'a> ShaderF32<'a> {
             }
             if l.shadows && self.shader.occluder.is_some() {
                 self.count_shadow_rays(1);
-                if self.occluded(position, n, dir, dist) {
+                if self.occluded(position, lift, n, dir, dist) {
                     continue;
                 }
             }
@@ -332,17 +361,17 @@ impl<'a> ShaderF32<'a> {
         albedo * light
     }
 
-    /// The shadow ray of [`Shader::radiance`], in f64 (the caller counts it in
-    /// [`Shader::shadow_rays`]).
+    /// The shadow ray of [`Shader::radiance`] from `position` lifted by `lift`
+    /// ([`terminator_lift`]), in f64 (the caller counts it in [`Shader::shadow_rays`]).
     #[cold]
-    fn occluded(&self, position: Vec3A, n: Vec3A, dir: Vec3A, dist: f32) -> bool {
+    fn occluded(&self, position: Vec3A, lift: Vec3A, n: Vec3A, dir: Vec3A, dist: f32) -> bool {
         let Some(occ) = self.shader.occluder else {
             return false;
         };
         let p = position.as_dvec3();
         let eps = 1e-7 * (1.0 + p.abs().max_element());
         occ.occluded(
-            p + n.as_dvec3() * eps,
+            p + lift.as_dvec3() + n.as_dvec3() * eps,
             dir.as_dvec3().normalize(),
             dist as f64,
         )
@@ -350,6 +379,12 @@ impl<'a> ShaderF32<'a> {
 }
 
 impl ShaderF32<'_> {
+    /// Whether any light casts shadows that an occluder traces (only then do shadow rays need
+    /// their origins, [`Lanes8::shadow_lift`]).
+    pub fn traces_shadows(&self) -> bool {
+        self.shader.occluder.is_some() && self.lights.iter().any(|l| l.shadows)
+    }
+
     /// Adds `n` to [`Shader::shadow_rays`].
     #[inline]
     fn count_shadow_rays(&self, n: u64) {
@@ -372,6 +407,29 @@ pub struct Lanes8 {
     pub v: wide::f32x8,
     /// The viewer of each lane (the camera, or the mirror point the pixel sees it from).
     pub viewer: [wide::f32x8; 3],
+    /// [`SurfacePoint::shadow_lift`] of each lane (read only where shadow rays are traced:
+    /// zero when [`ShaderF32::traces_shadows`] is false).
+    pub shadow_lift: [[wide::f32x8; 3]; 2],
+}
+
+/// [`terminator_lift`] in f32.
+#[inline]
+pub fn terminator_lift_f32(
+    p: Vec3A,
+    b: Vec3A,
+    corners: &[Vec3A; 3],
+    normals: &[Vec3A; 3],
+) -> [Vec3A; 2] {
+    let b = b.to_array();
+    let lift = |side: f32| {
+        (0..3)
+            .map(|i| {
+                let n = normals[i] * side;
+                -(n * ((p - corners[i]).dot(n).min(0.0) * b[i]))
+            })
+            .sum::<Vec3A>()
+    };
+    [lift(1.0), lift(-1.0)]
 }
 
 impl ShaderF32<'_> {
@@ -422,18 +480,22 @@ impl ShaderF32<'_> {
             let mut weight = lit.blend(cos * falloff, f32x8::ZERO);
             if l.shadows && self.shader.occluder.is_some() {
                 let (w, c, d) = (weight.as_array_mut(), cos.to_array(), dist.to_array());
-                let (p, n) = (
+                let (p, n, side) = (
                     [px.to_array(), py.to_array(), pz.to_array()],
                     [nx.to_array(), ny.to_array(), nz.to_array()],
+                    sign.to_array(),
                 );
+                let lifts = s.shadow_lift.map(|l| l.map(|c| c.to_array()));
                 let mut traced = 0;
                 for k in 0..lanes {
                     if c[k] > 0.0 {
                         traced += 1;
                         let pk = Vec3A::new(p[0][k], p[1][k], p[2][k]);
                         let nk = Vec3A::new(n[0][k], n[1][k], n[2][k]);
+                        let lk = &lifts[usize::from(side[k] < 0.0)];
+                        let lift = Vec3A::new(lk[0][k], lk[1][k], lk[2][k]);
                         let dir = if l.point { (q - pk) / d[k] } else { q };
-                        if self.occluded(pk, nk, dir, d[k]) {
+                        if self.occluded(pk, lift, nk, dir, d[k]) {
                             w[k] = 0.0;
                         }
                     }

@@ -354,3 +354,32 @@ fn the_shadow_rays_any_hit_answers_as_the_closest_hit_does() {
         "{hits} hits, {misses} misses"
     );
 }
+
+/// Shadows on tessellated curved surfaces: the forward renderer's shading points lie on its
+/// lattice's flat facets, inside the surface the reference's finer mesh (the shadow rays'
+/// occluder) stands for; started there, the rays of the corridor's lit columns met the columns
+/// themselves (12 % of the frame's pixels came out much darker than the reference's before the
+/// shadow-terminator lift; 0.06 % after, at the silhouettes).
+#[test]
+fn lit_curved_surfaces_do_not_shadow_themselves() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/ancient_corridor.toml");
+    let mut s = Scene::load(&path).unwrap();
+    (s.camera.width, s.camera.height) = (160, 120);
+    let f = ForwardRenderer::new(&s, ForwardParams::default())
+        .unwrap()
+        .render(0);
+    let reference = render_reference(&s, 0, &TraceParams::default());
+    let luminance = |c: &[f32; 3]| c.iter().sum::<f32>();
+    let darker = f
+        .rgb
+        .iter()
+        .zip(&reference.rgb)
+        .filter(|(a, b)| luminance(a) < 0.6 * luminance(b))
+        .count();
+    let fraction = darker as f64 / f.rgb.len() as f64;
+    assert!(
+        fraction < 0.01,
+        "{:.2} % of the pixels much darker than the reference's",
+        100.0 * fraction
+    );
+}

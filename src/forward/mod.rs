@@ -7,9 +7,11 @@
 //!    off); each one's reflection points R (world frame) are solved in parallel. The others keep
 //!    their last R — that staleness is what CPVV trades for speed. Particles are re-projected
 //!    every frame.
-//! 2. **Direct view**: the virtual meshes rasterised with a z-buffer (camera depth), and the
-//!    mirror found per pixel by exact ray–quadric intersection inside its projected bounds; an
-//!    object in front of the mirror hides it.
+//! 2. **Direct view**: the virtual meshes rasterised with a z-buffer (camera depth) — flat pieces
+//!    by their corners' triangles where the camera allows ([`VirtualMesh::direct_triangles`]:
+//!    the same surface, far fewer triangles), curved ones by their lattice — and the mirror found
+//!    per pixel by exact ray–quadric intersection inside its projected bounds; an object in
+//!    front of the mirror hides it.
 //! 3. **Reflection**: each triangle whose vertices all have reflection points is drawn on the
 //!    mirror pixels through the projections of its R's, with perspective-correct interpolation of
 //!    the source point, uv and normal. Occlusion inside the reflection: [`Occlusion::Painter`]
@@ -23,6 +25,9 @@
 //!    [`Outputs::All`] is interpolated and shaded in f64 with every per-pixel output written; a
 //!    frame of [`Outputs::Rgb`] (the real-time pass, `forward::realtime`) only gets its colours, shaded
 //!    in f32 eight pixels at a time from the same visibility buffers.
+//!
+//! The parallel stages run through [`crate::parallel::map_spinning`] (a frame is a dozen short
+//! stages; waking a sleeping thread at each one's end cost a large share of it).
 //!
 //! `Frame::timings` holds the stages (`project`, `direct`, `raster`, `shade`, `total`,
 //! `reflection_update` = `project` + `raster`) and their parts (`direct_geometry`,
@@ -1142,6 +1147,12 @@ fn interpolate(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> SurfacePoi
         uv,
         object: v[0].object,
         material: v[main].material,
+        shadow_lift: crate::shade::terminator_lift(
+            position,
+            b,
+            v.map(|x| x.source),
+            v.map(|x| x.normal),
+        ),
     }
 }
 

@@ -23,7 +23,7 @@ use super::{
 use crate::parallel::map_spinning;
 use crate::scene::texture::Environment;
 use crate::scene::Camera;
-use crate::shade::{Lanes8, ShaderF32};
+use crate::shade::{terminator_lift_f32, Lanes8, ShaderF32};
 use glam::{Vec2, Vec3A};
 use wide::{f32x8, CmpGt};
 
@@ -86,7 +86,20 @@ impl ShadeTri {
     #[inline]
     pub(super) fn radiance(&self, shader: &ShaderF32, x: f32, y: f32, viewer: Vec3A) -> Vec3A {
         let (position, normal, uv, material) = self.surface_at(x, y);
-        shader.radiance(position, normal, uv, material, viewer)
+        let lift = self.shadow_lift(shader, position, x, y);
+        shader.radiance(position, normal, uv, material, viewer, lift)
+    }
+
+    /// The shadow-ray lift ([`crate::shade::terminator_lift`]) of the point `position` this
+    /// triangle shows at `(x, y)`; zero when the scene traces no shadows.
+    #[inline]
+    fn shadow_lift(&self, shader: &ShaderF32, position: Vec3A, x: f32, y: f32) -> [Vec3A; 2] {
+        if shader.traces_shadows() {
+            let b = self.barycentrics(x, y);
+            terminator_lift_f32(position, b, &self.position, &self.normal)
+        } else {
+            [Vec3A::ZERO; 2]
+        }
     }
 
     /// The surface point this triangle shows at pixel position `(x, y)`: position, unit normal,
@@ -138,6 +151,7 @@ impl ShadeTri {
                 .to_array(),
         );
         let viewer = viewer.to_array().map(f32x8::splat);
+        let shadows = shader.traces_shadows();
         let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
         let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
         let (pos, nrm) = (split(&self.position), split(&self.normal));
@@ -158,12 +172,33 @@ impl ShadeTri {
             let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
             let scalar3 = |x: [f32; 3]| x.map(f32x8::splat);
             let (u3, v3) = (scalar3(us), scalar3(vs));
+            // −Σ bᵢ min(0, (p − pᵢ)·(±nᵢ)) (±nᵢ), eight lanes wide (terminator_lift).
+            let shadow_lift = if shadows {
+                [1.0f32, -1.0].map(|side| {
+                    let mut lift = [f32x8::ZERO; 3];
+                    for k in 0..3 {
+                        let nk = nrm[k].map(|c| c * f32x8::splat(side));
+                        let along = (0..3)
+                            .map(|a| (position[a] - pos[k][a]) * nk[a])
+                            .fold(f32x8::ZERO, |x, y| x + y)
+                            .min(f32x8::ZERO)
+                            * b[k];
+                        for a in 0..3 {
+                            lift[a] -= nk[a] * along;
+                        }
+                    }
+                    lift
+                })
+            } else {
+                [[f32x8::ZERO; 3]; 2]
+            };
             let lanes = Lanes8 {
                 position,
                 normal: n.map(|c| c * r),
                 u: b[0].mul_add(u3[0], b[1].mul_add(u3[1], b[2] * u3[2])),
                 v: b[0].mul_add(v3[0], b[1].mul_add(v3[1], b[2] * v3[2])),
                 viewer,
+                shadow_lift,
             };
             let len = chunk.len();
             shader.radiance_x8(&lanes, m0, len, chunk);
@@ -249,7 +284,8 @@ impl RgbPass<'_> {
     ) -> usize {
         let w = self.cam.width as usize;
         let (y, eye) = (j as f32 + 0.5, self.cam.eye.as_vec3a());
-        let mut lanes = [[0f32; 8]; 11];
+        let shadows = self.shader.traces_shadows();
+        let mut lanes = [[0f32; 8]; 17];
         let (mut n, mut material) = (0, None);
         while n < 8 && i + n < w && self.mirror[j * w + i + n] == MIRROR_FRONT {
             let kr = self.region.index(i + n, j);
@@ -257,15 +293,22 @@ impl RgbPass<'_> {
                 break;
             };
             let x = (i + n) as f32 + 0.5;
-            let (p, nrm, (u, v), m) = self.reflected_tris[t as usize].surface_at(x, y);
+            let tri = &self.reflected_tris[t as usize];
+            let (p, nrm, (u, v), m) = tri.surface_at(x, y);
             if material.is_some_and(|first| first != m) {
                 break;
             }
             material = Some(m);
             // Seen from the exact mirror point of the pixel.
             let point = eye + (u0 + du * x) * self.mirror_depth[kr];
+            let [front, back] = if shadows {
+                tri.shadow_lift(self.shader, p, x, y)
+            } else {
+                [Vec3A::ZERO; 2]
+            };
             let values = [
-                p.x, p.y, p.z, nrm.x, nrm.y, nrm.z, u, v, point.x, point.y, point.z,
+                p.x, p.y, p.z, nrm.x, nrm.y, nrm.z, u, v, point.x, point.y, point.z, front.x,
+                front.y, front.z, back.x, back.y, back.z,
             ];
             for (lane, value) in lanes.iter_mut().zip(values) {
                 lane[n] = value;
@@ -282,6 +325,7 @@ impl RgbPass<'_> {
             u: l[6],
             v: l[7],
             viewer: [l[8], l[9], l[10]],
+            shadow_lift: [[l[11], l[12], l[13]], [l[14], l[15], l[16]]],
         };
         self.shader.radiance_x8(&s, material, n, &mut out[..n]);
         n

@@ -278,12 +278,19 @@ impl SceneBvh {
             tri.uvs[0][0] * b0 + tri.uvs[1][0] * h.b1 + tri.uvs[2][0] * h.b2,
             tri.uvs[0][1] * b0 + tri.uvs[1][1] * h.b1 + tri.uvs[2][1] * h.b2,
         ];
+        let position = o + d * h.t;
         SurfacePoint {
-            position: o + d * h.t,
+            position,
             normal: n.normalize(),
             uv,
             object: tri.object,
             material: tri.material,
+            shadow_lift: crate::shade::terminator_lift(
+                position,
+                [b0, h.b1, h.b2],
+                tri.positions,
+                tri.normals,
+            ),
         }
     }
 }
