@@ -412,7 +412,7 @@ pub struct Lanes8 {
     pub shadow_lift: [[wide::f32x8; 3]; 2],
 }
 
-/// [`terminator_lift`] in f32.
+/// [`terminator_lift`] of f32 data (computed in f64).
 #[inline]
 pub fn terminator_lift_f32(
     p: Vec3A,
@@ -420,16 +420,13 @@ pub fn terminator_lift_f32(
     corners: &[Vec3A; 3],
     normals: &[Vec3A; 3],
 ) -> [Vec3A; 2] {
-    let b = b.to_array();
-    let lift = |side: f32| {
-        (0..3)
-            .map(|i| {
-                let n = normals[i] * side;
-                -(n * ((p - corners[i]).dot(n).min(0.0) * b[i]))
-            })
-            .sum::<Vec3A>()
-    };
-    [lift(1.0), lift(-1.0)]
+    terminator_lift(
+        p.as_dvec3(),
+        b.as_dvec3().to_array(),
+        corners.map(|c| c.as_dvec3()),
+        normals.map(|n| n.as_dvec3()),
+    )
+    .map(|l| l.as_vec3a())
 }
 
 impl ShaderF32<'_> {

@@ -528,6 +528,7 @@ impl<'a> ForwardRenderer<'a> {
                 predicted_error_px: f32::NAN,
             };
             let gen = cam.rays();
+            let shadows = scene.effects().shadows;
             out.fill(|i, j| {
                 let k = j * w + i;
                 let (px_x, px_y) = (i as f64 + 0.5, j as f64 + 0.5);
@@ -541,7 +542,8 @@ impl<'a> ForwardRenderer<'a> {
                         match scratch.reflected.hit(kr) {
                             Some(t) => {
                                 let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
-                                let sp = interpolate(&refl_verts, &refl_tris[t as usize], b);
+                                let sp =
+                                    interpolate(&refl_verts, &refl_tris[t as usize], b, shadows);
                                 let tri = &refl_tris[t as usize];
                                 let r = interpolate_mirror(&refl_verts, tri, b);
                                 PixelSample {
@@ -569,7 +571,8 @@ impl<'a> ForwardRenderer<'a> {
                     _ => match scratch.direct.hit(k) {
                         Some(t) => {
                             let b = bary_at(&direct_verts, &direct_tris[t as usize], px_x, px_y);
-                            let sp = interpolate(&direct_verts, &direct_tris[t as usize], b);
+                            let sp =
+                                interpolate(&direct_verts, &direct_tris[t as usize], b, shadows);
                             px(
                                 shader.radiance(&sp, cam.eye),
                                 false,
@@ -1124,8 +1127,9 @@ fn bary_at(verts: &[RasterVertex], t: &RasterTri, px: f64, py: f64) -> [f64; 3] 
     perspective_correct(l, [v[0].view_depth, v[1].view_depth, v[2].view_depth])
 }
 
-/// The surface point a visibility entry shows.
-fn interpolate(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> SurfacePoint {
+/// The surface point a visibility entry shows (its shadow-ray lift only with `shadows`, zero
+/// otherwise).
+fn interpolate(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3], shadows: bool) -> SurfacePoint {
     let v = t.v.map(|k| &verts[k as usize]);
     let position = v[0].source * b[0] + v[1].source * b[1] + v[2].source * b[2];
     let normal = (v[0].normal * b[0] + v[1].normal * b[1] + v[2].normal * b[2]).normalize_or_zero();
@@ -1147,12 +1151,11 @@ fn interpolate(verts: &[RasterVertex], t: &RasterTri, b: [f64; 3]) -> SurfacePoi
         uv,
         object: v[0].object,
         material: v[main].material,
-        shadow_lift: crate::shade::terminator_lift(
-            position,
-            b,
-            v.map(|x| x.source),
-            v.map(|x| x.normal),
-        ),
+        shadow_lift: if shadows {
+            crate::shade::terminator_lift(position, b, v.map(|x| x.source), v.map(|x| x.normal))
+        } else {
+            [DVec3::ZERO; 2]
+        },
     }
 }
 

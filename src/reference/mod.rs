@@ -128,6 +128,17 @@ fn prefilter_hit(o: glam::Vec3A, d: glam::Vec3A, t: &[glam::Vec3A; 3]) -> bool {
     t > -1e-3 * (1.0 + s.length())
 }
 
+/// The f32 ray of `o + t d` for the BVH's traversal, up to `t_max` widened so that rounding
+/// never culls a node the f64 test would hit.
+fn widened_ray(o: DVec3, d: DVec3, t_max: f64) -> Ray {
+    let far = if t_max.is_finite() {
+        (t_max * (1.0 + 1e-5)) as f32
+    } else {
+        f32::INFINITY
+    };
+    Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, far)
+}
+
 /// The scene's triangles in a BVH, with the mirror.
 pub struct SceneBvh {
     bvh: CwBvh,
@@ -141,6 +152,8 @@ pub struct SceneBvh {
     world_mirror: WorldMirror,
     /// The mirror's bounding sphere, for a cheap miss test.
     mirror_bounds: (DVec3, f64),
+    /// The scene casts shadows: surface points get their shadow-ray lift.
+    shadows: bool,
     pub build_time_s: f64,
 }
 
@@ -188,6 +201,7 @@ impl SceneBvh {
             mirror: scene.mirror,
             world_mirror: WorldMirror::new(&scene.mirror),
             mirror_bounds: crate::tessellate::mirror_bounds(scene),
+            shadows: scene.effects().shadows,
             build_time_s: start.elapsed().as_secs_f64(),
         }
     }
@@ -197,13 +211,7 @@ impl SceneBvh {
         if self.triangles.is_empty() {
             return None;
         }
-        // The f32 ray is widened so that rounding never culls a node the f64 test would hit.
-        let far = if t_max.is_finite() {
-            (t_max * (1.0 + 1e-5)) as f32
-        } else {
-            f32::INFINITY
-        };
-        let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, far);
+        let ray = widened_ray(o, d, t_max);
         let mut best: Option<TriangleHit> = None;
         let mut hit = RayHit::none();
         let mut limit = t_max;
@@ -236,12 +244,7 @@ impl SceneBvh {
         if self.triangles.is_empty() {
             return false;
         }
-        let far = if t_max.is_finite() {
-            (t_max * (1.0 + 1e-5)) as f32
-        } else {
-            f32::INFINITY
-        };
-        let ray = Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, far);
+        let ray = widened_ray(o, d, t_max);
         let (o32, d32) = (o.as_vec3a(), d.as_vec3a());
         !self.bvh.ray_traverse_miss(ray, |_, id| {
             if !prefilter_hit(o32, d32, &self.prefilter[id]) {
@@ -285,12 +288,16 @@ impl SceneBvh {
             uv,
             object: tri.object,
             material: tri.material,
-            shadow_lift: crate::shade::terminator_lift(
-                position,
-                [b0, h.b1, h.b2],
-                tri.positions,
-                tri.normals,
-            ),
+            shadow_lift: if self.shadows {
+                crate::shade::terminator_lift(
+                    position,
+                    [b0, h.b1, h.b2],
+                    tri.positions,
+                    tri.normals,
+                )
+            } else {
+                [DVec3::ZERO; 2]
+            },
         }
     }
 }
