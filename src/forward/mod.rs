@@ -1221,6 +1221,78 @@ impl MirrorProbe {
             .map(|h| (h.t, h.on_reflective_face))
     }
 
+    /// [`MirrorProbe::hit_param`] of four rays at once (`d` and `s_max` per lane), in f64x4 with
+    /// the scalar path's operations in its order (the same IEEE results, lane by lane); a lane
+    /// the quadratic's regular case does not cover (a ray along an asymptotic direction, or a
+    /// vanishing `q`) is answered by the scalar path.
+    #[inline(always)]
+    fn hit_params_x4(
+        &self,
+        d: [crate::real::V3<f64>; 4],
+        s_max: [f64; 4],
+    ) -> [Option<(f64, bool)>; 4] {
+        use wide::{f64x4, CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
+        let sf = &self.mirror.surface;
+        let o = self.eye_local;
+        let lanes = |f: fn(&crate::real::V3<f64>) -> f64| f64x4::from(d.each_ref().map(f));
+        let (dx, dy, dz) = (lanes(|v| v.x), lanes(|v| v.y), lanes(|v| v.z));
+        let splat = f64x4::splat;
+        let (a, b, h) = (splat(sf.a), splat(sf.b), splat(sf.half()));
+        // Surface::ray_roots.
+        let qa = dx * dx + dy * dy + a * dz * dz;
+        let qb = splat(o.x) * dx + splat(o.y) * dy + a * splat(o.z) * dz + h * b * dz;
+        let qc = splat(sf.value(o));
+        let lin_tol = splat(f64::EPSILON * 8.0) * (dx * dx + dy * dy + dz * dz);
+        let linear = qa.abs().cmp_le(lin_tol);
+        // discriminant(): w = qa qc, e = fma(−qa, qc, w), f = fma(qb, qb, −w).
+        let w = qa * qc;
+        let e = (-qa).mul_add(qc, w);
+        let f = qb.mul_add(qb, -w);
+        let disc = f + e;
+        let real = disc.cmp_ge(f64x4::ZERO);
+        let root = disc.sqrt();
+        let q = -(qb + root.copysign(qb));
+        let q_zero = q.cmp_eq(f64x4::ZERO);
+        let (t1, t2) = (q / qa, qc / q);
+        let ordered = t1.cmp_le(t2);
+        let (first, second) = (ordered.blend(t1, t2), ordered.blend(t2, t1));
+        // Surface::intersect_ray on each root in turn.
+        let (ox, oy, oz) = (splat(o.x), splat(o.y), splat(o.z));
+        let s_max = f64x4::from(s_max);
+        let test = |t: f64x4| {
+            let (px, py, pz) = (ox + dx * t, oy + dy * t, oz + dz * t);
+            let mut inside = t.cmp_gt(f64x4::ZERO)
+                & t.cmp_lt(s_max)
+                & pz.cmp_ge(splat(sf.z_min))
+                & pz.cmp_le(splat(sf.z_max));
+            if sf.aperture_squared.is_finite() {
+                inside &= (px * px + py * py).cmp_le(splat(sf.aperture_squared));
+            }
+            let facing = splat(sf.sigma) * (px * dx + py * dy + (a * pz + h * b) * dz);
+            (inside, facing.cmp_lt(f64x4::ZERO))
+        };
+        let ((in1, front1), (in2, front2)) = (test(first), test(second));
+        let (m_linear, m_qzero, m_real) =
+            (linear.move_mask(), q_zero.move_mask(), real.move_mask());
+        let (m_in1, m_in2) = (in1.move_mask(), in2.move_mask());
+        let (m_f1, m_f2) = (front1.move_mask(), front2.move_mask());
+        let (t1s, t2s) = (first.to_array(), second.to_array());
+        std::array::from_fn(|k| {
+            let bit = |m: i32| m >> k & 1 == 1;
+            if bit(m_linear) || (bit(m_real) && bit(m_qzero)) {
+                self.hit_param(d[k], s_max.to_array()[k])
+            } else if !bit(m_real) {
+                None
+            } else if bit(m_in1) {
+                Some((t1s[k], bit(m_f1)))
+            } else if bit(m_in2) {
+                Some((t2s[k], bit(m_f2)))
+            } else {
+                None
+            }
+        })
+    }
+
     /// The unit normal toward the reflective side at the mirror point `p` (world), from the
     /// quadric's gradient there (no intersection).
     #[inline]
@@ -1360,12 +1432,12 @@ fn mirror_pixels(
             for (r, (row, depths)) in rows_here.enumerate() {
                 let j = rows.start + k * ROWS + r;
                 let (a, b) = probe.row_rays(&gen, j as f64 + 0.5);
-                let (first, end) = region.spans[j];
-                for i in first as usize..end as usize {
-                    let d = a + b * (i as f64 + 0.5);
-                    // The nearest object along the ray: its view depth is the ray parameter there.
-                    let s_obj = direct.depth[j * w + i] as f64;
-                    row[i] = match probe.hit_param(d, s_obj) {
+                let (first, end) = (region.spans[j].0 as usize, region.spans[j].1 as usize);
+                let ray = |i: usize| a + b * (i as f64 + 0.5);
+                // The nearest object along the ray: its view depth is the ray parameter there.
+                let s_obj = |i: usize| direct.depth[j * w + i] as f64;
+                let mut keep = |i: usize, hit: Option<(f64, bool)>| {
+                    row[i] = match hit {
                         None => MIRROR_NONE,
                         Some((s, true)) => {
                             depths[i - region.cols.start as usize] = s as f32;
@@ -1373,6 +1445,24 @@ fn mirror_pixels(
                         }
                         Some((_, false)) => MIRROR_BACK,
                     };
+                };
+                let mut i = first;
+                // Four pixels at a time where the lanes' fused multiply-adds are the scalar
+                // path's (the same answers, `the_mask_probe_agrees_with_the_ray_intersection`).
+                if cfg!(target_feature = "fma") {
+                    while i + 4 <= end {
+                        let hits = probe.hit_params_x4(
+                            std::array::from_fn(|k| ray(i + k)),
+                            std::array::from_fn(|k| s_obj(i + k)),
+                        );
+                        for (k, hit) in hits.into_iter().enumerate() {
+                            keep(i + k, hit);
+                        }
+                        i += 4;
+                    }
+                }
+                for i in i..end {
+                    keep(i, probe.hit_param(ray(i), s_obj(i)));
                 }
             }
         },
@@ -1454,7 +1544,7 @@ mod tests {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let faces = [Face::Positive, Face::Negative];
-        let (mut hits, mut rays) = (0, 0);
+        let (mut hits, mut rays, mut x4_hits) = (0, 0, 0);
         for (k, case) in CASES.into_iter().enumerate() {
             let (a, b, c) = case.0;
             let pose = glam::DAffine3::from_rotation_translation(
@@ -1488,6 +1578,36 @@ mod tests {
                     );
                     let got =
                         probe.hit_param(crate::real::V3::from_dvec3(unit * scale), f64::INFINITY);
+                    // Four lanes: this ray, scaled, and three more, each with a depth limit
+                    // that may cut it short; every lane as the scalar path answers it.
+                    let lanes: [(crate::real::V3<f64>, f64); 4] = std::array::from_fn(|k| {
+                        let dir = if k == 0 {
+                            unit * scale
+                        } else {
+                            (centre + v(&mut rng) * radius - eye) * rng.gen_range(0.5..3.0)
+                        };
+                        let limit = if rng.gen_bool(0.3) {
+                            rng.gen_range(0.0..3.0)
+                        } else {
+                            f64::INFINITY
+                        };
+                        (
+                            crate::real::V3::from_dvec3(
+                                probe.mirror.mirror_from_world.transform_vector3(dir),
+                            ),
+                            limit,
+                        )
+                    });
+                    let x4 = probe.hit_params_x4(lanes.map(|l| l.0), lanes.map(|l| l.1));
+                    for (lane, (d, limit)) in x4.iter().zip(lanes) {
+                        let scalar = probe.hit_param(d, limit);
+                        assert_eq!(
+                            lane.map(|(s, f)| (s.to_bits(), f)),
+                            scalar.map(|(s, f)| (s.to_bits(), f)),
+                            "{a} {b} {c} {eye}"
+                        );
+                        x4_hits += scalar.is_some() as usize;
+                    }
                     rays += 1;
                     match (want, got) {
                         (None, None) => {}
@@ -1507,5 +1627,10 @@ mod tests {
             }
         }
         assert!(hits > rays / 5 && hits < rays, "{hits} of {rays}");
+        assert!(
+            x4_hits > rays / 2 && x4_hits < 4 * rays,
+            "{x4_hits} of {}",
+            4 * rays
+        );
     }
 }
