@@ -65,6 +65,28 @@ pub fn map_spinning<T: Send, S, R: Send>(
         .collect()
 }
 
+/// `out[k] = f(&items[k])` for every `k` (`out` as long as `items`), in parallel chunks of
+/// `chunk` items written in place through [`map_spinning`] (the caller keeps `out` across frames:
+/// no allocation).
+pub fn map_into<I: Sync, O: Send>(
+    items: &[I],
+    out: &mut [O],
+    chunk: usize,
+    f: impl Fn(&I) -> O + Sync,
+) {
+    assert_eq!(items.len(), out.len(), "one output per item");
+    let chunks: Vec<_> = items.chunks(chunk).zip(out.chunks_mut(chunk)).collect();
+    map_spinning(
+        chunks,
+        || (),
+        |_, (items, out)| {
+            for (i, o) in items.iter().zip(out) {
+                *o = f(i);
+            }
+        },
+    );
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -80,6 +102,9 @@ mod tests {
             );
             assert_eq!(out, (0..n).map(|i| i * i).collect::<Vec<_>>());
             assert!(inits.load(Ordering::Relaxed) <= rayon::current_num_threads().max(1));
+            let mut squares = vec![0; n];
+            map_into(&(0..n).collect::<Vec<_>>(), &mut squares, 3, |&i| i * i);
+            assert_eq!(squares, out);
         }
     }
 }

@@ -311,6 +311,9 @@ fn kept_world_positions_equal_a_fresh_transform() {
     }
 }
 
+/// The shadow rays' first-hit traversal (`SceneBvh::any_hit`) says "hit" exactly where the
+/// nearest-hit search finds one: 20 000 seeded rays and segments among the corridor's columns,
+/// at least 2 000 of each answer.
 #[test]
 fn the_shadow_rays_any_hit_answers_as_the_closest_hit_does() {
     use rand::{Rng, SeedableRng};
@@ -358,8 +361,9 @@ fn the_shadow_rays_any_hit_answers_as_the_closest_hit_does() {
 /// Shadows on tessellated curved surfaces: the forward renderer's shading points lie on its
 /// lattice's flat facets, inside the surface the reference's finer mesh (the shadow rays'
 /// occluder) stands for; started there, the rays of the corridor's lit columns met the columns
-/// themselves (12 % of the frame's pixels came out much darker than the reference's before the
-/// shadow-terminator lift; 0.06 % after, at the silhouettes).
+/// themselves (at 320 × 240, 12 % of the frame's pixels came out much darker than the
+/// reference's before the shadow-terminator lift, 0.06 % after, at the silhouettes; at this
+/// test's 160 × 120, 12.35 % without the lift).
 #[test]
 fn lit_curved_surfaces_do_not_shadow_themselves() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/ancient_corridor.toml");

@@ -38,7 +38,7 @@ pub mod raster;
 mod realtime;
 
 use crate::frame::{Frame, Outputs, PixelSample, NONE};
-use crate::parallel::map_spinning;
+use crate::parallel::{map_into, map_spinning};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
@@ -484,20 +484,12 @@ impl<'a> ForwardRenderer<'a> {
         let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
         if out.outputs == Outputs::Rgb {
             let fast = ShaderF32::new(&shader);
-            // In parallel chunks written in place (the vectors are kept across frames).
+            // In parallel, in place (the vectors are kept across frames).
             let prepare = |verts: &[RasterVertex], tris: &[RasterTri], into: &mut Vec<_>| {
-                const CHUNK: usize = 1024;
                 into.resize(tris.len(), realtime::ShadeTri::default());
-                let chunks: Vec<_> = tris.chunks(CHUNK).zip(into.chunks_mut(CHUNK)).collect();
-                map_spinning(
-                    chunks,
-                    || (),
-                    |_, (tris, out)| {
-                        for (t, o) in tris.iter().zip(out) {
-                            *o = realtime::ShadeTri::new(verts, t, &fast);
-                        }
-                    },
-                );
+                map_into(tris, into, 1024, |t| {
+                    realtime::ShadeTri::new(verts, t, &fast)
+                });
             };
             prepare(&direct_verts, &direct_tris, &mut scratch.shade_direct);
             prepare(&refl_verts, &refl_tris, &mut scratch.shade_reflected);
@@ -640,7 +632,7 @@ impl<'a> ForwardRenderer<'a> {
             (sols, errs, base) = (s_rest, e_rest, end);
         }
         let (params, mirror) = (self.params, &scene.mirror);
-        crate::parallel::map_spinning(
+        map_spinning(
             jobs,
             || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
             |(targets, answers): &mut (Vec<Target>, Vec<Reflection>), (chunk, base, sols, errs)| {
@@ -655,7 +647,7 @@ impl<'a> ForwardRenderer<'a> {
                 };
                 if params.precision == Precision::F64 {
                     // Through the batched solvers, answers overwritten in place in
-                    // buffers kept per rayon job.
+                    // buffers kept per thread taking part.
                     targets.clear();
                     targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
                     answers.resize(
@@ -956,22 +948,9 @@ fn visibility(
             ],
         })
     };
-    // Set up in parallel, in chunks written in place (the vector is kept across frames).
-    const SETUP_CHUNK: usize = 1024;
+    // Set up in parallel, in place (the vector is kept across frames).
     prepass.setups.resize(tris.len(), None);
-    let chunks: Vec<_> = tris
-        .chunks(SETUP_CHUNK)
-        .zip(prepass.setups.chunks_mut(SETUP_CHUNK))
-        .collect();
-    map_spinning(
-        chunks,
-        || (),
-        |_, (tris, setups)| {
-            for (t, s) in tris.iter().zip(setups) {
-                *s = prepare(t);
-            }
-        },
-    );
+    map_into(tris, &mut prepass.setups, 1024, prepare);
     // Bin triangles by the bands their rows overlap (keeps their order within a band; the bins
     // are kept across frames).
     let (prepared, bins) = (&mut prepass.setups, &mut prepass.bins);
@@ -1224,7 +1203,9 @@ impl MirrorProbe {
     /// [`MirrorProbe::hit_param`] of four rays at once (`d` and `s_max` per lane), in f64x4 with
     /// the scalar path's operations in its order (the same IEEE results, lane by lane); a lane
     /// the quadratic's regular case does not cover (a ray along an asymptotic direction, or a
-    /// vanishing `q`) is answered by the scalar path.
+    /// vanishing `q`) is answered by the scalar path. The same results need the lanes' fused
+    /// multiply-adds to be fused as the scalar `mul_add`s are: call it only where FMA is built
+    /// in (`cfg!(target_feature = "fma")`, x86-64-v3 in this project's build).
     #[inline(always)]
     fn hit_params_x4(
         &self,
@@ -1535,10 +1516,11 @@ mod tests {
 
     /// The mask's intersection of unnormalised rays (`MirrorProbe::hit_param`, rays of any
     /// length) finds what `Surface::intersect_ray` finds for the unit ray: the same face and the
-    /// same distance
-    /// (to 1e-12 relative), or no hit, on the 7 test mirrors (apertures, both faces, every kind,
-    /// a rotated and shifted pose) from 200 seeded eyes × 50 directions each, aimed around the
-    /// mirror (more than a fifth of the rays must hit).
+    /// same distance (to 1e-12 relative), or no hit, on the 7 test mirrors (apertures, both
+    /// faces, every kind, a rotated and shifted pose) from 200 seeded eyes × 50 directions each,
+    /// aimed around the mirror (more than a fifth of the rays must hit); and, where FMA is built
+    /// in, `MirrorProbe::hit_params_x4` answers each of four lanes (that ray and three more,
+    /// with depth limits) bit for bit as `hit_param` does.
     #[test]
     fn the_mask_probe_agrees_with_the_ray_intersection() {
         use rand::{Rng, SeedableRng};
@@ -1599,7 +1581,8 @@ mod tests {
                         )
                     });
                     let x4 = probe.hit_params_x4(lanes.map(|l| l.0), lanes.map(|l| l.1));
-                    for (lane, (d, limit)) in x4.iter().zip(lanes) {
+                    let lanes_checked = if cfg!(target_feature = "fma") { 4 } else { 0 };
+                    for (lane, (d, limit)) in x4.iter().zip(lanes).take(lanes_checked) {
                         let scalar = probe.hit_param(d, limit);
                         assert_eq!(
                             lane.map(|(s, f)| (s.to_bits(), f)),
@@ -1628,7 +1611,7 @@ mod tests {
         }
         assert!(hits > rays / 5 && hits < rays, "{hits} of {rays}");
         assert!(
-            x4_hits > rays / 2 && x4_hits < 4 * rays,
+            !cfg!(target_feature = "fma") || (x4_hits > rays / 2 && x4_hits < 4 * rays),
             "{x4_hits} of {}",
             4 * rays
         );

@@ -85,27 +85,20 @@ impl ShadeTri {
     /// from `viewer`.
     #[inline]
     pub(super) fn radiance(&self, shader: &ShaderF32, x: f32, y: f32, viewer: Vec3A) -> Vec3A {
-        let (position, normal, uv, material) = self.surface_at(x, y);
-        let lift = self.shadow_lift(shader, position, x, y);
+        let (position, normal, uv, material, lift) = self.surface_at(shader, x, y);
         shader.radiance(position, normal, uv, material, viewer, lift)
     }
 
-    /// The shadow-ray lift ([`crate::shade::terminator_lift`]) of the point `position` this
-    /// triangle shows at `(x, y)`; zero when the scene traces no shadows.
-    #[inline]
-    fn shadow_lift(&self, shader: &ShaderF32, position: Vec3A, x: f32, y: f32) -> [Vec3A; 2] {
-        if shader.traces_shadows() {
-            let b = self.barycentrics(x, y);
-            terminator_lift_f32(position, b, &self.position, &self.normal)
-        } else {
-            [Vec3A::ZERO; 2]
-        }
-    }
-
     /// The surface point this triangle shows at pixel position `(x, y)`: position, unit normal,
-    /// uv and material-table index (that of the vertex of largest weight).
+    /// uv, material-table index (that of the vertex of largest weight) and shadow-ray lift
+    /// ([`crate::shade::terminator_lift`]; zero when `shader` traces no shadows).
     #[inline]
-    fn surface_at(&self, x: f32, y: f32) -> (Vec3A, Vec3A, (f32, f32), u32) {
+    fn surface_at(
+        &self,
+        shader: &ShaderF32,
+        x: f32,
+        y: f32,
+    ) -> (Vec3A, Vec3A, (f32, f32), u32, [Vec3A; 2]) {
         let b = self.barycentrics(x, y);
         let lerp = |a: &[Vec3A; 3]| a[0] * b.x + a[1] * b.y + a[2] * b.z;
         let main = if b.x >= b.y && b.x >= b.z {
@@ -115,11 +108,18 @@ impl ShadeTri {
         } else {
             2
         };
+        let position = lerp(&self.position);
+        let lift = if shader.traces_shadows() {
+            terminator_lift_f32(position, b, &self.position, &self.normal)
+        } else {
+            [Vec3A::ZERO; 2]
+        };
         (
-            lerp(&self.position),
+            position,
             lerp(&self.normal).normalize_or_zero(),
             (self.u.dot(b), self.v.dot(b)),
             self.material[main],
+            lift,
         )
     }
 
@@ -284,7 +284,6 @@ impl RgbPass<'_> {
     ) -> usize {
         let w = self.cam.width as usize;
         let (y, eye) = (j as f32 + 0.5, self.cam.eye.as_vec3a());
-        let shadows = self.shader.traces_shadows();
         let mut lanes = [[0f32; 8]; 17];
         let (mut n, mut material) = (0, None);
         while n < 8 && i + n < w && self.mirror[j * w + i + n] == MIRROR_FRONT {
@@ -294,18 +293,13 @@ impl RgbPass<'_> {
             };
             let x = (i + n) as f32 + 0.5;
             let tri = &self.reflected_tris[t as usize];
-            let (p, nrm, (u, v), m) = tri.surface_at(x, y);
+            let (p, nrm, (u, v), m, [front, back]) = tri.surface_at(self.shader, x, y);
             if material.is_some_and(|first| first != m) {
                 break;
             }
             material = Some(m);
             // Seen from the exact mirror point of the pixel.
             let point = eye + (u0 + du * x) * self.mirror_depth[kr];
-            let [front, back] = if shadows {
-                tri.shadow_lift(self.shader, p, x, y)
-            } else {
-                [Vec3A::ZERO; 2]
-            };
             let values = [
                 p.x, p.y, p.z, nrm.x, nrm.y, nrm.z, u, v, point.x, point.y, point.z, front.x,
                 front.y, front.z, back.x, back.y, back.z,
