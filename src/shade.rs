@@ -432,6 +432,51 @@ pub fn terminator_lift_f32(
     .map(|l| l.as_vec3a())
 }
 
+/// Writes the first `lanes` (≤ 8) lanes of the channel vectors `rgb` (R, G, B) into `out` as
+/// pixels: eight lanes by three 8-wide stores after interleaving in registers (AVX2), fewer lane
+/// by lane.
+#[inline]
+fn store_rgb_x8(rgb: [wide::f32x8; 3], lanes: usize, out: &mut [[f32; 3]]) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    if lanes == 8 && out.len() >= 8 {
+        use std::arch::x86_64::*;
+        // SAFETY: AVX2 is enabled for this build; `out` holds at least 8 pixels = 24 f32, the
+        // three unaligned stores' extent.
+        unsafe {
+            let [r, g, b] = rgb.map(|c| std::mem::transmute::<wide::f32x8, __m256>(c));
+            let perm = |v: __m256, idx: [i32; 8]| {
+                _mm256_permutevar8x32_ps(v, std::mem::transmute::<[i32; 8], __m256i>(idx))
+            };
+            // Output vector q holds pixels' channels 8q .. 8q + 7 of r0 g0 b0 r1 g1 b1 …: lane
+            // l of it is channel (8q + l) mod 3 of pixel ⌊(8q + l)/3⌋. Each channel is permuted
+            // so that its pixels sit in their lanes, then the three are blended.
+            let pixel = |q: i32| std::array::from_fn::<i32, 8, _>(|l| (8 * q + l as i32) / 3);
+            let out_ptr = out.as_mut_ptr() as *mut f32;
+            for q in 0..3 {
+                let idx = pixel(q);
+                let (pr, pg, pb) = (perm(r, idx), perm(g, idx), perm(b, idx));
+                // Blend masks: lane l takes G where (8q + l) mod 3 = 1, B where it is 2.
+                let rg = match q {
+                    0 => _mm256_blend_ps::<0b1001_0010>(pr, pg),
+                    1 => _mm256_blend_ps::<0b0010_0100>(pr, pg),
+                    _ => _mm256_blend_ps::<0b0100_1001>(pr, pg),
+                };
+                let rgb = match q {
+                    0 => _mm256_blend_ps::<0b0010_0100>(rg, pb),
+                    1 => _mm256_blend_ps::<0b0100_1001>(rg, pb),
+                    _ => _mm256_blend_ps::<0b1001_0010>(rg, pb),
+                };
+                _mm256_storeu_ps(out_ptr.add(8 * q as usize), rgb);
+            }
+        }
+        return;
+    }
+    let [r, g, b] = rgb.map(|c| c.to_array());
+    for (k, o) in out.iter_mut().enumerate().take(lanes) {
+        *o = [r[k], g[k], b[k]];
+    }
+}
+
 impl ShaderF32<'_> {
     /// [`ShaderF32::radiance`] of the first `lanes` (≤ 8) points of `s`, all of material-table
     /// index `material`, each seen from its viewer, into `out`: the light model and the texel
@@ -439,12 +484,7 @@ impl ShaderF32<'_> {
     pub fn radiance_x8(&self, s: &Lanes8, material: u32, lanes: usize, out: &mut [[f32; 3]]) {
         use wide::{f32x8, CmpGe, CmpGt};
         let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
-        let store = |rgb: [wide::f32x8; 3], out: &mut [[f32; 3]]| {
-            let [r, g, b] = rgb.map(|c| c.to_array());
-            for (k, o) in out.iter_mut().enumerate().take(lanes) {
-                *o = [r[k], g[k], b[k]];
-            }
-        };
+        let store = |rgb: [wide::f32x8; 3], out: &mut [[f32; 3]]| store_rgb_x8(rgb, lanes, out);
         if self.lights.is_empty() {
             store(albedo, out);
             return;
@@ -511,5 +551,31 @@ impl ShaderF32<'_> {
             }
         }
         store(std::array::from_fn(|c| albedo[c] * light[c]), out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The interleaving store writes each lane's three channels to its pixel, and only the
+    /// first `lanes` pixels.
+    #[test]
+    fn the_eight_lane_store_interleaves_the_channels() {
+        let rgb: [wide::f32x8; 3] = std::array::from_fn(|c| {
+            std::array::from_fn::<f32, 8, _>(|k| (10 * k + c) as f32).into()
+        });
+        for lanes in 0..=8 {
+            let mut out = [[-1f32; 3]; 9];
+            store_rgb_x8(rgb, lanes, &mut out);
+            for (k, px) in out.iter().enumerate() {
+                let want = if k < lanes {
+                    std::array::from_fn(|c| (10 * k + c) as f32)
+                } else {
+                    [-1.0; 3]
+                };
+                assert_eq!(*px, want, "{lanes} lanes, pixel {k}");
+            }
+        }
     }
 }

@@ -157,15 +157,26 @@ impl Texture {
 
     /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once, as three channel vectors
     /// (R, G, B): the coordinates, weights and wrapped texel indices computed eight wide, the
-    /// four taps of each channel gathered from its plane, the lerps eight wide.
+    /// four taps of each channel loaded ([`Texture::footprint_taps`] where the lanes' texels are
+    /// adjacent, gathered from the channel's plane otherwise), the lerps eight wide.
     #[inline]
     pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [f32x8; 3] {
+        let ((fx, fy), [i0, i1, j0, j1]) = self.tap_coordinates(u, v);
+        let lerp = |a: f32x8, b: f32x8, s: f32x8| a * (f32x8::ONE - s) + b * s;
+        self.footprint_taps(i0, j0, j1)
+            .unwrap_or_else(|| self.gathered_taps(i0, i1, j0, j1))
+            .map(|[t00, t01, t10, t11]| lerp(lerp(t00, t01, fx), lerp(t10, t11, fx), fy))
+    }
+
+    /// The bilinear weights (fx, fy) and texel columns i₀, i₁ and rows j₀, j₁ (wrapped into the
+    /// texture) of eight uv pairs, as [`Texture::sample_f32`] computes them.
+    #[inline]
+    fn tap_coordinates(&self, u: f32x8, v: f32x8) -> ((f32x8, f32x8), [i32x8; 4]) {
         let (w, h) = (self.width as f32, self.height as f32);
         let x = (u - u.floor()) * w - 0.5;
         let t = f32x8::ONE - v;
         let y = (t - t.floor()) * h - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
         // As in `sample_f32`: ⌊x⌋ ∈ [−1, w], folded into [0, w − 1]; NaN gives index 0.
         let wrap = |i: f32x8, n: u32| {
             let n = i32x8::splat(n as i32);
@@ -177,15 +188,50 @@ impl Texture {
             (i, next & !next.cmp_eq(n))
         };
         let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
+        ((x - x0, y - y0), [i0, i1, j0, j1])
+    }
+
+    /// The four bilinear taps (t₀₀, t₀₁, t₁₀, t₁₁) of each channel for texel columns `i0`, `i1`
+    /// and rows `j0`, `j1` (in the texture), gathered lane by lane.
+    #[inline]
+    fn gathered_taps(&self, i0: i32x8, i1: i32x8, j0: i32x8, j1: i32x8) -> [[f32x8; 4]; 3] {
         let stride = i32x8::splat(self.width as i32);
         let (r0, r1) = (j0 * stride, j1 * stride);
         let taps = [r0 + i0, r0 + i1, r1 + i0, r1 + i1];
-        let lerp = |a: f32x8, b: f32x8, s: f32x8| a * (f32x8::ONE - s) + b * s;
-        std::array::from_fn(|c| {
-            let plane = &self.planes[c];
-            let [t00, t01, t10, t11] = taps.map(|k| gather(plane, k));
-            lerp(lerp(t00, t01, fx), lerp(t10, t11, fx), fy)
-        })
+        std::array::from_fn(|c| taps.map(|k| gather(&self.planes[c], k)))
+    }
+
+    /// [`Texture::gathered_taps`] where the eight lanes' footprints share one row pair and lie
+    /// within two adjacent columns (`i0 ∈ {a, a + 1}`, the common case of a magnified texture
+    /// along a run of pixels): the 2 × 3 texels of each channel loaded once and each lane's
+    /// taps picked from them — the same texels, so the same values. `None` otherwise. `j1` must
+    /// be `j0`'s wrapped successor, lane by lane (as `sample_x8` computes it).
+    #[inline]
+    fn footprint_taps(&self, i0: i32x8, j0: i32x8, j1: i32x8) -> Option<[[f32x8; 4]; 3]> {
+        let (a, b) = (i0.reduce_min(), i0.reduce_max());
+        let row = j0.to_array()[0];
+        if b - a > 1 || !j0.cmp_eq(i32x8::splat(row)).all() {
+            return None;
+        }
+        let w = self.width as usize;
+        let next = |c: usize| if c + 1 == w { 0 } else { c + 1 };
+        let c0 = a as usize;
+        let (c1, r0, r1) = (next(c0), row as usize * w, j1.to_array()[0] as usize * w);
+        let c2 = next(c1);
+        // Exact: the indices are small integers.
+        let left = i0.round_float().cmp_eq(f32x8::splat(a as f32));
+        Some(std::array::from_fn(|c| {
+            let p = &self.planes[c];
+            let pick = |row: usize, l: usize, r: usize| {
+                left.blend(f32x8::splat(p[row + l]), f32x8::splat(p[row + r]))
+            };
+            [
+                pick(r0, c0, c1),
+                pick(r0, c1, c2),
+                pick(r1, c0, c1),
+                pick(r1, c1, c2),
+            ]
+        }))
     }
 
     /// [`Texture::sample`] in f32 (the real-time shading path): the same texels and weights, the
@@ -384,6 +430,48 @@ mod tests {
             );
         }
         assert!(t.sample_f32(1e30, 0.3).x.is_finite());
+    }
+
+    /// The footprint path loads exactly the texels the gathers load: bit-identical taps on
+    /// seeded runs of eight lanes, coherent (within a texel or two, across the wrap seams) and
+    /// scattered, on textures down to one texel wide.
+    #[test]
+    fn footprint_taps_are_the_gathered_taps() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let (mut footprints, mut total) = (0, 0);
+        for (w, h) in [(64, 64), (5, 3), (1, 1), (1, 4), (7, 1)] {
+            let texels = (0..w * h)
+                .map(|_| [rng.gen::<f32>(), rng.gen::<f32>(), rng.gen::<f32>()])
+                .collect();
+            let t = Texture::new(w, h, texels);
+            for _ in 0..4000 {
+                let (u, v) = (rng.gen_range(-3.0f32..3.0), rng.gen_range(-3.0f32..3.0));
+                // Spread from a tenth of a texel (coherent) to several textures (scattered).
+                let spread = 10f32.powf(rng.gen_range(-1.0..1.5)) / w as f32;
+                let du: [f32; 8] = std::array::from_fn(|k| u + spread * k as f32 / 8.0);
+                let dv: [f32; 8] = std::array::from_fn(|_| v + rng.gen_range(0.0..0.3) / h as f32);
+                let (_, [i0, i1, j0, j1]) = t.tap_coordinates(f32x8::from(du), f32x8::from(dv));
+                let gathered = t.gathered_taps(i0, i1, j0, j1);
+                total += 1;
+                if let Some(taps) = t.footprint_taps(i0, j0, j1) {
+                    footprints += 1;
+                    for (a, b) in taps.iter().flatten().zip(gathered.iter().flatten()) {
+                        let (a, b) = (a.to_array(), b.to_array());
+                        assert_eq!(
+                            a.map(f32::to_bits),
+                            b.map(f32::to_bits),
+                            "{w}x{h} {du:?} {dv:?}"
+                        );
+                    }
+                }
+            }
+        }
+        // Both paths ran.
+        assert!(
+            footprints > total / 4 && footprints < total,
+            "{footprints} of {total}"
+        );
     }
 
     #[test]
