@@ -115,6 +115,21 @@ impl Setup {
         })
     }
 
+    /// Whether every edge value at the centres of the triangle's rows and of the eight columns
+    /// from its first fits in an i32: with the snapped vertices' extents X × Y (sub-pixels),
+    /// `|e| ≤ |Δx| |py − a_y| + |Δy| |px − a_x| ≤ X Y + Y (X + 8 SUB)`, the centres lying within
+    /// the vertices' rows and within eight columns of their first.
+    fn small_in_i32(&self) -> bool {
+        let q = &self.q;
+        let extent = |f: fn(&(i64, i64)) -> i64| {
+            let (a, b, c) = (f(&q[0]), f(&q[1]), f(&q[2]));
+            a.max(b).max(c) - a.min(b).min(c)
+        };
+        let (x, y) = (extent(|p| p.0), extent(|p| p.1));
+        // Both at most 2²³ · SUB (LIMIT_PX), so the product below cannot overflow an i64.
+        x < (1 << 20) && y < (1 << 20) && 2 * x * y + 8 * SUB * y < (1 << 30)
+    }
+
     /// Twice the triangle's area in sub-pixel units squared: the sum of the three edge values.
     pub fn area(&self) -> f64 {
         twice_area(&self.q) as f64
@@ -182,6 +197,35 @@ impl Setup {
             }
         };
         let de = in_order(step_x);
+        if i1 - i0 < SPAN_MIN_WIDTH && self.small_in_i32() {
+            // Narrow and small: the centres of a row's bounds tested eight at a time, in i32
+            // (exact: `small_in_i32`).
+            use wide::{i32x8, CmpGt};
+            let lane = i32x8::from([0, 1, 2, 3, 4, 5, 6, 7]);
+            let steps = step_x.map(|sx| lane * i32x8::splat(sx as i32));
+            let in_bounds = i32x8::splat((i1 - i0) as i32 + 1).cmp_gt(lane);
+            let minus_bias = bias.map(|b| i32x8::splat(-1 - b as i32));
+            for j in j0..=j1 {
+                let mut inside = in_bounds;
+                for k in 0..3 {
+                    let e = i32x8::splat(row_start[k] as i32) + steps[k];
+                    // e + bias ≥ 0 ⇔ e > −1 − bias.
+                    inside &= e.cmp_gt(minus_bias[k]);
+                }
+                let bits = inside.move_mask() as u32;
+                if bits != 0 {
+                    // The covered centres of a row are consecutive (a triangle is convex).
+                    let (first, n) = (bits.trailing_zeros(), bits.count_ones());
+                    debug_assert_eq!(bits >> first, (1 << n) - 1);
+                    let e = std::array::from_fn(|k| row_start[k] + first as i64 * step_x[k]);
+                    visit(j as u32, (i0 + first as i64) as u32, n, in_order(e), de);
+                }
+                for k in 0..3 {
+                    row_start[k] += step_y[k];
+                }
+            }
+            return;
+        }
         if i1 - i0 < SPAN_MIN_WIDTH {
             // Narrow: test every centre of the bounds.
             for j in j0..=j1 {
