@@ -74,14 +74,28 @@ pub fn map_into<I: Sync, O: Send>(
     chunk: usize,
     f: impl Fn(&I) -> O + Sync,
 ) {
+    map_into_indexed(items, out, chunk, |_, item| f(item));
+}
+
+/// [`map_into`] with the item's index: `out[k] = f(k, &items[k])`.
+pub fn map_into_indexed<I: Sync, O: Send>(
+    items: &[I],
+    out: &mut [O],
+    chunk: usize,
+    f: impl Fn(usize, &I) -> O + Sync,
+) {
     assert_eq!(items.len(), out.len(), "one output per item");
-    let chunks: Vec<_> = items.chunks(chunk).zip(out.chunks_mut(chunk)).collect();
+    let chunks: Vec<_> = items
+        .chunks(chunk)
+        .zip(out.chunks_mut(chunk))
+        .enumerate()
+        .collect();
     map_spinning(
         chunks,
         || (),
-        |_, (items, out)| {
-            for (i, o) in items.iter().zip(out) {
-                *o = f(i);
+        |_, (c, (items, out))| {
+            for (k, (i, o)) in items.iter().zip(out).enumerate() {
+                *o = f(c * chunk + k, i);
             }
         },
     );

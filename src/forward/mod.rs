@@ -38,7 +38,7 @@ pub mod raster;
 mod realtime;
 
 use crate::frame::{Frame, Outputs, PixelSample, NONE};
-use crate::parallel::{map_into, map_spinning};
+use crate::parallel::{map_into, map_into_indexed, map_spinning};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
@@ -256,7 +256,9 @@ struct Scratch {
     /// View depth of the mirror hit at each front mirror pixel (window-sized).
     mirror_depth: Vec<f32>,
     /// Triangle setups and bins of the visibility passes.
-    prepass: Prepass,
+    /// Triangle setups and bins of the two visibility passes (direct, reflected): the RGB
+    /// pass prepares only the triangles whose setup covers a pixel.
+    prepass: [Prepass; 2],
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
     shade_direct: Vec<realtime::ShadeTri>,
     shade_reflected: Vec<realtime::ShadeTri>,
@@ -402,7 +404,7 @@ impl<'a> ForwardRenderer<'a> {
             None,
             false,
             (0..cam.height, 0..cam.width),
-            &mut scratch.prepass,
+            &mut scratch.prepass[0],
             &mut scratch.direct,
         );
         let td1 = t1.elapsed().as_secs_f64();
@@ -452,7 +454,7 @@ impl<'a> ForwardRenderer<'a> {
             Some(&scratch.mirror),
             painter,
             (mirror_rows.clone(), mirror_cols.clone()),
-            &mut scratch.prepass,
+            &mut scratch.prepass[1],
             &mut scratch.reflected,
         );
         let now = t2.elapsed().as_secs_f64();
@@ -484,15 +486,31 @@ impl<'a> ForwardRenderer<'a> {
         let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
         if out.outputs == Outputs::Rgb {
             let fast = ShaderF32::new(&shader);
-            // In parallel, in place (the vectors are kept across frames).
-            let prepare = |verts: &[RasterVertex], tris: &[RasterTri], into: &mut Vec<_>| {
+            // In parallel, in place (the vectors are kept across frames); a triangle whose
+            // set-up covers no pixel centre is never looked up.
+            let prepare = |verts: &[RasterVertex],
+                           tris: &[RasterTri],
+                           setups: &[Option<Prepared>],
+                           into: &mut Vec<_>| {
                 into.resize(tris.len(), realtime::ShadeTri::default());
-                map_into(tris, into, 1024, |t| {
-                    realtime::ShadeTri::new(verts, t, &fast)
+                map_into_indexed(tris, into, 1024, |k, t| match setups[k] {
+                    Some(_) => realtime::ShadeTri::new(verts, t, &fast),
+                    None => realtime::ShadeTri::default(),
                 });
             };
-            prepare(&direct_verts, &direct_tris, &mut scratch.shade_direct);
-            prepare(&refl_verts, &refl_tris, &mut scratch.shade_reflected);
+            let [direct_setups, refl_setups] = scratch.prepass.each_ref().map(|p| &p.setups);
+            prepare(
+                &direct_verts,
+                &direct_tris,
+                direct_setups,
+                &mut scratch.shade_direct,
+            );
+            prepare(
+                &refl_verts,
+                &refl_tris,
+                refl_setups,
+                &mut scratch.shade_reflected,
+            );
             out.timings
                 .insert("shade_prepare".into(), t3.elapsed().as_secs_f64());
             realtime::RgbPass {
@@ -928,6 +946,9 @@ fn visibility(
     if cw == 0 {
         buf.depth.clear();
         buf.tri.clear();
+        // Nothing to draw into: no triangle covers a pixel.
+        prepass.setups.clear();
+        prepass.setups.resize(tris.len(), None);
         return;
     }
     let prepare = |t: &RasterTri| {
