@@ -115,10 +115,11 @@ impl Setup {
         })
     }
 
-    /// Whether every edge value at the centres of the triangle's rows and of the eight columns
-    /// from its first fits in an i32: with the snapped vertices' extents X × Y (sub-pixels),
-    /// `|e| ≤ |Δx| |py − a_y| + |Δy| |px − a_x| ≤ X Y + Y (X + 8 SUB)`, the centres lying within
-    /// the vertices' rows and within eight columns of their first.
+    /// Whether every edge value at the centres of the triangle's rows and of the
+    /// [`LANE_WALK_COLUMNS`] columns from its first fits in an i32: with the snapped vertices'
+    /// extents X × Y (sub-pixels) and C those columns, `|e| ≤ |Δx| |py − a_y| + |Δy| |px − a_x|
+    /// ≤ X Y + Y (X + C SUB)`, the centres lying within the vertices' rows and within C
+    /// columns of their first.
     fn small_in_i32(&self) -> bool {
         let q = &self.q;
         let extent = |f: fn(&(i64, i64)) -> i64| {
@@ -127,7 +128,7 @@ impl Setup {
         };
         let (x, y) = (extent(|p| p.0), extent(|p| p.1));
         // Both at most 2²³ · SUB (LIMIT_PX), so the product below cannot overflow an i64.
-        x < (1 << 20) && y < (1 << 20) && 2 * x * y + 8 * SUB * y < (1 << 30)
+        x < (1 << 20) && y < (1 << 20) && 2 * x * y + LANE_WALK_COLUMNS * SUB * y < (1 << 30)
     }
 
     /// Twice the triangle's area in sub-pixel units squared: the sum of the three edge values.
@@ -197,26 +198,34 @@ impl Setup {
             }
         };
         let de = in_order(step_x);
-        if i1 - i0 < SPAN_MIN_WIDTH && self.small_in_i32() {
-            // Narrow and small: the centres of a row's bounds tested eight at a time, in i32
-            // (exact: `small_in_i32`).
+        if i1 - i0 < LANE_WALK_COLUMNS && self.small_in_i32() {
+            // Small: the centres of a row's bounds tested eight at a time, in i32 (exact:
+            // `small_in_i32`), up to four blocks of eight.
             use wide::{i32x8, CmpGt};
             let lane = i32x8::from([0, 1, 2, 3, 4, 5, 6, 7]);
-            let steps = step_x.map(|sx| lane * i32x8::splat(sx as i32));
-            let in_bounds = i32x8::splat((i1 - i0) as i32 + 1).cmp_gt(lane);
+            let blocks = ((i1 - i0) / 8 + 1) as usize;
+            let block_steps: [[i32x8; 3]; 4] = std::array::from_fn(|b| {
+                step_x.map(|sx| (lane + i32x8::splat(8 * b as i32)) * i32x8::splat(sx as i32))
+            });
+            let in_bounds: [i32x8; 4] = std::array::from_fn(|b| {
+                i32x8::splat((i1 - i0) as i32 + 1).cmp_gt(lane + i32x8::splat(8 * b as i32))
+            });
             let minus_bias = bias.map(|b| i32x8::splat(-1 - b as i32));
             for j in j0..=j1 {
-                let mut inside = in_bounds;
-                for k in 0..3 {
-                    let e = i32x8::splat(row_start[k] as i32) + steps[k];
-                    // e + bias ≥ 0 ⇔ e > −1 − bias.
-                    inside &= e.cmp_gt(minus_bias[k]);
+                let start = row_start.map(|e| i32x8::splat(e as i32));
+                let mut covered = 0u32;
+                for b in 0..blocks {
+                    let mut inside = in_bounds[b];
+                    for k in 0..3 {
+                        // e + bias ≥ 0 ⇔ e > −1 − bias.
+                        inside &= (start[k] + block_steps[b][k]).cmp_gt(minus_bias[k]);
+                    }
+                    covered |= (inside.move_mask() as u32) << (8 * b);
                 }
-                let bits = inside.move_mask() as u32;
-                if bits != 0 {
+                if covered != 0 {
                     // The covered centres of a row are consecutive (a triangle is convex).
-                    let (first, n) = (bits.trailing_zeros(), bits.count_ones());
-                    debug_assert_eq!(bits >> first, (1 << n) - 1);
+                    let (first, n) = (covered.trailing_zeros(), covered.count_ones());
+                    debug_assert_eq!(covered >> first, ((1u64 << n) - 1) as u32);
                     let e = std::array::from_fn(|k| row_start[k] + first as i64 * step_x[k]);
                     visit(j as u32, (i0 + first as i64) as u32, n, in_order(e), de);
                 }
@@ -314,6 +323,11 @@ impl Setup {
 /// Triangles whose pixel bounds are at least this many columns wide are walked row by row over
 /// their exact covered runs; narrower ones test every centre of their bounds.
 const SPAN_MIN_WIDTH: i64 = 6;
+
+/// Triangles whose pixel bounds are under this many columns wide, and whose edge values fit in
+/// an i32 ([`Setup::small_in_i32`]), test their rows' centres eight lanes at a time (at most four
+/// blocks: the covered lanes form one 32-bit mask).
+const LANE_WALK_COLUMNS: i64 = 32;
 
 /// Twice the signed area of the snapped triangle `q` (positive counter-clockwise).
 fn twice_area(q: &[(i64, i64); 3]) -> i64 {
