@@ -190,7 +190,7 @@ fn solve_vertex(
 }
 
 /// A vertex as the rasteriser sees it.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 struct RasterVertex {
     screen: DVec2,
     /// View depth of the projected point (for perspective-correct interpolation).
@@ -708,12 +708,13 @@ impl<'a> ForwardRenderer<'a> {
     ) {
         let projector = cam.projector();
         let project = |p: DVec3| projector.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
-        verts.clear();
         tris.clear();
-        for (k, p) in world.iter().enumerate() {
-            let o = self.mesh.object[k];
+        // Projected in parallel, in place (the vector is kept across frames).
+        verts.truncate(world.len());
+        verts.resize(world.len(), RasterVertex::default());
+        map_into_indexed(world, verts, 2048, |k, p| {
             let (screen, z) = project(*p).unwrap_or((DVec2::NAN, f64::NAN));
-            verts.push(RasterVertex {
+            RasterVertex {
                 screen,
                 view_depth: z,
                 depth: z,
@@ -721,11 +722,11 @@ impl<'a> ForwardRenderer<'a> {
                 mirror_point: NONE,
                 normal: normals[k],
                 uv: self.mesh.uvs[k],
-                object: o,
+                object: self.mesh.object[k],
                 material: self.mesh.material[k],
                 error_px: 0.0,
-            });
-        }
+            }
+        });
         // Affine pieces are drawn by their corners where those are in front of the camera and
         // within a guard band of one image size around the image: there the rasteriser's fixed
         // point and the f32 shading planes hold such a triangle exactly; elsewhere by smaller
