@@ -4,7 +4,9 @@
 //! (as hardware rasterisers do), so edge functions are exact integers: the two triangles sharing
 //! an edge compute exactly opposite values, a centre is inside when its three edge functions are
 //! positive or zero on an edge the top-left rule owns, and every centre on a shared edge is drawn
-//! exactly once — no cracks, no double hits. Edge functions are stepped incrementally along rows.
+//! exactly once — no cracks, no double hits. Edge functions are stepped incrementally along rows:
+//! a small triangle's rows are tested eight centres at a time in i32 lanes (exact where
+//! [`Setup::small_in_i32`] holds), a wide one's covered run found from its edges' bounds.
 //! Snapping moves a vertex by at most 1/512 px.
 
 use glam::DVec2;
