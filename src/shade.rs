@@ -484,9 +484,8 @@ impl ShaderF32<'_> {
     pub fn radiance_x8(&self, s: &Lanes8, material: u32, lanes: usize, out: &mut [[f32; 3]]) {
         use wide::{f32x8, CmpGe, CmpGt};
         let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
-        let store = |rgb: [wide::f32x8; 3], out: &mut [[f32; 3]]| store_rgb_x8(rgb, lanes, out);
         if self.lights.is_empty() {
-            store(albedo, out);
+            store_rgb_x8(albedo, lanes, out);
             return;
         }
         let [px, py, pz] = s.position;
@@ -550,7 +549,7 @@ impl ShaderF32<'_> {
                 *c = weight.mul_add(f32x8::splat(i), *c);
             }
         }
-        store(std::array::from_fn(|c| albedo[c] * light[c]), out);
+        store_rgb_x8(std::array::from_fn(|c| albedo[c] * light[c]), lanes, out);
     }
 }
 

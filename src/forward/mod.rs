@@ -255,7 +255,6 @@ struct Scratch {
     mirror: Vec<u8>,
     /// View depth of the mirror hit at each front mirror pixel (window-sized).
     mirror_depth: Vec<f32>,
-    /// Triangle setups and bins of the visibility passes.
     /// Triangle setups and bins of the two visibility passes (direct, reflected): the RGB
     /// pass prepares only the triangles whose setup covers a pixel.
     prepass: [Prepass; 2],
