@@ -1,4 +1,4 @@
-//! The forward-projection renderer (the paper's method [MNG13] §3, done exactly): every scheduled
+//! The forward-projection renderer (the paper's method \[MNG13\] §3, done exactly): every scheduled
 //! virtual vertex is projected through the mirror by an exact solver, the reflected triangles are
 //! rasterised onto the mirror's image, and the scene itself is rasterised around it.
 //!

@@ -6,7 +6,7 @@
 //! positive or zero on an edge the top-left rule owns, and every centre on a shared edge is drawn
 //! exactly once — no cracks, no double hits. Edge functions are stepped incrementally along rows:
 //! a small triangle's rows are tested eight centres at a time in i32 lanes (exact where
-//! [`Setup::small_in_i32`] holds), a wide one's covered run found from its edges' bounds.
+//! `Setup::small_in_i32` holds), a wide one's covered run found from its edges' bounds.
 //! Snapping moves a vertex by at most 1/512 px.
 
 use glam::DVec2;

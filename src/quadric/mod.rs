@@ -2,7 +2,7 @@
 //!
 //! A [`Mirror`] is a [`Quadric`] with a pose (`world_from_mirror`, rigid), an [`Extent`] (a range of
 //! heights z in the mirror frame, optionally an aperture radius) and a reflective [`Face`] σ.
-//! Conventions follow Gonçalves 2010 [GON10] and the paper [MNG13] eq. (1):
+//! Conventions follow Gonçalves 2010 \[GON10\] and the paper \[MNG13\] eq. (1):
 //!
 //! ```text
 //! F(x, y, z) = x² + y² + A z² + B z − C          Q = [[1,0,0,0],[0,1,0,0],[0,0,A,B/2],[0,0,B/2,−C]]

@@ -9,7 +9,7 @@
 //!
 //! This is the only module that uses obvhs and its f32 `Vec3A`: the BVH is built and traversed in
 //! f32; every candidate triangle is then intersected in f64 with the watertight test of Woop,
-//! Benthin and Wald (JCGT 2013) [WBW13], so that rays through shared edges never slip through.
+//! Benthin and Wald (JCGT 2013) \[WBW13\], so that rays through shared edges never slip through.
 
 use crate::frame::{Frame, PixelSample, NONE};
 pub use crate::quadric::MirrorHit;
@@ -55,7 +55,7 @@ pub struct TriangleHit {
     pub b2: f64,
 }
 
-/// Watertight ray–triangle intersection [WBW13] in f64: `Some((t, b1, b2))` for
+/// Watertight ray–triangle intersection \[WBW13\] in f64: `Some((t, b1, b2))` for
 /// `t_min < t < t_max`. Edge functions are evaluated in a sheared frame where the ray is the +z
 /// axis, so that a ray through an edge shared by two triangles hits exactly one of them (ties go
 /// to both, never to neither).

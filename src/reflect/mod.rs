@@ -12,15 +12,15 @@
 //! on the mirror inside the extent, (ii) the *signed* law holds (equal |cos| alone would accept
 //! anti-reflections and the points where the line c–P pierces the mirror), (iii) both c and P are
 //! on the reflective side, σ n̂·û_c > 0 and σ n̂·û_P > 0, and (iv) neither segment R→c nor R→P
-//! meets the mirror again [GON10], [AGR11].
+//! meets the mirror again \[GON10\], \[AGR11\].
 //!
 //! Solvers differ only in how they find candidates; polishing (Gauss–Newton on the reflected-ray
 //! residual, [`problem::Problem::polish`]), validation and deduplication are shared:
 //!
 //! | solver | candidates from | file |
 //! |---|---|---|
-//! | [`Solver::QuadricIntersection`] | zeros of the equal-angle residual along Q ∩ S, S the quadric of [GON10] | `quadric_intersection.rs` |
-//! | [`Solver::Polynomial`] | real roots of the case's polynomial in z: degree 4 sphere, 5/6 planar, 7 paraboloid, 8 general [AGR11] | `polynomial.rs` |
+//! | [`Solver::QuadricIntersection`] | zeros of the equal-angle residual along Q ∩ S, S the quadric of \[GON10\] | `quadric_intersection.rs` |
+//! | [`Solver::Polynomial`] | real roots of the case's polynomial in z: degree 4 sphere, 5/6 planar, 7 paraboloid, 8 general \[AGR11\] | `polynomial.rs` |
 //! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `reference.rs` |
 //! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to the polynomial solver | `fast.rs` |
 
@@ -174,9 +174,9 @@ impl Reflection {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Solver {
-    /// The paper's method [GON10]: search along the curve Q ∩ S.
+    /// The paper's method \[GON10\]: search along the curve Q ∩ S.
     QuadricIntersection,
-    /// Closed polynomials per case [AGR11].
+    /// Closed polynomials per case \[AGR11\].
     Polynomial,
     /// Slow, careful multistart Gauss–Newton: the ground truth of tests and of the harness.
     Reference,

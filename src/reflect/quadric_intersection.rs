@@ -1,4 +1,4 @@
-//! The Quadric Intersection method (Gonçalves 2010 [GON10]; Gonçalves & Nogueira 2009 [GN09]),
+//! The Quadric Intersection method (Gonçalves 2010 \[GON10\]; Gonçalves & Nogueira 2009 \[GN09\]),
 //! the paper's solver [MNG13 §3.2]: R lies on the mirror Q and on a second quadric S that depends
 //! only on c and P,
 //!
@@ -39,8 +39,8 @@ use crate::real::{Real, V3};
 /// configurations per kind (prolate, oblate, paraboloid, hyperboloid): these samples alone
 /// missed solutions in 1.3 / 1.2 / 0.44 / 0.12 % of them, 512 samples in 0.21 / 0.24 / 0.064 /
 /// 0.016 % (near the poles, at branch junctions and where the curve runs almost level); with
-/// the junction arcs sampled ([`JUNCTION_SAMPLES`]) and the steps subdivided where a branch
-/// point moves far ([`MAX_SAMPLE_MOVE`]), 0.008 / 0.012 / 0.003 / 0.004 %.
+/// the junction arcs sampled (`JUNCTION_SAMPLES`) and the steps subdivided where a branch
+/// point moves far (`MAX_SAMPLE_MOVE`), 0.008 / 0.012 / 0.003 / 0.004 %.
 pub const SAMPLES: usize = 128;
 
 /// The most a branch point may move between two heights of the curve search (fraction of the

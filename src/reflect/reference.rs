@@ -2,7 +2,7 @@
 //! shares nothing with the curve or polynomial searches: it samples the residual `|ε| = |û_P − r̂|`
 //! on a fine (azimuth φ, height z) grid over the whole search interval, starts the damped
 //! Gauss–Newton polish of [`super::problem::Problem::polish`] from every local minimum of the grid
-//! and from the lowest points of the residual's valleys ([`valley_seeds`]: a solution on a
+//! and from the lowest points of the residual's valleys (`valley_seeds`: a solution on a
 //! valley narrower than a cell need not be a grid minimum), and keeps what validates. This is
 //! the multistart Newton on the reflected-ray residual of the issue, in f64 (or f32 for the
 //! study). Against the polynomial solver over 10⁴ seeded configurations per kind (concave faces,

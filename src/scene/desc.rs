@@ -1,5 +1,5 @@
 //! The scene file as written (serde, TOML): every table rejects unknown keys. These types are the
-//! file's grammar only; [`super::load`] validates them into a [`super::Scene`].
+//! file's grammar only; [`super::Scene::load`] validates them into a [`super::Scene`].
 
 use serde::Deserialize;
 

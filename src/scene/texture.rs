@@ -157,7 +157,7 @@ impl Texture {
 
     /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once, as three channel vectors
     /// (R, G, B): the coordinates, weights and wrapped texel indices computed eight wide, the
-    /// four taps of each channel loaded ([`Texture::footprint_taps`] where the lanes' texels are
+    /// four taps of each channel loaded (from the lanes' shared footprint where their texels are
     /// adjacent, gathered from the channel's plane otherwise), the lerps eight wide.
     #[inline]
     pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [f32x8; 3] {

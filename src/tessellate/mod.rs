@@ -1,4 +1,4 @@
-//! Virtual objects (paper [MNG13] §3.1, §4.2): every object split into simple pieces (a box into
+//! Virtual objects (paper \[MNG13\] §3.1, §4.2): every object split into simple pieces (a box into
 //! six faces, a sphere into six cube-map patches, a cylinder into four side quarters and two caps,
 //! a mesh into its triangles), each tessellated into a grid that is finer the closer the piece is
 //! to the mirror; per-vertex neighbour counts; and the CPVV labels and schedule.
