@@ -108,34 +108,40 @@ impl Frame {
         &mut self,
         f: impl Fn(usize, usize) -> (PixelSample, T) + Sync,
     ) -> T {
-        use rayon::prelude::*;
         assert_eq!(self.outputs, Outputs::All, "Frame::fill needs every output");
         let w = self.width as usize;
-        self.rgb
-            .par_chunks_mut(w)
-            .zip(self.mirror.par_chunks_mut(w))
-            .zip(self.object.par_chunks_mut(w))
-            .zip(self.source.par_chunks_mut(w))
-            .zip(self.reflection.par_chunks_mut(w))
-            .zip(self.predicted_error_px.par_chunks_mut(w))
+        // One row an item, through `map_spinning` (so that inside a forward frame's thread team
+        // the team's threads take part).
+        let rows: Vec<_> = self
+            .rgb
+            .chunks_mut(w)
+            .zip(self.mirror.chunks_mut(w))
+            .zip(self.object.chunks_mut(w))
+            .zip(self.source.chunks_mut(w))
+            .zip(self.reflection.chunks_mut(w))
+            .zip(self.predicted_error_px.chunks_mut(w))
             .enumerate()
-            .map(
-                |(j, (((((rgb, mirror), object), source), reflection), error))| {
-                    (0..w)
-                        .map(|i| {
-                            let (p, t) = f(i, j);
-                            rgb[i] = [p.rgb.x as f32, p.rgb.y as f32, p.rgb.z as f32];
-                            mirror[i] = p.mirror;
-                            object[i] = p.object;
-                            source[i] = p.source;
-                            reflection[i] = p.reflection;
-                            error[i] = p.predicted_error_px;
-                            t
-                        })
-                        .sum::<T>()
-                },
-            )
-            .sum()
+            .collect();
+        crate::parallel::map_spinning(
+            rows,
+            || (),
+            |_, (j, (((((rgb, mirror), object), source), reflection), error))| {
+                (0..w)
+                    .map(|i| {
+                        let (p, t) = f(i, j);
+                        rgb[i] = [p.rgb.x as f32, p.rgb.y as f32, p.rgb.z as f32];
+                        mirror[i] = p.mirror;
+                        object[i] = p.object;
+                        source[i] = p.source;
+                        reflection[i] = p.reflection;
+                        error[i] = p.predicted_error_px;
+                        t
+                    })
+                    .sum::<T>()
+            },
+        )
+        .into_iter()
+        .sum()
     }
 
     pub fn len(&self) -> usize {

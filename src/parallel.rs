@@ -8,8 +8,14 @@
 //! [`map_spinning`] hands the items out one at a time from an atomic counter to the calling
 //! thread and the pool's other threads, and the calling thread spins (with the CPU's pause hint)
 //! until the last item is done instead of sleeping.
+//!
+//! Between stages the pool's other threads still fall asleep (the frame's serial steps last
+//! long enough), and each stage waited for them to wake: ≈ 33 µs on average for each of a
+//! frame's ten stages. [`with_team`] keeps them for a whole frame: they spin between stages,
+//! and [`map_spinning`] inside it hands each stage to them directly.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// `work(&mut state, item)` for every item of `items`, on the calling thread and the other
@@ -44,17 +50,25 @@ pub fn map_spinning<T: Send, S, R: Send>(
             done.fetch_add(1, Ordering::Release);
         }
     };
-    rayon::scope(|s| {
-        for _ in 1..rayon::current_num_threads().min(n) {
-            s.spawn(|_| run());
-        }
+    if IN_TEAM_JOB.get() {
+        // Inside a stage of a team already: this thread's share of it, in order.
         run();
-        // The other threads' last items: spin, do not sleep (module docs). A spawned task that
-        // no thread has started yet is run by this thread when the scope ends (it finds no item).
-        while done.load(Ordering::Acquire) < n {
-            std::hint::spin_loop();
-        }
-    });
+    } else if let Some(team) = current_team() {
+        team.run_stage(&run);
+    } else {
+        rayon::scope(|s| {
+            for _ in 1..rayon::current_num_threads().min(n) {
+                s.spawn(|_| run());
+            }
+            run();
+            // The other threads' last items: spin, do not sleep (module docs). A spawned task
+            // that no thread has started yet is run by this thread when the scope ends (it
+            // finds no item).
+            while done.load(Ordering::Acquire) < n {
+                std::hint::spin_loop();
+            }
+        });
+    }
     results
         .into_iter()
         .map(|m| {
@@ -63,6 +77,148 @@ pub fn map_spinning<T: Send, S, R: Send>(
                 .expect("every item ran")
         })
         .collect()
+}
+
+/// The stage a team's threads are to run: the address of its closure, lifetime erased (see
+/// [`Team::run_stage`] for why it cannot dangle).
+#[derive(Clone, Copy)]
+struct StageRef(*const (dyn Fn() + Sync));
+
+// SAFETY: the closure behind it is `Sync`; the pointer is only dereferenced while the stage
+// that owns the closure waits for every thread running it (`Team::run_stage`).
+unsafe impl Send for StageRef {}
+
+/// The pool's threads kept for one frame ([`with_team`]).
+struct Team {
+    /// The stage on offer, if any; a thread joins it only under this lock.
+    stage: Mutex<Option<StageRef>>,
+    /// Bumped when a stage is offered (helpers look at the lock only when it changes).
+    offered: AtomicUsize,
+    /// Helpers inside the stage on offer or just withdrawn.
+    active: AtomicUsize,
+    /// The frame is over: helpers return.
+    finished: AtomicBool,
+}
+
+thread_local! {
+    /// The team this thread leads, while [`with_team`] runs.
+    static TEAM: Cell<Option<*const Team>> = const { Cell::new(None) };
+    /// This thread is running a team's stage (a nested [`map_spinning`] runs inline).
+    static IN_TEAM_JOB: Cell<bool> = const { Cell::new(false) };
+}
+
+fn current_team() -> Option<&'static Team> {
+    // SAFETY: TEAM is set only for the duration of `with_team`, whose team outlives every call
+    // made on this thread inside it; the reference is not kept past the call that takes it.
+    TEAM.get().map(|t| unsafe { &*t })
+}
+
+/// Sets a flag for the life of the guard.
+struct FlagGuard(&'static std::thread::LocalKey<Cell<bool>>);
+
+impl FlagGuard {
+    fn set(key: &'static std::thread::LocalKey<Cell<bool>>) -> Self {
+        key.set(true);
+        Self(key)
+    }
+}
+
+impl Drop for FlagGuard {
+    fn drop(&mut self) {
+        self.0.set(false);
+    }
+}
+
+impl Team {
+    /// Offers `run` to the helpers, runs it on this thread, withdraws it and waits until no
+    /// helper is inside it. The wait also runs when `run` panics (a guard), so the closure,
+    /// borrowed from this stack frame, outlives every use of its erased address.
+    fn run_stage(&self, run: &(dyn Fn() + Sync)) {
+        struct Withdraw<'a>(&'a Team);
+        impl Drop for Withdraw<'_> {
+            fn drop(&mut self) {
+                *self.0.stage.lock().unwrap_or_else(|e| e.into_inner()) = None;
+                while self.0.active.load(Ordering::Acquire) > 0 {
+                    std::hint::spin_loop();
+                }
+            }
+        }
+        // SAFETY (lifetime erased): see above; `Withdraw` runs before `run` can go away.
+        let erased: *const (dyn Fn() + Sync + 'static) = unsafe {
+            std::mem::transmute::<*const (dyn Fn() + Sync + '_), *const (dyn Fn() + Sync)>(run)
+        };
+        let _withdraw = Withdraw(self);
+        *self.stage.lock().unwrap_or_else(|e| e.into_inner()) = Some(StageRef(erased));
+        self.offered.fetch_add(1, Ordering::Release);
+        let _in_job = FlagGuard::set(&IN_TEAM_JOB);
+        run();
+    }
+
+    /// A helper's loop: spin until a stage is offered, join it (under the lock, so never one
+    /// already withdrawn), run it; return when the frame is over.
+    fn help(&self) {
+        struct Leave<'a>(&'a AtomicUsize);
+        impl Drop for Leave<'_> {
+            fn drop(&mut self) {
+                self.0.fetch_sub(1, Ordering::Release);
+            }
+        }
+        let mut seen = 0;
+        while !self.finished.load(Ordering::Acquire) {
+            let offered = self.offered.load(Ordering::Acquire);
+            if offered == seen {
+                std::hint::spin_loop();
+                continue;
+            }
+            seen = offered;
+            let stage = {
+                let offer = self.stage.lock().unwrap_or_else(|e| e.into_inner());
+                if offer.is_some() {
+                    self.active.fetch_add(1, Ordering::AcqRel);
+                }
+                *offer
+            };
+            if let Some(StageRef(run)) = stage {
+                let _leave = Leave(&self.active);
+                let _in_job = FlagGuard::set(&IN_TEAM_JOB);
+                // SAFETY: joined under the lock while on offer; the offering thread waits for
+                // `active` to drop to zero before the closure can go away (`run_stage`).
+                unsafe { (*run)() };
+            }
+        }
+    }
+}
+
+/// Runs `f` on this thread with the current rayon pool's other threads kept as a team: between
+/// the [`map_spinning`] stages inside `f` they spin instead of sleeping, and each stage is handed
+/// to them directly (module docs). For a frame's worth of short stages; the helpers spin until
+/// `f` returns. Nested inside another team it just runs `f`.
+pub fn with_team<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if TEAM.get().is_some() || IN_TEAM_JOB.get() || rayon::current_num_threads() < 2 {
+        return f();
+    }
+    let team = Team {
+        stage: Mutex::new(None),
+        offered: AtomicUsize::new(0),
+        active: AtomicUsize::new(0),
+        finished: AtomicBool::new(false),
+    };
+    struct Finish<'a>(&'a Team);
+    impl Drop for Finish<'_> {
+        fn drop(&mut self) {
+            TEAM.set(None);
+            self.0.finished.store(true, Ordering::Release);
+        }
+    }
+    rayon::scope(|s| {
+        for _ in 1..rayon::current_num_threads() {
+            s.spawn(|_| team.help());
+        }
+        // Helpers stop when `f` returns or panics.
+        let _finish = Finish(&team);
+        TEAM.set(Some(&team as *const Team));
+        f()
+    })
 }
 
 /// `out[k] = f(&items[k])` for every `k` (`out` as long as `items`), in parallel chunks of
@@ -120,5 +276,59 @@ mod tests {
             map_into(&(0..n).collect::<Vec<_>>(), &mut squares, 3, |&i| i * i);
             assert_eq!(squares, out);
         }
+    }
+
+    /// Inside a team, stage after stage (with serial work between them) runs every item once,
+    /// results in order; a nested stage runs inline; a panicking item reaches the caller instead
+    /// of hanging the team, and the pool serves the next team.
+    #[test]
+    fn a_team_runs_every_stage_and_passes_panics_on() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            with_team(|| {
+                for stage in 0..200usize {
+                    let n = stage % 37;
+                    let out = map_spinning(
+                        (0..n).collect(),
+                        || (),
+                        |_, i| {
+                            // Nested: runs on this thread, whole.
+                            let inner = map_spinning((0..3).collect(), || (), |_, k| k + i);
+                            (i * stage, inner)
+                        },
+                    );
+                    assert_eq!(out.len(), n);
+                    for (i, (v, inner)) in out.into_iter().enumerate() {
+                        assert_eq!(v, i * stage);
+                        assert_eq!(inner, vec![i, i + 1, i + 2]);
+                    }
+                    // Serial work between stages (the helpers spin meanwhile).
+                    std::hint::black_box((0..2000).sum::<u64>());
+                }
+            })
+        });
+        let panicked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.install(|| {
+                with_team(|| {
+                    map_spinning(
+                        (0..64).collect(),
+                        || (),
+                        |_, i: usize| {
+                            assert!(i != 40, "item 40");
+                            i
+                        },
+                    )
+                })
+            })
+        }));
+        assert!(panicked.is_err());
+        // The pool is usable afterwards.
+        assert_eq!(
+            pool.install(|| with_team(|| map_spinning(vec![1, 2], || (), |_, x| x))),
+            vec![1, 2]
+        );
     }
 }

@@ -38,7 +38,7 @@ pub mod raster;
 mod realtime;
 
 use crate::frame::{Frame, Outputs, PixelSample, NONE};
-use crate::parallel::{map_into, map_into_indexed, map_spinning};
+use crate::parallel::{map_into, map_into_indexed, map_spinning, with_team};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
@@ -52,7 +52,6 @@ use crate::tessellate::{
 use arrayvec::ArrayVec;
 use glam::{DVec2, DVec3};
 use raster::{perspective_correct, Setup};
-use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -324,10 +323,11 @@ impl<'a> ForwardRenderer<'a> {
     /// project's 2-core machine), a dozen times a frame. `total` includes the move.
     pub fn render_into(&mut self, frame: u32, out: &mut Frame) {
         let t_start = Instant::now();
+        // The pool's other threads kept for the frame's stages (`parallel::with_team`).
         if rayon::current_thread_index().is_some() {
-            self.render_on_worker(frame, out, t_start);
+            with_team(|| self.render_on_worker(frame, out, t_start));
         } else {
-            rayon::scope(|_| self.render_on_worker(frame, out, t_start));
+            rayon::scope(|_| with_team(|| self.render_on_worker(frame, out, t_start)));
         }
     }
 
@@ -356,10 +356,11 @@ impl<'a> ForwardRenderer<'a> {
         let [not_visible, degenerate, fell_back, unreliable] =
             self.project_vertices(cam.eye, &world, &due, focal_px);
         let particles = particle_quads(scene, frame);
-        let particle_solutions: Vec<[Solved; 4]> = particles
-            .par_iter()
-            .map(|q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)))
-            .collect();
+        let particle_solutions: Vec<[Solved; 4]> = map_spinning(
+            particles.iter().collect(),
+            || (),
+            |_, q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)),
+        );
         out.timings
             .insert("project".into(), t0.elapsed().as_secs_f64());
         out.counters
