@@ -51,7 +51,7 @@ pub fn map_spinning<T: Send, S, R: Send>(
         }
     };
     if IN_TEAM_JOB.get() {
-        // Inside a stage of a team already: this thread's share of it, in order.
+        // Nested inside a team's stage: the whole of this one on this thread.
         run();
     } else if let Some(team) = current_team() {
         team.run_stage(&run);
@@ -279,8 +279,8 @@ mod tests {
     }
 
     /// Inside a team, stage after stage (with serial work between them) runs every item once,
-    /// results in order; a nested stage runs inline; a panicking item reaches the caller instead
-    /// of hanging the team, and the pool serves the next team.
+    /// results in order, nested stages included; a panicking item reaches the caller instead of
+    /// hanging the team, and the pool serves the next team.
     #[test]
     fn a_team_runs_every_stage_and_passes_panics_on() {
         let pool = rayon::ThreadPoolBuilder::new()

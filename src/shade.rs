@@ -354,9 +354,9 @@ impl<'a> ShaderF32<'a> {
             if cos <= 0.0 {
                 continue;
             }
-            if l.shadows && self.shader.occluder.is_some() {
+            if let (true, Some(occ)) = (l.shadows, self.shader.occluder) {
                 self.count_shadow_rays(1);
-                if self.occluded(position, lift, n, dir, dist) {
+                if Self::occluded(occ, position, lift, n, dir, dist) {
                     continue;
                 }
             }
@@ -368,10 +368,14 @@ impl<'a> ShaderF32<'a> {
     /// The shadow ray of [`Shader::radiance`] from `position` lifted by `lift`
     /// ([`terminator_lift`]), in f64 (the caller counts it in [`Shader::shadow_rays`]).
     #[cold]
-    fn occluded(&self, position: Vec3A, lift: Vec3A, n: Vec3A, dir: Vec3A, dist: f32) -> bool {
-        let Some(occ) = self.shader.occluder else {
-            return false;
-        };
+    fn occluded(
+        occ: &dyn Occluder,
+        position: Vec3A,
+        lift: Vec3A,
+        n: Vec3A,
+        dir: Vec3A,
+        dist: f32,
+    ) -> bool {
         let p = position.as_dvec3();
         let eps = 1e-7 * (1.0 + p.abs().max_element());
         occ.occluded(
@@ -413,6 +417,33 @@ pub struct Lanes8 {
     /// [`SurfacePoint::shadow_lift`] of each lane (read only where shadow rays are traced:
     /// zero when [`ShaderF32::traces_shadows`] is false).
     pub shadow_lift: [[wide::f32x8; 3]; 2],
+}
+
+/// [`terminator_lift`] of eight points in f32, one per lane (`p` and the barycentrics `b` as
+/// channel vectors; the corners and normals splat, one triangle for all lanes).
+#[inline]
+pub fn terminator_lift_x8(
+    p: [wide::f32x8; 3],
+    b: [wide::f32x8; 3],
+    corners: &[[wide::f32x8; 3]; 3],
+    normals: &[[wide::f32x8; 3]; 3],
+) -> [[wide::f32x8; 3]; 2] {
+    use wide::f32x8;
+    [1.0f32, -1.0].map(|side| {
+        let mut lift = [f32x8::ZERO; 3];
+        for k in 0..3 {
+            let nk = normals[k].map(|c| c * f32x8::splat(side));
+            let along = (0..3)
+                .map(|a| (p[a] - corners[k][a]) * nk[a])
+                .fold(f32x8::ZERO, |x, y| x + y)
+                .min(f32x8::ZERO)
+                * b[k];
+            for a in 0..3 {
+                lift[a] -= nk[a] * along;
+            }
+        }
+        lift
+    })
 }
 
 /// [`terminator_lift`] of f32 data (computed in f64).
@@ -517,7 +548,7 @@ impl ShaderF32<'_> {
             };
             let lit = cos.cmp_gt(f32x8::ZERO);
             let mut weight = lit.blend(cos * falloff, f32x8::ZERO);
-            if l.shadows && self.shader.occluder.is_some() {
+            if let (true, Some(occ)) = (l.shadows, self.shader.occluder) {
                 let (w, c, d) = (weight.as_array_mut(), cos.to_array(), dist.to_array());
                 let (p, n, side) = (
                     [px.to_array(), py.to_array(), pz.to_array()],
@@ -534,7 +565,7 @@ impl ShaderF32<'_> {
                         let lk = &lifts[usize::from(side[k] < 0.0)];
                         let lift = Vec3A::new(lk[0][k], lk[1][k], lk[2][k]);
                         let dir = if l.point { (q - pk) / d[k] } else { q };
-                        if self.occluded(pk, lift, nk, dir, d[k]) {
+                        if Self::occluded(occ, pk, lift, nk, dir, d[k]) {
                             w[k] = 0.0;
                         }
                     }

@@ -26,8 +26,9 @@
 //!    frame of [`Outputs::Rgb`] (the real-time pass, `forward::realtime`) only gets its colours, shaded
 //!    in f32 eight pixels at a time from the same visibility buffers.
 //!
-//! The parallel stages run through [`crate::parallel::map_spinning`] (a frame is a dozen short
-//! stages; waking a sleeping thread at each one's end cost a large share of it).
+//! The parallel stages run through [`crate::parallel::map_spinning`] inside one
+//! [`crate::parallel::with_team`] a frame (a frame is a dozen short stages; waking a sleeping
+//! thread at each one's start or end cost a large share of it).
 //!
 //! `Frame::timings` holds the stages (`project`, `direct`, `raster`, `shade`, `total`,
 //! `reflection_update` = `project` + `raster`) and their parts (`direct_geometry`,
@@ -710,7 +711,6 @@ impl<'a> ForwardRenderer<'a> {
         let project = |p: DVec3| projector.project(p).map(|(x, y, z)| (DVec2::new(x, y), z));
         tris.clear();
         // Projected in parallel, in place (the vector is kept across frames).
-        verts.truncate(world.len());
         verts.resize(world.len(), RasterVertex::default());
         map_into_indexed(world, verts, 2048, |k, p| {
             let (screen, z) = project(*p).unwrap_or((DVec2::NAN, f64::NAN));

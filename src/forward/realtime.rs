@@ -23,7 +23,7 @@ use super::{
 use crate::parallel::map_spinning;
 use crate::scene::texture::Environment;
 use crate::scene::Camera;
-use crate::shade::{terminator_lift_f32, Lanes8, ShaderF32};
+use crate::shade::{terminator_lift_f32, terminator_lift_x8, Lanes8, ShaderF32};
 use glam::{Vec2, Vec3A};
 use wide::{f32x8, CmpGt};
 
@@ -172,23 +172,8 @@ impl ShadeTri {
             let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
             let scalar3 = |x: [f32; 3]| x.map(f32x8::splat);
             let (u3, v3) = (scalar3(us), scalar3(vs));
-            // −Σ bᵢ min(0, (p − pᵢ)·(±nᵢ)) (±nᵢ), eight lanes wide (terminator_lift).
             let shadow_lift = if shadows {
-                [1.0f32, -1.0].map(|side| {
-                    let mut lift = [f32x8::ZERO; 3];
-                    for k in 0..3 {
-                        let nk = nrm[k].map(|c| c * f32x8::splat(side));
-                        let along = (0..3)
-                            .map(|a| (position[a] - pos[k][a]) * nk[a])
-                            .fold(f32x8::ZERO, |x, y| x + y)
-                            .min(f32x8::ZERO)
-                            * b[k];
-                        for a in 0..3 {
-                            lift[a] -= nk[a] * along;
-                        }
-                    }
-                    lift
-                })
+                terminator_lift_x8(position, b, &pos, &nrm)
             } else {
                 [[f32x8::ZERO; 3]; 2]
             };
