@@ -17,9 +17,15 @@ pub struct Texture {
     pub texels: Vec<[f32; 3]>,
     /// The texels again, one 16-byte vector each (one load a tap for the scalar f32 sampler).
     texels_simd: Vec<Vec3A>,
-    /// And as three planes R, G, B (what the eight-lane sampler gathers from).
+    /// And as three planes R, G, B (what the eight-lane sampler reads), padded for the repeat
+    /// wrap: `height + 1` rows of `width + PAD_COLUMNS` values, texel `(i mod w, j mod h)` at
+    /// `j (w + PAD_COLUMNS) + i`, so that a tap's right and lower neighbours are the next column
+    /// and row, and eight consecutive texels can be loaded from any column.
     planes: [Vec<f32>; 3],
 }
+
+/// Columns repeated past the last one in [`Texture`]'s padded planes.
+const PAD_COLUMNS: usize = 8;
 
 /// sRGB transfer function, decoded.
 pub fn srgb_to_linear(c: f32) -> f32 {
@@ -49,7 +55,13 @@ impl Texture {
             "texel count"
         );
         let texels_simd = texels.iter().map(|&c| Vec3A::from_array(c)).collect();
-        let planes = std::array::from_fn(|c| texels.iter().map(|t| t[c]).collect());
+        let (w, h) = (width as usize, height as usize);
+        let planes = std::array::from_fn(|c| {
+            (0..=h)
+                .flat_map(|j| (0..w + PAD_COLUMNS).map(move |i| (i % w, j % h)))
+                .map(|(i, j)| texels[j * w + i][c])
+                .collect()
+        });
         Self {
             width,
             height,
@@ -157,21 +169,23 @@ impl Texture {
 
     /// [`Texture::sample_f32`] of eight uv pairs (lanes) at once, as three channel vectors
     /// (R, G, B): the coordinates, weights and wrapped texel indices computed eight wide, the
-    /// four taps of each channel loaded (from the lanes' shared footprint where their texels are
-    /// adjacent, gathered from the channel's plane otherwise), the lerps eight wide.
+    /// four taps of each channel loaded (permuted out of the eight texels of the lanes' shared
+    /// footprint where they fit in one, gathered from the channel's padded plane otherwise),
+    /// the lerps eight wide.
     #[inline]
     pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [f32x8; 3] {
-        let ((fx, fy), [i0, i1, j0, j1]) = self.tap_coordinates(u, v);
+        let ((fx, fy), [i0, j0]) = self.tap_coordinates(u, v);
         let lerp = |a: f32x8, b: f32x8, s: f32x8| a * (f32x8::ONE - s) + b * s;
-        self.footprint_taps(i0, j0, j1)
-            .unwrap_or_else(|| self.gathered_taps(i0, i1, j0, j1))
+        self.footprint_taps(i0, j0)
+            .unwrap_or_else(|| self.gathered_taps(i0, j0))
             .map(|[t00, t01, t10, t11]| lerp(lerp(t00, t01, fx), lerp(t10, t11, fx), fy))
     }
 
-    /// The bilinear weights (fx, fy) and texel columns i₀, i₁ and rows j₀, j₁ (wrapped into the
-    /// texture) of eight uv pairs, as [`Texture::sample_f32`] computes them.
+    /// The bilinear weights (fx, fy) and the column i₀ and row j₀ of the upper-left tap
+    /// (wrapped into the texture) of eight uv pairs, as [`Texture::sample_f32`] computes them;
+    /// the other taps are the next column and row of the padded planes.
     #[inline]
-    fn tap_coordinates(&self, u: f32x8, v: f32x8) -> ((f32x8, f32x8), [i32x8; 4]) {
+    fn tap_coordinates(&self, u: f32x8, v: f32x8) -> ((f32x8, f32x8), [i32x8; 2]) {
         let (w, h) = (self.width as f32, self.height as f32);
         let x = (u - u.floor()) * w - 0.5;
         let t = f32x8::ONE - v;
@@ -183,53 +197,55 @@ impl Texture {
             let i = i.fast_trunc_int();
             let i = i + (i.cmp_lt(i32x8::ZERO) & n);
             let i = i - (!i.cmp_lt(n) & n);
-            let i = i.max(i32x8::ZERO).min(n - i32x8::ONE);
-            let next = i + i32x8::ONE;
-            (i, next & !next.cmp_eq(n))
+            i.max(i32x8::ZERO).min(n - i32x8::ONE)
         };
-        let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
-        ((x - x0, y - y0), [i0, i1, j0, j1])
+        ((x - x0, y - y0), [wrap(x0, self.width), wrap(y0, self.height)])
     }
 
-    /// The four bilinear taps (t₀₀, t₀₁, t₁₀, t₁₁) of each channel for texel columns `i0`, `i1`
-    /// and rows `j0`, `j1` (in the texture), gathered lane by lane.
+    /// Row stride of the padded planes.
     #[inline]
-    fn gathered_taps(&self, i0: i32x8, i1: i32x8, j0: i32x8, j1: i32x8) -> [[f32x8; 4]; 3] {
-        let stride = i32x8::splat(self.width as i32);
-        let (r0, r1) = (j0 * stride, j1 * stride);
-        let taps = [r0 + i0, r0 + i1, r1 + i0, r1 + i1];
+    fn stride(&self) -> usize {
+        self.width as usize + PAD_COLUMNS
+    }
+
+    /// The four bilinear taps (t₀₀, t₀₁, t₁₀, t₁₁) of each channel for upper-left taps at
+    /// columns `i0` and rows `j0` (in the texture), gathered lane by lane.
+    #[inline]
+    fn gathered_taps(&self, i0: i32x8, j0: i32x8) -> [[f32x8; 4]; 3] {
+        let stride = i32x8::splat(self.stride() as i32);
+        let k00 = j0 * stride + i0;
+        let k10 = k00 + stride;
+        let taps = [k00, k00 + i32x8::ONE, k10, k10 + i32x8::ONE];
         std::array::from_fn(|c| taps.map(|k| gather(&self.planes[c], k)))
     }
 
-    /// [`Texture::gathered_taps`] where the eight lanes' footprints share one row pair and lie
-    /// within two adjacent columns (`i0 ∈ {a, a + 1}`, the common case of a magnified texture
-    /// along a run of pixels): the 2 × 3 texels of each channel loaded once and each lane's
-    /// taps picked from them — the same texels, so the same values. `None` otherwise. `j1` must
-    /// be `j0`'s wrapped successor, lane by lane (as `sample_x8` computes it).
+    /// [`Texture::gathered_taps`] where the eight lanes share one row pair and their columns
+    /// span at most `PAD_COLUMNS − 1` (the common case of a magnified texture along a run of
+    /// pixels): each channel's eight texels from the leftmost column loaded once per row (one
+    /// vector load each, the padding holding the wrap) and each lane's taps permuted out of
+    /// them — the same texels, so the same values. `None` otherwise.
     #[inline]
-    fn footprint_taps(&self, i0: i32x8, j0: i32x8, j1: i32x8) -> Option<[[f32x8; 4]; 3]> {
+    fn footprint_taps(&self, i0: i32x8, j0: i32x8) -> Option<[[f32x8; 4]; 3]> {
         let (a, b) = (i0.reduce_min(), i0.reduce_max());
         let row = j0.to_array()[0];
-        if b - a > 1 || !j0.cmp_eq(i32x8::splat(row)).all() {
+        if b - a > PAD_COLUMNS as i32 - 2 || !j0.cmp_eq(i32x8::splat(row)).all() {
             return None;
         }
-        let w = self.width as usize;
-        let next = |c: usize| if c + 1 == w { 0 } else { c + 1 };
-        let c0 = a as usize;
-        let (c1, r0, r1) = (next(c0), row as usize * w, j1.to_array()[0] as usize * w);
-        let c2 = next(c1);
-        // Exact: the indices are small integers.
-        let left = i0.round_float().cmp_eq(f32x8::splat(a as f32));
+        let stride = self.stride();
+        // a ≤ w − 1, so the eight texels from column a lie in the padded row.
+        let top = row as usize * stride + a as usize;
+        let bottom = top + stride;
+        let left = i0 - i32x8::splat(a);
+        let right = left + i32x8::ONE;
         Some(std::array::from_fn(|c| {
             let p = &self.planes[c];
-            let pick = |row: usize, l: usize, r: usize| {
-                left.blend(f32x8::splat(p[row + l]), f32x8::splat(p[row + r]))
-            };
+            let load = |k: usize| f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).unwrap());
+            let (t, b) = (load(top), load(bottom));
             [
-                pick(r0, c0, c1),
-                pick(r0, c1, c2),
-                pick(r1, c0, c1),
-                pick(r1, c1, c2),
+                permute(t, left),
+                permute(t, right),
+                permute(b, left),
+                permute(b, right),
             ]
         }))
     }
@@ -264,6 +280,27 @@ impl Texture {
         let top = t[r0 + i0].lerp(t[r0 + i1], fx);
         let bottom = t[r1 + i0].lerp(t[r1 + i1], fx);
         top.lerp(bottom, fy)
+    }
+}
+
+/// `v[idx[k]]` for the eight lanes; every index must be in `[0, 8)`.
+#[inline(always)]
+fn permute(v: f32x8, idx: i32x8) -> f32x8 {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    {
+        use std::arch::x86_64::{__m256, __m256i, _mm256_permutevar8x32_ps};
+        // SAFETY: AVX2 is enabled for this build; the intrinsic reads only the low three bits
+        // of each index.
+        unsafe {
+            let v: __m256 = std::mem::transmute::<f32x8, __m256>(v);
+            let i: __m256i = std::mem::transmute::<i32x8, __m256i>(idx);
+            std::mem::transmute::<__m256, f32x8>(_mm256_permutevar8x32_ps(v, i))
+        }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+    {
+        let (v, i) = (v.to_array(), idx.to_array());
+        f32x8::from(std::array::from_fn::<f32, 8, _>(|k| v[i[k] as usize]))
     }
 }
 
@@ -432,38 +469,50 @@ mod tests {
         assert!(t.sample_f32(1e30, 0.3).x.is_finite());
     }
 
-    /// The footprint path loads exactly the texels the gathers load: bit-identical taps on
-    /// seeded runs of eight lanes, coherent (within a texel or two, across the wrap seams) and
-    /// scattered, on textures down to one texel wide.
+    /// Both tap paths read exactly the texels that repeat wrapping names — the upper-left tap's
+    /// column and row and their successors modulo the texture's size, read here from the
+    /// unpadded texels — on seeded runs of eight lanes, coherent (within a texel or a few,
+    /// across the wrap seams) and scattered, on textures down to one texel wide; the footprint
+    /// path takes the coherent ones.
     #[test]
-    fn footprint_taps_are_the_gathered_taps() {
+    fn both_tap_paths_read_the_wrapped_texels() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
         let (mut footprints, mut total) = (0, 0);
-        for (w, h) in [(64, 64), (5, 3), (1, 1), (1, 4), (7, 1)] {
-            let texels = (0..w * h)
+        for (w, h) in [(64, 64), (5, 3), (1, 1), (1, 4), (7, 1), (13, 2)] {
+            let texels: Vec<[f32; 3]> = (0..w * h)
                 .map(|_| [rng.gen::<f32>(), rng.gen::<f32>(), rng.gen::<f32>()])
                 .collect();
-            let t = Texture::new(w, h, texels);
+            let t = Texture::new(w, h, texels.clone());
+            let (w, h) = (w as usize, h as usize);
             for _ in 0..4000 {
                 let (u, v) = (rng.gen_range(-3.0f32..3.0), rng.gen_range(-3.0f32..3.0));
                 // Spread from a tenth of a texel (coherent) to several textures (scattered).
                 let spread = 10f32.powf(rng.gen_range(-1.0..1.5)) / w as f32;
                 let du: [f32; 8] = std::array::from_fn(|k| u + spread * k as f32 / 8.0);
                 let dv: [f32; 8] = std::array::from_fn(|_| v + rng.gen_range(0.0..0.3) / h as f32);
-                let (_, [i0, i1, j0, j1]) = t.tap_coordinates(f32x8::from(du), f32x8::from(dv));
-                let gathered = t.gathered_taps(i0, i1, j0, j1);
+                let (_, [i0, j0]) = t.tap_coordinates(f32x8::from(du), f32x8::from(dv));
+                let (i0, j0) = (i0.to_array(), j0.to_array());
+                let expected: [[[f32; 8]; 4]; 3] = std::array::from_fn(|c| {
+                    std::array::from_fn(|tap| {
+                        std::array::from_fn(|k| {
+                            let (i, j) = (i0[k] as usize, j0[k] as usize);
+                            let (i, j) = ((i + tap % 2) % w, (j + tap / 2) % h);
+                            texels[j * w + i][c]
+                        })
+                    })
+                });
+                let check = |taps: [[f32x8; 4]; 3], path: &str| {
+                    let taps = taps.map(|c| c.map(|t| t.to_array().map(f32::to_bits)));
+                    let want = expected.map(|c| c.map(|t| t.map(f32::to_bits)));
+                    assert_eq!(taps, want, "{path} {w}x{h} {du:?} {dv:?}");
+                };
+                let (i0, j0) = (i32x8::from(i0), i32x8::from(j0));
+                check(t.gathered_taps(i0, j0), "gathered");
                 total += 1;
-                if let Some(taps) = t.footprint_taps(i0, j0, j1) {
+                if let Some(taps) = t.footprint_taps(i0, j0) {
                     footprints += 1;
-                    for (a, b) in taps.iter().flatten().zip(gathered.iter().flatten()) {
-                        let (a, b) = (a.to_array(), b.to_array());
-                        assert_eq!(
-                            a.map(f32::to_bits),
-                            b.map(f32::to_bits),
-                            "{w}x{h} {du:?} {dv:?}"
-                        );
-                    }
+                    check(taps, "footprint");
                 }
             }
         }
