@@ -175,10 +175,12 @@ impl Texture {
     #[inline]
     pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [f32x8; 3] {
         let ((fx, fy), [i0, j0]) = self.tap_coordinates(u, v);
-        let lerp = |a: f32x8, b: f32x8, s: f32x8| a * (f32x8::ONE - s) + b * s;
+        let w = bilinear_weights(fx, fy);
         self.footprint_taps(i0, j0)
             .unwrap_or_else(|| self.gathered_taps(i0, j0))
-            .map(|[t00, t01, t10, t11]| lerp(lerp(t00, t01, fx), lerp(t10, t11, fx), fy))
+            .map(|[t00, t01, t10, t11]| {
+                t11.mul_add(w[3], t10.mul_add(w[2], t01.mul_add(w[1], t00 * w[0])))
+            })
     }
 
     /// The bilinear weights (fx, fy) and the column i₀ and row j₀ of the upper-left tap
@@ -277,10 +279,28 @@ impl Texture {
         let stride = self.width as usize;
         let t = &self.texels_simd;
         let (r0, r1) = (j0 * stride, j1 * stride);
-        let top = t[r0 + i0].lerp(t[r0 + i1], fx);
-        let bottom = t[r1 + i0].lerp(t[r1 + i1], fx);
-        top.lerp(bottom, fy)
+        let w = bilinear_weights(fx, fy);
+        t[r1 + i1].mul_add(
+            Vec3A::splat(w[3]),
+            t[r1 + i0].mul_add(
+                Vec3A::splat(w[2]),
+                t[r0 + i1].mul_add(Vec3A::splat(w[1]), t[r0 + i0] * w[0]),
+            ),
+        )
     }
+}
+
+/// The bilinear weights of the taps (t₀₀, t₀₁, t₁₀, t₁₁) at fractional position `(fx, fy)`:
+/// ((1 − fx)(1 − fy), fx (1 − fy), (1 − fx) fy, fx fy), shared by the three channels, which
+/// then cost a multiply and three fused multiply-adds each (the f32 samplers' arithmetic, lanes
+/// and scalar alike; the f64 sampler lerps, agreeing to rounding).
+#[inline(always)]
+fn bilinear_weights<T>(fx: T, fy: T) -> [T; 4]
+where
+    T: Copy + std::ops::Sub<Output = T> + std::ops::Mul<Output = T> + From<f32>,
+{
+    let (gx, gy) = (T::from(1.0) - fx, T::from(1.0) - fy);
+    [gx * gy, fx * gy, gx * fy, fx * fy]
 }
 
 /// `v[idx[k]]` for the eight lanes; every index must be in `[0, 8)`.
