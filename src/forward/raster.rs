@@ -400,10 +400,16 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let (w, h) = (64u32, 48u32);
         for case in 0..3000 {
-            let size = [2.0, 6.0, 20.0, 90.0][case % 4];
+            let size = [2.0, 6.0, 20.0, 90.0, 5000.0][case % 5];
             let c = DVec2::new(rng.gen_range(-10.0..74.0), rng.gen_range(-10.0..58.0));
             let v: [DVec2; 3] = std::array::from_fn(|_| {
-                c + DVec2::new(rng.gen_range(-size..size), rng.gen_range(-size..size))
+                let p = c + DVec2::new(rng.gen_range(-size..size), rng.gen_range(-size..size));
+                // Every other case on the half-pixel grid: centres exactly on edges (ties).
+                if case % 2 == 0 {
+                    (p * 2.0).round() / 2.0
+                } else {
+                    p
+                }
             });
             let Some(t) = Setup::new(v, 0..w, 0..h) else {
                 continue;
