@@ -259,7 +259,7 @@ struct Scratch {
     /// pass prepares only the triangles whose setup covers a pixel.
     prepass: [Prepass; 2],
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
-    shade_direct: Vec<realtime::ShadeTri>,
+    shade_direct: Vec<(realtime::ShadeTri, realtime::RunPlanes)>,
     shade_reflected: Vec<realtime::ShadeTri>,
 }
 
@@ -489,29 +489,18 @@ impl<'a> ForwardRenderer<'a> {
             let fast = ShaderF32::new(&shader);
             // In parallel, in place (the vectors are kept across frames); a triangle whose
             // set-up covers no pixel centre is never looked up.
-            let prepare = |verts: &[RasterVertex],
-                           tris: &[RasterTri],
-                           setups: &[Option<Prepared>],
-                           into: &mut Vec<_>| {
-                into.resize(tris.len(), realtime::ShadeTri::default());
-                map_into_indexed(tris, into, 1024, |k, t| match setups[k] {
-                    Some(_) => realtime::ShadeTri::new(verts, t, &fast),
-                    None => realtime::ShadeTri::default(),
-                });
-            };
             let [direct_setups, refl_setups] = scratch.prepass.each_ref().map(|p| &p.setups);
-            prepare(
-                &direct_verts,
+            // The direct view's triangles are shaded in runs along rows (with their planes),
+            // the reflection's pixel by pixel.
+            prepare_drawn(
                 &direct_tris,
                 direct_setups,
                 &mut scratch.shade_direct,
+                |t| realtime::ShadeTri::with_planes(&direct_verts, t, &fast),
             );
-            prepare(
-                &refl_verts,
-                &refl_tris,
-                refl_setups,
-                &mut scratch.shade_reflected,
-            );
+            prepare_drawn(&refl_tris, refl_setups, &mut scratch.shade_reflected, |t| {
+                realtime::ShadeTri::new(&refl_verts, t, &fast)
+            });
             out.timings
                 .insert("shade_prepare".into(), t3.elapsed().as_secs_f64());
             realtime::RgbPass {
@@ -901,6 +890,22 @@ impl<'a> ForwardRenderer<'a> {
         }
         (dropped_invisible, dropped_branch)
     }
+}
+
+/// `prepare(t)` of every triangle in `tris` whose visibility set-up covers a pixel centre, into
+/// `into` (the default elsewhere: never looked up), in parallel and in place (the vector is kept
+/// across frames).
+fn prepare_drawn<T: Default + Clone + Send>(
+    tris: &[RasterTri],
+    setups: &[Option<Prepared>],
+    into: &mut Vec<T>,
+    prepare: impl Fn(&RasterTri) -> T + Sync,
+) {
+    into.resize(tris.len(), T::default());
+    map_into_indexed(tris, into, 1024, |k, t| match setups[k] {
+        Some(_) => prepare(t),
+        None => T::default(),
+    });
 }
 
 /// A triangle set up for a visibility pass: its rasteriser setup and the weights of its

@@ -13,8 +13,11 @@
 //! (λₖ the screen-space barycentrics, zₖ the vertices' view depths — for a reflected triangle the
 //! depth along the unfolded ray — and (x₀, y₀) vertex 0's pixel position, which keeps the
 //! planes' values small), so a pixel costs two fused multiply-adds and one division before the
-//! attributes are interpolated with `bₖ`, exactly as the f64 pass's `bary_at` and `interpolate`
-//! do (same weights, same material choice: the vertex of largest weight).
+//! attributes are interpolated with `bₖ`, as the f64 pass's `bary_at` and `interpolate` do
+//! (same weights, same material choice: the vertex of largest weight). Along a run of a direct
+//! triangle the attributes' numerators Σₖ wₖ aₖ are planes too ([`RunPlanes`]), so an attribute
+//! there is `(Σ wₖ aₖ) / Σ wₖ`: one fused multiply-add and a multiply, the same value to f32
+//! rounding.
 
 use super::{
     MirrorProbe, MirrorRegion, RasterTri, RasterVertex, Visible, MIRROR_BACK, MIRROR_FRONT,
@@ -42,21 +45,80 @@ pub(super) struct ShadeTri {
     material: [u32; 3],
 }
 
+/// A direct-view triangle's planes for [`ShadeTri::radiance_run`]: W = Σ wₖ and the numerators
+/// Σ wₖ aₖ of the attributes a = position x, y, z, normal x, y, z, u, v — each affine in the
+/// pixel position, `x · (x − x₀) + y · (y − y₀) + origin` with the [`ShadeTri`]'s origin
+/// (x₀, y₀), so that along a row an attribute costs one fused multiply-add and a multiply by
+/// 1/W (the planes summed in f64 from the vertices).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct RunPlanes {
+    x: [f32; PLANES],
+    y: [f32; PLANES],
+    origin: [f32; PLANES],
+}
+
+/// W and the eight attribute numerators ([`RunPlanes`]).
+const PLANES: usize = 9;
+
+/// The screen-space gradients ∂ₓwₖ, ∂ᵧwₖ of a triangle's perspective weights wₖ = λₖ / zₖ
+/// (module docs), in f64: λₖ = e(p, q) / area over the edge (p, q) opposite vertex k, with
+/// e(p, q) = (q.x − p.x)(y − p.y) − (q.y − p.y)(x − p.x).
+fn weight_gradients(v: &[&RasterVertex; 3]) -> ([f64; 3], [f64; 3]) {
+    let s = [v[0].screen, v[1].screen, v[2].screen];
+    let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[1].y - s[0].y) * (s[2].x - s[0].x);
+    let inv_area = if area != 0.0 { 1.0 / area } else { 0.0 };
+    let (mut gx, mut gy) = ([0f64; 3], [0f64; 3]);
+    for k in 0..3 {
+        let (p, q) = (s[(k + 1) % 3], s[(k + 2) % 3]);
+        let iz = inv_area / v[k].view_depth;
+        gx[k] = -(q.y - p.y) * iz;
+        gy[k] = (q.x - p.x) * iz;
+    }
+    (gx, gy)
+}
+
+impl RunPlanes {
+    /// The planes of the triangle of vertices `v` with weight gradients `(gx, gy)`
+    /// ([`weight_gradients`]).
+    fn of(v: &[&RasterVertex; 3], (gx, gy): ([f64; 3], [f64; 3])) -> Self {
+        let attributes = v.map(|x| {
+            let (p, n) = (x.source, x.normal);
+            [1.0, p.x, p.y, p.z, n.x, n.y, n.z, x.uv[0], x.uv[1]]
+        });
+        let [a0, a1, a2] = attributes;
+        let plane = |g: [f64; 3]| {
+            std::array::from_fn(|a| (g[0] * a0[a] + g[1] * a1[a] + g[2] * a2[a]) as f32)
+        };
+        let iz0 = 1.0 / v[0].view_depth;
+        Self {
+            x: plane(gx),
+            y: plane(gy),
+            origin: a0.map(|a| (a * iz0) as f32),
+        }
+    }
+}
+
 impl ShadeTri {
     pub(super) fn new(verts: &[RasterVertex], t: &RasterTri, shader: &ShaderF32) -> Self {
         let v = t.v.map(|k| &verts[k as usize]);
+        Self::of(&v, weight_gradients(&v), shader)
+    }
+
+    /// [`ShadeTri::new`] and the triangle's [`RunPlanes`], from one computation of its weight
+    /// gradients.
+    pub(super) fn with_planes(
+        verts: &[RasterVertex],
+        t: &RasterTri,
+        shader: &ShaderF32,
+    ) -> (Self, RunPlanes) {
+        let v = t.v.map(|k| &verts[k as usize]);
+        let g = weight_gradients(&v);
+        (Self::of(&v, g, shader), RunPlanes::of(&v, g))
+    }
+
+    fn of(v: &[&RasterVertex; 3], (gx, gy): ([f64; 3], [f64; 3]), shader: &ShaderF32) -> Self {
         let s = [v[0].screen, v[1].screen, v[2].screen];
-        let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[1].y - s[0].y) * (s[2].x - s[0].x);
-        let inv_area = if area != 0.0 { 1.0 / area } else { 0.0 };
-        let (mut gx, mut gy) = ([0f32; 3], [0f32; 3]);
-        for k in 0..3 {
-            // λₖ = e(p, q) / area over the edge (p, q) opposite vertex k, with
-            // e(p, q) = (q.x − p.x)(y − p.y) − (q.y − p.y)(x − p.x).
-            let (p, q) = (s[(k + 1) % 3], s[(k + 2) % 3]);
-            let iz = inv_area / v[k].view_depth;
-            gx[k] = (-(q.y - p.y) * iz) as f32;
-            gy[k] = ((q.x - p.x) * iz) as f32;
-        }
+        let (gx, gy) = (gx.map(|g| g as f32), gy.map(|g| g as f32));
         Self {
             origin: s[0].as_vec2(),
             grad_x: Vec3A::from_array(gx),
@@ -128,6 +190,7 @@ impl ShadeTri {
     /// (scalar where the vertices' materials differ, as the material is chosen per pixel then).
     pub(super) fn radiance_run(
         &self,
+        planes: &RunPlanes,
         shader: &ShaderF32,
         first: usize,
         y: f32,
@@ -143,45 +206,44 @@ impl ShadeTri {
             return;
         }
         let dy = y - self.origin.y;
-        // wₖ = ∂ₓwₖ (x − x₀) + [∂ᵧwₖ (y − y₀) + δₖ₀/z₀]: the bracket is constant along the row.
-        let (gx, row) = (
+        // Each plane is ∂ₓ (x − x₀) + [∂ᵧ (y − y₀) + value at the origin]: the bracket is
+        // constant along the row.
+        let row: [f32; PLANES] = std::array::from_fn(|a| planes.y[a].mul_add(dy, planes.origin[a]));
+        let viewer = viewer.to_array().map(f32x8::splat);
+        let shadows = shader.traces_shadows();
+        let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
+        let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
+        let (gx, row_w) = (
             self.grad_x.to_array(),
             self.grad_y
                 .mul_add(Vec3A::splat(dy), self.at_origin)
                 .to_array(),
         );
-        let viewer = viewer.to_array().map(f32x8::splat);
-        let shadows = shader.traces_shadows();
-        let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
-        let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
-        let (pos, nrm) = (split(&self.position), split(&self.normal));
-        let (us, vs) = (self.u.to_array(), self.v.to_array());
         for (c, chunk) in out.chunks_mut(8).enumerate() {
             let dx = lane + f32x8::splat((first + 8 * c) as f32 - self.origin.x);
-            let w: [f32x8; 3] =
-                std::array::from_fn(|k| f32x8::splat(gx[k]).mul_add(dx, f32x8::splat(row[k])));
-            let inv = f32x8::ONE / (w[0] + w[1] + w[2]);
-            let b = w.map(|wk| wk * inv);
-            let lerp = |a: &[[f32x8; 3]; 3], axis: usize| {
-                b[0].mul_add(a[0][axis], b[1].mul_add(a[1][axis], b[2] * a[2][axis]))
-            };
-            let position = [lerp(&pos, 0), lerp(&pos, 1), lerp(&pos, 2)];
-            let n = [lerp(&nrm, 0), lerp(&nrm, 1), lerp(&nrm, 2)];
+            let at = |a: usize| f32x8::splat(planes.x[a]).mul_add(dx, f32x8::splat(row[a]));
+            let inv = f32x8::ONE / at(0);
+            let position = [at(1) * inv, at(2) * inv, at(3) * inv];
+            // The normal's numerator has the normal's direction (W > 0): normalised as is.
+            let n = [at(4), at(5), at(6)];
             // normalize_or_zero: zero where 1/|n| is not a finite positive number.
             let r = f32x8::ONE / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
             let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
-            let scalar3 = |x: [f32; 3]| x.map(f32x8::splat);
-            let (u3, v3) = (scalar3(us), scalar3(vs));
             let shadow_lift = if shadows {
-                terminator_lift_x8(position, b, &pos, &nrm)
+                // The lift needs the barycentrics themselves.
+                let w: [f32x8; 3] = std::array::from_fn(|k| {
+                    f32x8::splat(gx[k]).mul_add(dx, f32x8::splat(row_w[k]))
+                });
+                let b = w.map(|wk| wk * inv);
+                terminator_lift_x8(position, b, &split(&self.position), &split(&self.normal))
             } else {
                 [[f32x8::ZERO; 3]; 2]
             };
             let lanes = Lanes8 {
                 position,
                 normal: n.map(|c| c * r),
-                u: b[0].mul_add(u3[0], b[1].mul_add(u3[1], b[2] * u3[2])),
-                v: b[0].mul_add(v3[0], b[1].mul_add(v3[1], b[2] * v3[2])),
+                u: at(7) * inv,
+                v: at(8) * inv,
                 viewer,
                 shadow_lift,
             };
@@ -229,7 +291,7 @@ pub(super) struct RgbPass<'a> {
     pub region: &'a MirrorRegion,
     /// View depth of the mirror hit at each front mirror pixel (window-sized).
     pub mirror_depth: &'a [f32],
-    pub direct_tris: &'a [ShadeTri],
+    pub direct_tris: &'a [(ShadeTri, RunPlanes)],
     pub reflected_tris: &'a [ShadeTri],
     pub shader: &'a ShaderF32<'a>,
 }
@@ -328,13 +390,8 @@ impl RgbPass<'_> {
             if self.mirror[k] == MIRROR_NONE {
                 if let Some(t) = self.direct.hit(k) {
                     let end = i + run_length(&self.mirror[k..j * w + w], &self.direct.tri[k..], t);
-                    self.direct_tris[t as usize].radiance_run(
-                        self.shader,
-                        i,
-                        y,
-                        eye,
-                        &mut row[i..end],
-                    );
+                    let (tri, planes) = &self.direct_tris[t as usize];
+                    tri.radiance_run(planes, self.shader, i, y, eye, &mut row[i..end]);
                     i = end;
                     continue;
                 }

@@ -201,7 +201,10 @@ impl Texture {
             let i = i - (!i.cmp_lt(n) & n);
             i.max(i32x8::ZERO).min(n - i32x8::ONE)
         };
-        ((x - x0, y - y0), [wrap(x0, self.width), wrap(y0, self.height)])
+        (
+            (x - x0, y - y0),
+            [wrap(x0, self.width), wrap(y0, self.height)],
+        )
     }
 
     /// Row stride of the padded planes.
