@@ -259,7 +259,9 @@ struct Scratch {
     /// pass prepares only the triangles whose setup covers a pixel.
     prepass: [Prepass; 2],
     /// The drawn triangles prepared for the f32 RGB pass (direct, reflected).
-    shade_direct: Vec<(realtime::ShadeTri, realtime::RunPlanes)>,
+    shade_direct: Vec<realtime::RunTri>,
+    /// The direct triangles as the pixel-by-pixel path holds them, where shadow rays are traced.
+    shade_direct_full: Vec<realtime::ShadeTri>,
     shade_reflected: Vec<realtime::ShadeTri>,
 }
 
@@ -496,8 +498,19 @@ impl<'a> ForwardRenderer<'a> {
                 &direct_tris,
                 direct_setups,
                 &mut scratch.shade_direct,
-                |t| realtime::ShadeTri::with_planes(&direct_verts, t, &fast),
+                |t| realtime::RunTri::new(&direct_verts, t, &fast),
             );
+            // Shadow rays' lift needs the direct triangles' vertices too.
+            if fast.traces_shadows() {
+                prepare_drawn(
+                    &direct_tris,
+                    direct_setups,
+                    &mut scratch.shade_direct_full,
+                    |t| realtime::ShadeTri::new(&direct_verts, t, &fast),
+                );
+            } else {
+                scratch.shade_direct_full.clear();
+            }
             prepare_drawn(&refl_tris, refl_setups, &mut scratch.shade_reflected, |t| {
                 realtime::ShadeTri::new(&refl_verts, t, &fast)
             });
@@ -513,6 +526,7 @@ impl<'a> ForwardRenderer<'a> {
                 region: &region,
                 mirror_depth: &scratch.mirror_depth,
                 direct_tris: &scratch.shade_direct,
+                direct_full: &scratch.shade_direct_full,
                 reflected_tris: &scratch.shade_reflected,
                 shader: &fast,
             }

@@ -15,7 +15,7 @@
 //! planes' values small), so a pixel costs two fused multiply-adds and one division before the
 //! attributes are interpolated with `bₖ`, as the f64 pass's `bary_at` and `interpolate` do
 //! (same weights, same material choice: the vertex of largest weight). Along a run of a direct
-//! triangle the attributes' numerators Σₖ wₖ aₖ are planes too ([`RunPlanes`]), so an attribute
+//! triangle the attributes' numerators Σₖ wₖ aₖ are planes too ([`RunTri`]), so an attribute
 //! there is `(Σ wₖ aₖ) / Σ wₖ`: one fused multiply-add and a multiply, the same value to f32
 //! rounding.
 
@@ -45,20 +45,31 @@ pub(super) struct ShadeTri {
     material: [u32; 3],
 }
 
-/// A direct-view triangle's planes for [`ShadeTri::radiance_run`]: W = Σ wₖ and the numerators
-/// Σ wₖ aₖ of the attributes a = position x, y, z, normal x, y, z, u, v — each affine in the
-/// pixel position, `x · (x − x₀) + y · (y − y₀) + origin` with the [`ShadeTri`]'s origin
-/// (x₀, y₀), so that along a row an attribute costs one fused multiply-add and a multiply by
-/// 1/W (the planes summed in f64 from the vertices).
+/// A direct-view triangle ready for f32 shading along its runs: its planes (module docs) —
+/// the weight sum W = Σ wₖ, the numerators Σ wₖ aₖ of the attributes a = position x, y, z,
+/// normal x, y, z, u, v, and the weights wₖ themselves — each affine in the pixel position,
+/// `x · (x − x₀) + y · (y − y₀) + at_origin` about vertex 0's position (x₀, y₀), so that
+/// along a row an attribute costs one fused multiply-add and a multiply by 1/W (the planes
+/// summed in f64 from the vertices). Where shadow rays are traced the lift needs the vertices
+/// themselves: the caller keeps the triangle's [`ShadeTri`] too.
 #[derive(Clone, Copy, Debug, Default)]
-pub(super) struct RunPlanes {
+pub(super) struct RunTri {
+    origin: Vec2,
     x: [f32; PLANES],
     y: [f32; PLANES],
-    origin: [f32; PLANES],
+    at_origin: [f32; PLANES],
+    /// Material-table indices ([`ShaderF32::material_index`]) of the three vertices.
+    material: [u32; 3],
 }
 
-/// W and the eight attribute numerators ([`RunPlanes`]).
-const PLANES: usize = 9;
+/// [`RunTri`]'s planes: W, the eight attribute numerators (from `POSITION`, `NORMAL`, `U`, `V`)
+/// and the three weights (from `WEIGHTS`).
+const PLANES: usize = 12;
+const POSITION: usize = 1;
+const NORMAL: usize = 4;
+const U: usize = 7;
+const V: usize = 8;
+const WEIGHTS: usize = 9;
 
 /// The screen-space gradients ∂ₓwₖ, ∂ᵧwₖ of a triangle's perspective weights wₖ = λₖ / zₖ
 /// (module docs), in f64: λₖ = e(p, q) / area over the edge (p, q) opposite vertex k, with
@@ -77,23 +88,131 @@ fn weight_gradients(v: &[&RasterVertex; 3]) -> ([f64; 3], [f64; 3]) {
     (gx, gy)
 }
 
-impl RunPlanes {
-    /// The planes of the triangle of vertices `v` with weight gradients `(gx, gy)`
-    /// ([`weight_gradients`]).
-    fn of(v: &[&RasterVertex; 3], (gx, gy): ([f64; 3], [f64; 3])) -> Self {
-        let attributes = v.map(|x| {
-            let (p, n) = (x.source, x.normal);
-            [1.0, p.x, p.y, p.z, n.x, n.y, n.z, x.uv[0], x.uv[1]]
+impl RunTri {
+    pub(super) fn new(verts: &[RasterVertex], t: &RasterTri, shader: &ShaderF32) -> Self {
+        let v = t.v.map(|k| &verts[k as usize]);
+        let (gx, gy) = weight_gradients(&v);
+        // Each vertex's attribute values, with 1 for W and δₖᵢ for the weights.
+        let attributes: [[f64; PLANES]; 3] = std::array::from_fn(|k| {
+            let (p, n) = (v[k].source, v[k].normal);
+            let mut a = [
+                1.0, p.x, p.y, p.z, n.x, n.y, n.z, v[k].uv[0], v[k].uv[1], 0.0, 0.0, 0.0,
+            ];
+            a[WEIGHTS + k] = 1.0;
+            a
         });
         let [a0, a1, a2] = attributes;
         let plane = |g: [f64; 3]| {
             std::array::from_fn(|a| (g[0] * a0[a] + g[1] * a1[a] + g[2] * a2[a]) as f32)
         };
+        // At vertex 0: wₖ = δₖ₀ / z₀.
         let iz0 = 1.0 / v[0].view_depth;
         Self {
+            origin: v[0].screen.as_vec2(),
             x: plane(gx),
             y: plane(gy),
-            origin: a0.map(|a| (a * iz0) as f32),
+            at_origin: a0.map(|a| (a * iz0) as f32),
+            material: v.map(|x| shader.material_index(x.object, x.material)),
+        }
+    }
+
+    /// The planes' values along row `y` less their x term: `y · (y − y₀) + at_origin`.
+    #[inline]
+    fn row(&self, y: f32) -> [f32; PLANES] {
+        let dy = y - self.origin.y;
+        std::array::from_fn(|a| self.y[a].mul_add(dy, self.at_origin[a]))
+    }
+
+    /// The radiance this triangle shows at pixel position `(x, y)` seen from `viewer`, pixel
+    /// by pixel (as [`ShadeTri::radiance`], without a shadow-ray lift: only where no shadow
+    /// rays are traced), the material that of the vertex of largest weight.
+    fn radiance(&self, shader: &ShaderF32, x: f32, y: f32, viewer: Vec3A) -> Vec3A {
+        let row = self.row(y);
+        let dx = x - self.origin.x;
+        let at: [f32; PLANES] = std::array::from_fn(|a| self.x[a].mul_add(dx, row[a]));
+        let inv = 1.0 / at[0];
+        let b = Vec3A::from_slice(&at[WEIGHTS..]) * inv;
+        let main = if b.x >= b.y && b.x >= b.z {
+            0
+        } else if b.y >= b.z {
+            1
+        } else {
+            2
+        };
+        shader.radiance(
+            Vec3A::from_slice(&at[POSITION..]) * inv,
+            Vec3A::from_slice(&at[NORMAL..]).normalize_or_zero(),
+            (at[U] * inv, at[V] * inv),
+            self.material[main],
+            viewer,
+            [Vec3A::ZERO; 2],
+        )
+    }
+
+    /// The radiance of the `out.len()` pixels of row `y` (centre ordinate) starting at column
+    /// `first` — a run the triangle covers — seen from `viewer`, eight lanes at a time (pixel
+    /// by pixel where the vertices' materials differ, as the material is chosen per pixel
+    /// then). `full` is the triangle's [`ShadeTri`] where shadow rays are traced (their lift
+    /// needs the vertices), `None` otherwise.
+    pub(super) fn radiance_run(
+        &self,
+        full: Option<&ShadeTri>,
+        shader: &ShaderF32,
+        first: usize,
+        y: f32,
+        viewer: Vec3A,
+        out: &mut [[f32; 3]],
+    ) {
+        let lift_from = full.filter(|_| shader.traces_shadows());
+        let [m0, m1, m2] = self.material;
+        if m0 != m1 || m0 != m2 {
+            for (k, o) in out.iter_mut().enumerate() {
+                let x = (first + k) as f32 + 0.5;
+                *o = match lift_from {
+                    Some(full) => full.radiance(shader, x, y, viewer),
+                    None => self.radiance(shader, x, y, viewer),
+                }
+                .to_array();
+            }
+            return;
+        }
+        // Each plane's y term is constant along the row.
+        let row = self.row(y);
+        let viewer = viewer.to_array().map(f32x8::splat);
+        let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
+        let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
+        let vertices = lift_from.map(|f| (split(&f.position), split(&f.normal)));
+        for (c, chunk) in out.chunks_mut(8).enumerate() {
+            let dx = lane + f32x8::splat((first + 8 * c) as f32 - self.origin.x);
+            let at = |a: usize| f32x8::splat(self.x[a]).mul_add(dx, f32x8::splat(row[a]));
+            let inv = f32x8::ONE / at(0);
+            let position = [
+                at(POSITION) * inv,
+                at(POSITION + 1) * inv,
+                at(POSITION + 2) * inv,
+            ];
+            // The normal's numerator has the normal's direction (W > 0): normalised as is.
+            let n = [at(NORMAL), at(NORMAL + 1), at(NORMAL + 2)];
+            // normalize_or_zero: zero where 1/|n| is not a finite positive number.
+            let r = f32x8::ONE / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
+            let shadow_lift = match &vertices {
+                Some((pos, nrm)) => {
+                    let b = std::array::from_fn(|k| at(WEIGHTS + k) * inv);
+                    terminator_lift_x8(position, b, pos, nrm)
+                }
+                None => [[f32x8::ZERO; 3]; 2],
+            };
+            let lanes = Lanes8 {
+                position,
+                normal: n.map(|c| c * r),
+                u: at(U) * inv,
+                v: at(V) * inv,
+                viewer,
+                shadow_lift,
+            };
+            let len = chunk.len();
+            shader.radiance_x8(&lanes, m0, len, chunk);
         }
     }
 }
@@ -102,18 +221,6 @@ impl ShadeTri {
     pub(super) fn new(verts: &[RasterVertex], t: &RasterTri, shader: &ShaderF32) -> Self {
         let v = t.v.map(|k| &verts[k as usize]);
         Self::of(&v, weight_gradients(&v), shader)
-    }
-
-    /// [`ShadeTri::new`] and the triangle's [`RunPlanes`], from one computation of its weight
-    /// gradients.
-    pub(super) fn with_planes(
-        verts: &[RasterVertex],
-        t: &RasterTri,
-        shader: &ShaderF32,
-    ) -> (Self, RunPlanes) {
-        let v = t.v.map(|k| &verts[k as usize]);
-        let g = weight_gradients(&v);
-        (Self::of(&v, g, shader), RunPlanes::of(&v, g))
     }
 
     fn of(v: &[&RasterVertex; 3], (gx, gy): ([f64; 3], [f64; 3]), shader: &ShaderF32) -> Self {
@@ -184,73 +291,6 @@ impl ShadeTri {
             lift,
         )
     }
-
-    /// [`ShadeTri::radiance`] of the `out.len()` pixels of row `y` (centre ordinate) starting at
-    /// column `first` — a run the triangle covers — seen from `viewer`, eight lanes at a time
-    /// (scalar where the vertices' materials differ, as the material is chosen per pixel then).
-    pub(super) fn radiance_run(
-        &self,
-        planes: &RunPlanes,
-        shader: &ShaderF32,
-        first: usize,
-        y: f32,
-        viewer: Vec3A,
-        out: &mut [[f32; 3]],
-    ) {
-        let [m0, m1, m2] = self.material;
-        if m0 != m1 || m0 != m2 {
-            for (k, o) in out.iter_mut().enumerate() {
-                let x = (first + k) as f32 + 0.5;
-                *o = self.radiance(shader, x, y, viewer).to_array();
-            }
-            return;
-        }
-        let dy = y - self.origin.y;
-        // Each plane is ∂ₓ (x − x₀) + [∂ᵧ (y − y₀) + value at the origin]: the bracket is
-        // constant along the row.
-        let row: [f32; PLANES] = std::array::from_fn(|a| planes.y[a].mul_add(dy, planes.origin[a]));
-        let viewer = viewer.to_array().map(f32x8::splat);
-        let shadows = shader.traces_shadows();
-        let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
-        let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
-        let (gx, row_w) = (
-            self.grad_x.to_array(),
-            self.grad_y
-                .mul_add(Vec3A::splat(dy), self.at_origin)
-                .to_array(),
-        );
-        for (c, chunk) in out.chunks_mut(8).enumerate() {
-            let dx = lane + f32x8::splat((first + 8 * c) as f32 - self.origin.x);
-            let at = |a: usize| f32x8::splat(planes.x[a]).mul_add(dx, f32x8::splat(row[a]));
-            let inv = f32x8::ONE / at(0);
-            let position = [at(1) * inv, at(2) * inv, at(3) * inv];
-            // The normal's numerator has the normal's direction (W > 0): normalised as is.
-            let n = [at(4), at(5), at(6)];
-            // normalize_or_zero: zero where 1/|n| is not a finite positive number.
-            let r = f32x8::ONE / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
-            let shadow_lift = if shadows {
-                // The lift needs the barycentrics themselves.
-                let w: [f32x8; 3] = std::array::from_fn(|k| {
-                    f32x8::splat(gx[k]).mul_add(dx, f32x8::splat(row_w[k]))
-                });
-                let b = w.map(|wk| wk * inv);
-                terminator_lift_x8(position, b, &split(&self.position), &split(&self.normal))
-            } else {
-                [[f32x8::ZERO; 3]; 2]
-            };
-            let lanes = Lanes8 {
-                position,
-                normal: n.map(|c| c * r),
-                u: at(7) * inv,
-                v: at(8) * inv,
-                viewer,
-                shadow_lift,
-            };
-            let len = chunk.len();
-            shader.radiance_x8(&lanes, m0, len, chunk);
-        }
-    }
 }
 
 /// How many pixels from the first of `mirror` (the rest of a row of the mirror mask) are off
@@ -291,7 +331,9 @@ pub(super) struct RgbPass<'a> {
     pub region: &'a MirrorRegion,
     /// View depth of the mirror hit at each front mirror pixel (window-sized).
     pub mirror_depth: &'a [f32],
-    pub direct_tris: &'a [(ShadeTri, RunPlanes)],
+    pub direct_tris: &'a [RunTri],
+    /// The direct triangles' [`ShadeTri`]s where shadow rays are traced (empty otherwise).
+    pub direct_full: &'a [ShadeTri],
     pub reflected_tris: &'a [ShadeTri],
     pub shader: &'a ShaderF32<'a>,
 }
@@ -390,8 +432,14 @@ impl RgbPass<'_> {
             if self.mirror[k] == MIRROR_NONE {
                 if let Some(t) = self.direct.hit(k) {
                     let end = i + run_length(&self.mirror[k..j * w + w], &self.direct.tri[k..], t);
-                    let (tri, planes) = &self.direct_tris[t as usize];
-                    tri.radiance_run(planes, self.shader, i, y, eye, &mut row[i..end]);
+                    self.direct_tris[t as usize].radiance_run(
+                        self.direct_full.get(t as usize),
+                        self.shader,
+                        i,
+                        y,
+                        eye,
+                        &mut row[i..end],
+                    );
                     i = end;
                     continue;
                 }
@@ -422,6 +470,97 @@ impl RgbPass<'_> {
             };
             row[i] = c.to_array();
             i += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+    use crate::shade::Shader;
+    use glam::{DVec2, DVec3};
+
+    /// Two objects of different colours (one textured) under a point light.
+    const SCENE: &str = r#"[camera]
+eye = [3.0, 0.0, 1.0]
+target = [0.0, 0.0, 0.0]
+fov_y_deg = 40.0
+resolution = [64, 48]
+
+[mirror]
+shape = "sphere"
+radius = 1.0
+
+[[lights]]
+kind = "point"
+position = [1.0, -1.0, 3.0]
+intensity = 5.0
+
+[[objects]]
+kind = "quad"
+size = [2.0, 2.0]
+position = [0.0, 0.0, -1.5]
+texture = "assets/wood.png"
+
+[[objects]]
+kind = "quad"
+size = [2.0, 2.0]
+position = [0.0, 0.0, 1.5]
+color = [0.9, 0.2, 0.1]
+"#;
+
+    /// A triangle of three vertices of `objects`, at seeded depths, normals and uv.
+    fn triangle(objects: [u32; 3]) -> Vec<RasterVertex> {
+        let screen = [(4.0, 3.0), (60.5, 9.25), (21.0, 45.5)];
+        (0..3)
+            .map(|k| RasterVertex {
+                screen: DVec2::from(screen[k]),
+                view_depth: [2.0, 3.5, 5.0][k],
+                source: DVec3::new(0.3 * k as f64, -0.7 + 0.4 * k as f64, 0.2 * (k * k) as f64),
+                normal: DVec3::new(0.1 * k as f64, 0.2, 1.0).normalize(),
+                uv: [0.1 + 0.35 * k as f64, 0.8 - 0.3 * k as f64],
+                object: objects[k],
+                ..RasterVertex::default()
+            })
+            .collect()
+    }
+
+    /// The run path's planes (W and the attribute numerators) shade what the pixel-by-pixel
+    /// path's barycentrics shade, lane by lane along runs and pixel by pixel where the
+    /// vertices' materials differ (there both choose the vertex of largest weight).
+    #[test]
+    fn run_planes_shade_what_the_barycentrics_shade() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/test.toml");
+        let scene = Scene::from_str(SCENE, &path).unwrap();
+        let shader = Shader::new(&scene, None);
+        let fast = ShaderF32::new(&shader);
+        let viewer = Vec3A::new(3.0, 0.0, 1.0);
+        let t = RasterTri {
+            v: [0, 1, 2],
+            rank: 0,
+        };
+        for objects in [[0, 0, 0], [1, 1, 1], [0, 1, 1], [1, 0, 0]] {
+            let verts = triangle(objects);
+            let (run, full) = (
+                RunTri::new(&verts, &t, &fast),
+                ShadeTri::new(&verts, &t, &fast),
+            );
+            let mut worst = 0f32;
+            for j in 8..30 {
+                let y = j as f32 + 0.5;
+                let mut row = [[0f32; 3]; 21];
+                run.radiance_run(None, &fast, 12, y, viewer, &mut row);
+                for (k, got) in row.iter().enumerate() {
+                    let x = (12 + k) as f32 + 0.5;
+                    let want = full.radiance(&fast, x, y, viewer);
+                    let got = Vec3A::from_array(*got);
+                    worst = worst.max(
+                        ((got - want).abs() / want.abs().max(Vec3A::splat(1e-3))).max_element(),
+                    );
+                }
+            }
+            assert!(worst < 1e-4, "{objects:?}: {worst}");
         }
     }
 }
