@@ -481,35 +481,6 @@ mod tests {
     use crate::shade::Shader;
     use glam::{DVec2, DVec3};
 
-    /// Two objects of different colours (one textured) under a point light.
-    const SCENE: &str = r#"[camera]
-eye = [3.0, 0.0, 1.0]
-target = [0.0, 0.0, 0.0]
-fov_y_deg = 40.0
-resolution = [64, 48]
-
-[mirror]
-shape = "sphere"
-radius = 1.0
-
-[[lights]]
-kind = "point"
-position = [1.0, -1.0, 3.0]
-intensity = 5.0
-
-[[objects]]
-kind = "quad"
-size = [2.0, 2.0]
-position = [0.0, 0.0, -1.5]
-texture = "assets/wood.png"
-
-[[objects]]
-kind = "quad"
-size = [2.0, 2.0]
-position = [0.0, 0.0, 1.5]
-color = [0.9, 0.2, 0.1]
-"#;
-
     /// A triangle of three vertices of `objects`, at seeded depths, normals and uv.
     fn triangle(objects: [u32; 3]) -> Vec<RasterVertex> {
         let screen = [(4.0, 3.0), (60.5, 9.25), (21.0, 45.5)];
@@ -531,8 +502,12 @@ color = [0.9, 0.2, 0.1]
     /// vertices' materials differ (there both choose the vertex of largest weight).
     #[test]
     fn run_planes_shade_what_the_barycentrics_shade() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/test.toml");
-        let scene = Scene::from_str(SCENE, &path).unwrap();
+        // The toy room's point light and its floor (image texture), toy block (checker) and
+        // ball (plain colour).
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/toy_room.toml");
+        let scene = Scene::load(&path).unwrap();
+        let (floor, block, ball) = (0, 5, 7);
+        assert_eq!(scene.objects[block].name, "toy block");
         let shader = Shader::new(&scene, None);
         let fast = ShaderF32::new(&shader);
         let viewer = Vec3A::new(3.0, 0.0, 1.0);
@@ -540,7 +515,15 @@ color = [0.9, 0.2, 0.1]
             v: [0, 1, 2],
             rank: 0,
         };
-        for objects in [[0, 0, 0], [1, 1, 1], [0, 1, 1], [1, 0, 0]] {
+        for objects in [
+            [floor, floor, floor],
+            [block; 3],
+            [ball; 3],
+            [floor, ball, ball],
+            [block, floor, floor],
+            [ball, block, floor],
+        ] {
+            let objects = objects.map(|o| o as u32);
             let verts = triangle(objects);
             let (run, full) = (
                 RunTri::new(&verts, &t, &fast),
