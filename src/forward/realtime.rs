@@ -481,7 +481,7 @@ mod tests {
     use crate::shade::Shader;
     use glam::{DVec2, DVec3};
 
-    /// A triangle of three vertices of `objects`, at seeded depths, normals and uv.
+    /// A triangle of three vertices of `objects`, at fixed, unequal depths, normals and uv.
     fn triangle(objects: [u32; 3]) -> Vec<RasterVertex> {
         let screen = [(4.0, 3.0), (60.5, 9.25), (21.0, 45.5)];
         (0..3)
@@ -530,6 +530,8 @@ mod tests {
                 ShadeTri::new(&verts, &t, &fast),
             );
             let mut worst = 0f32;
+            // Centres inside the triangle and a few just outside it (where both paths
+            // extrapolate the same planes).
             for j in 8..30 {
                 let y = j as f32 + 0.5;
                 let mut row = [[0f32; 3]; 21];
