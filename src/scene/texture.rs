@@ -171,7 +171,7 @@ impl Texture {
     /// (R, G, B): the coordinates, weights and wrapped texel indices computed eight wide, the
     /// four taps of each channel loaded (permuted out of the eight texels of the lanes' shared
     /// footprint where they fit in one, gathered from the channel's padded plane otherwise),
-    /// and blended eight wide with the weights of [`bilinear_weights`].
+    /// and blended eight wide with weights shared by the three channels.
     #[inline]
     pub fn sample_x8(&self, u: f32x8, v: f32x8) -> [f32x8; 3] {
         let ((fx, fy), [i0, j0]) = self.tap_coordinates(u, v);
