@@ -220,14 +220,10 @@ impl RunTri {
 impl ShadeTri {
     pub(super) fn new(verts: &[RasterVertex], t: &RasterTri, shader: &ShaderF32) -> Self {
         let v = t.v.map(|k| &verts[k as usize]);
-        Self::of(&v, weight_gradients(&v), shader)
-    }
-
-    fn of(v: &[&RasterVertex; 3], (gx, gy): ([f64; 3], [f64; 3]), shader: &ShaderF32) -> Self {
-        let s = [v[0].screen, v[1].screen, v[2].screen];
+        let (gx, gy) = weight_gradients(&v);
         let (gx, gy) = (gx.map(|g| g as f32), gy.map(|g| g as f32));
         Self {
-            origin: s[0].as_vec2(),
+            origin: v[0].screen.as_vec2(),
             grad_x: Vec3A::from_array(gx),
             grad_y: Vec3A::from_array(gy),
             at_origin: Vec3A::new((1.0 / v[0].view_depth) as f32, 0.0, 0.0),
