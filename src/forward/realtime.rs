@@ -298,12 +298,15 @@ fn run_length(mirror: &[u8], tri: &[u32], t: u32) -> usize {
     let n = mirror.len();
     let mut m = 0;
     while m + 8 <= n {
-        let ids = i32x8::from(std::array::from_fn::<i32, 8, _>(|k| tri[m + k] as i32));
-        let off = i32x8::from(std::array::from_fn::<i32, 8, _>(|k| {
-            (mirror[m + k] == MIRROR_NONE) as i32
-        }));
-        let same = ids.cmp_eq(i32x8::splat(t as i32)) & off.cmp_eq(i32x8::ONE);
-        let bits = same.move_mask();
+        // Each group bounds-checked once (the ids then one vector load).
+        let ids: [u32; 8] = tri[m..m + 8].try_into().expect("eight ids");
+        let states: [u8; 8] = mirror[m..m + 8].try_into().expect("eight mask bytes");
+        let ids = i32x8::from(ids.map(|id| id as i32));
+        let off = states
+            .iter()
+            .enumerate()
+            .fold(0, |bits, (k, &s)| bits | (i32::from(s == MIRROR_NONE) << k));
+        let bits = ids.cmp_eq(i32x8::splat(t as i32)).move_mask() & off;
         if bits != 0xFF {
             return m + bits.trailing_ones() as usize;
         }
@@ -421,6 +424,7 @@ impl RgbPass<'_> {
         let u0 = gen.unnormalised(0.0, j as f64 + 0.5);
         let du = gen.unnormalised(1.0, j as f64 + 0.5) - u0;
         let (u0_f32, du_f32) = (u0.as_vec3a(), du.as_vec3a());
+        let constant_environment = self.environment.constant().map(|c| c.as_vec3a());
         let mut i = 0;
         while i < w {
             let k = j * w + i;
@@ -446,18 +450,20 @@ impl RgbPass<'_> {
                 i += n;
                 continue;
             }
-            let c = match self.mirror[k] {
+            let c = match (self.mirror[k], constant_environment) {
+                (MIRROR_BACK, _) => Vec3A::splat(0.2),
+                // The environment, where it is the same along every direction.
+                (_, Some(c)) => c,
                 // A mirror pixel showing no object (those that show one were shaded above):
                 // the environment along the direction reflected about the quadric's normal at
                 // the mirror point (its normal from the quadric's gradient).
-                MIRROR_FRONT => {
+                (MIRROR_FRONT, None) => {
                     let s = self.mirror_depth[self.region.index(i, j)];
                     let u = u0 + du * (i as f64 + 0.5);
                     let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
                     let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
                     self.environment.radiance(rd).as_vec3a()
                 }
-                MIRROR_BACK => Vec3A::splat(0.2),
                 // No object, no mirror.
                 _ => self
                     .environment

@@ -7,7 +7,7 @@
 use glam::{DVec3, Vec3A};
 use std::path::Path;
 use std::sync::Arc;
-use wide::{f32x8, i32x8, CmpEq, CmpLt};
+use wide::{f32x8, i32x8, CmpEq};
 
 /// A decoded image, linear RGB, row 0 at the top (v = 1).
 #[derive(Clone, Debug, PartialEq)]
@@ -18,14 +18,20 @@ pub struct Texture {
     /// The texels again, one 16-byte vector each (one load a tap for the scalar f32 sampler).
     texels_simd: Vec<Vec3A>,
     /// And as three planes R, G, B (what the eight-lane sampler reads), padded for the repeat
-    /// wrap: `height + 1` rows of `width + PAD_COLUMNS` values, texel `(i mod w, j mod h)` at
-    /// `j (w + PAD_COLUMNS) + i`, so that a tap's right and lower neighbours are the next column
-    /// and row, and eight consecutive texels can be loaded from any column.
+    /// wrap: `height + 2` rows of `width + PAD_COLUMNS` values, texel `(i mod w, j mod h)` for
+    /// `i ∈ [−PAD_LEFT, w + PAD_COLUMNS − PAD_LEFT)`, `j ∈ [−1, h]` at padded column
+    /// `i + PAD_LEFT` and row `j + 1`, so that every upper-left tap (`i, j ≥ −1`) is in the
+    /// planes unwrapped, its right and lower neighbours are the next column and row, and eight
+    /// consecutive texels can be loaded from three columns left of it.
     planes: [Vec<f32>; 3],
+    /// `width` and `height` as f32 (the eight-lane sampler's scales).
+    size_f32: (f32, f32),
 }
 
-/// Columns repeated past the last one in [`Texture`]'s padded planes.
+/// Columns in [`Texture`]'s padded planes beyond the texture's own.
 const PAD_COLUMNS: usize = 8;
+/// Of those, the columns left of column 0.
+const PAD_LEFT: usize = 4;
 
 /// sRGB transfer function, decoded.
 pub fn srgb_to_linear(c: f32) -> f32 {
@@ -56,9 +62,13 @@ impl Texture {
         );
         let texels_simd = texels.iter().map(|&c| Vec3A::from_array(c)).collect();
         let (w, h) = (width as usize, height as usize);
+        // Padded column i and row j hold texel (i − PAD_LEFT, j − 1), wrapped.
+        let wrapped = |i: usize, pad: usize, n: usize| (i + n * pad - pad) % n;
         let planes = std::array::from_fn(|c| {
-            (0..=h)
-                .flat_map(|j| (0..w + PAD_COLUMNS).map(move |i| (i % w, j % h)))
+            (0..h + 2)
+                .flat_map(|j| {
+                    (0..w + PAD_COLUMNS).map(move |i| (wrapped(i, PAD_LEFT, w), wrapped(j, 1, h)))
+                })
                 .map(|(i, j)| texels[j * w + i][c])
                 .collect()
         });
@@ -68,6 +78,7 @@ impl Texture {
             texels,
             texels_simd,
             planes,
+            size_f32: (width as f32, height as f32),
         }
     }
 
@@ -183,27 +194,26 @@ impl Texture {
             })
     }
 
-    /// The bilinear weights (fx, fy) and the column i₀ and row j₀ of the upper-left tap
-    /// (wrapped into the texture) of eight uv pairs, as [`Texture::sample_f32`] computes them;
-    /// the other taps are the next column and row of the padded planes.
+    /// The bilinear weights (fx, fy) and the padded column and row of the upper-left tap of
+    /// eight uv pairs, as [`Texture::sample_f32`] computes them (the same texel: the padding
+    /// holds the wrap); the other taps are the next column and row of the padded planes.
     #[inline]
     fn tap_coordinates(&self, u: f32x8, v: f32x8) -> ((f32x8, f32x8), [i32x8; 2]) {
-        let (w, h) = (self.width as f32, self.height as f32);
+        let (w, h) = self.size_f32;
         let x = (u - u.floor()) * w - 0.5;
         let t = f32x8::ONE - v;
         let y = (t - t.floor()) * h - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
-        // As in `sample_f32`: ⌊x⌋ ∈ [−1, w], folded into [0, w − 1]; NaN gives index 0.
-        let wrap = |i: f32x8, n: u32| {
-            let n = i32x8::splat(n as i32);
-            let i = i.fast_trunc_int();
-            let i = i + (i.cmp_lt(i32x8::ZERO) & n);
-            let i = i - (!i.cmp_lt(n) & n);
-            i.max(i32x8::ZERO).min(n - i32x8::ONE)
+        // As in `sample_f32`: ⌊x⌋ ∈ [−1, w − 1] (and ⌊y⌋), −1 standing for the last texel,
+        // which the padding holds; clamped there (NaN: the first padded column and row).
+        let padded = |i: f32x8, pad: usize, n: u32| {
+            let i = i.fast_trunc_int() + i32x8::splat(pad as i32);
+            i.max(i32x8::splat(pad as i32 - 1))
+                .min(i32x8::splat((n as usize + pad - 1) as i32))
         };
         (
             (x - x0, y - y0),
-            [wrap(x0, self.width), wrap(y0, self.height)],
+            [padded(x0, PAD_LEFT, self.width), padded(y0, 1, self.height)],
         )
     }
 
@@ -214,7 +224,7 @@ impl Texture {
     }
 
     /// The four bilinear taps (t₀₀, t₀₁, t₁₀, t₁₁) of each channel for upper-left taps at
-    /// columns `i0` and rows `j0` (in the texture), gathered lane by lane.
+    /// padded columns `i0` and rows `j0`, gathered lane by lane.
     #[inline]
     fn gathered_taps(&self, i0: i32x8, j0: i32x8) -> [[f32x8; 4]; 3] {
         let stride = i32x8::splat(self.stride() as i32);
@@ -225,27 +235,32 @@ impl Texture {
     }
 
     /// [`Texture::gathered_taps`] where the eight lanes share one row pair and their columns
-    /// span at most `PAD_COLUMNS − 1` (the common case of a magnified texture along a run of
-    /// pixels): each channel's eight texels from the leftmost column loaded once per row (one
-    /// vector load each, the padding holding the wrap) and each lane's taps permuted out of
-    /// them — the same texels, so the same values. `None` otherwise.
+    /// lie within three of the first lane's (the common case of a magnified texture along a
+    /// run of pixels): each channel's eight texels from three columns left of the first lane's
+    /// loaded once per row (one vector load each, the padding holding the wrap) and each
+    /// lane's taps permuted out of them — the same texels, so the same values. `None`
+    /// otherwise.
     #[inline]
     fn footprint_taps(&self, i0: i32x8, j0: i32x8) -> Option<[[f32x8; 4]; 3]> {
-        let (a, b) = (i0.reduce_min(), i0.reduce_max());
-        let row = j0.to_array()[0];
-        if b - a > PAD_COLUMNS as i32 - 2 || !j0.cmp_eq(i32x8::splat(row)).all() {
+        let (first, row) = (i0.to_array()[0], j0.to_array()[0]);
+        // The first lane's column is at least PAD_LEFT − 1 = 3 and at most w + 3, so the
+        // eight texels from three columns left of it lie in the padded row.
+        let a = first - 3;
+        let left = i0 - i32x8::splat(a);
+        // A lane's taps are texels `left` and `left + 1` of the eight: left ∈ [0, 6], i.e.
+        // min(left, 6 − left) ≥ 0, and the row is the first lane's.
+        let outside = left.min(i32x8::splat(6) - left).move_mask() != 0;
+        if outside || !j0.cmp_eq(i32x8::splat(row)).all() {
             return None;
         }
         let stride = self.stride();
-        // a ≤ w − 1, so the eight texels from column a lie in the padded row.
         let top = row as usize * stride + a as usize;
-        let bottom = top + stride;
-        let left = i0 - i32x8::splat(a);
         let right = left + i32x8::ONE;
         Some(std::array::from_fn(|c| {
-            let p = &self.planes[c];
+            // Both rows' eight texels: one bounds check a channel.
+            let p = &self.planes[c][top..top + stride + 8];
             let load = |k: usize| f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).unwrap());
-            let (t, b) = (load(top), load(bottom));
+            let (t, b) = (load(0), load(stride));
             [
                 permute(t, left),
                 permute(t, right),
@@ -411,6 +426,15 @@ pub enum Environment {
 }
 
 impl Environment {
+    /// The radiance of a constant environment (the same along every direction), `None` for a
+    /// map: where it is constant, a renderer need not find the direction at all.
+    pub fn constant(&self) -> Option<DVec3> {
+        match self {
+            Self::Color(c) => Some(*c),
+            Self::Map(_) => None,
+        }
+    }
+
     /// The radiance seen along the unit direction `d` (world frame).
     pub fn radiance(&self, d: DVec3) -> DVec3 {
         match self {
@@ -519,8 +543,10 @@ mod tests {
                 let expected: [[[f32; 8]; 4]; 3] = std::array::from_fn(|c| {
                     std::array::from_fn(|tap| {
                         std::array::from_fn(|k| {
-                            let (i, j) = (i0[k] as usize, j0[k] as usize);
-                            let (i, j) = ((i + tap % 2) % w, (j + tap / 2) % h);
+                            // Padded column and row less the padding: the texture's.
+                            let (i, j) = (i0[k] - PAD_LEFT as i32, j0[k] - 1);
+                            let i = (i + tap as i32 % 2).rem_euclid(w as i32) as usize;
+                            let j = (j + tap as i32 / 2).rem_euclid(h as i32) as usize;
                             texels[j * w + i][c]
                         })
                     })
