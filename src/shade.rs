@@ -513,6 +513,32 @@ impl ShaderF32<'_> {
     /// index `material`, each seen from its viewer, into `out`: the light model and the texel
     /// lookups run eight lanes wide, any shadow rays lane by lane.
     pub fn radiance_x8(&self, s: &Lanes8, material: u32, lanes: usize, out: &mut [[f32; 3]]) {
+        self.radiance_x8_with::<false>(s, material, lanes, out);
+    }
+
+    /// [`ShaderF32::radiance_x8`] of lanes whose normals already face their viewers
+    /// (n · (viewer − p) ≥ 0: a flat triangle's one normal, turned toward the camera when the
+    /// triangle is prepared), so the two-sided turn is skipped. Only where no shadow rays are
+    /// traced (their lift is chosen by the turn).
+    pub fn radiance_x8_facing(
+        &self,
+        s: &Lanes8,
+        material: u32,
+        lanes: usize,
+        out: &mut [[f32; 3]],
+    ) {
+        debug_assert!(!self.traces_shadows());
+        self.radiance_x8_with::<true>(s, material, lanes, out);
+    }
+
+    #[inline(always)]
+    fn radiance_x8_with<const FACING: bool>(
+        &self,
+        s: &Lanes8,
+        material: u32,
+        lanes: usize,
+        out: &mut [[f32; 3]],
+    ) {
         use wide::{f32x8, CmpGe, CmpGt};
         let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
         if self.lights.is_empty() {
@@ -522,10 +548,18 @@ impl ShaderF32<'_> {
         let [px, py, pz] = s.position;
         let [nx, ny, nz] = s.normal;
         // Two-sided: the normal turned toward the viewer.
-        let [vx, vy, vz] = s.viewer;
-        let facing = nx * (vx - px) + ny * (vy - py) + nz * (vz - pz);
-        let sign = facing.cmp_ge(f32x8::ZERO).blend(f32x8::ONE, -f32x8::ONE);
-        let (nx, ny, nz) = (nx * sign, ny * sign, nz * sign);
+        let sign = if FACING {
+            f32x8::ONE
+        } else {
+            let [vx, vy, vz] = s.viewer;
+            let facing = nx * (vx - px) + ny * (vy - py) + nz * (vz - pz);
+            facing.cmp_ge(f32x8::ZERO).blend(f32x8::ONE, -f32x8::ONE)
+        };
+        let (nx, ny, nz) = if FACING {
+            (nx, ny, nz)
+        } else {
+            (nx * sign, ny * sign, nz * sign)
+        };
         let ambient = f32x8::splat(AMBIENT as f32);
         let mut light = [ambient; 3];
         for l in &self.lights {

@@ -498,7 +498,7 @@ impl<'a> ForwardRenderer<'a> {
                 &direct_tris,
                 direct_setups,
                 &mut scratch.shade_direct,
-                |t| realtime::RunTri::new(&direct_verts, t, &fast),
+                |t| realtime::RunTri::new(&direct_verts, t, &fast, cam.eye),
             );
             // Shadow rays' lift needs the direct triangles' vertices too.
             if fast.traces_shadows() {

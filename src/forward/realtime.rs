@@ -28,7 +28,7 @@ use crate::scene::texture::Environment;
 use crate::scene::Camera;
 use crate::shade::{terminator_lift_f32, terminator_lift_x8, Lanes8, ShaderF32};
 use glam::{Vec2, Vec3A};
-use wide::{f32x8, CmpGt};
+use wide::{f32x8, CmpLt};
 
 /// A drawn triangle ready for f32 shading (module docs).
 #[derive(Clone, Copy, Debug, Default)]
@@ -60,6 +60,10 @@ pub(super) struct RunTri {
     at_origin: [f32; PLANES],
     /// Material-table indices ([`ShaderF32::material_index`]) of the three vertices.
     material: [u32; 3],
+    /// A flat triangle's (three equal vertex normals: a planar piece's) unit normal, turned
+    /// toward the viewer it was prepared for — on its plane n · (viewer − p) is the same at
+    /// every point, so the two-sided turn is the same at every pixel. `None` for a curved one.
+    facing_normal: Option<[f32; 3]>,
 }
 
 /// [`RunTri`]'s planes: W, the eight attribute numerators (from `POSITION`, `NORMAL`, `U`, `V`)
@@ -89,8 +93,23 @@ fn weight_gradients(v: &[&RasterVertex; 3]) -> ([f64; 3], [f64; 3]) {
 }
 
 impl RunTri {
-    pub(super) fn new(verts: &[RasterVertex], t: &RasterTri, shader: &ShaderF32) -> Self {
+    /// The triangle `t` of `verts`, to be shaded as seen from `viewer` (the camera's eye).
+    pub(super) fn new(
+        verts: &[RasterVertex],
+        t: &RasterTri,
+        shader: &ShaderF32,
+        viewer: glam::DVec3,
+    ) -> Self {
         let v = t.v.map(|k| &verts[k as usize]);
+        let n = v[0].normal;
+        let facing_normal = (v[1].normal == n && v[2].normal == n).then(|| {
+            let side = if n.dot(viewer - v[0].source) >= 0.0 {
+                1.0
+            } else {
+                -1.0
+            };
+            (n.normalize_or_zero() * side).as_vec3().to_array()
+        });
         let (gx, gy) = weight_gradients(&v);
         // Each vertex's attribute values, with 1 for W and δₖᵢ for the weights.
         let attributes: [[f64; PLANES]; 3] = std::array::from_fn(|k| {
@@ -113,6 +132,7 @@ impl RunTri {
             y: plane(gy),
             at_origin: a0.map(|a| (a * iz0) as f32),
             material: v.map(|x| shader.material_index(x.object, x.material)),
+            facing_normal,
         }
     }
 
@@ -182,6 +202,9 @@ impl RunTri {
         let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
         let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
         let vertices = lift_from.map(|f| (split(&f.position), split(&f.normal)));
+        // A flat triangle's normal, turned once (only without shadow rays: their lift side
+        // follows the per-pixel turn).
+        let flat = self.facing_normal.filter(|_| lift_from.is_none());
         for (c, chunk) in out.chunks_mut(8).enumerate() {
             let dx = lane + f32x8::splat((first + 8 * c) as f32 - self.origin.x);
             let at = |a: usize| f32x8::splat(self.x[a]).mul_add(dx, f32x8::splat(row[a]));
@@ -191,11 +214,25 @@ impl RunTri {
                 at(POSITION + 1) * inv,
                 at(POSITION + 2) * inv,
             ];
+            let len = chunk.len();
+            if let Some(normal) = flat {
+                let lanes = Lanes8 {
+                    position,
+                    normal: normal.map(f32x8::splat),
+                    u: at(U) * inv,
+                    v: at(V) * inv,
+                    viewer,
+                    shadow_lift: [[f32x8::ZERO; 3]; 2],
+                };
+                shader.radiance_x8_facing(&lanes, m0, len, chunk);
+                continue;
+            }
             // The normal's numerator has the normal's direction (W > 0): normalised as is.
             let n = [at(NORMAL), at(NORMAL + 1), at(NORMAL + 2)];
-            // normalize_or_zero: zero where 1/|n| is not a finite positive number.
+            // normalize_or_zero: zero where 1/|n| is not a finite positive number (|n| ≥ 0, so
+            // 1/|n| is +∞, NaN or in (0, ∞), and 0 is zero either way).
             let r = f32x8::ONE / (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-            let r = (r.is_finite() & r.cmp_gt(f32x8::ZERO)).blend(r, f32x8::ZERO);
+            let r = r.cmp_lt(f32x8::splat(f32::INFINITY)).blend(r, f32x8::ZERO);
             let shadow_lift = match &vertices {
                 Some((pos, nrm)) => {
                     let b = std::array::from_fn(|k| at(WEIGHTS + k) * inv);
@@ -211,7 +248,6 @@ impl RunTri {
                 viewer,
                 shadow_lift,
             };
-            let len = chunk.len();
             shader.radiance_x8(&lanes, m0, len, chunk);
         }
     }
@@ -483,15 +519,20 @@ mod tests {
     use crate::shade::Shader;
     use glam::{DVec2, DVec3};
 
-    /// A triangle of three vertices of `objects`, at fixed, unequal depths, normals and uv.
-    fn triangle(objects: [u32; 3]) -> Vec<RasterVertex> {
+    /// A triangle of three vertices of `objects`, at fixed, unequal depths, normals and uv —
+    /// or, `flat`, with the plane's normal (0.8, −0.6, 0) at every vertex.
+    fn triangle(objects: [u32; 3], flat: bool) -> Vec<RasterVertex> {
         let screen = [(4.0, 3.0), (60.5, 9.25), (21.0, 45.5)];
         (0..3)
             .map(|k| RasterVertex {
                 screen: DVec2::from(screen[k]),
                 view_depth: [2.0, 3.5, 5.0][k],
                 source: DVec3::new(0.3 * k as f64, -0.7 + 0.4 * k as f64, 0.2 * (k * k) as f64),
-                normal: DVec3::new(0.1 * k as f64, 0.2, 1.0).normalize(),
+                normal: if flat {
+                    DVec3::new(0.8, -0.6, 0.0)
+                } else {
+                    DVec3::new(0.1 * k as f64, 0.2, 1.0).normalize()
+                },
                 uv: [0.1 + 0.35 * k as f64, 0.8 - 0.3 * k as f64],
                 object: objects[k],
                 ..RasterVertex::default()
@@ -501,7 +542,9 @@ mod tests {
 
     /// The run path's planes (W and the attribute numerators) shade what the pixel-by-pixel
     /// path's barycentrics shade, lane by lane along runs and pixel by pixel where the
-    /// vertices' materials differ (there both choose the vertex of largest weight).
+    /// vertices' materials differ (there both choose the vertex of largest weight); a flat
+    /// triangle's normal turned once toward the viewer, seen from its front and its back, as
+    /// the per-pixel turn does.
     #[test]
     fn run_planes_shade_what_the_barycentrics_shade() {
         // The toy room's point light and its floor (image texture), toy block (checker) and
@@ -512,25 +555,32 @@ mod tests {
         assert_eq!(scene.objects[block].name, "toy block");
         let shader = Shader::new(&scene, None);
         let fast = ShaderF32::new(&shader);
-        let viewer = Vec3A::new(3.0, 0.0, 1.0);
         let t = RasterTri {
             v: [0, 1, 2],
             rank: 0,
         };
-        for objects in [
+        let cases = [
             [floor, floor, floor],
             [block; 3],
             [ball; 3],
             [floor, ball, ball],
             [block, floor, floor],
             [ball, block, floor],
-        ] {
+        ];
+        // In front of the flat triangle's plane and behind it.
+        let viewers = [Vec3A::new(3.0, 0.0, 1.0), Vec3A::new(-3.0, 0.0, 1.0)];
+        for (objects, flat, viewer) in cases
+            .into_iter()
+            .flat_map(|o| [false, true].map(|flat| (o, flat)))
+            .flat_map(|(o, flat)| viewers.map(|v| (o, flat, v)))
+        {
             let objects = objects.map(|o| o as u32);
-            let verts = triangle(objects);
+            let verts = triangle(objects, flat);
             let (run, full) = (
-                RunTri::new(&verts, &t, &fast),
+                RunTri::new(&verts, &t, &fast, viewer.as_dvec3()),
                 ShadeTri::new(&verts, &t, &fast),
             );
+            assert_eq!(run.facing_normal.is_some(), flat);
             let mut worst = 0f32;
             // Centres inside the triangle and a few just outside it (where both paths
             // extrapolate the same planes).
@@ -547,7 +597,7 @@ mod tests {
                     );
                 }
             }
-            assert!(worst < 1e-4, "{objects:?}: {worst}");
+            assert!(worst < 1e-4, "{objects:?} flat {flat} {viewer}: {worst}");
         }
     }
 }
