@@ -513,32 +513,6 @@ impl ShaderF32<'_> {
     /// index `material`, each seen from its viewer, into `out`: the light model and the texel
     /// lookups run eight lanes wide, any shadow rays lane by lane.
     pub fn radiance_x8(&self, s: &Lanes8, material: u32, lanes: usize, out: &mut [[f32; 3]]) {
-        self.radiance_x8_with::<false>(s, material, lanes, out);
-    }
-
-    /// [`ShaderF32::radiance_x8`] of lanes whose normals already face their viewers
-    /// (n · (viewer − p) ≥ 0: a flat triangle's one normal, turned toward the camera when the
-    /// triangle is prepared), so the two-sided turn is skipped. Only where no shadow rays are
-    /// traced (their lift is chosen by the turn).
-    pub fn radiance_x8_facing(
-        &self,
-        s: &Lanes8,
-        material: u32,
-        lanes: usize,
-        out: &mut [[f32; 3]],
-    ) {
-        debug_assert!(!self.traces_shadows());
-        self.radiance_x8_with::<true>(s, material, lanes, out);
-    }
-
-    #[inline(always)]
-    fn radiance_x8_with<const FACING: bool>(
-        &self,
-        s: &Lanes8,
-        material: u32,
-        lanes: usize,
-        out: &mut [[f32; 3]],
-    ) {
         use wide::{f32x8, CmpGe, CmpGt};
         let albedo = self.materials[material as usize].albedo_x8(s.u, s.v);
         if self.lights.is_empty() {
@@ -548,18 +522,10 @@ impl ShaderF32<'_> {
         let [px, py, pz] = s.position;
         let [nx, ny, nz] = s.normal;
         // Two-sided: the normal turned toward the viewer.
-        let sign = if FACING {
-            f32x8::ONE
-        } else {
-            let [vx, vy, vz] = s.viewer;
-            let facing = nx * (vx - px) + ny * (vy - py) + nz * (vz - pz);
-            facing.cmp_ge(f32x8::ZERO).blend(f32x8::ONE, -f32x8::ONE)
-        };
-        let (nx, ny, nz) = if FACING {
-            (nx, ny, nz)
-        } else {
-            (nx * sign, ny * sign, nz * sign)
-        };
+        let [vx, vy, vz] = s.viewer;
+        let facing = nx * (vx - px) + ny * (vy - py) + nz * (vz - pz);
+        let sign = facing.cmp_ge(f32x8::ZERO).blend(f32x8::ONE, -f32x8::ONE);
+        let (nx, ny, nz) = (nx * sign, ny * sign, nz * sign);
         let ambient = f32x8::splat(AMBIENT as f32);
         let mut light = [ambient; 3];
         for l in &self.lights {
@@ -616,7 +582,76 @@ impl ShaderF32<'_> {
         }
         store_rgb_x8(std::array::from_fn(|c| albedo[c] * light[c]), lanes, out);
     }
+
+    /// [`ShaderF32::radiance_x8`] along a run of pixels that all show one flat triangle of
+    /// material-table index `material`, eight lanes at a time: `surface(c)` gives the
+    /// positions and uv of the run's `c`-th eight pixels. On the triangle's plane the unit
+    /// normal `normal` (already turned toward the viewer: the two-sided turn is the same at
+    /// every point of a plane) and, for each light, n · (q − p) (q a point light's position,
+    /// p any point of the plane: here `on_plane`) or n · l (a directional light's) are the same
+    /// at every pixel, so they are found once: a pixel costs its distances to the point lights
+    /// and its texel lookups. A light the plane faces away from adds nothing. Only where no
+    /// shadow rays are traced (the caller's to check). Returns false, shading nothing, where
+    /// more than [`FLAT_RUN_LIGHTS`] lights light the plane.
+    pub fn radiance_flat_run(
+        &self,
+        material: u32,
+        (normal, on_plane): (Vec3A, Vec3A),
+        out: &mut [[f32; 3]],
+        mut surface: impl FnMut(usize) -> ([wide::f32x8; 3], wide::f32x8, wide::f32x8),
+    ) -> bool {
+        use wide::f32x8;
+        debug_assert!(!self.traces_shadows());
+        let material = &self.materials[material as usize];
+        // Per light lighting the plane: n · (q − p) or n · l (positive), and its terms.
+        let mut lights = arrayvec::ArrayVec::<_, FLAT_RUN_LIGHTS>::new();
+        for l in &self.lights {
+            let q = l.position_or_direction;
+            let cos = if l.point {
+                normal.dot(q - on_plane)
+            } else {
+                normal.dot(q)
+            };
+            if cos > 0.0 {
+                let terms = (
+                    cos,
+                    l.point,
+                    q.to_array().map(f32x8::splat),
+                    l.intensity.to_array().map(f32x8::splat),
+                );
+                if lights.try_push(terms).is_err() {
+                    return false;
+                }
+            }
+        }
+        let ambient = f32x8::splat(AMBIENT as f32);
+        for (c, chunk) in out.chunks_mut(8).enumerate() {
+            let (p, u, v) = surface(c);
+            let albedo = material.albedo_x8(u, v);
+            let mut light = [ambient; 3];
+            for (cos, point, q, intensity) in &lights {
+                // The point light's cos θ / d · 1/d² = n · (q − p) / d³.
+                let weight = if *point {
+                    let t = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+                    let d2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+                    f32x8::splat(*cos) / (d2 * d2.sqrt())
+                } else {
+                    f32x8::splat(*cos)
+                };
+                for (l, i) in light.iter_mut().zip(intensity) {
+                    *l = weight.mul_add(*i, *l);
+                }
+            }
+            let len = chunk.len();
+            store_rgb_x8(std::array::from_fn(|c| albedo[c] * light[c]), len, chunk);
+        }
+        true
+    }
 }
+
+/// The most lights [`ShaderF32::radiance_flat_run`] takes (their terms held in registers or
+/// on the stack for the whole run).
+pub const FLAT_RUN_LIGHTS: usize = 4;
 
 #[cfg(test)]
 mod tests {

@@ -62,8 +62,9 @@ pub(super) struct RunTri {
     material: [u32; 3],
     /// A flat triangle's (three equal vertex normals: a planar piece's) unit normal, turned
     /// toward the viewer it was prepared for — on its plane n · (viewer − p) is the same at
-    /// every point, so the two-sided turn is the same at every pixel. `None` for a curved one.
-    facing_normal: Option<[f32; 3]>,
+    /// every point, so the two-sided turn is the same at every pixel — and its vertex 0 (a
+    /// point of the plane). `None` for a curved one.
+    flat: Option<(Vec3A, Vec3A)>,
 }
 
 /// [`RunTri`]'s planes: W, the eight attribute numerators (from `POSITION`, `NORMAL`, `U`, `V`)
@@ -102,13 +103,16 @@ impl RunTri {
     ) -> Self {
         let v = t.v.map(|k| &verts[k as usize]);
         let n = v[0].normal;
-        let facing_normal = (v[1].normal == n && v[2].normal == n).then(|| {
+        let flat = (v[1].normal == n && v[2].normal == n).then(|| {
             let side = if n.dot(viewer - v[0].source) >= 0.0 {
                 1.0
             } else {
                 -1.0
             };
-            (n.normalize_or_zero() * side).as_vec3().to_array()
+            (
+                (n.normalize_or_zero() * side).as_vec3a(),
+                v[0].source.as_vec3a(),
+            )
         });
         let (gx, gy) = weight_gradients(&v);
         // Each vertex's attribute values, with 1 for W and δₖᵢ for the weights.
@@ -132,7 +136,7 @@ impl RunTri {
             y: plane(gy),
             at_origin: a0.map(|a| (a * iz0) as f32),
             material: v.map(|x| shader.material_index(x.object, x.material)),
-            facing_normal,
+            flat,
         }
     }
 
@@ -202,12 +206,25 @@ impl RunTri {
         let lane = f32x8::from([0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5]);
         let split = |a: &[Vec3A; 3]| a.map(|p| p.to_array().map(f32x8::splat));
         let vertices = lift_from.map(|f| (split(&f.position), split(&f.normal)));
-        // A flat triangle's normal, turned once (only without shadow rays: their lift side
-        // follows the per-pixel turn).
-        let flat = self.facing_normal.filter(|_| lift_from.is_none());
-        for (c, chunk) in out.chunks_mut(8).enumerate() {
+        let plane = |c: usize, a: usize| {
             let dx = lane + f32x8::splat((first + 8 * c) as f32 - self.origin.x);
-            let at = |a: usize| f32x8::splat(self.x[a]).mul_add(dx, f32x8::splat(row[a]));
+            f32x8::splat(self.x[a]).mul_add(dx, f32x8::splat(row[a]))
+        };
+        // A flat triangle: its normal and lights found once (only without shadow rays: their
+        // lift side follows the per-pixel turn).
+        if let Some(flat) = self.flat.filter(|_| lift_from.is_none()) {
+            let shaded = shader.radiance_flat_run(m0, flat, out, |c| {
+                let at = |a| plane(c, a);
+                let inv = f32x8::ONE / at(0);
+                let position = std::array::from_fn(|k| at(POSITION + k) * inv);
+                (position, at(U) * inv, at(V) * inv)
+            });
+            if shaded {
+                return;
+            }
+        }
+        for (c, chunk) in out.chunks_mut(8).enumerate() {
+            let at = |a: usize| plane(c, a);
             let inv = f32x8::ONE / at(0);
             let position = [
                 at(POSITION) * inv,
@@ -215,18 +232,6 @@ impl RunTri {
                 at(POSITION + 2) * inv,
             ];
             let len = chunk.len();
-            if let Some(normal) = flat {
-                let lanes = Lanes8 {
-                    position,
-                    normal: normal.map(f32x8::splat),
-                    u: at(U) * inv,
-                    v: at(V) * inv,
-                    viewer,
-                    shadow_lift: [[f32x8::ZERO; 3]; 2],
-                };
-                shader.radiance_x8_facing(&lanes, m0, len, chunk);
-                continue;
-            }
             // The normal's numerator has the normal's direction (W > 0): normalised as is.
             let n = [at(NORMAL), at(NORMAL + 1), at(NORMAL + 2)];
             // normalize_or_zero: zero where 1/|n| is not a finite positive number (|n| ≥ 0, so
@@ -580,7 +585,7 @@ mod tests {
                 RunTri::new(&verts, &t, &fast, viewer.as_dvec3()),
                 ShadeTri::new(&verts, &t, &fast),
             );
-            assert_eq!(run.facing_normal.is_some(), flat);
+            assert_eq!(run.flat.is_some(), flat);
             let mut worst = 0f32;
             // Centres inside the triangle and a few just outside it (where both paths
             // extrapolate the same planes).
