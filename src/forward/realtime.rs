@@ -335,7 +335,7 @@ impl ShadeTri {
 /// pixel on): the run the first pixel starts. Eight pixels compared at a time.
 #[inline]
 fn run_length(mirror: &[u8], tri: &[u32], t: u32) -> usize {
-    use wide::{i32x8, CmpEq};
+    use wide::{i32x8, i8x16, CmpEq};
     let n = mirror.len();
     let mut m = 0;
     while m + 8 <= n {
@@ -343,10 +343,14 @@ fn run_length(mirror: &[u8], tri: &[u32], t: u32) -> usize {
         let ids: [u32; 8] = tri[m..m + 8].try_into().expect("eight ids");
         let states: [u8; 8] = mirror[m..m + 8].try_into().expect("eight mask bytes");
         let ids = i32x8::from(ids.map(|id| id as i32));
-        let off = states
-            .iter()
-            .enumerate()
-            .fold(0, |bits, (k, &s)| bits | (i32::from(s == MIRROR_NONE) << k));
+        // The eight states in the low half of a byte vector (the high half never off).
+        let states: [i8; 16] = std::array::from_fn(|k| match states.get(k) {
+            Some(&s) => s as i8,
+            None => !MIRROR_NONE as i8,
+        });
+        let off = i8x16::from(states)
+            .cmp_eq(i8x16::splat(MIRROR_NONE as i8))
+            .move_mask();
         let bits = ids.cmp_eq(i32x8::splat(t as i32)).move_mask() & off;
         if bits != 0xFF {
             return m + bits.trailing_ones() as usize;
@@ -543,6 +547,42 @@ mod tests {
                 ..RasterVertex::default()
             })
             .collect()
+    }
+
+    /// A run ends at the first pixel on the mirror or of another triangle (or at the row's
+    /// end), eight pixels compared at a time: checked against the pixel-by-pixel count on
+    /// seeded rows of every length up to 40, every mask state and a few triangle ids.
+    #[test]
+    fn run_length_stops_at_the_mirror_and_at_other_triangles() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let states = [MIRROR_NONE, MIRROR_BACK, MIRROR_FRONT];
+        for _ in 0..4000 {
+            let n = rng.gen_range(0..40);
+            // Mostly off the mirror and of triangle 7, so that long runs occur.
+            let mirror: Vec<u8> = (0..n)
+                .map(|_| {
+                    if rng.gen_bool(0.9) {
+                        MIRROR_NONE
+                    } else {
+                        states[rng.gen_range(1..3)]
+                    }
+                })
+                .collect();
+            let tri: Vec<u32> = (0..n + 8)
+                .map(|_| {
+                    if rng.gen_bool(0.9) {
+                        7
+                    } else {
+                        rng.gen_range(0..3)
+                    }
+                })
+                .collect();
+            let want = (0..n)
+                .take_while(|&k| mirror[k] == MIRROR_NONE && tri[k] == 7)
+                .count();
+            assert_eq!(run_length(&mirror, &tri, 7), want, "{mirror:?} {tri:?}");
+        }
     }
 
     /// The run path's planes (W and the attribute numerators) shade what the pixel-by-pixel
