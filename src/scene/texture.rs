@@ -234,12 +234,13 @@ impl Texture {
         std::array::from_fn(|c| taps.map(|k| gather(&self.planes[c], k)))
     }
 
-    /// [`Texture::gathered_taps`] where the eight lanes share one row pair and their columns
-    /// lie within three of the first lane's (the common case of a magnified texture along a
-    /// run of pixels): each channel's eight texels from three columns left of the first lane's
-    /// loaded once per row (one vector load each, the padding holding the wrap) and each
-    /// lane's taps permuted out of them — the same texels, so the same values. `None`
-    /// otherwise.
+    /// [`Texture::gathered_taps`] where the eight lanes' upper-left taps lie in at most two
+    /// adjacent rows and within three columns of the first lane's (the common case of a
+    /// magnified texture along a run of pixels): each channel's eight texels from three
+    /// columns left of the first lane's loaded once per row (one vector load each, the padding
+    /// holding the wrap: two rows where the lanes share a row, three where they straddle two)
+    /// and each lane's taps permuted out of them (and picked by its row) — the same texels, so
+    /// the same values. `None` otherwise.
     #[inline]
     fn footprint_taps(&self, i0: i32x8, j0: i32x8) -> Option<[[f32x8; 4]; 3]> {
         let (first, row) = (i0.to_array()[0], j0.to_array()[0]);
@@ -247,25 +248,47 @@ impl Texture {
         // eight texels from three columns left of it lie in the padded row.
         let a = first - 3;
         let left = i0 - i32x8::splat(a);
-        // A lane's taps are texels `left` and `left + 1` of the eight: left ∈ [0, 6], i.e.
-        // min(left, 6 − left) ≥ 0, and the row is the first lane's.
-        let outside = left.min(i32x8::splat(6) - left).move_mask() != 0;
-        if outside || !j0.cmp_eq(i32x8::splat(row)).all() {
+        // The upper row: the first lane's, or the one above where a lane's is above it.
+        let up = row - i32::from((j0 - i32x8::splat(row)).move_mask() != 0);
+        let lower = j0 - i32x8::splat(up);
+        // A lane's taps are texels `left` and `left + 1` of the eight rows `lower` and
+        // `lower + 1` from `up`: left ∈ [0, 6] and lower ∈ [0, 1], i.e. min(left, 6 − left) ≥ 0
+        // and min(lower, 1 − lower) ≥ 0.
+        let apart = left.min(i32x8::splat(6) - left) | lower.min(i32x8::ONE - lower);
+        if apart.move_mask() != 0 {
             return None;
         }
         let stride = self.stride();
-        let top = row as usize * stride + a as usize;
+        let top = up as usize * stride + a as usize;
         let right = left + i32x8::ONE;
+        if lower == i32x8::ZERO {
+            return Some(std::array::from_fn(|c| {
+                // Both rows' eight texels: one bounds check a channel.
+                let p = &self.planes[c][top..top + stride + 8];
+                let load = |k: usize| f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).unwrap());
+                let (t, b) = (load(0), load(stride));
+                [
+                    permute(t, left),
+                    permute(t, right),
+                    permute(b, left),
+                    permute(b, right),
+                ]
+            }));
+        }
+        // Rows `up` to `up + 2`: two rows apart lie the taps of lanes in two rows (`up` ≤ h − 1,
+        // as the rows differ and are at most h, so `up + 2` ≤ h + 1 is a padded row).
+        let second = f32x8::from_i32x8(lower).cmp_eq(f32x8::ONE);
         Some(std::array::from_fn(|c| {
-            // Both rows' eight texels: one bounds check a channel.
-            let p = &self.planes[c][top..top + stride + 8];
+            let p = &self.planes[c][top..top + 2 * stride + 8];
             let load = |k: usize| f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).unwrap());
-            let (t, b) = (load(0), load(stride));
+            let rows = [load(0), load(stride), load(2 * stride)];
+            let [l, r] = [left, right].map(|col| rows.map(|t| permute(t, col)));
+            let pick = |hi: f32x8, lo: f32x8| second.blend(hi, lo);
             [
-                permute(t, left),
-                permute(t, right),
-                permute(b, left),
-                permute(b, right),
+                pick(l[1], l[0]),
+                pick(r[1], r[0]),
+                pick(l[2], l[1]),
+                pick(r[2], r[1]),
             ]
         }))
     }
@@ -520,12 +543,12 @@ mod tests {
     /// column and row and their successors modulo the texture's size, read here from the
     /// unpadded texels — on seeded runs of eight lanes, coherent (within a texel or a few,
     /// across the wrap seams) and scattered, on textures down to one texel wide; the footprint
-    /// path takes the coherent ones.
+    /// path takes the coherent ones, in one row or straddling two.
     #[test]
     fn both_tap_paths_read_the_wrapped_texels() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
-        let (mut footprints, mut total) = (0, 0);
+        let (mut footprints, mut straddling, mut total) = (0, 0, 0);
         for (w, h) in [(64, 64), (5, 3), (1, 1), (1, 4), (7, 1), (13, 2)] {
             let texels: Vec<[f32; 3]> = (0..w * h)
                 .map(|_| [rng.gen::<f32>(), rng.gen::<f32>(), rng.gen::<f32>()])
@@ -561,14 +584,19 @@ mod tests {
                 total += 1;
                 if let Some(taps) = t.footprint_taps(i0, j0) {
                     footprints += 1;
+                    straddling += usize::from(j0 != i32x8::splat(j0.to_array()[0]));
                     check(taps, "footprint");
                 }
             }
         }
-        // Both paths ran.
+        // Both paths ran, and the footprint's with lanes in one row and in two.
         assert!(
             footprints > total / 4 && footprints < total,
             "{footprints} of {total}"
+        );
+        assert!(
+            straddling > footprints / 20 && straddling < footprints,
+            "{straddling} of {footprints}"
         );
     }
 
