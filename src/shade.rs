@@ -624,7 +624,13 @@ impl ShaderF32<'_> {
                 }
             }
         }
-        let ambient = f32x8::splat(AMBIENT as f32);
+        // Unlit scenes show the albedo itself (as `radiance_x8`), lit ones the ambient term
+        // and the lights.
+        let ambient = f32x8::splat(if self.lights.is_empty() {
+            1.0
+        } else {
+            AMBIENT as f32
+        });
         for (c, chunk) in out.chunks_mut(8).enumerate() {
             let (p, u, v) = surface(c);
             let albedo = material.albedo_x8(u, v);

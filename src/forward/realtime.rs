@@ -595,10 +595,19 @@ mod tests {
         // The toy room's point light and its floor (image texture), toy block (checker) and
         // ball (plain colour).
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/toy_room.toml");
-        let scene = Scene::load(&path).unwrap();
+        let lit = Scene::load(&path).unwrap();
+        // And without lights, where a pixel shows the albedo itself.
+        let mut unlit = lit.clone();
+        unlit.lights.clear();
+        for scene in [lit, unlit] {
+            shade_runs_both_ways(&scene);
+        }
+    }
+
+    fn shade_runs_both_ways(scene: &Scene) {
         let (floor, block, ball) = (0, 5, 7);
         assert_eq!(scene.objects[block].name, "toy block");
-        let shader = Shader::new(&scene, None);
+        let shader = Shader::new(scene, None);
         let fast = ShaderF32::new(&shader);
         let t = RasterTri {
             v: [0, 1, 2],
@@ -642,7 +651,11 @@ mod tests {
                     );
                 }
             }
-            assert!(worst < 1e-4, "{objects:?} flat {flat} {viewer}: {worst}");
+            assert!(
+                worst < 1e-4,
+                "{objects:?} flat {flat} {viewer} {} lights: {worst}",
+                scene.lights.len()
+            );
         }
     }
 }
