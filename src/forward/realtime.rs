@@ -60,7 +60,8 @@ pub(super) struct RunTri {
     at_origin: [f32; PLANES],
     /// Material-table indices ([`ShaderF32::material_index`]) of the three vertices.
     material: [u32; 3],
-    /// A flat triangle's (three equal vertex normals: a planar piece's) unit normal, turned
+    /// A flat triangle's (three equal vertex normals, normal to the triangle itself: a planar
+    /// piece's) unit normal, turned
     /// toward the viewer it was prepared for — on its plane n · (viewer − p) is the same at
     /// every point, so the two-sided turn is the same at every pixel — and its vertex 0 (a
     /// point of the plane). `None` for a curved one.
@@ -103,7 +104,10 @@ impl RunTri {
     ) -> Self {
         let v = t.v.map(|k| &verts[k as usize]);
         let n = v[0].normal;
-        let flat = (v[1].normal == n && v[2].normal == n).then(|| {
+        // The vertices' normal is the plane's: within 1e-6 rad of the triangle's own normal.
+        let own = (v[1].source - v[0].source).cross(v[2].source - v[0].source);
+        let planar = n.cross(own).length() <= 1e-6 * n.length() * own.length();
+        let flat = (v[1].normal == n && v[2].normal == n && planar).then(|| {
             let side = if n.dot(viewer - v[0].source) >= 0.0 {
                 1.0
             } else {
@@ -531,17 +535,26 @@ mod tests {
     /// A triangle of three vertices of `objects`, at fixed, unequal depths, normals and uv —
     /// or, `flat`, with the plane's normal (0.8, −0.6, 0) at every vertex.
     fn triangle(objects: [u32; 3], flat: bool) -> Vec<RasterVertex> {
+        triangle_with_normals(objects, |k| {
+            if flat {
+                DVec3::new(0.8, -0.6, 0.0)
+            } else {
+                DVec3::new(0.1 * k as f64, 0.2, 1.0).normalize()
+            }
+        })
+    }
+
+    fn triangle_with_normals(
+        objects: [u32; 3],
+        normal: impl Fn(usize) -> DVec3,
+    ) -> Vec<RasterVertex> {
         let screen = [(4.0, 3.0), (60.5, 9.25), (21.0, 45.5)];
         (0..3)
             .map(|k| RasterVertex {
                 screen: DVec2::from(screen[k]),
                 view_depth: [2.0, 3.5, 5.0][k],
                 source: DVec3::new(0.3 * k as f64, -0.7 + 0.4 * k as f64, 0.2 * (k * k) as f64),
-                normal: if flat {
-                    DVec3::new(0.8, -0.6, 0.0)
-                } else {
-                    DVec3::new(0.1 * k as f64, 0.2, 1.0).normalize()
-                },
+                normal: normal(k),
                 uv: [0.1 + 0.35 * k as f64, 0.8 - 0.3 * k as f64],
                 object: objects[k],
                 ..RasterVertex::default()
@@ -635,6 +648,12 @@ mod tests {
                 ShadeTri::new(&verts, &t, &fast),
             );
             assert_eq!(run.flat.is_some(), flat);
+            // Equal normals that are not the plane's: not flat (the turn and the lights'
+            // n · (q − p) would vary over the triangle).
+            let tilted = triangle_with_normals(objects, |_| DVec3::new(0.8, -0.6, 0.1).normalize());
+            assert!(RunTri::new(&tilted, &t, &fast, viewer.as_dvec3())
+                .flat
+                .is_none());
             let mut worst = 0f32;
             // Centres inside the triangle and a few just outside it (where both paths
             // extrapolate the same planes).
