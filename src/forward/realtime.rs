@@ -61,10 +61,9 @@ pub(super) struct RunTri {
     /// Material-table indices ([`ShaderF32::material_index`]) of the three vertices.
     material: [u32; 3],
     /// A flat triangle's (three equal vertex normals, normal to the triangle itself: a planar
-    /// piece's) unit normal, turned
-    /// toward the viewer it was prepared for — on its plane n · (viewer − p) is the same at
-    /// every point, so the two-sided turn is the same at every pixel — and its vertex 0 (a
-    /// point of the plane). `None` for a curved one.
+    /// piece's) unit normal, turned toward the viewer it was prepared for — on its plane
+    /// n · (viewer − p) is the same at every point, so the two-sided turn is the same at every
+    /// pixel — and its vertex 0 (a point of the plane). `None` for a curved one.
     flat: Option<(Vec3A, Vec3A)>,
 }
 

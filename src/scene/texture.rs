@@ -265,8 +265,7 @@ impl Texture {
             return Some(std::array::from_fn(|c| {
                 // Both rows' eight texels: one bounds check a channel.
                 let p = &self.planes[c][top..top + stride + 8];
-                let load = |k: usize| f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).unwrap());
-                let (t, b) = (load(0), load(stride));
+                let (t, b) = (eight(p, 0), eight(p, stride));
                 [
                     permute(t, left),
                     permute(t, right),
@@ -280,8 +279,7 @@ impl Texture {
         let second = f32x8::from_i32x8(lower).cmp_eq(f32x8::ONE);
         Some(std::array::from_fn(|c| {
             let p = &self.planes[c][top..top + 2 * stride + 8];
-            let load = |k: usize| f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).unwrap());
-            let rows = [load(0), load(stride), load(2 * stride)];
+            let rows = [eight(p, 0), eight(p, stride), eight(p, 2 * stride)];
             let [l, r] = [left, right].map(|col| rows.map(|t| permute(t, col)));
             let pick = |hi: f32x8, lo: f32x8| second.blend(hi, lo);
             [
@@ -342,6 +340,12 @@ where
 {
     let (gx, gy) = (T::from(1.0) - fx, T::from(1.0) - fy);
     [gx * gy, fx * gy, gx * fy, fx * fy]
+}
+
+/// The eight values of `p` from index `k`.
+#[inline(always)]
+fn eight(p: &[f32], k: usize) -> f32x8 {
+    f32x8::from(<[f32; 8]>::try_from(&p[k..k + 8]).expect("eight values"))
 }
 
 /// `v[idx[k]]` for the eight lanes; every index must be in `[0, 8)`.
