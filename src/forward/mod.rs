@@ -37,6 +37,7 @@
 
 pub mod raster;
 mod realtime;
+mod rim;
 
 use crate::frame::{Frame, Outputs, PixelSample, NONE};
 use crate::parallel::{map_into, map_into_indexed, map_spinning, with_team};
@@ -105,6 +106,12 @@ pub struct ForwardRenderer<'a> {
     schedule: CpvvSchedule,
     /// Last reflection points per virtual vertex (stale where not re-projected).
     pub solutions: Vec<Solutions>,
+    /// For the vertices without any: their points on the extended sheet past the mirror's rim
+    /// (the support of the triangles that straddle the rim, [`rim`]).
+    beyond: Vec<Solutions>,
+    rim: rim::Rim,
+    /// Per mesh triangle, its edges on an object's outline ([`rim::outline_edges`]).
+    outline: Vec<u8>,
     /// The predicted image error (px) of each vertex's reflection points, worst over its
     /// solutions (0 where it has none; [`crate::reflect::condition`]).
     pub vertex_error_px: Vec<f32>,
@@ -292,12 +299,16 @@ impl<'a> ForwardRenderer<'a> {
         // Particles (the last id) are drawn last.
         painter_rank[scene.objects.len()] = scene.objects.len() as u32;
         let n = mesh.vertex_count();
+        let outline = rim::outline_edges(&mesh.triangles, &mesh.world_positions(scene, 0));
         Ok(Self {
             scene,
             mesh,
             params,
             schedule,
             solutions: vec![Solutions::new(); n],
+            beyond: vec![Solutions::new(); n],
+            rim: rim::Rim::new(&scene.mirror, params.solver),
+            outline,
             vertex_error_px: vec![0.0; n],
             painter_rank,
             projected_last_frame: Vec::new(),
@@ -438,14 +449,15 @@ impl<'a> ForwardRenderer<'a> {
             std::mem::take(&mut scratch.refl_verts),
             std::mem::take(&mut scratch.refl_tris),
         );
-        let (dropped_invisible, dropped_branch) = self.reflected_geometry(
-            &cam,
-            &world,
-            &normals,
-            (&particles, &particle_solutions),
-            &mut refl_verts,
-            &mut refl_tris,
-        );
+        let [dropped_invisible, dropped_branch, cut_at_contour, outline_points] = self
+            .reflected_geometry(
+                &cam,
+                &world,
+                &normals,
+                (&particles, &particle_solutions),
+                &mut refl_verts,
+                &mut refl_tris,
+            );
         let tg = t2.elapsed().as_secs_f64();
         let painter = self.params.occlusion == Occlusion::Painter;
         // Only the window of rows and columns where the mirror can be seen.
@@ -474,6 +486,10 @@ impl<'a> ForwardRenderer<'a> {
             .insert("triangles_dropped_not_visible".into(), dropped_invisible);
         out.counters
             .insert("triangles_dropped_branch".into(), dropped_branch);
+        out.counters
+            .insert("triangles_cut_at_contour".into(), cut_at_contour);
+        out.counters
+            .insert("outline_points_solved".into(), outline_points);
 
         // 4. Shade.
         let t3 = Instant::now();
@@ -644,20 +660,26 @@ impl<'a> ForwardRenderer<'a> {
         // per-vertex arrays, so the answers are written in place, in parallel.
         const BLOCK: usize = 256;
         let mut jobs = Vec::with_capacity(due.len().div_ceil(BLOCK));
-        let (mut sols, mut errs) = (&mut self.solutions[..], &mut self.vertex_error_px[..]);
+        let (mut sols, mut errs, mut past) = (
+            &mut self.solutions[..],
+            &mut self.vertex_error_px[..],
+            &mut self.beyond[..],
+        );
         let mut base = 0usize;
         for chunk in due.chunks(BLOCK) {
             let end = *chunk.last().expect("chunks are non-empty") as usize + 1;
             let (s_here, s_rest) = std::mem::take(&mut sols).split_at_mut(end - base);
             let (e_here, e_rest) = std::mem::take(&mut errs).split_at_mut(end - base);
-            jobs.push((chunk, base, s_here, e_here));
-            (sols, errs, base) = (s_rest, e_rest, end);
+            let (p_here, p_rest) = std::mem::take(&mut past).split_at_mut(end - base);
+            jobs.push((chunk, base, s_here, e_here, p_here));
+            (sols, errs, past, base) = (s_rest, e_rest, p_rest, end);
         }
-        let (params, mirror) = (self.params, &scene.mirror);
+        let (params, mirror, rim) = (self.params, &scene.mirror, &self.rim);
         map_spinning(
             jobs,
             || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
-            |(targets, answers): &mut (Vec<Target>, Vec<Reflection>), (chunk, base, sols, errs)| {
+            |(targets, answers): &mut (Vec<Target>, Vec<Reflection>),
+             (chunk, base, sols, errs, past)| {
                 let mut c = [0u64; 4];
                 let mut keep = |v: u32, s: Solved| {
                     c[0] += (s.status == Status::NotVisible) as u64;
@@ -693,6 +715,15 @@ impl<'a> ForwardRenderer<'a> {
                             solve_vertex(scene, params, eye, world[v as usize], focal_px),
                         );
                     }
+                }
+                // Past the rim: only where the mirror has no point.
+                for &v in chunk {
+                    let k = v as usize - base;
+                    past[k] = if sols[k].is_empty() && rim.extends() {
+                        rim.beyond(eye, world[v as usize])
+                    } else {
+                        Solutions::new()
+                    };
                 }
                 c
             },
@@ -774,10 +805,12 @@ impl<'a> ForwardRenderer<'a> {
         }
     }
 
-    /// The reflected triangles: one per consistent branch of each virtual triangle.
     /// The reflected triangles into `verts` and `tris` (cleared first; their allocations are
-    /// kept from frame to frame). Returns the triangles dropped because a vertex has no
-    /// reflection point, and because its vertices' branches do not match.
+    /// kept from frame to frame): one per consistent branch of each virtual triangle, the
+    /// triangles at the mirror's boundary drawn through points past the rim or cut at the
+    /// contour ([`rim`]). Returns the triangles dropped because a vertex has no reflection
+    /// point (and the triangle could not be cut), because its vertices' branches do not match,
+    /// and the triangles cut at the contour.
     fn reflected_geometry(
         &self,
         cam: &Camera,
@@ -786,74 +819,74 @@ impl<'a> ForwardRenderer<'a> {
         (particles, particle_solutions): (&[[crate::tessellate::Sample; 4]], &[[Solved; 4]]),
         verts: &mut Vec<RasterVertex>,
         tris: &mut Vec<RasterTri>,
-    ) -> (u64, u64) {
+    ) -> [u64; 4] {
         verts.clear();
         tris.clear();
         let projector = cam.projector();
-        // Index of the first raster vertex of each virtual vertex's solutions.
-        let mut first = Vec::with_capacity(world.len() + 1);
-        let mut push = |verts: &mut Vec<RasterVertex>,
-                        p: DVec3,
-                        sols: &Solutions,
-                        error_px: f32,
-                        normal: DVec3,
-                        uv: [f64; 2],
-                        object: u32,
-                        material: u32| {
-            first.push(verts.len() as u32);
-            for r in sols {
-                let (screen, z) = projector
-                    .project(*r)
-                    .map_or((DVec2::NAN, f64::NAN), |(x, y, z)| (DVec2::new(x, y), z));
-                // Perspective-correct weights use the depth of the virtual point, along the ray
-                // unfolded through the mirror: view depth of R × (|c − R| + |R − P|)/|c − R|.
-                // Exact for a plane mirror, where the reflected triangle is the image of the
-                // mirrored (virtual) triangle.
-                let (lc, lp) = ((*r - cam.eye).length(), (p - *r).length());
-                let unfolded = z * (lc + lp) / lc;
-                verts.push(RasterVertex {
-                    screen,
-                    view_depth: unfolded,
-                    depth: lp,
-                    source: p,
-                    mirror_point: *r,
-                    normal,
-                    uv,
-                    object,
-                    material,
-                    error_px,
-                });
+        let eye = cam.eye;
+        let nv = world.len();
+        let pid = self.scene.objects.len() as u32;
+        // A virtual vertex (mesh vertices, then each particle's four corners): position,
+        // normal, uv, object, material.
+        let attributes = |v: usize| -> (DVec3, DVec3, [f64; 2], u32, u32) {
+            if v < nv {
+                let m = &self.mesh;
+                (world[v], normals[v], m.uvs[v], m.object[v], m.material[v])
+            } else {
+                let c = &particles[(v - nv) / 4][(v - nv) % 4];
+                (c.position, c.normal, c.uv, pid, 0)
             }
         };
+        let raster_vertex = |v: usize, p: DVec3, r: DVec3, error_px: f32| {
+            let (_, normal, uv, object, material) = attributes(v);
+            reflected_vertex(
+                &projector,
+                eye,
+                p,
+                r,
+                (normal, uv, object, material),
+                error_px,
+            )
+        };
+        // Index of the first raster vertex of each virtual vertex's solutions: the mirror's,
+        // else those past its rim.
+        let mut first = Vec::with_capacity(nv + 4 * particles.len() + 1);
         for (k, p) in world.iter().enumerate() {
-            let o = self.mesh.object[k];
-            let n = normals[k];
-            push(
-                verts,
-                *p,
-                &self.solutions[k],
-                self.vertex_error_px[k],
-                n,
-                self.mesh.uvs[k],
-                o,
-                self.mesh.material[k],
-            );
+            first.push(verts.len() as u32);
+            let sols = match self.solutions[k].is_empty() {
+                true => &self.beyond[k],
+                false => &self.solutions[k],
+            };
+            for r in sols {
+                verts.push(raster_vertex(k, *p, *r, self.vertex_error_px[k]));
+            }
         }
-        let pid = self.scene.objects.len() as u32;
-        for (q, sols) in particles.iter().zip(particle_solutions) {
-            for (c, s) in q.iter().zip(sols) {
-                push(
-                    verts, c.position, &s.points, s.error_px, c.normal, c.uv, pid, 0,
-                );
+        for (q, (quad, sols)) in particles.iter().zip(particle_solutions).enumerate() {
+            for (c, (corner, s)) in quad.iter().zip(sols).enumerate() {
+                first.push(verts.len() as u32);
+                for r in &s.points {
+                    verts.push(raster_vertex(
+                        nv + 4 * q + c,
+                        corner.position,
+                        *r,
+                        s.error_px,
+                    ));
+                }
             }
         }
         first.push(verts.len() as u32);
         let range = |v: usize| first[v]..first[v + 1];
         let (mut dropped_invisible, mut dropped_branch) = (0u64, 0u64);
-        let mut emit = |a: usize, b: usize, c: usize, object: u32, tris: &mut Vec<RasterTri>| {
-            let (ra, rb, rc) = (range(a), range(b), range(c));
+        // Triangles with some vertices without a point, the others with one each: cut below.
+        let mut to_cut: Vec<[usize; 3]> = Vec::new();
+        let mut emit = |t: [usize; 3], object: u32, tris: &mut Vec<RasterTri>| {
+            let [ra, rb, rc] = t.map(range);
             if ra.is_empty() || rb.is_empty() || rc.is_empty() {
-                dropped_invisible += 1;
+                if [&ra, &rb, &rc].iter().all(|r| r.len() <= 1) {
+                    to_cut.push(t);
+                } else {
+                    dropped_invisible += 1;
+                }
                 return;
             }
             let rank = self.painter_rank[object as usize];
@@ -888,21 +921,289 @@ impl<'a> ForwardRenderer<'a> {
                 }
             }
         };
-        for t in &self.mesh.triangles {
-            let o = self.mesh.object[t[0] as usize];
-            emit(t[0] as usize, t[1] as usize, t[2] as usize, o, tris);
+        let image = |r: DVec3| projector.project(r).map(|(x, y, _)| DVec2::new(x, y));
+        let rim = &self.rim;
+        // Triangles with an outline edge and one point at each vertex: split below.
+        let mut to_split: Vec<usize> = Vec::new();
+        for (k, t) in self.mesh.triangles.iter().enumerate() {
+            let t = t.map(|v| v as usize);
+            if self.outline[k] != 0 && t.iter().all(|&v| range(v).len() == 1) {
+                to_split.push(k);
+                continue;
+            }
+            emit(t, self.mesh.object[t[0]], tris);
         }
-        let nv = world.len();
         for q in 0..particles.len() {
             let b = nv + 4 * q;
-            emit(b, b + 1, b + 2, pid, tris);
-            emit(b, b + 2, b + 3, pid, tris);
+            emit([b, b + 1, b + 2], pid, tris);
+            emit([b, b + 2, b + 3], pid, tris);
+        }
+
+        // The contour: every edge from a vertex with a point to one without, cut once (in
+        // parallel) and shared by the triangles on both its sides.
+        let mut edges: Vec<(usize, usize)> = Vec::new();
+        for t in &to_cut {
+            for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+                let (a, b) = (t[i], t[j]);
+                match (range(a).is_empty(), range(b).is_empty()) {
+                    (false, true) => edges.push((a, b)),
+                    (true, false) => edges.push((b, a)),
+                    _ => {}
+                }
+            }
+        }
+        edges.sort_unstable();
+        edges.dedup();
+        let cuts: Vec<rim::Cut> = map_spinning(
+            edges.clone(),
+            || (),
+            |_, (a, b)| {
+                let ra = verts[range(a).start as usize].mirror_point;
+                rim.cut(eye, (attributes(a).0, ra), attributes(b).0, image)
+            },
+        );
+        let cut_vertex: Vec<u32> = edges
+            .iter()
+            .zip(&cuts)
+            .map(|(&(a, b), cut)| {
+                let (pa, na, uva, object, material) = attributes(a);
+                let (pb, nb, uvb, ..) = attributes(b);
+                let s = cut.t;
+                let normal = na.lerp(nb, s).normalize_or(na);
+                let uv = [
+                    uva[0] + s * (uvb[0] - uva[0]),
+                    uva[1] + s * (uvb[1] - uva[1]),
+                ];
+                let error_px = verts[range(a).start as usize].error_px;
+                verts.push(reflected_vertex(
+                    &projector,
+                    eye,
+                    pa.lerp(pb, s),
+                    cut.point,
+                    (normal, uv, object, material),
+                    error_px,
+                ));
+                verts.len() as u32 - 1
+            })
+            .collect();
+        let cut_of = |a: usize, b: usize| {
+            let k = edges
+                .binary_search(&(a, b))
+                .expect("every cut edge was solved");
+            (cuts[k], cut_vertex[k])
+        };
+        // Each cut triangle's visible part as a polygon: its visible corners, then the cut on
+        // the edge leaving the last of them, the boundary points between the two cuts, and the
+        // cut on the edge entering the first (fanned from the first corner). The boundary
+        // points (found in parallel) are solved where a chord between two cuts strays from the
+        // boundary's image by more than rim::CHORD_PX.
+        let polygons: Vec<Option<Polygon>> = map_spinning(
+            to_cut.clone(),
+            || (),
+            |_, t| {
+                let corner = |i: usize| {
+                    let v = t[i];
+                    let r = range(v);
+                    (!r.is_empty()).then(|| (r.start, verts[r.start as usize].mirror_point))
+                };
+                let first = (0..3).find(|&i| corner(i).is_some())?;
+                let mut poly = Polygon::default();
+                let mut cut_ends = ArrayVec::<(DVec3, DVec3), 2>::new();
+                for k in 0..3 {
+                    let (i, j) = ((first + k) % 3, (first + k + 1) % 3);
+                    let (ci, cj) = (corner(i), corner(j));
+                    if let Some((rv, _)) = ci {
+                        poly.corners.push(rv);
+                    }
+                    let (vis, inv, s_from_i) = match (ci, cj) {
+                        (Some(_), None) => (i, j, true),
+                        (None, Some(_)) => (j, i, false),
+                        _ => continue,
+                    };
+                    let (cut, rv) = cut_of(t[vis], t[inv]);
+                    let s = if s_from_i { cut.t } else { 1.0 - cut.t };
+                    let mut bary = [0.0; 3];
+                    (bary[i], bary[j]) = (1.0 - s, s);
+                    poly.corners.push(rv);
+                    cut_ends.push((DVec3::from(bary), cut.point));
+                }
+                if cut_ends.len() == 2 {
+                    let p = |b: DVec3| {
+                        let q: [DVec3; 3] = t.map(|v| attributes(v).0);
+                        q[0] * b.x + q[1] * b.y + q[2] * b.z
+                    };
+                    let mut anchor = DVec3::ZERO;
+                    anchor[first] = 1.0;
+                    let ra = corner(first).expect("the first corner is visible").1;
+                    rim.boundary_between(
+                        eye,
+                        (anchor, ra),
+                        (cut_ends[0], cut_ends[1]),
+                        &p,
+                        &image,
+                        &mut poly.boundary,
+                    );
+                }
+                Some(poly)
+            },
+        );
+        // The outline: each outline edge split where its image bends away from the chord, the
+        // triangle then fanned from its solved centroid (or its first corner where the centroid
+        // has no point).
+        let split: Vec<(Option<DVec3>, [Vec<(f64, DVec3)>; 3])> = map_spinning(
+            to_split.clone(),
+            || (),
+            |_, k| {
+                let t = self.mesh.triangles[k].map(|v| v as usize);
+                let corner = |i: usize| {
+                    let r = verts[range(t[i]).start as usize].mirror_point;
+                    (attributes(t[i]).0, r)
+                };
+                let mut edges: [Vec<(f64, DVec3)>; 3] = Default::default();
+                for (e, (i, j)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
+                    if self.outline[k] & (1 << e) != 0 {
+                        let ((pa, ra), (pb, rb)) = (corner(i), corner(j));
+                        rim.split_edge(eye, (0.0, pa, ra), (1.0, pb, rb), &image, &mut edges[e], 0);
+                    }
+                }
+                if edges.iter().all(|e| e.is_empty()) {
+                    return (None, edges);
+                }
+                let centroid = (corner(0).0 + corner(1).0 + corner(2).0) / 3.0;
+                let near = (corner(0).1 + corner(1).1 + corner(2).1) / 3.0;
+                (rim.point_near(eye, centroid, near), edges)
+            },
+        );
+        let mut outline_points = 0u64;
+        for (&k, (centroid, edges)) in to_split.iter().zip(split) {
+            let t = self.mesh.triangles[k].map(|v| v as usize);
+            let rank = self.painter_rank[self.mesh.object[t[0]] as usize];
+            let corners = t.map(|v| range(v).start);
+            if edges.iter().all(|e| e.is_empty()) {
+                tris.push(RasterTri { v: corners, rank });
+                continue;
+            }
+            let error_px = verts[corners[0] as usize].error_px;
+            let at = |b: [f64; 3], r: DVec3| {
+                let [a0, a1, a2] = t.map(&attributes);
+                let p = a0.0 * b[0] + a1.0 * b[1] + a2.0 * b[2];
+                let n = (a0.1 * b[0] + a1.1 * b[1] + a2.1 * b[2]).normalize_or(a0.1);
+                let uv = [0, 1].map(|c| a0.2[c] * b[0] + a1.2[c] * b[1] + a2.2[c] * b[2]);
+                reflected_vertex(&projector, eye, p, r, (n, uv, a0.3, a0.4), error_px)
+            };
+            let mut ring: Vec<u32> = Vec::new();
+            for (e, (i, j)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
+                ring.push(corners[i]);
+                for &(s, r) in &edges[e] {
+                    let mut b = [0.0; 3];
+                    (b[i], b[j]) = (1.0 - s, s);
+                    verts.push(at(b, r));
+                    ring.push(verts.len() as u32 - 1);
+                    outline_points += 1;
+                }
+            }
+            let hub = match centroid {
+                Some(r) => {
+                    verts.push(at([1.0 / 3.0; 3], r));
+                    verts.len() as u32 - 1
+                }
+                None => ring[0],
+            };
+            for w in 0..ring.len() {
+                let (a, b) = (ring[w], ring[(w + 1) % ring.len()]);
+                if a != hub && b != hub {
+                    tris.push(RasterTri {
+                        v: [hub, a, b],
+                        rank,
+                    });
+                }
+            }
+        }
+        let mut cut_triangles = 0u64;
+        for (t, poly) in to_cut.iter().zip(polygons) {
+            let Some(mut poly) = poly.filter(|p| p.corners.len() >= 3) else {
+                dropped_invisible += 1;
+                continue;
+            };
+            cut_triangles += 1;
+            let rank = self.painter_rank[attributes(t[0]).3 as usize];
+            // The boundary points' vertices, interpolated from the corners by barycentrics.
+            let last = poly.corners.pop().expect("three or more corners");
+            for (b, r) in &poly.boundary {
+                let [a0, a1, a2] = t.map(&attributes);
+                let bw = [b.x, b.y, b.z];
+                let p = a0.0 * bw[0] + a1.0 * bw[1] + a2.0 * bw[2];
+                let n = (a0.1 * bw[0] + a1.1 * bw[1] + a2.1 * bw[2]).normalize_or(a0.1);
+                let uv = [0, 1].map(|c| a0.2[c] * bw[0] + a1.2[c] * bw[1] + a2.2[c] * bw[2]);
+                let error_px = verts[poly.corners[0] as usize].error_px;
+                verts.push(reflected_vertex(
+                    &projector,
+                    eye,
+                    p,
+                    *r,
+                    (n, uv, a0.3, a0.4),
+                    error_px,
+                ));
+                poly.corners.push(verts.len() as u32 - 1);
+            }
+            poly.corners.push(last);
+            for k in 1..poly.corners.len() - 1 {
+                tris.push(RasterTri {
+                    v: [poly.corners[0], poly.corners[k], poly.corners[k + 1]],
+                    rank,
+                });
+            }
         }
         tris.retain(|t| t.v.iter().all(|&k| verts[k as usize].view_depth > 0.0));
         if self.params.occlusion == Occlusion::Painter {
             tris.sort_by_key(|t| t.rank);
         }
-        (dropped_invisible, dropped_branch)
+        [
+            dropped_invisible,
+            dropped_branch,
+            cut_triangles,
+            outline_points,
+        ]
+    }
+}
+
+/// The visible part of a triangle cut at the contour.
+#[derive(Default)]
+struct Polygon {
+    /// Raster vertices in order: the visible corners and the two cuts.
+    corners: Vec<u32>,
+    /// The points solved on the boundary between the two cuts, in order: barycentrics in the
+    /// virtual triangle and reflection point.
+    boundary: Vec<(DVec3, DVec3)>,
+}
+
+/// A reflected vertex: scene point `p` seen at its reflection point `r` from `eye`.
+fn reflected_vertex(
+    projector: &crate::scene::camera::Projector,
+    eye: DVec3,
+    p: DVec3,
+    r: DVec3,
+    (normal, uv, object, material): (DVec3, [f64; 2], u32, u32),
+    error_px: f32,
+) -> RasterVertex {
+    let (screen, z) = projector
+        .project(r)
+        .map_or((DVec2::NAN, f64::NAN), |(x, y, z)| (DVec2::new(x, y), z));
+    // Perspective-correct weights use the depth of the virtual point, along the ray unfolded
+    // through the mirror: view depth of R × (|c − R| + |R − P|)/|c − R|. Exact for a plane
+    // mirror, where the reflected triangle is the image of the mirrored (virtual) triangle.
+    let (lc, lp) = ((r - eye).length(), (p - r).length());
+    RasterVertex {
+        screen,
+        view_depth: z * (lc + lp) / lc,
+        depth: lp,
+        source: p,
+        mirror_point: r,
+        normal,
+        uv,
+        object,
+        material,
+        error_px,
     }
 }
 

@@ -322,6 +322,37 @@ impl Mirror {
         Ok(self)
     }
 
+    /// The same quadric, pose and face over a wider extent: the heights widened by
+    /// `max(z_max − z_min, √|C|, 1e-6)` on each side, clamped to the real interval of the sheet
+    /// that holds the mirror, and no aperture. Forward projection solves on it the vertices that
+    /// have no reflection point on the mirror itself: their points just past the rim are exact
+    /// points of the same surface, so a triangle that straddles the rim is drawn whole and the
+    /// per-pixel mirror mask (exact ray–quadric intersection with the true extent) cuts it at
+    /// the rim's exact image. Each ray meets a sheet's convex body at most twice, once on each
+    /// face, so a pixel of the true mirror is never covered by the image of a point beyond it.
+    pub fn extended(&self) -> Mirror {
+        let (lo, hi) = (self.extent.z_min, self.extent.z_max);
+        let margin = (hi - lo).max(self.quadric.c.abs().sqrt()).max(1e-6);
+        let (mut z_min, mut z_max) = (lo - margin, hi + margin);
+        if let Some(&(s_lo, s_hi)) = self
+            .quadric
+            .real_z_intervals()
+            .iter()
+            .find(|&&(s_lo, s_hi)| s_lo <= hi && s_hi >= lo)
+        {
+            z_min = z_min.max(s_lo);
+            z_max = z_max.min(s_hi);
+        }
+        Mirror {
+            extent: Extent {
+                z_min,
+                z_max,
+                aperture_radius: None,
+            },
+            ..*self
+        }
+    }
+
     pub fn mirror_from_world(&self) -> DAffine3 {
         self.world_from_mirror.inverse()
     }
