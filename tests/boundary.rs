@@ -52,3 +52,84 @@ fn a_big_quad_over_a_dome_is_reflected_up_to_the_rim() {
         100.0 * share
     );
 }
+
+/// Inside a concave bowl the reflected rays of many pixels meet the bowl again. The reference
+/// shows them black (one bounce); the forward renderer must too, not the environment's grey.
+#[test]
+fn second_bounce_pixels_follow_the_references_rule() {
+    let s = shipped("hard/concave_bowl_second_bounce.toml");
+    let (f, reference) = both(&s);
+    let rebound = (0..reference.len())
+        .filter(|&k| {
+            reference.mirror[k] && reference.object[k] == 0 && reference.rgb[k] == [0.0; 3]
+        })
+        .count();
+    assert!(
+        rebound > 1000,
+        "{rebound} second-bounce pixels in the reference"
+    );
+    let (c, _) = catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &f, &reference);
+    assert_eq!(c.colour_only_second_bounce, 0, "{c:?}");
+    assert!(c.colour_agree_fraction > 0.999, "{c:?}");
+}
+
+/// The classic set-ups whose camera is on the "wrong" side of F = 0 but sees the reflective
+/// face: the hyperbolic catadioptric camera (at the far focus, inside the other sheet's body)
+/// and a concave dish seen from outside its sphere. Both load and show their reflections, in
+/// agreement with the reference.
+#[test]
+fn the_classic_set_ups_load_and_render_their_reflections() {
+    for name in [
+        "hard/hyperbolic_catadioptric.toml",
+        "hard/concave_dish_outside.toml",
+    ] {
+        let s = shipped(name);
+        let (f, reference) = both(&s);
+        let (c, _) = catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &f, &reference);
+        let showing = (0..f.len())
+            .filter(|&k| f.mirror[k] && f.object[k] != 0)
+            .count();
+        assert!(c.mirror_pixels > 2000 && showing > 1000, "{name}: {c:?}");
+        assert_eq!(c.mask_mismatch, 0, "{name}");
+        assert!(
+            c.displacement_px.p95 < 0.5,
+            "{name}: {:?}",
+            c.displacement_px
+        );
+        assert!(
+            c.crack_fraction < 0.005 && c.colour_agree_fraction > 0.97,
+            "{name}: {c:?}"
+        );
+    }
+}
+
+/// Every shipped scene meets its own `[expect]` bounds, forward against reference at frame 0.
+/// Prints the table of displacement, cracks and colour agreement (docs/measurements.md).
+#[test]
+fn every_shipped_scene_meets_its_expect_bounds() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut paths: Vec<_> = ["", "hard"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 11, "{paths:?}");
+    eprintln!("scene | p95 px | cracks % | colour within 0.01 %");
+    for p in paths {
+        let s = Scene::load(&p).unwrap_or_else(|e| panic!("{e}"));
+        let (f, reference) = both(&s);
+        let (c, _) = catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &f, &reference);
+        eprintln!(
+            "{} | {:.3} | {:.2} | {:.2}",
+            s.name,
+            c.displacement_px.p95,
+            100.0 * c.crack_fraction,
+            100.0 * c.colour_agree_fraction
+        );
+        for v in catoptric::compare::check_expect(&s.expect, &c, None) {
+            assert!(v.pass, "{}: {v:?}", p.display());
+        }
+    }
+}

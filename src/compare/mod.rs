@@ -112,6 +112,16 @@ pub struct FrameComparison {
     pub object_mismatch_fraction: f64,
     pub crack_fraction: f64,
     pub spurious_fraction: f64,
+    /// Mirror pixels where the geometry agrees (both show the same object, or both none) but
+    /// a colour channel differs by more than [`COLOUR_TOLERANCE`], and those of them where the
+    /// single-bounce rule decided differently (one side black because its reflected ray meets
+    /// the mirror again, the other not); the rest differ in shading (interpolated normals,
+    /// texture coordinates).
+    pub colour_only: usize,
+    pub colour_only_second_bounce: usize,
+    /// The share of mirror pixels whose colour agrees within [`COLOUR_TOLERANCE`] in every
+    /// channel (linear RGB, clamped to [0, 1]).
+    pub colour_agree_fraction: f64,
     pub rmse_mirror: f64,
     pub psnr_mirror_db: f64,
     pub rmse_image: f64,
@@ -128,7 +138,8 @@ pub struct FrameComparison {
 pub struct ErrorImages {
     pub displacement_px: Vec<f64>,
     pub source_error: Vec<f64>,
-    /// 0 ok, 1 crack, 2 spurious, 3 object mismatch.
+    /// 0 ok, 1 crack, 2 spurious, 3 object mismatch, 4 colour only (shading), 5 colour only
+    /// (the single-bounce rule).
     pub coverage: Vec<u8>,
     /// The ꟻLIP error per pixel (0–1).
     pub flip: Vec<f32>,
@@ -169,6 +180,14 @@ fn rmse(a: &Frame, b: &Frame, pick: impl Fn(usize) -> bool) -> f64 {
     }
 }
 
+/// Two colours agree when every linear channel (clamped to [0, 1]) differs by at most this.
+pub const COLOUR_TOLERANCE: f32 = 0.01;
+
+/// Whether two pixels' colours agree within [`COLOUR_TOLERANCE`].
+fn colours_agree(a: [f32; 3], b: [f32; 3]) -> bool {
+    (0..3).all(|c| (a[c].clamp(0.0, 1.0) - b[c].clamp(0.0, 1.0)).abs() <= COLOUR_TOLERANCE)
+}
+
 /// Compares a forward frame with the reference frame of the same view.
 pub fn compare_frames(
     mirror: &Mirror,
@@ -186,6 +205,7 @@ pub fn compare_frames(
     let mut coverage = vec![0u8; n];
     let (mut mirror_pixels, mut mask_mismatch, mut mismatch, mut cracks, mut spurious) =
         (0, 0, 0, 0, 0);
+    let (mut colour_only, mut colour_only_second_bounce, mut colour_agree) = (0, 0, 0);
     for k in 0..n {
         mask_mismatch += (forward.mirror[k] != reference.mirror[k]) as usize;
         if !reference.mirror[k] {
@@ -208,6 +228,20 @@ pub fn compare_frames(
                 coverage[k] = 3;
             }
             _ => source_error[k] = (forward.source[k] - reference.source[k]).length(),
+        }
+        let agree = colours_agree(forward.rgb[k], reference.rgb[k]);
+        colour_agree += agree as usize;
+        if coverage[k] == 0 && !agree {
+            colour_only += 1;
+            // A mirror pixel showing nothing and exactly black: its reflected ray met the
+            // mirror again (an environment or an object shows black only by chance).
+            let black = |fr: &Frame| fr.object[k] == 0 && fr.rgb[k] == [0.0; 3];
+            if black(forward) != black(reference) {
+                colour_only_second_bounce += 1;
+                coverage[k] = 5;
+            } else {
+                coverage[k] = 4;
+            }
         }
     }
     let unprojectable = disp.iter().filter(|d| d.is_infinite()).count();
@@ -246,6 +280,9 @@ pub fn compare_frames(
             object_mismatch_fraction: frac(mismatch),
             crack_fraction: frac(cracks),
             spurious_fraction: frac(spurious),
+            colour_only,
+            colour_only_second_bounce,
+            colour_agree_fraction: frac(colour_agree),
             rmse_mirror: rm,
             psnr_mirror_db: psnr(rm),
             rmse_image: ri,

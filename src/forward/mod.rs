@@ -593,7 +593,11 @@ impl<'a> ForwardRenderer<'a> {
                             }
                             None => {
                                 let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
-                                px(scene.environment.radiance(rd), true, 0, NONE, point)
+                                let rgb = match probe.bounces_again(point, normal, rd) {
+                                    true => DVec3::ZERO,
+                                    false => scene.environment.radiance(rd),
+                                };
+                                px(rgb, true, 0, NONE, point)
                             }
                         }
                     }
@@ -1495,6 +1499,9 @@ struct MirrorProbe {
     /// The smallest sphere about the extent's mid-axis point holding the mirror (world;
     /// [`enclosing_sphere`]).
     bounds: (DVec3, f64),
+    /// Whether a reflected ray can meet the mirror again (not a convex face seen from
+    /// outside).
+    rebounds: bool,
 }
 
 impl MirrorProbe {
@@ -1510,7 +1517,23 @@ impl MirrorProbe {
             mirror,
             eye,
             bounds: enclosing_sphere(m),
+            rebounds: !m.surface::<f64>().occlusion_impossible(),
         }
+    }
+
+    /// Whether the ray reflected at mirror point `point` (unit normal `normal` toward the
+    /// reflective side) along `rd` meets the mirror again: a second bounce, which neither
+    /// renderer simulates; the reference shows such a pixel black ([`crate::reference`]), and so
+    /// does the forward renderer where no reflected triangle covers the pixel.
+    fn bounces_again(&self, point: DVec3, normal: DVec3, rd: DVec3) -> bool {
+        if !self.rebounds {
+            return false;
+        }
+        // Past the point itself: the RGB pass finds it from an f32 depth (≈ 1e-7 relative).
+        let eps = 1e-6 * (1.0 + point.abs().max_element());
+        self.mirror
+            .hit(point + normal * eps, rd, eps, f64::INFINITY)
+            .is_some()
     }
 
     /// The camera rays of pixel row `py` in the mirror frame: `d(x) = a + x b` for the pixel

@@ -500,18 +500,26 @@ impl RgbPass<'_> {
             }
             let c = match (self.mirror[k], constant_environment) {
                 (MIRROR_BACK, _) => Vec3A::splat(0.2),
-                // The environment, where it is the same along every direction.
-                (_, Some(c)) => c,
+                // The environment, where it is the same along every direction (and no
+                // reflected ray can meet the mirror again).
+                (_, Some(c)) if !self.probe.rebounds => c,
                 // A mirror pixel showing no object (those that show one were shaded above):
                 // the environment along the direction reflected about the quadric's normal at
-                // the mirror point (its normal from the quadric's gradient).
-                (MIRROR_FRONT, None) => {
+                // the mirror point (its normal from the quadric's gradient), black where that
+                // ray meets the mirror again.
+                (MIRROR_FRONT, env) => {
                     let s = self.mirror_depth[self.region.index(i, j)];
                     let u = u0 + du * (i as f64 + 0.5);
-                    let normal = self.probe.normal_at(self.cam.eye + u * s as f64);
+                    let point = self.cam.eye + u * s as f64;
+                    let normal = self.probe.normal_at(point);
                     let rd = (u - normal * (2.0 * u.dot(normal))).normalize();
-                    self.environment.radiance(rd).as_vec3a()
+                    if self.probe.bounces_again(point, normal, rd) {
+                        Vec3A::ZERO
+                    } else {
+                        env.unwrap_or_else(|| self.environment.radiance(rd).as_vec3a())
+                    }
                 }
+                (_, Some(c)) => c,
                 // No object, no mirror.
                 _ => self
                     .environment

@@ -9,8 +9,10 @@
 //!   solved on [`Mirror::extended`], the same sheet over a wider extent, so the triangle is drawn
 //!   whole through exact points of the surface and the per-pixel mirror mask (an exact
 //!   ray–quadric intersection against the true extent) cuts it at the rim's exact image. Used for
-//!   convex sheets only ([`crate::QuadricKind::is_convex`]), where a pixel ray meets the sheet at
-//!   most once on each face, so no pixel of the true mirror is covered by a point beyond it.
+//!   the convex face of a convex sheet only, where a pixel ray meets the sheet at most once on
+//!   each face, so no pixel of the true mirror is covered by a point beyond it, and each point
+//!   has at most one image (a concave face's several images past the rim could not be matched
+//!   to the branches on the mirror; there the rim's triangles are still dropped).
 //! - **Contour** (no reflection point even on the extended sheet: the point is behind the
 //!   mirror, in the shadow of its silhouette): each edge from a vertex with a point `a` to one
 //!   without `b` is cut where visibility ends, `P(t) = a + t (b − a)`, by bisection on `t` with
@@ -65,8 +67,11 @@ impl Rim {
     pub fn new(mirror: &Mirror, solver: Solver) -> Self {
         Self {
             mirror: *mirror,
-            // A mirror that already spans its whole sheet has nothing past its rim.
-            extended: (mirror.quadric.kind().is_convex() && mirror.extended() != *mirror)
+            // Only on a convex face (one image per point: a concave face's points past the rim
+            // belong to images whose branches the mirror's own points cannot be matched with);
+            // a mirror that already spans its whole sheet has nothing past its rim.
+            extended: (mirror.surface::<f64>().occlusion_impossible()
+                && mirror.extended() != *mirror)
                 .then(|| mirror.extended()),
             surface: mirror.surface(),
             mirror_from_world: mirror.mirror_from_world(),
@@ -251,8 +256,13 @@ impl Rim {
             if l == 0.0 {
                 return Cut { t: 0.0, point: ra };
             }
-            if let Some(r) = self.point_near(eye, a.lerp(b, l), ra) {
-                return Cut { t: l, point: r };
+            // At the boundary the reflection grazes and a solver can fail to converge: back off
+            // until it finds the point.
+            for back in [0.0, 1e-9, 1e-7, 1e-5, 1e-3] {
+                let t = (l - back).max(0.0);
+                if let Some(r) = self.point_near(eye, a.lerp(b, t), ra) {
+                    return Cut { t, point: r };
+                }
             }
         }
         for _ in 0..MAX_STEPS {
@@ -401,6 +411,7 @@ mod tests {
         );
         // Just past the cut nothing is visible.
         let past = a.lerp(b, cut.t + 1e-3);
+
         assert!(ball
             .reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(past))
             .points()

@@ -205,6 +205,50 @@ impl<R: Real> Surface<R> {
         })
     }
 
+    /// Whether `eye` sees the reflective face somewhere on the mirror: some ray from the eye
+    /// whose first hit on the mirror is on its reflective face. The rays tried aim at a grid of
+    /// the mirror's points (48 heights evenly over the extent, the radius capped by the
+    /// aperture, × 96 azimuths) and at 48 points of its axis, so a mirror whose visible part of
+    /// the reflective face subtends less than about a 1/48 of the mirror from the eye can be
+    /// missed. This is the geometric rule; the sign of F at the eye is not: a camera at a
+    /// hyperboloid's far focus sees the convex face of the near sheet from F < 0, and a concave
+    /// dish is seen from outside its full sphere.
+    pub fn reflective_face_visible_from(&self, eye: V3<R>) -> bool {
+        const HEIGHTS: usize = 48;
+        const AZIMUTHS: usize = 96;
+        let (z0, z1) = (self.z_min.f64(), self.z_max.f64());
+        let ap = self.aperture_squared.f64();
+        let sees = |x: V3<R>| {
+            let d = x - eye;
+            d.length_squared() > R::zero()
+                && self
+                    .intersect_ray(eye, d, R::zero(), R::k(4.0))
+                    .is_some_and(|h| h.on_reflective_face)
+        };
+        for i in 0..HEIGHTS {
+            let z = z0 + (z1 - z0) * (i as f64 + 0.5) / HEIGHTS as f64;
+            if sees(V3::new(R::zero(), R::zero(), R::k(z))) {
+                return true;
+            }
+            let rho2 = self.radius_squared_at(R::k(z)).f64();
+            if !(rho2 >= 0.0) {
+                continue;
+            }
+            let rho = rho2.min(ap).sqrt();
+            for j in 0..AZIMUTHS {
+                let phi = std::f64::consts::TAU * (j as f64 + 0.5) / AZIMUTHS as f64;
+                if sees(V3::new(
+                    R::k(rho * phi.cos()),
+                    R::k(rho * phi.sin()),
+                    R::k(z),
+                )) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
     /// The polar plane of `eye`: the surface points whose tangent plane passes through `eye`
     /// (the occluding contour seen from `eye`) are the surface's intersection with the plane
     /// `p · X + w = 0` returned as `(p, w)`: `p = (eₓ, e_y, A e_z + B/2)`, `w = B e_z/2 − C`

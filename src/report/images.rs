@@ -38,8 +38,9 @@ pub fn heatmap(width: u32, height: u32, values: &[f64], scale_max: f64) -> RgbIm
     })
 }
 
-/// Coverage errors: cracks red, spurious blue, object mismatch yellow, correct mirror pixels
-/// grey, elsewhere black.
+/// Coverage errors: cracks red, spurious blue, object mismatch yellow, colour only (geometry
+/// agrees) magenta for shading and cyan for the single-bounce rule, correct mirror pixels grey,
+/// elsewhere black.
 pub fn coverage_map(width: u32, height: u32, coverage: &[u8], mirror: &[bool]) -> RgbImage {
     RgbImage::from_fn(width, height, |x, y| {
         let k = (y * width + x) as usize;
@@ -47,6 +48,8 @@ pub fn coverage_map(width: u32, height: u32, coverage: &[u8], mirror: &[bool]) -
             (1, _) => [230, 40, 40],
             (2, _) => [40, 90, 230],
             (3, _) => [240, 200, 30],
+            (4, _) => [220, 60, 220],
+            (5, _) => [40, 220, 230],
             (_, true) => [110, 110, 110],
             _ => [0, 0, 0],
         })

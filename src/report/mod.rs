@@ -618,6 +618,12 @@ pub fn summary(report: &Report, index: &Path) -> String {
         m.main.flip_image_mean
     );
     s += &format!(
+        "  colour within 0.01 on {:.2} % of mirror pixels; geometry right, colour off: {} ({} by the single-bounce rule)\n",
+        100.0 * m.main.colour_agree_fraction,
+        m.main.colour_only,
+        m.main.colour_only_second_bounce
+    );
+    s += &format!(
         "  tessellation rate: mean displacement ∝ h^{:.2}\n",
         m.tessellation_rate_k
     );

@@ -495,13 +495,13 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     s.push('\n');
     let _ = writeln!(
         s,
-        "Mirror pixels {}: cracks {} ({:.2} %), spurious {} ({:.2} %), object mismatch {} ({:.2} %), mask mismatch {}; drawn points with no exact reflection {}. Colour: PSNR {:.1} dB (image), {:.1} dB (mirror), SSIM {:.4}, ꟻLIP mean {:.4} (image), {:.4} (mirror). Per-vertex solution-count mismatches: {} of {}; flagged unreliable by the condition estimate (predicted image error > {} px): {} in f64, {} with the f32 strategy, which re-solved {:.1} % of the vertices in f64 and kept {:.1} % of the checked vertices within their predicted error.\n",
-        c.mirror_pixels, c.cracks, 100.0 * c.crack_fraction, c.spurious, 100.0 * c.spurious_fraction, c.object_mismatch, 100.0 * c.object_mismatch_fraction, c.mask_mismatch, c.unprojectable, c.psnr_image_db, c.psnr_mirror_db, c.ssim_image, c.flip_image_mean, c.flip_mirror_mean, m.vertices.count_mismatch, m.vertices.vertices,
+        "Mirror pixels {}: cracks {} ({:.2} %), spurious {} ({:.2} %), object mismatch {} ({:.2} %), mask mismatch {}; colour within 0.01 on {:.2} %, geometry right but colour off {} (of them {} by the single-bounce rule); drawn points with no exact reflection {}. Colour: PSNR {:.1} dB (image), {:.1} dB (mirror), SSIM {:.4}, ꟻLIP mean {:.4} (image), {:.4} (mirror). Per-vertex solution-count mismatches: {} of {}; flagged unreliable by the condition estimate (predicted image error > {} px): {} in f64, {} with the f32 strategy, which re-solved {:.1} % of the vertices in f64 and kept {:.1} % of the checked vertices within their predicted error.\n",
+        c.mirror_pixels, c.cracks, 100.0 * c.crack_fraction, c.spurious, 100.0 * c.spurious_fraction, c.object_mismatch, 100.0 * c.object_mismatch_fraction, c.mask_mismatch, 100.0 * c.colour_agree_fraction, c.colour_only, c.colour_only_second_bounce, c.unprojectable, c.psnr_image_db, c.psnr_mirror_db, c.ssim_image, c.flip_image_mean, c.flip_mirror_mean, m.vertices.count_mismatch, m.vertices.vertices,
         crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX, m.vertices.unreliable, m.vertices_f32.unreliable, 100.0 * m.f32_fallback_share, 100.0 * m.vertices_f32.within_prediction
     );
     let _ = writeln!(s, "Displacement error per pixel (dark grey: no drawn point):\n\n![displacement](displacement_heatmap.png)\n\n![scale](displacement_scale.png)\n");
     let _ = writeln!(s, "ꟻLIP perceptual difference, forward against reference (magma: black 0, yellow-white 1):\n\n![flip](flip.png)\n");
-    let _ = writeln!(s, "Coverage errors (red: cracks, blue: spurious, yellow: object mismatch, grey: correct):\n\n![coverage](coverage.png)\n");
+    let _ = writeln!(s, "Coverage errors (red: cracks, blue: spurious, yellow: object mismatch; geometry right but colour off by more than 0.01: magenta shading, cyan the single-bounce rule; grey: correct):\n\n![coverage](coverage.png)\n");
     let _ = writeln!(s, "Source-point error:\n\n![source error](source_error_heatmap.png)\n\n![scale](source_error_scale.png)\n");
     let _ = writeln!(
         s,

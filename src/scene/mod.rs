@@ -725,8 +725,9 @@ impl Builder<'_> {
         )))
     }
 
-    /// The camera must see the reflective face: σ F(eye) > 0 in the mirror frame (outside a
-    /// convex mirror seen on its positive face, inside the bowl for a concave one).
+    /// The camera must see the reflective face at every frame: some point of the mirror
+    /// whose reflective side faces the eye and that the eye reaches first
+    /// ([`crate::quadric::Surface::reflective_face_visible_from`]).
     fn check_camera_side(
         &self,
         cam: &Camera,
@@ -735,10 +736,11 @@ impl Builder<'_> {
         mirror: &Mirror,
     ) -> Result<(), SceneError> {
         let m = mirror.mirror_from_world();
+        let surface = mirror.surface::<f64>();
         for frame in 0..frames {
             let eye = path.at(cam, frame).eye;
-            let v = mirror.quadric.value(m.transform_point3(eye)) * mirror.face.sigma();
-            if !(v > 0.0) {
+            let local = crate::real::V3::from_dvec3(m.transform_point3(eye));
+            if !surface.reflective_face_visible_from(local) {
                 let key = match path {
                     CameraPath::Static => [K("camera"), K("eye")],
                     CameraPath::Orbit { .. } => [K("camera"), K("orbit")],
@@ -751,7 +753,7 @@ impl Builder<'_> {
                 return Err(self.loc.err(
                     &key,
                     format!(
-                        "at frame {frame} the camera ({:.4}, {:.4}, {:.4}) is not on the mirror's reflective ({face}) side: it is inside the mirror or behind its reflective face",
+                        "at frame {frame} the camera ({:.4}, {:.4}, {:.4}) sees no part of the mirror's reflective ({face}) face: it is inside the mirror, behind its reflective face, or the mirror hides that face from it",
                         eye.x, eye.y, eye.z
                     ),
                 ));
