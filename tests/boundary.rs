@@ -133,3 +133,24 @@ fn every_shipped_scene_meets_its_expect_bounds() {
         }
     }
 }
+
+/// A checker without `color` shows its own colours (`color` tints a pattern when given; a plain
+/// surface defaults to 0.8 grey).
+#[test]
+fn a_checker_without_color_shows_its_own_colours() {
+    let text = |extra: &str| {
+        format!(
+            "[camera]\neye = [3.0, 0.0, 1.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nresolution = [32, 24]\n\n[mirror]\nshape = \"sphere\"\nradius = 1.0\n\n[[objects]]\nkind = \"quad\"\nsize = [1.0, 1.0]\nchecker = {{ colors = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], cells = 2 }}\n{extra}"
+        )
+    };
+    let load = |t: String| Scene::from_str(&t, Path::new("test.toml")).unwrap();
+    let own = load(text(""));
+    assert_eq!(own.objects[0].material.color, glam::DVec3::ONE);
+    let tinted = load(text("color = [0.5, 0.5, 0.5]\n"));
+    assert_eq!(tinted.objects[0].material.color, glam::DVec3::splat(0.5));
+    let plain = load(text("").replace(
+        "checker = { colors = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], cells = 2 }\n",
+        "",
+    ));
+    assert_eq!(plain.objects[0].material.color, glam::DVec3::splat(0.8));
+}

@@ -1054,7 +1054,7 @@ impl<'a> ForwardRenderer<'a> {
         // The outline: each outline edge split where its image bends away from the chord, the
         // triangle then fanned from its solved centroid (or its first corner where the centroid
         // has no point).
-        let split: Vec<(Option<DVec3>, [Vec<(f64, DVec3)>; 3])> = map_spinning(
+        let split: Vec<(Option<DVec3>, [EdgeSplits; 3])> = map_spinning(
             to_split.clone(),
             || (),
             |_, k| {
@@ -1063,7 +1063,7 @@ impl<'a> ForwardRenderer<'a> {
                     let r = verts[range(t[i]).start as usize].mirror_point;
                     (attributes(t[i]).0, r)
                 };
-                let mut edges: [Vec<(f64, DVec3)>; 3] = Default::default();
+                let mut edges: [EdgeSplits; 3] = Default::default();
                 for (e, (i, j)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
                     if self.outline[k] & (1 << e) != 0 {
                         let ((pa, ra), (pb, rb)) = (corner(i), corner(j));
@@ -1170,6 +1170,10 @@ impl<'a> ForwardRenderer<'a> {
         ]
     }
 }
+
+/// The points splitting an outline edge: edge parameter from its first corner and reflection
+/// point, in order ([`rim::Rim::split_edge`]).
+type EdgeSplits = Vec<(f64, DVec3)>;
 
 /// The visible part of a triangle cut at the contour.
 #[derive(Default)]

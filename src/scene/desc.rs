@@ -98,6 +98,8 @@ pub struct ObjectDesc {
     /// Rotation about x, then y, then z (degrees).
     pub rotation_deg: Option<[f64; 3]>,
     pub scale: Option<f64>,
+    /// Linear RGB albedo, multiplying `texture` or `checker` when one is given. Default 0.8
+    /// grey on a plain surface, 1 (the pattern's own colours) on a patterned one.
     pub color: Option<[f64; 3]>,
     pub texture: Option<String>,
     pub checker: Option<CheckerDesc>,

@@ -891,7 +891,11 @@ impl Builder<'_> {
             v.push(K(k));
             v
         };
-        let color = self.color(&p("color"), o.color.unwrap_or([0.8, 0.8, 0.8]))?;
+        // `color` multiplies the pattern: a plain surface defaults to 0.8 grey, a texture or a
+        // checker to 1 (it shows its own colours unless `color` tints it).
+        let patterned = o.texture.is_some() || o.checker.is_some();
+        let default = if patterned { [1.0; 3] } else { [0.8; 3] };
+        let color = self.color(&p("color"), o.color.unwrap_or(default))?;
         let pattern = match (&o.texture, &o.checker) {
             (Some(_), Some(_)) => {
                 return Err(self.loc.err(
