@@ -15,7 +15,7 @@
 //!
 //! | key | reference |
 //! |---|---|
-//! | MNG13 | A. L. Miguel, A. C. Nogueira, N. Gonçalves, *Real-time 3D visualization of accurate specular reflections in curved mirrors — a GPU implementation*, GRAPP 2014 (`../shared/paper/`) |
+//! | MNG13 | A. L. Miguel, A. C. Nogueira, N. Gonçalves, *Real-time 3D visualization of accurate specular reflections in curved mirrors — a GPU implementation*, GRAPP 2014 |
 //! | GON10 | N. Gonçalves, *On the reflection point where light reflects to a known destination on quadratic surfaces*, Optics Letters 35(2), 2010 |
 //! | GN09 | N. Gonçalves, A. C. Nogueira, *Projection through quadric mirrors made faster*, ICCV Workshops 2009 |
 //! | AGR11 | A. Agrawal, Y. Taguchi, S. Ramalingam, *Beyond Alhazen's problem: analytical projection model for non-central catadioptric cameras with quadric mirrors*, CVPR 2011 |

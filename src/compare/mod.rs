@@ -1,5 +1,4 @@
-//! Comparison metrics on [`Frame`]s and on vertex sets (definitions in
-//! `../shared/docs/architecture.md`).
+//! Comparison metrics on [`Frame`]s and on vertex sets, defined here:
 //!
 //! - **Displacement error (px)**, the headline: for each mirror pixel where the forward renderer
 //!   drew a scene point P, P is projected exactly through the mirror (every reflection point, by

@@ -841,6 +841,15 @@ impl<'a> ForwardRenderer<'a> {
                 (c.position, c.normal, c.uv, pid, 0)
             }
         };
+        // A point of virtual triangle `t` at barycentrics `b` seen at reflection point `r`: its
+        // attributes interpolated from the corners'.
+        let vertex_in = |t: [usize; 3], b: [f64; 3], r: DVec3, error_px: f32| {
+            let [a0, a1, a2] = t.map(&attributes);
+            let p = a0.0 * b[0] + a1.0 * b[1] + a2.0 * b[2];
+            let n = (a0.1 * b[0] + a1.1 * b[1] + a2.1 * b[2]).normalize_or(a0.1);
+            let uv = [0, 1].map(|c| a0.2[c] * b[0] + a1.2[c] * b[1] + a2.2[c] * b[2]);
+            reflected_vertex(&projector, eye, p, r, (n, uv, a0.3, a0.4), error_px)
+        };
         let raster_vertex = |v: usize, p: DVec3, r: DVec3, error_px: f32| {
             let (_, normal, uv, object, material) = attributes(v);
             reflected_vertex(
@@ -1088,13 +1097,7 @@ impl<'a> ForwardRenderer<'a> {
                 continue;
             }
             let error_px = verts[corners[0] as usize].error_px;
-            let at = |b: [f64; 3], r: DVec3| {
-                let [a0, a1, a2] = t.map(&attributes);
-                let p = a0.0 * b[0] + a1.0 * b[1] + a2.0 * b[2];
-                let n = (a0.1 * b[0] + a1.1 * b[1] + a2.1 * b[2]).normalize_or(a0.1);
-                let uv = [0, 1].map(|c| a0.2[c] * b[0] + a1.2[c] * b[1] + a2.2[c] * b[2]);
-                reflected_vertex(&projector, eye, p, r, (n, uv, a0.3, a0.4), error_px)
-            };
+            let at = |b: [f64; 3], r: DVec3| vertex_in(t, b, r, error_px);
             let mut ring: Vec<u32> = Vec::new();
             for (e, (i, j)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
                 ring.push(corners[i]);
@@ -1133,21 +1136,9 @@ impl<'a> ForwardRenderer<'a> {
             let rank = self.painter_rank[attributes(t[0]).3 as usize];
             // The boundary points' vertices, interpolated from the corners by barycentrics.
             let last = poly.corners.pop().expect("three or more corners");
+            let error_px = verts[poly.corners[0] as usize].error_px;
             for (b, r) in &poly.boundary {
-                let [a0, a1, a2] = t.map(&attributes);
-                let bw = [b.x, b.y, b.z];
-                let p = a0.0 * bw[0] + a1.0 * bw[1] + a2.0 * bw[2];
-                let n = (a0.1 * bw[0] + a1.1 * bw[1] + a2.1 * bw[2]).normalize_or(a0.1);
-                let uv = [0, 1].map(|c| a0.2[c] * bw[0] + a1.2[c] * bw[1] + a2.2[c] * bw[2]);
-                let error_px = verts[poly.corners[0] as usize].error_px;
-                verts.push(reflected_vertex(
-                    &projector,
-                    eye,
-                    p,
-                    *r,
-                    (n, uv, a0.3, a0.4),
-                    error_px,
-                ));
+                verts.push(vertex_in(*t, [b.x, b.y, b.z], *r, error_px));
                 poly.corners.push(verts.len() as u32 - 1);
             }
             poly.corners.push(last);
