@@ -841,14 +841,19 @@ impl<'a> ForwardRenderer<'a> {
                 (c.position, c.normal, c.uv, pid, 0)
             }
         };
-        // A point of virtual triangle `t` at barycentrics `b` seen at reflection point `r`: its
-        // attributes interpolated from the corners'.
-        let vertex_in = |t: [usize; 3], b: [f64; 3], r: DVec3, error_px: f32| {
-            let [a0, a1, a2] = t.map(&attributes);
-            let p = a0.0 * b[0] + a1.0 * b[1] + a2.0 * b[2];
-            let n = (a0.1 * b[0] + a1.1 * b[1] + a2.1 * b[2]).normalize_or(a0.1);
-            let uv = [0, 1].map(|c| a0.2[c] * b[0] + a1.2[c] * b[1] + a2.2[c] * b[2]);
-            reflected_vertex(&projector, eye, p, r, (n, uv, a0.3, a0.4), error_px)
+        // A point between virtual vertices `vs` at weights `w` (barycentrics in a triangle,
+        // 1 − s and s on an edge) seen at reflection point `r`: its attributes interpolated
+        // from theirs (object and material the first's).
+        let vertex_in = |vs: &[usize], w: &[f64], r: DVec3, error_px: f32| {
+            let (mut p, mut n, mut uv) = (DVec3::ZERO, DVec3::ZERO, [0.0; 2]);
+            for (&v, &wk) in vs.iter().zip(w) {
+                let (pk, nk, uvk, ..) = attributes(v);
+                (p, n) = (p + pk * wk, n + nk * wk);
+                uv = [uv[0] + uvk[0] * wk, uv[1] + uvk[1] * wk];
+            }
+            let (_, n0, _, object, material) = attributes(vs[0]);
+            let n = n.normalize_or(n0);
+            reflected_vertex(&projector, eye, p, r, (n, uv, object, material), error_px)
         };
         let raster_vertex = |v: usize, p: DVec3, r: DVec3, error_px: f32| {
             let (_, normal, uv, object, material) = attributes(v);
@@ -979,21 +984,11 @@ impl<'a> ForwardRenderer<'a> {
             .iter()
             .zip(&cuts)
             .map(|(&(a, b), cut)| {
-                let (pa, na, uva, object, material) = attributes(a);
-                let (pb, nb, uvb, ..) = attributes(b);
-                let s = cut.t;
-                let normal = na.lerp(nb, s).normalize_or(na);
-                let uv = [
-                    uva[0] + s * (uvb[0] - uva[0]),
-                    uva[1] + s * (uvb[1] - uva[1]),
-                ];
                 let error_px = verts[range(a).start as usize].error_px;
-                verts.push(reflected_vertex(
-                    &projector,
-                    eye,
-                    pa.lerp(pb, s),
+                verts.push(vertex_in(
+                    &[a, b],
+                    &[1.0 - cut.t, cut.t],
                     cut.point,
-                    (normal, uv, object, material),
                     error_px,
                 ));
                 verts.len() as u32 - 1
@@ -1097,7 +1092,7 @@ impl<'a> ForwardRenderer<'a> {
                 continue;
             }
             let error_px = verts[corners[0] as usize].error_px;
-            let at = |b: [f64; 3], r: DVec3| vertex_in(t, b, r, error_px);
+            let at = |b: [f64; 3], r: DVec3| vertex_in(&t, &b, r, error_px);
             let mut ring: Vec<u32> = Vec::new();
             for (e, (i, j)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
                 ring.push(corners[i]);
@@ -1138,7 +1133,7 @@ impl<'a> ForwardRenderer<'a> {
             let last = poly.corners.pop().expect("three or more corners");
             let error_px = verts[poly.corners[0] as usize].error_px;
             for (b, r) in &poly.boundary {
-                verts.push(vertex_in(*t, [b.x, b.y, b.z], *r, error_px));
+                verts.push(vertex_in(t, &[b.x, b.y, b.z], *r, error_px));
                 poly.corners.push(verts.len() as u32 - 1);
             }
             poly.corners.push(last);

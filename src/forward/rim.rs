@@ -65,14 +65,14 @@ pub(super) struct Cut {
 
 impl Rim {
     pub fn new(mirror: &Mirror, solver: Solver) -> Self {
+        let extended = mirror.extended();
         Self {
             mirror: *mirror,
             // Only on a convex face (one image per point: a concave face's points past the rim
             // belong to images whose branches the mirror's own points cannot be matched with);
             // a mirror that already spans its whole sheet has nothing past its rim.
-            extended: (mirror.surface::<f64>().occlusion_impossible()
-                && mirror.extended() != *mirror)
-                .then(|| mirror.extended()),
+            extended: (mirror.surface::<f64>().occlusion_impossible() && extended != *mirror)
+                .then_some(extended),
             surface: mirror.surface(),
             mirror_from_world: mirror.mirror_from_world(),
             solver,
