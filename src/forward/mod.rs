@@ -832,7 +832,7 @@ impl<'a> ForwardRenderer<'a> {
         let pid = self.scene.objects.len() as u32;
         // A virtual vertex (mesh vertices, then each particle's four corners): position,
         // normal, uv, object, material.
-        let attributes = |v: usize| -> (DVec3, DVec3, [f64; 2], u32, u32) {
+        let own = |v: usize| -> (DVec3, DVec3, [f64; 2], u32, u32) {
             if v < nv {
                 let m = &self.mesh;
                 (world[v], normals[v], m.uvs[v], m.object[v], m.material[v])
@@ -841,22 +841,8 @@ impl<'a> ForwardRenderer<'a> {
                 (c.position, c.normal, c.uv, pid, 0)
             }
         };
-        // A point between virtual vertices `vs` at weights `w` (barycentrics in a triangle,
-        // 1 − s and s on an edge) seen at reflection point `r`: its attributes interpolated
-        // from theirs (object and material the first's).
-        let vertex_in = |vs: &[usize], w: &[f64], r: DVec3, error_px: f32| {
-            let (mut p, mut n, mut uv) = (DVec3::ZERO, DVec3::ZERO, [0.0; 2]);
-            for (&v, &wk) in vs.iter().zip(w) {
-                let (pk, nk, uvk, ..) = attributes(v);
-                (p, n) = (p + pk * wk, n + nk * wk);
-                uv = [uv[0] + uvk[0] * wk, uv[1] + uvk[1] * wk];
-            }
-            let (_, n0, _, object, material) = attributes(vs[0]);
-            let n = n.normalize_or(n0);
-            reflected_vertex(&projector, eye, p, r, (n, uv, object, material), error_px)
-        };
         let raster_vertex = |v: usize, p: DVec3, r: DVec3, error_px: f32| {
-            let (_, normal, uv, object, material) = attributes(v);
+            let (_, normal, uv, object, material) = own(v);
             reflected_vertex(
                 &projector,
                 eye,
@@ -893,6 +879,80 @@ impl<'a> ForwardRenderer<'a> {
             }
         }
         first.push(verts.len() as u32);
+        let image = |r: DVec3| projector.project(r).map(|(x, y, _)| DVec2::new(x, y));
+        let rim = &self.rim;
+
+        // Notches: mesh edges whose two ends show but whose middle lies in the contour's
+        // shadow (drawn straight, the edge would cut the reflection short of the contour). Each
+        // gets a virtual vertex without a point inside its shadowed part, and both triangles
+        // on the edge are split there and cut like any triangle with a hidden corner. Only
+        // edges whose ends both reflect near grazing are tested ([`rim::Rim::notch`]).
+        let n_own = first.len() - 1;
+        let mut notches: Vec<(usize, usize, f64)> = Vec::new();
+        let mut tri_notch: std::collections::HashMap<usize, (usize, usize)> = Default::default();
+        if rim.finds_notches(eye) {
+            let single = |v: usize| first[v + 1] - first[v] == 1;
+            let point = |v: usize| verts[first[v] as usize].mirror_point;
+            let grazing: Vec<bool> = (0..nv)
+                .map(|v| single(v) && rim.grazes(eye, point(v)))
+                .collect();
+            let mut by_edge: std::collections::HashMap<(usize, usize), Option<usize>> =
+                Default::default();
+            for (k, t) in self.mesh.triangles.iter().enumerate() {
+                let t = t.map(|v| v as usize);
+                if !t.iter().all(|&v| single(v)) {
+                    continue;
+                }
+                for e in 0..3 {
+                    let (a, b) = (t[e], t[(e + 1) % 3]);
+                    if !(grazing[a] && grazing[b]) {
+                        continue;
+                    }
+                    let key = (a.min(b), a.max(b));
+                    let m = *by_edge.entry(key).or_insert_with(|| {
+                        let (p0, p1) = (own(key.0).0, own(key.1).0);
+                        rim.notch(eye, p0, p1).map(|s| {
+                            notches.push((key.0, key.1, s));
+                            n_own + notches.len() - 1
+                        })
+                    });
+                    if let Some(m) = m {
+                        tri_notch.entry(k).or_insert((e, m));
+                    }
+                }
+            }
+        }
+        // The notches' vertices have no point.
+        first.extend(notches.iter().map(|_| verts.len() as u32));
+        let attributes = |v: usize| -> (DVec3, DVec3, [f64; 2], u32, u32) {
+            if v < n_own {
+                return own(v);
+            }
+            let (a, b, s) = notches[v - n_own];
+            let ((pa, na, uva, object, material), (pb, nb, uvb, ..)) = (own(a), own(b));
+            let uv = [0, 1].map(|c| uva[c] + s * (uvb[c] - uva[c]));
+            (
+                pa.lerp(pb, s),
+                na.lerp(nb, s).normalize_or(na),
+                uv,
+                object,
+                material,
+            )
+        };
+        // A point between virtual vertices `vs` at weights `w` (barycentrics in a triangle,
+        // 1 − s and s on an edge) seen at reflection point `r`: its attributes interpolated
+        // from theirs (object and material the first's).
+        let vertex_in = |vs: &[usize], w: &[f64], r: DVec3, error_px: f32| {
+            let (mut p, mut n, mut uv) = (DVec3::ZERO, DVec3::ZERO, [0.0; 2]);
+            for (&v, &wk) in vs.iter().zip(w) {
+                let (pk, nk, uvk, ..) = attributes(v);
+                (p, n) = (p + pk * wk, n + nk * wk);
+                uv = [uv[0] + uvk[0] * wk, uv[1] + uvk[1] * wk];
+            }
+            let (_, n0, _, object, material) = attributes(vs[0]);
+            let n = n.normalize_or(n0);
+            reflected_vertex(&projector, eye, p, r, (n, uv, object, material), error_px)
+        };
         let range = |v: usize| first[v]..first[v + 1];
         let (mut dropped_invisible, mut dropped_branch) = (0u64, 0u64);
         // Triangles with some vertices without a point, the others with one each: cut below.
@@ -939,12 +999,18 @@ impl<'a> ForwardRenderer<'a> {
                 }
             }
         };
-        let image = |r: DVec3| projector.project(r).map(|(x, y, _)| DVec2::new(x, y));
-        let rim = &self.rim;
         // Triangles with an outline edge and one point at each vertex: split below.
         let mut to_split: Vec<usize> = Vec::new();
         for (k, t) in self.mesh.triangles.iter().enumerate() {
             let t = t.map(|v| v as usize);
+            if let Some(&(e, m)) = tri_notch.get(&k) {
+                // Split at the notch: (t_e, m, t_opposite) and (m, t_e+1, t_opposite).
+                let (i, j, o) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
+                // Each half has a hidden corner: `emit` hands it to the cuts below.
+                emit([i, m, o], self.mesh.object[i], tris);
+                emit([m, j, o], self.mesh.object[i], tris);
+                continue;
+            }
             if self.outline[k] != 0 && t.iter().all(|&v| range(v).len() == 1) {
                 to_split.push(k);
                 continue;
@@ -1122,6 +1188,8 @@ impl<'a> ForwardRenderer<'a> {
             }
         }
         let mut cut_triangles = 0u64;
+        // On a convex face seen from outside every cut lies on the occluding contour.
+        let skirts = rim.finds_notches(eye);
         for (t, poly) in to_cut.iter().zip(polygons) {
             let Some(mut poly) = poly.filter(|p| p.corners.len() >= 3) else {
                 dropped_invisible += 1;
@@ -1142,6 +1210,36 @@ impl<'a> ForwardRenderer<'a> {
                     v: [poly.corners[0], poly.corners[k], poly.corners[k + 1]],
                     rank,
                 });
+            }
+            // The skirt past the contour: the chain from the first cut to the last is copied
+            // CONTOUR_SKIRT_PX further from the fan's corner on the screen, with the same
+            // attributes, and the band between is drawn. The contour's image is the mirror
+            // mask's edge, so the mask cuts the skirt there exactly: the pixels between the
+            // chords and the contour show the boundary's own points instead of nothing.
+            if skirts {
+                let chain_start = poly.corners.len() - 2 - poly.boundary.len();
+                let from = verts[poly.corners[0] as usize].screen;
+                let chain = poly.corners[chain_start..].to_vec();
+                let base = verts.len() as u32;
+                for &c in &chain {
+                    let mut v = verts[c as usize];
+                    let d = v.screen - from;
+                    if d.length() > 0.0 {
+                        v.screen += d.normalize() * CONTOUR_SKIRT_PX;
+                    }
+                    verts.push(v);
+                }
+                for k in 0..chain.len() - 1 {
+                    let (o0, o1) = (base + k as u32, base + k as u32 + 1);
+                    tris.push(RasterTri {
+                        v: [chain[k], chain[k + 1], o1],
+                        rank,
+                    });
+                    tris.push(RasterTri {
+                        v: [chain[k], o1, o0],
+                        rank,
+                    });
+                }
             }
         }
         tris.retain(|t| t.v.iter().all(|&k| verts[k as usize].view_depth > 0.0));
@@ -1170,6 +1268,9 @@ struct Polygon {
     /// virtual triangle and reflection point.
     boundary: Vec<(DVec3, DVec3)>,
 }
+
+/// The width of the skirt drawn past the contour's image from a cut triangle (px).
+const CONTOUR_SKIRT_PX: f64 = 1.5;
 
 /// A reflected vertex: scene point `p` seen at its reflection point `r` from `eye`.
 fn reflected_vertex(

@@ -42,6 +42,13 @@ pub(super) const CHORD_PX: f64 = 0.1;
 /// Most levels of chord splitting (up to 2⁶ − 1 boundary points between two cuts).
 const MAX_SPLITS: u32 = 4;
 
+/// |n̂ · û_c| below which a reflection point counts as near the contour ([`Rim::grazes`]):
+/// 75.5° from the normal.
+const GRAZING_COS: f64 = 0.25;
+
+/// Points of an edge tested for a notch ([`Rim::notch`]).
+const NOTCH_SAMPLES: u32 = 7;
+
 /// Solves for the boundary of the mirror's image: the points past the rim and the edges' cuts.
 pub(super) struct Rim {
     mirror: Mirror,
@@ -82,6 +89,42 @@ impl Rim {
     /// Whether `beyond` can find points (the quadric is convex).
     pub fn extends(&self) -> bool {
         self.extended.is_some()
+    }
+
+    /// Whether the eye sees a convex face from outside, where [`Rim::notch`] can test
+    /// visibility without solving.
+    pub fn finds_notches(&self, eye: DVec3) -> bool {
+        let local_eye = V3::from_dvec3(self.mirror_from_world.transform_point3(eye));
+        self.surface.occlusion_impossible() && self.surface.value(local_eye) > 0.0
+    }
+
+    /// Whether the view ray to mirror point `r` meets the mirror within [`GRAZING_COS`] of
+    /// grazing (the only places an edge between two visible points can pass behind the
+    /// contour: near its image).
+    pub fn grazes(&self, eye: DVec3, r: DVec3) -> bool {
+        let local = self.mirror_from_world.transform_point3(r);
+        let n = self
+            .surface
+            .normal(V3::from_dvec3(local))
+            .to_dvec3()
+            .normalize();
+        let u = (self.mirror_from_world.transform_point3(eye) - local).normalize();
+        n.dot(u).abs() < GRAZING_COS
+    }
+
+    /// On an edge from `a` to `b` whose ends both have reflection points (a convex face seen
+    /// from outside, [`Rim::finds_notches`]): an edge parameter where the middle has none
+    /// (the segment from the eye to it enters the mirror's body), tried at
+    /// [`NOTCH_SAMPLES`] evenly spaced points; `None` where all of them are visible.
+    pub fn notch(&self, eye: DVec3, a: DVec3, b: DVec3) -> Option<f64> {
+        let m = &self.mirror_from_world;
+        let local_eye = V3::from_dvec3(m.transform_point3(eye));
+        (1..=NOTCH_SAMPLES)
+            .map(|k| k as f64 / (NOTCH_SAMPLES + 1) as f64)
+            .find(|&s| {
+                let q = V3::from_dvec3(m.transform_point3(a.lerp(b, s)));
+                Problem::new(self.surface, local_eye, GTarget::Point(q)).segment_enters_body()
+            })
     }
 
     /// The reflection points of `p` seen from `eye` on the extended sheet that lie past the
@@ -376,6 +419,28 @@ mod tests {
         let (uc, up) = ((eye - r).normalize(), (p - r).normalize());
         let refl = 2.0 * n.dot(uc) * n - uc;
         assert!(refl.angle_between(up) < 1e-10);
+    }
+
+    /// An edge from one side of a ball to the other behind it, seen from the front: both ends
+    /// reflect, its middle is in the ball's shadow, and `notch` finds a point there.
+    #[test]
+    fn an_edge_behind_the_ball_with_visible_ends_has_a_notch() {
+        let ball = Mirror::sphere(1.0).unwrap();
+        let rim = Rim::new(&ball, Solver::Polynomial);
+        let eye = DVec3::new(0.0, 0.0, 5.0);
+        assert!(rim.finds_notches(eye));
+        let (a, b) = (DVec3::new(-1.6, 0.0, -2.0), DVec3::new(1.6, 0.0, -2.0));
+        let solve = |p| {
+            ball.reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(p))
+                .points()
+                .len()
+        };
+        assert_eq!((solve(a), solve(b)), (1, 1));
+        let s = rim.notch(eye, a, b).expect("the middle is hidden");
+        assert_eq!(solve(a.lerp(b, s)), 0);
+        // An edge beside the ball has none.
+        let (c, d) = (DVec3::new(-1.6, 3.0, -2.0), DVec3::new(1.6, 3.0, -2.0));
+        assert_eq!(rim.notch(eye, c, d), None);
     }
 
     /// The cut of an edge that runs behind a sphere: the last visible point's reflection lies on
