@@ -257,7 +257,7 @@ def main():
     for k, v in summary.items():
         print(f"{k:40} {v}")
     # Geometry gates the exit code; the colour verdict is reported (its known differences —
-    # the resampled environment map, the tessellated mirror's silhouette — are in the README).
+    # the resampled environment map, the tessellated mirror's silhouette — are in docs/measurements.md).
     return 0 if summary["pass"] or not a.strict else 1
 
 

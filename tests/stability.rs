@@ -1,4 +1,4 @@
-//! The stability suite's claims, pinned to the bands measured (README "Stability"): no NaN or
+//! The stability suite's claims, pinned to the bands measured (docs/measurements.md, "Stability suite"): no NaN or
 //! infinity anywhere; the exact solvers keep every true solution to each convex family's limit;
 //! the concave bands (fold, ring) where they are; the ring reported as a ring; the condition
 //! estimate tracking the observed error; the f32 strategy within its bound.

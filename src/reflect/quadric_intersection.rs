@@ -34,7 +34,7 @@ use crate::real::{Real, V3};
 
 /// Samples along each curve parameter range (z, angle). Two roots within one step on one branch
 /// leave no sign change; the search then relies on its close-pair test (a dip of |g| between
-/// three samples is minimised), and pairs it cannot separate are the documented band (README,
+/// three samples is minimised), and pairs it cannot separate are the documented band (docs/measurements.md,
 /// "Reflection-point solvers"; the stability suite's fold family). On concave faces, 10⁵ seeded
 /// configurations per kind (prolate, oblate, paraboloid, hyperboloid): these samples alone
 /// missed solutions in 1.3 / 1.2 / 0.44 / 0.12 % of them, 512 samples in 0.21 / 0.24 / 0.064 /
