@@ -15,6 +15,8 @@ pub enum GeometryError {
         "the z range [{z_min}, {z_max}] must be finite (give the mirror's extent, e.g. --z-range)"
     )]
     UnboundedExtent { z_min: f64, z_max: f64 },
+    #[error("the quadric A=0, B=0, C={c} is x² + y² = {c}: {what}, not a mirror surface")]
+    Degenerate { c: f64, what: &'static str },
     #[error("the quadric A={a}, B={b}, C={c} has no real point with z in [{z_min}, {z_max}]")]
     NoSurfaceInExtent {
         a: f64,

@@ -13,7 +13,8 @@ use std::process::ExitCode;
 #[command(
     name = "catoptric",
     version,
-    about = "Accurate reflections in quadric mirrors, and how accurate they are."
+    about = "Accurate reflections in quadric mirrors, and how accurate they are.",
+    after_help = "Exit codes: 0 done; 1 an I/O or internal failure; 2 bad input (a scene file, asset, CSV or argument): nothing was written and no existing file changed."
 )]
 struct Cli {
     /// Without a subcommand: `report` on the shipped default scene (scenes/toy_room.toml).
@@ -78,7 +79,7 @@ enum ExportWhat {
         #[arg(long)]
         out: PathBuf,
         /// Samples per pixel written into the sensor.
-        #[arg(long, default_value_t = 64)]
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
     },
 }
@@ -98,7 +99,7 @@ enum BenchWhat {
         #[arg(long, value_delimiter = ',', default_value = "1200,7400,10000,15000")]
         vertices: Vec<usize>,
         /// Timed frames per measurement.
-        #[arg(long, default_value_t = 12)]
+        #[arg(long, default_value_t = 12, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         frames: usize,
         /// Per-pixel outputs each frame computes.
         #[arg(long, value_enum, default_value_t = OutputsArg::Rgb)]
@@ -114,7 +115,7 @@ enum BenchWhat {
         width: u32,
         #[arg(long, default_value_t = 720)]
         height: u32,
-        #[arg(long, default_value_t = 7)]
+        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         repeats: usize,
         #[arg(long)]
         json: bool,
@@ -125,10 +126,10 @@ enum BenchWhat {
         #[arg(long)]
         json: bool,
         /// Configurations per mirror kind and face (the reference solver gets 1/20 of them).
-        #[arg(long, default_value_t = 20_000)]
+        #[arg(long, default_value_t = 20_000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         points: usize,
         /// Timed repeats per measurement (after one warm-up).
-        #[arg(long, default_value_t = 7)]
+        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         repeats: usize,
         /// Seed of the random workload.
         #[arg(long, default_value_t = 2026)]
@@ -147,16 +148,16 @@ struct ReportArgs {
     #[arg(long, default_value = "reports")]
     out: PathBuf,
     /// Timed repeats per setting (median and 95 % interval).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     repeats: usize,
-    /// Base tessellation levels of the sweep.
-    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64")]
+    /// Base tessellation levels of the sweep (1 to 4096).
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     levels: Vec<u32>,
     /// Reference samples per pixel for the image.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
     spp: u32,
     /// Frames of the camera path in the CPVV study (default: the scene's, at most 24).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     cpvv_frames: Option<u32>,
     /// Include the Mitsuba 3 cross-check from DIR/summary.json (scripts/mitsuba_check.py's
     /// output; default: OUT/<scene>/mitsuba/ when it exists). With several scenes, DIR/<scene>/.
@@ -168,8 +169,8 @@ struct ReportArgs {
 struct SweepArgs {
     /// Scene file (TOML).
     scene: PathBuf,
-    /// Base tessellation levels.
-    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16")]
+    /// Base tessellation levels (1 to 4096).
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     tessellation: Vec<u32>,
     /// CPVV refresh periods in frames (0 = CPVV off: frame 0, full projection).
     #[arg(long, value_delimiter = ',', default_value = "0")]
@@ -181,10 +182,10 @@ struct SweepArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "exact")]
     occlusion: Vec<OcclusionArg>,
     /// Frames of the camera path for CPVV configurations (default: the scene's, at most 24).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     frames: Option<u32>,
     /// Timed repeats per configuration.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     repeats: usize,
     /// Output directory (default: reports/<scene>/sweep).
     #[arg(long)]
@@ -196,7 +197,7 @@ struct SweepArgs {
     #[arg(long, value_parser = parse_shard)]
     shard: Option<(usize, usize)>,
     /// Merge the shard files of OUT into sweep.csv (runs nothing).
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["shard", "resume"])]
     merge: bool,
 }
 
@@ -302,7 +303,7 @@ fn parse_frames(s: &str) -> Result<(u32, u32), String> {
         Ok((a, b))
     } else {
         let n: u32 = s.trim().parse().map_err(|_| bad())?;
-        Ok((n, n + 1))
+        Ok((n, n.checked_add(1).ok_or_else(bad)?))
     }
 }
 
@@ -493,6 +494,27 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         face,
     )
     .map_err(|e| input(anyhow::Error::new(e).context("invalid mirror")))?;
+    let eye = DVec3::from_array(a.eye);
+    // The scene loader's rule: the eye must see the reflective face somewhere.
+    if !mirror
+        .surface::<f64>()
+        .reflective_face_visible_from(catoptric::real::V3::from_dvec3(eye))
+    {
+        return Err(input(anyhow::anyhow!(
+            "--eye {},{},{} sees no part of the mirror's reflective face: it is inside the mirror, behind its reflective face, or the mirror hides that face from it",
+            eye.x,
+            eye.y,
+            eye.z
+        )));
+    }
+    // --out must not overwrite the input.
+    let same = |x: &std::path::Path, y: &std::path::Path| matches!((x.canonicalize(), y.canonicalize()), (Ok(p), Ok(q)) if p == q);
+    if same(&a.points, &a.out) {
+        return Err(input(anyhow::anyhow!(
+            "--out {} is the input --points file: give another path",
+            a.out.display()
+        )));
+    }
     let points = read_points(&a.points).map_err(|e| input(e.into()))?;
     let solver = match a.solver {
         SolverArg::QuadricIntersection => Solver::QuadricIntersection,
@@ -501,7 +523,6 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         SolverArg::Fast => Solver::Fast,
     };
     let precision = precision_of(a.precision);
-    let eye = DVec3::from_array(a.eye);
     let reflections = project_points(&mirror, eye, &points, solver, precision);
     let mut buf = Vec::new();
     write_csv(&points, &reflections, &mut buf).map_err(|e| Err(e.into()))?;
@@ -685,6 +706,25 @@ fn report(a: ReportArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         .iter()
         .map(|p| catoptric::scene::Scene::load(p).map_err(|e| input(e.into())))
         .collect::<Result<Vec<_>, _>>()?;
+    // Each report goes to OUT/<name>/: two scenes of one name would write one folder.
+    for (k, (s, p)) in loaded.iter().zip(&scenes).enumerate() {
+        if let Some(q) = loaded[..k].iter().position(|o| o.name == s.name) {
+            return Err(input(anyhow::anyhow!(
+                "{} and {} are both named \"{}\": their reports would share {}; give one a different `name`",
+                scenes[q].display(),
+                p.display(),
+                s.name,
+                a.out.join(&s.name).display()
+            )));
+        }
+    }
+    // The output folder must be a folder (or not exist yet), checked before any work.
+    if a.out.exists() && !a.out.is_dir() {
+        return Err(input(anyhow::anyhow!(
+            "--out {} is not a directory",
+            a.out.display()
+        )));
+    }
     for scene in &loaded {
         let mut opts = ReportOptions::new(a.out.join(&scene.name));
         opts.repeats = a.repeats;
@@ -730,7 +770,10 @@ fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("reports").join(&scene.name).join("sweep"));
     let rows = if a.merge {
-        merge(&out).map_err(|e| Err(e.into()))?
+        merge(&out).map_err(|e| match e {
+            catoptric::report::sweep::SweepError::Shards { .. } => input(e.into()),
+            other => Err(other.into()),
+        })?
     } else {
         if a.tessellation.is_empty() || a.tessellation.contains(&0) || a.repeats == 0 {
             return Err(input(anyhow::anyhow!(
@@ -771,6 +814,7 @@ fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         })
         .map_err(|e| match e {
             catoptric::report::sweep::SweepError::Tessellate(t) => input(t.into()),
+            e @ catoptric::report::sweep::SweepError::Csv { .. } => input(e.into()),
             other => Err(other.into()),
         })?;
         bar.finish_and_clear();

@@ -286,3 +286,205 @@ fn render_outputs_rgb_writes_only_the_colour_image() {
         }
     }
 }
+
+/// Every file under `dir` with its contents, for before/after comparisons.
+fn snapshot(dir: &Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p.clone());
+                out.push((p, Vec::new()));
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Bad input, round two: counts and levels at their type limits, conflicting flags, an output
+/// that is the input, a merge with nothing to merge, two reports of one name. Each exits 2 with
+/// its message and changes no file that existed before it.
+#[test]
+fn bad_input_round_two_exits_2_and_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hard/grazing.toml");
+    let scene = scene.to_str().unwrap();
+    std::fs::write(d.join("in.csv"), "x,y,z\n3,0,0\n").unwrap();
+    std::fs::create_dir(d.join("sweep")).unwrap();
+    std::fs::write(d.join("sweep/sweep.csv"), "a complete sweep\n").unwrap();
+    std::fs::write(d.join("sweep/sweep.shard-0-of-2.csv"), "config\n").unwrap();
+    std::fs::write(d.join("file"), "not a folder").unwrap();
+    let p = |name: &str| d.join(name).to_str().unwrap().to_string();
+    let (csv, sweep, file, out) = (p("in.csv"), p("sweep"), p("file"), p("o.csv"));
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["report", scene, "--spp", "0"],
+            "invalid value '0' for '--spp <SPP>'",
+        ),
+        (
+            vec!["report", scene, "--levels", "4294967295"],
+            "4294967295 is not in 1..=4096",
+        ),
+        (vec!["report", scene, "--out", &file], "is not a directory"),
+        (
+            vec!["report", scene, scene, "--out", &sweep],
+            "are both named \"grazing\"",
+        ),
+        (
+            vec!["sweep", scene, "--tessellation", "4294967295"],
+            "4294967295 is not in 1..=4096",
+        ),
+        (
+            vec!["sweep", scene, "--merge", "--shard", "0/2"],
+            "'--merge' cannot be used with '--shard <SHARD>'",
+        ),
+        (
+            vec!["sweep", scene, "--merge", "--out", &sweep],
+            "cannot merge: shards 1/2 are missing",
+        ),
+        (
+            vec!["render", scene, "--frames", "4294967295"],
+            "expected N or A..B with A < B",
+        ),
+        (
+            vec!["bench", "reference", "--repeats", "0"],
+            "invalid value '0' for '--repeats <REPEATS>'",
+        ),
+        (
+            vec!["bench", "solvers", "--points", "0"],
+            "invalid value '0' for '--points <POINTS>'",
+        ),
+        (
+            vec!["export", "mitsuba", scene, "--out", &sweep, "--spp", "0"],
+            "invalid value '0' for '--spp <SPP>'",
+        ),
+        (
+            vec![
+                "project",
+                "--quadric",
+                "0,0,0",
+                "--z-range",
+                "-1,1",
+                "--eye",
+                "0,0,3",
+                "--points",
+                &csv,
+                "--out",
+                &out,
+            ],
+            "x² + y² = 0: the z axis, a line, not a mirror surface",
+        ),
+        (
+            vec![
+                "project",
+                "--quadric",
+                "1,0,1",
+                "--eye",
+                "0,0,0.2",
+                "--points",
+                &csv,
+                "--out",
+                &out,
+            ],
+            "sees no part of the mirror's reflective face",
+        ),
+        (
+            vec![
+                "project",
+                "--quadric",
+                "1,0,1",
+                "--eye",
+                "0,0,3",
+                "--points",
+                &csv,
+                "--out",
+                &csv,
+            ],
+            "is the input --points file",
+        ),
+    ];
+    for (args, message) in cases {
+        let before = snapshot(d);
+        let (code, _, err) = catoptric(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(message), "{args:?}: {err}");
+        assert_eq!(snapshot(d), before, "{args:?} changed the folder");
+    }
+    // Merging no shards at all is refused too (it truncated sweep.csv).
+    std::fs::remove_file(d.join("sweep/sweep.shard-0-of-2.csv")).unwrap();
+    let (code, _, err) = catoptric(&["sweep", scene, "--merge", "--out", &sweep]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot merge: no shard files"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("sweep/sweep.csv")).unwrap(),
+        "a complete sweep\n"
+    );
+}
+
+/// A sweep refuses, before measuring or writing anything, a configuration the vertex cap
+/// refuses and a resume whose configurations are not those of the rows already written.
+#[test]
+fn a_sweep_validates_every_configuration_before_it_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hard/grazing.toml"),
+    )
+    .unwrap()
+    .replace("[expect]", "[tessellation]\nvertex_cap = 5000\n\n[expect]");
+    let scene = d.join("capped.toml");
+    std::fs::write(&scene, text).unwrap();
+    let (scene, out) = (scene.to_str().unwrap(), d.join("sweep"));
+    let out = out.to_str().unwrap();
+    let run = |levels: &str, resume: bool| {
+        let mut args = vec![
+            "sweep",
+            scene,
+            "--tessellation",
+            levels,
+            "--repeats",
+            "1",
+            "--out",
+            out,
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        catoptric(&args)
+    };
+    let (code, _, err) = run("2", false);
+    assert_eq!(code, 0, "{err}");
+    let csv = std::path::Path::new(out).join("sweep.csv");
+    let complete = std::fs::read_to_string(&csv).unwrap();
+    // Level 512 is far above the cap: refused up front, sweep.csv untouched.
+    let (code, _, err) = run("2,512", false);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("above tessellation.vertex_cap = 5000"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), complete);
+    // Resuming with another level list: row 0 was level 2, now level 4.
+    let (code, _, err) = run("4", true);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("is not this sweep's configuration 0"), "{err}");
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), complete);
+    // A failed first run leaves no folder behind.
+    let fresh = d.join("fresh");
+    let (code, _, _) = catoptric(&[
+        "sweep",
+        scene,
+        "--tessellation",
+        "512",
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(!fresh.exists());
+}

@@ -89,6 +89,11 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
         ("too many particles", format!("{BASE}\n[particles]\nposition = [0.0, 0.0, 2.0]\ndirection = [0.0, 0.0, 1.0]\nspread_deg = 10.0\nspeed = 0.1\nrate_per_frame = 100000.0\nlifetime_frames = 100.0\nsize = 0.1\ncolor = [1.0, 1.0, 1.0]\nseed = 1\n"), "scenes/test.toml:21:1: particles.rate_per_frame: rate × lifetime = 10000000 live particles exceeds the limit of 1000000"),
         // Found by the fuzzer: an f32 BVH cannot hold a sphere of radius 1e308.
         ("coordinate beyond the f32 range", object("kind = \"sphere\"\nradius = 1e308"), "scenes/test.toml:18:1: objects[1].radius: 1e308 is beyond ±1e6, the largest coordinate or length a scene may use"),
+        ("name with a separator", format!("name = \"../escaped\"\n{BASE}"), "scenes/test.toml:1:1: name: must be a plain file name (no /, \\, :, control characters, `.` or `..`): it names the output folder, got \"../escaped\""),
+        ("absolute name", format!("name = \"/tmp/x\"\n{BASE}"), "scenes/test.toml:1:1: name: must be a plain file name (no /, \\, :, control characters, `.` or `..`): it names the output folder, got \"/tmp/x\""),
+        ("line as a mirror", with("shape = \"sphere\"\nradius = 1.0", "shape = \"raw\"\ncoefficients = [0.0, 0.0, 0.0]\nz_range = [-1.0, 1.0]"), "scenes/test.toml:8:1: mirror.shape: the quadric A=0, B=0, C=0 is x² + y² = 0: the z axis, a line, not a mirror surface"),
+        ("tessellation level at the u32 maximum", format!("{BASE}\n[tessellation]\nbase_level = 4294967295\nmax_level = 4294967295\n"), "scenes/test.toml:17:1: tessellation.base_level: must be at most 4096, got 4294967295"),
+        ("vertex cap without bound", format!("{BASE}\n[tessellation]\nvertex_cap = 9223372036854775807\n"), "scenes/test.toml:17:1: tessellation.vertex_cap: must be between 1 and 16000000, got 9223372036854775807"),
         ("environment with both", format!("{BASE}\n[environment]\ncolor = [0.0, 0.0, 0.0]\nmap = \"assets/sky.exr\"\n"), "scenes/test.toml:18:1: environment.map: give either `color` or `map`, not both"),
     ]
 }

@@ -372,6 +372,17 @@ impl Mirror {
                 });
             }
         }
+        // x² + y² = C with A = B = 0: the z axis itself (C = 0) or nothing (C < 0).
+        if q.a == 0.0 && q.b == 0.0 && q.c <= 0.0 {
+            return Err(GeometryError::Degenerate {
+                c: q.c,
+                what: if q.c == 0.0 {
+                    "the z axis, a line"
+                } else {
+                    "no point"
+                },
+            });
+        }
         let e = &self.extent;
         if !e.z_min.is_finite() || !e.z_max.is_finite() {
             return Err(GeometryError::UnboundedExtent {

@@ -328,7 +328,7 @@ pub fn analyze(
         progress(&format!("tessellation level {level}"));
         let mut s = scene.clone();
         s.tessellation.base_level = level;
-        s.tessellation.max_level = s.tessellation.max_level.max(level * 2);
+        s.tessellation.max_level = s.tessellation.max_level.max(level.saturating_mul(2));
         let (f, ft, rt, _) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
         levels.push(LevelRow {

@@ -109,6 +109,9 @@ pub enum SweepError {
     Tessellate(#[from] crate::tessellate::TessellateError),
     #[error("{path}: {message}")]
     Csv { path: String, message: String },
+    /// `merge` found no shard files, or not all the shards of one split.
+    #[error("{dir}: cannot merge: {message}")]
+    Shards { dir: String, message: String },
     #[error("cannot write {path}: {source}")]
     Io {
         path: String,
@@ -158,6 +161,28 @@ pub fn csv_path(out: &Path, shard: Option<(usize, usize)>) -> PathBuf {
     }
 }
 
+/// The scene as configuration `cfg` renders it.
+fn configured(scene: &Scene, cfg: &Config) -> Scene {
+    let mut s = scene.clone();
+    s.tessellation.base_level = cfg.tessellation;
+    s.tessellation.max_level = s
+        .tessellation
+        .max_level
+        .max(cfg.tessellation.saturating_mul(2));
+    if let Some(k) = cfg.cpvv_refresh {
+        s.cpvv.refresh_every = k;
+    }
+    s
+}
+
+/// The occlusion mode's name in the CSV.
+fn occlusion_name(o: Occlusion) -> &'static str {
+    match o {
+        Occlusion::Painter => "painter",
+        Occlusion::Exact => "exact",
+    }
+}
+
 /// Measures one configuration against the (cached) reference frames.
 fn measure(
     scene: &Scene,
@@ -166,12 +191,7 @@ fn measure(
     repeats: usize,
     references: &mut BTreeMap<u32, Frame>,
 ) -> Result<Row, SweepError> {
-    let mut s = scene.clone();
-    s.tessellation.base_level = cfg.tessellation;
-    s.tessellation.max_level = s.tessellation.max_level.max(cfg.tessellation * 2);
-    if let Some(k) = cfg.cpvv_refresh {
-        s.cpvv.refresh_every = k;
-    }
+    let s = configured(scene, cfg);
     let params = ForwardParams {
         solver: cfg.solver,
         occlusion: cfg.occlusion,
@@ -222,10 +242,7 @@ fn measure(
         tessellation: cfg.tessellation,
         cpvv_refresh: cfg.cpvv_refresh.unwrap_or(0),
         solver: cfg.solver.name().into(),
-        occlusion: match cfg.occlusion {
-            Occlusion::Painter => "painter".into(),
-            Occlusion::Exact => "exact".into(),
-        },
+        occlusion: occlusion_name(cfg.occlusion).into(),
         frames: n,
         vertices,
         displacement_px_mean: d.mean,
@@ -253,18 +270,45 @@ pub fn run_sweep(
     resume: bool,
     progress: &dyn Fn(usize, usize, &Config),
 ) -> Result<Vec<Row>, SweepError> {
-    std::fs::create_dir_all(out).map_err(|e| SweepError::Io {
-        path: out.display().to_string(),
-        source: e,
-    })?;
+    // Every configuration is checked before anything is measured or written: a level the
+    // vertex cap refuses fails here, not after the first rows replaced a complete file.
+    let configs = spec.configs();
+    for cfg in &configs {
+        crate::tessellate::check_vertex_cap(&configured(scene, cfg))?;
+    }
     let path = csv_path(out, shard);
     let mut rows = if resume {
         read_rows(&path)?
     } else {
         Vec::new()
     };
-    let todo: Vec<Config> = spec
-        .configs()
+    // Resumed rows must be the rows of this sweep's definition: a row is kept only where its
+    // index names the same configuration (levels, CPVV, solver, occlusion) as now.
+    for r in &rows {
+        let same = configs
+            .iter()
+            .find(|c| c.index == r.config)
+            .is_some_and(|c| {
+                c.tessellation == r.tessellation
+                    && c.cpvv_refresh.unwrap_or(0) == r.cpvv_refresh
+                    && c.solver.name() == r.solver
+                    && occlusion_name(c.occlusion) == r.occlusion
+            });
+        if !same {
+            return Err(SweepError::Csv {
+                path: path.display().to_string(),
+                message: format!(
+                    "row of configuration {} (level {}, CPVV {}, {}, {}) is not this sweep's configuration {}: resume with the options of the run that wrote it, or write to another --out",
+                    r.config, r.tessellation, r.cpvv_refresh, r.solver, r.occlusion, r.config
+                ),
+            });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| SweepError::Io {
+        path: out.display().to_string(),
+        source: e,
+    })?;
+    let todo: Vec<Config> = configs
         .into_iter()
         .filter(|c| shard.is_none_or(|(i, n)| c.index % n == i))
         .filter(|c| !rows.iter().any(|r| r.config == c.index))
@@ -295,6 +339,53 @@ pub fn merge(out: &Path) -> Result<Vec<Row>, SweepError> {
         })
         .collect();
     files.sort();
+    // sweep.shard-I-of-N.csv: every I of one N, or nothing is merged (and sweep.csv is left as
+    // it was).
+    let refuse = |message: String| SweepError::Shards {
+        dir: out.display().to_string(),
+        message,
+    };
+    let mut split: Option<usize> = None;
+    let mut seen = Vec::new();
+    for f in &files {
+        let name = f.file_name().map(|n| n.to_string_lossy().into_owned());
+        let parsed = name.as_deref().and_then(|n| {
+            let (i, n) = n
+                .strip_prefix("sweep.shard-")?
+                .strip_suffix(".csv")?
+                .split_once("-of-")?;
+            Some((i.parse::<usize>().ok()?, n.parse::<usize>().ok()?))
+        });
+        let Some((i, n)) = parsed.filter(|&(i, n)| i < n) else {
+            return Err(refuse(format!(
+                "{} is not a shard file sweep.shard-I-of-N.csv",
+                f.display()
+            )));
+        };
+        if split.is_some_and(|m| m != n) {
+            return Err(refuse(format!(
+                "shards of different splits ({} and {n}) in one folder",
+                split.unwrap_or(n)
+            )));
+        }
+        split = Some(n);
+        seen.push(i);
+    }
+    let Some(n) = split else {
+        return Err(refuse(
+            "no shard files (sweep.shard-I-of-N.csv, written by --shard I/N)".into(),
+        ));
+    };
+    let missing: Vec<String> = (0..n)
+        .filter(|i| !seen.contains(i))
+        .map(|i| format!("{i}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(refuse(format!(
+            "shards {} are missing (run them with --shard)",
+            missing.join(", ")
+        )));
+    }
     for f in files {
         for r in read_rows(&f)? {
             if !rows.iter().any(|q| q.config == r.config) {

@@ -408,6 +408,18 @@ impl Builder<'_> {
             path.file_stem()
                 .map_or("scene".into(), |s| s.to_string_lossy().into_owned())
         });
+        // The name is a folder of the output (reports/<name>/): one path component.
+        let bad_name = name.is_empty()
+            || name == "."
+            || name == ".."
+            || name.contains(['/', '\\', ':', '\0'])
+            || name.chars().any(char::is_control);
+        if bad_name {
+            return Err(self.loc.err(
+                &[K("name")],
+                format!("must be a plain file name (no /, \\, :, control characters, `.` or `..`): it names the output folder, got {name:?}"),
+            ));
+        }
         let frames = d.frames.unwrap_or(1);
         if frames == 0 || frames > 100_000 {
             return Err(self.loc.err(
@@ -455,6 +467,27 @@ impl Builder<'_> {
             return Err(self
                 .loc
                 .err(&[tp[0], K("base_level")], "must be at least 1"));
+        }
+        for (key, level) in [("base_level", t.base_level), ("max_level", t.max_level)] {
+            if level > crate::tessellate::MAX_LEVEL {
+                return Err(self.loc.err(
+                    &[tp[0], K(key)],
+                    format!(
+                        "must be at most {}, got {level}",
+                        crate::tessellate::MAX_LEVEL
+                    ),
+                ));
+            }
+        }
+        if t.vertex_cap == 0 || t.vertex_cap > crate::tessellate::MAX_VERTEX_CAP {
+            return Err(self.loc.err(
+                &[tp[0], K("vertex_cap")],
+                format!(
+                    "must be between 1 and {}, got {}",
+                    crate::tessellate::MAX_VERTEX_CAP,
+                    t.vertex_cap
+                ),
+            ));
         }
         if t.max_level < t.base_level {
             return Err(self.loc.err(
@@ -851,10 +884,13 @@ impl Builder<'_> {
             * DQuat::from_rotation_x(r.x.to_radians());
         let scale = self.positive(&p("scale"), o.scale.unwrap_or(1.0))?;
         if let Some(t) = o.tessellation {
-            if t == 0 || t > 4096 {
+            if t == 0 || t > crate::tessellate::MAX_LEVEL {
                 return Err(self.loc.err(
                     &p("tessellation"),
-                    format!("must be between 1 and 4096, got {t}"),
+                    format!(
+                        "must be between 1 and {}, got {t}",
+                        crate::tessellate::MAX_LEVEL
+                    ),
                 ));
             }
         }

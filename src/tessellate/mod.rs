@@ -67,7 +67,7 @@ impl Default for CpvvParams {
 /// Errors of the tessellation stage.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum TessellateError {
-    #[error("the virtual objects would have {estimate} vertices, above tessellation.vertex_cap = {cap}: lower tessellation.base_level or max_level, raise falloff-distance less, or raise vertex_cap")]
+    #[error("the virtual objects would have {estimate} vertices, above tessellation.vertex_cap = {cap}: lower tessellation.base_level, max_level or falloff_distance (or an object's own `tessellation`), or raise tessellation.vertex_cap (at most 16000000)")]
     VertexCap { estimate: u64, cap: u64 },
 }
 
@@ -298,13 +298,25 @@ pub fn grid_cells(patch: &Patch, n: u32) -> (u32, u32) {
     (ns, nt)
 }
 
-/// Vertices and triangles of a patch tessellated with `cells`.
+/// The highest tessellation level anything accepts (scene files, `--levels`, `--tessellation`):
+/// a 4096 × 4096 lattice is 16.8 M vertices, beyond any vertex cap.
+pub const MAX_LEVEL: u32 = 4096;
+
+/// The highest `vertex_cap` a scene may set: 16 M virtual vertices (about 1.5 GiB of per-vertex
+/// state in the forward renderer).
+pub const MAX_VERTEX_CAP: u64 = 16_000_000;
+
+/// Vertices and triangles of a patch tessellated with `cells` (saturating: an estimate, never a
+/// wrapped count).
 pub fn patch_counts(patch: &Patch, cells: (u32, u32)) -> (u64, u64) {
     let (a, b) = (cells.0 as u64, cells.1 as u64);
     if patch.is_triangle() {
-        ((a + 1) * (a + 2) / 2, a * a)
+        ((a + 1).saturating_mul(a + 2) / 2, a.saturating_mul(a))
     } else {
-        ((a + 1) * (b + 1), 2 * a * b)
+        (
+            (a + 1).saturating_mul(b + 1),
+            a.saturating_mul(b).saturating_mul(2),
+        )
     }
 }
 
@@ -560,9 +572,9 @@ fn object_levels(
         .collect()
 }
 
-/// Tessellates every object of the scene into its virtual mesh, refusing up front (before
-/// allocating) a mesh above the vertex cap.
-pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
+/// Every object's pieces and levels, refused (before anything is allocated) when the mesh
+/// would exceed the vertex cap; the estimate saturates, it never wraps.
+fn checked_plan(scene: &Scene) -> Result<Vec<(u32, Vec<PlannedPiece>)>, TessellateError> {
     let bounds = mirror_bounds(scene);
     let plan: Vec<(u32, Vec<PlannedPiece>)> = scene
         .objects
@@ -573,11 +585,23 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
         .iter()
         .flat_map(|(_, ps)| ps.iter())
         .map(|(p, n, _)| patch_counts(p, grid_cells(p, *n)).0)
-        .sum();
+        .fold(0u64, u64::saturating_add);
     let cap = scene.tessellation.vertex_cap;
     if estimate > cap {
         return Err(TessellateError::VertexCap { estimate, cap });
     }
+    Ok(plan)
+}
+
+/// Whether the scene's virtual mesh fits its vertex cap, without building it.
+pub fn check_vertex_cap(scene: &Scene) -> Result<(), TessellateError> {
+    checked_plan(scene).map(|_| ())
+}
+
+/// Tessellates every object of the scene into its virtual mesh, refusing up front (before
+/// allocating) a mesh above the vertex cap.
+pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
+    let plan = checked_plan(scene)?;
     let mut mesh = VirtualMesh::default();
     for (object, pieces) in plan {
         let animated = scene.objects[object as usize].animation.is_some();
