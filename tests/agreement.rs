@@ -229,3 +229,91 @@ fn two_roots_at_one_height_on_different_branches_are_both_kept() {
         }
     }
 }
+
+/// f32 never claims a point that is not there: camera at one focus of a prolate ellipsoid and P
+/// seeded near the other (the near-degenerate case that gave up to 8 f32 points where f64 has
+/// 2), and a general A < 0 quadric. Every f32 point marked ok lies near an f64 point of the same
+/// answer, and no f32 answer has more ok points than the f64 one. Fails without the f64
+/// re-validation of f32 points (`reflect::vetted_f32`).
+#[test]
+fn f32_answers_claim_no_point_that_f64_does_not_find() {
+    use catoptric::quadric::{Extent, Quadric, Surface};
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
+    let focus = 3f64.sqrt();
+    let cases = [
+        // Prolate ellipsoid ρ² + z²/4 = 1 (foci ±√3), seen from inside at one focus.
+        (
+            (0.25, 0.0, 1.0),
+            (-2.0, 2.0),
+            Face::Negative,
+            glam::DVec3::new(0.0, 0.0, -focus),
+            glam::DVec3::new(0.0, 0.0, focus),
+        ),
+        // A general A < 0 quadric (one-sheet hyperboloid) seen from inside.
+        (
+            (-0.5, 0.2, 1.0),
+            (-2.0, 2.0),
+            Face::Negative,
+            glam::DVec3::new(0.1, 0.0, -0.5),
+            glam::DVec3::new(0.0, 0.2, 0.6),
+        ),
+    ];
+    let mut checked = 0;
+    for ((a, b, c), (z0, z1), face, eye, centre) in cases {
+        let surface = Surface::<f64>::new(
+            &Quadric::new(a, b, c),
+            &Extent {
+                z_min: z0,
+                z_max: z1,
+                aperture_radius: None,
+            },
+            face,
+        );
+        for _ in 0..300 {
+            let r = 10f64.powf(rng.gen_range(-6.0..-1.0));
+            let p = centre
+                + glam::DVec3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                ) * r;
+            for solver in [
+                Solver::Polynomial,
+                Solver::Reference,
+                Solver::QuadricIntersection,
+            ] {
+                let ok = |prec| match solve_reflection_points(
+                    solver,
+                    prec,
+                    &surface,
+                    eye,
+                    Target::Point(p),
+                ) {
+                    Reflection::Visible(v) => v.to_vec(),
+                    _ => Vec::new(),
+                };
+                let (p64, p32) = (ok(Precision::F64), ok(Precision::F32));
+                assert!(
+                    p32.len() <= p64.len(),
+                    "{solver:?} P {p}: f32 {} points, f64 {}",
+                    p32.len(),
+                    p64.len()
+                );
+                for q in &p32 {
+                    let near = p64
+                        .iter()
+                        .map(|t| t.point.distance(q.point))
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        near <= (1e-4 * surface.scale).max(32.0 * q.sensitivity.error),
+                        "{solver:?} P {p}: f32 point {} is {near} from every f64 point",
+                        q.point
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 500, "{checked}");
+}

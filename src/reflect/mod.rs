@@ -237,8 +237,63 @@ pub fn solve_reflection_points(
 ) -> Reflection {
     match precision {
         Precision::F64 => solve_in::<f64>(solver, surface, eye, target),
-        Precision::F32 => solve_in::<f32>(solver, &surface.cast(), eye, target),
+        Precision::F32 => vetted_f32(
+            solve_in::<f32>(solver, &surface.cast(), eye, target),
+            surface,
+            eye,
+            target,
+        ),
     }
+}
+
+/// How far (in units of the mirror's scale) an f32 point may always lie from the f64 solution
+/// it polishes to and still count as that solution's f32 answer: a few hundred f32 roundoffs.
+/// An ill-conditioned point may lie further, up to [`F32_ESTIMATE_SAFETY`] times its predicted
+/// f32 error ([`condition::Sensitivity::error`]).
+const F32_VET_DISTANCE: f64 = 1e-4;
+
+/// An f32 answer re-validated in f64: each point is polished in f64 (Gauss–Newton from it) and
+/// kept only where that reaches a solution that passes the f64 visibility tests (on the mirror,
+/// the signed law, both sides on the reflective face, inside the extent, not occluded) within
+/// [`F32_VET_DISTANCE`] of it (or of its predicted error); of several f32 points reaching one solution the nearest is kept.
+/// The kept points are the f32 solver's own (their error is what f32 makes); an answer left
+/// with none becomes `NotVisible(NoConvergence)`. f32 may miss a point (documented); with this
+/// it never claims one that is not there: near-degenerate configurations (P near a focus seen
+/// from the other) gave up to 8 f32 points with residuals up to 2e-3 rad where f64 has 2.
+pub fn vetted_f32(r: Reflection, surface: &Surface<f64>, eye: DVec3, target: Target) -> Reflection {
+    let Reflection::Visible(points) = r else {
+        return r;
+    };
+    let check = Problem::<f64>::new(*surface, V3::from_dvec3(eye), solver_target(target));
+    let occlusion = !check.occlusion_impossible();
+    let scale = surface.scale;
+    // (truth, index of the nearest f32 point, its distance)
+    let mut truths: ArrayVec<(DVec3, usize, f64), MAX_SOLUTIONS> = ArrayVec::new();
+    for (k, p) in points.iter().enumerate() {
+        let polished = check.polish(V3::from_dvec3(p.point), problem::POLISH_ITERATIONS);
+        if check.validate(polished.point, occlusion).is_err() {
+            continue;
+        }
+        let truth = polished.point.to_dvec3();
+        let d = truth.distance(p.point);
+        if d > (F32_VET_DISTANCE * scale).max(F32_ESTIMATE_SAFETY * p.sensitivity.error) {
+            continue;
+        }
+        match truths
+            .iter_mut()
+            .find(|(t, ..)| t.distance(truth) <= 1e-9 * scale.max(truth.abs().max_element()))
+        {
+            Some(slot) if d < slot.2 => *slot = (truth, k, d),
+            Some(_) => {}
+            None => truths.push((truth, k, d)),
+        }
+    }
+    if truths.is_empty() {
+        return Reflection::NotVisible(NotVisibleReason::NoConvergence);
+    }
+    let mut keep: Vec<usize> = truths.iter().map(|t| t.1).collect();
+    keep.sort_unstable();
+    Reflection::Visible(keep.into_iter().map(|k| points[k]).collect())
 }
 
 /// How far the f32 solvers' observed error may exceed the first-order estimate (the stability
@@ -259,6 +314,13 @@ pub fn solve_f32_checked(
     max_image_error_rad: f64,
 ) -> (Reflection, bool) {
     let fast = solve_in::<f32>(solver, &surface.cast(), eye, target);
+    // A convex face seen from outside has one point, which the f32 solve validated; elsewhere
+    // (several images) every f32 point is re-validated in f64.
+    let fast = if surface.occlusion_impossible() {
+        fast
+    } else {
+        vetted_f32(fast, surface, eye, target)
+    };
     // Only visible answers are trusted: f32 misses solutions near the contour and classifies
     // near-axis configurations with a coarse tolerance, and its answer is then "not visible" or
     // "degenerate" where f64 finds the point.
