@@ -250,7 +250,7 @@ pub fn solve_reflection_points(
 /// it polishes to and still count as that solution's f32 answer: a few hundred f32 roundoffs.
 /// An ill-conditioned point may lie further, up to [`F32_ESTIMATE_SAFETY`] times its predicted
 /// f32 error ([`condition::Sensitivity::error`]).
-const F32_VET_DISTANCE: f64 = 1e-4;
+pub const F32_VET_DISTANCE: f64 = 1e-4;
 
 /// An f32 answer re-validated in f64: each point is polished in f64 (Gauss–Newton from it) and
 /// kept only where that reaches a solution that passes the f64 visibility tests (on the mirror,
