@@ -138,3 +138,79 @@ fn obj_errors_name_the_obj_line_and_the_scene_key() {
         assert_eq!(err, want);
     }
 }
+
+/// A PNG file of `w × h` 1-bit grey texels: its header and an empty image stream (enough for a
+/// header check; a decoder would need w × h texels).
+fn huge_png(w: u32, h: u32) -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = !0u32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xEDB8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let chunk = |kind: &[u8], data: &[u8]| {
+        let mut v = (data.len() as u32).to_be_bytes().to_vec();
+        let body: Vec<u8> = kind.iter().chain(data).copied().collect();
+        v.extend(&body);
+        v.extend(crc32(&body).to_be_bytes());
+        v
+    };
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([1, 0, 0, 0, 0]); // 1 bit, grey, deflate, adaptive filter, no interlace
+    let mut png = vec![0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
+    png.extend(chunk(b"IHDR", &ihdr));
+    png.extend(chunk(
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    ));
+    png.extend(chunk(b"IEND", &[]));
+    png
+}
+
+/// Assets that would fill memory or render wrong are refused from their headers and texels:
+/// a small PNG of a 20000 × 20000 image (4.8 GB of float copies), an EXR environment map with
+/// a NaN texel.
+#[test]
+fn oversized_and_non_finite_images_are_refused_before_decoding() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("huge.png");
+    std::fs::write(&png, huge_png(20_000, 20_000)).unwrap();
+    assert!(std::fs::metadata(&png).unwrap().len() < 100);
+    let exr = dir.path().join("nan.exr");
+    exr::prelude::write_rgb_file(&exr, 2, 2, |x, y| {
+        if (x, y) == (1, 0) {
+            (f32::NAN, 0.5, 0.5)
+        } else {
+            (0.5, 0.5, 0.5)
+        }
+    })
+    .unwrap();
+    let load = |text: String| {
+        let path = dir.path().join("s.toml");
+        std::fs::write(&path, &text).unwrap();
+        Scene::load(&path).map(|_| ()).unwrap_err().to_string()
+    };
+    let err = load(format!("{BASE}texture = \"huge.png\"\n"));
+    assert!(
+        err.contains("objects[0].texture:")
+            && err.contains(
+                "the image is 20000 × 20000 = 400000000 texels, above the limit of 16777216"
+            ),
+        "{err}"
+    );
+    let err = load(format!("{BASE}\n[environment]\nmap = \"nan.exr\"\n"));
+    assert!(
+        err.contains("environment.map:")
+            && err.contains("texel (1, 0) is [NaN, 0.5, 0.5]: texels must be finite and ≥ 0"),
+        "{err}"
+    );
+}

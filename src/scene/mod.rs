@@ -293,7 +293,7 @@ impl Scene {
 
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::File {
+        let text = read_asset_text(path).map_err(|e| SceneError::File {
             file: path.display().to_string(),
             message: format!("cannot read the scene file: {e}"),
         })?;
@@ -391,10 +391,28 @@ impl Builder<'_> {
         if let Some(t) = self.textures.get(&full) {
             return Ok(t.clone());
         }
-        if !full.is_file() {
+        if rel.is_empty() {
             return Err(self
                 .loc
-                .err(path, format!("file not found: {}", full.display())));
+                .err(path, "is empty: give the path of an image file"));
+        }
+        match std::fs::metadata(&full) {
+            Ok(m) if m.is_file() => {}
+            Ok(_) => {
+                return Err(self
+                    .loc
+                    .err(path, format!("{} is not a regular file", full.display())))
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(self
+                    .loc
+                    .err(path, format!("file not found: {}", full.display())))
+            }
+            Err(e) => {
+                return Err(self
+                    .loc
+                    .err(path, format!("cannot read {}: {e}", full.display())))
+            }
         }
         let t = Texture::load(&full)
             .map_err(|m| self.loc.err(path, format!("{}: {m}", full.display())))?;
@@ -979,7 +997,7 @@ impl Builder<'_> {
     ) -> Result<TriangleMesh, SceneError> {
         let full = self.dir.join(rel);
         let file = full.display().to_string();
-        let text = std::fs::read_to_string(&full)
+        let text = read_asset_text(&full)
             .map_err(|e| self.loc.err(key, format!("cannot read {file}: {e}")))?;
         // The line of every face statement, for messages.
         let face_lines: Vec<usize> = text
@@ -1287,4 +1305,28 @@ fn check_obj_indices(text: &str) -> Result<(), (usize, String)> {
         }
     }
     Ok(())
+}
+
+/// The most bytes a text file read as a scene or an OBJ may have.
+pub const MAX_ASSET_BYTES: u64 = 256 << 20;
+
+/// A scene file's or an OBJ's contents: a regular file of at most [`MAX_ASSET_BYTES`] (a device such as
+/// `/dev/zero`, a directory or a larger file is refused before it is read).
+fn read_asset_text(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    if meta.len() > MAX_ASSET_BYTES {
+        return Err(std::io::Error::other(format!(
+            "{} bytes, above the limit of {MAX_ASSET_BYTES}",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_ASSET_BYTES + 1)
+        .read_to_string(&mut text)?;
+    Ok(text)
 }

@@ -52,6 +52,11 @@ pub fn linear_to_srgb(c: f64) -> f64 {
     }
 }
 
+/// The most texels an image asset may have (4096 × 4096): checked from its header before it is
+/// decoded, so that a small file of a huge image (a 60 kB 1-bit PNG of 20000 × 20000) is refused
+/// instead of filling memory.
+pub const MAX_TEXELS: u64 = 4096 * 4096;
+
 impl Texture {
     /// A texture of `width × height` linear RGB texels, row 0 at the top.
     pub fn new(width: u32, height: u32, texels: Vec<[f32; 3]>) -> Self {
@@ -83,17 +88,42 @@ impl Texture {
     }
 
     /// Loads PNG, JPEG (sRGB, decoded to linear) or EXR (linear). The message names what failed.
+    /// The image's size is read from its header and checked against [`MAX_TEXELS`] before
+    /// anything is decoded; an EXR's texels must be finite and non-negative.
     pub fn load(path: &Path) -> Result<Self, String> {
+        let check = |w: u64, h: u64| {
+            if w.saturating_mul(h) > MAX_TEXELS {
+                Err(format!(
+                    "the image is {w} × {h} = {} texels, above the limit of {MAX_TEXELS} (4096 × 4096; every texel is kept as three f32 planes and a copy)",
+                    w.saturating_mul(h)
+                ))
+            } else {
+                Ok(())
+            }
+        };
         if path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
         {
+            let meta = exr::meta::MetaData::read_from_file(path, false)
+                .map_err(|e| format!("cannot decode EXR: {e}"))?;
+            for header in &meta.headers {
+                let size = header.layer_size;
+                check(size.width() as u64, size.height() as u64)?;
+            }
             return Self::load_exr(path);
         }
-        let img = image::ImageReader::open(path)
-            .map_err(|e| format!("cannot open: {e}"))?
-            .with_guessed_format()
-            .map_err(|e| format!("cannot read: {e}"))?
+        let open = || {
+            image::ImageReader::open(path)
+                .map_err(|e| format!("cannot open: {e}"))?
+                .with_guessed_format()
+                .map_err(|e| format!("cannot read: {e}"))
+        };
+        let (w, h) = open()?
+            .into_dimensions()
+            .map_err(|e| format!("cannot decode image: {e}"))?;
+        check(w as u64, h as u64)?;
+        let img = open()?
             .decode()
             .map_err(|e| format!("cannot decode image: {e}"))?;
         let linear = matches!(img, image::DynamicImage::ImageRgb32F(_))
@@ -138,6 +168,18 @@ impl Texture {
         let (w, h, texels) = image.layer_data.channel_data.pixels;
         if w == 0 || h == 0 {
             return Err("the image has zero size".into());
+        }
+        // Radiance and albedo are finite and non-negative (a NaN texel rendered black).
+        if let Some(k) = texels
+            .iter()
+            .position(|t| t.iter().any(|c| !c.is_finite() || *c < 0.0))
+        {
+            return Err(format!(
+                "texel ({}, {}) is {:?}: texels must be finite and ≥ 0",
+                k % w,
+                k / w,
+                texels[k]
+            ));
         }
         Ok(Self::new(w as u32, h as u32, texels))
     }
