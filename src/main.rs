@@ -605,7 +605,7 @@ fn solver_of(s: SolverArg) -> Solver {
 fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
     let input = |e: anyhow::Error| Ok(InputError(e));
-    let mut scene = catoptric::scene::Scene::load(&a.scene).map_err(|e| input(e.into()))?;
+    let mut scene = load_scene(&a.scene).map_err(|e| input(e.into()))?;
     if a.unlit {
         scene.lights.clear();
     }
@@ -704,7 +704,7 @@ fn report(a: ReportArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     // Validate every scene before the first measurement.
     let loaded = scenes
         .iter()
-        .map(|p| catoptric::scene::Scene::load(p).map_err(|e| input(e.into())))
+        .map(|p| load_scene(p).map_err(|e| input(e.into())))
         .collect::<Result<Vec<_>, _>>()?;
     // Each report goes to OUT/<name>/: two scenes of one name would write one folder.
     for (k, (s, p)) in loaded.iter().zip(&scenes).enumerate() {
@@ -764,7 +764,7 @@ fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     use catoptric::forward::Occlusion;
     use catoptric::report::sweep::{merge, run_sweep, write_summary, SweepSpec};
     let input = |e: anyhow::Error| Ok(InputError(e));
-    let scene = catoptric::scene::Scene::load(&a.scene).map_err(|e| input(e.into()))?;
+    let scene = load_scene(&a.scene).map_err(|e| input(e.into()))?;
     let out = a
         .out
         .clone()
@@ -848,7 +848,7 @@ fn load_scenes(
     };
     paths
         .iter()
-        .map(|p| catoptric::scene::Scene::load(p).map_err(|e| Ok(InputError(e.into()))))
+        .map(|p| load_scene(p).map_err(|e| Ok(InputError(e.into()))))
         .collect()
 }
 
@@ -962,7 +962,7 @@ fn export_mitsuba(
     out: &std::path::Path,
     spp: u32,
 ) -> Result<(), Result<InputError, anyhow::Error>> {
-    let scene = catoptric::scene::Scene::load(path).map_err(|e| Ok(InputError(e.into())))?;
+    let scene = load_scene(path).map_err(|e| Ok(InputError(e.into())))?;
     let xml = catoptric::export::export_mitsuba(&scene, out, spp).map_err(|e| match e {
         catoptric::export::ExportError::Unsupported { .. } => Ok(InputError(e.into())),
         other => Err(other.into()),
@@ -1019,4 +1019,14 @@ fn stability(out: &std::path::Path, json: bool) -> Result<(), Result<InputError,
     }
     println!("stability page → {}", page.display());
     Ok(())
+}
+
+/// Loads a scene and prints its warnings (doubtful but accepted input, e.g. an unreadable
+/// `mtllib`) to stderr, as every command that loads a scene does.
+fn load_scene(path: &std::path::Path) -> Result<catoptric::scene::Scene, catoptric::SceneError> {
+    let scene = catoptric::scene::Scene::load(path)?;
+    for w in &scene.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    Ok(scene)
 }

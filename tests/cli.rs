@@ -488,3 +488,39 @@ fn a_sweep_validates_every_configuration_before_it_writes() {
     assert_eq!(code, 2);
     assert!(!fresh.exists());
 }
+
+/// Scene warnings (an unreadable `mtllib`) are printed by every command that loads the scene,
+/// not by `check` alone.
+#[test]
+fn scene_warnings_are_printed_by_render_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("m.obj"),
+        "mtllib nope.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("s.toml"),
+        "[camera]\neye = [3.0, 0.0, 1.0]\ntarget = [0.0, 0.0, 0.0]\nfov_y_deg = 40.0\nresolution = [32, 24]\n\n[mirror]\nshape = \"sphere\"\nradius = 1.0\n\n[[objects]]\nkind = \"mesh\"\npath = \"m.obj\"\n",
+    )
+    .unwrap();
+    let scene = d.join("s.toml");
+    let out = d.join("out");
+    for args in [
+        vec!["check", scene.to_str().unwrap()],
+        vec![
+            "render",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        let (code, stdout, err) = catoptric(&args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        assert!(
+            format!("{stdout}{err}").contains("its material library could not be read"),
+            "{args:?}: {stdout}{err}"
+        );
+    }
+}
