@@ -40,7 +40,7 @@ pub enum CsvError {
         field: String,
         message: String,
     },
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         #[source]

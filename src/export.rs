@@ -40,7 +40,7 @@ pub const MIRROR_RINGS: usize = 256;
 /// Errors of the export.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         path: String,
         #[source]

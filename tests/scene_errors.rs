@@ -94,6 +94,8 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
         ("line as a mirror", with("shape = \"sphere\"\nradius = 1.0", "shape = \"raw\"\ncoefficients = [0.0, 0.0, 0.0]\nz_range = [-1.0, 1.0]"), "scenes/test.toml:8:1: mirror.shape: the quadric A=0, B=0, C=0 is x² + y² = 0: the z axis, a line, not a mirror surface"),
         ("tessellation level at the u32 maximum", format!("{BASE}\n[tessellation]\nbase_level = 4294967295\nmax_level = 4294967295\n"), "scenes/test.toml:17:1: tessellation.base_level: must be at most 4096, got 4294967295"),
         ("vertex cap without bound", format!("{BASE}\n[tessellation]\nvertex_cap = 9223372036854775807\n"), "scenes/test.toml:17:1: tessellation.vertex_cap: must be between 1 and 16000000, got 9223372036854775807"),
+        ("subnormal radius", with("radius = 1.0", "radius = 1e-320"), "scenes/test.toml:9:1: mirror.radius: 1e-320 is below 1e-6, the smallest length or rate a scene may use"),
+        ("missing mirror table", BASE.replace("[mirror]\nshape = \"sphere\"\nradius = 1.0\n", ""), "scenes/test.toml:1:1: missing table `mirror` (every scene needs [camera] and [mirror])"),
         ("environment with both", format!("{BASE}\n[environment]\ncolor = [0.0, 0.0, 0.0]\nmap = \"assets/sky.exr\"\n"), "scenes/test.toml:18:1: environment.map: give either `color` or `map`, not both"),
     ]
 }

@@ -37,7 +37,7 @@ pub struct MitsubaCheck {
 pub enum MitsubaError {
     #[error("{path}: not found (run scripts/mitsuba_check.py first, see README)")]
     Missing { path: String },
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Read {
         path: String,
         source: std::io::Error,

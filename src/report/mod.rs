@@ -184,7 +184,7 @@ pub enum ReportError {
     Tessellate(#[from] TessellateError),
     #[error(transparent)]
     Mitsuba(#[from] mitsuba::MitsubaError),
-    #[error("cannot write the report into {dir}: {source}")]
+    #[error("cannot write the report into {dir}")]
     Io {
         dir: String,
         #[source]

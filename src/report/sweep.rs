@@ -112,7 +112,7 @@ pub enum SweepError {
     /// `merge` found no shard files, or not all the shards of one split.
     #[error("{dir}: cannot merge: {message}")]
     Shards { dir: String, message: String },
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}")]
     Io {
         path: String,
         #[source]
@@ -327,6 +327,12 @@ pub fn run_sweep(
 /// Merges the shard files in `out` into `sweep.csv` (sorted, one row per configuration).
 pub fn merge(out: &Path) -> Result<Vec<Row>, SweepError> {
     let mut rows: Vec<Row> = Vec::new();
+    if !out.is_dir() {
+        return Err(SweepError::Shards {
+            dir: out.display().to_string(),
+            message: "no such folder, so no shard files to merge".into(),
+        });
+    }
     let entries = std::fs::read_dir(out).map_err(|e| SweepError::Io {
         path: out.display().to_string(),
         source: e,

@@ -304,14 +304,32 @@ impl Scene {
     pub fn from_str(text: &str, path: &Path) -> Result<Self, SceneError> {
         let loc = Locator::new(path, text);
         let desc: SceneDesc = toml::from_str(text).map_err(|e| {
-            let start = e.span().map_or(0, |s| s.start);
-            let (line, column) = loc.line_col(start);
-            SceneError::At {
-                file: loc.file.clone(),
-                line,
-                column,
-                key: loc.key_at(start),
-                message: e.message().trim().to_string(),
+            let span = e.span().unwrap_or(0..0);
+            let (line, column) = loc.line_col(span.start);
+            let message = e.message().trim().to_string();
+            // A required top-level table missing is the document's fault, not the first key's
+            // there (a missing `[mirror]` was blamed on `camera`).
+            let whole = span.start == 0;
+            match message
+                .strip_prefix("missing field ")
+                .filter(|f| matches!(*f, "`camera`" | "`mirror`"))
+            {
+                Some(field) if whole => SceneError::At {
+                    file: loc.file.clone(),
+                    line,
+                    column,
+                    key: String::new(),
+                    message: format!(
+                        "missing table {field} (every scene needs [camera] and [mirror])"
+                    ),
+                },
+                _ => SceneError::At {
+                    file: loc.file.clone(),
+                    line,
+                    column,
+                    key: loc.key_at(span.start),
+                    message,
+                },
             }
         })?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
@@ -335,6 +353,9 @@ struct Builder<'a> {
 
 use Seg::{Index as I, Key as K};
 
+/// The smallest positive length, size or rate a scene may give (scene units).
+pub const MIN_POSITIVE: f64 = 1e-6;
+
 impl Builder<'_> {
     fn finite(&self, path: &[Seg], v: f64) -> Result<f64, SceneError> {
         if !v.is_finite() {
@@ -351,12 +372,21 @@ impl Builder<'_> {
         }
     }
 
+    /// A positive size, count or rate of at least [`MIN_POSITIVE`] (a radius of 1e-320 is
+    /// positive but no length a mirror or an object can have: its figures are all rounding).
     fn positive(&self, path: &[Seg], v: f64) -> Result<f64, SceneError> {
         let v = self.finite(path, v)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
+        if !(v > 0.0) {
             Err(self.loc.err(path, format!("must be positive, got {v}")))
+        } else if v < MIN_POSITIVE {
+            Err(self.loc.err(
+                path,
+                format!(
+                    "{v:e} is below {MIN_POSITIVE:e}, the smallest length or rate a scene may use"
+                ),
+            ))
+        } else {
+            Ok(v)
         }
     }
 
