@@ -223,29 +223,29 @@ struct RenderArgs {
     /// Frames to render: N, or A..B (B excluded). Default: every frame of the scene.
     #[arg(long, value_parser = parse_frames)]
     frames: Option<(u32, u32)>,
-    /// Reference: stratified samples per pixel for the image.
-    #[arg(long, default_value_t = 1)]
-    spp: u32,
+    /// Reference: stratified samples per pixel for the image (default 1).
+    #[arg(long)]
+    spp: Option<u32>,
     /// Reference: jitter each stratum's sample with this seed (default: strata centres).
     #[arg(long)]
     seed: Option<u64>,
     /// Forward: CPVV on or off (default: as the scene says).
     #[arg(long, value_enum)]
     cpvv: Option<OnOff>,
-    /// Forward: occlusion inside the reflection.
-    #[arg(long, value_enum, default_value_t = OcclusionArg::Exact)]
-    occlusion: OcclusionArg,
-    /// Forward: the reflection-point solver.
-    #[arg(long, value_enum, default_value_t = SolverArg::Fast)]
-    solver: SolverArg,
-    /// Forward: solver arithmetic. f32 re-solves in f64 every vertex whose predicted image
-    /// error exceeds 0.025 px (counted as vertices_f64_fallback in frame.json).
-    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
-    precision: PrecisionArg,
-    /// Forward: per-pixel outputs. `rgb` is the real-time pass (f32 shading; writes rgb.png,
-    /// rgb.exr and frame.json only).
-    #[arg(long, value_enum, default_value_t = OutputsArg::All)]
-    outputs: OutputsArg,
+    /// Forward: occlusion inside the reflection (default exact).
+    #[arg(long, value_enum)]
+    occlusion: Option<OcclusionArg>,
+    /// Forward: the reflection-point solver (default fast).
+    #[arg(long, value_enum)]
+    solver: Option<SolverArg>,
+    /// Forward: solver arithmetic (default f64). f32 re-solves in f64 every vertex whose
+    /// predicted image error exceeds 0.025 px (counted as vertices_f64_fallback in frame.json).
+    #[arg(long, value_enum)]
+    precision: Option<PrecisionArg>,
+    /// Forward: per-pixel outputs (default all). `rgb` is the real-time pass (f32 shading;
+    /// writes rgb.png, rgb.exr and frame.json only).
+    #[arg(long, value_enum)]
+    outputs: Option<OutputsArg>,
     /// Output directory (default: reports/<scene>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -616,10 +616,28 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
             scene.frames
         )));
     }
-    if a.spp == 0 || a.spp > 4096 {
+    // Each option belongs to one method: one given for the other is refused, not ignored.
+    let forward_only = [
+        ("--cpvv", a.cpvv.is_some()),
+        ("--occlusion", a.occlusion.is_some()),
+        ("--solver", a.solver.is_some()),
+        ("--precision", a.precision.is_some()),
+        ("--outputs", a.outputs.is_some()),
+    ];
+    let reference_only = [("--spp", a.spp.is_some()), ("--seed", a.seed.is_some())];
+    let (other, not_here) = match a.method {
+        MethodArg::Forward => ("reference", &reference_only[..]),
+        MethodArg::Reference => ("forward", &forward_only[..]),
+    };
+    if let Some((flag, _)) = not_here.iter().find(|(_, given)| *given) {
         return Err(input(anyhow::anyhow!(
-            "--spp must be between 1 and 4096, got {}",
-            a.spp
+            "{flag} applies to --method {other} only"
+        )));
+    }
+    let spp = a.spp.unwrap_or(1);
+    if spp == 0 || spp > 4096 {
+        return Err(input(anyhow::anyhow!(
+            "--spp must be between 1 and 4096, got {spp}"
         )));
     }
     let out = a
@@ -645,18 +663,21 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     match a.method {
         MethodArg::Forward => {
             let params = ForwardParams {
-                solver: solver_of(a.solver),
-                occlusion: match a.occlusion {
+                solver: solver_of(a.solver.unwrap_or(SolverArg::Fast)),
+                occlusion: match a.occlusion.unwrap_or(OcclusionArg::Exact) {
                     OcclusionArg::Painter => Occlusion::Painter,
                     OcclusionArg::Exact => Occlusion::Exact,
                 },
                 cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
-                precision: precision_of(a.precision),
+                precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
             };
             let mut r = ForwardRenderer::new(&scene, params).map_err(|e| input(e.into()))?;
             let cam = scene.camera_at(0);
-            let mut f =
-                catoptric::frame::Frame::with_outputs(cam.width, cam.height, a.outputs.outputs());
+            let mut f = catoptric::frame::Frame::with_outputs(
+                cam.width,
+                cam.height,
+                a.outputs.unwrap_or(OutputsArg::All).outputs(),
+            );
             // CPVV staleness depends on the frames before: render from frame 0, write the asked.
             for frame in 0..f1 {
                 r.render_into(frame, &mut f);
@@ -669,7 +690,7 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         }
         MethodArg::Reference => {
             let params = catoptric::reference::TraceParams {
-                spp: a.spp,
+                spp,
                 jitter_seed: a.seed,
             };
             for frame in f0..f1 {

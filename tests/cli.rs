@@ -349,6 +349,25 @@ fn bad_input_round_two_exits_2_and_changes_nothing() {
             "cannot merge: shards 1/2 are missing",
         ),
         (
+            vec![
+                "render",
+                scene,
+                "--method",
+                "reference",
+                "--solver",
+                "polynomial",
+            ],
+            "--solver applies to --method forward only",
+        ),
+        (
+            vec!["render", scene, "--method", "reference", "--cpvv", "on"],
+            "--cpvv applies to --method forward only",
+        ),
+        (
+            vec!["render", scene, "--spp", "4"],
+            "--spp applies to --method reference only",
+        ),
+        (
             vec!["render", scene, "--frames", "4294967295"],
             "expected N or A..B with A < B",
         ),
