@@ -580,7 +580,8 @@ fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Re
 
 fn check(path: &std::path::Path, json: bool) -> Result<(), Result<InputError, anyhow::Error>> {
     let scene = catoptric::scene::Scene::load(path).map_err(|e| Ok(InputError(e.into())))?;
-    let mesh = catoptric::tessellate::tessellate(&scene).map_err(|e| Ok(InputError(e.into())))?;
+    let mesh =
+        catoptric::tessellate::tessellate(&scene).map_err(|e| Ok(InputError(in_scene(path, e))))?;
     let summary = catoptric::tessellate::SceneSummary::of(&scene, &mesh);
     if json {
         println!(
@@ -671,7 +672,8 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
                 cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
                 precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
             };
-            let mut r = ForwardRenderer::new(&scene, params).map_err(|e| input(e.into()))?;
+            let mut r =
+                ForwardRenderer::new(&scene, params).map_err(|e| input(in_scene(&a.scene, e)))?;
             let cam = scene.camera_at(0);
             let mut f = catoptric::frame::Frame::with_outputs(
                 cam.width,
@@ -834,7 +836,7 @@ fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
             bar.set_message(format!("level {} {:?}", cfg.tessellation, cfg.occlusion));
         })
         .map_err(|e| match e {
-            catoptric::report::sweep::SweepError::Tessellate(t) => input(t.into()),
+            catoptric::report::sweep::SweepError::Tessellate(t) => input(in_scene(&a.scene, t)),
             e @ catoptric::report::sweep::SweepError::Csv { .. } => input(e.into()),
             other => Err(other.into()),
         })?;
@@ -1050,4 +1052,9 @@ fn load_scene(path: &std::path::Path) -> Result<catoptric::scene::Scene, catoptr
         eprintln!("warning: {}: {w}", path.display());
     }
     Ok(scene)
+}
+
+/// A scene's error that names no file (a vertex cap, …), prefixed with the scene file.
+fn in_scene(path: &std::path::Path, e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("{}: {e}", path.display())
 }
