@@ -15,11 +15,18 @@
 //!   to the branches on the mirror; there the rim's triangles are still dropped).
 //! - **Contour** (no reflection point even on the extended sheet: the point is behind the
 //!   mirror, in the shadow of its silhouette): each edge from a vertex with a point `a` to one
-//!   without `b` is cut where visibility ends, `P(t) = a + t (b − a)`, by bisection on `t` with
-//!   an exact solve at every step (the last visible solve is the new vertex, so points on the
-//!   boundary are solved, not interpolated); the visible part of the triangle is drawn as a
-//!   triangle or a quad. An edge is cut once a frame and shared by both its triangles, so
-//!   neighbours meet at the same point.
+//!   without `b` is cut where visibility ends, `P(t) = a + t (b − a)`, by bisection on `t` (on a
+//!   convex face seen from outside with a solve-free test, the segment from the eye to `P(t)`
+//!   entering the mirror's body; elsewhere with a solve at every step), and the last visible
+//!   point is solved: points on the boundary are solved, not interpolated. An edge is cut once a
+//!   frame and shared by both its triangles, so neighbours meet at the same point. The visible
+//!   part is fanned from a visible corner, with boundary points solved between the two cuts
+//!   wherever the chord strays from the boundary's image by more than [`CHORD_PX`], and a skirt
+//!   of `CONTOUR_SKIRT_PX` drawn past the chain of cuts (the mask trims it at the contour).
+//!   Notches — edges whose two ends reflect but whose middle is in the shadow ([`Rim::notch`]) —
+//!   split both their triangles at a hidden vertex, which is then cut like any.
+//! - **Outlines** (edges no other triangle shares, [`outline_edges`]): split at solved midpoints
+//!   where their image bends from the chord by more than [`CHORD_PX`] ([`Rim::split_edge`]).
 
 use super::Solutions;
 use crate::quadric::{Mirror, Surface};
@@ -39,7 +46,7 @@ const STEP_PX: f64 = 0.01;
 /// more than this (px).
 pub(super) const CHORD_PX: f64 = 0.1;
 
-/// Most levels of chord splitting (up to 2⁶ − 1 boundary points between two cuts).
+/// Most levels of chord and outline splitting (up to 2⁴ − 1 points between two ends).
 const MAX_SPLITS: u32 = 4;
 
 /// |n̂ · û_c| below which a reflection point counts as near the contour ([`Rim::grazes`]):
@@ -52,7 +59,8 @@ const NOTCH_SAMPLES: u32 = 7;
 /// Solves for the boundary of the mirror's image: the points past the rim and the edges' cuts.
 pub(super) struct Rim {
     mirror: Mirror,
-    /// The extended sheet (`None` where the quadric is not convex).
+    /// The extended sheet (`None` unless the face is the convex side of a convex sheet and the
+    /// extent does not already span the whole sheet).
     extended: Option<Mirror>,
     /// The true extent, in the mirror frame.
     surface: Surface<f64>,
