@@ -492,8 +492,30 @@ fn a_sweep_validates_every_configuration_before_it_writes() {
     // Resuming with another level list: row 0 was level 2, now level 4.
     let (code, _, err) = run("4", true);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("is not this sweep's configuration 0"), "{err}");
+    assert!(err.contains("belongs to sweep definition"), "{err}");
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), complete);
+    // Shards of two different sweeps are not merged.
+    let split = d.join("split");
+    let split = split.to_str().unwrap();
+    for (shard, levels) in [("0/2", "2,3"), ("1/2", "2,4")] {
+        let (code, _, err) = catoptric(&[
+            "sweep",
+            scene,
+            "--tessellation",
+            levels,
+            "--repeats",
+            "1",
+            "--shard",
+            shard,
+            "--out",
+            split,
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let (code, _, err) = catoptric(&["sweep", scene, "--merge", "--out", split]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("shards of different sweeps"), "{err}");
+    assert!(!std::path::Path::new(split).join("sweep.csv").exists());
     // A failed first run leaves no folder behind.
     let fresh = d.join("fresh");
     let (code, _, _) = catoptric(&[

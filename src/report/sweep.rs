@@ -42,6 +42,37 @@ pub struct SweepSpec {
 }
 
 impl SweepSpec {
+    /// A hash (FNV-1a, 64 bits, hex) of what the sweep's results depend on: the scene (name,
+    /// camera, mirror, tessellation and CPVV settings, objects) and the configuration lists and
+    /// frames (not the repeats, which only change timings).
+    pub fn definition(&self, scene: &Scene) -> String {
+        let text = format!(
+            "{}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{}",
+            scene.name,
+            scene.camera,
+            scene.mirror,
+            scene.tessellation,
+            scene.cpvv,
+            scene
+                .objects
+                .iter()
+                .map(|o| (&o.name, o.position))
+                .collect::<Vec<_>>(),
+            self.tessellation,
+            self.cpvv_refresh,
+            self.solvers.iter().map(|s| s.name()).collect::<Vec<_>>(),
+            self.occlusions
+                .iter()
+                .map(|&o| occlusion_name(o))
+                .collect::<Vec<_>>(),
+            self.frames
+        );
+        let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        });
+        format!("{hash:016x}")
+    }
+
     /// Every configuration, in a fixed order (the index is the row's identity).
     pub fn configs(&self) -> Vec<Config> {
         let mut out = Vec::new();
@@ -68,6 +99,9 @@ impl SweepSpec {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Row {
     pub config: usize,
+    /// The sweep definition the row belongs to ([`SweepSpec::definition`]): resume and merge
+    /// refuse rows of another.
+    pub definition: String,
     pub tessellation: u32,
     /// 0 = CPVV off.
     pub cpvv_refresh: u32,
@@ -239,6 +273,7 @@ fn measure(
     let t = Timing::of(&total);
     Ok(Row {
         config: cfg.index,
+        definition: String::new(),
         tessellation: cfg.tessellation,
         cpvv_refresh: cfg.cpvv_refresh.unwrap_or(0),
         solver: cfg.solver.name().into(),
@@ -282,8 +317,18 @@ pub fn run_sweep(
     } else {
         Vec::new()
     };
-    // Resumed rows must be the rows of this sweep's definition: a row is kept only where its
-    // index names the same configuration (levels, CPVV, solver, occlusion) as now.
+    // Resumed rows must be the rows of this sweep's definition: the same definition hash, and
+    // an index that names the same configuration (levels, CPVV, solver, occlusion) as now.
+    let definition = spec.definition(scene);
+    if let Some(r) = rows.iter().find(|r| r.definition != definition) {
+        return Err(SweepError::Csv {
+            path: path.display().to_string(),
+            message: format!(
+                "row of configuration {} belongs to sweep definition {}, not this one ({definition}): resume with the scene and options of the run that wrote it, or write to another --out",
+                r.config, r.definition
+            ),
+        });
+    }
     for r in &rows {
         let same = configs
             .iter()
@@ -316,7 +361,10 @@ pub fn run_sweep(
     let mut references = BTreeMap::new();
     for (k, cfg) in todo.iter().enumerate() {
         progress(k, todo.len(), cfg);
-        let row = measure(scene, cfg, spec.frames, spec.repeats, &mut references)?;
+        let row = Row {
+            definition: definition.clone(),
+            ..measure(scene, cfg, spec.frames, spec.repeats, &mut references)?
+        };
         rows.push(row);
         rows.sort_by_key(|r| r.config);
         write_rows(&path, &rows)?;
@@ -394,6 +442,15 @@ pub fn merge(out: &Path) -> Result<Vec<Row>, SweepError> {
     }
     for f in files {
         for r in read_rows(&f)? {
+            // Every shard of one sweep carries its definition's hash.
+            if let Some(q) = rows.first().filter(|q| q.definition != r.definition) {
+                return Err(refuse(format!(
+                    "{} belongs to sweep definition {}, the other shards to {}: shards of different sweeps",
+                    f.display(),
+                    r.definition,
+                    q.definition
+                )));
+            }
             if !rows.iter().any(|q| q.config == r.config) {
                 rows.push(r);
             }
