@@ -96,6 +96,8 @@ fn cases() -> Vec<(&'static str, String, &'static str)> {
         ("vertex cap without bound", format!("{BASE}\n[tessellation]\nvertex_cap = 9223372036854775807\n"), "scenes/test.toml:17:1: tessellation.vertex_cap: must be between 1 and 16000000, got 9223372036854775807"),
         ("subnormal radius", with("radius = 1.0", "radius = 1e-320"), "scenes/test.toml:9:1: mirror.radius: 1e-320 is below 1e-6, the smallest length or rate a scene may use"),
         ("missing mirror table", BASE.replace("[mirror]\nshape = \"sphere\"\nradius = 1.0\n", ""), "scenes/test.toml:1:1: missing table `mirror` (every scene needs [camera] and [mirror])"),
+        ("empty texture path", object("kind = \"quad\"\nsize = [1.0, 1.0]\ntexture = \"\""), "scenes/test.toml:19:1: objects[1].texture: is empty: give the path of an image file"),
+        ("directory as a texture", object("kind = \"quad\"\nsize = [1.0, 1.0]\ntexture = \"assets\""), "scenes/test.toml:19:1: objects[1].texture: scenes/assets is not a regular file"),
         ("environment with both", format!("{BASE}\n[environment]\ncolor = [0.0, 0.0, 0.0]\nmap = \"assets/sky.exr\"\n"), "scenes/test.toml:18:1: environment.map: give either `color` or `map`, not both"),
     ]
 }
