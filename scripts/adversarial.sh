@@ -61,5 +61,14 @@ run bench solvers --points 0
 run bench reference --repeats 0
 run project --quadric 0,0,0 --z-range -1,1 --eye 0,0,3 --points in.csv --out o.csv
 run project --quadric 1,0,1 --eye 0,0,3 --points in.csv --out in.csv
+# Above the memory budget: a 4096 x 3072 render (2 GiB), 2^32 benchmark points, a device as CSV,
+# a scene file above its size cap.
+printf '%s\n%s\n' "$(printf '%s' "$base" | sed 's/resolution = .*/resolution = [4096, 3072]/')" "$quad" > big.toml
+run render big.toml --out r
+run render big.toml --method reference --out r
+run bench solvers --points 4294967295
+run project --quadric 1,0,1 --eye 0,0,3 --points /dev/zero --out o.csv
+head -c 5000000 /dev/zero | tr '\0' '#' > long.toml
+run check long.toml
 if [ "$fail" -ne 0 ]; then exit 1; fi
 echo "adversarial inputs: every case exits 2 under a 1 GiB address-space limit"

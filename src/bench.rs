@@ -352,8 +352,7 @@ pub fn level_for_vertex_count(scene: &crate::scene::Scene, target: usize) -> (u3
         // Uniform tessellation at `level`: the count grows as level², so every target is reachable.
         s.tessellation.base_level = level;
         s.tessellation.max_level = level;
-        s.tessellation.vertex_cap = u64::MAX;
-        crate::tessellate::tessellate(&s).map_or(usize::MAX, |m| m.vertex_count())
+        crate::tessellate::vertex_estimate(&s).min(usize::MAX as u64) as usize
     };
     let (mut best, mut best_n) = (1, count(1));
     for level in 2..=256 {

@@ -45,6 +45,7 @@ pub mod compare;
 pub mod export;
 pub mod forward;
 pub mod frame;
+pub mod limits;
 pub mod parallel;
 pub mod reference;
 pub mod report;

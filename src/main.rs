@@ -1,6 +1,6 @@
 //! The `catoptric` command line: a thin layer over library calls.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use catoptric::bench::bench_solvers;
 use catoptric::project::{project_points, read_points, write_atomically, write_csv};
 use catoptric::{Extent, Face, Mirror, Precision, Quadric, Solver};
@@ -20,6 +20,30 @@ struct Cli {
     /// Without a subcommand: `report` on the shipped default scene (scenes/toy_room.toml).
     #[command(subcommand)]
     command: Option<Command>,
+    /// Memory budget (GiB): a command whose estimated peak memory is above it is refused
+    /// before any work (exit code 2).
+    #[arg(long, global = true, value_name = "GIB", default_value_t = 1.0, value_parser = parse_gib)]
+    max_memory: f64,
+}
+
+fn parse_gib(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("not a number: {s}"))?;
+    if !(v > 0.0 && v <= 1e6) {
+        return Err(format!("must be above 0 and at most 1000000 GiB, got {s}"));
+    }
+    Ok(v)
+}
+
+/// The most timed repeats (or timed frames) a benchmark, report or sweep accepts.
+const MAX_REPEATS: u64 = 1000;
+
+/// Refuses (exit code 2) work above the memory budget.
+fn within_budget(
+    f: catoptric::limits::Footprint,
+    what: impl std::fmt::Display,
+) -> Result<(), Result<InputError, anyhow::Error>> {
+    f.check(&what.to_string())
+        .map_err(|e| Ok(InputError(e.into())))
 }
 
 #[derive(Subcommand)]
@@ -99,7 +123,7 @@ enum BenchWhat {
         #[arg(long, value_delimiter = ',', default_value = "1200,7400,10000,15000")]
         vertices: Vec<usize>,
         /// Timed frames per measurement.
-        #[arg(long, default_value_t = 12, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+        #[arg(long, default_value_t = 12, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
         frames: usize,
         /// Per-pixel outputs each frame computes.
         #[arg(long, value_enum, default_value_t = OutputsArg::Rgb)]
@@ -115,7 +139,7 @@ enum BenchWhat {
         width: u32,
         #[arg(long, default_value_t = 720)]
         height: u32,
-        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
         repeats: usize,
         #[arg(long)]
         json: bool,
@@ -129,7 +153,7 @@ enum BenchWhat {
         #[arg(long, default_value_t = 20_000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
         points: usize,
         /// Timed repeats per measurement (after one warm-up).
-        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
         repeats: usize,
         /// Seed of the random workload.
         #[arg(long, default_value_t = 2026)]
@@ -148,16 +172,16 @@ struct ReportArgs {
     #[arg(long, default_value = "reports")]
     out: PathBuf,
     /// Timed repeats per setting (median and 95 % interval).
-    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
     repeats: usize,
     /// Base tessellation levels of the sweep (1 to 4096).
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     levels: Vec<u32>,
     /// Reference samples per pixel for the image.
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
     spp: u32,
     /// Frames of the camera path in the CPVV study (default: the scene's, at most 24).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_REPEATS as i64))]
     cpvv_frames: Option<u32>,
     /// Include the Mitsuba 3 cross-check from DIR/summary.json (scripts/mitsuba_check.py's
     /// output; default: OUT/<scene>/mitsuba/ when it exists). With several scenes, DIR/<scene>/.
@@ -182,10 +206,10 @@ struct SweepArgs {
     #[arg(long, value_enum, value_delimiter = ',', default_value = "exact")]
     occlusion: Vec<OcclusionArg>,
     /// Frames of the camera path for CPVV configurations (default: the scene's, at most 24).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_REPEATS as i64))]
     frames: Option<u32>,
     /// Timed repeats per configuration.
-    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
     repeats: usize,
     /// Output directory (default: reports/<scene>/sweep).
     #[arg(long)]
@@ -392,6 +416,7 @@ struct InputError(anyhow::Error);
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    catoptric::limits::set_budget((cli.max_memory * (1u64 << 30) as f64) as u64);
     let command = cli.command.unwrap_or(Command::Report(ReportArgs {
         scenes: Vec::new(),
         out: PathBuf::from("reports"),
@@ -420,7 +445,7 @@ fn main() -> ExitCode {
                     seed,
                     only,
                 },
-        } => bench(json, points, repeats, seed, &only).map_err(Err),
+        } => bench(json, points, repeats, seed, &only),
         Command::Bench {
             what:
                 BenchWhat::Forward {
@@ -515,6 +540,13 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
             a.out.display()
         )));
     }
+    within_budget(
+        catoptric::limits::Footprint {
+            csv_bytes: std::fs::metadata(&a.points).map_or(0, |m| m.len()),
+            ..Default::default()
+        },
+        format!("project {}", a.points.display()),
+    )?;
     let points = read_points(&a.points).map_err(|e| input(e.into()))?;
     let solver = match a.solver {
         SolverArg::QuadricIntersection => Solver::QuadricIntersection,
@@ -541,10 +573,21 @@ fn project(a: ProjectArgs) -> Result<(), Result<InputError, anyhow::Error>> {
     Ok(())
 }
 
-fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Result<()> {
-    if points == 0 || repeats == 0 {
-        bail!("--points and --repeats must be positive");
-    }
+fn bench(
+    json: bool,
+    points: usize,
+    repeats: usize,
+    seed: u64,
+    only: &str,
+) -> Result<(), Result<InputError, anyhow::Error>> {
+    within_budget(
+        catoptric::limits::Footprint {
+            points: points as u64,
+            bytes_per_point: catoptric::limits::SOLVER_BENCH_BYTES_PER_POINT,
+            ..Default::default()
+        },
+        "bench solvers",
+    )?;
     let bar = indicatif::ProgressBar::new(5 * 2 * 4 * 2 * 2);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"),
@@ -555,8 +598,7 @@ fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Re
     });
     bar.finish_and_clear();
     if json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
+        return print_json(&rows);
     }
     println!(
         "{:<22} {:<18} {:<8} {:<4} {:>3} {:>14} {:>25}",
@@ -580,6 +622,16 @@ fn bench(json: bool, points: usize, repeats: usize, seed: u64, only: &str) -> Re
 
 fn check(path: &std::path::Path, json: bool) -> Result<(), Result<InputError, anyhow::Error>> {
     let scene = catoptric::scene::Scene::load(path).map_err(|e| Ok(InputError(e.into())))?;
+    within_budget(
+        catoptric::limits::scene_footprint(
+            &scene,
+            0,
+            catoptric::limits::PixelCost::Frame,
+            [&scene],
+            false,
+        ),
+        format!("check {}", path.display()),
+    )?;
     let mesh =
         catoptric::tessellate::tessellate(&scene).map_err(|e| Ok(InputError(in_scene(path, e))))?;
     let summary = catoptric::tessellate::SceneSummary::of(&scene, &mesh);
@@ -635,6 +687,19 @@ fn render(a: RenderArgs) -> Result<(), Result<InputError, anyhow::Error>> {
             "{flag} applies to --method {other} only"
         )));
     }
+    within_budget(
+        catoptric::limits::scene_footprint(
+            &scene,
+            catoptric::limits::scene_pixels(&scene),
+            catoptric::limits::PixelCost::Frame,
+            match a.method {
+                MethodArg::Forward => Some(&scene),
+                MethodArg::Reference => None,
+            },
+            true,
+        ),
+        format!("render {}", a.scene.display()),
+    )?;
     let spp = a.spp.unwrap_or(1);
     if spp == 0 || spp > 4096 {
         return Err(input(anyhow::anyhow!(
@@ -776,6 +841,7 @@ fn report(a: ReportArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         let (rep, index) = result.map_err(|e| match e {
             catoptric::report::ReportError::Tessellate(t) => input(t.into()),
             catoptric::report::ReportError::Mitsuba(m) => input(m.into()),
+            catoptric::report::ReportError::OverBudget(m) => input(m.into()),
             other => Err(other.into()),
         })?;
         print!("{}", summary(&rep, &index));
@@ -837,7 +903,8 @@ fn sweep(a: SweepArgs) -> Result<(), Result<InputError, anyhow::Error>> {
         })
         .map_err(|e| match e {
             catoptric::report::sweep::SweepError::Tessellate(t) => input(in_scene(&a.scene, t)),
-            e @ catoptric::report::sweep::SweepError::Csv { .. } => input(e.into()),
+            e @ (catoptric::report::sweep::SweepError::Csv { .. }
+            | catoptric::report::sweep::SweepError::OverBudget(_)) => input(e.into()),
             other => Err(other.into()),
         })?;
         bar.finish_and_clear();
@@ -898,6 +965,22 @@ fn bench_forward_cmd(
         scenes,
         &["scenes/toy_room.toml", "scenes/ancient_corridor.toml"],
     )?;
+    for s in &scenes {
+        let most = vertices
+            .iter()
+            .map(|&n| catoptric::bench::level_for_vertex_count(s, n).1)
+            .max()
+            .unwrap_or(0);
+        let mut f = catoptric::limits::scene_footprint(
+            s,
+            w as u64 * h as u64,
+            catoptric::limits::PixelCost::Frame,
+            None,
+            true,
+        );
+        f.vertices = most as u64;
+        within_budget(f, format!("bench forward on {}", s.name))?;
+    }
     let mut rows = Vec::new();
     for s in &scenes {
         for &n in vertices {
@@ -955,6 +1038,18 @@ fn bench_reference_cmd(
             "scenes/particles.toml",
         ],
     )?;
+    for s in &scenes {
+        within_budget(
+            catoptric::limits::scene_footprint(
+                s,
+                w as u64 * h as u64,
+                catoptric::limits::PixelCost::Frame,
+                None,
+                false,
+            ),
+            format!("bench reference on {}", s.name),
+        )?;
+    }
     let rows: Vec<_> = scenes
         .iter()
         .map(|s| catoptric::bench::bench_reference(s, w, h, repeats))
@@ -986,6 +1081,16 @@ fn export_mitsuba(
     spp: u32,
 ) -> Result<(), Result<InputError, anyhow::Error>> {
     let scene = load_scene(path).map_err(|e| Ok(InputError(e.into())))?;
+    within_budget(
+        catoptric::limits::scene_footprint(
+            &scene,
+            0,
+            catoptric::limits::PixelCost::Frame,
+            None,
+            false,
+        ),
+        format!("export mitsuba {}", path.display()),
+    )?;
     let xml = catoptric::export::export_mitsuba(&scene, out, spp).map_err(|e| match e {
         catoptric::export::ExportError::Unsupported { .. } => Ok(InputError(e.into())),
         other => Err(other.into()),

@@ -21,10 +21,15 @@ use std::path::Path;
 /// Reads the points of a `catoptric project` input file.
 pub fn read_points(path: &Path) -> Result<Vec<DVec3>, CsvError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| CsvError::Io {
+    let io = |source| CsvError::Io {
         path: name.clone(),
         source,
-    })?;
+    };
+    // A device such as /dev/zero or a FIFO would be read without end.
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        return Err(io(std::io::Error::other("not a regular file")));
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     parse_points(&bytes, &name)
 }
 

@@ -1,5 +1,6 @@
 //! Every scene validation error class, with its exact located message.
 
+mod common;
 use catoptric::scene::Scene;
 use std::path::Path;
 
@@ -143,41 +144,9 @@ fn obj_errors_name_the_obj_line_and_the_scene_key() {
     }
 }
 
-/// A PNG file of `w × h` 1-bit grey texels: its header and an empty image stream (enough for a
-/// header check; a decoder would need w × h texels).
+/// A PNG file of `w × h` 1-bit grey texels, header only.
 fn huge_png(w: u32, h: u32) -> Vec<u8> {
-    fn crc32(bytes: &[u8]) -> u32 {
-        let mut c = !0u32;
-        for &b in bytes {
-            c ^= b as u32;
-            for _ in 0..8 {
-                c = if c & 1 != 0 {
-                    0xEDB8_8320 ^ (c >> 1)
-                } else {
-                    c >> 1
-                };
-            }
-        }
-        !c
-    }
-    let chunk = |kind: &[u8], data: &[u8]| {
-        let mut v = (data.len() as u32).to_be_bytes().to_vec();
-        let body: Vec<u8> = kind.iter().chain(data).copied().collect();
-        v.extend(&body);
-        v.extend(crc32(&body).to_be_bytes());
-        v
-    };
-    let mut ihdr = w.to_be_bytes().to_vec();
-    ihdr.extend(h.to_be_bytes());
-    ihdr.extend([1, 0, 0, 0, 0]); // 1 bit, grey, deflate, adaptive filter, no interlace
-    let mut png = vec![0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
-    png.extend(chunk(b"IHDR", &ihdr));
-    png.extend(chunk(
-        b"IDAT",
-        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
-    ));
-    png.extend(chunk(b"IEND", &[]));
-    png
+    common::png_header_only(w, h, 1, 0)
 }
 
 /// Assets that would fill memory or render wrong are refused from their headers and texels:

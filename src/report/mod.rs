@@ -184,6 +184,8 @@ pub enum ReportError {
     Tessellate(#[from] TessellateError),
     #[error(transparent)]
     Mitsuba(#[from] mitsuba::MitsubaError),
+    #[error(transparent)]
+    OverBudget(#[from] crate::limits::OverBudget),
     #[error("cannot write the report into {dir}")]
     Io {
         dir: String,
@@ -326,9 +328,7 @@ pub fn analyze(
     let mut levels = Vec::new();
     for &level in &opts.levels {
         progress(&format!("tessellation level {level}"));
-        let mut s = scene.clone();
-        s.tessellation.base_level = level;
-        s.tessellation.max_level = s.tessellation.max_level.max(level.saturating_mul(2));
+        let s = at_level(scene, level);
         let (f, ft, rt, _) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
         levels.push(LevelRow {
@@ -560,13 +560,36 @@ pub fn analyze(
     })
 }
 
+/// The scene tessellated at base level `level` (the sweeps' rows): the maximum level at least
+/// twice the base, so that the distance rule still refines near the mirror.
+pub fn at_level(scene: &Scene, level: u32) -> Scene {
+    let mut s = scene.clone();
+    s.tessellation.base_level = level;
+    s.tessellation.max_level = s.tessellation.max_level.max(level.saturating_mul(2));
+    s
+}
+
+/// What the report on `scene` holds at its largest: its frames and the forward renderer of the
+/// largest of its tessellations ([`crate::limits`]).
+pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprint {
+    let levels: Vec<Scene> = opts.levels.iter().map(|&l| at_level(scene, l)).collect();
+    crate::limits::scene_footprint(
+        scene,
+        crate::limits::scene_pixels(scene),
+        crate::limits::PixelCost::Report,
+        std::iter::once(scene).chain(&levels),
+        true,
+    )
+}
+
 /// Runs the report and writes it into `opts.out_dir` (see the module docs); returns the report
-/// and the path of `index.html`.
+/// and the path of `index.html`. A report above the memory budget is refused before any work.
 pub fn run(
     scene: &Scene,
     opts: &ReportOptions,
     progress: &dyn Fn(&str),
 ) -> Result<(Report, PathBuf), ReportError> {
+    footprint(scene, opts).check(&format!("the report on {}", scene.name))?;
     // The Mitsuba check is read first: a bad --mitsuba directory fails before any measurement.
     let mitsuba = match &opts.mitsuba {
         Some(dir) => Some(mitsuba::MitsubaCheck::load(dir)?),

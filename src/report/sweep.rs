@@ -141,6 +141,8 @@ pub fn without_timings(r: &Row) -> Row {
 pub enum SweepError {
     #[error(transparent)]
     Tessellate(#[from] crate::tessellate::TessellateError),
+    #[error(transparent)]
+    OverBudget(#[from] crate::limits::OverBudget),
     #[error("{path}: {message}")]
     Csv { path: String, message: String },
     /// `merge` found no shard files, or not all the shards of one split.
@@ -197,16 +199,28 @@ pub fn csv_path(out: &Path, shard: Option<(usize, usize)>) -> PathBuf {
 
 /// The scene as configuration `cfg` renders it.
 fn configured(scene: &Scene, cfg: &Config) -> Scene {
-    let mut s = scene.clone();
-    s.tessellation.base_level = cfg.tessellation;
-    s.tessellation.max_level = s
-        .tessellation
-        .max_level
-        .max(cfg.tessellation.saturating_mul(2));
+    let mut s = super::at_level(scene, cfg.tessellation);
     if let Some(k) = cfg.cpvv_refresh {
         s.cpvv.refresh_every = k;
     }
     s
+}
+
+/// What the sweep holds at its largest: a reference frame, a forward frame and the forward
+/// renderer of its largest tessellation ([`crate::limits`]).
+pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
+    let levels: Vec<Scene> = spec
+        .tessellation
+        .iter()
+        .map(|&l| super::at_level(scene, l))
+        .collect();
+    crate::limits::scene_footprint(
+        scene,
+        crate::limits::scene_pixels(scene),
+        crate::limits::PixelCost::Sweep,
+        &levels,
+        true,
+    )
 }
 
 /// The occlusion mode's name in the CSV.
@@ -311,6 +325,7 @@ pub fn run_sweep(
     for cfg in &configs {
         crate::tessellate::check_vertex_cap(&configured(scene, cfg))?;
     }
+    footprint(scene, spec).check(&format!("the sweep of {}", scene.name))?;
     let path = csv_path(out, shard);
     let mut rows = if resume {
         read_rows(&path)?

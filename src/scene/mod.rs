@@ -177,6 +177,14 @@ pub struct Particle {
 }
 
 impl Emitter {
+    /// The most particles alive at any frame: rate × lifetime, rounded up, plus one.
+    pub fn max_alive(&self) -> u64 {
+        (self.rate_per_frame * self.lifetime_frames)
+            .ceil()
+            .min(u64::MAX as f64) as u64
+            + 1
+    }
+
     /// The particles alive at `frame`: particle `i` is born at frame `i / rate` with a velocity
     /// drawn from its own seeded generator (so the set does not depend on when it is asked).
     pub fn particles_at(&self, frame: u32) -> Vec<Particle> {
@@ -293,7 +301,7 @@ impl Scene {
 
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = read_asset_text(path).map_err(|e| SceneError::File {
+        let text = read_asset_text(path, MAX_SCENE_BYTES).map_err(|e| SceneError::File {
             file: path.display().to_string(),
             message: format!("cannot read the scene file: {e}"),
         })?;
@@ -1027,7 +1035,7 @@ impl Builder<'_> {
     ) -> Result<TriangleMesh, SceneError> {
         let full = self.dir.join(rel);
         let file = full.display().to_string();
-        let text = read_asset_text(&full)
+        let text = read_asset_text(&full, MAX_OBJ_BYTES)
             .map_err(|e| self.loc.err(key, format!("cannot read {file}: {e}")))?;
         // The line of every face statement, for messages.
         let face_lines: Vec<usize> = text
@@ -1048,7 +1056,15 @@ impl Builder<'_> {
             single_index: true,
             ..Default::default()
         };
-        let (models, mats) = tobj::load_obj(&full, &opts).map_err(|e| {
+        // The OBJ is parsed from the text already read (capped); its material libraries are
+        // read with the same cap, relative to the OBJ's folder.
+        let obj_dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let (models, mats) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |mtl| {
+            let mtl_text = read_asset_text(&obj_dir.join(mtl), MAX_OBJ_BYTES)
+                .map_err(|_| tobj::LoadError::OpenFileFailed)?;
+            tobj::load_mtl_buf(&mut mtl_text.as_bytes())
+        })
+        .map_err(|e| {
             SceneError::File {
                 file: file.clone(),
                 message: format!("invalid OBJ: {e}"),
@@ -1064,14 +1080,13 @@ impl Builder<'_> {
             }
         }
         if let Ok(mats) = mats {
-            let mtl_dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
             for m in mats {
                 let color = m.diffuse.map_or(fallback.color, |d| {
                     DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64)
                 });
                 let pattern = match &m.diffuse_texture {
                     Some(t) => {
-                        let tp = mtl_dir.join(t);
+                        let tp = obj_dir.join(t);
                         let rel = tp
                             .strip_prefix(&self.dir)
                             .unwrap_or(&tp)
@@ -1337,26 +1352,36 @@ fn check_obj_indices(text: &str) -> Result<(), (usize, String)> {
     Ok(())
 }
 
-/// The most bytes a text file read as a scene or an OBJ may have.
-pub const MAX_ASSET_BYTES: u64 = 256 << 20;
+/// The most bytes a scene file may have (the shipped ones are under 3 kB; the TOML parser holds
+/// several times its input).
+pub const MAX_SCENE_BYTES: u64 = 4 << 20;
 
-/// A scene file's or an OBJ's contents: a regular file of at most [`MAX_ASSET_BYTES`] (a device such as
+/// The most bytes an OBJ or MTL file may have: 64 MiB of OBJ text is about 1.7 M triangles,
+/// which load into about 0.7 GiB ([`crate::limits`] then counts them against the memory budget).
+pub const MAX_OBJ_BYTES: u64 = 64 << 20;
+
+/// A text file's contents: a regular file of at most `limit` bytes (a device such as
 /// `/dev/zero`, a directory or a larger file is refused before it is read).
-fn read_asset_text(path: &Path) -> std::io::Result<String> {
+fn read_asset_text(path: &Path, limit: u64) -> std::io::Result<String> {
     use std::io::Read;
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(std::io::Error::other("not a regular file"));
     }
-    if meta.len() > MAX_ASSET_BYTES {
+    if meta.len() > limit {
         return Err(std::io::Error::other(format!(
-            "{} bytes, above the limit of {MAX_ASSET_BYTES}",
+            "{} bytes, above the limit of {limit}",
             meta.len()
         )));
     }
     let mut text = String::new();
     std::fs::File::open(path)?
-        .take(MAX_ASSET_BYTES + 1)
+        .take(limit + 1)
         .read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(std::io::Error::other(format!(
+            "it grew past the limit of {limit} bytes while being read"
+        )));
+    }
     Ok(text)
 }

@@ -572,20 +572,35 @@ fn object_levels(
         .collect()
 }
 
-/// Every object's pieces and levels, refused (before anything is allocated) when the mesh
-/// would exceed the vertex cap; the estimate saturates, it never wraps.
-fn checked_plan(scene: &Scene) -> Result<Vec<(u32, Vec<PlannedPiece>)>, TessellateError> {
+/// Every object's pieces and levels.
+fn plan(scene: &Scene) -> Vec<(u32, Vec<PlannedPiece>)> {
     let bounds = mirror_bounds(scene);
-    let plan: Vec<(u32, Vec<PlannedPiece>)> = scene
+    scene
         .objects
         .iter()
         .map(|o| (o.id, object_levels(o, &scene.tessellation, bounds)))
-        .collect();
-    let estimate: u64 = plan
-        .iter()
+        .collect()
+}
+
+/// The plan's vertex count (saturating: an estimate, never a wrapped count).
+fn plan_vertices(plan: &[(u32, Vec<PlannedPiece>)]) -> u64 {
+    plan.iter()
         .flat_map(|(_, ps)| ps.iter())
         .map(|(p, n, _)| patch_counts(p, grid_cells(p, *n)).0)
-        .fold(0u64, u64::saturating_add);
+        .fold(0u64, u64::saturating_add)
+}
+
+/// How many virtual vertices [`tessellate`] would make for the scene, without building them
+/// (and without the vertex cap's check).
+pub fn vertex_estimate(scene: &Scene) -> u64 {
+    plan_vertices(&plan(scene))
+}
+
+/// Every object's pieces and levels, refused (before anything is allocated) when the mesh
+/// would exceed the vertex cap.
+fn checked_plan(scene: &Scene) -> Result<Vec<(u32, Vec<PlannedPiece>)>, TessellateError> {
+    let plan = plan(scene);
+    let estimate = plan_vertices(&plan);
     let cap = scene.tessellation.vertex_cap;
     if estimate > cap {
         return Err(TessellateError::VertexCap { estimate, cap });
@@ -764,6 +779,25 @@ pub fn particle_quads(scene: &Scene, frame: u32) -> Vec<[Sample; 4]> {
             ]
         })
         .collect()
+}
+
+/// How many triangles [`scene_triangles`] makes at any frame, without making them (saturating;
+/// the particles counted at the most that can be alive).
+pub fn reference_triangle_estimate(scene: &Scene) -> u64 {
+    let objects = scene
+        .objects
+        .iter()
+        .flat_map(|o| patches(&o.shape))
+        .map(|patch| {
+            let n = match patch {
+                Patch::Quad { .. } | Patch::Triangle { .. } => 1,
+                _ => REFERENCE_CURVED_LEVEL,
+            };
+            patch_counts(&patch, grid_cells(&patch, n)).1
+        })
+        .fold(0u64, u64::saturating_add);
+    let particles = scene.emitter.as_ref().map_or(0, |e| e.max_alive());
+    objects.saturating_add(particles.saturating_mul(2))
 }
 
 /// All triangles the reference traces at `frame`: the objects' and the particles'.

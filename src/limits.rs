@@ -1,0 +1,241 @@
+//! The memory budget. Before a command allocates its frames, meshes or point lists it estimates
+//! its peak resident memory from the sizes it is about to hold, and refuses (bad input, exit
+//! code 2, nothing written) an estimate above the budget: 1 GiB unless the command line's
+//! `--max-memory` says otherwise.
+//!
+//! The estimate is linear in what a command holds:
+//!
+//! ```text
+//! bytes ≈ BASE + pixels · b_pixel(command) + virtual vertices · b_vertex
+//!              + scene triangles · b_triangle + points · b_point(command)
+//! ```
+//!
+//! Each coefficient is the peak resident size per item measured on the toy room and a 1 M
+//! triangle OBJ (release build, `/usr/bin/time -f %M`; `docs/measurements.md`), rounded up by
+//! 10–30 %, so that a run the budget admits stays under it.
+
+use crate::scene::Scene;
+use crate::tessellate::{reference_triangle_estimate, vertex_estimate};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The default budget (bytes): 1 GiB.
+pub const DEFAULT_BUDGET: u64 = 1 << 30;
+
+static BUDGET: AtomicU64 = AtomicU64::new(DEFAULT_BUDGET);
+
+/// Sets the process's memory budget (bytes).
+pub fn set_budget(bytes: u64) {
+    BUDGET.store(bytes, Ordering::Relaxed);
+}
+
+/// The process's memory budget (bytes).
+pub fn budget() -> u64 {
+    BUDGET.load(Ordering::Relaxed)
+}
+
+/// Bytes every command holds beside its per-item state: the binary, thread stacks, allocator
+/// arenas, a small scene.
+pub const BASE: u64 = 48 << 20;
+
+/// What a command holds per pixel (bytes): frame buffers, visibility and mirror buffers, the
+/// encoders' copies while writing. Measured peaks: forward 135, reference 122 (`render`), 260
+/// (`sweep`, a reference frame beside each configuration's), 728 (`report`, which keeps the
+/// reference at several sample counts, the CPVV frames and the comparison maps).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixelCost {
+    /// `render`, `bench forward`, `bench reference`: one frame at a time.
+    Frame = 160,
+    /// `sweep`: the reference frame and one forward frame.
+    Sweep = 320,
+    /// `report`: the reference frames, the forward frames and the maps compared.
+    Report = 900,
+}
+
+/// Bytes the forward renderer holds per virtual vertex (mesh, solutions on the mirror and past
+/// its rim, world positions, raster vertices of every branch, triangle setups). Measured: 1 060
+/// on the toy room (`render`); on one 820 k-vertex quad seen whole, directly and in the mirror,
+/// 920 (`render`), 1 230 (`render --outputs rgb`, whose f32 pass prepares every triangle) and
+/// 1 450 (`bench forward`).
+pub const FORWARD_BYTES_PER_VERTEX: u64 = 1600;
+
+/// Bytes the virtual mesh alone holds per vertex (`check`; measured 95).
+pub const MESH_BYTES_PER_VERTEX: u64 = 128;
+
+/// Bytes per scene triangle: the loaded mesh, the reference's triangles and BVH (measured 720
+/// for a 1 M triangle OBJ traced by the reference).
+pub const BYTES_PER_SCENE_TRIANGLE: u64 = 800;
+
+/// Bytes per point of `bench solvers` (points, answers; measured 116).
+pub const SOLVER_BENCH_BYTES_PER_POINT: u64 = 128;
+
+/// Bytes `project` holds per byte of its CSV (the text, the points, the answers and the output
+/// rows; measured 14.5 for a 57 MB CSV of 1 M points).
+pub const PROJECT_BYTES_PER_CSV_BYTE: u64 = 16;
+
+/// What a command is about to hold.
+#[derive(Clone, Debug, Default)]
+pub struct Footprint {
+    /// Pixels of the largest frame and what each costs (bytes).
+    pub pixels: u64,
+    pub bytes_per_pixel: u64,
+    /// Virtual vertices of the largest mesh and what each costs (bytes).
+    pub vertices: u64,
+    pub bytes_per_vertex: u64,
+    /// Triangles of the scene as the reference traces them.
+    pub scene_triangles: u64,
+    /// Points (benchmark points) and what each costs (bytes).
+    pub points: u64,
+    pub bytes_per_point: u64,
+    /// Bytes of an input CSV (`project`), each costing [`PROJECT_BYTES_PER_CSV_BYTE`].
+    pub csv_bytes: u64,
+}
+
+impl Footprint {
+    /// The estimated peak resident memory (bytes; saturating).
+    pub fn bytes(&self) -> u64 {
+        [
+            (self.pixels, self.bytes_per_pixel),
+            (self.vertices, self.bytes_per_vertex),
+            (self.scene_triangles, BYTES_PER_SCENE_TRIANGLE),
+            (self.points, self.bytes_per_point),
+            (self.csv_bytes, PROJECT_BYTES_PER_CSV_BYTE),
+        ]
+        .iter()
+        .map(|&(n, b)| n.saturating_mul(b))
+        .fold(BASE, u64::saturating_add)
+    }
+
+    /// Refuses a footprint above the budget; `what` names the work ("render scenes/a.toml").
+    pub fn check(&self, what: &str) -> Result<(), OverBudget> {
+        let need = self.bytes();
+        let budget = budget();
+        if need <= budget {
+            return Ok(());
+        }
+        let mut parts = Vec::new();
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        for (n, b, name, lower) in [
+            (
+                self.pixels,
+                self.bytes_per_pixel,
+                "pixels",
+                "the resolution",
+            ),
+            (
+                self.vertices,
+                self.bytes_per_vertex,
+                "virtual vertices",
+                "the tessellation",
+            ),
+            (
+                self.scene_triangles,
+                BYTES_PER_SCENE_TRIANGLE,
+                "scene triangles",
+                "the meshes' size",
+            ),
+            (
+                self.points,
+                self.bytes_per_point,
+                "points",
+                "the point count",
+            ),
+            (
+                self.csv_bytes,
+                PROJECT_BYTES_PER_CSV_BYTE,
+                "bytes of CSV",
+                "the CSV's size",
+            ),
+        ] {
+            if n > 0 && b > 0 {
+                parts.push((n.saturating_mul(b), format!("{n} {name}"), lower));
+            }
+        }
+        parts.sort_by_key(|p| std::cmp::Reverse(p.0));
+        Err(OverBudget {
+            what: what.to_string(),
+            need_gib: gib(need),
+            budget_gib: gib(budget),
+            held: parts
+                .iter()
+                .map(|p| p.1.clone())
+                .collect::<Vec<_>>()
+                .join(", "),
+            lower: parts.first().map_or("the work", |p| p.2).to_string(),
+        })
+    }
+}
+
+/// What rendering `scene` at `pixels` holds: the frames (`cost` per pixel), the virtual mesh of
+/// each tessellation in `tessellations` (the largest counts; the forward renderer's state when
+/// `forward`, the mesh alone otherwise) and the scene's triangles.
+pub fn scene_footprint<'s>(
+    scene: &Scene,
+    pixels: u64,
+    cost: PixelCost,
+    tessellations: impl IntoIterator<Item = &'s Scene>,
+    forward: bool,
+) -> Footprint {
+    // The particles' camera-facing squares: four vertices each in the forward renderer.
+    let particles = scene.emitter.as_ref().map_or(0, |e| e.max_alive());
+    let vertices = tessellations
+        .into_iter()
+        .map(vertex_estimate)
+        .max()
+        .unwrap_or(0)
+        .saturating_add(particles.saturating_mul(4));
+    Footprint {
+        pixels,
+        bytes_per_pixel: cost as u64,
+        vertices,
+        bytes_per_vertex: if forward {
+            FORWARD_BYTES_PER_VERTEX
+        } else {
+            MESH_BYTES_PER_VERTEX
+        },
+        scene_triangles: reference_triangle_estimate(scene),
+        ..Default::default()
+    }
+}
+
+/// The scene's camera resolution in pixels.
+pub fn scene_pixels(scene: &Scene) -> u64 {
+    scene.camera.width as u64 * scene.camera.height as u64
+}
+
+/// A command that would hold more memory than the budget allows.
+#[derive(Debug, thiserror::Error)]
+#[error("{what} would hold about {need_gib:.2} GiB ({held}), above the memory budget of {budget_gib:.2} GiB: lower {lower}, or raise the budget with --max-memory <GiB>")]
+pub struct OverBudget {
+    pub what: String,
+    pub need_gib: f64,
+    pub budget_gib: f64,
+    pub held: String,
+    pub lower: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_estimate_saturates_and_names_the_largest_part() {
+        let f = Footprint {
+            pixels: u64::MAX,
+            bytes_per_pixel: PixelCost::Frame as u64,
+            vertices: 10,
+            bytes_per_vertex: FORWARD_BYTES_PER_VERTEX,
+            ..Default::default()
+        };
+        assert_eq!(f.bytes(), u64::MAX);
+        let e = f.check("render x.toml").unwrap_err();
+        assert!(e.to_string().starts_with("render x.toml would hold about"));
+        assert!(e.to_string().contains("lower the resolution"), "{e}");
+        let small = Footprint {
+            pixels: 320 * 240,
+            bytes_per_pixel: PixelCost::Report as u64,
+            ..Default::default()
+        };
+        assert!(small.check("report").is_ok());
+        assert_eq!(small.bytes(), BASE + 320 * 240 * 900);
+    }
+}
