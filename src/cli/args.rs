@@ -1,0 +1,400 @@
+//! The command line's arguments (clap): subcommands, their options, and the value parsers that
+//! check ranges before any work.
+
+use catoptric::{Face, Precision, Solver};
+use clap::{Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// The most timed repeats (or timed frames) a benchmark, report or sweep accepts.
+pub const MAX_REPEATS: u64 = 1000;
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Reflection points of a list of points in a mirror x² + y² + A z² + B z − C = 0 (mirror frame).
+    Project(ProjectArgs),
+    /// Load and validate a scene; print its summary (objects, triangles, virtual vertices, CPVV
+    /// count, effects) or the located error (exit code 2).
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Print the summary as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The accuracy report: forward projection against the ray-traced reference, the tessellation
+    /// sweep, CPVV over the camera path and what accuracy costs in time. Writes
+    /// OUT/<scene>/{index.html, report.md, metrics.json, *.csv, *.png}.
+    Report(ReportArgs),
+    /// Sweep forward-renderer settings against the reference: one CSV row per configuration
+    /// (OUT/sweep.csv, or sweep.shard-I-of-N.csv), plots and sweep.md / sweep.html.
+    Sweep(SweepArgs),
+    /// Render a scene with the forward-projection renderer or the ray-traced reference. Writes
+    /// OUT/<method>/frame_NNNN/{rgb.png, rgb.exr, mirror_mask.png, object_id.png,
+    /// source_point.exr, reflection_point.exr, frame.json}.
+    Render(RenderArgs),
+    /// The stability suite: hard-case families swept toward their limits, every solver in f64 and
+    /// f32 against a double-double truth. Writes OUT/{stability.json, stability.md, *.png}.
+    Stability {
+        /// Output directory.
+        #[arg(long, default_value = "reports/stability")]
+        out: PathBuf,
+        /// Print the summaries as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export a scene for an independent renderer.
+    Export {
+        #[command(subcommand)]
+        what: ExportWhat,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchWhat,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum ExportWhat {
+    /// Mitsuba 3: scene.xml, PLY meshes, EXR textures (the unlit view of frame 0; see
+    /// scripts/mitsuba_check.py).
+    Mitsuba {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Samples per pixel written into the sensor.
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+        spp: u32,
+    },
+}
+
+#[derive(Subcommand)]
+pub enum BenchWhat {
+    /// Forward-renderer frame time on the shipped scenes at the paper's virtual-vertex counts,
+    /// CPVV on and off: reflection update and whole frame, median and 95 % interval.
+    Forward {
+        /// Scenes (default: the shipped toy_room and ancient_corridor).
+        scenes: Vec<PathBuf>,
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        #[arg(long, default_value_t = 720)]
+        height: u32,
+        /// Target virtual-vertex counts (the paper's figures by default).
+        #[arg(long, value_delimiter = ',', default_value = "1200,7400,10000,15000")]
+        vertices: Vec<usize>,
+        /// Timed frames per measurement.
+        #[arg(long, default_value_t = 12, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
+        frames: usize,
+        /// Per-pixel outputs each frame computes.
+        #[arg(long, value_enum, default_value_t = OutputsArg::Rgb)]
+        outputs: OutputsArg,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reference rays/s and frame time on the shipped scenes (one ray per pixel centre).
+    Reference {
+        /// Scenes (default: every shipped scene in scenes/).
+        scenes: Vec<PathBuf>,
+        #[arg(long, default_value_t = 1280)]
+        width: u32,
+        #[arg(long, default_value_t = 720)]
+        height: u32,
+        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
+        repeats: usize,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Throughput of every solver × mirror kind × face × precision, 1 thread and all threads.
+    Solvers {
+        /// Print one JSON array instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Configurations per mirror kind and face (the reference solver gets 1/20 of them).
+        #[arg(long, default_value_t = 20_000, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+        points: usize,
+        /// Timed repeats per measurement (after one warm-up).
+        #[arg(long, default_value_t = 7, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
+        repeats: usize,
+        /// Seed of the random workload.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+        /// Only the rows whose labels contain all these words, e.g. "fast sphere f64".
+        #[arg(long, default_value = "")]
+        only: String,
+    },
+}
+
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    /// Scene files (default: scenes/toy_room.toml).
+    pub scenes: Vec<PathBuf>,
+    /// Output directory; each scene's report goes to OUT/<scene>/.
+    #[arg(long, default_value = "reports")]
+    pub out: PathBuf,
+    /// Timed repeats per setting (median and 95 % interval).
+    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
+    pub repeats: usize,
+    /// Base tessellation levels of the sweep (1 to 4096).
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
+    pub levels: Vec<u32>,
+    /// Reference samples per pixel for the image.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub spp: u32,
+    /// Frames of the camera path in the CPVV study (default: the scene's, at most 24).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_REPEATS as i64))]
+    pub cpvv_frames: Option<u32>,
+    /// Include the Mitsuba 3 cross-check from DIR/summary.json (scripts/mitsuba_check.py's
+    /// output; default: OUT/<scene>/mitsuba/ when it exists). With several scenes, DIR/<scene>/.
+    #[arg(long)]
+    pub mitsuba: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// Base tessellation levels (1 to 4096).
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8,16", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
+    pub tessellation: Vec<u32>,
+    /// CPVV refresh periods in frames (0 = CPVV off: frame 0, full projection).
+    #[arg(long, value_delimiter = ',', default_value = "0")]
+    pub cpvv_refresh: Vec<u32>,
+    /// Solvers.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "fast")]
+    pub solver: Vec<SolverArg>,
+    /// Occlusion modes.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "exact")]
+    pub occlusion: Vec<OcclusionArg>,
+    /// Frames of the camera path for CPVV configurations (default: the scene's, at most 24).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_REPEATS as i64))]
+    pub frames: Option<u32>,
+    /// Timed repeats per configuration.
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
+    pub repeats: usize,
+    /// Output directory (default: reports/<scene>/sweep).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Keep the rows already written and run only the missing configurations.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run one slice I/N of the configurations (I from 0).
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Merge the shard files of OUT into sweep.csv (runs nothing).
+    #[arg(long, conflicts_with_all = ["shard", "resume"])]
+    pub merge: bool,
+}
+
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("expected I/N with 0 ≤ I < N, got \"{s}\"");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    #[arg(long, value_enum, default_value_t = MethodArg::Forward)]
+    pub method: MethodArg,
+    /// Frames to render: N, or A..B (B excluded). Default: every frame of the scene.
+    #[arg(long, value_parser = parse_frames)]
+    pub frames: Option<(u32, u32)>,
+    /// Reference: stratified samples per pixel for the image (default 1).
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Reference: jitter each stratum's sample with this seed (default: strata centres).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Forward: CPVV on or off (default: as the scene says).
+    #[arg(long, value_enum)]
+    pub cpvv: Option<OnOff>,
+    /// Forward: occlusion inside the reflection (default exact).
+    #[arg(long, value_enum)]
+    pub occlusion: Option<OcclusionArg>,
+    /// Forward: the reflection-point solver (default fast).
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverArg>,
+    /// Forward: solver arithmetic (default f64). f32 re-solves in f64 every vertex whose
+    /// predicted image error exceeds 0.025 px (counted as vertices_f64_fallback in frame.json).
+    #[arg(long, value_enum)]
+    pub precision: Option<PrecisionArg>,
+    /// Forward: per-pixel outputs (default all). `rgb` is the real-time pass (f32 shading;
+    /// writes rgb.png, rgb.exr and frame.json only).
+    #[arg(long, value_enum)]
+    pub outputs: Option<OutputsArg>,
+    /// Output directory (default: reports/<scene>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Render as if the scene had no lights (albedo only): the colour that
+    /// `catoptric export mitsuba` gives Mitsuba.
+    #[arg(long)]
+    pub unlit: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum MethodArg {
+    Forward,
+    Reference,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+/// Which per-pixel outputs a forward frame computes.
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum OutputsArg {
+    /// RGB only, shaded in f32: the real-time path.
+    Rgb,
+    /// RGB and every attribute (mask, object id, P, R, predicted error), in f64: the analysis
+    /// path.
+    All,
+}
+
+impl OutputsArg {
+    pub fn outputs(self) -> catoptric::frame::Outputs {
+        match self {
+            Self::Rgb => catoptric::frame::Outputs::Rgb,
+            Self::All => catoptric::frame::Outputs::All,
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum OcclusionArg {
+    Painter,
+    Exact,
+}
+
+pub fn parse_frames(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected N or A..B with A < B, got \"{s}\"");
+    if let Some((a, b)) = s.split_once("..") {
+        let a: u32 = a.trim().parse().map_err(|_| bad())?;
+        let b: u32 = b.trim().parse().map_err(|_| bad())?;
+        if a >= b {
+            return Err(bad());
+        }
+        Ok((a, b))
+    } else {
+        let n: u32 = s.trim().parse().map_err(|_| bad())?;
+        Ok((n, n.checked_add(1).ok_or_else(bad)?))
+    }
+}
+
+#[derive(clap::Args)]
+pub struct ProjectArgs {
+    /// Mirror coefficients A,B,C of x² + y² + A z² + B z − C = 0.
+    #[arg(long, value_name = "A,B,C", value_parser = parse_triple, allow_hyphen_values = true)]
+    pub quadric: [f64; 3],
+    /// Mirror extent: heights in the mirror frame (required for unbounded quadrics).
+    #[arg(long, value_name = "ZMIN,ZMAX", value_parser = parse_pair, allow_hyphen_values = true)]
+    pub z_range: Option<[f64; 2]>,
+    /// Reflective face: positive = the face ∇F points out of (σ = +1).
+    #[arg(long, value_enum, default_value_t = FaceArg::Positive)]
+    pub face: FaceArg,
+    /// Camera centre (mirror frame).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_triple, allow_hyphen_values = true)]
+    pub eye: [f64; 3],
+    /// Input CSV with a header containing x,y,z.
+    #[arg(long, value_name = "IN.csv")]
+    pub points: PathBuf,
+    /// Output CSV.
+    #[arg(long, value_name = "OUT.csv")]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value_t = SolverArg::QuadricIntersection)]
+    pub solver: SolverArg,
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+    pub precision: PrecisionArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum FaceArg {
+    Positive,
+    Negative,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SolverArg {
+    QuadricIntersection,
+    Polynomial,
+    Reference,
+    Fast,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum PrecisionArg {
+    F64,
+    F32,
+}
+
+pub fn face_of(f: FaceArg) -> Face {
+    match f {
+        FaceArg::Positive => Face::Positive,
+        FaceArg::Negative => Face::Negative,
+    }
+}
+
+pub fn precision_of(p: PrecisionArg) -> Precision {
+    match p {
+        PrecisionArg::F64 => Precision::F64,
+        PrecisionArg::F32 => Precision::F32,
+    }
+}
+
+pub fn solver_of(s: SolverArg) -> Solver {
+    match s {
+        SolverArg::QuadricIntersection => Solver::QuadricIntersection,
+        SolverArg::Polynomial => Solver::Polynomial,
+        SolverArg::Reference => Solver::Reference,
+        SolverArg::Fast => Solver::Fast,
+    }
+}
+
+pub fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!(
+            "expected {N} comma-separated numbers, got {} in `{s}`",
+            parts.len()
+        ));
+    }
+    let mut out = [0.0; N];
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p
+            .parse()
+            .map_err(|_| format!("`{p}` (number {} of `{s}`) is not a number", i + 1))?;
+        if !v.is_finite() {
+            return Err(format!("`{p}` (number {} of `{s}`) must be finite", i + 1));
+        }
+        out[i] = v;
+    }
+    Ok(out)
+}
+
+pub fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    parse_numbers::<3>(s)
+}
+
+pub fn parse_pair(s: &str) -> Result<[f64; 2], String> {
+    parse_numbers::<2>(s)
+}
+
+pub fn parse_gib(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("not a number: {s}"))?;
+    if !(v > 0.0 && v <= 1e6) {
+        return Err(format!("must be above 0 and at most 1000000 GiB, got {s}"));
+    }
+    Ok(v)
+}

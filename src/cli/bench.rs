@@ -1,0 +1,184 @@
+//! `bench solvers`, `bench forward` and `bench reference`.
+
+use super::*;
+use catoptric::bench::bench_solvers;
+
+pub fn bench_solvers_cmd(
+    json: bool,
+    points: usize,
+    repeats: usize,
+    seed: u64,
+    only: &str,
+) -> CmdResult {
+    within_budget(
+        catoptric::limits::Footprint {
+            points: points as u64,
+            bytes_per_point: catoptric::limits::SOLVER_BENCH_BYTES_PER_POINT,
+            ..Default::default()
+        },
+        "bench solvers",
+    )?;
+    let bar = indicatif::ProgressBar::new(5 * 2 * 4 * 2 * 2);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"),
+    );
+    let rows = bench_solvers(points, repeats, seed, only, &|msg| {
+        bar.inc(1);
+        bar.set_message(msg.to_string());
+    });
+    bar.finish_and_clear();
+    if json {
+        return print_json(&rows);
+    }
+    println!(
+        "{:<22} {:<18} {:<8} {:<4} {:>3} {:>14} {:>25}",
+        "solver", "mirror", "face", "prec", "thr", "points/s", "95% interval"
+    );
+    for r in rows {
+        println!(
+            "{:<22} {:<18} {:<8} {:<4} {:>3} {:>14.0} [{:>11.0}, {:>11.0}]",
+            r.solver,
+            r.mirror,
+            r.face,
+            r.precision,
+            r.threads,
+            r.points_per_s_median,
+            r.points_per_s_ci95_low,
+            r.points_per_s_ci95_high
+        );
+    }
+    Ok(())
+}
+
+pub fn check_resolution(w: u32, h: u32) -> CmdResult {
+    if w == 0 || h == 0 || (w as u64) * (h as u64) > catoptric::scene::MAX_PIXELS {
+        return Err(CliError::Input(anyhow::anyhow!(
+            "--width × --height must be between 1 and {} pixels, got {w} × {h}",
+            catoptric::scene::MAX_PIXELS
+        )));
+    }
+    Ok(())
+}
+
+pub fn bench_forward_cmd(
+    scenes: &[PathBuf],
+    (w, h): (u32, u32),
+    vertices: &[usize],
+    frames: usize,
+    outputs: catoptric::frame::Outputs,
+    json: bool,
+) -> CmdResult {
+    check_resolution(w, h)?;
+    let scenes = load_scenes(
+        scenes,
+        &["scenes/toy_room.toml", "scenes/ancient_corridor.toml"],
+    )?;
+    for s in &scenes {
+        let most = vertices
+            .iter()
+            .map(|&n| catoptric::bench::level_for_vertex_count(s, n).1)
+            .max()
+            .unwrap_or(0);
+        let mut f = catoptric::limits::scene_footprint(
+            s,
+            w as u64 * h as u64,
+            catoptric::limits::PixelCost::Frame,
+            None,
+            true,
+        );
+        f.vertices = most as u64;
+        within_budget(f, format!("bench forward on {}", s.name))?;
+    }
+    let mut rows = Vec::new();
+    for s in &scenes {
+        for &n in vertices {
+            for cpvv in [false, true] {
+                eprint!("\r{} {n} vertices cpvv {cpvv}   ", s.name);
+                let r = catoptric::bench::bench_forward(s, (w, h), n, cpvv, frames, outputs)
+                    .map_err(|e| CliError::Input(e.into()))?;
+                rows.push(r);
+            }
+        }
+    }
+    eprint!("\r{:60}\r", "");
+    if json {
+        return print_json(&rows);
+    }
+    println!(
+        "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8}  stage medians ms",
+        "scene", "px", "verts", "level", "cpvv", "reflection ms [95%]", "frame ms [95%]", "fps"
+    );
+    for r in rows {
+        let stages: Vec<String> = catoptric::bench::FORWARD_STAGES
+            .iter()
+            .map(|name| format!("{name} {:.2}", r.stage_medians_ms[*name]))
+            .collect();
+        println!(
+            "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8.1}  {}",
+            r.scene,
+            format!("{}x{}", r.width, r.height),
+            r.vertices,
+            r.base_level,
+            if r.cpvv { "on" } else { "off" },
+            ms_interval(&r.reflection_update),
+            ms_interval(&r.frame),
+            r.fps_median,
+            stages.join(", ")
+        );
+    }
+    println!("paper (GTX 680): 61 fps at 7400 CPVVs (toy room), 203 fps at 7500 vertices (ancient), 49 fps (several objects)");
+    Ok(())
+}
+
+pub fn bench_reference_cmd(
+    scenes: &[PathBuf],
+    w: u32,
+    h: u32,
+    repeats: usize,
+    json: bool,
+) -> CmdResult {
+    check_resolution(w, h)?;
+    let scenes = load_scenes(
+        scenes,
+        &[
+            "scenes/toy_room.toml",
+            "scenes/ancient_corridor.toml",
+            "scenes/particles.toml",
+        ],
+    )?;
+    for s in &scenes {
+        within_budget(
+            catoptric::limits::scene_footprint(
+                s,
+                w as u64 * h as u64,
+                catoptric::limits::PixelCost::Frame,
+                None,
+                false,
+            ),
+            format!("bench reference on {}", s.name),
+        )?;
+    }
+    let rows: Vec<_> = scenes
+        .iter()
+        .map(|s| catoptric::bench::bench_reference(s, w, h, repeats))
+        .collect();
+    if json {
+        return print_json(&rows);
+    }
+    println!(
+        "{:<18} {:>9} {:>9} {:>10} {:>26} {:>12}",
+        "scene", "px", "triangles", "BVH ms", "trace ms [95%]", "Mrays/s"
+    );
+    for r in rows {
+        println!(
+            "{:<18} {:>9} {:>9} {:>10.2} {:>26} {:>12.2}",
+            r.scene,
+            format!("{}x{}", r.width, r.height),
+            r.triangles,
+            1e3 * r.bvh_build_s,
+            ms_interval(&r.trace),
+            r.rays_per_s_median / 1e6
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,112 @@
+//! `project` (a CSV of points through a mirror) and `stability`.
+
+use super::args::*;
+use super::*;
+use catoptric::project::{project_points, read_points, write_atomically, write_csv};
+use catoptric::{Extent, Mirror, Quadric};
+use glam::DVec3;
+
+pub fn project(a: ProjectArgs) -> CmdResult {
+    let input = CliError::Input;
+    let q = Quadric::new(a.quadric[0], a.quadric[1], a.quadric[2]);
+    let [z_min, z_max] = match a.z_range {
+        Some(r) => r,
+        None => {
+            let iv = q.real_z_intervals();
+            match iv.as_slice() {
+                [(lo, hi)] if lo.is_finite() && hi.is_finite() => [*lo, *hi],
+                _ => return Err(input(anyhow::anyhow!(
+                    "--quadric {},{},{} is unbounded: give the mirror's extent with --z-range ZMIN,ZMAX",
+                    q.a, q.b, q.c
+                ))),
+            }
+        }
+    };
+    let face = face_of(a.face);
+    let mirror = Mirror::new(
+        q,
+        Extent {
+            z_min,
+            z_max,
+            aperture_radius: None,
+        },
+        face,
+    )
+    .map_err(|e| input(anyhow::Error::new(e).context("invalid mirror")))?;
+    let eye = DVec3::from_array(a.eye);
+    // The scene loader's rule: the eye must see the reflective face somewhere.
+    if !mirror
+        .surface::<f64>()
+        .reflective_face_visible_from(catoptric::real::V3::from_dvec3(eye))
+    {
+        return Err(input(anyhow::anyhow!(
+            "--eye {},{},{} sees no part of the mirror's reflective face: it is inside the mirror, behind its reflective face, or the mirror hides that face from it",
+            eye.x,
+            eye.y,
+            eye.z
+        )));
+    }
+    // --out must not overwrite the input.
+    let same = |x: &std::path::Path, y: &std::path::Path| matches!((x.canonicalize(), y.canonicalize()), (Ok(p), Ok(q)) if p == q);
+    if same(&a.points, &a.out) {
+        return Err(input(anyhow::anyhow!(
+            "--out {} is the input --points file: give another path",
+            a.out.display()
+        )));
+    }
+    within_budget(
+        catoptric::limits::Footprint {
+            csv_bytes: std::fs::metadata(&a.points).map_or(0, |m| m.len()),
+            ..Default::default()
+        },
+        format!("project {}", a.points.display()),
+    )?;
+    let points = read_points(&a.points).map_err(|e| input(e.into()))?;
+    let solver = solver_of(a.solver);
+    let precision = precision_of(a.precision);
+    let reflections = project_points(&mirror, eye, &points, solver, precision);
+    let mut buf = Vec::new();
+    write_csv(&points, &reflections, &mut buf).map_err(|e| CliError::Failure(e.into()))?;
+    write_atomically(&a.out, &buf)
+        .with_context(|| format!("cannot write {}", a.out.display()))
+        .map_err(CliError::Failure)?;
+    let found = reflections
+        .iter()
+        .filter(|r| !r.points().is_empty())
+        .count();
+    eprintln!(
+        "{} points, {found} with a reflection point → {}",
+        points.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+pub fn stability(out: &std::path::Path, json: bool) -> CmdResult {
+    let results = catoptric::stability::run();
+    let summaries = &results.summaries;
+    let page = catoptric::report::stability_page::write(out, &results)
+        .with_context(|| format!("cannot write {}", out.display()))
+        .map_err(CliError::Failure)?;
+    if json {
+        return print_json(&results);
+    }
+    println!(
+        "{:<52} {:<22} {:<7} {:>10} {:>10} {:>14}",
+        "family", "solver", "prec", "max err", "max res", "first failure"
+    );
+    for s in summaries {
+        println!(
+            "{:<52} {:<22} {:<7} {:>10.1e} {:>10.1e} {:>14}",
+            s.family,
+            s.solver,
+            s.precision,
+            s.max_error,
+            s.max_residual_rad,
+            s.first_failure
+                .map_or("—".to_string(), |v| format!("{v:.0e}"))
+        );
+    }
+    println!("stability page → {}", page.display());
+    Ok(())
+}

@@ -1,0 +1,169 @@
+//! `check`, `render` and `export mitsuba`.
+
+use super::args::*;
+use super::*;
+
+pub fn check(path: &std::path::Path, json: bool) -> CmdResult {
+    let scene = catoptric::scene::Scene::load(path).map_err(|e| CliError::Input(e.into()))?;
+    within_budget(
+        catoptric::limits::scene_footprint(
+            &scene,
+            0,
+            catoptric::limits::PixelCost::Frame,
+            [&scene],
+            false,
+        ),
+        format!("check {}", path.display()),
+    )?;
+    let mesh = catoptric::tessellate::tessellate(&scene)
+        .map_err(|e| CliError::Input(in_scene(path, e)))?;
+    let summary = catoptric::tessellate::SceneSummary::of(&scene, &mesh);
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failure(e.into()))?
+        );
+    } else {
+        print!("{summary}");
+    }
+    Ok(())
+}
+
+pub fn render(a: RenderArgs) -> CmdResult {
+    use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
+    let input = CliError::Input;
+    let mut scene = load_scene(&a.scene).map_err(|e| input(e.into()))?;
+    if a.unlit {
+        scene.lights.clear();
+    }
+    let (f0, f1) = a.frames.unwrap_or((0, scene.frames));
+    if f1 > scene.frames {
+        return Err(input(anyhow::anyhow!(
+            "--frames {f0}..{f1}: the scene has {} frames",
+            scene.frames
+        )));
+    }
+    // Each option belongs to one method: one given for the other is refused, not ignored.
+    let forward_only = [
+        ("--cpvv", a.cpvv.is_some()),
+        ("--occlusion", a.occlusion.is_some()),
+        ("--solver", a.solver.is_some()),
+        ("--precision", a.precision.is_some()),
+        ("--outputs", a.outputs.is_some()),
+    ];
+    let reference_only = [("--spp", a.spp.is_some()), ("--seed", a.seed.is_some())];
+    let (other, not_here) = match a.method {
+        MethodArg::Forward => ("reference", &reference_only[..]),
+        MethodArg::Reference => ("forward", &forward_only[..]),
+    };
+    if let Some((flag, _)) = not_here.iter().find(|(_, given)| *given) {
+        return Err(input(anyhow::anyhow!(
+            "{flag} applies to --method {other} only"
+        )));
+    }
+    within_budget(
+        catoptric::limits::scene_footprint(
+            &scene,
+            catoptric::limits::scene_pixels(&scene),
+            catoptric::limits::PixelCost::Frame,
+            match a.method {
+                MethodArg::Forward => Some(&scene),
+                MethodArg::Reference => None,
+            },
+            true,
+        ),
+        format!("render {}", a.scene.display()),
+    )?;
+    let spp = a.spp.unwrap_or(1);
+    if spp == 0 || spp > 4096 {
+        return Err(input(anyhow::anyhow!(
+            "--spp must be between 1 and 4096, got {spp}"
+        )));
+    }
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("reports").join(&scene.name));
+    let method = match a.method {
+        MethodArg::Forward => "forward",
+        MethodArg::Reference => "reference",
+    };
+    let bar = indicatif::ProgressBar::new((f1 - f0) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} frames {msg}")
+            .expect("template"),
+    );
+    let write = |frame: u32, f: &catoptric::frame::Frame| -> CmdResult {
+        let dir = out.join(method).join(format!("frame_{frame:04}"));
+        f.write(&dir)
+            .with_context(|| format!("cannot write {}", dir.display()))
+            .map_err(CliError::Failure)
+    };
+    match a.method {
+        MethodArg::Forward => {
+            let params = ForwardParams {
+                solver: solver_of(a.solver.unwrap_or(SolverArg::Fast)),
+                occlusion: match a.occlusion.unwrap_or(OcclusionArg::Exact) {
+                    OcclusionArg::Painter => Occlusion::Painter,
+                    OcclusionArg::Exact => Occlusion::Exact,
+                },
+                cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
+                precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
+            };
+            let mut r =
+                ForwardRenderer::new(&scene, params).map_err(|e| input(in_scene(&a.scene, e)))?;
+            let cam = scene.camera_at(0);
+            let mut f = catoptric::frame::Frame::with_outputs(
+                cam.width,
+                cam.height,
+                a.outputs.unwrap_or(OutputsArg::All).outputs(),
+            );
+            // CPVV staleness depends on the frames before: render from frame 0, write the asked.
+            for frame in 0..f1 {
+                r.render_into(frame, &mut f);
+                if frame >= f0 {
+                    write(frame, &f)?;
+                    bar.set_message(format!("{:.1} ms", 1e3 * f.timings["total"]));
+                    bar.inc(1);
+                }
+            }
+        }
+        MethodArg::Reference => {
+            let params = catoptric::reference::TraceParams {
+                spp,
+                jitter_seed: a.seed,
+            };
+            for frame in f0..f1 {
+                let f = catoptric::reference::render_reference(&scene, frame, &params);
+                write(frame, &f)?;
+                bar.set_message(format!(
+                    "{:.1} Mrays/s",
+                    f.counters["rays_per_s"] as f64 / 1e6
+                ));
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+    eprintln!("{} frames → {}", f1 - f0, out.join(method).display());
+    Ok(())
+}
+
+pub fn export_mitsuba(path: &std::path::Path, out: &std::path::Path, spp: u32) -> CmdResult {
+    let scene = load_scene(path).map_err(|e| CliError::Input(e.into()))?;
+    within_budget(
+        catoptric::limits::scene_footprint(
+            &scene,
+            0,
+            catoptric::limits::PixelCost::Frame,
+            None,
+            false,
+        ),
+        format!("export mitsuba {}", path.display()),
+    )?;
+    let xml = catoptric::export::export_mitsuba(&scene, out, spp).map_err(|e| match e {
+        catoptric::export::ExportError::Unsupported { .. } => CliError::Input(e.into()),
+        other => CliError::Failure(other.into()),
+    })?;
+    eprintln!("Mitsuba scene → {}", xml.display());
+    Ok(())
+}

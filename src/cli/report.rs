@@ -1,0 +1,155 @@
+//! `report` and `sweep`.
+
+use super::args::*;
+use super::*;
+
+pub fn report(a: ReportArgs) -> CmdResult {
+    use catoptric::report::{run, summary, ReportOptions};
+    let input = CliError::Input;
+    let scenes = if a.scenes.is_empty() {
+        vec![PathBuf::from("scenes/toy_room.toml")]
+    } else {
+        a.scenes.clone()
+    };
+    if a.repeats == 0 || a.levels.is_empty() || a.levels.contains(&0) {
+        return Err(input(anyhow::anyhow!(
+            "--repeats must be positive and --levels a list of positive levels"
+        )));
+    }
+    // Validate every scene before the first measurement.
+    let loaded = scenes
+        .iter()
+        .map(|p| load_scene(p).map_err(|e| input(e.into())))
+        .collect::<Result<Vec<_>, _>>()?;
+    // Each report goes to OUT/<name>/: two scenes of one name would write one folder.
+    for (k, (s, p)) in loaded.iter().zip(&scenes).enumerate() {
+        if let Some(q) = loaded[..k].iter().position(|o| o.name == s.name) {
+            return Err(input(anyhow::anyhow!(
+                "{} and {} are both named \"{}\": their reports would share {}; give one a different `name`",
+                scenes[q].display(),
+                p.display(),
+                s.name,
+                a.out.join(&s.name).display()
+            )));
+        }
+    }
+    // The output folder must be a folder (or not exist yet), checked before any work.
+    if a.out.exists() && !a.out.is_dir() {
+        return Err(input(anyhow::anyhow!(
+            "--out {} is not a directory",
+            a.out.display()
+        )));
+    }
+    for scene in &loaded {
+        let mut opts = ReportOptions::new(a.out.join(&scene.name));
+        opts.repeats = a.repeats;
+        opts.levels = a.levels.clone();
+        opts.spp = a.spp;
+        opts.cpvv_frames = a.cpvv_frames;
+        opts.mitsuba = a.mitsuba.as_ref().map(|d| {
+            if loaded.len() > 1 || !d.join("summary.json").exists() && d.join(&scene.name).is_dir()
+            {
+                d.join(&scene.name)
+            } else {
+                d.clone()
+            }
+        });
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {elapsed:>4} {msg}")
+                .expect("template"),
+        );
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        let name = scene.name.clone();
+        let result = run(scene, &opts, &|step| {
+            bar.set_message(format!("{name}: {step}"))
+        });
+        bar.finish_and_clear();
+        let (rep, index) = result.map_err(|e| match e {
+            catoptric::report::ReportError::Tessellate(t) => input(t.into()),
+            catoptric::report::ReportError::Mitsuba(m) => input(m.into()),
+            catoptric::report::ReportError::OverBudget(m) => input(m.into()),
+            other => CliError::Failure(other.into()),
+        })?;
+        print!("{}", summary(&rep, &index));
+    }
+    Ok(())
+}
+
+pub fn sweep(a: SweepArgs) -> CmdResult {
+    use catoptric::forward::Occlusion;
+    use catoptric::report::sweep::{merge, run_sweep, write_summary, SweepSpec};
+    let input = CliError::Input;
+    let scene = load_scene(&a.scene).map_err(|e| input(e.into()))?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("reports").join(&scene.name).join("sweep"));
+    let rows = if a.merge {
+        merge(&out).map_err(|e| match e {
+            catoptric::report::sweep::SweepError::Shards { .. } => input(e.into()),
+            other => CliError::Failure(other.into()),
+        })?
+    } else {
+        if a.tessellation.is_empty() || a.tessellation.contains(&0) || a.repeats == 0 {
+            return Err(input(anyhow::anyhow!(
+                "--tessellation needs positive levels and --repeats a positive count"
+            )));
+        }
+        let spec = SweepSpec {
+            tessellation: a.tessellation.clone(),
+            cpvv_refresh: a
+                .cpvv_refresh
+                .iter()
+                .map(|&k| (k > 0).then_some(k))
+                .collect(),
+            solvers: a.solver.iter().map(|&s| solver_of(s)).collect(),
+            occlusions: a
+                .occlusion
+                .iter()
+                .map(|&o| {
+                    if o == OcclusionArg::Painter {
+                        Occlusion::Painter
+                    } else {
+                        Occlusion::Exact
+                    }
+                })
+                .collect(),
+            frames: a.frames.unwrap_or(scene.frames.min(24)),
+            repeats: a.repeats,
+        };
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} configurations {msg}")
+                .expect("template"),
+        );
+        let rows = run_sweep(&scene, &spec, &out, a.shard, a.resume, &|k, n, cfg| {
+            bar.set_length(n as u64);
+            bar.set_position(k as u64);
+            bar.set_message(format!("level {} {:?}", cfg.tessellation, cfg.occlusion));
+        })
+        .map_err(|e| match e {
+            catoptric::report::sweep::SweepError::Tessellate(t) => input(in_scene(&a.scene, t)),
+            e @ (catoptric::report::sweep::SweepError::Csv { .. }
+            | catoptric::report::sweep::SweepError::OverBudget(_)) => input(e.into()),
+            other => CliError::Failure(other.into()),
+        })?;
+        bar.finish_and_clear();
+        rows
+    };
+    let html = write_summary(&scene, &rows, &out).map_err(|e| CliError::Failure(e.into()))?;
+    for r in &rows {
+        println!(
+            "config {:>3}  level {:>3}  cpvv {:>2}  {:<20} {:<7}  p95 {:>8.4} px  {:>8.2} ms",
+            r.config,
+            r.tessellation,
+            r.cpvv_refresh,
+            r.solver,
+            r.occlusion,
+            r.displacement_px_p95,
+            r.frame_ms_median
+        );
+    }
+    println!("{} rows → {}", rows.len(), html.display());
+    Ok(())
+}

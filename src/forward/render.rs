@@ -1,0 +1,309 @@
+//! One frame of the forward renderer, stage by stage (see the module docs of [`super`]).
+
+use super::*;
+
+impl ForwardRenderer<'_> {
+    /// [`ForwardRenderer::render_into`] on a thread of rayon's pool, timed from `t_start`.
+    pub(super) fn render_on_worker(&mut self, frame: u32, out: &mut Frame, t_start: Instant) {
+        let scene = self.scene;
+        let cam = scene.camera_at(frame);
+        assert_eq!(
+            (out.width, out.height),
+            (cam.width, cam.height),
+            "frame size"
+        );
+        out.timings.clear();
+        out.counters.clear();
+        let mut scratch = std::mem::take(&mut self.scratch);
+
+        // 1. Project the scheduled vertices.
+        let t0 = Instant::now();
+        let (mut world, mut normals) = std::mem::take(&mut self.world);
+        self.mesh
+            .update_world(scene, (self.world_frame, frame), &mut world, &mut normals);
+        self.world_frame = Some(frame);
+        let due = self.schedule.vertices_for_frame(frame, cam.eye);
+        self.projected_last_frame.clone_from(&due);
+        let focal_px = cam.focal_px();
+        let [not_visible, degenerate, fell_back, unreliable] =
+            self.project_vertices(cam.eye, &world, &due, focal_px);
+        let particles = particle_quads(scene, frame);
+        let particle_solutions: Vec<[Solved; 4]> = map_spinning(
+            particles.iter().collect(),
+            || (),
+            |_, q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)),
+        );
+        out.timings
+            .insert("project".into(), t0.elapsed().as_secs_f64());
+        out.counters
+            .insert("vertices".into(), self.mesh.vertex_count() as u64);
+        out.counters.insert(
+            "vertices_projected".into(),
+            due.len() as u64 + 4 * particles.len() as u64,
+        );
+        out.counters
+            .insert("vertices_not_visible".into(), not_visible);
+        out.counters
+            .insert("vertices_degenerate".into(), degenerate);
+        // Flagged by the condition estimate: the numerical error alone could move the image of
+        // these vertices' reflections by more than UNRELIABLE_IMAGE_ERROR_PX.
+        out.counters
+            .insert("vertices_unreliable".into(), unreliable);
+        if self.params.precision == Precision::F32 {
+            out.counters
+                .insert("vertices_f64_fallback".into(), fell_back);
+        }
+
+        // 2. Direct view: rasterise the virtual meshes; find the mirror per pixel.
+        let t1 = Instant::now();
+        let (mut direct_verts, mut direct_tris) = (
+            std::mem::take(&mut scratch.direct_verts),
+            std::mem::take(&mut scratch.direct_tris),
+        );
+        self.direct_geometry(
+            &cam,
+            (&world, &normals, &particles),
+            &mut direct_verts,
+            &mut direct_tris,
+        );
+        out.counters
+            .insert("direct_triangles".into(), direct_tris.len() as u64);
+        let td0 = t1.elapsed().as_secs_f64();
+        visibility(
+            cam.width,
+            &direct_verts,
+            &direct_tris,
+            None,
+            false,
+            (0..cam.height, 0..cam.width),
+            &mut scratch.prepass[0],
+            &mut scratch.direct,
+        );
+        let td1 = t1.elapsed().as_secs_f64();
+        let probe = MirrorProbe::new(scene, &cam);
+        let region = MirrorRegion::new(&probe, &cam);
+        mirror_pixels(
+            &probe,
+            &cam,
+            &region,
+            &scratch.direct,
+            &mut scratch.mirror,
+            &mut scratch.mirror_depth,
+        );
+        // The stage and its parts (seconds).
+        let now = t1.elapsed().as_secs_f64();
+        for (name, t) in [
+            ("direct", now),
+            ("direct_geometry", td0),
+            ("direct_visibility", td1 - td0),
+            ("mirror_probe", now - td1),
+        ] {
+            out.timings.insert(name.into(), t);
+        }
+
+        // 3. Reflection: the reflected triangles on the mirror pixels.
+        let t2 = Instant::now();
+        let (mut refl_verts, mut refl_tris) = (
+            std::mem::take(&mut scratch.refl_verts),
+            std::mem::take(&mut scratch.refl_tris),
+        );
+        let [dropped_invisible, dropped_branch, cut_at_contour, outline_points] = self
+            .reflected_geometry(
+                &cam,
+                &world,
+                &normals,
+                (&particles, &particle_solutions),
+                &mut refl_verts,
+                &mut refl_tris,
+            );
+        let tg = t2.elapsed().as_secs_f64();
+        let painter = self.params.occlusion == Occlusion::Painter;
+        // Only the window of rows and columns where the mirror can be seen.
+        let (mirror_rows, mirror_cols) = (region.rows.clone(), region.cols.clone());
+        visibility(
+            cam.width,
+            &refl_verts,
+            &refl_tris,
+            Some(&scratch.mirror),
+            painter,
+            (mirror_rows.clone(), mirror_cols.clone()),
+            &mut scratch.prepass[1],
+            &mut scratch.reflected,
+        );
+        let now = t2.elapsed().as_secs_f64();
+        out.timings.insert("raster".into(), now);
+        out.timings.insert("reflected_geometry".into(), tg);
+        out.timings.insert("reflected_visibility".into(), now - tg);
+        out.counters.insert(
+            "mirror_window_pixels".into(),
+            (mirror_rows.len() * mirror_cols.len()) as u64,
+        );
+        out.counters
+            .insert("triangles_drawn".into(), refl_tris.len() as u64);
+        out.counters
+            .insert("triangles_dropped_not_visible".into(), dropped_invisible);
+        out.counters
+            .insert("triangles_dropped_branch".into(), dropped_branch);
+        out.counters
+            .insert("triangles_cut_at_contour".into(), cut_at_contour);
+        out.counters
+            .insert("outline_points_solved".into(), outline_points);
+
+        // 4. Shade.
+        let t3 = Instant::now();
+        // The shadow BVH: built once, rebuilt only when objects move (animation, particles).
+        if scene.effects().shadows {
+            let e = scene.effects();
+            let stale = self.shadow_bvh.as_ref().is_none_or(|(f, _)| *f != frame);
+            if self.shadow_bvh.is_none() || ((e.animation || e.particles) && stale) {
+                self.shadow_bvh = Some((frame, SceneBvh::build(scene, frame)));
+            }
+        }
+        let bvh = self.shadow_bvh.as_ref().map(|(_, b)| b);
+        let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
+        if out.outputs == Outputs::Rgb {
+            let fast = ShaderF32::new(&shader);
+            // In parallel, in place (the vectors are kept across frames); a triangle whose
+            // set-up covers no pixel centre is never looked up.
+            let [direct_setups, refl_setups] = scratch.prepass.each_ref().map(|p| &p.setups);
+            // The direct view's triangles are shaded in runs along rows (with their planes),
+            // the reflection's pixel by pixel.
+            prepare_drawn(
+                &direct_tris,
+                direct_setups,
+                &mut scratch.shade_direct,
+                |t| realtime::RunTri::new(&direct_verts, t, &fast, cam.eye),
+            );
+            // Shadow rays' lift needs the direct triangles' vertices too.
+            if fast.traces_shadows() {
+                prepare_drawn(
+                    &direct_tris,
+                    direct_setups,
+                    &mut scratch.shade_direct_full,
+                    |t| realtime::ShadeTri::new(&direct_verts, t, &fast),
+                );
+            } else {
+                scratch.shade_direct_full.clear();
+            }
+            prepare_drawn(&refl_tris, refl_setups, &mut scratch.shade_reflected, |t| {
+                realtime::ShadeTri::new(&refl_verts, t, &fast)
+            });
+            out.timings
+                .insert("shade_prepare".into(), t3.elapsed().as_secs_f64());
+            realtime::RgbPass {
+                cam: &cam,
+                environment: &scene.environment,
+                probe: &probe,
+                mirror: &scratch.mirror,
+                direct: &scratch.direct,
+                reflected: &scratch.reflected,
+                region: &region,
+                mirror_depth: &scratch.mirror_depth,
+                direct_tris: &scratch.shade_direct,
+                direct_full: &scratch.shade_direct_full,
+                reflected_tris: &scratch.shade_reflected,
+                shader: &fast,
+            }
+            .run(&mut out.rgb);
+        } else {
+            let w = cam.width as usize;
+            let px = |rgb, mirror, object, source, reflection| PixelSample {
+                rgb,
+                mirror,
+                object,
+                source,
+                reflection,
+                predicted_error_px: f32::NAN,
+            };
+            let gen = cam.rays();
+            let shadows = scene.effects().shadows;
+            out.fill(|i, j| {
+                let k = j * w + i;
+                let (px_x, px_y) = (i as f64 + 0.5, j as f64 + 0.5);
+                let sample = match scratch.mirror[k] {
+                    MIRROR_FRONT => {
+                        let dir = gen.direction(px_x, px_y);
+                        let (point, normal) = probe
+                            .hit(dir, f64::INFINITY)
+                            .map_or((NONE, DVec3::Z), |h| (h.point, h.normal));
+                        let kr = region.index(i, j);
+                        match scratch.reflected.hit(kr) {
+                            Some(t) => {
+                                let b = bary_at(&refl_verts, &refl_tris[t as usize], px_x, px_y);
+                                let sp =
+                                    interpolate(&refl_verts, &refl_tris[t as usize], b, shadows);
+                                let tri = &refl_tris[t as usize];
+                                let r = interpolate_mirror(&refl_verts, tri, b);
+                                PixelSample {
+                                    predicted_error_px: tri
+                                        .v
+                                        .iter()
+                                        .map(|&v| refl_verts[v as usize].error_px)
+                                        .fold(0.0, f32::max),
+                                    ..px(
+                                        shader.radiance(&sp, point),
+                                        true,
+                                        sp.object + 1,
+                                        sp.position,
+                                        r,
+                                    )
+                                }
+                            }
+                            None => {
+                                let rd = (dir - normal * (2.0 * dir.dot(normal))).normalize();
+                                let rgb = match probe.bounces_again(point, normal, rd) {
+                                    true => DVec3::ZERO,
+                                    false => scene.environment.radiance(rd),
+                                };
+                                px(rgb, true, 0, NONE, point)
+                            }
+                        }
+                    }
+                    MIRROR_BACK => px(DVec3::splat(0.2), false, 0, NONE, NONE),
+                    _ => match scratch.direct.hit(k) {
+                        Some(t) => {
+                            let b = bary_at(&direct_verts, &direct_tris[t as usize], px_x, px_y);
+                            let sp =
+                                interpolate(&direct_verts, &direct_tris[t as usize], b, shadows);
+                            px(
+                                shader.radiance(&sp, cam.eye),
+                                false,
+                                sp.object + 1,
+                                sp.position,
+                                NONE,
+                            )
+                        }
+                        None => px(
+                            scene.environment.radiance(gen.direction(px_x, px_y)),
+                            false,
+                            0,
+                            NONE,
+                            NONE,
+                        ),
+                    },
+                };
+                (sample, 0u64)
+            });
+        }
+        out.counters.insert(
+            "shadow_rays".into(),
+            shader
+                .shadow_rays
+                .load(std::sync::atomic::Ordering::Relaxed),
+        );
+        out.timings
+            .insert("shade".into(), t3.elapsed().as_secs_f64());
+        out.timings
+            .insert("total".into(), t_start.elapsed().as_secs_f64());
+        scratch.refl_verts = refl_verts;
+        scratch.refl_tris = refl_tris;
+        scratch.direct_verts = direct_verts;
+        scratch.direct_tris = direct_tris;
+        out.timings.insert(
+            "reflection_update".into(),
+            out.timings["project"] + out.timings["raster"],
+        );
+        self.scratch = scratch;
+        self.world = (world, normals);
+    }
+}
