@@ -129,7 +129,11 @@ impl Builder<'_> {
         })
     }
 
-    pub(super) fn material(&mut self, base: &[Seg], o: &ObjectDesc) -> Result<Material, SceneError> {
+    pub(super) fn material(
+        &mut self,
+        base: &[Seg],
+        o: &ObjectDesc,
+    ) -> Result<Material, SceneError> {
         let p = |k| {
             let mut v = base.to_vec();
             v.push(K(k));

@@ -1,67 +1,12 @@
-//! The stability suite (math note §5): named families of hard configurations, each swept toward
-//! its limit, solved by every solver in f64, in f32 and with catoptric's f32 strategy (f32, with
-//! an f64 re-solve where the condition estimate flags the f32 answer), and judged against a
-//! high-precision truth.
-//!
-//! Most cases are built backwards from a known reflection point: a mirror, a point R on its
-//! reflective face with unit normal n̂ (toward the reflective side), a camera direction û_c at
-//! angle α from n̂, the camera c = R + d_c û_c, the reflected direction r̂ = 2 (n̂·û_c) n̂ − û_c
-//! and the scene point P = R + d_p r̂ (or the direction r̂ itself for a point at infinity). The
-//! f64 inputs so rounded are then solved exactly in **double-double** arithmetic ([`Dd`],
-//! ≈ 32 digits): the same Gauss–Newton polish as the solvers, generic over [`Real`], started at R
-//! — so the truth is the reflection point of the very inputs the solvers get, to ~1e-30, not the
-//! construction's R. (Double-double rather than arbitrary precision: the solver code runs
-//! unchanged in it, and 106 bits leave ≥ 12 digits of margin over f64 even in the worst family.)
-//!
-//! The concave families (a fold where two solutions merge, a ring that breaks) have several
-//! solutions; their truth is **every** root of the in-plane law on the sphere's great circle
-//! through c and P (all reflection points of a sphere lie in that plane), found in double-double
-//! by a sign-change scan — a uniform grid plus log-spaced offsets down to 1e-25 around the known
-//! root, so that a partner root 1e-12 away is bracketed — and bisection to full double-double
-//! precision.
-//!
-//! Per family × solver × arithmetic the suite reports the relative error |R − R*| / mirror size
-//! (worst over the true points), the law residual, the number of solutions against the truth,
-//! the predicted error of the condition estimate ([`crate::reflect::condition`]), and where the
-//! solver fails (wrong count or ring, or error above 1e-9 in f64 / 1e-3 in f32 / 1e-5 with the
-//! f32 strategy).
+//! The families of hard configurations and how each case's truth is found (see [`super`]).
 
-use crate::double_double::Dd;
-use crate::quadric::{Face, Mirror, Surface};
-use crate::real::{Real, V3};
-use crate::reflect::problem::{Problem, Target as PTarget};
-use crate::reflect::{Precision, Reflection, Solver, Target};
-use glam::{DAffine3, DVec3};
-use num_traits::Float;
-use serde::Serialize;
+use super::*;
 
-/// One configuration with its truth (world frame).
-#[derive(Clone, Debug)]
-pub struct Case {
-    pub mirror: Mirror,
-    pub eye: DVec3,
-    pub target: Target,
-    /// Every true isolated reflection point (double-double, rounded to f64).
-    pub truth: Vec<DVec3>,
-    /// The radius of the true ring of solutions, when c and P lie on one axis.
-    pub ring_radius: Option<f64>,
-    /// Mirror size for relative errors.
-    pub scale: f64,
-}
-
-/// A named family swept toward its limit.
-pub struct Family {
-    pub name: &'static str,
-    pub parameter: &'static str,
-    pub values: Vec<f64>,
-    pub build: fn(f64) -> Case,
-}
-
-fn dd(v: DVec3) -> V3<Dd> {
+pub(super) fn dd(v: DVec3) -> V3<Dd> {
     V3::new(Dd::new(v.x), Dd::new(v.y), Dd::new(v.z))
 }
 
-fn dd_target(t: Target) -> PTarget<Dd> {
+pub(super) fn dd_target(t: Target) -> PTarget<Dd> {
     match t {
         Target::Point(p) => PTarget::Point(dd(p)),
         Target::Direction(d) => PTarget::Direction(dd(d.normalize())),
@@ -70,7 +15,12 @@ fn dd_target(t: Target) -> PTarget<Dd> {
 
 /// The unit normal toward the reflective side at R (mirror frame), the unit camera direction at
 /// angle `alpha` from it toward `tangent`, and the reflected direction.
-fn incidence(mirror: &Mirror, r: DVec3, tangent: DVec3, alpha: f64) -> (DVec3, DVec3, DVec3) {
+pub(super) fn incidence(
+    mirror: &Mirror,
+    r: DVec3,
+    tangent: DVec3,
+    alpha: f64,
+) -> (DVec3, DVec3, DVec3) {
     let n = mirror.quadric.normal(r).normalize() * mirror.face.sigma();
     let t = (tangent - n * n.dot(tangent)).normalize();
     let uc = n * alpha.cos() + t * alpha.sin();
@@ -78,7 +28,7 @@ fn incidence(mirror: &Mirror, r: DVec3, tangent: DVec3, alpha: f64) -> (DVec3, D
 }
 
 /// The mirror's size for relative errors.
-fn mirror_scale(mirror: &Mirror) -> f64 {
+pub(super) fn mirror_scale(mirror: &Mirror) -> f64 {
     let e = &mirror.extent;
     (e.z_max - e.z_min)
         .max(mirror.quadric.c.abs().sqrt())
@@ -86,7 +36,7 @@ fn mirror_scale(mirror: &Mirror) -> f64 {
 }
 
 /// A case from mirror-frame inputs and mirror-frame truth (the pose is applied to all).
-fn finish(
+pub(super) fn finish(
     mirror: Mirror,
     eye: DVec3,
     target: Target,
@@ -110,7 +60,7 @@ fn finish(
 
 /// The single true reflection point of the f64 inputs, polished in double-double from `seed`
 /// (mirror frame).
-fn polished_truth(mirror: &Mirror, eye: DVec3, target: Target, seed: DVec3) -> DVec3 {
+pub(super) fn polished_truth(mirror: &Mirror, eye: DVec3, target: Target, seed: DVec3) -> DVec3 {
     let s = mirror.surface::<f64>().cast::<Dd>();
     let prob = Problem::new(s, dd(eye), dd_target(target));
     prob.polish(dd(seed), 12).point.to_dvec3()
@@ -118,7 +68,14 @@ fn polished_truth(mirror: &Mirror, eye: DVec3, target: Target, seed: DVec3) -> D
 
 /// Builds a one-solution case backwards from R (mirror frame) on `mirror`; `d_p = ∞` makes the
 /// target the point at infinity in the reflected direction.
-fn backwards(mirror: Mirror, r: DVec3, tangent: DVec3, alpha: f64, d_c: f64, d_p: f64) -> Case {
+pub(super) fn backwards(
+    mirror: Mirror,
+    r: DVec3,
+    tangent: DVec3,
+    alpha: f64,
+    d_c: f64,
+    d_p: f64,
+) -> Case {
     let (_, uc, refl) = incidence(&mirror, r, tangent, alpha);
     let eye = r + uc * d_c;
     let target = if d_p.is_finite() {
@@ -137,7 +94,7 @@ fn backwards(mirror: Mirror, r: DVec3, tangent: DVec3, alpha: f64, d_c: f64, d_p
 /// e₁ and `fallback`; roots off the line are then the ring, returned as its radius. `near`: a
 /// known root, around which the scan adds log-spaced offsets so that a partner root as close as
 /// 1e-25 is bracketed.
-fn sphere_plane_truth(
+pub(super) fn sphere_plane_truth(
     mirror: &Mirror,
     eye: DVec3,
     target: DVec3,
@@ -248,12 +205,12 @@ fn sphere_plane_truth(
     (truth, ring)
 }
 
-fn unit_sphere() -> Mirror {
+pub(super) fn unit_sphere() -> Mirror {
     Mirror::sphere(1.0).expect("valid")
 }
 
 /// The unit sphere's case at R = (0.6, 0, 0.8), camera at angle `alpha` from the normal.
-fn sphere_case(alpha: f64, d_c: f64, d_p: f64) -> Case {
+pub(super) fn sphere_case(alpha: f64, d_c: f64, d_p: f64) -> Case {
     backwards(
         unit_sphere(),
         DVec3::new(0.6, 0.0, 0.8),
@@ -267,7 +224,7 @@ fn sphere_case(alpha: f64, d_c: f64, d_p: f64) -> Case {
 /// The fold family: inside a mirrored unit sphere, P on the reflected ray of R at the tangential
 /// focus (Coddington: 1/s + 1/s′ = 2/(r cos α)) stretched by 1 + δ; R and a partner root merge
 /// as δ → 0.
-fn fold_case(delta: f64) -> Case {
+pub(super) fn fold_case(delta: f64) -> Case {
     let m = unit_sphere().with_face(Face::Negative);
     let r = DVec3::new(0.6, 0.0, 0.8);
     let (alpha, d_c) = (0.5_f64, 0.7);
@@ -281,7 +238,7 @@ fn fold_case(delta: f64) -> Case {
 
 /// The ring family: inside a mirrored unit sphere, c on a diameter and P at distance δ from it;
 /// at δ = 0 the solutions off the diameter form a ring.
-fn ring_case(delta: f64) -> Case {
+pub(super) fn ring_case(delta: f64) -> Case {
     let m = unit_sphere().with_face(Face::Negative);
     let eye = DVec3::new(0.0, 0.0, 0.3);
     // Off the diameter at azimuth 1 rad, so that rounding is not confined to a coordinate plane.
@@ -470,322 +427,4 @@ pub fn catalogue() -> Vec<Family> {
             build: ring_case,
         },
     ]
-}
-
-/// The arithmetic a row was solved in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Arithmetic {
-    F64,
-    F32,
-    /// f32, re-solved in f64 where the condition estimate flags it ([`crate::reflect::solve_f32_checked`]).
-    F32Checked,
-}
-
-impl Arithmetic {
-    pub const ALL: [Arithmetic; 3] = [Arithmetic::F64, Arithmetic::F32, Arithmetic::F32Checked];
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::F64 => "f64",
-            Self::F32 => "f32",
-            Self::F32Checked => "f32→f64",
-        }
-    }
-    /// The relative error above which a solve counts as failed.
-    pub fn tolerance(self) -> f64 {
-        match self {
-            Self::F64 => 1e-9,
-            Self::F32 => 1e-3,
-            Self::F32Checked => F32_CHECKED_MAX_ERROR,
-        }
-    }
-}
-
-/// The f32 strategy's trust threshold in the suite: an f32 point is re-solved in f64 when its
-/// predicted error exceeds 1e-5 of the mirror size (as an image error seen from c).
-pub const F32_CHECKED_MAX_ERROR: f64 = 1e-5;
-
-/// One solve of one case.
-#[derive(Clone, Debug, Serialize)]
-pub struct Row {
-    pub family: String,
-    pub parameter: f64,
-    pub solver: String,
-    pub precision: String,
-    /// Isolated points returned (the vertices of a degenerate answer).
-    pub solutions: usize,
-    /// Isolated points of the truth.
-    pub expected: usize,
-    /// For a case whose truth is a ring: whether the solver reported it (same radius).
-    pub ring_found: Option<bool>,
-    /// Worst over the true points of |R − R*| / mirror size to the nearest returned point (NaN
-    /// when nothing was returned).
-    pub error: f64,
-    /// The condition estimate's predicted error of those points, relative to the mirror size.
-    pub predicted_error: f64,
-    pub law_residual_rad: f64,
-    /// The error of R correctly rounded in the arithmetic solved in, u·|R| / mirror size: an
-    /// observed error at or below it is exact.
-    pub representation_floor: f64,
-    /// Whether the answer was degenerate (vertices and rings: c and P taken to be on an axis)
-    /// although the truth is not: the classification band.
-    pub snapped: bool,
-    /// Whether the f32 strategy fell back to f64.
-    pub fell_back: bool,
-    /// Every returned point, residual and estimate is finite.
-    pub finite: bool,
-    pub ok: bool,
-}
-
-/// A family's summary for one solver and arithmetic.
-#[derive(Clone, Debug, Serialize)]
-pub struct Summary {
-    pub family: String,
-    pub parameter: String,
-    pub solver: String,
-    pub precision: String,
-    pub max_error: f64,
-    pub median_error: f64,
-    pub max_residual_rad: f64,
-    /// The first parameter value (toward the limit) at which the solver failed.
-    pub first_failure: Option<f64>,
-    /// Every parameter value at which it failed (the measured band).
-    pub failed_at: Vec<f64>,
-    pub non_finite: usize,
-    /// Rows where the f32 strategy fell back to f64.
-    pub fell_back: usize,
-}
-
-/// How well the condition estimate tracks the observed error, over the rows of one arithmetic
-/// whose observed error is nonzero.
-#[derive(Clone, Debug, Serialize)]
-pub struct Tracking {
-    pub precision: String,
-    pub rows: usize,
-    /// Rows left out because the observed error is at most the rounding of R itself (the answer
-    /// is the correctly rounded truth).
-    pub exact_rows: usize,
-    /// Quantiles of log₁₀(observed / predicted).
-    pub log10_ratio_median: f64,
-    pub log10_ratio_p05: f64,
-    pub log10_ratio_p95: f64,
-    pub log10_ratio_max: f64,
-    /// Share of rows whose observed error is at most the predicted one.
-    pub within_prediction: f64,
-    /// Pearson correlation of log₁₀ observed and log₁₀ predicted error.
-    pub correlation: f64,
-}
-
-/// Everything the suite measured.
-#[derive(Clone, Debug, Serialize)]
-pub struct Results {
-    pub summaries: Vec<Summary>,
-    pub tracking: Vec<Tracking>,
-    pub rows: Vec<Row>,
-}
-
-/// Solves one case in one arithmetic: the answer and whether the f32 strategy fell back.
-fn solve_case(c: &Case, solver: Solver, arithmetic: Arithmetic) -> (Reflection, bool) {
-    match arithmetic {
-        Arithmetic::F64 => (
-            c.mirror
-                .reflection_points(solver, Precision::F64, c.eye, c.target),
-            false,
-        ),
-        Arithmetic::F32 => (
-            c.mirror
-                .reflection_points(solver, Precision::F32, c.eye, c.target),
-            false,
-        ),
-        Arithmetic::F32Checked => {
-            // The threshold as an image error seen from c (R is about one mirror size away).
-            let distance = c.truth.first().map_or(c.scale, |t| (c.eye - *t).length());
-            c.mirror.reflection_points_f32_checked(
-                solver,
-                c.eye,
-                c.target,
-                F32_CHECKED_MAX_ERROR * c.scale / distance,
-            )
-        }
-    }
-}
-
-/// Scores one answer against the case's truth.
-fn score(fam: &Family, value: f64, c: &Case, solver: Solver, arithmetic: Arithmetic) -> Row {
-    let (r, fell_back) = solve_case(c, solver, arithmetic);
-    let pts = r.points();
-    let tol = arithmetic.tolerance();
-    let ring_found = c.ring_radius.map(|radius| match &r {
-        Reflection::Degenerate(d) => d
-            .rings
-            .iter()
-            .any(|g| (g.radius - radius).abs() <= tol * c.scale),
-        _ => false,
-    });
-    // A degenerate answer (vertices + rings) stands for the true points that lie on its rings:
-    // how near-axis configurations are reported inside the classification band.
-    let rings: &[crate::reflect::Ring] = match &r {
-        Reflection::Degenerate(d) => &d.rings,
-        _ => &[],
-    };
-    let ring_distance = |t: DVec3| -> f64 {
-        rings
-            .iter()
-            .map(|g| {
-                let d = t - g.center;
-                let axial = d.dot(g.axis);
-                let radial = (d - g.axis * axial).length();
-                axial.hypot(radial - g.radius)
-            })
-            .fold(f64::INFINITY, f64::min)
-    };
-    let (mut error, mut predicted, mut residual) = (0.0_f64, 0.0_f64, 0.0_f64);
-    let mut on_rings = 0;
-    for t in &c.truth {
-        let nearest = pts
-            .iter()
-            .min_by(|a, b| (a.point - *t).length().total_cmp(&(b.point - *t).length()));
-        let to_ring = ring_distance(*t);
-        match nearest {
-            Some(q) if (q.point - *t).length() <= to_ring => {
-                error = error.max((q.point - *t).length() / c.scale);
-                predicted = predicted.max(q.sensitivity.error / c.scale);
-                residual = residual.max(q.residual_rad);
-            }
-            _ if to_ring.is_finite() => {
-                on_rings += 1;
-                error = error.max(to_ring / c.scale);
-            }
-            _ => (error, predicted, residual) = (f64::NAN, f64::NAN, f64::NAN),
-        }
-    }
-    let finite = pts.iter().all(|q| {
-        q.point.is_finite() && q.residual_rad.is_finite() && q.sensitivity.error.is_finite()
-    });
-    let ok = finite
-        && pts.len() + on_rings == c.truth.len()
-        && ring_found != Some(false)
-        && (c.truth.is_empty() || error <= tol);
-    Row {
-        family: fam.name.into(),
-        parameter: value,
-        solver: solver.name().into(),
-        precision: arithmetic.name().into(),
-        solutions: pts.len(),
-        expected: c.truth.len(),
-        ring_found,
-        error,
-        predicted_error: predicted,
-        law_residual_rad: residual,
-        representation_floor: {
-            let u = if arithmetic == Arithmetic::F32
-                || (arithmetic == Arithmetic::F32Checked && !fell_back)
-            {
-                0.5 * f32::EPSILON as f64
-            } else {
-                0.5 * f64::EPSILON
-            };
-            u * c.truth.iter().map(|t| t.length()).fold(0.0, f64::max) / c.scale
-        },
-        snapped: matches!(r, Reflection::Degenerate(_)) && c.ring_radius.is_none(),
-        fell_back,
-        finite,
-        ok,
-    }
-}
-
-/// The q-quantile (nearest rank) of sorted values.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((q * (sorted.len() - 1) as f64).round() as usize).min(sorted.len() - 1)]
-}
-
-/// The condition estimate against the observed errors of one arithmetic.
-fn tracking(rows: &[Row], arithmetic: Arithmetic) -> Tracking {
-    let mine: Vec<&Row> = rows
-        .iter()
-        .filter(|r| r.precision == arithmetic.name() && r.ok && r.expected > 0)
-        .collect();
-    let used: Vec<(f64, f64)> = mine
-        .iter()
-        .filter(|r| r.error > r.representation_floor && r.predicted_error > 0.0)
-        .map(|r| (r.error.log10(), r.predicted_error.log10()))
-        .collect();
-    let mut ratios: Vec<f64> = used.iter().map(|(o, p)| o - p).collect();
-    ratios.sort_by(f64::total_cmp);
-    let n = used.len() as f64;
-    let (mo, mp) = used
-        .iter()
-        .fold((0.0, 0.0), |a, (o, p)| (a.0 + o / n, a.1 + p / n));
-    let (mut sop, mut soo, mut spp) = (0.0, 0.0, 0.0);
-    for (o, p) in &used {
-        sop += (o - mo) * (p - mp);
-        soo += (o - mo) * (o - mo);
-        spp += (p - mp) * (p - mp);
-    }
-    Tracking {
-        precision: arithmetic.name().into(),
-        rows: used.len(),
-        exact_rows: mine.len() - used.len(),
-        log10_ratio_median: quantile(&ratios, 0.5),
-        log10_ratio_p05: quantile(&ratios, 0.05),
-        log10_ratio_p95: quantile(&ratios, 0.95),
-        log10_ratio_max: ratios.last().copied().unwrap_or(f64::NAN),
-        within_prediction: ratios.iter().filter(|r| **r <= 0.0).count() as f64 / n.max(1.0),
-        correlation: sop / (soo * spp).sqrt(),
-    }
-}
-
-/// Runs the whole catalogue.
-pub fn run() -> Results {
-    let mut rows = Vec::new();
-    let mut summaries = Vec::new();
-    for fam in catalogue() {
-        let cases: Vec<(f64, Case)> = fam.values.iter().map(|&v| (v, (fam.build)(v))).collect();
-        for solver in Solver::ALL {
-            for arithmetic in Arithmetic::ALL {
-                let mine: Vec<Row> = cases
-                    .iter()
-                    .map(|(v, c)| score(&fam, *v, c, solver, arithmetic))
-                    .collect();
-                let good: Vec<&Row> = mine.iter().filter(|r| r.ok).collect();
-                let mut errors: Vec<f64> = good
-                    .iter()
-                    .map(|r| r.error)
-                    .filter(|e| e.is_finite())
-                    .collect();
-                errors.sort_by(f64::total_cmp);
-                let failed_at: Vec<f64> =
-                    mine.iter().filter(|r| !r.ok).map(|r| r.parameter).collect();
-                summaries.push(Summary {
-                    family: fam.name.into(),
-                    parameter: fam.parameter.into(),
-                    solver: solver.name().into(),
-                    precision: arithmetic.name().into(),
-                    max_error: errors.last().copied().unwrap_or(0.0),
-                    median_error: quantile(&errors, 0.5),
-                    max_residual_rad: good
-                        .iter()
-                        .map(|r| r.law_residual_rad)
-                        .filter(|x| x.is_finite())
-                        .fold(0.0, f64::max),
-                    first_failure: failed_at.first().copied(),
-                    failed_at,
-                    non_finite: mine.iter().filter(|r| !r.finite).count(),
-                    fell_back: mine.iter().filter(|r| r.fell_back).count(),
-                });
-                rows.extend(mine);
-            }
-        }
-    }
-    let tracking = Arithmetic::ALL
-        .iter()
-        .map(|a| tracking(&rows, *a))
-        .collect();
-    Results {
-        summaries,
-        tracking,
-        rows,
-    }
 }
