@@ -24,8 +24,8 @@
 //! - The camera: `perspective`, `fov_axis = y` (Mitsuba's default is x), near clip 1e-4 of the
 //!   scene size, a box reconstruction filter, `hdrfilm` at the scene's resolution.
 
+use crate::files::write_atomically;
 use crate::frame::write_exr;
-use crate::project::write_atomically;
 use crate::scene::{Environment, Material, Pattern, Scene, Shape};
 use crate::tessellate::{object_triangles, RealTriangle, REFERENCE_CURVED_LEVEL};
 use glam::DVec3;

@@ -7,7 +7,7 @@
 //! index + 1 (particles: `objects.len() + 1`); 0 is none. Points are world coordinates (scene
 //! units); NaN where there is none.
 
-use crate::project::write_atomically;
+use crate::files::write_atomically;
 use crate::scene::texture::linear_to_srgb;
 use glam::DVec3;
 use serde::Serialize;

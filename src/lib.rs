@@ -30,10 +30,12 @@
 pub mod bench;
 pub mod double_double;
 pub mod error;
+pub mod files;
 pub mod project;
 pub mod quadric;
 pub mod real;
 pub mod reflect;
+pub mod roots;
 
 pub use error::{CsvError, GeometryError, SceneError};
 pub use quadric::{Extent, Face, Mirror, Quadric, QuadricKind, Sheet};
@@ -52,4 +54,5 @@ pub mod report;
 pub mod scene;
 pub mod shade;
 pub mod stability;
+pub mod stats;
 pub mod tessellate;

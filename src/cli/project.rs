@@ -2,7 +2,8 @@
 
 use super::args::*;
 use super::*;
-use catoptric::project::{project_points, read_points, write_atomically, write_csv};
+use catoptric::files::write_atomically;
+use catoptric::project::{project_points, read_points, write_csv};
 use catoptric::{Extent, Mirror, Quadric};
 use glam::DVec3;
 

@@ -501,10 +501,10 @@ impl Timing {
         if v.is_empty() {
             return Self::default();
         }
-        let (lo, hi) = crate::bench::median_ci95_indices(v.len());
+        let (lo, hi) = crate::stats::median_ci95_indices(v.len());
         Self {
             repeats: v.len(),
-            median_s: crate::bench::median(&v),
+            median_s: crate::stats::median(&v),
             ci95_low_s: v[lo],
             ci95_high_s: v[hi],
         }

@@ -156,7 +156,7 @@ impl Quadric {
                 vec![(z0, f64::INFINITY)]
             };
         }
-        let roots = crate::reflect::roots::quadratic_roots(-a, -b, c);
+        let roots = crate::roots::quadratic_roots(-a, -b, c);
         match (roots.len(), a > 0.0) {
             (2, true) => vec![(roots[0], roots[1])],
             (2, false) => vec![(f64::NEG_INFINITY, roots[0]), (roots[1], f64::INFINITY)],

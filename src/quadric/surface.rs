@@ -4,7 +4,7 @@
 
 use super::{Extent, Face, Quadric, QuadricKind};
 use crate::real::{discriminant, Real, V3};
-use crate::reflect::roots::quadratic_roots;
+use crate::roots::quadratic_roots;
 
 /// The mirror in its own frame (axis = z), in precision `R`.
 #[derive(Clone, Copy, Debug)]

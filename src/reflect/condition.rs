@@ -16,7 +16,7 @@
 //! so `‖∂R/∂c‖ ≤ ‖J_t⁺‖/|c − R|` and `‖∂R/∂P‖ ≤ ‖J_t⁺‖/|P − R|` with `‖J_t⁺‖ = 1/σ_min(J_t)` in
 //! closed form from the 2×2 matrix `J_tᵀ J_t` (the same Jacobian the Gauss–Newton polish uses,
 //! [`super::problem::Problem::polish`]). `σ_min → 0` exactly where R is ill-posed: at folds
-//! (caustics) where two solutions merge, and toward the occluding contour (math note §5).
+//! (caustics) where two solutions merge, and toward the occluding contour (docs/math.md §5).
 //!
 //! The predicted error of R for unit roundoff u (2⁻⁵³ in f64, 2⁻²⁴ in f32) perturbs every input
 //! by its own rounding (|δc| ≤ u|c|, |δP| ≤ u|P|, |δq_k| ≤ u|q_k|), adds the rounding of the

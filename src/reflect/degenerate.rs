@@ -1,4 +1,4 @@
-//! The degenerate configuration: c and P on one axis of symmetry, where S ≡ 0 (math note §2, §5).
+//! The degenerate configuration: c and P on one axis of symmetry, where S ≡ 0 (docs/math.md §2, §5).
 //! Solutions are the vertices (where the axis meets the mirror: normal incidence) and, on concave
 //! parts, whole rings about the axis. We solve the meridian problem of one plane through the axis
 //! exactly (the planar polynomial) and report each off-axis solution as a ring, never as NaN.

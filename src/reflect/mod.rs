@@ -32,7 +32,7 @@ pub mod polynomial;
 pub mod problem;
 pub mod quadric_intersection;
 pub mod reference;
-pub mod roots;
+pub use crate::roots;
 
 use crate::quadric::Surface;
 use crate::real::{Real, V3};

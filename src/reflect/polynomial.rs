@@ -1,5 +1,5 @@
 //! Closed polynomials in one unknown per case (Agrawal, Taguchi & Ramalingam 2011 \[AGR11\];
-//! Agrawal et al. 2010 \[AGR10\]), with the degree of each case (math note §3):
+//! Agrawal et al. 2010 \[AGR10\]), with the degree of each case (docs/math.md §3):
 //!
 //! | case | unknown | degree |
 //! |---|---|---|

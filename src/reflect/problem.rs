@@ -1,6 +1,6 @@
 //! One reflection problem (mirror, camera centre, target) in the mirror frame and precision `R`,
 //! with what every solver shares: residuals, the Gauss–Newton polish, the visibility tests,
-//! deduplication, and the classification into the cases of the math note (§5).
+//! deduplication, and the classification into the cases of docs/math.md §2 and §5.
 
 mod validate;
 
@@ -21,7 +21,7 @@ pub enum Target<R> {
     Direction(V3<R>),
 }
 
-/// Which special structure the configuration has (math note §2, §5).
+/// Which special structure the configuration has (docs/math.md §2, §5).
 #[derive(Clone, Copy, Debug)]
 pub enum Config<R> {
     /// A sphere: the plane through its centre `o`, c and P (basis `e1` toward c, `e2` in-plane).
@@ -178,7 +178,7 @@ impl<R: Real> Problem<R> {
     /// Gauss–Newton on the reflected-ray residual `ε(R) = û_P − r̂` (3 equations, 2 unknowns in
     /// the tangent plane), with analytic Jacobian, backtracking, and retraction onto the surface
     /// after every step. This residual is well conditioned up to grazing incidence, where the
-    /// Fermat/Lagrange system's condition grows as 1/(n̂·û_c) (math note §5).
+    /// Fermat/Lagrange system's condition grows as 1/(n̂·û_c) (docs/math.md §5).
     ///
     /// ```text
     /// dû_c = −(I − û_c û_cᵀ) v / |c − R|        dn̂ = (I − n̂ n̂ᵀ) diag(1, 1, A) v / |n|
@@ -271,7 +271,7 @@ impl<R: Real> Problem<R> {
     }
 
     /// The acceptance tolerance of the law residual: far below what a wrong point gives, far above
-    /// the rounding of the directions (≈ eps·|X|/distance, math note §4.5).
+    /// the rounding of the directions (≈ eps·|X|/distance, docs/math.md §4.5).
     pub fn law_tolerance(&self, r: V3<R>) -> R {
         let lc = (self.eye - r).length();
         let lp = self.u_target(r).1;
@@ -284,7 +284,7 @@ impl<R: Real> Problem<R> {
             / lc.min(lp)
     }
 
-    /// The case of the configuration (math note §2 and §5).
+    /// The case of the configuration (docs/math.md §2 and §5).
     pub fn classify(&self) -> Config<R> {
         let s = &self.s;
         let tol = if R::NAME == "f64" {
@@ -400,7 +400,7 @@ impl<R: Real> Problem<R> {
     }
 
     /// When c or P is close to the mirror, a reflection point sits next to its foot point in a
-    /// basin far narrower than any search grid (math note §5: "R → P; seed from the foot point"):
+    /// basin far narrower than any search grid (docs/math.md §5: "R → P; seed from the foot point"):
     /// every solver also polishes from the foot points of c and P that lie within
     /// `near_fraction` of the mirror size. The grid searches (quadric intersection, reference)
     /// need this at a quarter of the mirror size ([`FOOT_SEED_NEAR_GRID`]); the polynomial has

@@ -3,7 +3,7 @@
 //! script's default `OUT/<scene>/mitsuba/` when it exists) reads them, copies the images beside
 //! the report and adds a section with the verdicts and the timings.
 
-use crate::project::write_atomically;
+use crate::files::write_atomically;
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

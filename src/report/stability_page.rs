@@ -5,7 +5,7 @@
 
 use super::plots::{xy_plot, Series};
 use super::write::{markdown_to_html, plot_atomically};
-use crate::project::write_atomically;
+use crate::files::write_atomically;
 use crate::stability::{Results, Row, Summary, F32_CHECKED_MAX_ERROR};
 use plotters::style::RGBColor;
 use std::fmt::Write as _;

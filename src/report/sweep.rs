@@ -7,9 +7,9 @@
 
 use super::plots::{xy_plot, Series};
 use crate::compare::{compare_frames, Stats, Timing};
+use crate::files::write_atomically;
 use crate::forward::{ForwardParams, ForwardRenderer, Occlusion};
 use crate::frame::Frame;
-use crate::project::write_atomically;
 use crate::reference::{render_reference, TraceParams};
 use crate::reflect::Solver;
 use crate::scene::Scene;

@@ -3,8 +3,8 @@
 
 use super::plots::{colour_bar, xy_plot, Series};
 use super::{images, Report};
+use crate::files::write_atomically;
 use crate::frame::write_png;
-use crate::project::write_atomically;
 use crate::scene::Scene;
 use plotters::style::RGBColor;
 use serde::Serialize;

@@ -164,22 +164,19 @@ impl Builder<'_> {
                 .err(&[tp[0], K("base_level")], "must be at least 1"));
         }
         for (key, level) in [("base_level", t.base_level), ("max_level", t.max_level)] {
-            if level > crate::tessellate::MAX_LEVEL {
+            if level > super::params::MAX_LEVEL {
                 return Err(self.loc.err(
                     &[tp[0], K(key)],
-                    format!(
-                        "must be at most {}, got {level}",
-                        crate::tessellate::MAX_LEVEL
-                    ),
+                    format!("must be at most {}, got {level}", super::params::MAX_LEVEL),
                 ));
             }
         }
-        if t.vertex_cap == 0 || t.vertex_cap > crate::tessellate::MAX_VERTEX_CAP {
+        if t.vertex_cap == 0 || t.vertex_cap > super::params::MAX_VERTEX_CAP {
             return Err(self.loc.err(
                 &[tp[0], K("vertex_cap")],
                 format!(
                     "must be between 1 and {}, got {}",
-                    crate::tessellate::MAX_VERTEX_CAP,
+                    super::params::MAX_VERTEX_CAP,
                     t.vertex_cap
                 ),
             ));

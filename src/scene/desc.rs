@@ -175,7 +175,7 @@ pub struct TessellationDesc {
 
 impl Default for TessellationDesc {
     fn default() -> Self {
-        let d = crate::tessellate::TessellationParams::default();
+        let d = super::params::TessellationParams::default();
         Self {
             base_level: d.base_level,
             falloff_distance: d.falloff_distance,
@@ -195,7 +195,7 @@ pub struct CpvvDesc {
 
 impl Default for CpvvDesc {
     fn default() -> Self {
-        let d = crate::tessellate::CpvvParams::default();
+        let d = super::params::CpvvParams::default();
         Self {
             enabled: d.enabled,
             refresh_every: d.refresh_every,

@@ -19,6 +19,7 @@ pub mod desc;
 mod locate;
 mod obj;
 mod objects;
+pub mod params;
 pub mod texture;
 
 use obj::read_asset_text;
@@ -29,10 +30,10 @@ pub use texture::{Environment, Material, Pattern, Texture};
 
 use crate::error::SceneError;
 use crate::quadric::{Face, Mirror, Sheet};
-use crate::tessellate::{CpvvParams, TessellationParams};
 use desc::*;
 use glam::{DAffine3, DQuat, DVec3};
 use locate::{Locator, Seg};
+use params::{CpvvParams, TessellationParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::HashMap;

@@ -260,7 +260,7 @@ pub(super) fn check_obj_indices(text: &str) -> Result<(), (usize, String)> {
 pub const MAX_SCENE_BYTES: u64 = 4 << 20;
 
 /// The most bytes an OBJ or MTL file may have: 64 MiB of OBJ text is about 1.7 M triangles,
-/// which load into about 0.7 GiB ([`crate::limits`] then counts them against the memory budget).
+/// which load into about 0.7 GiB (the memory budget then counts them).
 pub const MAX_OBJ_BYTES: u64 = 64 << 20;
 
 /// A text file's contents: a regular file of at most `limit` bytes (a device such as

@@ -92,12 +92,12 @@ impl Builder<'_> {
             * DQuat::from_rotation_x(r.x.to_radians());
         let scale = self.positive(&p("scale"), o.scale.unwrap_or(1.0))?;
         if let Some(t) = o.tessellation {
-            if t == 0 || t > crate::tessellate::MAX_LEVEL {
+            if t == 0 || t > super::params::MAX_LEVEL {
                 return Err(self.loc.err(
                     &p("tessellation"),
                     format!(
                         "must be between 1 and {}, got {t}",
-                        crate::tessellate::MAX_LEVEL
+                        super::params::MAX_LEVEL
                     ),
                 ));
             }

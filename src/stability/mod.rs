@@ -1,4 +1,4 @@
-//! The stability suite (math note §5): named families of hard configurations, each swept toward
+//! The stability suite (docs/math.md §5): named families of hard configurations, each swept toward
 //! its limit, solved by every solver in f64, in f32 and with catoptric's f32 strategy (f32, with
 //! an f64 re-solve where the condition estimate flags the f32 answer), and judged against a
 //! high-precision truth.

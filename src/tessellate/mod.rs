@@ -32,49 +32,7 @@ use glam::{DAffine3, DVec3};
 use serde::Serialize;
 use std::f64::consts::FRAC_PI_2;
 
-/// Tessellation knobs (see the module docs for the rule).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct TessellationParams {
-    /// Cells per side of a piece far from the mirror (the paper's 4).
-    pub base_level: u32,
-    /// Distance (scene units) below which pieces get finer, as `falloff / d`.
-    pub falloff_distance: f64,
-    /// The finest level.
-    pub max_level: u32,
-    /// The most virtual vertices a scene may have; more is refused up front.
-    pub vertex_cap: u64,
-}
-
-impl Default for TessellationParams {
-    fn default() -> Self {
-        Self {
-            base_level: 4,
-            falloff_distance: 2.0,
-            max_level: 64,
-            vertex_cap: 4_000_000,
-        }
-    }
-}
-
-/// CPVV policy: constant vertices every frame, the others every `refresh_every` frames and
-/// whenever the camera has moved more than `move_threshold` (scene units; 0 = off) since they
-/// were last projected. Disabled: every vertex every frame.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct CpvvParams {
-    pub enabled: bool,
-    pub refresh_every: u32,
-    pub move_threshold: f64,
-}
-
-impl Default for CpvvParams {
-    fn default() -> Self {
-        Self {
-            enabled: true,
-            refresh_every: 8,
-            move_threshold: 0.0,
-        }
-    }
-}
+pub use crate::scene::params::{CpvvParams, TessellationParams, MAX_LEVEL, MAX_VERTEX_CAP};
 
 /// Errors of the tessellation stage.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]

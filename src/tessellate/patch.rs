@@ -230,14 +230,6 @@ pub fn grid_cells(patch: &Patch, n: u32) -> (u32, u32) {
     (ns, nt)
 }
 
-/// The highest tessellation level anything accepts (scene files, `--levels`, `--tessellation`):
-/// a 4096 × 4096 lattice is 16.8 M vertices, beyond any vertex cap.
-pub const MAX_LEVEL: u32 = 4096;
-
-/// The highest `vertex_cap` a scene may set: 16 M virtual vertices (about 1.5 GiB of per-vertex
-/// state in the forward renderer).
-pub const MAX_VERTEX_CAP: u64 = 16_000_000;
-
 /// Vertices and triangles of a patch tessellated with `cells` (saturating: an estimate, never a
 /// wrapped count).
 pub fn patch_counts(patch: &Patch, cells: (u32, u32)) -> (u64, u64) {

@@ -1,0 +1,57 @@
+//! The scene's tessellation and CPVV settings (what `[tessellation]` and `[cpvv]` hold; the
+//! rule that uses them is [`crate::tessellate`]'s), and the limits every level and cap is checked
+//! against.
+
+use serde::Serialize;
+
+/// Tessellation knobs (the rule is in [`crate::tessellate`]'s module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TessellationParams {
+    /// Cells per side of a piece far from the mirror (the paper's 4).
+    pub base_level: u32,
+    /// Distance (scene units) below which pieces get finer, as `falloff / d`.
+    pub falloff_distance: f64,
+    /// The finest level.
+    pub max_level: u32,
+    /// The most virtual vertices a scene may have; more is refused up front.
+    pub vertex_cap: u64,
+}
+
+impl Default for TessellationParams {
+    fn default() -> Self {
+        Self {
+            base_level: 4,
+            falloff_distance: 2.0,
+            max_level: 64,
+            vertex_cap: 4_000_000,
+        }
+    }
+}
+
+/// CPVV policy: constant vertices every frame, the others every `refresh_every` frames and
+/// whenever the camera has moved more than `move_threshold` (scene units; 0 = off) since they
+/// were last projected. Disabled: every vertex every frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CpvvParams {
+    pub enabled: bool,
+    pub refresh_every: u32,
+    pub move_threshold: f64,
+}
+
+impl Default for CpvvParams {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            refresh_every: 8,
+            move_threshold: 0.0,
+        }
+    }
+}
+
+/// The highest tessellation level anything accepts (scene files, `--levels`, `--tessellation`):
+/// a 4096 × 4096 lattice is 16.8 M vertices, beyond any vertex cap.
+pub const MAX_LEVEL: u32 = 4096;
+
+/// The highest `vertex_cap` a scene may set: 16 M virtual vertices (about 1.5 GiB of per-vertex
+/// state in the forward renderer).
+pub const MAX_VERTEX_CAP: u64 = 16_000_000;
