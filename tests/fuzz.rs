@@ -3,6 +3,7 @@
 //! return a value or an error on any input, never panic. `CATOPTRIC_FUZZ_SECS` sets each
 //! fuzzer's time budget (default 10 s); the executions are printed.
 
+mod common;
 use catoptric::project::parse_points;
 use catoptric::scene::Scene;
 use rand::{Rng, SeedableRng};
@@ -11,11 +12,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 fn budget() -> Duration {
-    let s = std::env::var("CATOPTRIC_FUZZ_SECS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10.0);
-    Duration::from_secs_f64(s)
+    common::fuzz_budget()
 }
 
 fn seeds() -> Vec<(PathBuf, String)> {

@@ -52,11 +52,7 @@ const REALS: &[&str] = &[
 ];
 
 fn budget() -> Duration {
-    let s = std::env::var("CATOPTRIC_FUZZ_SECS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10.0);
-    Duration::from_secs_f64(s)
+    common::fuzz_budget()
 }
 
 fn pick<'a>(rng: &mut ChaCha8Rng, v: &[&'a str]) -> &'a str {

@@ -40,3 +40,12 @@ pub fn png_header_only(w: u32, h: u32, bit_depth: u8, colour_type: u8) -> Vec<u8
     png.extend(chunk(b"IEND", &[]));
     png
 }
+
+/// A fuzzer's time budget: `CATOPTRIC_FUZZ_SECS` seconds (default 10).
+pub fn fuzz_budget() -> std::time::Duration {
+    let s = std::env::var("CATOPTRIC_FUZZ_SECS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10.0);
+    std::time::Duration::from_secs_f64(s)
+}
