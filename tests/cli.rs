@@ -565,3 +565,54 @@ fn scene_warnings_are_printed_by_render_too() {
         );
     }
 }
+
+/// A shard that stopped early (its task killed after some configurations) is not merged: the
+/// merge names it, exits 2 and writes no sweep.csv; `--shard I/N --resume` completes it, and then
+/// the merge gives the rows of the same sweep run in one process.
+#[test]
+fn a_merge_refuses_an_incomplete_shard_until_it_is_resumed() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hard/on_axis.toml");
+    let scene = scene.to_str().unwrap();
+    let split = dir.path().join("split");
+    let split = split.to_str().unwrap();
+    let shard = |i: &str, resume: bool| {
+        let mut args = vec![
+            "sweep",
+            scene,
+            "--tessellation",
+            "2,3,4",
+            "--repeats",
+            "1",
+            "--shard",
+            i,
+            "--out",
+            split,
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        let (code, _, err) = catoptric(&args);
+        assert_eq!(code, 0, "{err}");
+    };
+    shard("0/2", false);
+    shard("1/2", false);
+    // Shard 0/2 has configurations 0 and 2; drop its last row, as if its task had been killed.
+    let file = Path::new(split).join("sweep.shard-0-of-2.csv");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    std::fs::write(&file, format!("{}\n{}\n", lines[0], lines[1])).unwrap();
+    let (code, _, err) = catoptric(&["sweep", scene, "--merge", "--out", split]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("shards 0/2 (1 of 2 configurations) are incomplete"),
+        "{err}"
+    );
+    assert!(!Path::new(split).join("sweep.csv").exists());
+    shard("0/2", true);
+    let (code, _, err) = catoptric(&["sweep", scene, "--merge", "--out", split]);
+    assert_eq!(code, 0, "{err}");
+    let merged = std::fs::read_to_string(Path::new(split).join("sweep.csv")).unwrap();
+    assert_eq!(merged.lines().count(), 4, "{merged}");
+}

@@ -185,6 +185,13 @@ pub struct SweepArgs {
     /// Merge the shard files of OUT into sweep.csv (runs nothing).
     #[arg(long, conflicts_with_all = ["shard", "resume"])]
     pub merge: bool,
+    /// Write a Slurm job into DIR instead of running: an array of --tasks shard tasks into OUT
+    /// and a merge job after them (submit with `bash DIR/submit.sh`).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["shard", "resume", "merge"])]
+    pub slurm: Option<PathBuf>,
+    /// Array tasks of the --slurm job (default 4; at most the number of configurations).
+    #[arg(long, requires = "slurm", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
+    pub tasks: Option<usize>,
 }
 
 pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {

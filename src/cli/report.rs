@@ -2,6 +2,7 @@
 
 use super::args::*;
 use super::*;
+use std::path::Path;
 
 pub fn report(a: ReportArgs) -> CmdResult {
     use catoptric::report::{run, summary, ReportOptions};
@@ -118,6 +119,16 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
             frames: a.frames.unwrap_or(scene.frames.min(24)),
             repeats: a.repeats,
         };
+        // The sweep's errors: bad input (exit 2) or a failure.
+        let sorted = |e: catoptric::report::sweep::SweepError| match e {
+            catoptric::report::sweep::SweepError::Tessellate(t) => input(in_scene(&a.scene, t)),
+            e @ (catoptric::report::sweep::SweepError::Csv { .. }
+            | catoptric::report::sweep::SweepError::OverBudget(_)) => input(e.into()),
+            other => CliError::Failure(other.into()),
+        };
+        if let Some(dir) = &a.slurm {
+            return slurm_job(&a, dir, &out, &scene, &spec, sorted);
+        }
         let bar = indicatif::ProgressBar::new(0);
         bar.set_style(
             indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} configurations {msg}")
@@ -128,12 +139,7 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
             bar.set_position(k as u64);
             bar.set_message(format!("level {} {:?}", cfg.tessellation, cfg.occlusion));
         })
-        .map_err(|e| match e {
-            catoptric::report::sweep::SweepError::Tessellate(t) => input(in_scene(&a.scene, t)),
-            e @ (catoptric::report::sweep::SweepError::Csv { .. }
-            | catoptric::report::sweep::SweepError::OverBudget(_)) => input(e.into()),
-            other => CliError::Failure(other.into()),
-        })?;
+        .map_err(sorted)?;
         bar.finish_and_clear();
         rows
     };
@@ -151,5 +157,71 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
         );
     }
     println!("{} rows → {}", rows.len(), html.display());
+    Ok(())
+}
+
+/// `sweep --slurm DIR`: the sweep checked as a run would check it, then written as a Slurm job.
+fn slurm_job(
+    a: &SweepArgs,
+    dir: &Path,
+    out: &Path,
+    scene: &catoptric::scene::Scene,
+    spec: &catoptric::report::sweep::SweepSpec,
+    sorted: impl Fn(catoptric::report::sweep::SweepError) -> CliError,
+) -> CmdResult {
+    use clap::ValueEnum;
+    catoptric::report::sweep::check(scene, spec).map_err(sorted)?;
+    let configs = spec.configs().len();
+    let tasks = a.tasks.unwrap_or(4);
+    if tasks > configs {
+        return Err(CliError::Input(anyhow::anyhow!(
+            "--tasks {tasks}: the sweep has {configs} configurations; give at most {configs} tasks"
+        )));
+    }
+    let name = |v: Option<clap::builder::PossibleValue>| v.map(|p| p.get_name().to_string());
+    let list = |v: Vec<String>| v.join(",");
+    let mut sweep_args = vec![
+        "--tessellation".to_string(),
+        list(a.tessellation.iter().map(u32::to_string).collect()),
+        "--cpvv-refresh".into(),
+        list(a.cpvv_refresh.iter().map(u32::to_string).collect()),
+        "--solver".into(),
+        list(
+            a.solver
+                .iter()
+                .filter_map(|s| name(s.to_possible_value()))
+                .collect(),
+        ),
+        "--occlusion".into(),
+        list(
+            a.occlusion
+                .iter()
+                .filter_map(|o| name(o.to_possible_value()))
+                .collect(),
+        ),
+        "--repeats".into(),
+        a.repeats.to_string(),
+    ];
+    if let Some(f) = a.frames {
+        sweep_args.extend(["--frames".into(), f.to_string()]);
+    }
+    let absolute = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
+    let job = catoptric::report::slurm::SlurmJob {
+        exe: std::env::current_exe()
+            .context("the catoptric binary's path")
+            .map_err(CliError::Failure)?,
+        scene: absolute(&a.scene).map_err(CliError::Input)?,
+        out: absolute(out).map_err(CliError::Input)?,
+        sweep_args,
+        tasks,
+    };
+    let submit = catoptric::report::slurm::write_job(dir, &job)
+        .with_context(|| format!("cannot write the Slurm job into {}", dir.display()))
+        .map_err(CliError::Failure)?;
+    println!(
+        "Slurm job: {tasks} array tasks over {configs} configurations into {}; submit with\n  bash {}",
+        job.out.display(),
+        submit.display()
+    );
     Ok(())
 }

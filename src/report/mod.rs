@@ -10,6 +10,7 @@
 pub mod images;
 pub mod mitsuba;
 pub mod plots;
+pub mod slurm;
 pub mod stability_page;
 pub mod sweep;
 mod write;

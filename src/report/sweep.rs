@@ -102,6 +102,9 @@ pub struct Row {
     /// The sweep definition the row belongs to ([`SweepSpec::definition`]): resume and merge
     /// refuse rows of another.
     pub definition: String,
+    /// How many configurations the whole sweep has (so that a merge can tell a complete shard
+    /// from one that stopped early).
+    pub configurations: usize,
     pub tessellation: u32,
     /// 0 = CPVV off.
     pub cpvv_refresh: u32,
@@ -288,6 +291,7 @@ fn measure(
     Ok(Row {
         config: cfg.index,
         definition: String::new(),
+        configurations: 0,
         tessellation: cfg.tessellation,
         cpvv_refresh: cfg.cpvv_refresh.unwrap_or(0),
         solver: cfg.solver.name().into(),
@@ -309,6 +313,16 @@ fn measure(
     })
 }
 
+/// Whether every configuration of the sweep can run: within the vertex cap and, the largest of
+/// them, within the memory budget.
+pub fn check(scene: &Scene, spec: &SweepSpec) -> Result<(), SweepError> {
+    for cfg in &spec.configs() {
+        crate::tessellate::check_vertex_cap(&configured(scene, cfg))?;
+    }
+    footprint(scene, spec).check(&format!("the sweep of {}", scene.name))?;
+    Ok(())
+}
+
 /// Runs the sweep (or one shard), writing rows as they finish; `resume` keeps the rows already in
 /// the file and skips their configurations. Returns all rows of the file.
 pub fn run_sweep(
@@ -321,11 +335,9 @@ pub fn run_sweep(
 ) -> Result<Vec<Row>, SweepError> {
     // Every configuration is checked before anything is measured or written: a level the
     // vertex cap refuses fails here, not after the first rows replaced a complete file.
+    check(scene, spec)?;
     let configs = spec.configs();
-    for cfg in &configs {
-        crate::tessellate::check_vertex_cap(&configured(scene, cfg))?;
-    }
-    footprint(scene, spec).check(&format!("the sweep of {}", scene.name))?;
+    let configurations = configs.len();
     let path = csv_path(out, shard);
     let mut rows = if resume {
         read_rows(&path)?
@@ -378,6 +390,7 @@ pub fn run_sweep(
         progress(k, todo.len(), cfg);
         let row = Row {
             definition: definition.clone(),
+            configurations,
             ..measure(scene, cfg, spec.frames, spec.repeats, &mut references)?
         };
         rows.push(row);
@@ -470,6 +483,21 @@ pub fn merge(out: &Path) -> Result<Vec<Row>, SweepError> {
                 rows.push(r);
             }
         }
+    }
+    // Every configuration of the sweep, or the shards that stopped early are named.
+    let total = rows.first().map_or(0, |r| r.configurations);
+    let incomplete: Vec<String> = (0..n)
+        .filter_map(|i| {
+            let want = (i..total).step_by(n).count();
+            let have = rows.iter().filter(|r| r.config % n == i).count();
+            (have < want).then(|| format!("{i}/{n} ({have} of {want} configurations)"))
+        })
+        .collect();
+    if !incomplete.is_empty() {
+        return Err(refuse(format!(
+            "shards {} are incomplete (run them again with --shard I/N --resume)",
+            incomplete.join(", ")
+        )));
     }
     rows.sort_by_key(|r| r.config);
     write_rows(&out.join("sweep.csv"), &rows)?;
