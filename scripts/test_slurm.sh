@@ -84,9 +84,9 @@ scene="$root/scenes/toy_room.toml"
 sweep=(--tessellation 2,3,4 --cpvv-refresh 0,4 --occlusion painter,exact --frames 2 --repeats 3)
 # Waits (at most $2 s) until no job of ours is queued or running.
 wait_idle() {
-  for _ in $(seq "$1"); do
+  for _ in $(seq $(($1 * 5))); do
     [ -z "$(squeue -h -o %i)" ] && return 0
-    sleep 1
+    sleep 0.2
   done
   squeue >&2
   fail "jobs still queued after $1 s"
@@ -107,18 +107,18 @@ print(f"{len(a)} rows equal on {len(ka)} fields (timings aside)")
 PY
 }
 
-start=$(date +%s.%N)
+start=$(date +%s%N)
 "$bin" sweep "$scene" "${sweep[@]}" --out "$t/single" > /dev/null
-single_s=$(echo "$(date +%s.%N) - $start" | bc)
+single_ms=$((($(date +%s%N) - start) / 1000000))
 
 "$bin" sweep "$scene" "${sweep[@]}" --out "$t/array" --slurm "$t/job" --tasks 4
-start=$(date +%s.%N)
+start=$(date +%s%N)
 bash "$t/job/submit.sh"
 wait_idle 600
-array_s=$(echo "$(date +%s.%N) - $start" | bc)
+array_ms=$((($(date +%s%N) - start) / 1000000))
 [ -s "$t/array/sweep.csv" ] || fail "the merge wrote no sweep.csv"
 same "$t/single/sweep.csv" "$t/array/sweep.csv" || fail "array result differs from one process"
-printf 'wall time: one process %.1f s, array of 4 tasks + merge %.1f s\n' "$single_s" "$array_s"
+echo "wall time: one process $single_ms ms, array of 4 tasks + merge $array_ms ms"
 
 # Again, with one task cancelled mid-run: its shard is re-run alone, then merged.
 rm -rf "$t/array"
