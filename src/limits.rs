@@ -51,12 +51,16 @@ pub enum PixelCost {
     Report = 900,
 }
 
-/// Bytes the forward renderer holds per virtual vertex (mesh, solutions on the mirror and past
-/// its rim, world positions, raster vertices of every branch, triangle setups). Measured: 1 060
-/// on the toy room (`render`); on one 820 k-vertex quad seen whole, directly and in the mirror,
-/// 920 (`render`), 1 230 (`render --outputs rgb`, whose f32 pass prepares every triangle) and
-/// 1 450 (`bench forward`).
-pub const FORWARD_BYTES_PER_VERTEX: u64 = 1600;
+/// Bytes the forward renderer holds per virtual vertex for a frame of every output (mesh,
+/// solutions on the mirror and past its rim, world positions, raster vertices of every branch,
+/// triangle setups). Measured: 1 060 on the toy room (`render`), about 1 085 in the ancient
+/// corridor's report, 920 on one 820 k-vertex quad seen whole, directly and in the mirror.
+pub const FORWARD_BYTES_PER_VERTEX: u64 = 1200;
+
+/// The same for the real-time RGB pass (`--outputs rgb`, `bench forward`), whose f32 shading
+/// prepares every drawn triangle once more. Measured on the 820 k-vertex quad: 1 230
+/// (`render --outputs rgb`), 1 450 (`bench forward`).
+pub const FORWARD_RGB_BYTES_PER_VERTEX: u64 = 1600;
 
 /// Bytes the virtual mesh alone holds per vertex (`check`; measured 95).
 pub const MESH_BYTES_PER_VERTEX: u64 = 128;
@@ -166,14 +170,14 @@ impl Footprint {
 }
 
 /// What rendering `scene` at `pixels` holds: the frames (`cost` per pixel), the virtual mesh of
-/// each tessellation in `tessellations` (the largest counts; the forward renderer's state when
-/// `forward`, the mesh alone otherwise) and the scene's triangles.
+/// each tessellation in `tessellations` (the largest counts, `bytes_per_vertex` each: one of
+/// the constants above) and the scene's triangles.
 pub fn scene_footprint<'s>(
     scene: &Scene,
     pixels: u64,
     cost: PixelCost,
     tessellations: impl IntoIterator<Item = &'s Scene>,
-    forward: bool,
+    bytes_per_vertex: u64,
 ) -> Footprint {
     // The particles' camera-facing squares: four vertices each in the forward renderer.
     let particles = scene.emitter.as_ref().map_or(0, |e| e.max_alive());
@@ -187,11 +191,7 @@ pub fn scene_footprint<'s>(
         pixels,
         bytes_per_pixel: cost as u64,
         vertices,
-        bytes_per_vertex: if forward {
-            FORWARD_BYTES_PER_VERTEX
-        } else {
-            MESH_BYTES_PER_VERTEX
-        },
+        bytes_per_vertex,
         scene_triangles: reference_triangle_estimate(scene),
         ..Default::default()
     }

@@ -299,6 +299,8 @@ fn arguments(rng: &mut ChaCha8Rng, scene: &str, out: &str, frame_sized: bool) ->
             if rng.gen_bool(0.5) {
                 v.extend(["--method".into(), "reference".into()]);
                 v.extend(["--spp".into(), reps(rng)]);
+            } else if rng.gen_bool(0.3) {
+                v.extend(["--outputs".into(), "rgb".into()]);
             }
             let range = if rng.gen_bool(0.8) {
                 // Within the scene's default 2 frames.
@@ -466,7 +468,7 @@ fn the_largest_admitted_render_fits_under_the_limit() {
             catoptric::limits::scene_pixels(s),
             catoptric::limits::PixelCost::Frame,
             [s],
-            true,
+            catoptric::limits::FORWARD_BYTES_PER_VERTEX,
         )
         .check("render")
         .is_ok()

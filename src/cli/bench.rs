@@ -84,7 +84,11 @@ pub fn bench_forward_cmd(
             w as u64 * h as u64,
             catoptric::limits::PixelCost::Frame,
             None,
-            true,
+            if outputs == catoptric::frame::Outputs::Rgb {
+                catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX
+            } else {
+                catoptric::limits::FORWARD_BYTES_PER_VERTEX
+            },
         );
         f.vertices = most as u64;
         within_budget(f, format!("bench forward on {}", s.name))?;
@@ -153,7 +157,7 @@ pub fn bench_reference_cmd(
                 w as u64 * h as u64,
                 catoptric::limits::PixelCost::Frame,
                 None,
-                false,
+                catoptric::limits::MESH_BYTES_PER_VERTEX,
             ),
             format!("bench reference on {}", s.name),
         )?;

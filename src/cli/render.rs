@@ -11,7 +11,7 @@ pub fn check(path: &std::path::Path, json: bool) -> CmdResult {
             0,
             catoptric::limits::PixelCost::Frame,
             [&scene],
-            false,
+            catoptric::limits::MESH_BYTES_PER_VERTEX,
         ),
         format!("check {}", path.display()),
     )?;
@@ -70,7 +70,10 @@ pub fn render(a: RenderArgs) -> CmdResult {
                 MethodArg::Forward => Some(&scene),
                 MethodArg::Reference => None,
             },
-            true,
+            match a.outputs {
+                Some(OutputsArg::Rgb) => catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX,
+                _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
+            },
         ),
         format!("render {}", a.scene.display()),
     )?;
@@ -156,7 +159,7 @@ pub fn export_mitsuba(path: &std::path::Path, out: &std::path::Path, spp: u32) -
             0,
             catoptric::limits::PixelCost::Frame,
             None,
-            false,
+            catoptric::limits::MESH_BYTES_PER_VERTEX,
         ),
         format!("export mitsuba {}", path.display()),
     )?;

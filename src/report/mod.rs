@@ -579,7 +579,7 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
         crate::limits::scene_pixels(scene),
         crate::limits::PixelCost::Report,
         std::iter::once(scene).chain(&levels),
-        true,
+        crate::limits::FORWARD_BYTES_PER_VERTEX,
     )
 }
 

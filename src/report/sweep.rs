@@ -222,7 +222,7 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
         crate::limits::scene_pixels(scene),
         crate::limits::PixelCost::Sweep,
         &levels,
-        true,
+        crate::limits::FORWARD_BYTES_PER_VERTEX,
     )
 }
 
