@@ -570,17 +570,27 @@ pub fn at_level(scene: &Scene, level: u32) -> Scene {
     s
 }
 
-/// What the report on `scene` holds at its largest: its frames and the forward renderer of the
-/// largest of its tessellations ([`crate::limits`]).
+/// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
+/// larger of the two forward renderers at the scene's own tessellation that the per-vertex
+/// check keeps side by side (f64 and f32) and the one renderer of its largest level.
 pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprint {
     let levels: Vec<Scene> = opts.levels.iter().map(|&l| at_level(scene, l)).collect();
-    crate::limits::scene_footprint(
+    let mut f = crate::limits::scene_footprint(
         scene,
         crate::limits::scene_pixels(scene),
         crate::limits::PixelCost::Report,
-        std::iter::once(scene).chain(&levels),
+        &levels,
         crate::limits::FORWARD_BYTES_PER_VERTEX,
-    )
+    );
+    let own = crate::limits::scene_footprint(
+        scene,
+        0,
+        crate::limits::PixelCost::Report,
+        [scene],
+        crate::limits::FORWARD_BYTES_PER_VERTEX,
+    );
+    f.vertices = f.vertices.max(own.vertices.saturating_mul(2));
+    f
 }
 
 /// Runs the report and writes it into `opts.out_dir` (see the module docs); returns the report
