@@ -616,3 +616,43 @@ fn a_merge_refuses_an_incomplete_shard_until_it_is_resumed() {
     let merged = std::fs::read_to_string(Path::new(split).join("sweep.csv")).unwrap();
     assert_eq!(merged.lines().count(), 4, "{merged}");
 }
+
+/// `sweep --slurm` checks the sweep before it writes the job: more tasks than configurations
+/// are refused (exit 2, no job folder); a valid one writes the array, merge and submit scripts.
+#[test]
+fn sweep_slurm_writes_a_job_only_for_a_valid_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hard/on_axis.toml");
+    let scene = scene.to_str().unwrap();
+    let job = dir.path().join("job");
+    let out = dir.path().join("out");
+    let run = |tasks: &str| {
+        catoptric(&[
+            "sweep",
+            scene,
+            "--tessellation",
+            "2,3,4",
+            "--out",
+            out.to_str().unwrap(),
+            "--slurm",
+            job.to_str().unwrap(),
+            "--tasks",
+            tasks,
+        ])
+    };
+    let (code, _, err) = run("4");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--tasks 4: the sweep has 3 configurations; give at most 3 tasks"),
+        "{err}"
+    );
+    assert!(!job.exists());
+    let (code, stdout, err) = run("3");
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("submit.sh"), "{stdout}");
+    let array = std::fs::read_to_string(job.join("sweep.sbatch")).unwrap();
+    assert!(array.contains("#SBATCH --array=0-2\n"), "{array}");
+    assert!(array.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\" --resume"));
+    assert!(job.join("merge.sbatch").is_file() && job.join("README.md").is_file());
+    assert!(!out.exists(), "writing the job ran nothing");
+}
