@@ -12,8 +12,10 @@ use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
 
 /// A floating-point scalar the solvers can run in (`f64` or `f32`).
 pub trait Real: Float + Debug + Send + Sync + AddAssign + SubAssign + Default + 'static {
-    /// The precision's name as written in CSV/JSON (`"f64"` / `"f32"`).
+    /// The precision's name as written in CSV/JSON (`"f64"` / `"f32"` / `"dd"`).
     const NAME: &'static str;
+    /// At least f64's precision: the solvers' tolerances for f64 apply (f32 has looser ones).
+    const AT_LEAST_F64: bool;
     /// Converts an `f64` constant (rounding to nearest for `f32`).
     fn k(x: f64) -> Self;
     /// Widens to `f64` for reporting.
@@ -22,6 +24,7 @@ pub trait Real: Float + Debug + Send + Sync + AddAssign + SubAssign + Default + 
 
 impl Real for f64 {
     const NAME: &'static str = "f64";
+    const AT_LEAST_F64: bool = true;
     #[inline(always)]
     fn k(x: f64) -> Self {
         x
@@ -34,6 +37,7 @@ impl Real for f64 {
 
 impl Real for f32 {
     const NAME: &'static str = "f32";
+    const AT_LEAST_F64: bool = false;
     #[inline(always)]
     fn k(x: f64) -> Self {
         x as f32
@@ -220,6 +224,7 @@ pub fn discriminant<R: Real>(a: R, b: R, c: R) -> R {
 /// significant digits.
 impl Real for crate::double_double::Dd {
     const NAME: &'static str = "dd";
+    const AT_LEAST_F64: bool = true;
     #[inline(always)]
     fn k(x: f64) -> Self {
         Self::new(x)

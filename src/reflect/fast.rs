@@ -58,7 +58,7 @@ fn settle<R: Real>(
     mut iters: u32,
     sphere: bool,
 ) -> Option<Reflection> {
-    let full_accuracy = R::k(if R::NAME == "f64" { 5e-13 } else { 1e-5 });
+    let full_accuracy = R::k(if R::AT_LEAST_F64 { 5e-13 } else { 1e-5 });
     let mut residual = p.law_residual(r);
     // The plane basis of the sphere path loses digits when c, O and P are nearly collinear (e₂
     // from a difference of nearly parallel vectors): one polish restores full accuracy there, and
@@ -74,7 +74,7 @@ fn settle<R: Real>(
         Ok(()) if converged => {
             let point = r.to_dvec3();
             // In f64 the solve's own residual is the reported one; f32 is re-evaluated.
-            let residual_rad = if R::NAME == "f64" {
+            let residual_rad = if R::AT_LEAST_F64 {
                 residual.f64()
             } else {
                 check.law_residual(V3::from_dvec3(point))

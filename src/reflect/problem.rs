@@ -191,7 +191,7 @@ impl<R: Real> Problem<R> {
         let step_tol = R::k(4.0) * R::epsilon() * (self.s.scale + r.max_abs());
         // Converged when |ε| is at rounding level: a few ulp in f64 (an iteration more gains
         // nothing measurable there); one ulp in f32, whose error the stability suite tracks.
-        let done = R::k(if R::NAME == "f64" { 4.0 } else { 1.0 }) * R::epsilon();
+        let done = R::k(if R::AT_LEAST_F64 { 4.0 } else { 1.0 }) * R::epsilon();
         let mut it = 0;
         while it < max_iterations {
             it += 1;
@@ -275,7 +275,7 @@ impl<R: Real> Problem<R> {
     pub fn law_tolerance(&self, r: V3<R>) -> R {
         let lc = (self.eye - r).length();
         let lp = self.u_target(r).1;
-        let base = if R::NAME == "f64" {
+        let base = if R::AT_LEAST_F64 {
             R::k(1e-9)
         } else {
             R::k(2e-3)
@@ -287,7 +287,7 @@ impl<R: Real> Problem<R> {
     /// The case of the configuration (docs/math.md §2 and §5).
     pub fn classify(&self) -> Config<R> {
         let s = &self.s;
-        let tol = if R::NAME == "f64" {
+        let tol = if R::AT_LEAST_F64 {
             R::k(1e-10)
         } else {
             R::k(1e-5)
@@ -482,7 +482,7 @@ impl<R: Real> Problem<R> {
         };
         let near = match solver {
             // f32 coefficients merge roots 10⁸ times further apart: the grid's threshold.
-            Solver::Polynomial if R::NAME == "f64" => FOOT_SEED_NEAR_POLYNOMIAL,
+            Solver::Polynomial if R::AT_LEAST_F64 => FOOT_SEED_NEAR_POLYNOMIAL,
             _ => FOOT_SEED_NEAR_GRID,
         };
         self.push_foot_seeds(&mut cands, R::k(near));

@@ -413,7 +413,7 @@ pub fn bracket_root<R: Real>(
     mut fa: R,
     mut fb: R,
 ) -> (R, u32) {
-    let tol = (b - a).abs() * R::k(if R::NAME == "f64" { 1e-10 } else { 1e-5 });
+    let tol = (b - a).abs() * R::k(if R::AT_LEAST_F64 { 1e-10 } else { 1e-5 });
     let mut side = 0i8;
     let mut it = 0;
     let mut x = a;

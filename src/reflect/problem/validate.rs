@@ -132,7 +132,7 @@ impl<R: Real> Problem<R> {
         let point = p.point.to_dvec3();
         let residual_rad = check.law_residual(V3::<f64>::from_dvec3(point));
         // In f64 the check's residual is the solver's own.
-        let own_residual = if R::NAME == "f64" {
+        let own_residual = if R::AT_LEAST_F64 {
             R::k(residual_rad)
         } else {
             self.law_residual(p.point)
@@ -176,7 +176,7 @@ impl<R: Real> Problem<R> {
         }
         let mut found: ArrayVec<ReflectionPoint, MAX_SOLUTIONS> = ArrayVec::new();
         let mut worst = None::<NotVisibleReason>;
-        let dedupe_tol = R::k(if R::NAME == "f64" { 1e-7 } else { 1e-3 }) * self.s.scale;
+        let dedupe_tol = R::k(if R::AT_LEAST_F64 { 1e-7 } else { 1e-3 }) * self.s.scale;
         for c in &settled {
             // A candidate that polished onto a point already accepted (several roots or seeds
             // of one solution) counts only if it is the better of the two.
