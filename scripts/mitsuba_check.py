@@ -39,8 +39,14 @@ def read_exr(path):
 
 
 def write_png(path, rgb):
+    """Linear RGB to an 8-bit sRGB PNG (mi.util.write_bitmap applies the sRGB curve itself)."""
     img = np.clip(rgb, 0.0, 1.0)
     mi.util.write_bitmap(path, img.astype(np.float32))
+
+
+def grey_under(rgb):
+    """The image as dimmed linear grey, for marking pixels over it."""
+    return np.repeat(rgb.mean(axis=2, keepdims=True), 3, axis=2) * 0.3
 
 
 def log(msg):
@@ -49,6 +55,154 @@ def log(msg):
 
 def run(cmd):
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+
+
+class LitModel:
+    """catoptric's lit shading (src/shade.rs), evaluated with Mitsuba's own scene:
+
+        no lights:  L = ρ(uv)
+        lights:     L = ρ(uv) · (k_a + Σ_l V_l · I_l · max(0, n'·l̂) / d_l²)
+
+    ρ is Mitsuba's `eval_diffuse_reflectance` (its bitmap lookup of the exported texture); the sum
+    is π · `bsdf.eval` (two-sided diffuse: ρ/π · cos θ with the interpolated normal, zero when the
+    light is on the other side from the viewer) times the emitter's own `sample_direction`
+    (`point`: I/d², `directional`: its irradiance); V_l is Mitsuba's `ray_test` from
+    `spawn_ray_to` the light, for lights with shadows. No path is traced beyond the one mirror
+    bounce: Mitsuba's path tracer has no ambient term and would add interreflection, which
+    catoptric does not simulate, so this is the integrator of catoptric's model built from
+    Mitsuba's parts."""
+
+    def __init__(self, scene, meta):
+        self.scene = scene
+        self.ctx = mi.BSDFContext()
+        self.ambient = meta["ambient"]
+        by_id = {e.id(): e for e in scene.emitters()}
+        self.lights = [(by_id[f"light_{k}"], l["shadows"]) for k, l in enumerate(meta["lights"])]
+        self.env = scene.environment()
+
+    def environment(self, si):
+        """The environment's radiance along a ray that left the scene (si from the miss)."""
+        return np.zeros(3) if self.env is None else np.array(self.env.eval(si), dtype=np.float64)
+
+    def reflective(self, si):
+        """Whether a mirror hit is on its reflective face (the conductor of the twosided BSDF)."""
+        bs, _ = si.bsdf().sample(self.ctx, si, 0.5, mi.Point2f(0.5, 0.5))
+        return bool(mi.has_flag(bs.sampled_type, mi.BSDFFlags.DeltaReflection))
+
+    def mirror_back(self, si):
+        """The mirror's other face: its area emitter (catoptric's unlit grey)."""
+        e = si.emitter(self.scene)
+        return np.zeros(3) if e is None else np.array(e.eval(si), dtype=np.float64)
+
+    def on_texture_edge(self, si, tol, reach):
+        """Whether the albedo jumps by more than `tol` within the hit's uncertainty: 1e-5 in uv
+        (f32 against f64 uv), or `reach` on the surface (twice the distance between Mitsuba's
+        and catoptric's points of a reflected pixel: a tessellated mirror's normals move them
+        apart) converted to uv by the surface's tangents."""
+        if not bool(si.is_valid()):
+            return False
+        bsdf = si.bsdf()
+        here = np.array(bsdf.eval_diffuse_reflectance(si), dtype=np.float64)
+        u0, v0 = float(si.uv[0]), float(si.uv[1])  # copies (si.uv is a view of the record)
+        tangent = min(float(dr.norm(si.dp_du)), float(dr.norm(si.dp_dv)))
+        du = max(1e-5, reach / tangent if tangent > 0.0 else 0.0)
+        for d in ((du, 0.0), (-du, 0.0), (0.0, du), (0.0, -du)):
+            si.uv = mi.Point2f(u0 + d[0], v0 + d[1])
+            there = np.array(bsdf.eval_diffuse_reflectance(si), dtype=np.float64)
+            if np.abs(there - here).max() > tol:
+                return True
+        return False
+
+    def shade(self, si):
+        """(radiance, bit mask of the lights that reach the point, smallest |cos θ| of a light
+        on the viewer's side)."""
+        bsdf = si.bsdf()
+        albedo = np.array(bsdf.eval_diffuse_reflectance(si), dtype=np.float64)
+        if not self.lights:
+            return albedo, 0, np.inf
+        total = albedo * self.ambient
+        bits, min_cos = 0, np.inf
+        side = float(mi.Frame3f.cos_theta(si.wi))
+        for b, (em, shadows) in enumerate(self.lights):
+            ds, spec = em.sample_direction(si, mi.Point2f(0.5, 0.5))
+            wo = si.to_local(ds.d)
+            cos = float(mi.Frame3f.cos_theta(wo))
+            if cos * side <= 0.0:
+                continue
+            min_cos = min(min_cos, abs(cos))
+            if shadows and bool(self.scene.ray_test(si.spawn_ray_to(ds.p))):
+                continue
+            bits |= 1 << b
+            total = total + np.pi * np.array(bsdf.eval(self.ctx, si, wo), dtype=np.float64) * np.array(spec, dtype=np.float64)
+        return total, bits, min_cos
+
+
+def lit_verdicts(a, out, w, h, mi_lit, lit_rgb, mi_seen, cat_obj, on_mirror, lit_bits, min_cos, meta_lit,
+                 on_texture_edge):
+    """Compares catoptric's lit pixel-centre frames with LitModel's, and sorts each rejected pixel
+    (a channel off by more than the tolerance, relative to 1 + |L|) by the discontinuity that
+    explains it: an object edge within a pixel (or a different object: the geometry check's
+    pixels), a shadow edge within a pixel (a neighbour reached by a different set of lights), a
+    terminator (a light within `--terminator-cos` of the surface's horizon, where catoptric lifts
+    the shadow ray's origin off the facet and Mitsuba offsets it along the facet's normal), a
+    texture discontinuity (a checker's or nearest-filtered texel's edge within 1e-5 in uv of the
+    hit, where f32 and f64 uv fall on different sides: `on_texture_edge(k)`), or nothing. The reference passes when nothing is unexplained and at most `--lit-max-rejected`
+    of the pixels are rejected."""
+    n = w * h
+
+    def differs_nearby(v):
+        v = v.reshape(h, w)
+        pad = np.pad(v, 1, mode="edge")
+        d = np.zeros((h, w), dtype=bool)
+        for dy in range(3):
+            for dx in range(3):
+                d |= pad[dy:dy + h, dx:dx + w] != v
+        return d.ravel()
+
+    edge = differs_nearby(mi_seen) | differs_nearby(on_mirror) | (mi_seen != cat_obj)
+    shadow_edge = differs_nearby(lit_bits) & ~edge
+    terminator = (min_cos < a.terminator_cos) & ~edge & ~shadow_edge
+    res = {
+        "lit_lights": len(meta_lit["lights"]),
+        "lit_shadowed_lights": sum(1 for l in meta_lit["lights"] if l["shadows"]),
+        "lit_tolerance": a.lit_tolerance,
+    }
+    write_png(os.path.join(out, "lit_mitsuba.png"), mi_lit.reshape(h, w, 3))
+    for method, rgb in lit_rgb.items():
+        ours = rgb.reshape(n, 3)
+        d = np.abs(ours - mi_lit)
+        reject = (d > a.lit_tolerance * (1.0 + np.abs(mi_lit))).any(axis=1)
+        res[f"lit_{method}_rejected_pixels"] = int(reject.sum())
+        res[f"lit_{method}_within_0.01"] = float((d <= 0.01).all(axis=1).mean())
+        if method == "forward":
+            # Its vertices are exact but its pixels interpolate between them (the displacement
+            # error): its rejections are the method's, reported, not sorted.
+            continue
+        cats = {
+            "object_edge": int((reject & edge).sum()),
+            "shadow_edge": int((reject & shadow_edge).sum()),
+            "terminator": int((reject & terminator).sum()),
+        }
+        unexplained = reject & ~edge & ~shadow_edge & ~terminator
+        texture_edge = np.zeros(n, dtype=bool)
+        for k in np.nonzero(unexplained)[0]:
+            texture_edge[k] = on_texture_edge(int(k))
+        unexplained &= ~texture_edge
+        cats["texture_edge"] = int(texture_edge.sum())
+        cats["unexplained"] = int(unexplained.sum())
+        res[f"lit_{method}_rejected_by_cause"] = cats
+        res[f"lit_{method}_max_error_accepted"] = float(d[~reject].max()) if (~reject).any() else 0.0
+        res[f"lit_{method}_unexplained_pixels"] = [
+            (int(k % w), int(k // w), [float(x) for x in ours[k]], [float(x) for x in mi_lit[k]])
+            for k in np.nonzero(unexplained)[0][:20]]
+        grey = grey_under(mi_lit.reshape(h, w, 3))
+        m = reject.reshape(h, w)
+        grey[m] = [1.0, 0.6, 0.0]
+        grey[unexplained.reshape(h, w)] = [1.0, 0.0, 0.0]
+        write_png(os.path.join(out, f"lit_rejections_{method}.png"), grey)
+    res["lit_pass"] = bool(res["lit_reference_rejected_by_cause"]["unexplained"] == 0
+                           and res["lit_reference_rejected_pixels"] <= a.lit_max_rejected * n)
+    return res
 
 
 def main():
@@ -69,6 +223,12 @@ def main():
                     help="Mitsuba variant (llvm_ad_rgb is faster where its JIT works on this CPU)")
     ap.add_argument("--point-tolerance", type=float, default=None,
                     help="source-point bound (scene units); default 1e-4 for a sphere, else from the mesh")
+    ap.add_argument("--lit-tolerance", type=float, default=2e-3,
+                    help="lit view: per-channel bound on |catoptric − Mitsuba| / (1 + |Mitsuba|)")
+    ap.add_argument("--terminator-cos", type=float, default=0.05,
+                    help="lit view: |cos θ| of a light below which a rejection is put down to the terminator")
+    ap.add_argument("--lit-max-rejected", type=float, default=0.01,
+                    help="lit view: the largest share of pixels the reference may have rejected (all explained)")
     a = ap.parse_args()
 
     name = os.path.splitext(os.path.basename(a.scene))[0]
@@ -84,7 +244,14 @@ def main():
     t_cat_wall = (time.perf_counter() - t0) / a.catoptric_runs
     run([a.catoptric, "render", a.scene, "--method", "reference", "--unlit", "--frames", "0", "--out", cat])
     run([a.catoptric, "render", a.scene, "--method", "forward", "--unlit", "--frames", "0", "--out", cat])
+    # The lit view: the scene's own lights, pixel centres, both renderers.
+    exp_lit = os.path.join(out, "export_lit")
+    cat_lit = os.path.join(out, "catoptric_lit")
+    run([a.catoptric, "export", "mitsuba", a.scene, "--lit", "--out", exp_lit, "--spp", "1"])
+    for method in ("reference", "forward"):
+        run([a.catoptric, "render", a.scene, "--method", method, "--frames", "0", "--out", cat_lit])
     meta = json.load(open(os.path.join(exp, "export.json")))
+    meta_lit = json.load(open(os.path.join(exp_lit, "export.json")))
     ref_dir = os.path.join(cat, "reference", "frame_0000")
     fwd_dir = os.path.join(cat, "forward", "frame_0000")
     cat_timing = json.load(open(os.path.join(ref_dir, "frame.json")))
@@ -93,6 +260,8 @@ def main():
     variant = pick_variant(a.variant)
     buf = {(d, f): read_exr(os.path.join(d, f)) for d in (ref_dir, fwd_dir)
            for f in ("rgb.exr", "object_id.exr", "source_point.exr")}
+    lit_rgb = {m: read_exr(os.path.join(cat_lit, m, "frame_0000", "rgb.exr"))[:, :, :3]
+               for m in ("reference", "forward")}
     runs = np.stack([read_exr(os.path.join(out, f"catoptric_run{r}", "reference", "frame_0000", "rgb.exr"))[:, :, :3]
                      for r in range(a.catoptric_runs)])
     cat_mean = runs.mean(axis=0)
@@ -100,6 +269,8 @@ def main():
 
     log(f"variant {variant}, rendering {a.passes} passes of {a.spp} spp")
     scene = mi.load_file(os.path.join(exp, "scene.xml"))
+    # Loaded before any render too (its textures are EXR bitmaps: loading it after mi.render hung).
+    scene_lit = mi.load_file(os.path.join(exp_lit, "scene.xml"))
 
     # Colour: K independent passes.
     t0 = time.perf_counter()
@@ -148,32 +319,50 @@ def main():
     # The forward renderer samples pixel centres only: it is tested against the same estimate
     # with catoptric's reference variance (its edge pixels are expected to fail).
     fwd_fail, fwd_pmin, _, fwd_mask = z_test(fwd_rgb, cat_var_mean, a.catoptric_runs - 1)
-    srgb = lambda c: np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(np.clip(c, 0, None), 1 / 2.4) - 0.055)
-    write_png(os.path.join(out, "mitsuba.png"), srgb(mean))
+    write_png(os.path.join(out, "mitsuba.png"), mean)
     mi.util.write_bitmap(os.path.join(out, "mitsuba.exr"), mean.astype(np.float32))
     write_png(os.path.join(out, "difference_reference.png"), 4 * np.abs(ref_rgb - mean))
     write_png(os.path.join(out, "difference_forward.png"), 4 * np.abs(fwd_rgb - mean))
     # Where the colour test rejects (red) over the Mitsuba image in grey.
-    for name, m in (("colour_failures_reference.png", ref_mask), ("colour_failures_forward.png", fwd_mask)):
-        grey = np.repeat(srgb(mean).mean(axis=2, keepdims=True), 3, axis=2) * 0.6
+    for file, m in (("colour_failures_reference.png", ref_mask), ("colour_failures_forward.png", fwd_mask)):
+        grey = grey_under(mean)
         grey[m] = [1.0, 0.0, 0.0]
-        write_png(os.path.join(out, name), grey)
+        write_png(os.path.join(out, file), grey)
 
-    log("geometry")
-    # Geometry: reflected rays through every pixel centre (scalar loop: works in every variant).
-    sensor = scene.sensors()[0]
-    shapes = list(scene.shapes())
-    ids = [s.id() for s in shapes]
+    log("geometry and the lit view")
+    # Through every pixel centre of the lit export (the same geometry as the unlit one): the
+    # object and point Mitsuba's reflected ray meets, and catoptric's lit model evaluated with
+    # Mitsuba's intersections, BSDFs, textures and emitters (scalar loop: works in every variant).
     n = w * h
     on_mirror = np.zeros(n, dtype=bool)
     mi_obj = np.zeros(n, dtype=int)
     p2 = np.full((n, 3), np.nan)
-    scalar = mi.variant().startswith("scalar")
+    lit = LitModel(scene_lit, meta_lit)
+    mi_lit = np.zeros((n, 3))
+    # Per pixel, a bit per light: lit (cosine > 0 and unshadowed); and the smallest |cos θ| of
+    # the lit lights, for the terminator (where the facets' flat geometry and the interpolated
+    # normals disagree about which side a light is on).
+    lit_bits = np.zeros(n, dtype=np.int64)
+    # The object each pixel shows, directly or in the mirror (catoptric's object-id buffer).
+    mi_seen = np.zeros(n, dtype=int)
+    # The ray whose hit was shaded (for the texture-discontinuity test of rejected pixels).
+    shaded_ray = {}
+    seen_id = lambda sid: int(sid.split("_")[1]) + 1 if sid.startswith("obj_") else 0
+    min_cos = np.full(n, np.inf)
+    sensor = scene_lit.sensors()[0]
+    if not mi.variant().startswith("scalar"):
+        raise SystemExit("the per-pixel loop needs a scalar variant")
     for k in range(n):
         x, y = k % w, k // w
         ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f((x + 0.5) / w, (y + 0.5) / h), mi.Point2f(0.5, 0.5))
-        si = scene.ray_intersect(ray)
-        if not bool(si.is_valid()) or si.shape.id() != "mirror":
+        si = scene_lit.ray_intersect(ray)
+        if not bool(si.is_valid()):
+            mi_lit[k] = lit.environment(si)
+            continue
+        if si.shape.id() != "mirror":
+            mi_lit[k], lit_bits[k], min_cos[k] = lit.shade(si)
+            mi_seen[k] = seen_id(si.shape.id())
+            shaded_ray[k] = ray
             continue
         on_mirror[k] = True
         nrm = si.sh_frame.n
@@ -183,15 +372,23 @@ def main():
         # shift the reflected ray sideways; moving along the ray itself leaves its line exact.
         p = si.p
         scale = 1.0 + max(abs(float(p[0])), abs(float(p[1])), abs(float(p[2])))
-        si2 = scene.ray_intersect(mi.Ray3f(p + refl * (1e-4 * scale), refl))
+        ray2 = mi.Ray3f(p + refl * (1e-4 * scale), refl)
+        si2 = scene_lit.ray_intersect(ray2)
         # A reflected ray that meets the mirror again would need a second bounce, which catoptric
         # does not simulate (it records no object there, as for the environment).
         if bool(si2.is_valid()) and si2.shape.id() != "mirror":
             sid = si2.shape.id()
             mi_obj[k] = int(sid.split("_")[1]) + 1 if sid.startswith("obj_") else -1
             p2[k] = [float(si2.p[0]), float(si2.p[1]), float(si2.p[2])]
-        if not scalar and k == 0:
-            raise SystemExit("the geometry loop needs a scalar variant")
+        if not lit.reflective(si):
+            mi_lit[k] = lit.mirror_back(si)
+        elif not bool(si2.is_valid()):
+            mi_lit[k] = lit.environment(si2)
+        elif si2.shape.id() != "mirror":
+            mi_lit[k], lit_bits[k], min_cos[k] = lit.shade(si2)
+            mi_seen[k] = seen_id(si2.shape.id())
+            shaded_ray[k] = ray2
+        # else: a second bounce, black.
 
     log("comparing buffers")
     cat_ids = buf[(ref_dir, "object_id.exr")]
@@ -250,9 +447,14 @@ def main():
         "catoptric_wall_s_per_spp": t_cat_wall / a.catoptric_spp,
         "catoptric_centre_trace_s": cat_timing["timings_s"]["trace"],
     }
+    log("lit view")
+    summary.update(lit_verdicts(a, out, w, h, mi_lit, lit_rgb, mi_seen, cat_obj, on_mirror, lit_bits, min_cos, meta_lit,
+                                lambda k: k in shaded_ray and lit.on_texture_edge(
+                                    scene_lit.ray_intersect(shaded_ray[k]), a.lit_tolerance,
+                                    0.0 if np.isnan(dist[k]) else 2.0 * float(dist[k]))))
     summary["geometry_pass"] = bool(frac_close >= 0.999)
     summary["colour_pass"] = bool(ref_fail == 0)
-    summary["pass"] = summary["geometry_pass"] and summary["colour_pass"]
+    summary["pass"] = summary["geometry_pass"] and summary["colour_pass"] and summary["lit_pass"]
     json.dump(summary, open(os.path.join(out, "summary.json"), "w"), indent=2)
     for k, v in summary.items():
         print(f"{k:40} {v}")

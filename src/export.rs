@@ -1,14 +1,20 @@
 //! `catoptric export mitsuba`: everything Mitsuba 3 needs to render the same view, for the
-//! independent cross-check in `scripts/mitsuba_check.py`.
+//! independent cross-check in `scripts/mitsuba_check.py`. Two views ([`View`]):
 //!
 //! - Objects: their real triangles (those the reference traces; curved primitives at level 32) as
-//!   binary PLY with normals and uv, one file per object and material. Surfaces are black diffuse
-//!   **area emitters** whose radiance is the material's albedo (colour × texture or checker), so
-//!   Mitsuba's image is exactly catoptric's unlit shading (`catoptric render --unlit`): the check
-//!   compares geometry, textures, the mirror and the environment, not light transport models.
-//!   The integrator is `path` with `max_depth = 2`: emission seen directly or after one mirror
-//!   bounce, catoptric's single-bounce model (a reflected ray that meets the mirror again is
-//!   black in both).
+//!   binary PLY with normals and uv, one file per object and material. **Unlit** (the default):
+//!   surfaces are black diffuse **area emitters** whose radiance is the material's albedo
+//!   (colour × texture or checker), so Mitsuba's image is exactly catoptric's unlit shading
+//!   (`catoptric render --unlit`): the check compares geometry, textures, the mirror and the
+//!   environment, not light transport models. The integrator is `path` with `max_depth = 2`:
+//!   emission seen directly or after one mirror bounce, catoptric's single-bounce model (a
+//!   reflected ray that meets the mirror again is black in both). **Lit** (`--lit`): surfaces
+//!   are `twosided` `diffuse` with the albedo as reflectance and interpolated vertex normals, and
+//!   the scene's lights are Mitsuba's `point` (`intensity` = catoptric's) and `directional`
+//!   (`irradiance` = catoptric's intensity) emitters; the check evaluates catoptric's model
+//!   ([`crate::shade`]: ambient 0.1, cosine, 1/d², shadow rays) at pixel centres with those
+//!   plugins (see [`surface_xml`] for the factor π), since Mitsuba's path tracer has no ambient
+//!   term and adds interreflection.
 //!   Images are written as linear EXR; a checker becomes a `cells × cells` EXR looked up with
 //!   nearest filtering (exact squares). PLY v is written as 1 − v because Mitsuba's bitmap lookup
 //!   puts uv (0, 0) at the image's top-left.
@@ -26,7 +32,7 @@
 
 use crate::files::write_atomically;
 use crate::frame::write_exr;
-use crate::scene::{Environment, Material, Pattern, Scene, Shape};
+use crate::scene::{Environment, LightKind, Material, Pattern, Scene, Shape};
 use crate::tessellate::{object_triangles, RealTriangle, REFERENCE_CURVED_LEVEL};
 use glam::DVec3;
 use std::fmt::Write as _;
@@ -93,8 +99,15 @@ fn ply(tris: &[PlyTriangle]) -> Vec<u8> {
     out
 }
 
-/// The emitted radiance of a material as Mitsuba XML (and the texture it writes).
-fn radiance_xml(m: &Material, dir: &Path, stem: &str, object: &str) -> Result<String, ExportError> {
+/// A material's albedo as a Mitsuba spectrum or texture parameter called `name` (the emitted
+/// `radiance` of the unlit view, the diffuse `reflectance` of the lit one), writing its texture.
+fn albedo_xml(
+    m: &Material,
+    name: &str,
+    dir: &Path,
+    stem: &str,
+    object: &str,
+) -> Result<String, ExportError> {
     if m.lightmap.is_some() {
         return Err(ExportError::Unsupported {
             object: object.into(),
@@ -103,13 +116,13 @@ fn radiance_xml(m: &Material, dir: &Path, stem: &str, object: &str) -> Result<St
     }
     let rgb = |c: DVec3| {
         format!(
-            "<rgb name=\"radiance\" value=\"{:.9}, {:.9}, {:.9}\"/>",
+            "<rgb name=\"{name}\" value=\"{:.9}, {:.9}, {:.9}\"/>",
             c.x, c.y, c.z
         )
     };
     let bitmap = |file: &str, filter: &str| {
         format!(
-            "<texture type=\"bitmap\" name=\"radiance\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"raw\" value=\"true\"/><string name=\"filter_type\" value=\"{filter}\"/><string name=\"wrap_mode\" value=\"repeat\"/></texture>"
+            "<texture type=\"bitmap\" name=\"{name}\"><string name=\"filename\" value=\"{file}\"/><boolean name=\"raw\" value=\"true\"/><string name=\"filter_type\" value=\"{filter}\"/><string name=\"wrap_mode\" value=\"repeat\"/></texture>"
         )
     };
     match &m.pattern {
@@ -258,11 +271,76 @@ fn mirror_xml(scene: &Scene, dir: &Path) -> Result<String, ExportError> {
     ))
 }
 
-/// Writes the Mitsuba scene of frame 0 into `dir`; returns the path of `scene.xml`.
-pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, ExportError> {
+/// Which of catoptric's two shading models the export reproduces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum View {
+    /// `render --unlit`: albedo only, as emission (Mitsuba renders it with its path tracer).
+    Unlit,
+    /// The scene's lights ([`crate::shade`]): two-sided diffuse surfaces, Mitsuba's `point` and
+    /// `directional` emitters; the model is evaluated through Mitsuba's scene by the check.
+    Lit,
+}
+
+/// An object surface's BSDF (and emitter) for `view`; `albedo(name)` gives the albedo parameter.
+///
+/// Unlit: a black diffuse BSDF under an area emitter whose radiance is the albedo, with flat
+/// facets (shading normals do not matter there). Lit: `twosided(diffuse(reflectance = albedo))`
+/// with the PLY's vertex normals, which catoptric interpolates too. Mitsuba's diffuse BSDF
+/// evaluates `ρ/π · cos θ` (the cosine included), so catoptric's `ρ · I cos θ / d²` is π times
+/// Mitsuba's BSDF value times the light's `I / d²`; the check multiplies by π, so the lights are
+/// written with catoptric's own intensities.
+fn surface_xml(
+    view: View,
+    albedo: impl FnOnce(&str) -> Result<String, ExportError>,
+) -> Result<String, ExportError> {
+    Ok(match view {
+        View::Unlit => format!(
+            "<boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0, 0, 0\"/></bsdf><emitter type=\"area\">{}</emitter>",
+            albedo("radiance")?
+        ),
+        View::Lit => format!(
+            "<boolean name=\"face_normals\" value=\"false\"/><bsdf type=\"twosided\"><bsdf type=\"diffuse\">{}</bsdf></bsdf>",
+            albedo("reflectance")?
+        ),
+    })
+}
+
+/// The scene's lights as Mitsuba emitters with ids `light_<k>` (lit view only): a point light of
+/// radiant intensity `I` is `point` with `intensity = I`; a directional light of intensity `I`
+/// travelling along `d` is `directional` with `direction = d`, `irradiance = I`.
+fn lights_xml(scene: &Scene) -> String {
+    let mut xml = String::new();
+    for (k, l) in scene.lights.iter().enumerate() {
+        let i = l.intensity;
+        let _ = match l.kind {
+            LightKind::Point(p) => writeln!(
+                xml,
+                "  <emitter type=\"point\" id=\"light_{k}\"><point name=\"position\" x=\"{}\" y=\"{}\" z=\"{}\"/><rgb name=\"intensity\" value=\"{}, {}, {}\"/></emitter>",
+                p.x, p.y, p.z, i.x, i.y, i.z
+            ),
+            LightKind::Directional(d) => writeln!(
+                xml,
+                "  <emitter type=\"directional\" id=\"light_{k}\"><vector name=\"direction\" x=\"{}\" y=\"{}\" z=\"{}\"/><rgb name=\"irradiance\" value=\"{}, {}, {}\"/></emitter>",
+                d.x, d.y, d.z, i.x, i.y, i.z
+            ),
+        };
+    }
+    xml
+}
+
+/// Writes the Mitsuba scene of frame 0 for `view` into `dir`; returns the path of `scene.xml`.
+pub fn export_mitsuba(
+    scene: &Scene,
+    dir: &Path,
+    spp: u32,
+    view: View,
+) -> Result<PathBuf, ExportError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let cam = scene.camera_at(0);
-    let mut xml = String::from("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- catoptric export: the unlit view of frame 0 (see catoptric::export) -->\n<scene version=\"3.0.0\">\n");
+    let mut xml = format!(
+        "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<!-- catoptric export: the {} view of frame 0 (see catoptric::export) -->\n<scene version=\"3.0.0\">\n",
+        if view == View::Lit { "lit" } else { "unlit" }
+    );
     let _ = writeln!(
         xml,
         "  <integrator type=\"path\"><integer name=\"max_depth\" value=\"2\"/></integrator>"
@@ -327,10 +405,10 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
                 .collect();
             let p = dir.join(format!("{stem}.ply"));
             write_atomically(&p, &ply(&data)).map_err(io(&p))?;
-            let radiance = radiance_xml(mat, dir, &stem, &obj.name)?;
+            let material = surface_xml(view, |name| albedo_xml(mat, name, dir, &stem, &obj.name))?;
             let _ = writeln!(
                 xml,
-                "  <shape type=\"ply\" id=\"obj_{}_{}\"><string name=\"filename\" value=\"{stem}.ply\"/><boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0, 0, 0\"/></bsdf><emitter type=\"area\">{radiance}</emitter></shape>",
+                "  <shape type=\"ply\" id=\"obj_{}_{}\"><string name=\"filename\" value=\"{stem}.ply\"/>{material}</shape>",
                 obj.id, mi
             );
         }
@@ -354,14 +432,23 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
             let id = scene.objects.len();
             let p = dir.join("particles.ply");
             write_atomically(&p, &ply(&data)).map_err(io(&p))?;
+            let c = e.color;
+            let material = surface_xml(view, |name| {
+                Ok(format!(
+                    "<rgb name=\"{name}\" value=\"{}, {}, {}\"/>",
+                    c.x, c.y, c.z
+                ))
+            })?;
             let _ = writeln!(
                 xml,
-                "  <shape type=\"ply\" id=\"obj_{id}_0\"><string name=\"filename\" value=\"particles.ply\"/><boolean name=\"face_normals\" value=\"true\"/><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0, 0, 0\"/></bsdf><emitter type=\"area\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter></shape>",
-                e.color.x, e.color.y, e.color.z
+                "  <shape type=\"ply\" id=\"obj_{id}_0\"><string name=\"filename\" value=\"particles.ply\"/>{material}</shape>"
             );
         }
     }
     let _ = writeln!(xml, "  {}", mirror_xml(scene, dir)?);
+    if view == View::Lit {
+        xml.push_str(&lights_xml(scene));
+    }
     match &scene.environment {
         Environment::Color(c) => {
             let _ = writeln!(xml, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter>", c.x, c.y, c.z);
@@ -404,6 +491,9 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
         "objects": names,
         "mirror_mesh": if dir.join("mirror.ply").exists() { serde_json::json!({"segments": MIRROR_SEGMENTS, "rings": MIRROR_RINGS}) } else { serde_json::Value::Null },
         "curved_object_level": REFERENCE_CURVED_LEVEL,
+        "view": if view == View::Lit { "lit" } else { "unlit" },
+        "ambient": if scene.lights.is_empty() { 0.0 } else { crate::shade::AMBIENT },
+        "lights": scene.lights.iter().map(|l| serde_json::json!({"shadows": l.shadows})).collect::<Vec<_>>(),
         "width": cam.width,
         "height": cam.height,
     });
@@ -416,4 +506,56 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path, spp: u32) -> Result<PathBuf, Ex
     )
     .map_err(io(&p))?;
     Ok(dir.join("scene.xml"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corridor() -> Scene {
+        Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/ancient_corridor.toml"))
+            .expect("shipped scene")
+    }
+
+    /// The lit export writes each light as Mitsuba's emitter with catoptric's own intensity and
+    /// direction, two-sided diffuse surfaces with vertex normals, and the model's parameters in
+    /// export.json; the unlit export has no lights and emissive surfaces.
+    #[test]
+    fn the_lit_view_maps_lights_and_surfaces_onto_mitsubas_plugins() {
+        let scene = corridor();
+        let LightKind::Directional(d) = scene.lights[0].kind else {
+            panic!("the corridor's sun is directional");
+        };
+        let i = scene.lights[0].intensity;
+        let dir = tempfile::tempdir().unwrap();
+        let lit = export_mitsuba(&scene, &dir.path().join("lit"), 1, View::Lit).unwrap();
+        let xml = std::fs::read_to_string(lit).unwrap();
+        let sun = format!(
+            "<emitter type=\"directional\" id=\"light_0\"><vector name=\"direction\" x=\"{}\" y=\"{}\" z=\"{}\"/><rgb name=\"irradiance\" value=\"{}, {}, {}\"/></emitter>",
+            d.x, d.y, d.z, i.x, i.y, i.z
+        );
+        assert!(xml.contains(&sun), "{xml}");
+        let objects = xml.matches("<shape type=\"ply\" id=\"obj_").count();
+        assert!(objects >= scene.objects.len());
+        // Every object, and the mirror (whose twosided pairs black diffuse with the conductor).
+        assert_eq!(
+            xml.matches("<boolean name=\"face_normals\" value=\"false\"/><bsdf type=\"twosided\"><bsdf type=\"diffuse\">").count(),
+            objects + 1
+        );
+        // Only the mirror's back emits (catoptric's unlit grey).
+        assert_eq!(xml.matches("<emitter type=\"area\">").count(), 1);
+        let meta: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join("lit/export.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(meta["view"], "lit");
+        assert_eq!(meta["ambient"], crate::shade::AMBIENT);
+        assert_eq!(meta["lights"][0]["shadows"], scene.lights[0].shadows);
+
+        let unlit = export_mitsuba(&scene, &dir.path().join("unlit"), 1, View::Unlit).unwrap();
+        let xml = std::fs::read_to_string(unlit).unwrap();
+        assert!(!xml.contains("light_"));
+        // Every object emits its albedo, and the mirror's back its grey.
+        assert_eq!(xml.matches("<emitter type=\"area\">").count(), objects + 1);
+    }
 }

@@ -41,8 +41,23 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cli::sweep(args),
         Command::Stability { out, json } => cli::stability(&out, json),
         Command::Export {
-            what: cli::args::ExportWhat::Mitsuba { scene, out, spp },
-        } => cli::export_mitsuba(&scene, &out, spp),
+            what:
+                cli::args::ExportWhat::Mitsuba {
+                    scene,
+                    out,
+                    spp,
+                    lit,
+                },
+        } => cli::export_mitsuba(
+            &scene,
+            &out,
+            spp,
+            if lit {
+                catoptric::export::View::Lit
+            } else {
+                catoptric::export::View::Unlit
+            },
+        ),
         Command::Bench {
             what:
                 cli::args::BenchWhat::Solvers {

@@ -56,8 +56,8 @@ pub enum Command {
 
 #[derive(Subcommand)]
 pub enum ExportWhat {
-    /// Mitsuba 3: scene.xml, PLY meshes, EXR textures (the unlit view of frame 0; see
-    /// scripts/mitsuba_check.py).
+    /// Mitsuba 3: scene.xml, PLY meshes, EXR textures of frame 0 (the unlit view, or with
+    /// --lit the scene's lights; see scripts/mitsuba_check.py).
     Mitsuba {
         /// Scene file (TOML).
         scene: PathBuf,
@@ -67,6 +67,10 @@ pub enum ExportWhat {
         /// Samples per pixel written into the sensor.
         #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
         spp: u32,
+        /// The lit view: diffuse surfaces with the scene's point and directional lights
+        /// (evaluated by the check's own pixel-centre integrator, not Mitsuba's path tracer).
+        #[arg(long)]
+        lit: bool,
     },
 }
 

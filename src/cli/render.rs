@@ -151,7 +151,12 @@ pub fn render(a: RenderArgs) -> CmdResult {
     Ok(())
 }
 
-pub fn export_mitsuba(path: &std::path::Path, out: &std::path::Path, spp: u32) -> CmdResult {
+pub fn export_mitsuba(
+    path: &std::path::Path,
+    out: &std::path::Path,
+    spp: u32,
+    view: catoptric::export::View,
+) -> CmdResult {
     let scene = load_scene(path).map_err(|e| CliError::Input(e.into()))?;
     within_budget(
         catoptric::limits::scene_footprint(
@@ -163,7 +168,7 @@ pub fn export_mitsuba(path: &std::path::Path, out: &std::path::Path, spp: u32) -
         ),
         format!("export mitsuba {}", path.display()),
     )?;
-    let xml = catoptric::export::export_mitsuba(&scene, out, spp).map_err(|e| match e {
+    let xml = catoptric::export::export_mitsuba(&scene, out, spp, view).map_err(|e| match e {
         catoptric::export::ExportError::Unsupported { .. } => CliError::Input(e.into()),
         other => CliError::Failure(other.into()),
     })?;

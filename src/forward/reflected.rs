@@ -275,7 +275,11 @@ impl ForwardRenderer<'_> {
                     let r = range(v);
                     (!r.is_empty()).then(|| (r.start, verts[r.start as usize].mirror_point))
                 };
-                let first = (0..3).find(|&i| corner(i).is_some())?;
+                // The visible corner after a hidden one: the ring is then its visible corners,
+                // the cut leaving the last of them and the cut entering the first, in that order
+                // (the boundary goes between the two cuts, the skirt past them).
+                let first =
+                    (0..3).find(|&i| corner(i).is_some() && corner((i + 2) % 3).is_none())?;
                 let mut poly = Polygon::default();
                 let mut cut_ends = ArrayVec::<(DVec3, DVec3), 2>::new();
                 for k in 0..3 {
@@ -301,9 +305,20 @@ impl ForwardRenderer<'_> {
                         let q: [DVec3; 3] = t.map(|v| attributes(v).0);
                         q[0] * b.x + q[1] * b.y + q[2] * b.z
                     };
+                    // Rays from the anchor cross the boundary: the visible corner, or the
+                    // midpoint of the visible edge where two corners are visible (from one of
+                    // them, a ray toward a cut close to it runs along the boundary, not across).
                     let mut anchor = DVec3::ZERO;
                     anchor[first] = 1.0;
-                    let ra = corner(first).expect("the first corner is visible").1;
+                    let mut ra = corner(first).expect("the first corner is visible").1;
+                    let second = (first + 1) % 3;
+                    if let Some((_, r2)) = corner(second) {
+                        let mut mid = DVec3::ZERO;
+                        (mid[first], mid[second]) = (0.5, 0.5);
+                        if let Some(rm) = rim.point_near(eye, p(mid), 0.5 * (ra + r2)) {
+                            (anchor, ra) = (mid, rm);
+                        }
+                    }
                     rim.boundary_between(
                         eye,
                         (anchor, ra),
@@ -416,9 +431,21 @@ impl ForwardRenderer<'_> {
                 let from = verts[poly.corners[0] as usize].screen;
                 let chain = poly.corners[chain_start..].to_vec();
                 let base = verts.len() as u32;
-                for &c in &chain {
-                    let mut v = verts[c as usize];
-                    let d = v.screen - from;
+                let screens: Vec<glam::DVec2> =
+                    chain.iter().map(|&c| verts[c as usize].screen).collect();
+                let at = |k: usize| screens[k.min(chain.len() - 1)];
+                for k in 0..chain.len() {
+                    let mut v = verts[chain[k] as usize];
+                    // Across the chain (its local direction from the neighbours), on the side
+                    // away from the fan's corner.
+                    let along = at(k + 1) - at(k.saturating_sub(1));
+                    let mut d = glam::DVec2::new(-along.y, along.x);
+                    if d.dot(v.screen - from) < 0.0 {
+                        d = -d;
+                    }
+                    if d.length() == 0.0 {
+                        d = v.screen - from;
+                    }
                     if d.length() > 0.0 {
                         v.screen += d.normalize() * CONTOUR_SKIRT_PX;
                     }

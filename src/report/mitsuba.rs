@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The images of the check the report shows, when present.
-const IMAGES: [(&str, &str); 4] = [
+const IMAGES: [(&str, &str); 6] = [
     ("mitsuba.png", "Mitsuba 3"),
     (
         "difference_reference.png",
@@ -22,6 +22,11 @@ const IMAGES: [(&str, &str); 4] = [
     (
         "colour_failures_forward.png",
         "colour test rejections, forward (red)",
+    ),
+    ("lit_mitsuba.png", "Lit view through Mitsuba's scene"),
+    (
+        "lit_rejections_reference.png",
+        "lit view rejections, reference (orange: explained, red: unexplained)",
     ),
 ];
 
@@ -197,11 +202,36 @@ impl MitsubaCheck {
         );
         let _ = writeln!(
             md,
-            "| verdict (geometry ≥ 99.9 %, colour: no rejection) | {} (geometry {}, colour {}) | pixel-centre sampling: not expected to pass the colour test at edges |",
+            "| verdict (geometry ≥ 99.9 %, colour: no rejection, lit: nothing unexplained) | {} (geometry {}, colour {}) | pixel-centre sampling: not expected to pass the colour test at edges |",
             verdict("pass"),
             verdict("geometry_pass"),
             verdict("colour_pass")
         );
+        if s.get("lit_pass").is_some() {
+            let causes = &s["lit_reference_rejected_by_cause"];
+            let cause = |k: &str| causes[k].as_u64().map_or("—".into(), |v| v.to_string());
+            let _ = writeln!(
+                md,
+                "\n**Lit view** (the scene's {} light(s), {} with shadows): catoptric's model (ambient 0.1 plus each light's `I cos θ / d²`, shadow rays) evaluated at pixel centres with Mitsuba's intersections, two-sided diffuse BSDF, bitmap textures and `point` / `directional` emitters, against catoptric's lit frames; a pixel is rejected where a channel differs by more than {} × (1 + value).\n",
+                int("lit_lights"),
+                int("lit_shadowed_lights"),
+                s["lit_tolerance"].as_f64().unwrap_or(0.0)
+            );
+            let _ = writeln!(
+                md,
+                "| lit view | catoptric reference | catoptric forward |\n|---|---|---|\n| pixels within 0.01 | {} | {} |\n| pixels rejected | {} (object edge {}, shadow edge {}, terminator {}, texture edge {}, unexplained {}) | {} |\n| verdict (nothing unexplained) | {} | interpolated between exact vertices: reported |",
+                pct("lit_reference_within_0.01"),
+                pct("lit_forward_within_0.01"),
+                int("lit_reference_rejected_pixels"),
+                cause("object_edge"),
+                cause("shadow_edge"),
+                cause("terminator"),
+                cause("texture_edge"),
+                cause("unexplained"),
+                int("lit_forward_rejected_pixels"),
+                verdict("lit_pass")
+            );
+        }
         let _ = writeln!(
             md,
             "\nTime per sample per pixel on this view, measured in the same run: Mitsuba {} ms, catoptric's reference {} ms (whole image, every thread).\n",
