@@ -131,6 +131,18 @@ fn every_shipped_scene_meets_its_expect_bounds() {
         for v in catoptric::compare::check_expect(&s.expect, &c, None) {
             assert!(v.pass, "{}: {v:?}", p.display());
         }
+        // Where the geometry is within half a pixel, so is the colour: it agrees within 0.01
+        // on at least 95 % of the mirror pixels (the corridor's stone texture, minified to
+        // sub-pixel texels in the mirror, needs its base level 8 for that: 89.8 % at level 4).
+        if c.displacement_px.p95 <= 0.5 {
+            assert!(
+                c.colour_agree_fraction >= 0.95,
+                "{}: p95 {:.3} px but colour agrees on {:.2} %",
+                s.name,
+                c.displacement_px.p95,
+                100.0 * c.colour_agree_fraction
+            );
+        }
     }
 }
 
