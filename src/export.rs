@@ -13,7 +13,7 @@
 //!   the scene's lights are Mitsuba's `point` (`intensity` = catoptric's) and `directional`
 //!   (`irradiance` = catoptric's intensity) emitters; the check evaluates catoptric's model
 //!   ([`crate::shade`]: ambient 0.1, cosine, 1/d², shadow rays) at pixel centres with those
-//!   plugins (see [`surface_xml`] for the factor π), since Mitsuba's path tracer has no ambient
+//!   plugins (see `surface_xml` for the factor π), since Mitsuba's path tracer has no ambient
 //!   term and adds interreflection.
 //!   Images are written as linear EXR; a checker becomes a `cells × cells` EXR looked up with
 //!   nearest filtering (exact squares). PLY v is written as 1 − v because Mitsuba's bitmap lookup
