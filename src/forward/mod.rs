@@ -55,7 +55,8 @@ use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, ShaderF32, SurfacePoint};
 use crate::tessellate::{
-    mirror_bounds, particle_quads, tessellate, CpvvSchedule, TessellateError, VirtualMesh,
+    mirror_bounds, particle_quads, refine, tessellate, CpvvSchedule, Rule, TessellateError,
+    VirtualMesh,
 };
 use arrayvec::ArrayVec;
 use glam::{DVec2, DVec3};
@@ -134,6 +135,8 @@ pub struct ForwardRenderer<'a> {
     /// The BVH for shadow rays (only when the scene declares shadows) and the frame it was
     /// built for.
     shadow_bvh: Option<(u32, SceneBvh)>,
+    /// What the error rule's refinement did (for the camera at frame 0), under that rule.
+    pub refinement: Option<refine::RefineStats>,
 }
 
 /// What the solver found for one vertex ([`solved_from`]).
@@ -232,7 +235,9 @@ struct Scratch {
 
 impl<'a> ForwardRenderer<'a> {
     pub fn new(scene: &'a Scene, params: ForwardParams) -> Result<Self, TessellateError> {
-        let mesh = tessellate(scene)?;
+        let mut mesh = tessellate(scene)?;
+        let refinement = (scene.tessellation.rule == Rule::Error)
+            .then(|| refine::refine_for_view(scene, &mut mesh, 0, params.solver));
         let mut cpvv = scene.cpvv;
         if let Some(on) = params.cpvv {
             cpvv.enabled = on;
@@ -274,6 +279,7 @@ impl<'a> ForwardRenderer<'a> {
             world_frame: None,
             scratch: Scratch::default(),
             shadow_bvh: None,
+            refinement,
         })
     }
 

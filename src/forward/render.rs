@@ -37,6 +37,17 @@ impl ForwardRenderer<'_> {
             .insert("project".into(), t0.elapsed().as_secs_f64());
         out.counters
             .insert("vertices".into(), self.mesh.vertex_count() as u64);
+        if let Some(r) = &self.refinement {
+            for (k, v) in [
+                ("refine_passes", r.passes as u64),
+                ("refine_solves", r.solves),
+                ("refine_vertices_added", r.vertices_added),
+                ("refine_capped", r.capped as u64),
+                ("refine_edges_failing_at_stop", r.edges_failing_at_stop),
+            ] {
+                out.counters.insert(k.into(), v);
+            }
+        }
         out.counters.insert(
             "vertices_projected".into(),
             due.len() as u64 + 4 * particles.len() as u64,

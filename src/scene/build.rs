@@ -195,6 +195,17 @@ impl Builder<'_> {
             falloff_distance: self.positive(&[tp[0], K("falloff_distance")], t.falloff_distance)?,
             max_level: t.max_level,
             vertex_cap: t.vertex_cap,
+            rule: t.rule,
+            target_px: {
+                let v = self.positive(&[tp[0], K("target_px")], t.target_px)?;
+                if v < super::params::MIN_TARGET_PX {
+                    return Err(self.loc.err(
+                        &[tp[0], K("target_px")],
+                        format!("must be at least {}, got {v}", super::params::MIN_TARGET_PX),
+                    ));
+                }
+                v
+            },
         };
         let c = &d.cpvv;
         if c.refresh_every == 0 {

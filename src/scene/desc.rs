@@ -171,6 +171,8 @@ pub struct TessellationDesc {
     pub falloff_distance: f64,
     pub max_level: u32,
     pub vertex_cap: u64,
+    pub rule: super::params::Rule,
+    pub target_px: f64,
 }
 
 impl Default for TessellationDesc {
@@ -181,6 +183,8 @@ impl Default for TessellationDesc {
             falloff_distance: d.falloff_distance,
             max_level: d.max_level,
             vertex_cap: d.vertex_cap,
+            rule: d.rule,
+            target_px: d.target_px,
         }
     }
 }

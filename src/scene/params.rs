@@ -13,8 +13,25 @@ pub struct TessellationParams {
     pub falloff_distance: f64,
     /// The finest level.
     pub max_level: u32,
-    /// The most virtual vertices a scene may have; more is refused up front.
+    /// The most virtual vertices a scene may have; more is refused up front (the error rule
+    /// stops refining there, and says so).
     pub vertex_cap: u64,
+    /// Which rule places the vertices.
+    pub rule: Rule,
+    /// The error rule's bound on an edge's or triangle's interpolation error on the screen (px).
+    pub target_px: f64,
+}
+
+/// How the virtual objects are tessellated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Rule {
+    /// The paper's: each piece's level from its distance to the mirror.
+    Distance,
+    /// Every piece at `base_level`, then split for the camera at frame 0 where the exact image
+    /// of an edge's midpoint (or a triangle's centre) lies more than `target_px` from the
+    /// interpolated one ([`crate::tessellate::refine`]).
+    Error,
 }
 
 impl Default for TessellationParams {
@@ -24,6 +41,8 @@ impl Default for TessellationParams {
             falloff_distance: 2.0,
             max_level: 64,
             vertex_cap: 4_000_000,
+            rule: Rule::Distance,
+            target_px: 0.25,
         }
     }
 }
@@ -55,3 +74,7 @@ pub const MAX_LEVEL: u32 = 4096;
 /// The highest `vertex_cap` a scene may set: 16 M virtual vertices (about 1.5 GiB of per-vertex
 /// state in the forward renderer).
 pub const MAX_VERTEX_CAP: u64 = 16_000_000;
+
+/// The smallest `tessellation.target_px` accepted: below it the bound is finer than the solvers'
+/// f64 image error on a large screen and refinement would only stop at the vertex cap.
+pub const MIN_TARGET_PX: f64 = 0.01;

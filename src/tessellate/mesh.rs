@@ -247,9 +247,11 @@ pub(super) fn object_levels(
         .into_iter()
         .map(|p| {
             let d = patch_distance(&p, &world, bounds);
-            let n = obj
-                .tessellation
-                .unwrap_or_else(|| level_for_distance(params, d));
+            let n = obj.tessellation.unwrap_or_else(|| match params.rule {
+                Rule::Distance => level_for_distance(params, d),
+                // The error rule's coarse lattice, refined for the view (`refine`).
+                Rule::Error => params.base_level,
+            });
             (p, n, d)
         })
         .collect()
@@ -273,10 +275,15 @@ pub(super) fn plan_vertices(plan: &[(u32, Vec<PlannedPiece>)]) -> u64 {
         .fold(0u64, u64::saturating_add)
 }
 
-/// How many virtual vertices [`tessellate`] would make for the scene, without building them
-/// (and without the vertex cap's check).
+/// How many virtual vertices the scene's virtual mesh can have, without building it (and
+/// without the vertex cap's check): [`tessellate`]'s lattice, or under the error rule the most
+/// its refinement may grow to ([`refine::refinement_cap`]).
 pub fn vertex_estimate(scene: &Scene) -> u64 {
-    plan_vertices(&plan(scene))
+    let lattice = plan_vertices(&plan(scene));
+    match scene.tessellation.rule {
+        Rule::Distance => lattice,
+        Rule::Error => refine::refinement_cap(&scene.tessellation, lattice),
+    }
 }
 
 /// Every object's pieces and levels, refused (before anything is allocated) when the mesh
@@ -328,6 +335,37 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
         }
     }
     Ok(mesh)
+}
+
+/// Each piece's patch, in the order of [`VirtualMesh::pieces`] (what [`tessellate`] built them
+/// from).
+pub fn piece_patches(scene: &Scene) -> Vec<Patch> {
+    plan(scene)
+        .into_iter()
+        .flat_map(|(_, pieces)| pieces.into_iter().map(|(p, _, _)| p))
+        .collect()
+}
+
+/// The lattice parameters `(s, t)` of a piece's vertices, in the order [`append_patch`] wrote
+/// them.
+pub(super) fn lattice_params(patch: &Patch, cells: (u32, u32)) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    if patch.is_triangle() {
+        let n = cells.0;
+        for j in 0..=n {
+            for i in 0..=(n - j) {
+                out.push((i as f64 / n as f64, j as f64 / n as f64));
+            }
+        }
+    } else {
+        let (ns, nt) = cells;
+        for j in 0..=nt {
+            for i in 0..=ns {
+                out.push((i as f64 / ns as f64, j as f64 / nt as f64));
+            }
+        }
+    }
+    out
 }
 
 /// Appends one patch's lattice: vertices, neighbour counts, CPVV labels and triangles (wound so

@@ -18,6 +18,7 @@
 mod mesh;
 mod patch;
 mod reference;
+pub mod refine;
 mod schedule;
 mod summary;
 
@@ -32,7 +33,7 @@ use glam::{DAffine3, DVec3};
 use serde::Serialize;
 use std::f64::consts::FRAC_PI_2;
 
-pub use crate::scene::params::{CpvvParams, TessellationParams, MAX_LEVEL, MAX_VERTEX_CAP};
+pub use crate::scene::params::{CpvvParams, Rule, TessellationParams, MAX_LEVEL, MAX_VERTEX_CAP};
 
 /// Errors of the tessellation stage.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]

@@ -1,0 +1,396 @@
+//! The error rule (`[tessellation] rule = "error"`): the coarse lattice (every piece at
+//! `base_level`) refined for one view until linear interpolation between exact vertices errs by
+//! at most `target_px` on the screen.
+//!
+//! **Test.** For an edge `(a, b)` of a piece with lattice parameters `(s_a, t_a)`, `(s_b, t_b)`,
+//! its midpoint on the surface is `M = patch((s_a + s_b)/2, (t_a + t_b)/2)` (the surface's own
+//! point, not the chord's, so a curved piece is refined onto itself). With `R(·)` the reflection
+//! point and `π(·)` the camera's projection (px), the edge's error is
+//!
+//! ```text
+//! e(a, b) = | π(R(M)) − (π(R(a)) + π(R(b))) / 2 |
+//! ```
+//!
+//! per image branch (a concave face's several images: each of `a`'s points is matched with the
+//! nearest of `b`'s and `M`'s on the mirror), worst over the branches. A triangle whose three
+//! edges pass is tested at its centre the same way against the mean of its corners' images. An
+//! edge with both ends reflected but no point at its middle (the contour passes between) counts
+//! as infinitely wrong; an edge with an end that has no reflection point is left to the
+//! renderer's contour cuts (`forward::rim`), which solve the boundary exactly.
+//!
+//! **Split.** Every edge that fails is split at `M`, and the `M` solved for the test becomes the
+//! vertex (nothing is solved twice; an edge that passed keeps its test, never repeated). A
+//! triangle with a failing centre has all three edges split. Each triangle is then re-triangulated
+//! by its split edges: one → two triangles, two → three (the quad left is cut along its shorter
+//! diagonal), three → four. The decision belongs to the edge, so the two triangles that share
+//! it agree: the mesh stays conforming (no T-junctions), pass after pass. Passes repeat until
+//! nothing fails, [`MAX_PASSES`] is reached, or the cap would be passed — `vertex_cap`, or
+//! [`MAX_GROWTH`] times the coarse lattice, what the memory budget counted — (the edges that fail
+//! worst are split first, then refinement stops and says so).
+//!
+//! New vertices on a piece's border edge are CPVV (constantly projected), as the lattice's
+//! border vertices are; the others follow the CPVV schedule like interior lattice vertices.
+
+use super::*;
+use crate::reflect::{Precision, Solver, Target};
+use glam::DVec2;
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+
+/// Most refinement passes (each can halve an edge: up to 2¹² finer than the coarse lattice).
+pub const MAX_PASSES: u32 = 12;
+
+/// The error rule grows the coarse lattice at most this many times over (and never past
+/// `vertex_cap`): what the memory budget counts before any refinement runs.
+pub const MAX_GROWTH: u64 = 16;
+
+/// The most vertices refinement may reach from a lattice of `lattice` vertices.
+pub fn refinement_cap(params: &TessellationParams, lattice: u64) -> u64 {
+    lattice
+        .saturating_mul(MAX_GROWTH)
+        .min(params.vertex_cap)
+        .max(lattice)
+}
+
+/// What refinement did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct RefineStats {
+    pub passes: u32,
+    /// Reflection solves for the tests (edge midpoints and triangle centres).
+    pub solves: u64,
+    pub edges_split: u64,
+    pub centres_failed: u64,
+    pub vertices_added: u64,
+    /// Stopped by the vertex cap with edges still failing.
+    pub capped: bool,
+    /// Edges failing when refinement stopped (0 unless capped or out of passes).
+    pub edges_failing_at_stop: u64,
+}
+
+/// A vertex's images: reflection point (world) and its projection (px), one per branch.
+type Images = Vec<(DVec3, DVec2)>;
+
+/// One edge's test: its midpoint sample, the midpoint's images and the error.
+struct EdgeTest {
+    params: (f64, f64),
+    sample: Sample,
+    images: Images,
+    error: f64,
+}
+
+/// The screen error of `m` against the mean of `corners`' images (see the module docs).
+fn interpolation_error(corners: &[&Images], m: &Images) -> f64 {
+    if corners.iter().any(|c| c.is_empty()) {
+        return 0.0;
+    }
+    if m.is_empty() {
+        return f64::INFINITY;
+    }
+    let nearest = |set: &Images, r: DVec3| {
+        *set.iter()
+            .min_by(|a, b| a.0.distance_squared(r).total_cmp(&b.0.distance_squared(r)))
+            .expect("not empty")
+    };
+    let mut worst: f64 = 0.0;
+    for &(ra, ia) in corners[0].iter() {
+        let mut sum_r = ra;
+        let mut sum_i = ia;
+        for c in &corners[1..] {
+            let (r, i) = nearest(c, ra);
+            sum_r += r;
+            sum_i += i;
+        }
+        let k = corners.len() as f64;
+        let (_, im) = nearest(m, sum_r / k);
+        worst = worst.max(im.distance(sum_i / k));
+    }
+    worst
+}
+
+/// The refinement's view of the scene: where vertices are and what they reflect to.
+struct View<'a> {
+    scene: &'a Scene,
+    patches: Vec<Patch>,
+    world: Vec<DAffine3>,
+    camera: crate::scene::Camera,
+    solver: Solver,
+}
+
+impl View<'_> {
+    fn images(&self, object: u32, local: DVec3) -> Images {
+        let p = self.world[object as usize].transform_point3(local);
+        let eye = self.camera.eye;
+        let r =
+            self.scene
+                .mirror
+                .reflection_points(self.solver, Precision::F64, eye, Target::Point(p));
+        r.points()
+            .iter()
+            .filter_map(|rp| {
+                self.camera
+                    .project(rp.point)
+                    .filter(|&(_, _, depth)| depth > 0.0)
+                    .map(|(x, y, _)| (rp.point, DVec2::new(x, y)))
+            })
+            .collect()
+    }
+}
+
+fn key(a: u32, b: u32) -> (u32, u32) {
+    (a.min(b), a.max(b))
+}
+
+/// Refines `mesh` (built by [`tessellate`] with the error rule's coarse lattice) for the camera at
+/// `frame` (see the module docs).
+pub fn refine_for_view(
+    scene: &Scene,
+    mesh: &mut VirtualMesh,
+    frame: u32,
+    solver: Solver,
+) -> RefineStats {
+    let target = scene.tessellation.target_px;
+    let cap = refinement_cap(&scene.tessellation, mesh.vertex_count() as u64) as usize;
+    let view = View {
+        scene,
+        patches: piece_patches(scene),
+        world: scene
+            .objects
+            .iter()
+            .map(|o| o.world_from_object(frame))
+            .collect(),
+        camera: scene.camera_at(frame),
+        solver,
+    };
+    assert_eq!(view.patches.len(), mesh.pieces.len(), "one patch per piece");
+    // Per vertex: its piece and lattice parameters; per triangle: its piece.
+    let mut piece_of = vec![0u32; mesh.vertex_count()];
+    let mut params = vec![(0.0, 0.0); mesh.vertex_count()];
+    let mut tri_piece = vec![0u32; mesh.triangles.len()];
+    for (k, pc) in mesh.pieces.iter().enumerate() {
+        let lattice = lattice_params(&view.patches[k], pc.cells);
+        for (v, st) in (pc.first_vertex..pc.first_vertex + pc.vertex_count).zip(lattice) {
+            piece_of[v as usize] = k as u32;
+            params[v as usize] = st;
+        }
+        tri_piece[pc.first_triangle as usize..(pc.first_triangle + pc.triangle_count) as usize]
+            .fill(k as u32);
+    }
+    let mut images: Vec<Images> = (0..mesh.vertex_count())
+        .into_par_iter()
+        .map(|v| view.images(mesh.object[v], mesh.positions[v]))
+        .collect();
+    let mut tris: Vec<([u32; 3], u32)> = mesh.triangles.iter().copied().zip(tri_piece).collect();
+    let mut tested: HashMap<(u32, u32), EdgeTest> = HashMap::new();
+    let mut centre_tested: HashSet<[u32; 3]> = HashSet::new();
+    let mut midpoint: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut stats = RefineStats::default();
+    let first_new = mesh.vertex_count();
+
+    for _ in 0..MAX_PASSES {
+        stats.passes += 1;
+        // 1. Every edge not tested yet, solved at its midpoint.
+        let mut edges: Vec<(u32, u32)> = tris
+            .iter()
+            .flat_map(|(t, _)| [key(t[0], t[1]), key(t[1], t[2]), key(t[2], t[0])])
+            .filter(|e| !tested.contains_key(e))
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        let results: Vec<EdgeTest> = edges
+            .par_iter()
+            .map(|&(a, b)| {
+                let (a, b) = (a as usize, b as usize);
+                let st = (
+                    0.5 * (params[a].0 + params[b].0),
+                    0.5 * (params[a].1 + params[b].1),
+                );
+                let sample = view.patches[piece_of[a] as usize].eval(st.0, st.1);
+                let m = view.images(mesh.object[a], sample.position);
+                let error = interpolation_error(&[&images[a], &images[b]], &m);
+                EdgeTest {
+                    params: st,
+                    sample,
+                    images: m,
+                    error,
+                }
+            })
+            .collect();
+        stats.solves += results.len() as u64;
+        tested.extend(edges.into_iter().zip(results));
+        // 2. The centres of triangles whose edges all pass.
+        let fails = |e: (u32, u32)| tested[&e].error > target;
+        let centres: Vec<usize> = (0..tris.len())
+            .filter(|&k| {
+                let t = tris[k].0;
+                let mut sorted = t;
+                sorted.sort_unstable();
+                !centre_tested.contains(&sorted)
+                    && ![key(t[0], t[1]), key(t[1], t[2]), key(t[2], t[0])]
+                        .into_iter()
+                        .any(fails)
+            })
+            .collect();
+        let centre_errors: Vec<f64> = centres
+            .par_iter()
+            .map(|&k| {
+                let t = tris[k].0.map(|v| v as usize);
+                let st = (
+                    (params[t[0]].0 + params[t[1]].0 + params[t[2]].0) / 3.0,
+                    (params[t[0]].1 + params[t[1]].1 + params[t[2]].1) / 3.0,
+                );
+                let sample = view.patches[tris[k].1 as usize].eval(st.0, st.1);
+                let m = view.images(mesh.object[t[0]], sample.position);
+                interpolation_error(&[&images[t[0]], &images[t[1]], &images[t[2]]], &m)
+            })
+            .collect();
+        stats.solves += centres.len() as u64;
+        // 3. The edges to split, worst first.
+        let mut split: Vec<(f64, (u32, u32))> = Vec::new();
+        let mut seen: HashSet<(u32, u32)> = HashSet::new();
+        for (t, _) in &tris {
+            for e in [key(t[0], t[1]), key(t[1], t[2]), key(t[2], t[0])] {
+                if !midpoint.contains_key(&e) && fails(e) && seen.insert(e) {
+                    split.push((tested[&e].error, e));
+                }
+            }
+        }
+        for (&k, &err) in centres.iter().zip(&centre_errors) {
+            let t = tris[k].0;
+            let mut sorted = t;
+            sorted.sort_unstable();
+            centre_tested.insert(sorted);
+            if err > target {
+                stats.centres_failed += 1;
+                for e in [key(t[0], t[1]), key(t[1], t[2]), key(t[2], t[0])] {
+                    if !midpoint.contains_key(&e) && seen.insert(e) {
+                        split.push((err, e));
+                    }
+                }
+            }
+        }
+        if split.is_empty() {
+            stats.edges_failing_at_stop = 0;
+            break;
+        }
+        split.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        let room = cap.saturating_sub(mesh.vertex_count());
+        if split.len() > room {
+            stats.capped = true;
+            stats.edges_failing_at_stop = (split.len() - room) as u64;
+            split.truncate(room);
+        } else {
+            stats.edges_failing_at_stop = split.len() as u64;
+        }
+        // 4. The new vertices, in a fixed order (the edges sorted).
+        let mut order: Vec<(u32, u32)> = split.iter().map(|s| s.1).collect();
+        order.sort_unstable();
+        for e in order {
+            let t = tested.get(&e).expect("tested");
+            let v = mesh.vertex_count() as u32;
+            let a = e.0 as usize;
+            mesh.positions.push(t.sample.position);
+            mesh.normals.push(t.sample.normal);
+            mesh.uvs.push(t.sample.uv);
+            mesh.object.push(mesh.object[a]);
+            mesh.material.push(mesh.material[a]);
+            mesh.neighbours.push(4);
+            mesh.cpvv.push(false);
+            piece_of.push(piece_of[a]);
+            params.push(t.params);
+            images.push(t.images.clone());
+            midpoint.insert(e, v);
+            stats.edges_split += 1;
+        }
+        // 5. Every triangle re-triangulated by its split edges.
+        let length = |a: u32, b: u32| {
+            mesh.positions[a as usize].distance_squared(mesh.positions[b as usize])
+        };
+        let mut next = Vec::with_capacity(tris.len() * 2);
+        for &(t, piece) in &tris {
+            let m = [
+                midpoint.get(&key(t[0], t[1])).copied(),
+                midpoint.get(&key(t[1], t[2])).copied(),
+                midpoint.get(&key(t[2], t[0])).copied(),
+            ];
+            let count = m.iter().flatten().count();
+            // Rotate so that the pattern starts at edge 0: (v0, v1, v2) with midpoints
+            // (m01, m12, m20).
+            let rot = match count {
+                1 => (0..3).find(|&r| m[r].is_some()).unwrap(),
+                2 => (0..3).find(|&r| m[(r + 2) % 3].is_none()).unwrap(),
+                _ => 0,
+            };
+            let v = [t[rot], t[(rot + 1) % 3], t[(rot + 2) % 3]];
+            let mm = [m[rot], m[(rot + 1) % 3], m[(rot + 2) % 3]];
+            match count {
+                0 => next.push((t, piece)),
+                1 => {
+                    let m01 = mm[0].unwrap();
+                    next.push(([v[0], m01, v[2]], piece));
+                    next.push(([m01, v[1], v[2]], piece));
+                }
+                2 => {
+                    let (m01, m12) = (mm[0].unwrap(), mm[1].unwrap());
+                    next.push(([m01, v[1], m12], piece));
+                    // The quad (v0, m01, m12, v2) along its shorter diagonal (ties: the one
+                    // from v0, a fixed choice for a given triangle).
+                    if length(v[0], m12) <= length(m01, v[2]) {
+                        next.push(([v[0], m01, m12], piece));
+                        next.push(([v[0], m12, v[2]], piece));
+                    } else {
+                        next.push(([v[0], m01, v[2]], piece));
+                        next.push(([m01, m12, v[2]], piece));
+                    }
+                }
+                _ => {
+                    let (m01, m12, m20) = (mm[0].unwrap(), mm[1].unwrap(), mm[2].unwrap());
+                    next.push(([v[0], m01, m20], piece));
+                    next.push(([m01, v[1], m12], piece));
+                    next.push(([m20, m12, v[2]], piece));
+                    next.push(([m01, m12, m20], piece));
+                }
+            }
+        }
+        tris = next;
+        if stats.capped {
+            break;
+        }
+    }
+    stats.vertices_added = (mesh.vertex_count() - first_new) as u64;
+    // Border vertices among the new ones: on an edge of one triangle only.
+    let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
+    for (t, _) in &tris {
+        for e in [key(t[0], t[1]), key(t[1], t[2]), key(t[2], t[0])] {
+            *uses.entry(e).or_default() += 1;
+        }
+    }
+    for (e, n) in uses {
+        if n == 1 {
+            for v in [e.0, e.1] {
+                if v as usize >= first_new {
+                    mesh.neighbours[v as usize] = 3;
+                    mesh.cpvv[v as usize] = true;
+                }
+            }
+        }
+    }
+    for v in first_new..mesh.vertex_count() {
+        if scene.objects[mesh.object[v] as usize].animation.is_some() {
+            mesh.cpvv[v] = true;
+        }
+    }
+    // The triangles back in piece order.
+    tris.sort_by_key(|&(_, piece)| piece);
+    mesh.triangles = tris.iter().map(|&(t, _)| t).collect();
+    let mut start = 0u32;
+    for (k, pc) in mesh.pieces.iter_mut().enumerate() {
+        let n = tris[start as usize..]
+            .iter()
+            .take_while(|&&(_, p)| p == k as u32)
+            .count() as u32;
+        pc.first_triangle = start;
+        pc.triangle_count = n;
+        start += n;
+    }
+    stats
+}

@@ -1,0 +1,197 @@
+//! The error rule (`[tessellation] rule = "error"`, `catoptric::tessellate::refine`): the refined
+//! mesh is conforming, refinement terminates and says when it was capped, the bound holds inside
+//! the triangles, and the result does not depend on the thread count.
+
+use catoptric::reflect::{Precision, Solver, Target};
+use catoptric::scene::Scene;
+use catoptric::tessellate::refine::{refine_for_view, RefineStats, MAX_PASSES};
+use catoptric::tessellate::{tessellate, PieceShape, Rule, VirtualMesh};
+use rand::{Rng, SeedableRng};
+use std::collections::{HashMap, HashSet};
+use std::path::Path;
+
+fn shipped(name: &str) -> Scene {
+    Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn with_error_rule(mut s: Scene, target_px: f64) -> Scene {
+    s.tessellation.rule = Rule::Error;
+    s.tessellation.target_px = target_px;
+    s
+}
+
+fn refined(s: &Scene) -> (VirtualMesh, RefineStats) {
+    let mut mesh = tessellate(s).unwrap();
+    let stats = refine_for_view(s, &mut mesh, 0, Solver::Fast);
+    (mesh, stats)
+}
+
+/// Edges used by one triangle, and a T-junction among them: a once-used edge (a, b) whose two
+/// halves (a, m), (m, b) are once-used too — a triangle on one side not split where its
+/// neighbour was, a crack along the edge.
+fn t_junctions(mesh: &VirtualMesh) -> (usize, Vec<(u32, u32, u32)>) {
+    let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in &mesh.triangles {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *uses.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let overused = uses.values().filter(|&&n| n > 2).count();
+    let mut once: HashMap<u32, HashSet<u32>> = HashMap::new();
+    for (&(a, b), &n) in &uses {
+        if n == 1 {
+            once.entry(a).or_default().insert(b);
+            once.entry(b).or_default().insert(a);
+        }
+    }
+    let mut found = Vec::new();
+    for (&(a, b), &n) in &uses {
+        if n != 1 {
+            continue;
+        }
+        for &m in once[&a].intersection(&once[&b]) {
+            let (pa, pb, pm) = (
+                mesh.positions[a as usize],
+                mesh.positions[b as usize],
+                mesh.positions[m as usize],
+            );
+            // m on the segment a–b (a T), not a triangle's third corner.
+            if (pm - 0.5 * (pa + pb)).length() < 1e-9 * (1.0 + pa.length()) {
+                found.push((a, b, m));
+            }
+        }
+    }
+    (overused, found)
+}
+
+/// Refinement adds vertices where the view needs them and the drawn mesh stays conforming:
+/// every edge is shared by at most two triangles and no edge is split on one side only.
+#[test]
+fn the_refined_mesh_is_conforming() {
+    for (name, target) in [
+        ("toy_room.toml", 0.1),
+        ("hard/grazing.toml", 0.25),
+        ("hard/concave_multi.toml", 0.25),
+        ("ancient_corridor.toml", 0.25),
+    ] {
+        let s = with_error_rule(shipped(name), target);
+        let lattice = tessellate(&s).unwrap().vertex_count();
+        let (mesh, stats) = refined(&s);
+        assert!(stats.vertices_added > 0, "{name}: {stats:?}");
+        assert_eq!(mesh.vertex_count(), lattice + stats.vertices_added as usize);
+        let (overused, t) = t_junctions(&mesh);
+        assert_eq!(overused, 0, "{name}");
+        assert!(
+            t.is_empty(),
+            "{name}: {} T-junctions, e.g. {:?}",
+            t.len(),
+            &t[..t.len().min(3)]
+        );
+        // The pieces still own contiguous, complete triangle ranges.
+        let total: u32 = mesh.pieces.iter().map(|p| p.triangle_count).sum();
+        assert_eq!(total as usize, mesh.triangles.len(), "{name}");
+    }
+}
+
+/// At the smallest target the vertex cap stops refinement, which says so; without a cap the
+/// passes are bounded.
+#[test]
+fn refinement_terminates_and_reports_its_cap() {
+    let mut s = with_error_rule(shipped("toy_room.toml"), 0.01);
+    let lattice = tessellate(&s).unwrap().vertex_count() as u64;
+    s.tessellation.vertex_cap = lattice + 500;
+    let (mesh, stats) = refined(&s);
+    assert!(stats.capped, "{stats:?}");
+    assert!(stats.edges_failing_at_stop > 0);
+    assert_eq!(mesh.vertex_count() as u64, lattice + 500);
+    assert!(t_junctions(&mesh).1.is_empty());
+    // Uncapped (but for the growth bound), a grazing view still ends within the passes.
+    let s = with_error_rule(shipped("hard/grazing.toml"), 0.01);
+    let (_, stats) = refined(&s);
+    assert!(stats.passes <= MAX_PASSES, "{stats:?}");
+}
+
+/// The bound holds inside the refined triangles, not only at the midpoints tested: at four
+/// seeded random points of every planar triangle whose corners and point have one image each, the
+/// exact image lies within 2 × target_px of the interpolated one on ≥ 99 % of them.
+#[test]
+fn the_error_bound_holds_at_interior_points() {
+    let target = 0.05;
+    // From a coarse lattice (level 2): refinement, not the lattice, has to meet the bound.
+    let mut s = with_error_rule(shipped("toy_room.toml"), target);
+    s.tessellation.base_level = 2;
+    let (mesh, _) = refined(&s);
+    let cam = s.camera_at(0);
+    let world: Vec<_> = s.objects.iter().map(|o| o.world_from_object(0)).collect();
+    let image = |p: glam::DVec3| {
+        let r = s
+            .mirror
+            .reflection_points(Solver::Fast, Precision::F64, cam.eye, Target::Point(p));
+        let pts = r.points();
+        (pts.len() == 1)
+            .then(|| cam.project(pts[0].point))
+            .flatten()
+            .map(|(x, y, _)| glam::DVec2::new(x, y))
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(26);
+    let (mut tested, mut within, mut worst) = (0usize, 0usize, 0.0f64);
+    for pc in mesh
+        .pieces
+        .iter()
+        .filter(|p| p.shape == PieceShape::AffineQuad)
+    {
+        let tris = &mesh.triangles
+            [pc.first_triangle as usize..(pc.first_triangle + pc.triangle_count) as usize];
+        for t in tris.iter().flat_map(|t| [t; 4]) {
+            let xf = world[mesh.object[t[0] as usize] as usize];
+            let p = t.map(|v| xf.transform_point3(mesh.positions[v as usize]));
+            let Some(i) = p.iter().map(|&q| image(q)).collect::<Option<Vec<_>>>() else {
+                continue;
+            };
+            let (a, b): (f64, f64) = (rng.gen(), rng.gen());
+            let (a, b) = if a + b > 1.0 {
+                (1.0 - a, 1.0 - b)
+            } else {
+                (a, b)
+            };
+            let w = [1.0 - a - b, a, b];
+            let q = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+            let Some(exact) = image(q) else { continue };
+            let interpolated = i[0] * w[0] + i[1] * w[1] + i[2] * w[2];
+            let e = exact.distance(interpolated);
+            tested += 1;
+            within += (e <= 2.0 * target) as usize;
+            worst = worst.max(e);
+        }
+    }
+    eprintln!("{within} of {tested} interior points within 2 × target, worst {worst:.3} px");
+    assert!(tested > 1000, "{tested}");
+    assert!(
+        within as f64 >= 0.99 * tested as f64,
+        "{within} of {tested}, worst {worst}"
+    );
+}
+
+/// The same refined mesh on one thread and on two.
+#[test]
+fn refinement_is_identical_on_one_and_two_threads() {
+    let s = with_error_rule(shipped("toy_room.toml"), 0.1);
+    let on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| refined(&s))
+    };
+    let (a, sa) = on(1);
+    let (b, sb) = on(2);
+    assert_eq!(sa, sb);
+    assert_eq!(a.positions, b.positions);
+    assert_eq!(a.triangles, b.triangles);
+    assert_eq!(a.cpvv, b.cpvv);
+}
