@@ -56,6 +56,7 @@ fn the_distance_rule_sets_each_pieces_level() {
         falloff_distance: 2.0,
         max_level: 64,
         vertex_cap: u64::MAX,
+        ..TessellationParams::default()
     };
     // n = clamp(⌈base · max(1, falloff/d)⌉, base, max)
     assert_eq!(level_for_distance(&p, 5.0), 4);
