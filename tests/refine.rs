@@ -195,3 +195,46 @@ fn refinement_is_identical_on_one_and_two_threads() {
     assert_eq!(a.triangles, b.triangles);
     assert_eq!(a.cpvv, b.cpvv);
 }
+
+/// Over the camera path, refinement follows the view: with CPVV off every frame is refined
+/// again (with hysteresis) and its p95 displacement stays within target + 0.1 px; the vertex
+/// count's frame-to-frame change is printed (docs/measurements.md).
+#[test]
+fn refinement_follows_the_camera_path() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    use catoptric::reference::{render_reference, TraceParams};
+    let target = 0.25;
+    let s = with_error_rule(shipped("toy_room.toml"), target);
+    let frames = s.frames.min(12);
+    assert!(frames >= 8, "{frames}");
+    let params = ForwardParams {
+        cpvv: Some(false),
+        ..ForwardParams::default()
+    };
+    let mut r = ForwardRenderer::new(&s, params).unwrap();
+    let mut last = None;
+    let mut changes = Vec::new();
+    for frame in 0..frames {
+        let f = r.render(frame);
+        let reference = render_reference(&s, frame, &TraceParams::default());
+        let (c, _) = catoptric::compare::compare_frames(&s.mirror, &s.camera_at(frame), &f, &reference);
+        let n = f.counters["vertices"];
+        assert_eq!(f.counters["refine_refreshed"], 1, "frame {frame}");
+        eprintln!(
+            "frame {frame}: {n} vertices, p95 {:.3} px, refinement {:.1} ms",
+            c.displacement_px.p95,
+            1e3 * f.timings["refine"]
+        );
+        assert!(
+            c.displacement_px.p95 <= target + 0.1,
+            "frame {frame}: p95 {}",
+            c.displacement_px.p95
+        );
+        if let Some(l) = last {
+            changes.push((n as f64 - l as f64).abs() / l as f64);
+        }
+        last = Some(n);
+    }
+    let worst = changes.iter().cloned().fold(0.0, f64::max);
+    eprintln!("largest frame-to-frame change in vertices: {:.1} %", 100.0 * worst);
+}

@@ -143,6 +143,9 @@ pub struct ReportArgs {
     /// Base tessellation levels of the sweep (1 to 4096).
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     pub levels: Vec<u32>,
+    /// The error rule's target_px values measured beside the sweep (0.01 to 100 px).
+    #[arg(long, value_delimiter = ',', default_value = "0.5,0.25,0.1", value_parser = parse_target_px)]
+    pub targets: Vec<f64>,
     /// Reference samples per pixel for the image.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub spp: u32,
@@ -408,4 +411,15 @@ pub fn parse_gib(s: &str) -> Result<f64, String> {
         return Err(format!("must be above 0 and at most 1000000 GiB, got {s}"));
     }
     Ok(v)
+}
+
+/// A `--targets` value: an error-rule target in pixels.
+fn parse_target_px(v: &str) -> Result<f64, String> {
+    let x: f64 = v.parse().map_err(|_| format!("not a number: {v:?}"))?;
+    let min = catoptric::scene::params::MIN_TARGET_PX;
+    if x.is_finite() && (min..=100.0).contains(&x) {
+        Ok(x)
+    } else {
+        Err(format!("must be between {min} and 100 (px), got {v}"))
+    }
 }

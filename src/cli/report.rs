@@ -45,6 +45,7 @@ pub fn report(a: ReportArgs) -> CmdResult {
         let mut opts = ReportOptions::new(a.out.join(&scene.name));
         opts.repeats = a.repeats;
         opts.levels = a.levels.clone();
+        opts.targets = a.targets.clone();
         opts.spp = a.spp;
         opts.cpvv_frames = a.cpvv_frames;
         opts.mitsuba = a.mitsuba.as_ref().map(|d| {

@@ -135,8 +135,19 @@ pub struct ForwardRenderer<'a> {
     /// The BVH for shadow rays (only when the scene declares shadows) and the frame it was
     /// built for.
     shadow_bvh: Option<(u32, SceneBvh)>,
-    /// What the error rule's refinement did (for the camera at frame 0), under that rule.
+    /// What the error rule's last refinement did, under that rule.
     pub refinement: Option<refine::RefineStats>,
+    /// The error rule's coarse lattice (what each refinement starts from).
+    coarse: Option<VirtualMesh>,
+    /// The last refinement's split midpoints (its hysteresis).
+    split_keys: std::collections::HashSet<refine::MidpointKey>,
+    /// The frame and camera (eye, target) the mesh was last refined for.
+    refined_at: Option<(u32, DVec3, DVec3)>,
+    /// The CPVV policy in force (the scene's, or the parameters' override).
+    cpvv_params: crate::tessellate::CpvvParams,
+    /// Whether the mesh of the frame being rendered was refined for its own view (the frame it
+    /// was last refined for, e.g. frame 0 at construction, or re-refined now).
+    refined_this_frame: bool,
 }
 
 /// What the solver found for one vertex ([`solved_from`]).
@@ -236,8 +247,20 @@ struct Scratch {
 impl<'a> ForwardRenderer<'a> {
     pub fn new(scene: &'a Scene, params: ForwardParams) -> Result<Self, TessellateError> {
         let mut mesh = tessellate(scene)?;
-        let refinement = (scene.tessellation.rule == Rule::Error)
-            .then(|| refine::refine_for_view(scene, &mut mesh, 0, params.solver));
+        let coarse = (scene.tessellation.rule == Rule::Error).then(|| mesh.clone());
+        let (refinement, split_keys) = if coarse.is_some() {
+            let (stats, keys) = refine::refine_following(
+                scene,
+                &mut mesh,
+                0,
+                params.solver,
+                &Default::default(),
+            );
+            (Some(stats), keys)
+        } else {
+            Default::default()
+        };
+        let cam0 = scene.camera_at(0);
         let mut cpvv = scene.cpvv;
         if let Some(on) = params.cpvv {
             cpvv.enabled = on;
@@ -280,7 +303,62 @@ impl<'a> ForwardRenderer<'a> {
             scratch: Scratch::default(),
             shadow_bvh: None,
             refinement,
+            coarse,
+            split_keys,
+            refined_at: Some((0, cam0.eye, cam0.target)),
+            cpvv_params: cpvv,
+            refined_this_frame: true,
         })
+    }
+
+    /// Under the error rule, refines the mesh again for the camera at `frame` when the view has
+    /// changed (the camera, or an animated object) and CPVV would refresh its interior vertices
+    /// now: every frame with CPVV off; with it on, `refresh_every` frames after the last
+    /// refinement or once the camera has moved more than `move_threshold`. A refinement is a
+    /// new mesh, all of whose vertices the frame projects; between two, CPVV keeps stale points
+    /// as it does for the distance rule's fixed mesh.
+    fn follow_view(&mut self, frame: u32) {
+        self.refined_this_frame = matches!(self.refined_at, Some((f, ..)) if f == frame);
+        let Some(coarse) = &self.coarse else {
+            return;
+        };
+        let cam = self.scene.camera_at(frame);
+        let animated = self.scene.objects.iter().any(|o| o.animation.is_some());
+        let p = self.cpvv_params;
+        let due = match self.refined_at {
+            None => true,
+            Some((f, eye, target)) => {
+                let changed = eye != cam.eye || target != cam.target || (animated && f != frame);
+                changed
+                    && (!p.enabled
+                        || frame.abs_diff(f) >= p.refresh_every
+                        || (p.move_threshold > 0.0 && (cam.eye - eye).length() > p.move_threshold))
+            }
+        };
+        if !due {
+            return;
+        }
+        let mut mesh = coarse.clone();
+        let (stats, keys) = refine::refine_following(
+            self.scene,
+            &mut mesh,
+            frame,
+            self.params.solver,
+            &self.split_keys,
+        );
+        let n = mesh.vertex_count();
+        self.schedule = CpvvSchedule::new(&mesh, p);
+        self.outline = rim::outline_edges(&mesh.triangles, &mesh.world_positions(self.scene, 0));
+        self.solutions = vec![Solutions::new(); n];
+        self.beyond = vec![Solutions::new(); n];
+        self.vertex_error_px = vec![0.0; n];
+        self.world = Default::default();
+        self.world_frame = None;
+        self.mesh = mesh;
+        self.refinement = Some(stats);
+        self.split_keys = keys;
+        self.refined_at = Some((frame, cam.eye, cam.target));
+        self.refined_this_frame = true;
     }
 
     /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the

@@ -15,6 +15,9 @@ impl ForwardRenderer<'_> {
         out.timings.clear();
         out.counters.clear();
         let mut scratch = std::mem::take(&mut self.scratch);
+        let t_refine = Instant::now();
+        self.follow_view(frame);
+        let refine_s = t_refine.elapsed().as_secs_f64();
 
         // 1. Project the scheduled vertices.
         let t0 = Instant::now();
@@ -33,12 +36,15 @@ impl ForwardRenderer<'_> {
             || (),
             |_, q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)),
         );
+        // A refinement's solves are projection too (its vertices' and its tests').
         out.timings
-            .insert("project".into(), t0.elapsed().as_secs_f64());
+            .insert("project".into(), t0.elapsed().as_secs_f64() + refine_s);
         out.counters
             .insert("vertices".into(), self.mesh.vertex_count() as u64);
         if let Some(r) = &self.refinement {
+            out.timings.insert("refine".into(), refine_s);
             for (k, v) in [
+                ("refine_refreshed", self.refined_this_frame as u64),
                 ("refine_passes", r.passes as u64),
                 ("refine_solves", r.solves),
                 ("refine_vertices_added", r.vertices_added),

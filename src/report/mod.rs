@@ -35,6 +35,9 @@ pub struct ReportOptions {
     pub repeats: usize,
     /// Base tessellation levels of the sweep.
     pub levels: Vec<u32>,
+    /// The error rule's `target_px` values measured beside the sweep (from the scene's base
+    /// level).
+    pub targets: Vec<f64>,
     /// Reference samples per pixel for the image.
     pub spp: u32,
     /// Frames of the camera path for the CPVV study (default: the scene's, at most 24).
@@ -50,6 +53,7 @@ impl ReportOptions {
             out_dir,
             repeats: 5,
             levels: vec![2, 4, 8, 16, 32, 64],
+            targets: vec![0.5, 0.25, 0.1],
             spp: 4,
             cpvv_frames: None,
             mitsuba: None,
@@ -61,6 +65,8 @@ impl ReportOptions {
 #[derive(Clone, Debug, Serialize)]
 pub struct LevelRow {
     pub base_level: u32,
+    /// The error rule's target (px); `None` for the distance rule.
+    pub target_px: Option<f64>,
     pub vertices: u64,
     pub triangles_drawn: u64,
     pub displacement_px: Stats,
@@ -155,6 +161,8 @@ pub struct CpvvMetrics {
 pub struct Report {
     pub metrics: Metrics,
     pub levels: Vec<LevelRow>,
+    /// The error rule at each of `ReportOptions::targets`.
+    pub error_rule: Vec<LevelRow>,
     pub cpvv: Vec<CpvvRow>,
     pub headline: Vec<HeadlineRow>,
     pub fastest: Vec<Fastest>,
@@ -334,6 +342,26 @@ pub fn analyze(
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
         levels.push(LevelRow {
             base_level: level,
+            target_px: None,
+            vertices: f.counters["vertices"],
+            triangles_drawn: f.counters["triangles_drawn"],
+            displacement_px: c.displacement_px,
+            crack_fraction: c.crack_fraction,
+            object_mismatch_fraction: c.object_mismatch_fraction,
+            frame_time: ft,
+            reflection_time: rt,
+        });
+    }
+    // The error rule beside it.
+    let mut error_rule = Vec::new();
+    for &target in &opts.targets {
+        progress(&format!("error rule, target {target} px"));
+        let s = with_error_rule(scene, target);
+        let (f, ft, rt, _) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
+        let (c, _) = compare_frames(mirror, &cam, &f, &reference);
+        error_rule.push(LevelRow {
+            base_level: s.tessellation.base_level,
+            target_px: Some(target),
             vertices: f.counters["vertices"],
             triangles_drawn: f.counters["triangles_drawn"],
             displacement_px: c.displacement_px,
@@ -459,6 +487,19 @@ pub fn analyze(
             reflection_time: Some(l.reflection_time),
         });
     }
+    for l in &error_rule {
+        headline.push(HeadlineRow {
+            method: "forward".into(),
+            setting: format!(
+                "error rule, target {} px (from base level {}), exact occlusion, CPVV off",
+                l.target_px.unwrap_or(0.0),
+                l.base_level
+            ),
+            displacement_px_p95: l.displacement_px.p95,
+            frame_time: l.frame_time,
+            reflection_time: Some(l.reflection_time),
+        });
+    }
     if !cpvv.is_empty() {
         let times: Vec<f64> = cpvv.iter().map(|c| c.frame_time_cpvv_s).collect();
         let p95 = Stats::of(
@@ -544,6 +585,7 @@ pub fn analyze(
     Ok(Report {
         metrics,
         levels,
+        error_rule,
         cpvv,
         headline,
         fastest,
@@ -570,11 +612,24 @@ pub fn at_level(scene: &Scene, level: u32) -> Scene {
     s
 }
 
+/// The scene under the error rule at `target_px` (the report's and the sweep's error rows).
+pub fn with_error_rule(scene: &Scene, target_px: f64) -> Scene {
+    let mut s = scene.clone();
+    s.tessellation.rule = crate::tessellate::Rule::Error;
+    s.tessellation.target_px = target_px;
+    s
+}
+
 /// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
 /// larger of the two forward renderers at the scene's own tessellation that the per-vertex
 /// check keeps side by side (f64 and f32) and the one renderer of its largest level.
 pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprint {
-    let levels: Vec<Scene> = opts.levels.iter().map(|&l| at_level(scene, l)).collect();
+    let levels: Vec<Scene> = opts
+        .levels
+        .iter()
+        .map(|&l| at_level(scene, l))
+        .chain(opts.targets.iter().map(|&t| with_error_rule(scene, t)))
+        .collect();
     let mut f = crate::limits::scene_footprint(
         scene,
         crate::limits::scene_pixels(scene),

@@ -165,6 +165,39 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
             true,
         )
     })?;
+    if !r.error_rule.is_empty() {
+        plot_atomically(&dir.join("rules.png"), |p| {
+            let by_vertices = |rows: &[super::LevelRow]| {
+                let mut v: Vec<(f64, f64)> = rows
+                    .iter()
+                    .map(|l| (l.vertices as f64, l.displacement_px.p95))
+                    .collect();
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v
+            };
+            xy_plot(
+                p,
+                "p95 displacement against virtual vertices",
+                "virtual vertices",
+                "p95 displacement (px)",
+                &[
+                    Series {
+                        name: "distance rule (base levels)",
+                        points: by_vertices(&r.levels),
+                        color: blue,
+                        line: true,
+                    },
+                    Series {
+                        name: "error rule (targets)",
+                        points: by_vertices(&r.error_rule),
+                        color: orange,
+                        line: true,
+                    },
+                ],
+                true,
+            )
+        })?;
+    }
     plot_atomically(&dir.join("pareto.png"), |p| {
         let fwd: Vec<(f64, f64)> = r
             .headline
@@ -581,6 +614,26 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         );
     }
     let _ = writeln!(s, "\n![tessellation](tessellation.png)\n");
+    if !r.error_rule.is_empty() {
+        let _ = writeln!(s, "## The error rule\n\nEvery piece at base level {}, then refined for the camera at frame 0 where the exact image of an edge's midpoint (or a triangle's centre) lies more than `target_px` from the interpolated one (`tessellate::refine`).\n", r.error_rule[0].base_level);
+        let _ = writeln!(s, "| target (px) | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
+        for l in &r.error_rule {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {} | {} |",
+                l.target_px.unwrap_or(0.0),
+                l.vertices,
+                l.displacement_px.mean,
+                l.displacement_px.p95,
+                l.displacement_px.p99,
+                l.displacement_px.max,
+                100.0 * l.crack_fraction,
+                ms(&l.frame_time),
+                ms(&l.reflection_time)
+            );
+        }
+        let _ = writeln!(s, "\n![rules](rules.png)\n");
+    }
     if !r.cpvv.is_empty() {
         let _ = writeln!(s, "## CPVV over the camera path\n\nRefresh every {} frames{}; stale vertices keep the reflection point of their last projection.\n", scene.cpvv.refresh_every, if scene.cpvv.move_threshold > 0.0 { format!(" or when the camera moves more than {}", scene.cpvv.move_threshold) } else { String::new() });
         let _ = writeln!(s, "| frame | re-projected | stale displacement p95 / max (px) | p95 CPVV / full (px) | cracks CPVV / full | projection CPVV / full (ms) |\n|---|---|---|---|---|---|");

@@ -44,6 +44,15 @@ pub const MAX_PASSES: u32 = 12;
 /// `vertex_cap`): what the memory budget counts before any refinement runs.
 pub const MAX_GROWTH: u64 = 16;
 
+/// Hysteresis: an edge split in the previous refinement stays split while its error exceeds
+/// this share of the target (it is split above the target, merged only well below it), so that
+/// vertex counts and images do not flicker from frame to frame.
+pub const MERGE_FRACTION: f64 = 0.5;
+
+/// An edge midpoint's identity across refinements: its piece and lattice parameters (dyadic,
+/// computed the same way each time, so their bits identify it).
+pub type MidpointKey = (u32, u64, u64);
+
 /// The most vertices refinement may reach from a lattice of `lattice` vertices.
 pub fn refinement_cap(params: &TessellationParams, lattice: u64) -> u64 {
     lattice
@@ -148,6 +157,19 @@ pub fn refine_for_view(
     frame: u32,
     solver: Solver,
 ) -> RefineStats {
+    refine_following(scene, mesh, frame, solver, &HashSet::new()).0
+}
+
+/// [`refine_for_view`] with hysteresis: the midpoints in `previous` (the last refinement's, as
+/// this returns them) stay split while their edge errs by more than [`MERGE_FRACTION`] of the
+/// target.
+pub fn refine_following(
+    scene: &Scene,
+    mesh: &mut VirtualMesh,
+    frame: u32,
+    solver: Solver,
+    previous: &HashSet<MidpointKey>,
+) -> (RefineStats, HashSet<MidpointKey>) {
     let target = scene.tessellation.target_px;
     let cap = refinement_cap(&scene.tessellation, mesh.vertex_count() as u64) as usize;
     let view = View {
@@ -184,6 +206,7 @@ pub fn refine_for_view(
     let mut centre_tested: HashSet<[u32; 3]> = HashSet::new();
     let mut midpoint: HashMap<(u32, u32), u32> = HashMap::new();
     let mut stats = RefineStats::default();
+    let mut split_keys: HashSet<MidpointKey> = HashSet::new();
     let first_new = mesh.vertex_count();
 
     for _ in 0..MAX_PASSES {
@@ -218,7 +241,14 @@ pub fn refine_for_view(
         stats.solves += results.len() as u64;
         tested.extend(edges.into_iter().zip(results));
         // 2. The centres of triangles whose edges all pass.
-        let fails = |e: (u32, u32)| tested[&e].error > target;
+        let mid_key = |t: &EdgeTest, e: (u32, u32)| {
+            (piece_of[e.0 as usize], t.params.0.to_bits(), t.params.1.to_bits())
+        };
+        let fails = |e: (u32, u32)| {
+            let t = &tested[&e];
+            t.error > target
+                || (t.error > MERGE_FRACTION * target && previous.contains(&mid_key(t, e)))
+        };
         let centres: Vec<usize> = (0..tris.len())
             .filter(|&k| {
                 let t = tris[k].0;
@@ -286,6 +316,11 @@ pub fn refine_for_view(
         order.sort_unstable();
         for e in order {
             let t = tested.get(&e).expect("tested");
+            split_keys.insert((
+                piece_of[e.0 as usize],
+                t.params.0.to_bits(),
+                t.params.1.to_bits(),
+            ));
             let v = mesh.vertex_count() as u32;
             let a = e.0 as usize;
             mesh.positions.push(t.sample.position);
@@ -392,5 +427,5 @@ pub fn refine_for_view(
         pc.triangle_count = n;
         start += n;
     }
-    stats
+    (stats, split_keys)
 }
