@@ -217,7 +217,8 @@ fn refinement_follows_the_camera_path() {
     for frame in 0..frames {
         let f = r.render(frame);
         let reference = render_reference(&s, frame, &TraceParams::default());
-        let (c, _) = catoptric::compare::compare_frames(&s.mirror, &s.camera_at(frame), &f, &reference);
+        let (c, _) =
+            catoptric::compare::compare_frames(&s.mirror, &s.camera_at(frame), &f, &reference);
         let n = f.counters["vertices"];
         assert_eq!(f.counters["refine_refreshed"], 1, "frame {frame}");
         eprintln!(
@@ -236,5 +237,8 @@ fn refinement_follows_the_camera_path() {
         last = Some(n);
     }
     let worst = changes.iter().cloned().fold(0.0, f64::max);
-    eprintln!("largest frame-to-frame change in vertices: {:.1} %", 100.0 * worst);
+    eprintln!(
+        "largest frame-to-frame change in vertices: {:.1} %",
+        100.0 * worst
+    );
 }

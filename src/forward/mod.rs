@@ -249,13 +249,8 @@ impl<'a> ForwardRenderer<'a> {
         let mut mesh = tessellate(scene)?;
         let coarse = (scene.tessellation.rule == Rule::Error).then(|| mesh.clone());
         let (refinement, split_keys) = if coarse.is_some() {
-            let (stats, keys) = refine::refine_following(
-                scene,
-                &mut mesh,
-                0,
-                params.solver,
-                &Default::default(),
-            );
+            let (stats, keys) =
+                refine::refine_following(scene, &mut mesh, 0, params.solver, &Default::default());
             (Some(stats), keys)
         } else {
             Default::default()

@@ -242,7 +242,11 @@ pub fn refine_following(
         tested.extend(edges.into_iter().zip(results));
         // 2. The centres of triangles whose edges all pass.
         let mid_key = |t: &EdgeTest, e: (u32, u32)| {
-            (piece_of[e.0 as usize], t.params.0.to_bits(), t.params.1.to_bits())
+            (
+                piece_of[e.0 as usize],
+                t.params.0.to_bits(),
+                t.params.1.to_bits(),
+            )
         };
         let fails = |e: (u32, u32)| {
             let t = &tested[&e];
