@@ -165,6 +165,10 @@ pub struct SweepArgs {
     /// Base tessellation levels (1 to 4096).
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     pub tessellation: Vec<u32>,
+    /// Error-rule targets in px (0.01 to 100), each measured from every base level beside the
+    /// distance rule (default: none).
+    #[arg(long, value_delimiter = ',', value_parser = parse_target_px)]
+    pub targets: Vec<f64>,
     /// CPVV refresh periods in frames (0 = CPVV off: frame 0, full projection).
     #[arg(long, value_delimiter = ',', default_value = "0")]
     pub cpvv_refresh: Vec<u32>,

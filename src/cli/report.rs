@@ -100,6 +100,7 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
         }
         let spec = SweepSpec {
             tessellation: a.tessellation.clone(),
+            targets: a.targets.clone(),
             cpvv_refresh: a
                 .cpvv_refresh
                 .iter()
@@ -147,9 +148,14 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
     let html = write_summary(&scene, &rows, &out).map_err(|e| CliError::Failure(e.into()))?;
     for r in &rows {
         println!(
-            "config {:>3}  level {:>3}  cpvv {:>2}  {:<20} {:<7}  p95 {:>8.4} px  {:>8.2} ms",
+            "config {:>3}  level {:>3}  {:<13} cpvv {:>2}  {:<20} {:<7}  p95 {:>8.4} px  {:>8.2} ms",
             r.config,
             r.tessellation,
+            if r.target_px > 0.0 {
+                format!("error {} px", r.target_px)
+            } else {
+                "distance".into()
+            },
             r.cpvv_refresh,
             r.solver,
             r.occlusion,
@@ -203,6 +209,12 @@ fn slurm_job(
         "--repeats".into(),
         a.repeats.to_string(),
     ];
+    if !a.targets.is_empty() {
+        sweep_args.extend([
+            "--targets".into(),
+            list(a.targets.iter().map(f64::to_string).collect()),
+        ]);
+    }
     if let Some(f) = a.frames {
         sweep_args.extend(["--frames".into(), f.to_string()]);
     }

@@ -1,5 +1,5 @@
-//! `catoptric sweep`: one CSV row per configuration (tessellation level × CPVV refresh × solver ×
-//! occlusion) with error statistics against the reference and timings, plots, and a
+//! `catoptric sweep`: one CSV row per configuration (tessellation level × rule (the distance
+//! rule, then the error rule at each `--targets` value) × CPVV refresh × solver × occlusion) with error statistics against the reference and timings, plots, and a
 //! Markdown/HTML summary. Rows are written atomically as they finish (`--resume` skips the rows
 //! already in the file, so an interrupted sweep restarted with `--resume` ends with exactly the
 //! rows of an uninterrupted one); `--shard I/N` runs every N-th configuration from the I-th, and
@@ -23,6 +23,8 @@ use std::path::{Path, PathBuf};
 pub struct Config {
     pub index: usize,
     pub tessellation: u32,
+    /// The error rule's target (px) from base level `tessellation`; `None`: the distance rule.
+    pub target_px: Option<f64>,
     /// CPVV refresh period (frames); `None` = CPVV off, frame 0 only.
     pub cpvv_refresh: Option<u32>,
     pub solver: Solver,
@@ -33,6 +35,8 @@ pub struct Config {
 #[derive(Clone, Debug)]
 pub struct SweepSpec {
     pub tessellation: Vec<u32>,
+    /// Error-rule targets (px) measured beside the distance rule at each level.
+    pub targets: Vec<f64>,
     pub cpvv_refresh: Vec<Option<u32>>,
     pub solvers: Vec<Solver>,
     pub occlusions: Vec<Occlusion>,
@@ -47,7 +51,7 @@ impl SweepSpec {
     /// frames (not the repeats, which only change timings).
     pub fn definition(&self, scene: &Scene) -> String {
         let text = format!(
-            "{}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{}",
+            "{}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{}|{:?}",
             scene.name,
             scene.camera,
             scene.mirror,
@@ -65,7 +69,8 @@ impl SweepSpec {
                 .iter()
                 .map(|&o| occlusion_name(o))
                 .collect::<Vec<_>>(),
-            self.frames
+            self.frames,
+            self.targets
         );
         let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
             (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
@@ -76,17 +81,23 @@ impl SweepSpec {
     /// Every configuration, in a fixed order (the index is the row's identity).
     pub fn configs(&self) -> Vec<Config> {
         let mut out = Vec::new();
+        let rules: Vec<Option<f64>> = std::iter::once(None)
+            .chain(self.targets.iter().map(|&t| Some(t)))
+            .collect();
         for &tessellation in &self.tessellation {
-            for &cpvv_refresh in &self.cpvv_refresh {
-                for &solver in &self.solvers {
-                    for &occlusion in &self.occlusions {
-                        out.push(Config {
-                            index: out.len(),
-                            tessellation,
-                            cpvv_refresh,
-                            solver,
-                            occlusion,
-                        });
+            for &target_px in &rules {
+                for &cpvv_refresh in &self.cpvv_refresh {
+                    for &solver in &self.solvers {
+                        for &occlusion in &self.occlusions {
+                            out.push(Config {
+                                index: out.len(),
+                                tessellation,
+                                target_px,
+                                cpvv_refresh,
+                                solver,
+                                occlusion,
+                            });
+                        }
                     }
                 }
             }
@@ -106,6 +117,8 @@ pub struct Row {
     /// from one that stopped early).
     pub configurations: usize,
     pub tessellation: u32,
+    /// The error rule's target (px); 0 = the distance rule.
+    pub target_px: f64,
     /// 0 = CPVV off.
     pub cpvv_refresh: u32,
     pub solver: String,
@@ -203,6 +216,9 @@ pub fn csv_path(out: &Path, shard: Option<(usize, usize)>) -> PathBuf {
 /// The scene as configuration `cfg` renders it.
 fn configured(scene: &Scene, cfg: &Config) -> Scene {
     let mut s = super::at_level(scene, cfg.tessellation);
+    if let Some(t) = cfg.target_px {
+        s = super::with_error_rule(&s, t);
+    }
     if let Some(k) = cfg.cpvv_refresh {
         s.cpvv.refresh_every = k;
     }
@@ -215,7 +231,15 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
     let levels: Vec<Scene> = spec
         .tessellation
         .iter()
-        .map(|&l| super::at_level(scene, l))
+        .flat_map(|&l| {
+            let s = super::at_level(scene, l);
+            let errors: Vec<Scene> = spec
+                .targets
+                .iter()
+                .map(|&t| super::with_error_rule(&s, t))
+                .collect();
+            std::iter::once(s).chain(errors)
+        })
         .collect();
     crate::limits::scene_footprint(
         scene,
@@ -293,6 +317,7 @@ fn measure(
         definition: String::new(),
         configurations: 0,
         tessellation: cfg.tessellation,
+        target_px: cfg.target_px.unwrap_or(0.0),
         cpvv_refresh: cfg.cpvv_refresh.unwrap_or(0),
         solver: cfg.solver.name().into(),
         occlusion: occlusion_name(cfg.occlusion).into(),
@@ -362,6 +387,7 @@ pub fn run_sweep(
             .find(|c| c.index == r.config)
             .is_some_and(|c| {
                 c.tessellation == r.tessellation
+                    && c.target_px.unwrap_or(0.0) == r.target_px
                     && c.cpvv_refresh.unwrap_or(0) == r.cpvv_refresh
                     && c.solver.name() == r.solver
                     && occlusion_name(c.occlusion) == r.occlusion
@@ -519,18 +545,29 @@ pub fn write_summary(scene: &Scene, rows: &[Row], out: &Path) -> Result<PathBuf,
         RGBColor(140, 86, 75),
     ];
     // Group by everything but the tessellation level.
-    let mut groups: BTreeMap<(u32, String, String), Vec<&Row>> = BTreeMap::new();
+    let mut groups: BTreeMap<(u64, u32, String, String), Vec<&Row>> = BTreeMap::new();
     for r in rows {
         groups
-            .entry((r.cpvv_refresh, r.solver.clone(), r.occlusion.clone()))
+            .entry((
+                r.target_px.to_bits(),
+                r.cpvv_refresh,
+                r.solver.clone(),
+                r.occlusion.clone(),
+            ))
             .or_default()
             .push(r);
     }
     let names: Vec<String> = groups
         .keys()
-        .map(|(k, s, o)| {
+        .map(|(t, k, s, o)| {
+            let t = f64::from_bits(*t);
             format!(
-                "{s}, {o}, {}",
+                "{}{s}, {o}, {}",
+                if t > 0.0 {
+                    format!("error rule {t} px, ")
+                } else {
+                    String::new()
+                },
                 if *k == 0 {
                     "CPVV off".to_string()
                 } else {
@@ -573,15 +610,16 @@ pub fn write_summary(scene: &Scene, rows: &[Row], out: &Path) -> Result<PathBuf,
         series(&|r| (r.frame_ms_median, r.displacement_px_p95)),
     )?;
     let mut md = format!(
-        "# catoptric sweep — {}\n\n{} configurations. Error statistics pool every pixel of every frame measured; timings are medians (95 % interval) over the repeats.\n\n| config | tessellation | CPVV | solver | occlusion | frames | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "# catoptric sweep — {}\n\n{} configurations. Error statistics pool every pixel of every frame measured; timings are medians (95 % interval) over the repeats.\n\n| config | tessellation | rule | CPVV | solver | occlusion | frames | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         scene.name,
         rows.len()
     );
     for r in rows {
         md += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {:.2} [{:.2}, {:.2}] | {:.2} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {:.2} [{:.2}, {:.2}] | {:.2} |\n",
             r.config,
             r.tessellation,
+            if r.target_px > 0.0 { format!("error {} px", r.target_px) } else { "distance".to_string() },
             if r.cpvv_refresh == 0 { "off".to_string() } else { format!("every {}", r.cpvv_refresh) },
             r.solver,
             r.occlusion,

@@ -44,6 +44,10 @@ pub const MAX_PASSES: u32 = 12;
 /// `vertex_cap`): what the memory budget counts before any refinement runs.
 pub const MAX_GROWTH: u64 = 16;
 
+/// An edge with one end reflected and the other not is split while the image of its reflected
+/// end and of its midpoint lie more than this many targets apart.
+pub const STRADDLE_FACTOR: f64 = 8.0;
+
 /// Hysteresis: an edge split in the previous refinement stays split while its error exceeds
 /// this share of the target (it is split above the target, merged only well below it), so that
 /// vertex counts and images do not flicker from frame to frame.
@@ -90,6 +94,18 @@ struct EdgeTest {
 /// The screen error of `m` against the mean of `corners`' images (see the module docs).
 fn interpolation_error(corners: &[&Images], m: &Images) -> f64 {
     if corners.iter().any(|c| c.is_empty()) {
+        // An edge across the mirror's boundary: its visible part is split while its image is
+        // long (the contour cuts solve the boundary itself, not the interpolation inside).
+        if let ([a, b], false) = (corners, m.is_empty()) {
+            let seen = if a.is_empty() { b } else { a };
+            if let Some(&(_, i)) = seen.first() {
+                let (_, im) = m
+                    .iter()
+                    .min_by(|x, y| x.1.distance(i).total_cmp(&y.1.distance(i)))
+                    .expect("not empty");
+                return im.distance(i) / STRADDLE_FACTOR;
+            }
+        }
         return 0.0;
     }
     if m.is_empty() {
@@ -123,16 +139,25 @@ struct View<'a> {
     world: Vec<DAffine3>,
     camera: crate::scene::Camera,
     solver: Solver,
+    /// The sheet past the rim where the renderer solves the vertices the mirror has no point
+    /// for (`Mirror::extended`: the convex face of a convex sheet only), so that the triangles it
+    /// draws through them are refined as drawn.
+    extended: Option<crate::quadric::Mirror>,
 }
 
 impl View<'_> {
     fn images(&self, object: u32, local: DVec3) -> Images {
         let p = self.world[object as usize].transform_point3(local);
         let eye = self.camera.eye;
-        let r =
-            self.scene
-                .mirror
-                .reflection_points(self.solver, Precision::F64, eye, Target::Point(p));
+        let solve = |m: &crate::quadric::Mirror| {
+            m.reflection_points(self.solver, Precision::F64, eye, Target::Point(p))
+        };
+        let mut r = solve(&self.scene.mirror);
+        if r.points().is_empty() {
+            if let Some(ext) = &self.extended {
+                r = solve(ext);
+            }
+        }
         r.points()
             .iter()
             .filter_map(|rp| {
@@ -182,6 +207,11 @@ pub fn refine_following(
             .collect(),
         camera: scene.camera_at(frame),
         solver,
+        extended: {
+            let m = &scene.mirror;
+            let ext = m.extended();
+            (m.surface::<f64>().occlusion_impossible() && ext != *m).then_some(ext)
+        },
     };
     assert_eq!(view.patches.len(), mesh.pieces.len(), "one patch per piece");
     // Per vertex: its piece and lattice parameters; per triangle: its piece.
