@@ -334,15 +334,14 @@ pub fn analyze(
     drop(r);
 
     // The tessellation sweep.
-    let mut levels = Vec::new();
-    for &level in &opts.levels {
-        progress(&format!("tessellation level {level}"));
-        let s = at_level(scene, level);
-        let (f, ft, rt, _) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
+    // One row of the sweep: scene `s` measured (timed, then against the reference).
+    let measure = |s: &Scene| -> Result<LevelRow, ReportError> {
+        let (f, ft, rt, _) = timed_forward(s, Occlusion::Exact, opts.repeats)?;
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
-        levels.push(LevelRow {
-            base_level: level,
-            target_px: None,
+        Ok(LevelRow {
+            base_level: s.tessellation.base_level,
+            target_px: (s.tessellation.rule == crate::tessellate::Rule::Error)
+                .then_some(s.tessellation.target_px),
             vertices: f.counters["vertices"],
             triangles_drawn: f.counters["triangles_drawn"],
             displacement_px: c.displacement_px,
@@ -350,26 +349,18 @@ pub fn analyze(
             object_mismatch_fraction: c.object_mismatch_fraction,
             frame_time: ft,
             reflection_time: rt,
-        });
+        })
+    };
+    let mut levels = Vec::new();
+    for &level in &opts.levels {
+        progress(&format!("tessellation level {level}"));
+        levels.push(measure(&at_level(scene, level))?);
     }
     // The error rule beside it.
     let mut error_rule = Vec::new();
     for &target in &opts.targets {
         progress(&format!("error rule, target {target} px"));
-        let s = with_error_rule(scene, target);
-        let (f, ft, rt, _) = timed_forward(&s, Occlusion::Exact, opts.repeats)?;
-        let (c, _) = compare_frames(mirror, &cam, &f, &reference);
-        error_rule.push(LevelRow {
-            base_level: s.tessellation.base_level,
-            target_px: Some(target),
-            vertices: f.counters["vertices"],
-            triangles_drawn: f.counters["triangles_drawn"],
-            displacement_px: c.displacement_px,
-            crack_fraction: c.crack_fraction,
-            object_mismatch_fraction: c.object_mismatch_fraction,
-            frame_time: ft,
-            reflection_time: rt,
-        });
+        error_rule.push(measure(&with_error_rule(scene, target))?);
     }
     let rate_k = log_log_slope(
         &levels

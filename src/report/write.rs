@@ -598,11 +598,10 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     let _ = writeln!(s, "![pareto](pareto.png)\n");
     let _ = writeln!(s, "## Tessellation sweep\n\nMean displacement ∝ h^k with **k = {:.2}** (h = 1/base level; least squares on the log–log points).\n", m.tessellation_rate_k);
     let _ = writeln!(s, "| base level | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
-    for l in &r.levels {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {} | {} |",
-            l.base_level,
+    // A sweep row's cells after its setting.
+    let cells = |l: &super::LevelRow| {
+        format!(
+            "{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {} | {} |",
             l.vertices,
             l.displacement_px.mean,
             l.displacement_px.p95,
@@ -611,26 +610,17 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             100.0 * l.crack_fraction,
             ms(&l.frame_time),
             ms(&l.reflection_time)
-        );
+        )
+    };
+    for l in &r.levels {
+        let _ = writeln!(s, "| {} | {}", l.base_level, cells(l));
     }
     let _ = writeln!(s, "\n![tessellation](tessellation.png)\n");
     if !r.error_rule.is_empty() {
         let _ = writeln!(s, "## The error rule\n\nEvery piece at base level {}, then refined for the camera at frame 0 where the exact image of an edge's midpoint (or a triangle's centre) lies more than `target_px` from the interpolated one (`tessellate::refine`).\n", r.error_rule[0].base_level);
         let _ = writeln!(s, "| target (px) | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
         for l in &r.error_rule {
-            let _ = writeln!(
-                s,
-                "| {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:.2} % | {} | {} |",
-                l.target_px.unwrap_or(0.0),
-                l.vertices,
-                l.displacement_px.mean,
-                l.displacement_px.p95,
-                l.displacement_px.p99,
-                l.displacement_px.max,
-                100.0 * l.crack_fraction,
-                ms(&l.frame_time),
-                ms(&l.reflection_time)
-            );
+            let _ = writeln!(s, "| {} | {}", l.target_px.unwrap_or(0.0), cells(l));
         }
         let _ = writeln!(s, "\n![rules](rules.png)\n");
     }
