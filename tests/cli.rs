@@ -376,6 +376,14 @@ fn bad_input_round_two_exits_2_and_changes_nothing() {
             "invalid value '0' for '--repeats <REPEATS>'",
         ),
         (
+            vec!["report", scene, "--targets", "0.5,0.001"],
+            "invalid value '0.001' for '--targets <TARGETS>': must be between 0.01 and 100 (px), got 0.001",
+        ),
+        (
+            vec!["sweep", scene, "--targets", "nan"],
+            "invalid value 'nan' for '--targets <TARGETS>': must be between 0.01 and 100 (px), got nan",
+        ),
+        (
             vec!["bench", "solvers", "--points", "0"],
             "invalid value '0' for '--points <POINTS>'",
         ),

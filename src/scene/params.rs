@@ -28,9 +28,10 @@ pub struct TessellationParams {
 pub enum Rule {
     /// The paper's: each piece's level from its distance to the mirror.
     Distance,
-    /// Every piece at `base_level`, then split for the camera at frame 0 where the exact image
-    /// of an edge's midpoint (or a triangle's centre) lies more than `target_px` from the
-    /// interpolated one ([`crate::tessellate::refine`]).
+    /// Every piece at `base_level`, then split for the camera where the exact image of an
+    /// edge's midpoint (or a triangle's centre) lies more than `target_px` from the interpolated
+    /// one ([`crate::tessellate::refine`]); the forward renderer refines again as the view
+    /// changes, when CPVV refreshes.
     Error,
 }
 
