@@ -302,8 +302,11 @@ pub struct ForwardBench {
     pub scene: String,
     pub width: u32,
     pub height: u32,
+    /// The vertex count asked for (0 for an error-rule row).
     pub target_vertices: usize,
     pub base_level: u32,
+    /// The error rule's target (px); `None`: the distance rule at `base_level`.
+    pub target_px: Option<f64>,
     pub vertices: usize,
     pub cpvv: bool,
     pub frames: usize,
@@ -354,18 +357,50 @@ pub fn bench_forward(
     frames: usize,
     outputs: crate::frame::Outputs,
 ) -> Result<ForwardBench, crate::tessellate::TessellateError> {
-    use crate::forward::{ForwardParams, ForwardRenderer};
     let mut s = scene.clone();
     s.camera.width = width;
     s.camera.height = height;
     let (level, _) = level_for_vertex_count(&s, target);
     s.tessellation.base_level = level;
     s.tessellation.max_level = level;
+    let mut b = bench_forward_on(&s, cpvv, frames, outputs)?;
+    b.target_vertices = target;
+    Ok(b)
+}
+
+/// [`bench_forward`] of the scene at its own tessellation (the error rule's rows: `scene` under
+/// that rule), at `(width, height)`.
+pub fn bench_forward_error_rule(
+    scene: &crate::scene::Scene,
+    (width, height): (u32, u32),
+    target_px: f64,
+    cpvv: bool,
+    frames: usize,
+    outputs: crate::frame::Outputs,
+) -> Result<ForwardBench, crate::tessellate::TessellateError> {
+    let mut s = scene.clone();
+    s.camera.width = width;
+    s.camera.height = height;
+    s.tessellation.rule = crate::tessellate::Rule::Error;
+    s.tessellation.target_px = target_px;
+    bench_forward_on(&s, cpvv, frames, outputs)
+}
+
+/// Times the forward renderer on `s` as configured (see [`bench_forward`]).
+fn bench_forward_on(
+    s: &crate::scene::Scene,
+    cpvv: bool,
+    frames: usize,
+    outputs: crate::frame::Outputs,
+) -> Result<ForwardBench, crate::tessellate::TessellateError> {
+    use crate::forward::{ForwardParams, ForwardRenderer};
+    let (width, height) = (s.camera.width, s.camera.height);
+    let level = s.tessellation.base_level;
     let params = ForwardParams {
         cpvv: Some(cpvv),
         ..Default::default()
     };
-    let mut r = ForwardRenderer::new(&s, params)?;
+    let mut r = ForwardRenderer::new(s, params)?;
     // One frame buffer for the whole run, as a real-time loop would keep.
     let mut f = crate::frame::Frame::with_outputs(width, height, outputs);
     r.render_into(0, &mut f); // warm-up (and the first full projection of a CPVV run)
@@ -389,8 +424,10 @@ pub fn bench_forward(
         scene: s.name.clone(),
         width,
         height,
-        target_vertices: target,
+        target_vertices: 0,
         base_level: level,
+        target_px: (s.tessellation.rule == crate::tessellate::Rule::Error)
+            .then_some(s.tessellation.target_px),
         vertices: r.mesh.vertex_count(),
         cpvv,
         frames: frames.max(1),

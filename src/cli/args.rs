@@ -88,6 +88,10 @@ pub enum BenchWhat {
         /// Target virtual-vertex counts (the paper's figures by default).
         #[arg(long, value_delimiter = ',', default_value = "1200,7400,10000,15000")]
         vertices: Vec<usize>,
+        /// Error-rule targets (px, 0.01 to 100) timed beside them, each from the scene's own
+        /// base level (default: none).
+        #[arg(long, value_delimiter = ',', value_parser = parse_target_px)]
+        targets: Vec<f64>,
         /// Timed frames per measurement.
         #[arg(long, default_value_t = 12, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
         frames: usize,

@@ -64,6 +64,7 @@ pub fn bench_forward_cmd(
     scenes: &[PathBuf],
     (w, h): (u32, u32),
     vertices: &[usize],
+    targets: &[f64],
     frames: usize,
     outputs: catoptric::frame::Outputs,
     json: bool,
@@ -90,7 +91,17 @@ pub fn bench_forward_cmd(
                 catoptric::limits::FORWARD_BYTES_PER_VERTEX
             },
         );
-        f.vertices = most as u64;
+        let refined = targets
+            .iter()
+            .map(|&t| {
+                let mut e = s.clone();
+                e.tessellation.rule = catoptric::tessellate::Rule::Error;
+                e.tessellation.target_px = t;
+                catoptric::tessellate::vertex_estimate(&e) as usize
+            })
+            .max()
+            .unwrap_or(0);
+        f.vertices = most.max(refined) as u64;
         within_budget(f, format!("bench forward on {}", s.name))?;
     }
     let mut rows = Vec::new();
@@ -103,14 +114,31 @@ pub fn bench_forward_cmd(
                 rows.push(r);
             }
         }
+        for &t in targets {
+            for cpvv in [false, true] {
+                eprint!("\r{} error rule {t} px cpvv {cpvv}   ", s.name);
+                let r =
+                    catoptric::bench::bench_forward_error_rule(s, (w, h), t, cpvv, frames, outputs)
+                        .map_err(|e| CliError::Input(e.into()))?;
+                rows.push(r);
+            }
+        }
     }
     eprint!("\r{:60}\r", "");
     if json {
         return print_json(&rows);
     }
     println!(
-        "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8}  stage medians ms",
-        "scene", "px", "verts", "level", "cpvv", "reflection ms [95%]", "frame ms [95%]", "fps"
+        "{:<18} {:>9} {:>7} {:>5} {:>11} {:>6} {:>26} {:>26} {:>8}  stage medians ms",
+        "scene",
+        "px",
+        "verts",
+        "level",
+        "rule",
+        "cpvv",
+        "reflection ms [95%]",
+        "frame ms [95%]",
+        "fps"
     );
     for r in rows {
         let stages: Vec<String> = catoptric::bench::FORWARD_STAGES
@@ -118,11 +146,13 @@ pub fn bench_forward_cmd(
             .map(|name| format!("{name} {:.2}", r.stage_medians_ms[*name]))
             .collect();
         println!(
-            "{:<18} {:>9} {:>7} {:>5} {:>6} {:>26} {:>26} {:>8.1}  {}",
+            "{:<18} {:>9} {:>7} {:>5} {:>11} {:>6} {:>26} {:>26} {:>8.1}  {}",
             r.scene,
             format!("{}x{}", r.width, r.height),
             r.vertices,
             r.base_level,
+            r.target_px
+                .map_or("distance".into(), |t| format!("error {t}")),
             if r.cpvv { "on" } else { "off" },
             ms_interval(&r.reflection_update),
             ms_interval(&r.frame),
