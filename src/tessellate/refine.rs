@@ -76,7 +76,8 @@ pub struct RefineStats {
     pub vertices_added: u64,
     /// Stopped by the vertex cap with edges still failing.
     pub capped: bool,
-    /// Edges failing when refinement stopped (0 unless capped or out of passes).
+    /// Edges still failing when refinement stopped: 0 when it converged; those the cap left
+    /// unsplit when capped; out of passes, the edges its last pass split (their halves untested).
     pub edges_failing_at_stop: u64,
 }
 
