@@ -346,55 +346,40 @@ pub fn level_for_vertex_count(scene: &crate::scene::Scene, target: usize) -> (u3
 /// `raster`, the frame all four.
 pub const FORWARD_STAGES: [&str; 4] = ["project", "raster", "direct", "shade"];
 
-/// Frame times of the forward renderer on `scene` at `width × height`, near `target` virtual
-/// vertices, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times),
-/// each frame computing `outputs`.
+/// How a `bench forward` row tessellates the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ForwardSetting {
+    /// The distance rule at the level whose lattice comes nearest this many virtual vertices.
+    Vertices(usize),
+    /// The error rule at this target (px), from the scene's own base level.
+    ErrorRule(f64),
+}
+
+/// Frame times of the forward renderer on `scene` at `width × height`, tessellated as `setting`
+/// says, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times), each
+/// frame computing `outputs`.
 pub fn bench_forward(
     scene: &crate::scene::Scene,
     (width, height): (u32, u32),
-    target: usize,
-    cpvv: bool,
-    frames: usize,
-    outputs: crate::frame::Outputs,
-) -> Result<ForwardBench, crate::tessellate::TessellateError> {
-    let mut s = scene.clone();
-    s.camera.width = width;
-    s.camera.height = height;
-    let (level, _) = level_for_vertex_count(&s, target);
-    s.tessellation.base_level = level;
-    s.tessellation.max_level = level;
-    let mut b = bench_forward_on(&s, cpvv, frames, outputs)?;
-    b.target_vertices = target;
-    Ok(b)
-}
-
-/// [`bench_forward`] of the scene at its own tessellation (the error rule's rows: `scene` under
-/// that rule), at `(width, height)`.
-pub fn bench_forward_error_rule(
-    scene: &crate::scene::Scene,
-    (width, height): (u32, u32),
-    target_px: f64,
-    cpvv: bool,
-    frames: usize,
-    outputs: crate::frame::Outputs,
-) -> Result<ForwardBench, crate::tessellate::TessellateError> {
-    let mut s = scene.clone();
-    s.camera.width = width;
-    s.camera.height = height;
-    s.tessellation.rule = crate::tessellate::Rule::Error;
-    s.tessellation.target_px = target_px;
-    bench_forward_on(&s, cpvv, frames, outputs)
-}
-
-/// Times the forward renderer on `s` as configured (see [`bench_forward`]).
-fn bench_forward_on(
-    s: &crate::scene::Scene,
+    setting: ForwardSetting,
     cpvv: bool,
     frames: usize,
     outputs: crate::frame::Outputs,
 ) -> Result<ForwardBench, crate::tessellate::TessellateError> {
     use crate::forward::{ForwardParams, ForwardRenderer};
-    let (width, height) = (s.camera.width, s.camera.height);
+    let mut s = match setting {
+        ForwardSetting::Vertices(target) => {
+            let mut s = scene.clone();
+            let (level, _) = level_for_vertex_count(&s, target);
+            s.tessellation.base_level = level;
+            s.tessellation.max_level = level;
+            s
+        }
+        ForwardSetting::ErrorRule(t) => scene.with_error_rule(t),
+    };
+    s.camera.width = width;
+    s.camera.height = height;
+    let s = &s;
     let level = s.tessellation.base_level;
     let params = ForwardParams {
         cpvv: Some(cpvv),
@@ -424,10 +409,12 @@ fn bench_forward_on(
         scene: s.name.clone(),
         width,
         height,
-        target_vertices: 0,
+        target_vertices: match setting {
+            ForwardSetting::Vertices(n) => n,
+            ForwardSetting::ErrorRule(_) => 0,
+        },
         base_level: level,
-        target_px: (s.tessellation.rule == crate::tessellate::Rule::Error)
-            .then_some(s.tessellation.target_px),
+        target_px: s.tessellation.error_target(),
         vertices: r.mesh.vertex_count(),
         cpvv,
         frames: frames.max(1),

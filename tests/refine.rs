@@ -5,7 +5,7 @@
 use catoptric::reflect::{Precision, Solver, Target};
 use catoptric::scene::Scene;
 use catoptric::tessellate::refine::{refine_for_view, RefineStats, MAX_PASSES};
-use catoptric::tessellate::{tessellate, PieceShape, Rule, VirtualMesh};
+use catoptric::tessellate::{tessellate, PieceShape, VirtualMesh};
 use rand::{Rng, SeedableRng};
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
@@ -19,10 +19,8 @@ fn shipped(name: &str) -> Scene {
     .unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn with_error_rule(mut s: Scene, target_px: f64) -> Scene {
-    s.tessellation.rule = Rule::Error;
-    s.tessellation.target_px = target_px;
-    s
+fn with_error_rule(s: Scene, target_px: f64) -> Scene {
+    s.with_error_rule(target_px)
 }
 
 fn refined(s: &Scene) -> (VirtualMesh, RefineStats) {

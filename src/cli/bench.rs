@@ -93,33 +93,25 @@ pub fn bench_forward_cmd(
         );
         let refined = targets
             .iter()
-            .map(|&t| {
-                let mut e = s.clone();
-                e.tessellation.rule = catoptric::tessellate::Rule::Error;
-                e.tessellation.target_px = t;
-                catoptric::tessellate::vertex_estimate(&e) as usize
-            })
+            .map(|&t| catoptric::tessellate::vertex_estimate(&s.with_error_rule(t)) as usize)
             .max()
             .unwrap_or(0);
         f.vertices = most.max(refined) as u64;
         within_budget(f, format!("bench forward on {}", s.name))?;
     }
+    use catoptric::bench::ForwardSetting;
+    let settings: Vec<ForwardSetting> = vertices
+        .iter()
+        .map(|&n| ForwardSetting::Vertices(n))
+        .chain(targets.iter().map(|&t| ForwardSetting::ErrorRule(t)))
+        .collect();
     let mut rows = Vec::new();
     for s in &scenes {
-        for &n in vertices {
+        for &setting in &settings {
             for cpvv in [false, true] {
-                eprint!("\r{} {n} vertices cpvv {cpvv}   ", s.name);
-                let r = catoptric::bench::bench_forward(s, (w, h), n, cpvv, frames, outputs)
+                eprint!("\r{} {setting:?} cpvv {cpvv}   ", s.name);
+                let r = catoptric::bench::bench_forward(s, (w, h), setting, cpvv, frames, outputs)
                     .map_err(|e| CliError::Input(e.into()))?;
-                rows.push(r);
-            }
-        }
-        for &t in targets {
-            for cpvv in [false, true] {
-                eprint!("\r{} error rule {t} px cpvv {cpvv}   ", s.name);
-                let r =
-                    catoptric::bench::bench_forward_error_rule(s, (w, h), t, cpvv, frames, outputs)
-                        .map_err(|e| CliError::Input(e.into()))?;
                 rows.push(r);
             }
         }

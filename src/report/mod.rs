@@ -340,8 +340,7 @@ pub fn analyze(
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
         Ok(LevelRow {
             base_level: s.tessellation.base_level,
-            target_px: (s.tessellation.rule == crate::tessellate::Rule::Error)
-                .then_some(s.tessellation.target_px),
+            target_px: s.tessellation.error_target(),
             vertices: f.counters["vertices"],
             triangles_drawn: f.counters["triangles_drawn"],
             displacement_px: c.displacement_px,
@@ -360,7 +359,7 @@ pub fn analyze(
     let mut error_rule = Vec::new();
     for &target in &opts.targets {
         progress(&format!("error rule, target {target} px"));
-        error_rule.push(measure(&with_error_rule(scene, target))?);
+        error_rule.push(measure(&scene.with_error_rule(target))?);
     }
     let rate_k = log_log_slope(
         &levels
@@ -603,14 +602,6 @@ pub fn at_level(scene: &Scene, level: u32) -> Scene {
     s
 }
 
-/// The scene under the error rule at `target_px` (the report's and the sweep's error rows).
-pub fn with_error_rule(scene: &Scene, target_px: f64) -> Scene {
-    let mut s = scene.clone();
-    s.tessellation.rule = crate::tessellate::Rule::Error;
-    s.tessellation.target_px = target_px;
-    s
-}
-
 /// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
 /// larger of the two forward renderers at the scene's own tessellation that the per-vertex
 /// check keeps side by side (f64 and f32) and the one renderer of its largest level.
@@ -619,7 +610,7 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
         .levels
         .iter()
         .map(|&l| at_level(scene, l))
-        .chain(opts.targets.iter().map(|&t| with_error_rule(scene, t)))
+        .chain(opts.targets.iter().map(|&t| scene.with_error_rule(t)))
         .collect();
     let mut f = crate::limits::scene_footprint(
         scene,

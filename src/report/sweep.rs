@@ -217,7 +217,7 @@ pub fn csv_path(out: &Path, shard: Option<(usize, usize)>) -> PathBuf {
 fn configured(scene: &Scene, cfg: &Config) -> Scene {
     let mut s = super::at_level(scene, cfg.tessellation);
     if let Some(t) = cfg.target_px {
-        s = super::with_error_rule(&s, t);
+        s = s.with_error_rule(t);
     }
     if let Some(k) = cfg.cpvv_refresh {
         s.cpvv.refresh_every = k;
@@ -233,11 +233,7 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
         .iter()
         .flat_map(|&l| {
             let s = super::at_level(scene, l);
-            let errors: Vec<Scene> = spec
-                .targets
-                .iter()
-                .map(|&t| super::with_error_rule(&s, t))
-                .collect();
+            let errors: Vec<Scene> = spec.targets.iter().map(|&t| s.with_error_rule(t)).collect();
             std::iter::once(s).chain(errors)
         })
         .collect();

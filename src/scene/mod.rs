@@ -281,6 +281,15 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// The scene under the error rule at `target_px` (its other tessellation settings kept):
+    /// the error-rule rows of the report, the sweep and the benchmark.
+    pub fn with_error_rule(&self, target_px: f64) -> Scene {
+        let mut s = self.clone();
+        s.tessellation.rule = params::Rule::Error;
+        s.tessellation.target_px = target_px;
+        s
+    }
+
     /// The camera at `frame`.
     pub fn camera_at(&self, frame: u32) -> Camera {
         self.camera_path.at(&self.camera, frame)

@@ -22,6 +22,13 @@ pub struct TessellationParams {
     pub target_px: f64,
 }
 
+impl TessellationParams {
+    /// The error rule's target (px), `None` under the distance rule.
+    pub fn error_target(&self) -> Option<f64> {
+        (self.rule == Rule::Error).then_some(self.target_px)
+    }
+}
+
 /// How the virtual objects are tessellated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
