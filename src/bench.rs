@@ -259,6 +259,69 @@ pub fn bench_solvers(
     out
 }
 
+/// The GPU kernel's rows of `bench solvers`: every convex mirror case seen from outside, f32 and
+/// refined, on the workload's points (its directions left out) seen from its first camera centre
+/// (the kernel solves one camera's points per dispatch, as a frame does). The rate is points per
+/// second of GPU time (timestamp queries; host wall time where the adapter has none); `threads`
+/// is 0. Rows named `gpu-kernel … wall` give the host's view: upload, dispatch, wait, read-back.
+pub fn bench_solvers_gpu(
+    points: usize,
+    repeats: usize,
+    seed: u64,
+    filter: &str,
+) -> Result<Vec<Throughput>, crate::gpu::GpuError> {
+    use crate::gpu::{GpuPrecision, Projector};
+    let ctx = crate::gpu::context()?;
+    let proj = Projector::new(ctx)?;
+    let mut out = Vec::new();
+    for case in MirrorCase::ALL {
+        let (mirror, configs) = workload(case, Face::Positive, points, seed);
+        let eye = configs[0].eye;
+        let pts: Vec<DVec3> = configs
+            .iter()
+            .filter_map(|c| match c.target {
+                Target::Point(p) => Some(p),
+                Target::Direction(_) => None,
+            })
+            .collect();
+        for (precision, name) in [(GpuPrecision::F32, "f32"), (GpuPrecision::Refined, "refined")] {
+            let label = format!("gpu-kernel {} positive {name}", case.name());
+            if !filter
+                .split_whitespace()
+                .all(|w| label.split(' ').any(|l| l == w))
+            {
+                continue;
+            }
+            proj.project(ctx, &mirror, eye, &pts, precision)?; // warm-up (shader compilation)
+            let (mut gpu, mut wall) = (Vec::new(), Vec::new());
+            for _ in 0..repeats {
+                let r = proj.project(ctx, &mirror, eye, &pts, precision)?;
+                let n = pts.len() as f64;
+                wall.push(n / r.wall_s);
+                gpu.push(n / r.gpu_s.unwrap_or(r.wall_s));
+            }
+            for (rates, suffix) in [(gpu, ""), (wall, " wall")] {
+                let mut rates = rates;
+                rates.sort_by(f64::total_cmp);
+                let (lo, hi) = median_ci95_indices(rates.len());
+                out.push(Throughput {
+                    solver: format!("gpu-kernel{suffix}"),
+                    mirror: case.name().into(),
+                    face: face_name(Face::Positive).into(),
+                    precision: name.into(),
+                    threads: 0,
+                    points: pts.len(),
+                    repeats,
+                    points_per_s_median: median(&rates),
+                    points_per_s_ci95_low: rates[lo],
+                    points_per_s_ci95_high: rates[hi],
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
 pub fn face_name(f: Face) -> &'static str {
     match f {
         Face::Positive => "convex",
@@ -300,6 +363,8 @@ mod tests {
 #[derive(Clone, Debug, Serialize)]
 pub struct ForwardBench {
     pub scene: String,
+    /// Where the projection ran: "cpu", or the GPU adapter's name.
+    pub device: String,
     pub width: u32,
     pub height: u32,
     /// The vertex count asked for (0 for an error-rule row).
@@ -357,7 +422,7 @@ pub enum ForwardSetting {
 
 /// Frame times of the forward renderer on `scene` at `width × height`, tessellated as `setting`
 /// says, CPVV on (over `frames` frames of the camera path) or off (frame 0, `frames` times), each
-/// frame computing `outputs`.
+/// frame computing `outputs`, its projection on `device`.
 pub fn bench_forward(
     scene: &crate::scene::Scene,
     (width, height): (u32, u32),
@@ -365,7 +430,8 @@ pub fn bench_forward(
     cpvv: bool,
     frames: usize,
     outputs: crate::frame::Outputs,
-) -> Result<ForwardBench, crate::tessellate::TessellateError> {
+    device: crate::gpu::Device,
+) -> Result<ForwardBench, crate::forward::ForwardError> {
     use crate::forward::{ForwardParams, ForwardRenderer};
     let mut s = match setting {
         ForwardSetting::Vertices(target) => {
@@ -383,9 +449,11 @@ pub fn bench_forward(
     let level = s.tessellation.base_level;
     let params = ForwardParams {
         cpvv: Some(cpvv),
+        device,
         ..Default::default()
     };
     let mut r = ForwardRenderer::new(s, params)?;
+    let device = r.device_name();
     // One frame buffer for the whole run, as a real-time loop would keep.
     let mut f = crate::frame::Frame::with_outputs(width, height, outputs);
     r.render_into(0, &mut f); // warm-up (and the first full projection of a CPVV run)
@@ -407,6 +475,7 @@ pub fn bench_forward(
     let frame = crate::compare::Timing::of(&total);
     Ok(ForwardBench {
         scene: s.name.clone(),
+        device,
         width,
         height,
         target_vertices: match setting {

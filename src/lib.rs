@@ -47,6 +47,7 @@ pub mod compare;
 pub mod export;
 pub mod forward;
 pub mod frame;
+pub mod gpu;
 pub mod limits;
 pub mod parallel;
 pub mod reference;

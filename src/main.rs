@@ -66,8 +66,9 @@ fn main() -> ExitCode {
                     repeats,
                     seed,
                     only,
+                    device,
                 },
-        } => cli::bench_solvers_cmd(json, points, repeats, seed, &only),
+        } => cli::bench_solvers_cmd(json, points, repeats, seed, &only, cli::args::device_of(device)),
         Command::Bench {
             what:
                 cli::args::BenchWhat::Forward {
@@ -78,6 +79,7 @@ fn main() -> ExitCode {
                     targets,
                     frames,
                     outputs,
+                    device,
                     json,
                 },
         } => cli::bench_forward_cmd(
@@ -87,6 +89,7 @@ fn main() -> ExitCode {
             &targets,
             frames,
             outputs.outputs(),
+            cli::args::device_of(device),
             json,
         ),
         Command::Bench {

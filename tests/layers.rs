@@ -11,7 +11,7 @@ const LAYERS: &[&[&str]] = &[
     &["roots"],
     &["quadric"],
     &["reflect"],
-    &["project", "stability"],
+    &["project", "stability", "gpu"],
     &["scene"],
     &["tessellate", "shade"],
     &["limits", "frame"],

@@ -98,6 +98,9 @@ pub enum BenchWhat {
         /// Per-pixel outputs each frame computes.
         #[arg(long, value_enum, default_value_t = OutputsArg::Rgb)]
         outputs: OutputsArg,
+        /// Where the projection stage runs (auto: the GPU when an adapter exists).
+        #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+        device: DeviceArg,
         #[arg(long)]
         json: bool,
     },
@@ -131,6 +134,10 @@ pub enum BenchWhat {
         /// Only the rows whose labels contain all these words, e.g. "fast sphere f64".
         #[arg(long, default_value = "")]
         only: String,
+        /// Also the GPU kernel's rows (f32 and refined; auto: when an adapter exists). `cpu`:
+        /// the CPU solvers only; `gpu`: an error without an adapter.
+        #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+        device: DeviceArg,
     },
 }
 
@@ -250,6 +257,10 @@ pub struct RenderArgs {
     /// predicted image error exceeds 0.025 px (counted as vertices_f64_fallback in frame.json).
     #[arg(long, value_enum)]
     pub precision: Option<PrecisionArg>,
+    /// Forward: where the projection runs (default auto: the GPU when a Vulkan adapter exists,
+    /// else the CPU, saying so). On the GPU, f64 is the f32 kernel refined in double-f32.
+    #[arg(long, value_enum)]
+    pub device: Option<DeviceArg>,
     /// Forward: per-pixel outputs (default all). `rgb` is the real-time pass (f32 shading;
     /// writes rgb.png, rgb.exr and frame.json only).
     #[arg(long, value_enum)]
@@ -353,6 +364,23 @@ pub enum SolverArg {
     Polynomial,
     Reference,
     Fast,
+}
+
+/// Where a command computes: `auto` = the GPU when a Vulkan adapter exists, else the CPU.
+#[derive(Clone, Copy, ValueEnum, Default)]
+pub enum DeviceArg {
+    Cpu,
+    Gpu,
+    #[default]
+    Auto,
+}
+
+pub fn device_of(d: DeviceArg) -> catoptric::gpu::Device {
+    match d {
+        DeviceArg::Cpu => catoptric::gpu::Device::Cpu,
+        DeviceArg::Gpu => catoptric::gpu::Device::Gpu,
+        DeviceArg::Auto => catoptric::gpu::Device::Auto,
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]

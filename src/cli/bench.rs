@@ -9,6 +9,7 @@ pub fn bench_solvers_cmd(
     repeats: usize,
     seed: u64,
     only: &str,
+    device: catoptric::gpu::Device,
 ) -> CmdResult {
     within_budget(
         catoptric::limits::Footprint {
@@ -22,11 +23,23 @@ pub fn bench_solvers_cmd(
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").expect("template"),
     );
-    let rows = bench_solvers(points, repeats, seed, only, &|msg| {
+    let mut rows = bench_solvers(points, repeats, seed, only, &|msg| {
         bar.inc(1);
         bar.set_message(msg.to_string());
     });
     bar.finish_and_clear();
+    let (device, note) = device.resolve().map_err(|e| CliError::Failure(e.into()))?;
+    if let Some(note) = note {
+        eprintln!("bench solvers: no GPU rows ({note})");
+    }
+    if device == catoptric::gpu::Device::Gpu {
+        let ctx = catoptric::gpu::context().map_err(|e| CliError::Failure(e.into()))?;
+        eprintln!("bench solvers: GPU rows on {}", ctx.adapter_name());
+        rows.extend(
+            catoptric::bench::bench_solvers_gpu(points, repeats, seed, only)
+                .map_err(|e| CliError::Failure(e.into()))?,
+        );
+    }
     if json {
         return print_json(&rows);
     }
@@ -67,9 +80,14 @@ pub fn bench_forward_cmd(
     targets: &[f64],
     frames: usize,
     outputs: catoptric::frame::Outputs,
+    device: catoptric::gpu::Device,
     json: bool,
 ) -> CmdResult {
     check_resolution(w, h)?;
+    let (device, note) = device.resolve().map_err(|e| CliError::Failure(e.into()))?;
+    if let Some(note) = note {
+        eprintln!("bench forward: {note}");
+    }
     let scenes = load_scenes(
         scenes,
         &["scenes/toy_room.toml", "scenes/ancient_corridor.toml"],
@@ -110,8 +128,16 @@ pub fn bench_forward_cmd(
         for &setting in &settings {
             for cpvv in [false, true] {
                 eprint!("\r{} {setting:?} cpvv {cpvv}   ", s.name);
-                let r = catoptric::bench::bench_forward(s, (w, h), setting, cpvv, frames, outputs)
-                    .map_err(|e| CliError::Input(e.into()))?;
+                let r = catoptric::bench::bench_forward(
+                    s,
+                    (w, h),
+                    setting,
+                    cpvv,
+                    frames,
+                    outputs,
+                    device,
+                )
+                .map_err(forward_error)?;
                 rows.push(r);
             }
         }
@@ -119,6 +145,9 @@ pub fn bench_forward_cmd(
     eprint!("\r{:60}\r", "");
     if json {
         return print_json(&rows);
+    }
+    if let Some(r) = rows.first() {
+        println!("projection on {}", r.device);
     }
     println!(
         "{:<18} {:>9} {:>7} {:>5} {:>11} {:>6} {:>26} {:>26} {:>8}  stage medians ms",

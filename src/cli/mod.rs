@@ -63,6 +63,15 @@ pub fn in_scene(path: &std::path::Path, e: impl std::fmt::Display) -> anyhow::Er
     anyhow::anyhow!("{}: {e}", path.display())
 }
 
+/// A forward renderer that could not be built: bad tessellation settings are the input's fault
+/// (exit 2), a missing or failing GPU is not (exit 1).
+pub fn forward_error(e: catoptric::forward::ForwardError) -> CliError {
+    match e {
+        catoptric::forward::ForwardError::Tessellate(t) => CliError::Input(t.into()),
+        catoptric::forward::ForwardError::Gpu(g) => CliError::Failure(g.into()),
+    }
+}
+
 /// Prints rows as one pretty JSON array.
 pub fn print_json<T: serde::Serialize + ?Sized>(rows: &T) -> CmdResult {
     println!(

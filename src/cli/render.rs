@@ -111,9 +111,19 @@ pub fn render(a: RenderArgs) -> CmdResult {
                 },
                 cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
                 precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
+                device: device_of(a.device.unwrap_or_default()),
             };
-            let mut r =
-                ForwardRenderer::new(&scene, params).map_err(|e| input(in_scene(&a.scene, e)))?;
+            let (_, note) = params
+                .device
+                .resolve()
+                .map_err(|e| CliError::Failure(e.into()))?;
+            if let Some(note) = note {
+                eprintln!("render: {note}");
+            }
+            let mut r = ForwardRenderer::new(&scene, params).map_err(|e| match e {
+                catoptric::forward::ForwardError::Tessellate(t) => input(in_scene(&a.scene, t)),
+                other => forward_error(other),
+            })?;
             let cam = scene.camera_at(0);
             let mut f = catoptric::frame::Frame::with_outputs(
                 cam.width,

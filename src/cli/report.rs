@@ -69,6 +69,7 @@ pub fn report(a: ReportArgs) -> CmdResult {
         bar.finish_and_clear();
         let (rep, index) = result.map_err(|e| match e {
             catoptric::report::ReportError::Tessellate(t) => input(t.into()),
+            catoptric::report::ReportError::Forward(f) => forward_error(f),
             catoptric::report::ReportError::Mitsuba(m) => input(m.into()),
             catoptric::report::ReportError::OverBudget(m) => input(m.into()),
             other => CliError::Failure(other.into()),
@@ -124,6 +125,10 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
         // The sweep's errors: bad input (exit 2) or a failure.
         let sorted = |e: catoptric::report::sweep::SweepError| match e {
             catoptric::report::sweep::SweepError::Tessellate(t) => input(in_scene(&a.scene, t)),
+            catoptric::report::sweep::SweepError::Forward(
+                catoptric::forward::ForwardError::Tessellate(t),
+            ) => input(in_scene(&a.scene, t)),
+            catoptric::report::sweep::SweepError::Forward(f) => forward_error(f),
             e @ (catoptric::report::sweep::SweepError::Csv { .. }
             | catoptric::report::sweep::SweepError::OverBudget(_)) => input(e.into()),
             other => CliError::Failure(other.into()),

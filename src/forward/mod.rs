@@ -46,6 +46,7 @@ mod rim;
 mod visibility;
 
 use crate::frame::{Frame, Outputs, PixelSample, NONE};
+use crate::gpu::{Device, GpuError};
 use crate::parallel::{map_into, map_into_indexed, map_spinning, with_team};
 use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
@@ -86,6 +87,10 @@ pub struct ForwardParams {
     pub occlusion: Occlusion,
     /// Overrides the scene's `cpvv.enabled` when set.
     pub cpvv: Option<bool>,
+    /// Where stage 1 (projection) runs: on the GPU ([`crate::gpu`]; `precision` F32 is the
+    /// plain f32 kernel, F64 the double-f32-refined one) or the CPU. `Auto` takes the GPU when
+    /// an adapter exists.
+    pub device: Device,
 }
 
 impl Default for ForwardParams {
@@ -95,8 +100,27 @@ impl Default for ForwardParams {
             precision: Precision::F64,
             occlusion: Occlusion::Exact,
             cpvv: None,
+            device: Device::Cpu,
         }
     }
+}
+
+/// Why a forward renderer cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum ForwardError {
+    #[error(transparent)]
+    Tessellate(#[from] TessellateError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+}
+
+/// The GPU's part of a forward renderer: the context and the compiled projection kernel.
+struct GpuStage {
+    ctx: &'static crate::gpu::Context,
+    projector: crate::gpu::Projector,
+    /// The last frame's: GPU time of the projection pass (s, timestamps), its read-back (s),
+    /// and the vertices the GPU did not settle (solved on the CPU).
+    last: (Option<f64>, f64, u64),
 }
 
 /// Most reflection points kept per vertex.
@@ -148,6 +172,8 @@ pub struct ForwardRenderer<'a> {
     /// Whether the mesh of the frame being rendered was refined for its own view (the frame it
     /// was last refined for, e.g. frame 0 at construction, or re-refined now).
     refined_this_frame: bool,
+    /// Stage 1 on the GPU (`ForwardParams::device`).
+    gpu: Option<GpuStage>,
 }
 
 /// What the solver found for one vertex ([`solved_from`]).
@@ -245,7 +271,19 @@ struct Scratch {
 }
 
 impl<'a> ForwardRenderer<'a> {
-    pub fn new(scene: &'a Scene, params: ForwardParams) -> Result<Self, TessellateError> {
+    pub fn new(scene: &'a Scene, mut params: ForwardParams) -> Result<Self, ForwardError> {
+        params.device = params.device.resolve()?.0;
+        let gpu = match params.device {
+            Device::Gpu => {
+                let ctx = crate::gpu::context()?;
+                Some(GpuStage {
+                    ctx,
+                    projector: crate::gpu::Projector::new(ctx)?,
+                    last: (None, 0.0, 0),
+                })
+            }
+            _ => None,
+        };
         let mut mesh = tessellate(scene)?;
         let coarse = (scene.tessellation.rule == Rule::Error).then(|| mesh.clone());
         let (refinement, split_keys) = if coarse.is_some() {
@@ -303,7 +341,16 @@ impl<'a> ForwardRenderer<'a> {
             refined_at: Some((0, cam0.eye, cam0.target)),
             cpvv_params: cpvv,
             refined_this_frame: true,
+            gpu,
         })
+    }
+
+    /// Where stage 1 runs: "cpu", or "gpu: " and the adapter's name.
+    pub fn device_name(&self) -> String {
+        match &self.gpu {
+            Some(g) => format!("gpu: {}", g.ctx.adapter_name()),
+            None => "cpu".into(),
+        }
     }
 
     /// Under the error rule, refines the mesh again for the camera at `frame` when the view has

@@ -62,6 +62,9 @@ impl ForwardRenderer<'_> {
         due: &[u32],
         focal_px: f64,
     ) -> [u64; 4] {
+        if let Some(counts) = self.project_vertices_gpu(eye, world, due, focal_px) {
+            return counts;
+        }
         let scene = self.scene;
         // `due` is ascending and unique: each block of it owns a disjoint window of the
         // per-vertex arrays, so the answers are written in place, in parallel.
@@ -137,5 +140,85 @@ impl ForwardRenderer<'_> {
         )
         .into_iter()
         .fold([0; 4], |a, b| std::array::from_fn(|k| a[k] + b[k]))
+    }
+}
+
+impl ForwardRenderer<'_> {
+    /// Stage 1 on the GPU ([`crate::gpu::Projector`]): the due vertices moved into the mirror
+    /// frame (f64, split into two f32 each), solved in one dispatch, and brought back to the
+    /// world frame. The points the kernel does not settle are solved on the CPU, one at a time,
+    /// and counted. GPU points carry no condition estimate (`vertex_error_px` 0): their error
+    /// against the f64 solver is what `tests/gpu.rs` measures. `None` when the renderer has no
+    /// GPU stage or the kernel does not cover this view (then the CPU path runs); a GPU error
+    /// (a lost device) also falls back to the CPU for this frame, and is counted.
+    fn project_vertices_gpu(
+        &mut self,
+        eye: DVec3,
+        world: &[DVec3],
+        due: &[u32],
+        focal_px: f64,
+    ) -> Option<[u64; 4]> {
+        let scene = self.scene;
+        let mirror = &scene.mirror;
+        let to_mirror = mirror.mirror_from_world();
+        let local_eye = to_mirror.transform_point3(eye);
+        let stage = self.gpu.as_mut()?;
+        if !crate::gpu::Projector::supports(mirror, local_eye) {
+            stage.last = (None, 0.0, due.len() as u64);
+            return None;
+        }
+        let precision = match self.params.precision {
+            Precision::F32 => crate::gpu::GpuPrecision::F32,
+            Precision::F64 => crate::gpu::GpuPrecision::Refined,
+        };
+        let local: Vec<DVec3> = due
+            .iter()
+            .map(|&v| to_mirror.transform_point3(world[v as usize]))
+            .collect();
+        let Ok(out) = stage
+            .projector
+            .project(stage.ctx, mirror, local_eye, &local, precision)
+        else {
+            stage.last = (None, 0.0, due.len() as u64);
+            return None;
+        };
+        let to_world = mirror.world_from_mirror;
+        let extends = self.rim.extends();
+        let (params, rim) = (self.params, &self.rim);
+        let mut counts = [0u64; 4];
+        let mut unsettled = 0u64;
+        for (&v, g) in due.iter().zip(&out.points) {
+            let k = v as usize;
+            let (mut sols, mut past) = (Solutions::new(), Solutions::new());
+            let mut error_px = 0.0;
+            match g.status {
+                crate::gpu::GpuStatus::Visible => sols.push(to_world.transform_point3(g.point)),
+                crate::gpu::GpuStatus::Beyond => {
+                    counts[0] += 1;
+                    if extends {
+                        past.push(to_world.transform_point3(g.point));
+                    }
+                }
+                crate::gpu::GpuStatus::Behind | crate::gpu::GpuStatus::Outside => counts[0] += 1,
+                crate::gpu::GpuStatus::Unsettled(_) => {
+                    unsettled += 1;
+                    let s = solve_vertex(scene, params, eye, world[k], focal_px);
+                    counts[0] += (s.status == Status::NotVisible) as u64;
+                    counts[1] += (s.status == Status::Degenerate) as u64;
+                    counts[2] += s.fell_back as u64;
+                    counts[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
+                    if s.points.is_empty() && extends {
+                        past = rim.beyond(eye, world[k]);
+                    }
+                    sols = s.points;
+                    error_px = s.error_px;
+                }
+            }
+            self.solutions[k] = sols;
+            self.beyond[k] = past;
+            self.vertex_error_px[k] = error_px;
+        }
+        stage.last = (out.gpu_s, out.readback_s, unsettled);
+        Some(counts)
     }
 }

@@ -54,6 +54,14 @@ impl ForwardRenderer<'_> {
                 out.counters.insert(k.into(), v);
             }
         }
+        if let Some(g) = &self.gpu {
+            out.counters
+                .insert("gpu_vertices_cpu_fallback".into(), g.last.2);
+            if let Some(t) = g.last.0 {
+                out.timings.insert("project_gpu".into(), t);
+            }
+            out.timings.insert("project_readback".into(), g.last.1);
+        }
         out.counters.insert(
             "vertices_projected".into(),
             due.len() as u64 + 4 * particles.len() as u64,

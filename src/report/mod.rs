@@ -192,6 +192,8 @@ pub enum ReportError {
     #[error(transparent)]
     Tessellate(#[from] TessellateError),
     #[error(transparent)]
+    Forward(#[from] crate::forward::ForwardError),
+    #[error(transparent)]
     Mitsuba(#[from] mitsuba::MitsubaError),
     #[error(transparent)]
     OverBudget(#[from] crate::limits::OverBudget),
@@ -219,7 +221,7 @@ fn timed_forward<'a>(
     scene: &'a Scene,
     occlusion: Occlusion,
     repeats: usize,
-) -> Result<(Frame, Timing, Timing, ForwardRenderer<'a>), TessellateError> {
+) -> Result<(Frame, Timing, Timing, ForwardRenderer<'a>), crate::forward::ForwardError> {
     let mut total = Vec::new();
     let mut refl = Vec::new();
     let mut r = ForwardRenderer::new(scene, forward_params(occlusion, false))?;

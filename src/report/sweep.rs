@@ -158,6 +158,8 @@ pub enum SweepError {
     #[error(transparent)]
     Tessellate(#[from] crate::tessellate::TessellateError),
     #[error(transparent)]
+    Forward(#[from] crate::forward::ForwardError),
+    #[error(transparent)]
     OverBudget(#[from] crate::limits::OverBudget),
     #[error("{path}: {message}")]
     Csv { path: String, message: String },

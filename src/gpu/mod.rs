@@ -1,0 +1,256 @@
+//! The GPU path (the paper's setting, \[MNG13\] §4: reflection points solved per vertex on the
+//! GPU) on **wgpu** over Vulkan: on machines without a GPU, Mesa's lavapipe runs the same shaders
+//! on the CPU.
+//!
+//! - [`Context`]: the adapter, device and queue (one per process, [`context`]); every wgpu
+//!   error is turned into a [`GpuError`] (the library never lets wgpu's default handler panic),
+//!   and every wait has a timeout.
+//! - [`project::Projector`]: the compute pass that solves reflection points (WGSL,
+//!   `src/gpu/project.wgsl`) in f32 or f32 refined by double-f32 Newton steps
+//!   ([`GpuPrecision`]).
+//!
+//! Which machine runs a command is a [`Device`]: `cpu`, `gpu`, or `auto` (the GPU when an adapter
+//! exists, else the CPU, saying so once).
+
+pub mod project;
+
+use serde::Serialize;
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Duration;
+use thiserror::Error;
+
+pub use project::{GpuPoint, GpuProjection, GpuStatus, Projector, Unsettled};
+
+/// How long one submission may take before the device is declared hung.
+pub const WAIT_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// Why the GPU path cannot run.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum GpuError {
+    #[error("no GPU adapter found (Vulkan: install a driver, e.g. Debian's mesa-vulkan-drivers for lavapipe, or use --device cpu)")]
+    NoAdapter,
+    #[error("the GPU adapter {adapter} refused a device: {message}")]
+    RequestDevice { adapter: String, message: String },
+    #[error("the GPU device was lost: {0}")]
+    DeviceLost(String),
+    #[error("the GPU is out of memory: {0}")]
+    OutOfMemory(String),
+    #[error("{what} needs {bytes} bytes in one GPU buffer, above the adapter's limit of {limit}")]
+    TooLarge { what: String, bytes: u64, limit: u64 },
+    #[error("the GPU did not finish within {0:?}")]
+    Timeout(Duration),
+    #[error("GPU error: {0}")]
+    Other(String),
+}
+
+/// Where a renderer or benchmark runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Device {
+    Cpu,
+    Gpu,
+    /// The GPU when an adapter exists, else the CPU.
+    #[default]
+    Auto,
+}
+
+impl Device {
+    /// The device to use: `Gpu` and `Cpu` as given; `Auto` the GPU when [`context`] finds an
+    /// adapter, else the CPU with the reason (to be said once).
+    pub fn resolve(self) -> Result<(Device, Option<String>), GpuError> {
+        match self {
+            Device::Cpu => Ok((Device::Cpu, None)),
+            Device::Gpu => context().map(|_| (Device::Gpu, None)),
+            Device::Auto => match context() {
+                Ok(_) => Ok((Device::Gpu, None)),
+                Err(e) => Ok((Device::Cpu, Some(format!("running on the CPU: {e}")))),
+            },
+        }
+    }
+}
+
+/// The arithmetic of the GPU's reflection-point kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GpuPrecision {
+    /// Plain f32 (what the paper's GPU did).
+    F32,
+    /// f32, then [`project::REFINE_STEPS`] Newton steps with the residual, update and
+    /// retraction in double-f32.
+    Refined,
+}
+
+/// The GPU: adapter, device, queue, and what the adapter offers.
+pub struct Context {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub adapter: wgpu::AdapterInfo,
+    pub limits: wgpu::Limits,
+    /// Timestamp queries are available (GPU times measured by the GPU itself).
+    pub timestamps: bool,
+    /// Nanoseconds per timestamp tick.
+    pub timestamp_period: f32,
+    /// The first error wgpu reported outside an error scope (a lost device, say).
+    uncaptured: Arc<Mutex<Option<GpuError>>>,
+}
+
+/// The process's GPU context, created on first use (creating a device takes a while; every
+/// renderer and benchmark shares one).
+pub fn context() -> Result<&'static Context, GpuError> {
+    static CONTEXT: OnceLock<Result<Context, GpuError>> = OnceLock::new();
+    CONTEXT.get_or_init(Context::new).as_ref().map_err(Clone::clone)
+}
+
+fn from_wgpu(e: wgpu::Error) -> GpuError {
+    match e {
+        wgpu::Error::OutOfMemory { source } => GpuError::OutOfMemory(source.to_string()),
+        other => GpuError::Other(other.to_string()),
+    }
+}
+
+impl Context {
+    /// Finds a Vulkan adapter (a discrete or integrated GPU before a CPU one) and opens a device
+    /// with timestamp queries where the adapter has them.
+    pub fn new() -> Result<Self, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::VULKAN,
+            flags: wgpu::InstanceFlags::empty(),
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|_| GpuError::NoAdapter)?;
+        let info = adapter.get_info();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let mut required_features = wgpu::Features::empty();
+        if timestamps {
+            required_features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("catoptric"),
+            required_features,
+            required_limits: limits.clone(),
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::RequestDevice {
+            adapter: info.name.clone(),
+            message: e.to_string(),
+        })?;
+        let uncaptured = Arc::new(Mutex::new(None));
+        let record = uncaptured.clone();
+        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+            let mut slot = record.lock().unwrap_or_else(|p| p.into_inner());
+            if slot.is_none() {
+                *slot = Some(from_wgpu(error));
+            }
+        }));
+        let lost = uncaptured.clone();
+        device.set_device_lost_callback(move |_, message| {
+            let mut slot = lost.lock().unwrap_or_else(|p| p.into_inner());
+            if slot.is_none() {
+                *slot = Some(GpuError::DeviceLost(message));
+            }
+        });
+        let timestamp_period = queue.get_timestamp_period();
+        Ok(Self {
+            device,
+            queue,
+            adapter: info,
+            limits,
+            timestamps,
+            timestamp_period,
+            uncaptured,
+        })
+    }
+
+    /// The adapter as the report names it: "name (backend, device type)".
+    pub fn adapter_name(&self) -> String {
+        format!(
+            "{} ({:?}, {:?})",
+            self.adapter.name, self.adapter.backend, self.adapter.device_type
+        )
+    }
+
+    /// Waits for all submitted work, within [`WAIT_TIMEOUT`]; then reports any error wgpu
+    /// raised meanwhile.
+    pub fn wait(&self) -> Result<(), GpuError> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: Some(WAIT_TIMEOUT),
+            })
+            .map_err(|e| match e {
+                wgpu::PollError::Timeout => GpuError::Timeout(WAIT_TIMEOUT),
+                other => GpuError::Other(other.to_string()),
+            })?;
+        self.take_error()
+    }
+
+    /// The first error wgpu reported outside a scope, if any (then cleared).
+    pub fn take_error(&self) -> Result<(), GpuError> {
+        let mut slot = self.uncaptured.lock().unwrap_or_else(|p| p.into_inner());
+        match slot.take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// A storage buffer of `bytes`, refused with [`GpuError::TooLarge`] above the adapter's
+    /// binding limit and with [`GpuError::OutOfMemory`] when the allocation fails.
+    pub fn buffer(
+        &self,
+        what: &str,
+        bytes: u64,
+        usage: wgpu::BufferUsages,
+    ) -> Result<wgpu::Buffer, GpuError> {
+        let limit = if usage.contains(wgpu::BufferUsages::STORAGE) {
+            (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size)
+        } else {
+            self.limits.max_buffer_size
+        };
+        if bytes > limit {
+            return Err(GpuError::TooLarge {
+                what: what.into(),
+                bytes,
+                limit,
+            });
+        }
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(what),
+            size: bytes.max(16),
+            usage,
+            mapped_at_creation: false,
+        });
+        match pollster::block_on(scope.pop()) {
+            Some(e) => Err(from_wgpu(e)),
+            None => Ok(buffer),
+        }
+    }
+
+    /// Reads `buffer` (MAP_READ) back into host memory.
+    pub fn read(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
+        let slice = buffer.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        match rx.recv_timeout(Duration::from_secs(1)) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(GpuError::Other(format!("mapping a buffer: {e}"))),
+            Err(_) => return Err(GpuError::Timeout(WAIT_TIMEOUT)),
+        }
+        let bytes = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Other(format!("mapping a buffer: {e}")))?
+            .to_vec();
+        buffer.unmap();
+        Ok(bytes)
+    }
+}
