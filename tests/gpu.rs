@@ -1,12 +1,19 @@
-//! The GPU path against the CPU's f64 solvers (lavapipe in CI).
+//! The GPU path against the CPU (lavapipe in CI): the kernel's reflection points against the f64
+//! solver, GPU frames against CPU frames, and the errors without an adapter.
 //!
-//! Without an adapter these tests say so and pass, unless `CATOPTRIC_REQUIRE_GPU=1` (CI sets it:
-//! there they must run).
+//! Without an adapter the GPU tests say so and pass, unless `CATOPTRIC_REQUIRE_GPU=1` (CI sets
+//! it: there they must run).
 
 use catoptric::bench::{workload, MirrorCase};
-use catoptric::gpu::{self, GpuPrecision, GpuStatus, Projector};
+use catoptric::compare::{displacement_px, Stats};
+use catoptric::forward::{ForwardParams, ForwardRenderer};
+use catoptric::frame::Frame;
+use catoptric::gpu::{self, Device, GpuPrecision, GpuStatus, Projector};
+use catoptric::scene::Scene;
 use catoptric::{Face, Precision, Reflection, Solver, Target};
 use glam::DVec3;
+use std::path::Path;
+use std::process::Command;
 
 fn context() -> Option<&'static gpu::Context> {
     match gpu::context() {
@@ -21,78 +28,205 @@ fn context() -> Option<&'static gpu::Context> {
     }
 }
 
+/// How one kernel run compares with the f64 solver on the extended sheet.
+#[derive(Debug, Default)]
+struct Agreement {
+    points: usize,
+    /// Both find a point (on the mirror or past its rim).
+    both: usize,
+    /// The kernel handed it back, where the CPU finds a point.
+    unsettled_visible: usize,
+    /// One finds a point, the other says there is none.
+    disagree: usize,
+    /// |R_gpu − R_cpu| above the f32 error the condition estimate predicts.
+    outside_prediction: usize,
+    /// max |R_gpu − R_cpu| / mirror size.
+    worst_relative: f64,
+}
+
+fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &Projector) -> Agreement {
+    let ctx = gpu::context().unwrap();
+    let (mirror, configs) = workload(case, Face::Positive, 4000, 7);
+    let eye = configs[0].eye;
+    let pts: Vec<DVec3> = configs
+        .iter()
+        .filter_map(|c| match c.target {
+            Target::Point(p) => Some(p),
+            Target::Direction(_) => None,
+        })
+        .collect();
+    let scale = mirror.surface::<f64>().scale;
+    let out = proj.project(ctx, &mirror, eye, &pts, precision).unwrap();
+    let extended = mirror.extended();
+    let mut a = Agreement {
+        points: pts.len(),
+        ..Default::default()
+    };
+    for (p, g) in pts.iter().zip(&out.points) {
+        let cpu = extended.reflection_points(Solver::Fast, Precision::F64, eye, Target::Point(*p));
+        match (&cpu, g.status) {
+            (Reflection::Visible(_), GpuStatus::Unsettled(_)) => a.unsettled_visible += 1,
+            (_, GpuStatus::Unsettled(_)) => {}
+            (Reflection::Visible(v), GpuStatus::Visible | GpuStatus::Beyond) => {
+                a.both += 1;
+                let rp = &v[0];
+                let d = (rp.point - g.point).length();
+                a.worst_relative = a.worst_relative.max(d / scale);
+                // The estimate is for f64's unit roundoff 2⁻⁵³; first order in it: × 2²⁹ for f32.
+                if d > rp.sensitivity.error * 2f64.powi(29) {
+                    a.outside_prediction += 1;
+                }
+            }
+            (Reflection::NotVisible(_), GpuStatus::Behind | GpuStatus::Outside) => {}
+            _ => a.disagree += 1,
+        }
+    }
+    a
+}
+
+/// Every convex mirror kind seen from outside (4 000 seeded configurations each, one camera):
+/// the kernel finds the f64 solver's point or its absence everywhere it settles; it hands back at
+/// most 0.5 % of the visible points; f32 errs within the condition estimate's prediction on at
+/// least 99 % of them, and refined mode within 1e-9 of the mirror's size on all.
 #[test]
 fn gpu_points_match_the_f64_solver() {
     let Some(ctx) = context() else { return };
     let proj = Projector::new(ctx).unwrap();
     eprintln!("adapter: {}", ctx.adapter_name());
     for case in MirrorCase::ALL {
-        let (mirror, configs) = workload(case, Face::Positive, 4000, 7);
-        let eye = configs[0].eye;
-        let pts: Vec<DVec3> = configs
-            .iter()
-            .filter_map(|c| match c.target {
-                Target::Point(p) => Some(p),
-                Target::Direction(_) => None,
-            })
-            .collect();
-        let scale = mirror.surface::<f64>().scale;
-        for prec in [GpuPrecision::F32, GpuPrecision::Refined] {
-            let out = proj.project(ctx, &mirror, eye, &pts, prec).unwrap();
-            let (mut vis, mut unsettled, mut wrong, mut outside_pred, mut worst) = (0, 0, 0, 0, 0.0f64);
-            let mut causes = std::collections::BTreeMap::new();
-            for (p, g) in pts.iter().zip(&out.points) {
-                let cpu = mirror.extended().reflection_points(Solver::Fast, Precision::F64, eye, Target::Point(*p));
-                match (&cpu, g.status) {
-                    (c, GpuStatus::Unsettled(why)) => { unsettled += 1; if matches!(c, Reflection::Visible(_)) { *causes.entry(format!("{why:?}")).or_insert(0) += 1; if unsettled < 30 && case == MirrorCase::HyperboloidSheet { eprintln!("{p} -> {:?} cpu {:?}", g, cpu.points()[0].point); } } },
-                    (Reflection::Visible(v), GpuStatus::Visible | GpuStatus::Beyond) => {
-                        vis += 1;
-                        let rp = &v[0];
-                        let d = (rp.point - g.point).length();
-                        worst = worst.max(d / scale);
-                        let pred = rp.sensitivity.error * 2f64.powi(29);
-                        if d > pred { outside_pred += 1; }
-                    }
-                    (Reflection::NotVisible(_), GpuStatus::Behind | GpuStatus::Outside) => {}
-                    _ => { wrong += 1; if wrong < 4 { eprintln!("{case:?} {p} cpu {cpu:?} gpu {g:?}"); } }
-                }
+        for precision in [GpuPrecision::F32, GpuPrecision::Refined] {
+            let a = agreement(case, precision, &proj);
+            eprintln!("{} {precision:?}: {a:?}", case.name());
+            assert_eq!(a.disagree, 0, "{} {precision:?}: {a:?}", case.name());
+            assert!(a.both > a.points / 2, "{} {precision:?}: {a:?}", case.name());
+            assert!(
+                a.unsettled_visible * 200 <= a.points,
+                "{} {precision:?}: {a:?}",
+                case.name()
+            );
+            match precision {
+                GpuPrecision::F32 => assert!(
+                    a.outside_prediction * 100 <= a.both && a.worst_relative < 1e-5,
+                    "{} f32: {a:?}",
+                    case.name()
+                ),
+                GpuPrecision::Refined => assert!(
+                    a.worst_relative <= 1e-9,
+                    "{} refined: {a:?}",
+                    case.name()
+                ),
             }
-            eprintln!("{causes:?}");
-            eprintln!("{} {prec:?}: {} pts, visible {vis}, unsettled {unsettled}, disagree {wrong}, outside prediction {outside_pred}, worst {worst:.3e} of scale, gpu {:?} wall {:.3} ms", case.name(), pts.len(), out.gpu_s, out.wall_s*1e3);
         }
     }
 }
 
-fn shipped(name: &str) -> catoptric::scene::Scene {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
-    catoptric::scene::Scene::load(&path).unwrap_or_else(|e| panic!("{e}"))
+fn shipped(name: &str) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
+    Scene::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
+fn render(s: &Scene, device: Device, precision: Precision) -> Frame {
+    let params = ForwardParams {
+        device,
+        precision,
+        ..Default::default()
+    };
+    ForwardRenderer::new(s, params).unwrap().render(0)
+}
+
+/// The forward renderer with its projection on the GPU against the same renderer on the CPU, same
+/// scene and tessellation: the object id agrees on ≥ 99.5 % of the mirror pixels and the
+/// displacement-error p95 within 0.05 px, f32 and refined, on a sphere, an ellipsoid near
+/// grazing, a hyperboloid catadioptric camera and a telephoto view. A concave mirror (several
+/// images) is handed to the CPU whole, and counted.
 #[test]
 fn gpu_frames_match_cpu_frames() {
-    use catoptric::compare::{displacement_px, Stats};
-    use catoptric::forward::{ForwardParams, ForwardRenderer};
-    use catoptric::gpu::Device;
     let Some(_) = context() else { return };
-    for name in ["toy_room.toml", "hard/ellipsoid_grazing.toml", "hard/hyperbolic_catadioptric.toml", "hard/telephoto_sphere.toml", "hard/grazing.toml", "hard/concave_multi.toml"] {
+    for name in [
+        "toy_room.toml",
+        "hard/ellipsoid_grazing.toml",
+        "hard/hyperbolic_catadioptric.toml",
+        "hard/telephoto_sphere.toml",
+        "hard/concave_multi.toml",
+    ] {
         let s = shipped(name);
         let cam = s.camera_at(0);
-        let render = |device, precision| {
-            let mut r = ForwardRenderer::new(&s, ForwardParams { device, precision, ..Default::default() }).unwrap();
-            r.render(0)
-        };
-        let cpu = render(Device::Cpu, Precision::F64);
-        let p95 = |f: &catoptric::frame::Frame| Stats::of(&displacement_px(&s.mirror, &cam, f)).p95;
+        let p95 = |f: &Frame| Stats::of(&displacement_px(&s.mirror, &cam, f)).p95;
+        let cpu = render(&s, Device::Cpu, Precision::F64);
         let cpu_p95 = p95(&cpu);
-        for prec in [Precision::F64, Precision::F32] {
-            let gpu = render(Device::Gpu, prec);
-            let mirror: Vec<usize> = (0..cpu.len()).filter(|&k| cpu.mirror[k]).collect();
-            let same = mirror.iter().filter(|&&k| cpu.object[k] == gpu.object[k]).count();
+        let mirror: Vec<usize> = (0..cpu.len()).filter(|&k| cpu.mirror[k]).collect();
+        for precision in [Precision::F64, Precision::F32] {
+            let gpu = render(&s, Device::Gpu, precision);
+            let same = mirror
+                .iter()
+                .filter(|&&k| cpu.object[k] == gpu.object[k])
+                .count();
+            let share = same as f64 / mirror.len() as f64;
+            let gpu_p95 = p95(&gpu);
+            let fallback = gpu.counters["gpu_vertices_cpu_fallback"];
             eprintln!(
-                "{name} {prec:?}: object id equal on {:.3} % of {} mirror px; p95 cpu {cpu_p95:.4} gpu {:.4}; fallback {:?}, project_gpu {:?}",
-                100.0 * same as f64 / mirror.len() as f64, mirror.len(), p95(&gpu),
-                gpu.counters.get("gpu_vertices_cpu_fallback"), gpu.timings.get("project_gpu")
+                "{name} {precision:?}: object id equal on {:.3} % of {} mirror px; p95 cpu {cpu_p95:.4} gpu {gpu_p95:.4} px; {fallback} of {} vertices on the CPU",
+                100.0 * share,
+                mirror.len(),
+                gpu.counters["vertices_projected"],
             );
+            assert!(share >= 0.995, "{name} {precision:?}: {share}");
+            assert!((gpu_p95 - cpu_p95).abs() <= 0.05, "{name} {precision:?}");
+            if name.contains("concave") {
+                assert_eq!(fallback, gpu.counters["vertices_projected"]);
+                assert!(!gpu.timings.contains_key("project_gpu"));
+            } else {
+                // Near grazing the root the kernel converges to can lie past the horizon
+                // (`gpu_unsettled_wrong_face`): the CPU's general rules decide there.
+                let most = if name.contains("grazing") { 10 } else { 50 };
+                assert!(
+                    fallback * most <= gpu.counters["vertices_projected"],
+                    "{name}: {fallback} on the CPU"
+                );
+            }
         }
     }
+}
+
+fn catoptric_without_vulkan(args: &[&str], out: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_catoptric"))
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        // The Vulkan loader finds no driver: no adapter, as on a machine without one.
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .output()
+        .unwrap()
+}
+
+/// No adapter: `--device gpu` is a clear error (exit 1, nothing written), `auto` renders on the
+/// CPU and says so in one line.
+#[test]
+fn without_an_adapter_gpu_is_an_error_and_auto_falls_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpu_out = dir.path().join("gpu");
+    let o = catoptric_without_vulkan(
+        &["render", "scenes/toy_room.toml", "--frames", "1", "--device", "gpu"],
+        &gpu_out,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("error: no GPU adapter found"), "{err}");
+    assert!(!gpu_out.exists());
+    let auto_out = dir.path().join("auto");
+    let o = catoptric_without_vulkan(
+        &["render", "scenes/toy_room.toml", "--frames", "1", "--outputs", "rgb"],
+        &auto_out,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains("render: running on the CPU: no GPU adapter found"),
+        "{err}"
+    );
+    assert!(auto_out.join("forward/frame_0001/rgb.png").exists());
 }

@@ -119,8 +119,9 @@ struct GpuStage {
     ctx: &'static crate::gpu::Context,
     projector: crate::gpu::Projector,
     /// The last frame's: GPU time of the projection pass (s, timestamps), its read-back (s),
-    /// and the vertices the GPU did not settle (solved on the CPU).
-    last: (Option<f64>, f64, u64),
+    /// and the vertices the GPU did not settle (solved on the CPU), by cause
+    /// ([`crate::gpu::Unsettled`] order).
+    last: (Option<f64>, f64, [u64; 5]),
 }
 
 /// Most reflection points kept per vertex.
@@ -279,7 +280,7 @@ impl<'a> ForwardRenderer<'a> {
                 Some(GpuStage {
                     ctx,
                     projector: crate::gpu::Projector::new(ctx)?,
-                    last: (None, 0.0, 0),
+                    last: (None, 0.0, [0; 5]),
                 })
             }
             _ => None,

@@ -163,8 +163,9 @@ impl ForwardRenderer<'_> {
         let to_mirror = mirror.mirror_from_world();
         let local_eye = to_mirror.transform_point3(eye);
         let stage = self.gpu.as_mut()?;
+        let unsupported = [0, 0, 0, 0, due.len() as u64];
         if !crate::gpu::Projector::supports(mirror, local_eye) {
-            stage.last = (None, 0.0, due.len() as u64);
+            stage.last = (None, 0.0, unsupported);
             return None;
         }
         let precision = match self.params.precision {
@@ -179,14 +180,14 @@ impl ForwardRenderer<'_> {
             .projector
             .project(stage.ctx, mirror, local_eye, &local, precision)
         else {
-            stage.last = (None, 0.0, due.len() as u64);
+            stage.last = (None, 0.0, unsupported);
             return None;
         };
         let to_world = mirror.world_from_mirror;
         let extends = self.rim.extends();
         let (params, rim) = (self.params, &self.rim);
         let mut counts = [0u64; 4];
-        let mut unsettled = 0u64;
+        let mut unsettled = [0u64; 5];
         for (&v, g) in due.iter().zip(&out.points) {
             let k = v as usize;
             let (mut sols, mut past) = (Solutions::new(), Solutions::new());
@@ -200,8 +201,8 @@ impl ForwardRenderer<'_> {
                     }
                 }
                 crate::gpu::GpuStatus::Behind | crate::gpu::GpuStatus::Outside => counts[0] += 1,
-                crate::gpu::GpuStatus::Unsettled(_) => {
-                    unsettled += 1;
+                crate::gpu::GpuStatus::Unsettled(why) => {
+                    unsettled[why as usize] += 1;
                     let s = solve_vertex(scene, params, eye, world[k], focal_px);
                     counts[0] += (s.status == Status::NotVisible) as u64;
                     counts[1] += (s.status == Status::Degenerate) as u64;

@@ -56,7 +56,10 @@ impl ForwardRenderer<'_> {
         }
         if let Some(g) = &self.gpu {
             out.counters
-                .insert("gpu_vertices_cpu_fallback".into(), g.last.2);
+                .insert("gpu_vertices_cpu_fallback".into(), g.last.2.iter().sum());
+            for (why, n) in crate::gpu::Unsettled::NAMES.iter().zip(g.last.2) {
+                out.counters.insert(format!("gpu_unsettled_{why}"), n);
+            }
             if let Some(t) = g.last.0 {
                 out.timings.insert("project_gpu".into(), t);
             }

@@ -45,7 +45,8 @@ pub enum GpuStatus {
 /// Why the kernel handed a point back.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Unsettled {
-    /// P inside (or on) the body the sheet bounds: the non-reflective side, or on the mirror.
+    /// P on the surface of the body the sheet bounds (within 1e-6 of the mirror size; deeper
+    /// inside is `Behind`).
     InsideBody,
     /// No seed (every polish started from a non-finite point).
     NoSeed,
@@ -56,6 +57,17 @@ pub enum Unsettled {
     WrongFace,
     /// The kernel does not cover the mirror or the view ([`Projector::supports`]).
     Unsupported,
+}
+
+impl Unsettled {
+    /// The causes' names, in declaration order (frame counters `gpu_unsettled_<name>`).
+    pub const NAMES: [&'static str; 5] = [
+        "inside_body",
+        "no_seed",
+        "not_converged",
+        "wrong_face",
+        "unsupported",
+    ];
 }
 
 /// One point's answer (mirror frame).

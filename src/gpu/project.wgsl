@@ -407,9 +407,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     out.hi = vec4<f32>(0.0, 0.0, 0.0, OUTSIDE);
     out.lo = vec4<f32>(0.0);
-    // P inside the body (the non-reflective side) or on the mirror: the CPU decides.
+    // P inside the body K: the convex face's reflected rays never enter K, so no reflection
+    // point (the sphere path's rule, fast.rs); within 1e-6 of the mirror's size of its surface
+    // (distance ≈ F / |∇F|), the CPU decides.
     if inside_body(p) {
-        out.hi.w = INSIDE_BODY;
+        let depth = -value(p) / (2.0 * length(normal(p)));
+        out.hi.w = select(INSIDE_BODY, BEHIND, depth > 1e-6 * prm.q_lo.w);
         results[i] = out;
         return;
     }
