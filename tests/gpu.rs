@@ -164,6 +164,18 @@ fn gpu_frames_match_cpu_frames() {
                 .filter(|&&k| cpu.object[k] == gpu.object[k])
                 .count();
             let share = same as f64 / mirror.len() as f64;
+            let all_same = (0..cpu.len()).filter(|&k| cpu.object[k] == gpu.object[k]).count();
+            let rgb_max = cpu
+                .rgb
+                .iter()
+                .zip(&gpu.rgb)
+                .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0f32, f32::max))
+                .fold(0.0f32, f32::max);
+            eprintln!(
+                "{name} {precision:?}: object id equal on {} of {} pixels; largest colour difference {rgb_max:.2e}",
+                all_same,
+                cpu.len()
+            );
             let gpu_p95 = p95(&gpu);
             let fallback = gpu.counters["gpu_vertices_cpu_fallback"];
             eprintln!(

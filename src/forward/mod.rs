@@ -118,6 +118,9 @@ pub enum ForwardError {
 struct GpuStage {
     ctx: &'static crate::gpu::Context,
     projector: crate::gpu::Projector,
+    rasterizer: crate::gpu::raster::Rasterizer,
+    /// Visibility passes that failed on the GPU and ran on the CPU (since construction).
+    raster_failures: u64,
     /// The last frame's: GPU time of the projection pass (s, timestamps), its read-back (s),
     /// and the vertices the GPU did not settle (solved on the CPU), by cause
     /// ([`crate::gpu::Unsettled`] order).
@@ -280,6 +283,8 @@ impl<'a> ForwardRenderer<'a> {
                 Some(GpuStage {
                     ctx,
                     projector: crate::gpu::Projector::new(ctx)?,
+                    rasterizer: crate::gpu::raster::Rasterizer::new(ctx)?,
+                    raster_failures: 0,
                     last: (None, 0.0, [0; 5]),
                 })
             }

@@ -64,6 +64,8 @@ impl ForwardRenderer<'_> {
                 out.timings.insert("project_gpu".into(), t);
             }
             out.timings.insert("project_readback".into(), g.last.1);
+            out.counters
+                .insert("gpu_raster_failures".into(), g.raster_failures);
         }
         out.counters.insert(
             "vertices_projected".into(),
@@ -97,16 +99,15 @@ impl ForwardRenderer<'_> {
         out.counters
             .insert("direct_triangles".into(), direct_tris.len() as u64);
         let td0 = t1.elapsed().as_secs_f64();
-        visibility(
-            cam.width,
-            &direct_verts,
-            &direct_tris,
-            None,
-            false,
+        if let Some(t) = self.draw_visibility(
+            (cam.width, cam.height),
+            (&direct_verts, &direct_tris),
+            (None, false),
             (0..cam.height, 0..cam.width),
-            &mut scratch.prepass[0],
-            &mut scratch.direct,
-        );
+            (&mut scratch.prepass[0], &mut scratch.direct),
+        ) {
+            out.timings.insert("direct_visibility_gpu".into(), t);
+        }
         let td1 = t1.elapsed().as_secs_f64();
         let probe = MirrorProbe::new(scene, &cam);
         let region = MirrorRegion::new(&probe, &cam);
@@ -148,16 +149,15 @@ impl ForwardRenderer<'_> {
         let painter = self.params.occlusion == Occlusion::Painter;
         // Only the window of rows and columns where the mirror can be seen.
         let (mirror_rows, mirror_cols) = (region.rows.clone(), region.cols.clone());
-        visibility(
-            cam.width,
-            &refl_verts,
-            &refl_tris,
-            Some(&scratch.mirror),
-            painter,
+        if let Some(t) = self.draw_visibility(
+            (cam.width, cam.height),
+            (&refl_verts, &refl_tris),
+            (Some(&scratch.mirror), painter),
             (mirror_rows.clone(), mirror_cols.clone()),
-            &mut scratch.prepass[1],
-            &mut scratch.reflected,
-        );
+            (&mut scratch.prepass[1], &mut scratch.reflected),
+        ) {
+            out.timings.insert("reflected_visibility_gpu".into(), t);
+        }
         let now = t2.elapsed().as_secs_f64();
         out.timings.insert("raster".into(), now);
         out.timings.insert("reflected_geometry".into(), tg);
@@ -333,5 +333,38 @@ impl ForwardRenderer<'_> {
         );
         self.scratch = scratch;
         self.world = (world, normals);
+    }
+}
+
+impl ForwardRenderer<'_> {
+    /// A visibility pass: on the GPU's rasteriser when the renderer has a GPU stage (its GPU
+    /// time returned where measured; a GPU error falls back to the CPU for this pass, counted in
+    /// `gpu_raster_failures`), else on the CPU's.
+    fn draw_visibility(
+        &mut self,
+        size: (u32, u32),
+        (verts, tris): (&[RasterVertex], &[RasterTri]),
+        (mask, painter): (Option<&[u8]>, bool),
+        window: (std::ops::Range<u32>, std::ops::Range<u32>),
+        (prepass, buf): (&mut Prepass, &mut Visible),
+    ) -> Option<f64> {
+        if let Some(g) = &mut self.gpu {
+            match visibility_gpu(
+                (g.ctx, &g.rasterizer),
+                size,
+                verts,
+                tris,
+                mask,
+                painter,
+                window.clone(),
+                prepass,
+                buf,
+            ) {
+                Ok(t) => return t,
+                Err(_) => g.raster_failures += 1,
+            }
+        }
+        visibility(size.0, verts, tris, mask, painter, window, prepass, buf);
+        None
     }
 }

@@ -68,27 +68,7 @@ pub(super) fn visibility(
         prepass.setups.resize(tris.len(), None);
         return;
     }
-    let prepare = |t: &RasterTri| {
-        let v = t.v.map(|k| &verts[k as usize]);
-        let setup = Setup::new(
-            [v[0].screen, v[1].screen, v[2].screen],
-            cols.clone(),
-            r0..r1,
-        )?;
-        let inv_z = v.map(|x| 1.0 / x.view_depth);
-        Some(Prepared {
-            setup,
-            inv_z,
-            d_over_z: [
-                v[0].depth * inv_z[0],
-                v[1].depth * inv_z[1],
-                v[2].depth * inv_z[2],
-            ],
-        })
-    };
-    // Set up in parallel, in place (the vector is kept across frames).
-    prepass.setups.resize(tris.len(), None);
-    map_into(tris, &mut prepass.setups, 1024, prepare);
+    set_up(verts, tris, (r0..r1, cols.clone()), prepass);
     // Bin triangles by the bands their rows overlap (keeps their order within a band; the bins
     // are kept across frames).
     let (prepared, bins) = (&mut prepass.setups, &mut prepass.bins);
@@ -148,6 +128,104 @@ pub(super) fn visibility(
             }
         },
     );
+}
+
+/// Sets up every triangle of `tris` for the window `(rows, cols)` into `prepass.setups` (`None`
+/// where it covers no pixel centre), in parallel and in place.
+pub(super) fn set_up(
+    verts: &[RasterVertex],
+    tris: &[RasterTri],
+    (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
+    prepass: &mut Prepass,
+) {
+    let r0 = rows.start;
+    let r1 = rows.end;
+    let prepare = |t: &RasterTri| {
+        let v = t.v.map(|k| &verts[k as usize]);
+        let setup = Setup::new(
+            [v[0].screen, v[1].screen, v[2].screen],
+            cols.clone(),
+            r0..r1,
+        )?;
+        let inv_z = v.map(|x| 1.0 / x.view_depth);
+        Some(Prepared {
+            setup,
+            inv_z,
+            d_over_z: [
+                v[0].depth * inv_z[0],
+                v[1].depth * inv_z[1],
+                v[2].depth * inv_z[2],
+            ],
+        })
+    };
+    // Set up in parallel, in place (the vector is kept across frames).
+    prepass.setups.resize(tris.len(), None);
+    map_into(tris, &mut prepass.setups, 1024, prepare);
+}
+
+/// [`visibility`] on the GPU's rasteriser ([`crate::gpu::raster`]): the same set-ups (the
+/// shading passes look them up), then the triangles that cover a pixel centre drawn in order,
+/// and the window cut out of the read-back. Returns the pass's GPU time (s) where measured.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn visibility_gpu(
+    (ctx, rasterizer): (&crate::gpu::Context, &crate::gpu::raster::Rasterizer),
+    (width, height): (u32, u32),
+    verts: &[RasterVertex],
+    tris: &[RasterTri],
+    mask: Option<&[u8]>,
+    painter: bool,
+    (rows, cols): (std::ops::Range<u32>, std::ops::Range<u32>),
+    prepass: &mut Prepass,
+    buf: &mut Visible,
+) -> Result<Option<f64>, crate::gpu::GpuError> {
+    let (c0, cw) = (cols.start, cols.end.saturating_sub(cols.start));
+    let (r0, r1) = (rows.start, rows.end.max(rows.start));
+    set_up(verts, tris, (r0..r1, cols.clone()), prepass);
+    let mut gpu_verts = Vec::with_capacity(3 * tris.len());
+    let mut max_depth = 0f32;
+    for (ti, t) in tris.iter().enumerate() {
+        if prepass.setups[ti].is_none() {
+            continue;
+        }
+        for &k in &t.v {
+            let v = &verts[k as usize];
+            max_depth = max_depth.max(v.depth as f32);
+            gpu_verts.push(crate::gpu::raster::RasterVertex {
+                screen_depth: [
+                    v.screen.x as f32,
+                    v.screen.y as f32,
+                    v.view_depth as f32,
+                    v.depth as f32,
+                ],
+                tri: ti as u32,
+            });
+        }
+    }
+    let front: Option<Vec<u8>> =
+        mask.map(|m| m.iter().map(|&s| (s == MIRROR_FRONT) as u8).collect());
+    let vis = rasterizer.draw(
+        ctx,
+        (width, height),
+        &gpu_verts,
+        front.as_deref(),
+        painter,
+        max_depth,
+    )?;
+    let n = (cw * (r1 - r0)) as usize;
+    buf.depth.clear();
+    buf.tri.clear();
+    buf.depth.reserve(n);
+    buf.tri.reserve(n);
+    for j in r0..r1 {
+        let row = (j * width + c0) as usize;
+        buf.depth.extend_from_slice(&vis.depth[row..row + cw as usize]);
+        buf.tri.extend(
+            vis.tri[row..row + cw as usize]
+                .iter()
+                .map(|t| t.unwrap_or(NO_TRIANGLE)),
+        );
+    }
+    Ok(vis.gpu_s)
 }
 
 /// The depth test of one run of a triangle: the perspective-correct depth `num / den` of the

@@ -13,6 +13,7 @@
 //! exists, else the CPU, saying so once).
 
 pub mod project;
+pub mod raster;
 
 use serde::Serialize;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -101,7 +102,7 @@ pub fn context() -> Result<&'static Context, GpuError> {
     CONTEXT.get_or_init(Context::new).as_ref().map_err(Clone::clone)
 }
 
-fn from_wgpu(e: wgpu::Error) -> GpuError {
+pub(crate) fn from_wgpu(e: wgpu::Error) -> GpuError {
     match e {
         wgpu::Error::OutOfMemory { source } => GpuError::OutOfMemory(source.to_string()),
         other => GpuError::Other(other.to_string()),
@@ -252,5 +253,60 @@ impl Context {
             .to_vec();
         buffer.unmap();
         Ok(bytes)
+    }
+}
+
+/// A pass's begin and end timestamps, where the adapter has timestamp queries.
+pub(crate) struct Timestamps {
+    set: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    read: wgpu::Buffer,
+}
+
+impl Timestamps {
+    /// `None` where the adapter has no timestamp queries.
+    pub(crate) fn new(ctx: &Context) -> Result<Option<Self>, GpuError> {
+        if !ctx.timestamps {
+            return Ok(None);
+        }
+        use wgpu::BufferUsages as U;
+        Ok(Some(Self {
+            set: ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            }),
+            resolve: ctx.buffer("timestamps", 16, U::QUERY_RESOLVE | U::COPY_SRC)?,
+            read: ctx.buffer("timestamps read-back", 16, U::MAP_READ | U::COPY_DST)?,
+        }))
+    }
+
+    pub(crate) fn compute_writes(&self) -> wgpu::ComputePassTimestampWrites<'_> {
+        wgpu::ComputePassTimestampWrites {
+            query_set: &self.set,
+            beginning_of_pass_write_index: Some(0),
+            end_of_pass_write_index: Some(1),
+        }
+    }
+
+    pub(crate) fn render_writes(&self) -> wgpu::RenderPassTimestampWrites<'_> {
+        wgpu::RenderPassTimestampWrites {
+            query_set: &self.set,
+            beginning_of_pass_write_index: Some(0),
+            end_of_pass_write_index: Some(1),
+        }
+    }
+
+    /// Records the copy of the two timestamps for [`Timestamps::seconds`].
+    pub(crate) fn resolve(&self, enc: &mut wgpu::CommandEncoder) {
+        enc.resolve_query_set(&self.set, 0..2, &self.resolve, 0);
+        enc.copy_buffer_to_buffer(&self.resolve, 0, &self.read, 0, 16);
+    }
+
+    /// The pass's duration (s), after the submission that resolved it.
+    pub(crate) fn seconds(&self, ctx: &Context) -> Result<f64, GpuError> {
+        let raw = ctx.read(&self.read)?;
+        let t: &[u64] = bytemuck::cast_slice(&raw);
+        Ok(t[1].wrapping_sub(t[0]) as f64 * ctx.timestamp_period as f64 * 1e-9)
     }
 }

@@ -314,40 +314,22 @@ impl Projector {
                 },
             ],
         });
-        let queries = ctx.timestamps.then(|| {
-            let set = ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some("project timestamps"),
-                ty: wgpu::QueryType::Timestamp,
-                count: 2,
-            });
-            (set, ctx.buffer("timestamps", 16, U::QUERY_RESOLVE | U::COPY_SRC), ctx.buffer("timestamps read-back", 16, U::MAP_READ | U::COPY_DST))
-        });
+        let stamps = super::Timestamps::new(ctx)?;
         let mut enc = ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
         {
-            let timestamp_writes = queries.as_ref().map(|(set, ..)| {
-                wgpu::ComputePassTimestampWrites {
-                    query_set: set,
-                    beginning_of_pass_write_index: Some(0),
-                    end_of_pass_write_index: Some(1),
-                }
-            });
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("project"),
-                timestamp_writes,
+                timestamp_writes: stamps.as_ref().map(|s| s.compute_writes()),
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &bind, &[]);
             pass.dispatch_workgroups(groups as u32, 1, 1);
         }
         enc.copy_buffer_to_buffer(&outbuf, 0, &readbuf, 0, bytes);
-        let mut stamp_bufs = None;
-        if let Some((set, resolve, read)) = &queries {
-            let (resolve, read) = (resolve.as_ref().map_err(Clone::clone)?, read.as_ref().map_err(Clone::clone)?);
-            enc.resolve_query_set(set, 0..2, resolve, 0);
-            enc.copy_buffer_to_buffer(resolve, 0, read, 0, 16);
-            stamp_bufs = Some(read);
+        if let Some(s) = &stamps {
+            s.resolve(&mut enc);
         }
         ctx.queue.submit([enc.finish()]);
         ctx.wait()?;
@@ -355,12 +337,8 @@ impl Projector {
         let raw = ctx.read(&readbuf)?;
         let results: &[Point] = bytemuck::cast_slice(&raw);
         let readback_s = t_read.elapsed().as_secs_f64();
-        let gpu_s = match stamp_bufs {
-            Some(read) => {
-                let raw = ctx.read(read)?;
-                let t: &[u64] = bytemuck::cast_slice(&raw);
-                Some(t[1].wrapping_sub(t[0]) as f64 * ctx.timestamp_period as f64 * 1e-9)
-            }
+        let gpu_s = match stamps {
+            Some(s) => Some(s.seconds(ctx)?),
             None => None,
         };
         if std::env::var("CATOPTRIC_GPU_DEBUG").is_ok() {
