@@ -167,6 +167,9 @@ pub struct ReportArgs {
     /// output; default: OUT/<scene>/mitsuba/ when it exists). With several scenes, DIR/<scene>/.
     #[arg(long)]
     pub mitsuba: Option<PathBuf>,
+    /// GPU rows in the accuracy-vs-time table (auto: when a Vulkan adapter exists; cpu: none).
+    #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+    pub device: DeviceArg,
 }
 
 #[derive(clap::Args)]

@@ -48,6 +48,7 @@ pub fn report(a: ReportArgs) -> CmdResult {
         opts.targets = a.targets.clone();
         opts.spp = a.spp;
         opts.cpvv_frames = a.cpvv_frames;
+        opts.device = device_of(a.device);
         opts.mitsuba = a.mitsuba.as_ref().map(|d| {
             if loaded.len() > 1 || !d.join("summary.json").exists() && d.join(&scene.name).is_dir()
             {

@@ -45,6 +45,8 @@ pub struct ReportOptions {
     /// A directory with `scripts/mitsuba_check.py`'s `summary.json` to include (default: the
     /// script's own `OUT/<scene>/mitsuba/` when it holds one).
     pub mitsuba: Option<PathBuf>,
+    /// Whether the table gains GPU rows (`Auto`: when an adapter exists).
+    pub device: crate::gpu::Device,
 }
 
 impl ReportOptions {
@@ -57,6 +59,7 @@ impl ReportOptions {
             spp: 4,
             cpvv_frames: None,
             mitsuba: None,
+            device: crate::gpu::Device::Auto,
         }
     }
 }
@@ -101,6 +104,8 @@ pub struct CpvvRow {
 pub struct HeadlineRow {
     pub method: String,
     pub setting: String,
+    /// The setting in a few characters (the Pareto plot's point labels).
+    pub label: String,
     pub displacement_px_p95: f64,
     pub frame_time: Timing,
     /// Projection + rasterisation of the mirror region (forward only).
@@ -179,6 +184,8 @@ pub struct Report {
     /// How the solvers' condition estimate tracked the observed error in the stability suite
     /// (written beside the report by [`run`]; empty from [`analyze`] alone).
     pub stability_tracking: Vec<crate::stability::Tracking>,
+    /// The GPU rows' adapter ("gpu: name (backend, type)"), or why they were skipped.
+    pub gpu: String,
     /// The Mitsuba 3 cross-check shown in the report, when there is one.
     #[serde(skip)]
     pub mitsuba: Option<mitsuba::MitsubaCheck>,
@@ -219,12 +226,12 @@ fn forward_params(occlusion: Occlusion, cpvv: bool) -> ForwardParams {
 /// is preprocessing (paper §3.1) and not timed.
 fn timed_forward<'a>(
     scene: &'a Scene,
-    occlusion: Occlusion,
+    params: ForwardParams,
     repeats: usize,
 ) -> Result<(Frame, Timing, Timing, ForwardRenderer<'a>), crate::forward::ForwardError> {
     let mut total = Vec::new();
     let mut refl = Vec::new();
-    let mut r = ForwardRenderer::new(scene, forward_params(occlusion, false))?;
+    let mut r = ForwardRenderer::new(scene, params)?;
     let mut f = r.render(0);
     for _ in 0..repeats.max(1) {
         r.render_into(0, &mut f);
@@ -300,10 +307,10 @@ pub fn analyze(
 
     // The forward renderer at the scene's settings, both occlusion modes.
     progress("forward (scene settings)");
-    let (forward, fwd_time, fwd_refl, r) = timed_forward(scene, Occlusion::Exact, opts.repeats)?;
+    let (forward, fwd_time, fwd_refl, r) = timed_forward(scene, forward_params(Occlusion::Exact, false), opts.repeats)?;
     let (main, error_images) = compare_frames(mirror, &cam, &forward, &reference);
     let (painter_frame, painter_time, painter_refl, _) =
-        timed_forward(scene, Occlusion::Painter, opts.repeats)?;
+        timed_forward(scene, forward_params(Occlusion::Painter, false), opts.repeats)?;
     let (painter, _) = compare_frames(mirror, &cam, &painter_frame, &reference);
 
     // Per vertex: the reflection points the forward renderer used, against the reference solver.
@@ -338,7 +345,8 @@ pub fn analyze(
     // The tessellation sweep.
     // One row of the sweep: scene `s` measured (timed, then against the reference).
     let measure = |s: &Scene| -> Result<LevelRow, ReportError> {
-        let (f, ft, rt, _) = timed_forward(s, Occlusion::Exact, opts.repeats)?;
+        let (f, ft, rt, _) =
+            timed_forward(s, forward_params(Occlusion::Exact, false), opts.repeats)?;
         let (c, _) = compare_frames(mirror, &cam, &f, &reference);
         Ok(LevelRow {
             base_level: s.tessellation.base_level,
@@ -436,6 +444,7 @@ pub fn analyze(
     // The headline table and the fastest setting per bound.
     let mut headline = vec![
         HeadlineRow {
+            label: "1 spp".into(),
             method: "reference".into(),
             setting: "1 ray per pixel centre".into(),
             displacement_px_p95: reference_self.p95,
@@ -443,6 +452,7 @@ pub fn analyze(
             reflection_time: None,
         },
         HeadlineRow {
+            label: format!("{} spp", opts.spp),
             method: "reference".into(),
             setting: format!("{} spp stratified", opts.spp),
             displacement_px_p95: reference_self.p95,
@@ -450,6 +460,7 @@ pub fn analyze(
             reflection_time: None,
         },
         HeadlineRow {
+            label: format!("L{} exact", scene.tessellation.base_level),
             method: "forward".into(),
             setting: format!(
                 "scene settings (base level {}), exact occlusion",
@@ -460,6 +471,7 @@ pub fn analyze(
             reflection_time: Some(fwd_refl),
         },
         HeadlineRow {
+            label: format!("L{} painter", scene.tessellation.base_level),
             method: "forward".into(),
             setting: format!(
                 "scene settings (base level {}), Painter's occlusion",
@@ -472,6 +484,7 @@ pub fn analyze(
     ];
     for l in &levels {
         headline.push(HeadlineRow {
+            label: format!("L{}", l.base_level),
             method: "forward".into(),
             setting: format!("base level {}, exact occlusion, CPVV off", l.base_level),
             displacement_px_p95: l.displacement_px.p95,
@@ -481,6 +494,7 @@ pub fn analyze(
     }
     for l in &error_rule {
         headline.push(HeadlineRow {
+            label: format!("err {}", l.target_px.unwrap_or(0.0)),
             method: "forward".into(),
             setting: format!(
                 "error rule, target {} px (from base level {}), exact occlusion, CPVV off",
@@ -492,6 +506,54 @@ pub fn analyze(
             reflection_time: Some(l.reflection_time),
         });
     }
+    // The GPU (projection kernel and rasteriser), f32 and refined, at the scene's settings and
+    // at each error-rule target.
+    let gpu = match opts.device.resolve() {
+        Ok((crate::gpu::Device::Gpu, _)) => {
+            let mut gpu_settings = vec![(scene.clone(), "scene settings".to_string())];
+            for &target in &opts.targets {
+                gpu_settings.push((
+                    scene.with_error_rule(target),
+                    format!("error rule, target {target} px"),
+                ));
+            }
+            let mut name = String::new();
+            for (s, what) in &gpu_settings {
+                for (precision, label) in [
+                    (crate::reflect::Precision::F32, "f32"),
+                    (crate::reflect::Precision::F64, "refined"),
+                ] {
+                    progress(&format!("GPU, {what}, {label}"));
+                    let params = ForwardParams {
+                        precision,
+                        device: crate::gpu::Device::Gpu,
+                        ..forward_params(Occlusion::Exact, false)
+                    };
+                    let (f, ft, rt, r) = timed_forward(s, params, opts.repeats)?;
+                    name = r.device_name();
+                    let (c, _) = compare_frames(mirror, &cam, &f, &reference);
+                    headline.push(HeadlineRow {
+                        label: format!("{label} {}", what.replace("scene settings", "scene").replace("error rule, target ", "err ").replace(" px", "")),
+                        method: "forward-gpu".into(),
+                        setting: format!(
+                            "{label}, {what}, exact occlusion ({} of {} vertices on the CPU)",
+                            f.counters["gpu_vertices_cpu_fallback"],
+                            f.counters["vertices_projected"]
+                        ),
+                        displacement_px_p95: c.displacement_px.p95,
+                        frame_time: ft,
+                        reflection_time: Some(rt),
+                    });
+                }
+            }
+            name
+        }
+        Ok((_, note)) => format!(
+            "skipped ({})",
+            note.unwrap_or_else(|| "--device cpu".into())
+        ),
+        Err(e) => format!("skipped ({e})"),
+    };
     if !cpvv.is_empty() {
         let times: Vec<f64> = cpvv.iter().map(|c| c.frame_time_cpvv_s).collect();
         let p95 = Stats::of(
@@ -502,6 +564,7 @@ pub fn analyze(
         )
         .max;
         headline.push(HeadlineRow {
+            label: format!("CPVV {}", scene.cpvv.refresh_every),
             method: "forward".into(),
             setting: format!(
                 "scene settings, CPVV on (refresh every {}), worst frame of {}",
@@ -589,6 +652,7 @@ pub fn analyze(
         speedup_frame_at_half_px,
         speedup_reflection_at_half_px,
         threads: rayon::current_num_threads(),
+        gpu,
         stability_tracking: Vec::new(),
         mitsuba: None,
         frames: Some((forward, reference, reference_spp, error_images)),
@@ -700,10 +764,13 @@ pub fn summary(report: &Report, index: &Path) -> String {
         "  tessellation rate: mean displacement ∝ h^{:.2}\n",
         m.tessellation_rate_k
     );
-    s += "  what accuracy costs in time:\n";
+    s += &format!(
+        "  what accuracy costs in time (GPU rows: {}):\n",
+        report.gpu
+    );
     for h in &report.headline {
         s += &format!(
-            "    {:<9} {:<62} p95 {:>8.3} px  {:>8.2} ms\n",
+            "    {:<11} {:<62} p95 {:>8.3} px  {:>8.2} ms\n",
             h.method,
             h.setting,
             h.displacement_px_p95,

@@ -27,6 +27,8 @@ pub struct Series<'a> {
     pub points: Vec<(f64, f64)>,
     pub color: RGBColor,
     pub line: bool,
+    /// A label per point, written beside it (empty: none).
+    pub labels: &'a [String],
 }
 
 /// A log–log (or lin–log) scatter/line plot written as PNG.
@@ -99,6 +101,14 @@ pub fn xy_plot(
                 c.draw_series(p.iter().map(|&q| Circle::new(q, 4, color.filled())))?
                     .label(s.name)
                     .legend(move |(x, y)| Circle::new((x + 8, y), 4, color.filled()));
+                // Labels beside their points (the same filter as the points, pairwise).
+                let labelled = s.points.iter().zip(s.labels).filter(|((x, y), _)| {
+                    x.is_finite() && y.is_finite() && *y > 0.0 && (!log_x || *x > 0.0)
+                });
+                c.draw_series(labelled.map(|(&q, text)| {
+                    EmptyElement::at(q)
+                        + Text::new(text.clone(), (6, -4), ("sans-serif", 11).into_font().color(&color))
+                }))?;
             }
             c.configure_series_labels()
                 .background_style(WHITE.mix(0.85))

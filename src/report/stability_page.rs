@@ -162,6 +162,7 @@ fn plot(path: &Path, fam: &str, unit: &str, rows: &[Row]) -> std::io::Result<()>
             points: p.clone(),
             color: *c,
             line: *line,
+            labels: &[],
         })
         .collect();
     plot_atomically(path, |p| {

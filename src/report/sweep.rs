@@ -584,6 +584,7 @@ pub fn write_summary(scene: &Scene, rows: &[Row], out: &Path) -> Result<PathBuf,
                 points: rs.iter().map(|r| f(r)).collect(),
                 color: colors[i % colors.len()],
                 line: true,
+                labels: &[],
             })
             .collect()
     };

@@ -130,6 +130,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                         .collect(),
                     color: blue,
                     line: true,
+                    labels: &[],
                 },
                 Series {
                     name: "p95",
@@ -140,6 +141,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                         .collect(),
                     color: orange,
                     line: true,
+                    labels: &[],
                 },
                 Series {
                     name: "p99",
@@ -150,6 +152,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                         .collect(),
                     color: green,
                     line: true,
+                    labels: &[],
                 },
                 Series {
                     name: "max",
@@ -160,6 +163,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                         .collect(),
                     color: red,
                     line: true,
+                    labels: &[],
                 },
             ],
             true,
@@ -186,12 +190,14 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                         points: by_vertices(&r.levels),
                         color: blue,
                         line: true,
+                        labels: &[],
                     },
                     Series {
                         name: "error rule (targets)",
                         points: by_vertices(&r.error_rule),
                         color: orange,
                         line: true,
+                        labels: &[],
                     },
                 ],
                 true,
@@ -199,10 +205,24 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
         })?;
     }
     plot_atomically(&dir.join("pareto.png"), |p| {
+        let labels = |method: &str| -> Vec<String> {
+            r.headline
+                .iter()
+                .filter(|h| h.method == method)
+                .map(|h| h.label.clone())
+                .collect()
+        };
+        let (fwd_labels, gpu_labels) = (labels("forward"), labels("forward-gpu"));
         let fwd: Vec<(f64, f64)> = r
             .headline
             .iter()
             .filter(|h| h.method == "forward")
+            .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95))
+            .collect();
+        let gpu: Vec<(f64, f64)> = r
+            .headline
+            .iter()
+            .filter(|h| h.method == "forward-gpu")
             .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95))
             .collect();
         // The reference is exact: drawn at the floor of the axis (1e-3 px) for visibility.
@@ -223,12 +243,21 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                     points: fwd,
                     color: blue,
                     line: false,
+                    labels: &fwd_labels,
+                },
+                Series {
+                    name: "forward, GPU",
+                    points: gpu,
+                    color: green,
+                    line: false,
+                    labels: &gpu_labels,
                 },
                 Series {
                     name: "reference (exact; shown at 1e-3 px)",
                     points: reference,
                     color: red,
                     line: false,
+                    labels: &[],
                 },
             ],
             true,
@@ -251,6 +280,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                             .collect(),
                         color: red,
                         line: true,
+                        labels: &[],
                     },
                     Series {
                         name: "frame p95, CPVV",
@@ -261,6 +291,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                             .collect(),
                         color: orange,
                         line: true,
+                        labels: &[],
                     },
                     Series {
                         name: "frame p95, full projection",
@@ -271,6 +302,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                             .collect(),
                         color: blue,
                         line: true,
+                        labels: &[],
                     },
                 ],
                 false,
@@ -292,6 +324,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                             .collect(),
                         color: blue,
                         line: true,
+                        labels: &[],
                     },
                     Series {
                         name: "projection speed-up vs full",
@@ -307,6 +340,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                             .collect(),
                         color: green,
                         line: true,
+                        labels: &[],
                     },
                 ],
                 false,
@@ -569,7 +603,11 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             h.reflection_time.as_ref().map_or("—".into(), ms)
         );
     }
-    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "\nGPU rows (`forward-gpu`: projection kernel and rasteriser on the GPU, shading on the CPU; f32, or refined in double-f32): {}.\n",
+        r.gpu
+    );
     for f in &r.fastest {
         let _ = writeln!(
             s,
