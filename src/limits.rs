@@ -62,6 +62,16 @@ pub const FORWARD_BYTES_PER_VERTEX: u64 = 1200;
 /// (`render --outputs rgb`), 1 450 (`bench forward`).
 pub const FORWARD_RGB_BYTES_PER_VERTEX: u64 = 1600;
 
+/// What the GPU path adds per pixel (`--device gpu`): the visibility targets (triangle, depth
+/// out, depth test: 12 B, in host memory under a software driver), their read-back buffers
+/// (8 B), the host's copies (12 B) and the mask (5 B), rounded up.
+pub const GPU_BYTES_PER_PIXEL: u64 = 64;
+
+/// What the GPU path adds per virtual vertex: the kernel's input and output (32 B each), its
+/// read-back (32 B), the mirror-frame copy (24 B), the rasteriser's vertices (20 B for each of
+/// a triangle's corners, about two triangles per vertex), rounded up.
+pub const GPU_BYTES_PER_VERTEX: u64 = 256;
+
 /// Bytes the virtual mesh alone holds per vertex (`check`; measured 95).
 pub const MESH_BYTES_PER_VERTEX: u64 = 128;
 

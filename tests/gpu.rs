@@ -242,3 +242,34 @@ fn without_an_adapter_gpu_is_an_error_and_auto_falls_back() {
     );
     assert!(auto_out.join("forward/frame_0001/rgb.png").exists());
 }
+
+/// `auto` takes a hardware adapter only: with a software one (lavapipe) it renders on the CPU and
+/// says why; `--device gpu` takes the software adapter.
+#[test]
+fn auto_leaves_a_software_adapter_to_device_gpu() {
+    let Some(ctx) = context() else { return };
+    if ctx.adapter.device_type != catoptric::gpu::AdapterType::Cpu {
+        eprintln!("skipped: {} is a hardware adapter", ctx.adapter_name());
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_catoptric"))
+            .args(["render", "scenes/toy_room.toml", "--frames", "0", "--outputs", "rgb", "--out"])
+            .arg(dir.path())
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("a software rasteriser (--device gpu uses it)"), "{err}");
+    let json = std::fs::read_to_string(dir.path().join("forward/frame_0000/frame.json")).unwrap();
+    assert!(!json.contains("gpu_vertices_cpu_fallback"));
+    let o = run(&["--device", "gpu"]);
+    assert_eq!(o.status.code(), Some(0));
+    let json = std::fs::read_to_string(dir.path().join("forward/frame_0000/frame.json")).unwrap();
+    assert!(json.contains("\"gpu_vertices_cpu_fallback\": 1,"), "{json}");
+}

@@ -201,6 +201,10 @@ pub struct SweepArgs {
     /// Output directory (default: reports/<scene>/sweep).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Where the forward renderer's projection and visibility run (auto: the GPU when a
+    /// Vulkan adapter exists). Part of the sweep's definition.
+    #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+    pub device: DeviceArg,
     /// Keep the rows already written and run only the missing configurations.
     #[arg(long)]
     pub resume: bool,

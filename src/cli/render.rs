@@ -50,6 +50,7 @@ pub fn render(a: RenderArgs) -> CmdResult {
         ("--solver", a.solver.is_some()),
         ("--precision", a.precision.is_some()),
         ("--outputs", a.outputs.is_some()),
+        ("--device", a.device.is_some()),
     ];
     let reference_only = [("--spp", a.spp.is_some()), ("--seed", a.seed.is_some())];
     let (other, not_here) = match a.method {
@@ -61,22 +62,37 @@ pub fn render(a: RenderArgs) -> CmdResult {
             "{flag} applies to --method {other} only"
         )));
     }
-    within_budget(
-        catoptric::limits::scene_footprint(
-            &scene,
-            catoptric::limits::scene_pixels(&scene),
-            catoptric::limits::PixelCost::Frame,
-            match a.method {
-                MethodArg::Forward => Some(&scene),
-                MethodArg::Reference => None,
-            },
-            match a.outputs {
-                Some(OutputsArg::Rgb) => catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX,
-                _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
-            },
-        ),
-        format!("render {}", a.scene.display()),
-    )?;
+    // The device first: the GPU path's buffers count in the memory budget.
+    let device = match a.method {
+        MethodArg::Forward => {
+            let (device, note) = device_of(a.device.unwrap_or_default())
+                .resolve()
+                .map_err(|e| CliError::Failure(e.into()))?;
+            if let Some(note) = note {
+                eprintln!("render: {note}");
+            }
+            device
+        }
+        MethodArg::Reference => catoptric::gpu::Device::Cpu,
+    };
+    let mut footprint = catoptric::limits::scene_footprint(
+        &scene,
+        catoptric::limits::scene_pixels(&scene),
+        catoptric::limits::PixelCost::Frame,
+        match a.method {
+            MethodArg::Forward => Some(&scene),
+            MethodArg::Reference => None,
+        },
+        match a.outputs {
+            Some(OutputsArg::Rgb) => catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX,
+            _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
+        },
+    );
+    if device == catoptric::gpu::Device::Gpu {
+        footprint.bytes_per_pixel += catoptric::limits::GPU_BYTES_PER_PIXEL;
+        footprint.bytes_per_vertex += catoptric::limits::GPU_BYTES_PER_VERTEX;
+    }
+    within_budget(footprint, format!("render {}", a.scene.display()))?;
     let spp = a.spp.unwrap_or(1);
     if spp == 0 || spp > 4096 {
         return Err(input(anyhow::anyhow!(
@@ -111,15 +127,8 @@ pub fn render(a: RenderArgs) -> CmdResult {
                 },
                 cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
                 precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
-                device: device_of(a.device.unwrap_or_default()),
+                device,
             };
-            let (_, note) = params
-                .device
-                .resolve()
-                .map_err(|e| CliError::Failure(e.into()))?;
-            if let Some(note) = note {
-                eprintln!("render: {note}");
-            }
             let mut r = ForwardRenderer::new(&scene, params).map_err(|e| match e {
                 catoptric::forward::ForwardError::Tessellate(t) => input(in_scene(&a.scene, t)),
                 other => forward_error(other),

@@ -100,7 +100,14 @@ pub fn sweep(a: SweepArgs) -> CmdResult {
                 "--tessellation needs positive levels and --repeats a positive count"
             )));
         }
+        let (device, note) = device_of(a.device)
+            .resolve()
+            .map_err(|e| CliError::Failure(e.into()))?;
+        if let Some(note) = note {
+            eprintln!("sweep: {note}");
+        }
         let spec = SweepSpec {
+            device,
             tessellation: a.tessellation.clone(),
             targets: a.targets.clone(),
             cpvv_refresh: a
@@ -224,6 +231,15 @@ fn slurm_job(
     if let Some(f) = a.frames {
         sweep_args.extend(["--frames".into(), f.to_string()]);
     }
+    // The device this machine resolved: every task runs on it, or fails saying why.
+    sweep_args.extend([
+        "--device".into(),
+        match spec.device {
+            catoptric::gpu::Device::Gpu => "gpu",
+            _ => "cpu",
+        }
+        .into(),
+    ]);
     let absolute = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
     let job = catoptric::report::slurm::SlurmJob {
         exe: std::env::current_exe()

@@ -9,8 +9,8 @@
 //!   `src/gpu/project.wgsl`) in f32 or f32 refined by double-f32 Newton steps
 //!   ([`GpuPrecision`]).
 //!
-//! Which machine runs a command is a [`Device`]: `cpu`, `gpu`, or `auto` (the GPU when an adapter
-//! exists, else the CPU, saying so once).
+//! Which machine runs a command is a [`Device`]: `cpu`, `gpu`, or `auto` (the GPU when a hardware
+//! adapter exists, else the CPU, saying so once).
 
 pub mod project;
 pub mod raster;
@@ -20,6 +20,8 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 use thiserror::Error;
 
+/// The adapter's kind (wgpu's: discrete, integrated, virtual, CPU, other).
+pub use wgpu::DeviceType as AdapterType;
 pub use project::{GpuPoint, GpuProjection, GpuStatus, Projector, Unsettled};
 
 /// How long one submission may take before the device is declared hung.
@@ -50,20 +52,29 @@ pub enum GpuError {
 pub enum Device {
     Cpu,
     Gpu,
-    /// The GPU when an adapter exists, else the CPU.
+    /// The GPU when a hardware adapter exists, else the CPU.
     #[default]
     Auto,
 }
 
 impl Device {
-    /// The device to use: `Gpu` and `Cpu` as given; `Auto` the GPU when [`context`] finds an
-    /// adapter, else the CPU with the reason (to be said once).
+    /// The device to use: `Gpu` and `Cpu` as given (`Gpu` takes any adapter, a software one
+    /// such as lavapipe too); `Auto` the GPU when [`context`] finds a hardware adapter, else the
+    /// CPU with the reason (to be said once). A software Vulkan driver runs on the CPU cores the
+    /// CPU path already uses, slower than it: `auto` leaves it to `--device gpu`.
     pub fn resolve(self) -> Result<(Device, Option<String>), GpuError> {
         match self {
             Device::Cpu => Ok((Device::Cpu, None)),
             Device::Gpu => context().map(|_| (Device::Gpu, None)),
             Device::Auto => match context() {
-                Ok(_) => Ok((Device::Gpu, None)),
+                Ok(c) if c.adapter.device_type != wgpu::DeviceType::Cpu => Ok((Device::Gpu, None)),
+                Ok(c) => Ok((
+                    Device::Cpu,
+                    Some(format!(
+                        "running on the CPU: the only GPU adapter is {}, a software rasteriser (--device gpu uses it)",
+                        c.adapter_name()
+                    )),
+                )),
                 Err(e) => Ok((Device::Cpu, Some(format!("running on the CPU: {e}")))),
             },
         }

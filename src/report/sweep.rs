@@ -43,6 +43,9 @@ pub struct SweepSpec {
     /// Frames of the camera path for CPVV configurations.
     pub frames: u32,
     pub repeats: usize,
+    /// Where the forward renderer's projection and visibility run (resolved: `Cpu` or `Gpu`;
+    /// part of the definition, so that rows of the two are never merged into one sweep).
+    pub device: crate::gpu::Device,
 }
 
 impl SweepSpec {
@@ -51,7 +54,7 @@ impl SweepSpec {
     /// frames (not the repeats, which only change timings).
     pub fn definition(&self, scene: &Scene) -> String {
         let text = format!(
-            "{}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{}|{:?}",
+            "{}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{}|{:?}{}",
             scene.name,
             scene.camera,
             scene.mirror,
@@ -70,7 +73,12 @@ impl SweepSpec {
                 .map(|&o| occlusion_name(o))
                 .collect::<Vec<_>>(),
             self.frames,
-            self.targets
+            self.targets,
+            // The CPU's definitions are those of the sweeps before the GPU path.
+            match self.device {
+                crate::gpu::Device::Gpu => "|gpu",
+                _ => "",
+            }
         );
         let hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
             (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
@@ -138,6 +146,8 @@ pub struct Row {
     pub frame_ms_ci95_high: f64,
     pub reflection_ms_median: f64,
     pub project_ms_median: f64,
+    /// "cpu" or "gpu" ([`SweepSpec::device`]).
+    pub device: String,
 }
 
 /// Columns of a row that do not depend on timing (for determinism checks).
@@ -260,8 +270,7 @@ fn occlusion_name(o: Occlusion) -> &'static str {
 fn measure(
     scene: &Scene,
     cfg: &Config,
-    frames: u32,
-    repeats: usize,
+    (frames, repeats, device): (u32, usize, crate::gpu::Device),
     references: &mut BTreeMap<u32, Frame>,
 ) -> Result<Row, SweepError> {
     let s = configured(scene, cfg);
@@ -269,6 +278,7 @@ fn measure(
         solver: cfg.solver,
         occlusion: cfg.occlusion,
         cpvv: Some(cfg.cpvv_refresh.is_some()),
+        device,
         ..Default::default()
     };
     let n = if cfg.cpvv_refresh.is_some() {
@@ -333,6 +343,10 @@ fn measure(
         frame_ms_ci95_high: 1e3 * t.ci95_high_s,
         reflection_ms_median: 1e3 * Timing::of(&refl).median_s,
         project_ms_median: 1e3 * Timing::of(&proj).median_s,
+        device: match device {
+            crate::gpu::Device::Gpu => "gpu".into(),
+            _ => "cpu".into(),
+        },
     })
 }
 
@@ -415,7 +429,12 @@ pub fn run_sweep(
         let row = Row {
             definition: definition.clone(),
             configurations,
-            ..measure(scene, cfg, spec.frames, spec.repeats, &mut references)?
+            ..measure(
+                scene,
+                cfg,
+                (spec.frames, spec.repeats, spec.device),
+                &mut references,
+            )?
         };
         rows.push(row);
         rows.sort_by_key(|r| r.config);
