@@ -66,13 +66,17 @@ impl Device {
         match self {
             Device::Cpu => Ok((Device::Cpu, None)),
             Device::Gpu => context().map(|_| (Device::Gpu, None)),
-            Device::Auto => match context() {
-                Ok(c) if c.adapter.device_type != wgpu::DeviceType::Cpu => Ok((Device::Gpu, None)),
-                Ok(c) => Ok((
+            // The adapter is looked at before any device is opened: a software driver's device
+            // reserves hundreds of MB of address space that a CPU run under a memory limit needs.
+            Device::Auto => match probe() {
+                Ok(info) if info.device_type != wgpu::DeviceType::Cpu => {
+                    context().map(|_| (Device::Gpu, None))
+                }
+                Ok(info) => Ok((
                     Device::Cpu,
                     Some(format!(
-                        "running on the CPU: the only GPU adapter is {}, a software rasteriser (--device gpu uses it)",
-                        c.adapter_name()
+                        "running on the CPU: the only GPU adapter is {} ({:?}, {:?}), a software rasteriser (--device gpu uses it)",
+                        info.name, info.backend, info.device_type
                     )),
                 )),
                 Err(e) => Ok((Device::Cpu, Some(format!("running on the CPU: {e}")))),
@@ -106,6 +110,33 @@ pub struct Context {
     uncaptured: Arc<Mutex<Option<GpuError>>>,
 }
 
+fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor {
+        backends: wgpu::Backends::VULKAN,
+        flags: wgpu::InstanceFlags::empty(),
+        ..wgpu::InstanceDescriptor::new_without_display_handle()
+    })
+}
+
+fn adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter, GpuError> {
+    pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        force_fallback_adapter: false,
+        compatible_surface: None,
+        apply_limit_buckets: false,
+    }))
+    .map_err(|_| GpuError::NoAdapter)
+}
+
+/// The adapter [`context`] would open, without opening a device (once per process; the
+/// instance is dropped after).
+pub fn probe() -> Result<wgpu::AdapterInfo, GpuError> {
+    static PROBE: OnceLock<Result<wgpu::AdapterInfo, GpuError>> = OnceLock::new();
+    PROBE
+        .get_or_init(|| adapter(&instance()).map(|a| a.get_info()))
+        .clone()
+}
+
 /// The process's GPU context, created on first use (creating a device takes a while; every
 /// renderer and benchmark shares one).
 pub fn context() -> Result<&'static Context, GpuError> {
@@ -124,18 +155,7 @@ impl Context {
     /// Finds a Vulkan adapter (a discrete or integrated GPU before a CPU one) and opens a device
     /// with timestamp queries where the adapter has them.
     pub fn new() -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
-            backends: wgpu::Backends::VULKAN,
-            flags: wgpu::InstanceFlags::empty(),
-            ..wgpu::InstanceDescriptor::new_without_display_handle()
-        });
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            force_fallback_adapter: false,
-            compatible_surface: None,
-            apply_limit_buckets: false,
-        }))
-        .map_err(|_| GpuError::NoAdapter)?;
+        let adapter = adapter(&instance())?;
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let mut required_features = wgpu::Features::empty();
