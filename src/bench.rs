@@ -284,7 +284,10 @@ pub fn bench_solvers_gpu(
                 Target::Direction(_) => None,
             })
             .collect();
-        for (precision, name) in [(GpuPrecision::F32, "f32"), (GpuPrecision::Refined, "refined")] {
+        for (precision, name) in [
+            (GpuPrecision::F32, "f32"),
+            (GpuPrecision::Refined, "refined"),
+        ] {
             let label = format!("gpu-kernel {} positive {name}", case.name());
             if !filter
                 .split_whitespace()

@@ -50,6 +50,9 @@ pub struct Frame {
     /// Seconds per stage.
     pub timings: BTreeMap<String, f64>,
     pub counters: BTreeMap<String, u64>,
+    /// The camera the frame was rendered from (written into `frame.json`, read back by
+    /// `render --camera-from`).
+    pub camera: Option<crate::scene::Camera>,
 }
 
 pub const NONE: DVec3 = DVec3::splat(f64::NAN);
@@ -88,6 +91,7 @@ impl Frame {
             predicted_error_px: vec![f32::NAN; m],
             timings: BTreeMap::new(),
             counters: BTreeMap::new(),
+            camera: None,
         }
     }
 
@@ -242,6 +246,8 @@ impl Frame {
             mirror_pixels: Option<usize>,
             timings_s: &'a BTreeMap<String, f64>,
             counters: &'a BTreeMap<String, u64>,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            camera: Option<crate::scene::Camera>,
         }
         let meta = Meta {
             width: self.width,
@@ -250,6 +256,7 @@ impl Frame {
             mirror_pixels: (self.outputs == Outputs::All).then(|| self.mirror_pixels()),
             timings_s: &self.timings,
             counters: &self.counters,
+            camera: self.camera,
         };
         let json = serde_json::to_vec_pretty(&meta).map_err(std::io::Error::other)?;
         write_atomically(&dir.join("frame.json"), &json)

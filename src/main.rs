@@ -68,7 +68,14 @@ fn main() -> ExitCode {
                     only,
                     device,
                 },
-        } => cli::bench_solvers_cmd(json, points, repeats, seed, &only, cli::args::device_of(device)),
+        } => cli::bench_solvers_cmd(
+            json,
+            points,
+            repeats,
+            seed,
+            &only,
+            cli::args::device_of(device),
+        ),
         Command::Bench {
             what:
                 cli::args::BenchWhat::Forward {

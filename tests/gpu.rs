@@ -98,7 +98,11 @@ fn gpu_points_match_the_f64_solver() {
             let a = agreement(case, precision, &proj);
             eprintln!("{} {precision:?}: {a:?}", case.name());
             assert_eq!(a.disagree, 0, "{} {precision:?}: {a:?}", case.name());
-            assert!(a.both > a.points / 2, "{} {precision:?}: {a:?}", case.name());
+            assert!(
+                a.both > a.points / 2,
+                "{} {precision:?}: {a:?}",
+                case.name()
+            );
             assert!(
                 a.unsettled_visible * 200 <= a.points,
                 "{} {precision:?}: {a:?}",
@@ -110,11 +114,9 @@ fn gpu_points_match_the_f64_solver() {
                     "{} f32: {a:?}",
                     case.name()
                 ),
-                GpuPrecision::Refined => assert!(
-                    a.worst_relative <= 1e-9,
-                    "{} refined: {a:?}",
-                    case.name()
-                ),
+                GpuPrecision::Refined => {
+                    assert!(a.worst_relative <= 1e-9, "{} refined: {a:?}", case.name())
+                }
             }
         }
     }
@@ -164,7 +166,9 @@ fn gpu_frames_match_cpu_frames() {
                 .filter(|&&k| cpu.object[k] == gpu.object[k])
                 .count();
             let share = same as f64 / mirror.len() as f64;
-            let all_same = (0..cpu.len()).filter(|&k| cpu.object[k] == gpu.object[k]).count();
+            let all_same = (0..cpu.len())
+                .filter(|&k| cpu.object[k] == gpu.object[k])
+                .count();
             let rgb_max = cpu
                 .rgb
                 .iter()
@@ -222,7 +226,14 @@ fn without_an_adapter_gpu_is_an_error_and_auto_falls_back() {
     let dir = tempfile::tempdir().unwrap();
     let gpu_out = dir.path().join("gpu");
     let o = catoptric_without_vulkan(
-        &["render", "scenes/toy_room.toml", "--frames", "1", "--device", "gpu"],
+        &[
+            "render",
+            "scenes/toy_room.toml",
+            "--frames",
+            "1",
+            "--device",
+            "gpu",
+        ],
         &gpu_out,
     );
     let err = String::from_utf8_lossy(&o.stderr);
@@ -231,7 +242,14 @@ fn without_an_adapter_gpu_is_an_error_and_auto_falls_back() {
     assert!(!gpu_out.exists());
     let auto_out = dir.path().join("auto");
     let o = catoptric_without_vulkan(
-        &["render", "scenes/toy_room.toml", "--frames", "1", "--outputs", "rgb"],
+        &[
+            "render",
+            "scenes/toy_room.toml",
+            "--frames",
+            "1",
+            "--outputs",
+            "rgb",
+        ],
         &auto_out,
     );
     let err = String::from_utf8_lossy(&o.stderr);
@@ -255,7 +273,15 @@ fn auto_leaves_a_software_adapter_to_device_gpu() {
     let dir = tempfile::tempdir().unwrap();
     let run = |extra: &[&str]| {
         Command::new(env!("CARGO_BIN_EXE_catoptric"))
-            .args(["render", "scenes/toy_room.toml", "--frames", "0", "--outputs", "rgb", "--out"])
+            .args([
+                "render",
+                "scenes/toy_room.toml",
+                "--frames",
+                "0",
+                "--outputs",
+                "rgb",
+                "--out",
+            ])
             .arg(dir.path())
             .args(extra)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -265,7 +291,10 @@ fn auto_leaves_a_software_adapter_to_device_gpu() {
     let o = run(&[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{err}");
-    assert!(err.contains("a software rasteriser (--device gpu uses it)"), "{err}");
+    assert!(
+        err.contains("a software rasteriser (--device gpu uses it)"),
+        "{err}"
+    );
     let json = std::fs::read_to_string(dir.path().join("forward/frame_0000/frame.json")).unwrap();
     assert!(!json.contains("gpu_vertices_cpu_fallback"));
     let o = run(&["--device", "gpu"]);

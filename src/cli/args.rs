@@ -279,6 +279,10 @@ pub struct RenderArgs {
     /// `catoptric export mitsuba` gives Mitsuba.
     #[arg(long)]
     pub unlit: bool,
+    /// Render from the camera recorded in a `frame.json` (a `render`'s, or the viewer's F12),
+    /// its size included, instead of the scene's camera and path.
+    #[arg(long, value_name = "FRAME.json")]
+    pub camera_from: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]

@@ -36,6 +36,10 @@ pub fn render(a: RenderArgs) -> CmdResult {
     if a.unlit {
         scene.lights.clear();
     }
+    if let Some(path) = &a.camera_from {
+        scene.camera = camera_from(path)?;
+        scene.camera_path = catoptric::scene::CameraPath::Static;
+    }
     let (f0, f1) = a.frames.unwrap_or((0, scene.frames));
     if f1 > scene.frames {
         return Err(input(anyhow::anyhow!(
@@ -193,4 +197,20 @@ pub fn export_mitsuba(
     })?;
     eprintln!("Mitsuba scene → {}", xml.display());
     Ok(())
+}
+
+/// The camera of a `frame.json` (`render --camera-from`); a bad file is bad input (exit 2).
+pub fn camera_from(path: &std::path::Path) -> Result<catoptric::scene::Camera, CliError> {
+    const MAX_BYTES: u64 = 1 << 20;
+    let bad = |m: String| CliError::Input(anyhow::anyhow!("{}: {m}", path.display()));
+    let len = std::fs::metadata(path)
+        .map_err(|e| bad(format!("cannot read: {e}")))?
+        .len();
+    if len > MAX_BYTES {
+        return Err(bad(format!(
+            "{len} bytes: a frame.json is at most {MAX_BYTES}"
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    catoptric::scene::Camera::from_frame_json(&text).map_err(bad)
 }

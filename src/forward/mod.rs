@@ -178,6 +178,8 @@ pub struct ForwardRenderer<'a> {
     refined_this_frame: bool,
     /// Stage 1 on the GPU (`ForwardParams::device`).
     gpu: Option<GpuStage>,
+    /// The camera that replaces the scene's ([`ForwardRenderer::set_view`]).
+    view: Option<Camera>,
 }
 
 /// What the solver found for one vertex ([`solved_from`]).
@@ -293,8 +295,13 @@ impl<'a> ForwardRenderer<'a> {
         let mut mesh = tessellate(scene)?;
         let coarse = (scene.tessellation.rule == Rule::Error).then(|| mesh.clone());
         let (refinement, split_keys) = if coarse.is_some() {
-            let (stats, keys) =
-                refine::refine_following(scene, &mut mesh, 0, params.solver, &Default::default());
+            let (stats, keys) = refine::refine_following(
+                scene,
+                &mut mesh,
+                (0, scene.camera_at(0)),
+                params.solver,
+                &Default::default(),
+            );
             (Some(stats), keys)
         } else {
             Default::default()
@@ -348,7 +355,21 @@ impl<'a> ForwardRenderer<'a> {
             cpvv_params: cpvv,
             refined_this_frame: true,
             gpu,
+            view: None,
         })
+    }
+
+    /// The camera of frame `frame`: the view set by [`ForwardRenderer::set_view`], else the
+    /// scene's (its camera path at `frame`).
+    pub fn camera_at(&self, frame: u32) -> Camera {
+        self.view.unwrap_or_else(|| self.scene.camera_at(frame))
+    }
+
+    /// Renders from `view` instead of the scene's camera from now on (`None`: the scene's
+    /// again); the interactive viewer's camera. Frames keep their meaning for animation, and
+    /// CPVV and the error rule follow the view as they follow a camera path.
+    pub fn set_view(&mut self, view: Option<Camera>) {
+        self.view = view;
     }
 
     /// Where stage 1 runs: "cpu", or "gpu: " and the adapter's name.
@@ -370,7 +391,7 @@ impl<'a> ForwardRenderer<'a> {
         let Some(coarse) = &self.coarse else {
             return;
         };
-        let cam = self.scene.camera_at(frame);
+        let cam = self.camera_at(frame);
         let animated = self.scene.objects.iter().any(|o| o.animation.is_some());
         let p = self.cpvv_params;
         let due = match self.refined_at {
@@ -390,7 +411,7 @@ impl<'a> ForwardRenderer<'a> {
         let (stats, keys) = refine::refine_following(
             self.scene,
             &mut mesh,
-            frame,
+            (frame, cam),
             self.params.solver,
             &self.split_keys,
         );
@@ -412,7 +433,7 @@ impl<'a> ForwardRenderer<'a> {
     /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the
     /// previous ones).
     pub fn render(&mut self, frame: u32) -> Frame {
-        let cam = self.scene.camera_at(frame);
+        let cam = self.camera_at(frame);
         let mut out = Frame::new(cam.width, cam.height);
         self.render_into(frame, &mut out);
         out

@@ -6,7 +6,7 @@ impl ForwardRenderer<'_> {
     /// [`ForwardRenderer::render_into`] on a thread of rayon's pool, timed from `t_start`.
     pub(super) fn render_on_worker(&mut self, frame: u32, out: &mut Frame, t_start: Instant) {
         let scene = self.scene;
-        let cam = scene.camera_at(frame);
+        let cam = self.camera_at(frame);
         assert_eq!(
             (out.width, out.height),
             (cam.width, cam.height),
@@ -14,6 +14,7 @@ impl ForwardRenderer<'_> {
         );
         out.timings.clear();
         out.counters.clear();
+        out.camera = Some(cam);
         let mut scratch = std::mem::take(&mut self.scratch);
         let t_refine = Instant::now();
         self.follow_view(frame);

@@ -218,7 +218,8 @@ pub(super) fn visibility_gpu(
     buf.tri.reserve(n);
     for j in r0..r1 {
         let row = (j * width + c0) as usize;
-        buf.depth.extend_from_slice(&vis.depth[row..row + cw as usize]);
+        buf.depth
+            .extend_from_slice(&vis.depth[row..row + cw as usize]);
         buf.tri.extend(
             vis.tri[row..row + cw as usize]
                 .iter()

@@ -20,9 +20,9 @@ use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 use thiserror::Error;
 
+pub use project::{GpuPoint, GpuProjection, GpuStatus, Projector, Unsettled};
 /// The adapter's kind (wgpu's: discrete, integrated, virtual, CPU, other).
 pub use wgpu::DeviceType as AdapterType;
-pub use project::{GpuPoint, GpuProjection, GpuStatus, Projector, Unsettled};
 
 /// How long one submission may take before the device is declared hung.
 pub const WAIT_TIMEOUT: Duration = Duration::from_secs(60);
@@ -39,7 +39,11 @@ pub enum GpuError {
     #[error("the GPU is out of memory: {0}")]
     OutOfMemory(String),
     #[error("{what} needs {bytes} bytes in one GPU buffer, above the adapter's limit of {limit}")]
-    TooLarge { what: String, bytes: u64, limit: u64 },
+    TooLarge {
+        what: String,
+        bytes: u64,
+        limit: u64,
+    },
     #[error("the GPU did not finish within {0:?}")]
     Timeout(Duration),
     #[error("GPU error: {0}")]
@@ -141,7 +145,10 @@ pub fn probe() -> Result<wgpu::AdapterInfo, GpuError> {
 /// renderer and benchmark shares one).
 pub fn context() -> Result<&'static Context, GpuError> {
     static CONTEXT: OnceLock<Result<Context, GpuError>> = OnceLock::new();
-    CONTEXT.get_or_init(Context::new).as_ref().map_err(Clone::clone)
+    CONTEXT
+        .get_or_init(Context::new)
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 pub(crate) fn from_wgpu(e: wgpu::Error) -> GpuError {

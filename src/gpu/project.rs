@@ -197,7 +197,8 @@ impl Projector {
         // Outside K: F > 0, or (a two-sheet hyperboloid) across its centre from the mirror's
         // sheet, in the other sheet's bowl (the classic catadioptric camera at the far focus).
         let outside = s.value(crate::real::V3::from_dvec3(eye)) > 0.0
-            || s.mirror_sheet().is_some_and(|(z0, side)| (eye.z - z0) * side < 0.0);
+            || s.mirror_sheet()
+                .is_some_and(|(z0, side)| (eye.z - z0) * side < 0.0);
         s.occlusion_impossible() && outside
     }
 

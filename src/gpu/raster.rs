@@ -129,10 +129,7 @@ impl Rasterizer {
                         module: &module,
                         entry_point: Some("fs"),
                         compilation_options: Default::default(),
-                        targets: &[
-                            Some(TRI_FORMAT.into()),
-                            Some(DEPTH_OUT_FORMAT.into()),
-                        ],
+                        targets: &[Some(TRI_FORMAT.into()), Some(DEPTH_OUT_FORMAT.into())],
                     }),
                     multiview_mask: None,
                     cache: None,
@@ -198,7 +195,8 @@ impl Rasterizer {
         let vbytes = std::mem::size_of_val(verts) as u64;
         let vbuf = ctx.buffer("raster vertices", vbytes, U::VERTEX | U::COPY_DST)?;
         if !verts.is_empty() {
-            ctx.queue.write_buffer(&vbuf, 0, bytemuck::cast_slice(verts));
+            ctx.queue
+                .write_buffer(&vbuf, 0, bytemuck::cast_slice(verts));
         }
         let bind = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("raster"),
@@ -234,7 +232,11 @@ impl Rasterizer {
         };
         use wgpu::TextureUsages as T;
         let tri_tex = texture("tri", TRI_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC);
-        let depth_out = texture("depth out", DEPTH_OUT_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC);
+        let depth_out = texture(
+            "depth out",
+            DEPTH_OUT_FORMAT,
+            T::RENDER_ATTACHMENT | T::COPY_SRC,
+        );
         let depth_tex = texture("depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(super::from_wgpu(e));

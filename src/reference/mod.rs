@@ -429,6 +429,7 @@ pub fn render_into(
         (cam.width, cam.height),
         "frame size"
     );
+    frame.camera = Some(*cam);
     frame.timings.clear();
     frame.counters.clear();
     let start = Instant::now();

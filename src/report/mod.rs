@@ -307,10 +307,14 @@ pub fn analyze(
 
     // The forward renderer at the scene's settings, both occlusion modes.
     progress("forward (scene settings)");
-    let (forward, fwd_time, fwd_refl, r) = timed_forward(scene, forward_params(Occlusion::Exact, false), opts.repeats)?;
+    let (forward, fwd_time, fwd_refl, r) =
+        timed_forward(scene, forward_params(Occlusion::Exact, false), opts.repeats)?;
     let (main, error_images) = compare_frames(mirror, &cam, &forward, &reference);
-    let (painter_frame, painter_time, painter_refl, _) =
-        timed_forward(scene, forward_params(Occlusion::Painter, false), opts.repeats)?;
+    let (painter_frame, painter_time, painter_refl, _) = timed_forward(
+        scene,
+        forward_params(Occlusion::Painter, false),
+        opts.repeats,
+    )?;
     let (painter, _) = compare_frames(mirror, &cam, &painter_frame, &reference);
 
     // Per vertex: the reflection points the forward renderer used, against the reference solver.
@@ -533,7 +537,12 @@ pub fn analyze(
                     name = r.device_name();
                     let (c, _) = compare_frames(mirror, &cam, &f, &reference);
                     headline.push(HeadlineRow {
-                        label: format!("{label} {}", what.replace("scene settings", "scene").replace("error rule, target ", "err ").replace(" px", "")),
+                        label: format!(
+                            "{label} {}",
+                            what.replace("scene settings", "scene")
+                                .replace("error rule, target ", "err ")
+                                .replace(" px", "")
+                        ),
                         method: "forward-gpu".into(),
                         setting: format!(
                             "{label}, {what}, exact occlusion ({} of {} vertices on the CPU)",

@@ -107,7 +107,11 @@ pub fn xy_plot(
                 });
                 c.draw_series(labelled.map(|(&q, text)| {
                     EmptyElement::at(q)
-                        + Text::new(text.clone(), (6, -4), ("sans-serif", 11).into_font().color(&color))
+                        + Text::new(
+                            text.clone(),
+                            (6, -4),
+                            ("sans-serif", 11).into_font().color(&color),
+                        )
                 }))?;
             }
             c.configure_series_labels()

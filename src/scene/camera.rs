@@ -11,7 +11,7 @@
 use glam::DVec3;
 
 /// A pinhole camera (world units, degrees, pixels).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Camera {
     pub eye: DVec3,
     pub target: DVec3,
@@ -22,6 +22,57 @@ pub struct Camera {
 }
 
 impl Camera {
+    /// The camera a `frame.json` records (`render`'s, the viewer's F12), checked as a scene's
+    /// camera is: finite, the target away from the eye, `up` not along the view, the field of
+    /// view in (0°, 180°), 1 to [`super::MAX_PIXELS`] pixels. The error names the field.
+    pub fn from_frame_json(text: &str) -> Result<Camera, String> {
+        let v: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
+        let c = v
+            .get("camera")
+            .ok_or("no `camera` (frames written before the camera was recorded have none)")?;
+        let cam: Camera = serde_json::from_value(c.clone()).map_err(|e| format!("camera: {e}"))?;
+        let finite = |name: &str, x: DVec3| {
+            x.is_finite()
+                .then_some(())
+                .ok_or(format!("camera.{name} must be finite, got {x}"))
+        };
+        finite("eye", cam.eye)?;
+        finite("target", cam.target)?;
+        finite("up", cam.up)?;
+        if (cam.target - cam.eye).length() < 1e-12 {
+            return Err("camera.target must differ from camera.eye".into());
+        }
+        if cam.up.length() < 1e-12
+            || (cam.target - cam.eye)
+                .normalize()
+                .cross(cam.up.normalize())
+                .length()
+                < 1e-9
+        {
+            return Err("camera.up is zero or parallel to the viewing direction".into());
+        }
+        if !(cam.fov_y_deg > 0.0 && cam.fov_y_deg < 180.0) {
+            return Err(format!(
+                "camera.fov_y_deg must be between 0 and 180 degrees (exclusive), got {}",
+                cam.fov_y_deg
+            ));
+        }
+        let px = cam.width as u64 * cam.height as u64;
+        if px == 0 || px > super::MAX_PIXELS {
+            return Err(format!(
+                "camera.width × camera.height must be 1 to {} pixels, got {} × {}",
+                super::MAX_PIXELS,
+                cam.width,
+                cam.height
+            ));
+        }
+        Ok(Camera {
+            up: cam.up.normalize(),
+            ..cam
+        })
+    }
+
     /// `(forward, right, up)` unit vectors of the camera frame.
     pub fn basis(&self) -> (DVec3, DVec3, DVec3) {
         let f = (self.target - self.eye).normalize();

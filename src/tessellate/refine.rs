@@ -183,7 +183,14 @@ pub fn refine_for_view(
     frame: u32,
     solver: Solver,
 ) -> RefineStats {
-    refine_following(scene, mesh, frame, solver, &HashSet::new()).0
+    refine_following(
+        scene,
+        mesh,
+        (frame, scene.camera_at(frame)),
+        solver,
+        &HashSet::new(),
+    )
+    .0
 }
 
 /// [`refine_for_view`] with hysteresis: the midpoints in `previous` (the last refinement's, as
@@ -192,7 +199,7 @@ pub fn refine_for_view(
 pub fn refine_following(
     scene: &Scene,
     mesh: &mut VirtualMesh,
-    frame: u32,
+    (frame, camera): (u32, crate::scene::Camera),
     solver: Solver,
     previous: &HashSet<MidpointKey>,
 ) -> (RefineStats, HashSet<MidpointKey>) {
@@ -206,7 +213,7 @@ pub fn refine_following(
             .iter()
             .map(|o| o.world_from_object(frame))
             .collect(),
-        camera: scene.camera_at(frame),
+        camera,
         solver,
         extended: {
             let m = &scene.mirror;
