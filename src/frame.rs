@@ -162,10 +162,13 @@ impl Frame {
 
     /// The RGB image as 8-bit sRGB.
     pub fn rgb8(&self) -> image::RgbImage {
-        image::RgbImage::from_fn(self.width, self.height, |x, y| {
-            let c = self.rgb[(y * self.width + x) as usize];
-            image::Rgb(c.map(|v| (linear_to_srgb(v as f64) * 255.0).round() as u8))
-        })
+        let mut img = image::RgbImage::new(self.width, self.height);
+        for (px, c) in img.as_mut().chunks_exact_mut(3).zip(&self.rgb) {
+            for k in 0..3 {
+                px[k] = srgb8(c[k]);
+            }
+        }
+        img
     }
 
     /// Writes `rgb.png`, `rgb.exr`, `mirror_mask.png`, `object_id.png` (false colour),
@@ -298,4 +301,67 @@ pub fn write_exr(path: &Path, w: u32, h: u32, px: &[[f32; 3]]) -> std::io::Resul
         .to_buffered(&mut buf)
         .map_err(|e| std::io::Error::other(e.to_string()))?;
     write_atomically(path, buf.get_ref())
+}
+
+/// `round(255 · sRGB(x))` for linear `x` (clamped to [0, 1]; NaN → 0), exactly as
+/// [`linear_to_srgb`] gives it, by a search among the 255 linear values where the result steps
+/// up (found once, by bisection over the f32 bit patterns: the encoding is monotonic).
+pub fn srgb8(x: f32) -> u8 {
+    static STEPS: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
+    let steps = STEPS.get_or_init(|| {
+        let level = |x: f32| (linear_to_srgb(x as f64) * 255.0).round() as u8;
+        std::array::from_fn(|k| {
+            let want = k as u8 + 1;
+            // Non-negative f32s are ordered as their bits: the first one of level ≥ want.
+            let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                if level(f32::from_bits(mid)) >= want {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            f32::from_bits(lo)
+        })
+    });
+    steps.partition_point(|&t| t <= x) as u8
+}
+
+#[cfg(test)]
+mod srgb_tests {
+    use super::*;
+
+    #[test]
+    fn srgb8_equals_the_formula() {
+        let exact = |x: f32| (linear_to_srgb(x as f64) * 255.0).round() as u8;
+        let mut x = 1e-9f32;
+        while x < 1.5 {
+            for v in [
+                x,
+                f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits() - 1),
+            ] {
+                assert_eq!(srgb8(v), exact(v), "{v}");
+            }
+            x *= 1.0007;
+        }
+        for v in [
+            0.0,
+            -0.0,
+            -1.0,
+            1.0,
+            2.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ] {
+            assert_eq!(srgb8(v), exact(v), "{v}");
+        }
+        // Every step exactly.
+        for k in 0..=1_000_000u32 {
+            let v = k as f32 / 1e6;
+            assert_eq!(srgb8(v), exact(v), "{v}");
+        }
+    }
 }

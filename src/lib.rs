@@ -57,3 +57,4 @@ pub mod shade;
 pub mod stability;
 pub mod stats;
 pub mod tessellate;
+pub mod viewer;

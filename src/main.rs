@@ -38,6 +38,7 @@ fn main() -> ExitCode {
         Command::Report(args) => cli::report(args),
         Command::Check { scene, json } => cli::check(&scene, json),
         Command::Render(args) => cli::render(args),
+        Command::View(args) => cli::view(args),
         Command::Sweep(args) => cli::sweep(args),
         Command::Stability { out, json } => cli::stability(&out, json),
         Command::Export {

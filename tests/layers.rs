@@ -19,6 +19,7 @@ const LAYERS: &[&[&str]] = &[
     &["forward"],
     &["export", "bench"],
     &["report"],
+    &["viewer"],
 ];
 
 fn layer_of(module: &str) -> Option<usize> {

@@ -32,6 +32,11 @@ pub enum Command {
     /// OUT/<method>/frame_NNNN/{rgb.png, rgb.exr, mirror_mask.png, object_id.png,
     /// source_point.exr, reflection_point.exr, frame.json}.
     Render(RenderArgs),
+    /// The forward renderer live in a window, with the error overlay of the current view on
+    /// demand. Keys: W A S D Q Z fly, drag orbit, right drag pan, wheel zoom, P play, C CPVV,
+    /// [ ] CPVV refresh, + - level, T rule, O occlusion, K solver, F precision, E error
+    /// overlay, R forward/reference/difference, H help, F12 save the frame, Escape quit.
+    View(ViewArgs),
     /// The stability suite: hard-case families swept toward their limits, every solver in f64 and
     /// f32 against a double-double truth. Writes OUT/{stability.json, stability.md, *.png}.
     Stability {
@@ -279,6 +284,13 @@ pub struct RenderArgs {
     /// `catoptric export mitsuba` gives Mitsuba.
     #[arg(long)]
     pub unlit: bool,
+    /// Forward: the tessellation's base level instead of the scene's (1 to 4096; max_level
+    /// raised to at least twice it).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
+    pub base_level: Option<u32>,
+    /// Forward: the tessellation rule instead of the scene's.
+    #[arg(long, value_enum)]
+    pub rule: Option<RuleArg>,
     /// Render from the camera recorded in a `frame.json` (a `render`'s, or the viewer's F12),
     /// its size included, instead of the scene's camera and path.
     #[arg(long, value_name = "FRAME.json")]
@@ -377,6 +389,12 @@ pub enum SolverArg {
     Fast,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum RuleArg {
+    Distance,
+    Error,
+}
+
 /// Where a command computes: `auto` = the GPU when a Vulkan adapter exists, else the CPU.
 #[derive(Clone, Copy, ValueEnum, Default)]
 pub enum DeviceArg {
@@ -469,4 +487,34 @@ fn parse_target_px(v: &str) -> Result<f64, String> {
     } else {
         Err(format!("must be between {min} and 100 (px), got {v}"))
     }
+}
+
+#[derive(clap::Args)]
+pub struct ViewArgs {
+    /// Scene file (TOML; default scenes/toy_room.toml).
+    pub scene: Option<PathBuf>,
+    /// Window size (default: the scene's camera resolution).
+    #[arg(long)]
+    pub width: Option<u32>,
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Where the projection and visibility run (auto: the GPU when a hardware adapter exists).
+    #[arg(long, value_enum, default_value_t = DeviceArg::Auto)]
+    pub device: DeviceArg,
+    /// Timed inputs, one per line: `TICK drag DX DY | pan DX DY | zoom STEPS | key NAME |
+    /// wait-overlay` (TICK: the viewer frame it applies before).
+    #[arg(long)]
+    pub script: Option<PathBuf>,
+    /// Write the last displayed image here (PNG) when the viewer stops.
+    #[arg(long)]
+    pub screenshot: Option<PathBuf>,
+    /// Stop after N viewer frames (and after the script's last event).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub exit_after: Option<u64>,
+    /// No window: run the script and write the screenshot (tests, demos, no display).
+    #[arg(long)]
+    pub headless: bool,
+    /// Where F12 writes its frames (OUT/view/frame_NNNN/; default reports/<scene>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }

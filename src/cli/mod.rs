@@ -6,11 +6,13 @@ mod bench;
 mod project;
 mod render;
 mod report;
+mod view;
 
 pub use bench::{bench_forward_cmd, bench_reference_cmd, bench_solvers_cmd};
 pub use project::{project, stability};
 pub use render::{check, export_mitsuba, render};
 pub use report::{report, sweep};
+pub use view::view;
 
 use anyhow::Context;
 use std::path::PathBuf;

@@ -36,6 +36,16 @@ pub fn render(a: RenderArgs) -> CmdResult {
     if a.unlit {
         scene.lights.clear();
     }
+    if let Some(level) = a.base_level {
+        scene.tessellation.base_level = level;
+        scene.tessellation.max_level = scene.tessellation.max_level.max(level.saturating_mul(2));
+    }
+    if let Some(rule) = a.rule {
+        scene.tessellation.rule = match rule {
+            RuleArg::Distance => catoptric::tessellate::Rule::Distance,
+            RuleArg::Error => catoptric::tessellate::Rule::Error,
+        };
+    }
     if let Some(path) = &a.camera_from {
         scene.camera = camera_from(path)?;
         scene.camera_path = catoptric::scene::CameraPath::Static;
@@ -55,6 +65,8 @@ pub fn render(a: RenderArgs) -> CmdResult {
         ("--precision", a.precision.is_some()),
         ("--outputs", a.outputs.is_some()),
         ("--device", a.device.is_some()),
+        ("--base-level", a.base_level.is_some()),
+        ("--rule", a.rule.is_some()),
     ];
     let reference_only = [("--spp", a.spp.is_some()), ("--seed", a.seed.is_some())];
     let (other, not_here) = match a.method {

@@ -7,7 +7,7 @@ use std::sync::Once;
 static FONT: Once = Once::new();
 
 /// Registers the bundled font as "sans-serif" (once).
-fn font() {
+pub(crate) fn font() {
     FONT.call_once(|| {
         plotters::style::register_font(
             "sans-serif",
