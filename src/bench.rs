@@ -104,10 +104,13 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
             }
         };
         let eye = pick(&mut rng, false);
-        let target = if face == Face::Positive && i % 16 == 0 {
+        let target = if face == Face::Positive && i.is_multiple_of(16) {
             Target::Direction(random_unit(&mut rng))
         } else {
-            Target::Point(pick(&mut rng, face == Face::Positive && i % 8 == 0))
+            Target::Point(pick(
+                &mut rng,
+                face == Face::Positive && i.is_multiple_of(8),
+            ))
         };
         out.push(Config { eye, target });
     }

@@ -93,8 +93,7 @@ fn main() -> ExitCode {
         } => cli::bench_forward_cmd(
             &scenes,
             (width, height),
-            &vertices,
-            &targets,
+            (&vertices, &targets),
             frames,
             outputs.outputs(),
             cli::args::device_of(device),

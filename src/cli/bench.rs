@@ -76,8 +76,8 @@ pub fn check_resolution(w: u32, h: u32) -> CmdResult {
 pub fn bench_forward_cmd(
     scenes: &[PathBuf],
     (w, h): (u32, u32),
-    vertices: &[usize],
-    targets: &[f64],
+    // The settings timed: target vertex counts, then error-rule targets (px).
+    (vertices, targets): (&[usize], &[f64]),
     frames: usize,
     outputs: catoptric::frame::Outputs,
     device: catoptric::gpu::Device,

@@ -248,7 +248,9 @@ impl Context {
         usage: wgpu::BufferUsages,
     ) -> Result<wgpu::Buffer, GpuError> {
         let limit = if usage.contains(wgpu::BufferUsages::STORAGE) {
-            (self.limits.max_storage_buffer_binding_size as u64).min(self.limits.max_buffer_size)
+            self.limits
+                .max_storage_buffer_binding_size
+                .min(self.limits.max_buffer_size)
         } else {
             self.limits.max_buffer_size
         };

@@ -54,7 +54,7 @@ fn wood(n: u32) -> RgbImage {
 /// Vertical stripes with a small motif.
 fn wallpaper(n: u32) -> RgbImage {
     RgbImage::from_fn(n, n, |x, y| {
-        let stripe = (x * 8 / n) % 2 == 0;
+        let stripe = (x * 8 / n).is_multiple_of(2);
         let dot = ((x % 8) as i32 - 4).pow(2) + ((y % 8) as i32 - 4).pow(2) < 4;
         let (r, g, b) = match (stripe, dot) {
             (_, true) => (0.85, 0.80, 0.45),
@@ -71,7 +71,7 @@ fn stone(n: u32) -> RgbImage {
     let speckle: Vec<f64> = (0..n * n).map(|_| rng.gen_range(0.85..1.0)).collect();
     RgbImage::from_fn(n, n, |x, y| {
         let row = y / (n / 4);
-        let shift = if row % 2 == 0 { 0 } else { n / 4 };
+        let shift = if row.is_multiple_of(2) { 0 } else { n / 4 };
         let mortar = y % (n / 4) == 0 || (x + shift) % (n / 2) == 0;
         let s = speckle[(y * n + x) as usize];
         let t = if mortar { 0.45 } else { s };
