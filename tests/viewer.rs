@@ -152,8 +152,25 @@ fn run(viewer: &mut Viewer, text: &str, ticks: u64) {
     }
 }
 
-/// The overlay's p95 is the report's for that view: `report::analyze` of the scene seen from the
-/// viewer's camera, at the viewer's settings.
+/// The report's displacement p95 for the viewer's view: `report::analyze` of the scene seen
+/// from the viewer's camera, at the viewer's tessellation (CPVV off, as the report's main frame).
+fn report_p95(scene: &Scene, v: &Viewer, dir: &Path) -> f64 {
+    let mut s = scene.clone();
+    s.camera = v.camera;
+    s.camera_path = CameraPath::Static;
+    s.tessellation.base_level = v.settings.base_level;
+    s.tessellation.max_level = s.tessellation.max_level.max(2 * v.settings.base_level);
+    let mut opts = catoptric::report::ReportOptions::new(dir.join("report"));
+    opts.repeats = 1;
+    opts.levels = vec![2];
+    opts.targets = vec![];
+    opts.cpvv_frames = Some(1);
+    opts.device = Device::Cpu;
+    let report = catoptric::report::analyze(&s, &opts, &|_| {}).unwrap();
+    report.metrics.main.displacement_px.p95
+}
+
+/// The overlay's p95 is the report's for that view, at the viewer's settings.
 #[test]
 fn the_overlay_p95_is_the_reports_for_the_view() {
     let scene = toy_room();
@@ -166,21 +183,41 @@ fn the_overlay_p95_is_the_reports_for_the_view() {
     );
     let o = v.overlay.as_ref().expect("the overlay");
     assert!(v.overlay_fresh());
-    let mut s = scene.clone();
-    s.camera = v.camera;
-    s.camera_path = CameraPath::Static;
-    s.tessellation.base_level = v.settings.base_level;
-    s.tessellation.max_level = s.tessellation.max_level.max(2 * v.settings.base_level);
-    let mut opts = catoptric::report::ReportOptions::new(dir.path().join("report"));
-    opts.repeats = 1;
-    opts.levels = vec![2];
-    opts.targets = vec![];
-    opts.cpvv_frames = Some(1);
-    opts.device = Device::Cpu;
-    let report = catoptric::report::analyze(&s, &opts, &|_| {}).unwrap();
-    let want = report.metrics.main.displacement_px.p95;
+    let want = report_p95(&scene, &v, dir.path());
     eprintln!("overlay p95 {} px, report {} px", o.p95_px, want);
     assert_eq!(o.p95_px, want);
+}
+
+/// With CPVV on, an orbit leaves the interior vertices' reflection points of the old camera:
+/// the overlay measures that drift; resting, CPVV refreshes them within `refresh_every`
+/// viewer frames (it counts viewer frames, not the paused scene frame) and the overlay, asked
+/// again, is the report's.
+#[test]
+fn the_overlay_shows_cpvv_drift_until_the_refresh() {
+    let scene = toy_room();
+    assert!(scene.cpvv.enabled && scene.cpvv.refresh_every > 2);
+    let dir = tempfile::tempdir().unwrap();
+    let mut v = Viewer::new(&scene, (320, 240), Device::Cpu, dir.path().into()).unwrap();
+    v.tick(&[]);
+    v.tick(&[Input::Orbit(40.0, 0.0)]);
+    assert!(v.drifting);
+    v.tick(&[Input::Key(Key::Overlay), Input::WaitOverlay]);
+    let drift = v.overlay.as_ref().expect("the overlay").p95_px;
+    assert!(v.overlay_fresh() && v.drifting);
+    let mut rest = 0;
+    while v.drifting && rest < 100 {
+        v.tick(&[]);
+        rest += 1;
+    }
+    assert!(!v.drifting, "CPVV did not refresh in {rest} frames at rest");
+    assert!(rest <= scene.cpvv.refresh_every as usize, "{rest}");
+    v.tick(&[Input::WaitOverlay]);
+    assert!(v.overlay_fresh());
+    let after = v.overlay.as_ref().unwrap().p95_px;
+    let want = report_p95(&scene, &v, dir.path());
+    eprintln!("CPVV drift p95 {drift} px; refreshed after {rest} frames at rest: {after} px (report {want} px)");
+    assert!(drift > 2.0 * after, "{drift} vs {after}");
+    assert_eq!(after, want);
 }
 
 /// While the overlay computes on its own thread, the viewer keeps rendering frames (and what it

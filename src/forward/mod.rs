@@ -169,8 +169,8 @@ pub struct ForwardRenderer<'a> {
     coarse: Option<VirtualMesh>,
     /// The last refinement's split midpoints (its hysteresis).
     split_keys: std::collections::HashSet<refine::MidpointKey>,
-    /// The frame and camera (eye, target) the mesh was last refined for.
-    refined_at: Option<(u32, DVec3, DVec3)>,
+    /// The CPVV clock tick, frame and camera (eye, target) the mesh was last refined for.
+    refined_at: Option<(u32, u32, DVec3, DVec3)>,
     /// The CPVV policy in force (the scene's, or the parameters' override).
     cpvv_params: crate::tessellate::CpvvParams,
     /// Whether the mesh of the frame being rendered was refined for its own view (the frame it
@@ -180,6 +180,8 @@ pub struct ForwardRenderer<'a> {
     gpu: Option<GpuStage>,
     /// The camera that replaces the scene's ([`ForwardRenderer::set_view`]).
     view: Option<Camera>,
+    /// The tick CPVV counts in, when not the frame ([`ForwardRenderer::set_clock`]).
+    clock: Option<u32>,
 }
 
 /// What the solver found for one vertex ([`solved_from`]).
@@ -351,11 +353,12 @@ impl<'a> ForwardRenderer<'a> {
             refinement,
             coarse,
             split_keys,
-            refined_at: Some((0, cam0.eye, cam0.target)),
+            refined_at: Some((0, 0, cam0.eye, cam0.target)),
             cpvv_params: cpvv,
             refined_this_frame: true,
             gpu,
             view: None,
+            clock: None,
         })
     }
 
@@ -387,7 +390,8 @@ impl<'a> ForwardRenderer<'a> {
     /// new mesh, all of whose vertices the frame projects; between two, CPVV keeps stale points
     /// as it does for the distance rule's fixed mesh.
     fn follow_view(&mut self, frame: u32) {
-        self.refined_this_frame = matches!(self.refined_at, Some((f, ..)) if f == frame);
+        let tick = self.tick_of(frame);
+        self.refined_this_frame = matches!(self.refined_at, Some((t, ..)) if t == tick);
         let Some(coarse) = &self.coarse else {
             return;
         };
@@ -396,11 +400,11 @@ impl<'a> ForwardRenderer<'a> {
         let p = self.cpvv_params;
         let due = match self.refined_at {
             None => true,
-            Some((f, eye, target)) => {
+            Some((t, f, eye, target)) => {
                 let changed = eye != cam.eye || target != cam.target || (animated && f != frame);
                 changed
                     && (!p.enabled
-                        || frame.abs_diff(f) >= p.refresh_every
+                        || tick.abs_diff(t) >= p.refresh_every
                         || (p.move_threshold > 0.0 && (cam.eye - eye).length() > p.move_threshold))
             }
         };
@@ -426,8 +430,21 @@ impl<'a> ForwardRenderer<'a> {
         self.mesh = mesh;
         self.refinement = Some(stats);
         self.split_keys = keys;
-        self.refined_at = Some((frame, cam.eye, cam.target));
+        self.refined_at = Some((tick, frame, cam.eye, cam.target));
         self.refined_this_frame = true;
+    }
+
+    /// Counts CPVV's refresh interval (`refresh_every`) and the error rule's re-refinement in
+    /// `clock` ticks instead of frames (`None`: in frames again). The interactive viewer sets
+    /// its own frame count: a camera orbited on a paused frame is still refreshed every
+    /// `refresh_every` viewer frames, as during a camera path. The clock should only grow.
+    pub fn set_clock(&mut self, clock: Option<u32>) {
+        self.clock = clock;
+    }
+
+    /// The tick CPVV counts for frame `frame`: the clock when set, else the frame.
+    pub(crate) fn tick_of(&self, frame: u32) -> u32 {
+        self.clock.unwrap_or(frame)
     }
 
     /// Renders frame `frame` (frames should be asked in order: CPVV staleness is relative to the

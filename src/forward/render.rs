@@ -26,7 +26,9 @@ impl ForwardRenderer<'_> {
         self.mesh
             .update_world(scene, (self.world_frame, frame), &mut world, &mut normals);
         self.world_frame = Some(frame);
-        let due = self.schedule.vertices_for_frame(frame, cam.eye);
+        let due = self
+            .schedule
+            .vertices_for_frame(self.tick_of(frame), cam.eye);
         self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
         let [not_visible, degenerate, fell_back, unreliable] =

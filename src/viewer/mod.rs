@@ -10,11 +10,15 @@
 //! Q Z down and up); `P` plays the scene's camera path and animation. Settings that change the
 //! tessellation (level, rule, CPVV refresh) build a renderer for a scene of those settings —
 //! each distinct setting's scene is kept for the session, so a key pressed again costs only
-//! the renderer's construction. `E` asks for the **error overlay** of the current view: a
-//! background thread (one worker: the live frames keep the others) renders the view with the
-//! report's own settings — CPVV off, every output — and the reference, and compares them as
-//! the report does ([`crate::compare::compare_frames`]); the heatmap of the displacement error
-//! (px, 0 to 1 on the colour bar) appears over the mirror when ready, with its p95. `R` cycles
+//! the renderer's construction. CPVV counts viewer frames (a paused frame that is orbited is
+//! still refreshed every `refresh_every` frames). `E` asks for the **error overlay** of the
+//! image on display: the live frame with every output (its CPVV state, stale vertices
+//! included) goes to a background thread (one worker: the live frames keep the others) that
+//! ray-traces the reference of the view and compares them as the report does
+//! ([`crate::compare::compare_frames`]); the heatmap of the displacement error (px, 0 to 1 on
+//! the colour bar) appears over the mirror when ready, with its p95, and is asked again
+//! whenever the image changes (the view, the settings, or a CPVV refresh of drifted vertices).
+//! With CPVV off its p95 is the report's for that view and settings. `R` cycles
 //! forward / reference / difference (×4) once the reference of the view is there. `F12`
 //! writes the current frame as `render` does, its camera in `frame.json`
 //! (`render --camera-from` renders exactly that view).
@@ -139,12 +143,14 @@ pub struct Settings {
     pub device: Device,
 }
 
-/// The error overlay of one view.
+/// The error overlay of one displayed frame.
 pub struct Overlay {
     /// The view and settings it was computed for.
     pub camera: Camera,
     pub frame: u32,
     pub settings: Settings,
+    /// The [`Viewer::version`] of the image it measures.
+    pub version: u64,
     /// Per pixel: displacement error (px; NaN off the mirror).
     pub displacement_px: Vec<f64>,
     pub p95_px: f64,
@@ -181,6 +187,16 @@ pub struct Viewer {
     pub hud: u8,
     pub overlay_on: bool,
     job: Option<mpsc::Receiver<Result<Overlay, String>>>,
+    /// Block after this tick's overlay request (a script's `wait-overlay` with none running).
+    wait_after: bool,
+    /// What the displayed image shows, counted up whenever it changes for a reason other than
+    /// a repeat of the same state: the view, frame or settings changed, or CPVV refreshed
+    /// vertices that had been projected for an earlier camera.
+    version: u64,
+    /// The camera, frame and settings of the last rendered frame.
+    seen: Option<(Camera, u32, Settings)>,
+    /// Some vertices of the displayed frame hold reflection points of an earlier camera.
+    pub drifting: bool,
     pub overlay: Option<Overlay>,
     /// Why the last overlay job failed, if it did.
     pub overlay_error: Option<String>,
@@ -228,7 +244,7 @@ impl Viewer {
         };
         let camera = base.camera_at(0);
         let leaked: &'static Scene = Box::leak(Box::new(Self::variant(&base, &settings)));
-        let mut renderer = ForwardRenderer::new(leaked, Self::params(&settings, settings.cpvv))?;
+        let mut renderer = ForwardRenderer::new(leaked, Self::params(&settings))?;
         renderer.set_view(Some(camera));
         Ok(Self {
             scenes: vec![(settings, leaked)],
@@ -244,6 +260,10 @@ impl Viewer {
             hud: 0,
             overlay_on: false,
             job: None,
+            wait_after: false,
+            version: 0,
+            seen: None,
+            drifting: false,
             overlay: None,
             overlay_error: None,
             stats: Vec::new(),
@@ -265,12 +285,12 @@ impl Viewer {
         v
     }
 
-    fn params(s: &Settings, cpvv: bool) -> ForwardParams {
+    fn params(s: &Settings) -> ForwardParams {
         ForwardParams {
             solver: s.solver,
             precision: s.precision,
             occlusion: s.occlusion,
-            cpvv: Some(cpvv),
+            cpvv: Some(s.cpvv),
             device: s.device,
         }
     }
@@ -293,7 +313,7 @@ impl Viewer {
                 scene
             }
         };
-        match ForwardRenderer::new(scene, Self::params(&self.settings, self.settings.cpvv)) {
+        match ForwardRenderer::new(scene, Self::params(&self.settings)) {
             Ok(mut r) => {
                 r.set_view(Some(self.camera));
                 self.renderer = r;
@@ -346,6 +366,8 @@ impl Viewer {
             Input::WaitOverlay => {
                 if let Some(job) = self.job.take() {
                     self.receive(job.recv().map_err(|e| e.to_string()));
+                } else {
+                    self.wait_after = true;
                 }
             }
             Input::Key(k) => self.key(k, (f, r, up, dist)),
@@ -420,9 +442,6 @@ impl Viewer {
             }
             Key::Overlay => {
                 self.overlay_on = !self.overlay_on;
-                if self.overlay_on {
-                    self.request_overlay();
-                }
             }
             Key::Mode => {
                 self.mode = match self.mode {
@@ -430,9 +449,6 @@ impl Viewer {
                     Mode::Reference => Mode::Difference,
                     Mode::Difference => Mode::Forward,
                 };
-                if self.mode != Mode::Forward && !self.overlay_fresh() {
-                    self.request_overlay();
-                }
             }
             Key::Help => self.hud = (self.hud + 1) % 3,
             Key::Save => match self.save() {
@@ -446,11 +462,12 @@ impl Viewer {
         }
     }
 
-    /// Whether the overlay in hand is of the current view and settings.
+    /// Whether the overlay in hand measures the image on display (its view, settings and CPVV
+    /// state).
     pub fn overlay_fresh(&self) -> bool {
-        self.overlay.as_ref().is_some_and(|o| {
-            o.camera == self.camera && o.frame == self.frame && o.settings == self.settings
-        })
+        self.overlay
+            .as_ref()
+            .is_some_and(|o| o.version == self.version)
     }
 
     /// Whether an overlay is being computed.
@@ -458,44 +475,63 @@ impl Viewer {
         self.job.is_some()
     }
 
-    /// Starts the background job for the current view (unless one runs: the next request
-    /// after it finishes).
+    /// Starts the background job for the frame just rendered (unless one runs: the next
+    /// request after it finishes). The live frame is rendered again with every output — at the
+    /// same tick, so with the same CPVV state: what is on display, stale vertices included — and
+    /// handed to the job, which ray-traces the reference of the view and compares the two as the
+    /// report does.
     fn request_overlay(&mut self) {
         if self.job.is_some() || self.overlay_fresh() {
             return;
         }
+        let mut live = Frame::new(self.current.width, self.current.height);
+        self.renderer.render_into(self.frame, &mut live);
         let (tx, rx) = mpsc::channel();
-        let mut scene = Self::variant(&self.base, &self.settings);
+        let mut scene = self.base.clone();
         scene.camera = self.camera;
         scene.camera_path = CameraPath::Static;
-        let (settings, frame, camera) = (self.settings, self.frame, self.camera);
-        let params = Self::params(&settings, false);
+        let (settings, frame, camera, version) =
+            (self.settings, self.frame, self.camera, self.version);
         std::thread::spawn(move || {
             let t = Instant::now();
             // One worker: the live frames keep the rest of the machine.
             let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build();
-            let run = || -> Result<Overlay, String> {
-                let mut r = ForwardRenderer::new(&scene, params).map_err(|e| e.to_string())?;
-                let forward = r.render(frame);
+            let run = || {
                 let reference = render_reference(&scene, frame, &TraceParams::default());
-                let (c, images) = compare_frames(&scene.mirror, &camera, &forward, &reference);
-                Ok(Overlay {
+                let (c, images) = compare_frames(&scene.mirror, &camera, &live, &reference);
+                Overlay {
                     camera,
                     frame,
                     settings,
+                    version,
                     displacement_px: images.displacement_px,
                     p95_px: c.displacement_px.p95,
                     reference,
                     seconds: t.elapsed().as_secs_f64(),
-                })
+                }
             };
             let out = match pool {
-                Ok(p) => p.install(run),
+                Ok(p) => Ok(p.install(run)),
                 Err(e) => Err(e.to_string()),
             };
             let _ = tx.send(out);
         });
         self.job = Some(rx);
+    }
+
+    /// Counts [`Viewer::version`] up when the frame just rendered shows something new.
+    fn track_version(&mut self) {
+        let state = (self.camera, self.frame, self.settings);
+        let c = &self.current.counters;
+        let all = c["vertices_projected"] >= c["vertices"];
+        if self.seen != Some(state) {
+            self.seen = Some(state);
+            self.version += 1;
+            self.drifting = !all;
+        } else if self.drifting && all {
+            self.version += 1;
+            self.drifting = false;
+        }
     }
 
     fn receive(&mut self, r: Result<Result<Overlay, String>, String>) {
@@ -532,13 +568,22 @@ impl Viewer {
                 }
             }
         }
-        // The overlay follows the view: asked again once the view has changed.
+        let pending = self.job.is_some();
+        self.renderer.set_view(Some(self.camera));
+        // CPVV counts viewer frames: a paused frame orbited still refreshes.
+        self.renderer
+            .set_clock(Some(self.ticks.min(u32::MAX as u64) as u32));
+        self.renderer.render_into(self.frame, &mut self.current);
+        self.track_version();
+        // The overlay follows the image: asked again once it has changed.
         if (self.overlay_on || self.mode != Mode::Forward) && !self.overlay_fresh() {
             self.request_overlay();
         }
-        let pending = self.job.is_some();
-        self.renderer.set_view(Some(self.camera));
-        self.renderer.render_into(self.frame, &mut self.current);
+        if std::mem::take(&mut self.wait_after) {
+            if let Some(job) = self.job.take() {
+                self.receive(job.recv().map_err(|e| e.to_string()));
+            }
+        }
         self.compose();
         let f = &self.current;
         let stats = TickStats {
