@@ -424,6 +424,26 @@ pub enum ForwardSetting {
     Vertices(usize),
     /// The error rule at this target (px), from the scene's own base level.
     ErrorRule(f64),
+    /// The scene's own rule at this base level (`max_level` raised to at least twice it): what
+    /// `render --base-level` and the viewer's level keys give.
+    Level(u32),
+}
+
+impl ForwardSetting {
+    /// `scene` tessellated as this setting says.
+    pub fn apply(self, scene: &crate::scene::Scene) -> crate::scene::Scene {
+        match self {
+            ForwardSetting::Vertices(target) => {
+                let mut s = scene.clone();
+                let (level, _) = level_for_vertex_count(&s, target);
+                s.tessellation.base_level = level;
+                s.tessellation.max_level = level;
+                s
+            }
+            ForwardSetting::ErrorRule(t) => scene.with_error_rule(t),
+            ForwardSetting::Level(level) => scene.with_base_level(level),
+        }
+    }
 }
 
 /// Frame times of the forward renderer on `scene` at `width × height`, tessellated as `setting`
@@ -439,16 +459,7 @@ pub fn bench_forward(
     device: crate::gpu::Device,
 ) -> Result<ForwardBench, crate::forward::ForwardError> {
     use crate::forward::{ForwardParams, ForwardRenderer};
-    let mut s = match setting {
-        ForwardSetting::Vertices(target) => {
-            let mut s = scene.clone();
-            let (level, _) = level_for_vertex_count(&s, target);
-            s.tessellation.base_level = level;
-            s.tessellation.max_level = level;
-            s
-        }
-        ForwardSetting::ErrorRule(t) => scene.with_error_rule(t),
-    };
+    let mut s = setting.apply(scene);
     s.camera.width = width;
     s.camera.height = height;
     let s = &s;
@@ -486,7 +497,7 @@ pub fn bench_forward(
         height,
         target_vertices: match setting {
             ForwardSetting::Vertices(n) => n,
-            ForwardSetting::ErrorRule(_) => 0,
+            ForwardSetting::ErrorRule(_) | ForwardSetting::Level(_) => 0,
         },
         base_level: level,
         target_px: s.tessellation.error_target(),

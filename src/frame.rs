@@ -162,12 +162,19 @@ impl Frame {
 
     /// The RGB image as 8-bit sRGB.
     pub fn rgb8(&self) -> image::RgbImage {
+        use rayon::prelude::*;
         let mut img = image::RgbImage::new(self.width, self.height);
-        for (px, c) in img.as_mut().chunks_exact_mut(3).zip(&self.rgb) {
-            for k in 0..3 {
-                px[k] = srgb8(c[k]);
-            }
-        }
+        let row = 3 * self.width as usize;
+        img.as_mut()
+            .par_chunks_mut(row.max(3))
+            .zip(self.rgb.par_chunks(self.width.max(1) as usize))
+            .for_each(|(out, rgb)| {
+                for (px, c) in out.chunks_exact_mut(3).zip(rgb) {
+                    for k in 0..3 {
+                        px[k] = srgb8(c[k]);
+                    }
+                }
+            });
         img
     }
 
@@ -304,13 +311,20 @@ pub fn write_exr(path: &Path, w: u32, h: u32, px: &[[f32; 3]]) -> std::io::Resul
 }
 
 /// `round(255 · sRGB(x))` for linear `x` (clamped to [0, 1]; NaN → 0), exactly as
-/// [`linear_to_srgb`] gives it, by a search among the 255 linear values where the result steps
-/// up (found once, by bisection over the f32 bit patterns: the encoding is monotonic).
+/// [`linear_to_srgb`] gives it: the number of the 255 linear values where the result steps up
+/// (found once, by bisection over the f32 bit patterns: the encoding is monotonic) that are
+/// ≤ x, counted from a table of that count at `x = b / 4096` (a lower bound; a bucket holds at
+/// most a few steps, near 0).
 pub fn srgb8(x: f32) -> u8 {
-    static STEPS: std::sync::OnceLock<[f32; 255]> = std::sync::OnceLock::new();
-    let steps = STEPS.get_or_init(|| {
+    const BUCKETS: usize = 4096;
+    struct Table {
+        steps: [f32; 255],
+        start: [u8; BUCKETS + 1],
+    }
+    static TABLE: std::sync::OnceLock<Table> = std::sync::OnceLock::new();
+    let t = TABLE.get_or_init(|| {
         let level = |x: f32| (linear_to_srgb(x as f64) * 255.0).round() as u8;
-        std::array::from_fn(|k| {
+        let steps: [f32; 255] = std::array::from_fn(|k| {
             let want = k as u8 + 1;
             // Non-negative f32s are ordered as their bits: the first one of level ≥ want.
             let (mut lo, mut hi) = (0u32, 1.0f32.to_bits());
@@ -323,9 +337,20 @@ pub fn srgb8(x: f32) -> u8 {
                 }
             }
             f32::from_bits(lo)
-        })
+        });
+        let start = std::array::from_fn(|b| {
+            let x = b as f32 / BUCKETS as f32;
+            steps.partition_point(|&s| s <= x) as u8
+        });
+        Table { steps, start }
     });
-    steps.partition_point(|&t| t <= x) as u8
+    let x = x.clamp(0.0, 1.0);
+    // x · 4096 is exact in f32, so the bucket's lower end is ≤ x (NaN → bucket 0, level 0).
+    let mut k = t.start[(x * BUCKETS as f32) as usize] as usize;
+    while k < 255 && t.steps[k] <= x {
+        k += 1;
+    }
+    k as u8
 }
 
 #[cfg(test)]

@@ -85,6 +85,7 @@ fn main() -> ExitCode {
                     height,
                     vertices,
                     targets,
+                    levels,
                     frames,
                     outputs,
                     device,
@@ -93,7 +94,7 @@ fn main() -> ExitCode {
         } => cli::bench_forward_cmd(
             &scenes,
             (width, height),
-            (&vertices, &targets),
+            &cli::args::forward_settings(&vertices, &levels, &targets),
             frames,
             outputs.outputs(),
             cli::args::device_of(device),

@@ -97,6 +97,10 @@ pub enum BenchWhat {
         /// base level (default: none).
         #[arg(long, value_delimiter = ',', value_parser = parse_target_px)]
         targets: Vec<f64>,
+        /// Base levels timed beside them with the scene's own rule, as `render --base-level`
+        /// and the viewer use them (1 to 4096; default: none).
+        #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
+        levels: Vec<u32>,
         /// Timed frames per measurement.
         #[arg(long, default_value_t = 12, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
         frames: usize,
@@ -517,4 +521,18 @@ pub struct ViewArgs {
     /// Where F12 writes its frames (OUT/view/frame_NNNN/; default reports/<scene>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// `bench forward`'s settings in the order they are timed: vertex counts, base levels, error-rule
+/// targets.
+pub fn forward_settings(
+    vertices: &[usize],
+    levels: &[u32],
+    targets: &[f64],
+) -> Vec<catoptric::bench::ForwardSetting> {
+    use catoptric::bench::ForwardSetting;
+    let v = vertices.iter().map(|&n| ForwardSetting::Vertices(n));
+    let l = levels.iter().map(|&l| ForwardSetting::Level(l));
+    let t = targets.iter().map(|&t| ForwardSetting::ErrorRule(t));
+    v.chain(l).chain(t).collect()
 }

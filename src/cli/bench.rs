@@ -76,8 +76,7 @@ pub fn check_resolution(w: u32, h: u32) -> CmdResult {
 pub fn bench_forward_cmd(
     scenes: &[PathBuf],
     (w, h): (u32, u32),
-    // The settings timed: target vertex counts, then error-rule targets (px).
-    (vertices, targets): (&[usize], &[f64]),
+    settings: &[catoptric::bench::ForwardSetting],
     frames: usize,
     outputs: catoptric::frame::Outputs,
     device: catoptric::gpu::Device,
@@ -93,9 +92,9 @@ pub fn bench_forward_cmd(
         &["scenes/toy_room.toml", "scenes/ancient_corridor.toml"],
     )?;
     for s in &scenes {
-        let most = vertices
+        let most = settings
             .iter()
-            .map(|&n| catoptric::bench::level_for_vertex_count(s, n).1)
+            .map(|t| catoptric::tessellate::vertex_estimate(&t.apply(s)))
             .max()
             .unwrap_or(0);
         let mut f = catoptric::limits::scene_footprint(
@@ -109,23 +108,12 @@ pub fn bench_forward_cmd(
                 catoptric::limits::FORWARD_BYTES_PER_VERTEX
             },
         );
-        let refined = targets
-            .iter()
-            .map(|&t| catoptric::tessellate::vertex_estimate(&s.with_error_rule(t)) as usize)
-            .max()
-            .unwrap_or(0);
-        f.vertices = most.max(refined) as u64;
+        f.vertices = most;
         within_budget(f, format!("bench forward on {}", s.name))?;
     }
-    use catoptric::bench::ForwardSetting;
-    let settings: Vec<ForwardSetting> = vertices
-        .iter()
-        .map(|&n| ForwardSetting::Vertices(n))
-        .chain(targets.iter().map(|&t| ForwardSetting::ErrorRule(t)))
-        .collect();
     let mut rows = Vec::new();
     for s in &scenes {
-        for &setting in &settings {
+        for &setting in settings {
             for cpvv in [false, true] {
                 eprint!("\r{} {setting:?} cpvv {cpvv}   ", s.name);
                 let r = catoptric::bench::bench_forward(

@@ -37,8 +37,7 @@ pub fn render(a: RenderArgs) -> CmdResult {
         scene.lights.clear();
     }
     if let Some(level) = a.base_level {
-        scene.tessellation.base_level = level;
-        scene.tessellation.max_level = scene.tessellation.max_level.max(level.saturating_mul(2));
+        scene = scene.with_base_level(level);
     }
     if let Some(rule) = a.rule {
         scene.tessellation.rule = match rule {

@@ -367,7 +367,7 @@ pub fn analyze(
     let mut levels = Vec::new();
     for &level in &opts.levels {
         progress(&format!("tessellation level {level}"));
-        levels.push(measure(&at_level(scene, level))?);
+        levels.push(measure(&scene.with_base_level(level))?);
     }
     // The error rule beside it.
     let mut error_rule = Vec::new();
@@ -668,15 +668,6 @@ pub fn analyze(
     })
 }
 
-/// The scene tessellated at base level `level` (the sweeps' rows): the maximum level at least
-/// twice the base, so that the distance rule still refines near the mirror.
-pub fn at_level(scene: &Scene, level: u32) -> Scene {
-    let mut s = scene.clone();
-    s.tessellation.base_level = level;
-    s.tessellation.max_level = s.tessellation.max_level.max(level.saturating_mul(2));
-    s
-}
-
 /// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
 /// larger of the two forward renderers at the scene's own tessellation that the per-vertex
 /// check keeps side by side (f64 and f32) and the one renderer of its largest level.
@@ -684,7 +675,7 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
     let levels: Vec<Scene> = opts
         .levels
         .iter()
-        .map(|&l| at_level(scene, l))
+        .map(|&l| scene.with_base_level(l))
         .chain(opts.targets.iter().map(|&t| scene.with_error_rule(t)))
         .collect();
     let mut f = crate::limits::scene_footprint(

@@ -227,7 +227,7 @@ pub fn csv_path(out: &Path, shard: Option<(usize, usize)>) -> PathBuf {
 
 /// The scene as configuration `cfg` renders it.
 fn configured(scene: &Scene, cfg: &Config) -> Scene {
-    let mut s = super::at_level(scene, cfg.tessellation);
+    let mut s = scene.with_base_level(cfg.tessellation);
     if let Some(t) = cfg.target_px {
         s = s.with_error_rule(t);
     }
@@ -244,7 +244,7 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
         .tessellation
         .iter()
         .flat_map(|&l| {
-            let s = super::at_level(scene, l);
+            let s = scene.with_base_level(l);
             let errors: Vec<Scene> = spec.targets.iter().map(|&t| s.with_error_rule(t)).collect();
             std::iter::once(s).chain(errors)
         })

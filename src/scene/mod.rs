@@ -290,6 +290,16 @@ impl Scene {
         s
     }
 
+    /// The scene tessellated at base level `level`, its maximum level at least twice the base
+    /// so that the distance rule still refines near the mirror: the sweeps' rows, `render
+    /// --base-level`, the viewer's level keys.
+    pub fn with_base_level(&self, level: u32) -> Scene {
+        let mut s = self.clone();
+        s.tessellation.base_level = level;
+        s.tessellation.max_level = s.tessellation.max_level.max(level.saturating_mul(2));
+        s
+    }
+
     /// The camera at `frame`.
     pub fn camera_at(&self, frame: u32) -> Camera {
         self.camera_path.at(&self.camera, frame)

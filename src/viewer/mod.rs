@@ -277,9 +277,7 @@ impl Viewer {
 
     /// The scene of `settings` (tessellation and CPVV policy; the camera is the viewer's).
     fn variant(base: &Scene, s: &Settings) -> Scene {
-        let mut v = base.clone();
-        v.tessellation.base_level = s.base_level;
-        v.tessellation.max_level = v.tessellation.max_level.max(s.base_level.saturating_mul(2));
+        let mut v = base.with_base_level(s.base_level);
         v.tessellation.rule = s.rule;
         v.cpvv.refresh_every = s.refresh_every;
         v
