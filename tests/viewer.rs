@@ -7,7 +7,7 @@
 //! headless (the same ticks, no window).
 
 use catoptric::gpu::Device;
-use catoptric::scene::{CameraPath, Scene};
+use catoptric::scene::{Camera, CameraPath, Scene};
 use catoptric::viewer::{script, Input, Key, Viewer};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -57,7 +57,8 @@ fn same_pixels(a: &Path, b: &Path) -> f64 {
 }
 
 /// The session in a window (under Xvfb) or headless: its last image equals `render
-/// --camera-from` (the F12 frame's camera) with the same settings on ≥ 99.9 % of pixels.
+/// --camera-from` (the F12 frame's camera) with the same settings on ≥ 99.9 % of pixels, and
+/// the overlay it showed has the report's p95 for that view.
 #[test]
 fn a_scripted_session_equals_render_of_its_view() {
     let dir = tempfile::tempdir().unwrap();
@@ -137,6 +138,16 @@ fn a_scripted_session_equals_render_of_its_view() {
         100.0 * share
     );
     assert!(share >= 0.999, "{share}");
+    // The session's overlay (printed to 4 decimals) is the report's for that view and level.
+    let shown: f64 = err
+        .lines()
+        .find_map(|l| l.strip_prefix("view: overlay p95 "))
+        .and_then(|r| r.split(' ').next()?.parse().ok())
+        .expect("the overlay's p95 on stderr");
+    let camera = Camera::from_frame_json(&std::fs::read_to_string(&saved).unwrap()).unwrap();
+    let want = report_p95(&toy_room(), (camera, 16), dir.path());
+    eprintln!("session overlay p95 {shown} px, report {want} px");
+    assert!((shown - want).abs() <= 5e-5, "{shown} vs {want}");
 }
 
 fn run(viewer: &mut Viewer, text: &str, ticks: u64) {
@@ -154,12 +165,10 @@ fn run(viewer: &mut Viewer, text: &str, ticks: u64) {
 
 /// The report's displacement p95 for the viewer's view: `report::analyze` of the scene seen
 /// from the viewer's camera, at the viewer's tessellation (CPVV off, as the report's main frame).
-fn report_p95(scene: &Scene, v: &Viewer, dir: &Path) -> f64 {
-    let mut s = scene.clone();
-    s.camera = v.camera;
+fn report_p95(scene: &Scene, (camera, level): (Camera, u32), dir: &Path) -> f64 {
+    let mut s = scene.with_base_level(level);
+    s.camera = camera;
     s.camera_path = CameraPath::Static;
-    s.tessellation.base_level = v.settings.base_level;
-    s.tessellation.max_level = s.tessellation.max_level.max(2 * v.settings.base_level);
     let mut opts = catoptric::report::ReportOptions::new(dir.join("report"));
     opts.repeats = 1;
     opts.levels = vec![2];
@@ -183,7 +192,7 @@ fn the_overlay_p95_is_the_reports_for_the_view() {
     );
     let o = v.overlay.as_ref().expect("the overlay");
     assert!(v.overlay_fresh());
-    let want = report_p95(&scene, &v, dir.path());
+    let want = report_p95(&scene, (v.camera, v.settings.base_level), dir.path());
     eprintln!("overlay p95 {} px, report {} px", o.p95_px, want);
     assert_eq!(o.p95_px, want);
 }
@@ -214,7 +223,7 @@ fn the_overlay_shows_cpvv_drift_until_the_refresh() {
     v.tick(&[Input::WaitOverlay]);
     assert!(v.overlay_fresh());
     let after = v.overlay.as_ref().unwrap().p95_px;
-    let want = report_p95(&scene, &v, dir.path());
+    let want = report_p95(&scene, (v.camera, v.settings.base_level), dir.path());
     eprintln!("CPVV drift p95 {drift} px; refreshed after {rest} frames at rest: {after} px (report {want} px)");
     assert!(drift > 2.0 * after, "{drift} vs {after}");
     assert_eq!(after, want);
