@@ -240,3 +240,44 @@ fn refinement_follows_the_camera_path() {
         100.0 * worst
     );
 }
+
+/// The error rule's bound on every shipped scene, frame 0, CPVV off: displacement p95 ≤ 2 ×
+/// target (0.25 px, or the scene's own under the error rule). Among them the views where the
+/// visible part of an edge is shorter than half of it — the ground seen near a paraboloid's rim
+/// (`hard/on_axis`), objects behind a sphere near its contour (`hard/grazing`), a concave face
+/// (`hard/concave_multi`) — whose edges are probed for a reflected point past a midpoint that
+/// has none (`refine::STRADDLE_PROBES`; without the probes: 1.38, 0.70 and 2.90 px).
+#[test]
+fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut files: Vec<_> = ["", "hard"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 13, "{files:?}");
+    let mut failures = Vec::new();
+    for f in &files {
+        let s = Scene::load(f).unwrap();
+        let s = match s.tessellation.rule {
+            catoptric::tessellate::Rule::Error => s,
+            _ => s.with_error_rule(0.25),
+        };
+        let target = s.tessellation.target_px;
+        let params = ForwardParams {
+            cpvv: Some(false),
+            ..Default::default()
+        };
+        let frame = ForwardRenderer::new(&s, params).unwrap().render(0);
+        let d = catoptric::compare::displacement_px(&s.mirror, &s.camera_at(0), &frame);
+        let p95 = catoptric::compare::Stats::of(&d).p95;
+        eprintln!("{}: p95 {p95:.4} px (target {target})", s.name);
+        if p95 > 2.0 * target {
+            failures.push(format!("{}: {p95}", s.name));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

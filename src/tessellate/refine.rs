@@ -15,8 +15,13 @@
 //! nearest of `b`'s and `M`'s on the mirror), worst over the branches. A triangle whose three
 //! edges pass is tested at its centre the same way against the mean of its corners' images. An
 //! edge with both ends reflected but no point at its middle (the contour passes between) counts
-//! as infinitely wrong; an edge with an end that has no reflection point is left to the
-//! renderer's contour cuts (`forward::rim`), which solve the boundary exactly.
+//! as infinitely wrong. An edge with an end that has no reflection point crosses the mirror's
+//! boundary: the renderer's contour cuts (`forward::rim`) solve the boundary exactly, but the
+//! part inside is still interpolated, so it is split while the image of a reflected point on it
+//! lies more than [`STRADDLE_FACTOR`] targets from its reflected end's — the midpoint, or, when
+//! the midpoint has no reflection either, the first of [`STRADDLE_PROBES`] toward the reflected
+//! end that has (a visible part shorter than half the edge: the ground seen near a paraboloid's
+//! rim, objects near a sphere's contour).
 //!
 //! **Split.** Every edge that fails is split at `M`, and the `M` solved for the test becomes the
 //! vertex (nothing is solved twice; an edge that passed keeps its test, never repeated). A
@@ -47,6 +52,10 @@ pub const MAX_GROWTH: u64 = 16;
 /// An edge with one end reflected and the other not is split while the image of its reflected
 /// end and of its midpoint lie more than this many targets apart.
 pub const STRADDLE_FACTOR: f64 = 8.0;
+
+/// Where an edge across the boundary whose midpoint has no reflection either is probed for one:
+/// these fractions of the way from its unreflected end to its reflected one.
+pub const STRADDLE_PROBES: [f64; 3] = [0.75, 0.875, 0.9375];
 
 /// Hysteresis: an edge split in the previous refinement stays split while its error exceeds
 /// this share of the target (it is split above the target, merged only well below it), so that
@@ -267,7 +276,27 @@ pub fn refine_following(
                 );
                 let sample = view.patches[piece_of[a] as usize].eval(st.0, st.1);
                 let m = view.images(mesh.object[a], sample.position);
-                let error = interpolation_error(&[&images[a], &images[b]], &m);
+                let mut error = interpolation_error(&[&images[a], &images[b]], &m);
+                if m.is_empty() && images[a].is_empty() != images[b].is_empty() {
+                    // The midpoint is past the boundary too: the visible part is at most half
+                    // the edge. Look for a reflected point between the midpoint and the
+                    // reflected end; its image's distance from the end's is a lower bound on
+                    // the visible part's image, split on as above.
+                    let (gone, seen) = if images[a].is_empty() { (a, b) } else { (b, a) };
+                    error = STRADDLE_PROBES
+                        .iter()
+                        .find_map(|&f| {
+                            let lerp = |x: f64, y: f64| x + f * (y - x);
+                            let q = view.patches[piece_of[a] as usize].eval(
+                                lerp(params[gone].0, params[seen].0),
+                                lerp(params[gone].1, params[seen].1),
+                            );
+                            let qi = view.images(mesh.object[a], q.position);
+                            (!qi.is_empty())
+                                .then(|| interpolation_error(&[&images[seen], &Vec::new()], &qi))
+                        })
+                        .unwrap_or(0.0);
+                }
                 EdgeTest {
                     params: st,
                     sample,

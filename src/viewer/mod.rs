@@ -149,7 +149,7 @@ pub struct Overlay {
     pub camera: Camera,
     pub frame: u32,
     pub settings: Settings,
-    /// The [`Viewer::version`] of the image it measures.
+    /// The version of the viewer's image it measures (counted up whenever that image changes).
     pub version: u64,
     /// Per pixel: displacement error (px; NaN off the mirror).
     pub displacement_px: Vec<f64>,
