@@ -60,6 +60,21 @@ pub struct Config {
     pub target: Target,
 }
 
+/// The positive face's [`workload`] as the GPU kernel takes it: the mirror, one eye (the first
+/// configuration's) and the configurations' point targets.
+pub fn point_workload(case: MirrorCase, n: usize, seed: u64) -> (Mirror, DVec3, Vec<DVec3>) {
+    let (mirror, configs) = workload(case, Face::Positive, n, seed);
+    let eye = configs[0].eye;
+    let pts = configs
+        .iter()
+        .filter_map(|c| match c.target {
+            Target::Point(p) => Some(p),
+            Target::Direction(_) => None,
+        })
+        .collect();
+    (mirror, eye, pts)
+}
+
 /// `n` seeded configurations for a mirror case and face. Convex face (σ = +1): camera and point
 /// outside, at 1.2–6 mirror sizes (every 8th point far: 10³–10⁶, every 16th a direction).
 /// Concave face (σ = −1): camera and point on the concave side (inside the ellipsoid or sphere,
@@ -278,15 +293,7 @@ pub fn bench_solvers_gpu(
     let proj = Projector::new(ctx)?;
     let mut out = Vec::new();
     for case in MirrorCase::ALL {
-        let (mirror, configs) = workload(case, Face::Positive, points, seed);
-        let eye = configs[0].eye;
-        let pts: Vec<DVec3> = configs
-            .iter()
-            .filter_map(|c| match c.target {
-                Target::Point(p) => Some(p),
-                Target::Direction(_) => None,
-            })
-            .collect();
+        let (mirror, eye, pts) = point_workload(case, points, seed);
         for (precision, name) in [
             (GpuPrecision::F32, "f32"),
             (GpuPrecision::Refined, "refined"),

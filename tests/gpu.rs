@@ -4,14 +4,13 @@
 //! Without an adapter the GPU tests say so and pass, unless `CATOPTRIC_REQUIRE_GPU=1` (CI sets
 //! it: there they must run).
 
-use catoptric::bench::{workload, MirrorCase};
+use catoptric::bench::MirrorCase;
 use catoptric::compare::{displacement_px, Stats};
 use catoptric::forward::{ForwardParams, ForwardRenderer};
 use catoptric::frame::Frame;
 use catoptric::gpu::{self, Device, GpuPrecision, GpuStatus, Projector};
 use catoptric::scene::Scene;
-use catoptric::{Face, Precision, Reflection, Solver, Target};
-use glam::DVec3;
+use catoptric::{Precision, Reflection, Solver, Target};
 use std::path::Path;
 use std::process::Command;
 
@@ -46,15 +45,7 @@ struct Agreement {
 
 fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &Projector) -> Agreement {
     let ctx = gpu::context().unwrap();
-    let (mirror, configs) = workload(case, Face::Positive, 4000, 7);
-    let eye = configs[0].eye;
-    let pts: Vec<DVec3> = configs
-        .iter()
-        .filter_map(|c| match c.target {
-            Target::Point(p) => Some(p),
-            Target::Direction(_) => None,
-        })
-        .collect();
+    let (mirror, eye, pts) = catoptric::bench::point_workload(case, 4000, 7);
     let scale = mirror.surface::<f64>().scale;
     let out = proj.project(ctx, &mirror, eye, &pts, precision).unwrap();
     let extended = mirror.extended();

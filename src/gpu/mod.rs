@@ -239,6 +239,51 @@ impl Context {
         }
     }
 
+    /// A program's shader module (WGSL `source`), the bind group layout of its `bindings`
+    /// (binding `i` of type `bindings[i]`, seen by `stages`) and the pipeline layout over it,
+    /// each labelled `label`. Errors surface in the caller's validation scope.
+    pub(crate) fn program(
+        &self,
+        label: &str,
+        source: &str,
+        stages: wgpu::ShaderStages,
+        bindings: &[wgpu::BindingType],
+    ) -> (
+        wgpu::ShaderModule,
+        wgpu::BindGroupLayout,
+        wgpu::PipelineLayout,
+    ) {
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+        let entries: Vec<_> = (0u32..)
+            .zip(bindings)
+            .map(|(binding, &ty)| wgpu::BindGroupLayoutEntry {
+                binding,
+                visibility: stages,
+                ty,
+                count: None,
+            })
+            .collect();
+        let layout = self
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(label),
+                entries: &entries,
+            });
+        let pipeline_layout = self
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+        (module, layout, pipeline_layout)
+    }
+
     /// A storage buffer of `bytes`, refused with [`GpuError::TooLarge`] above the adapter's
     /// binding limit and with [`GpuError::OutOfMemory`] when the allocation fails.
     pub fn buffer(
@@ -348,5 +393,23 @@ impl Timestamps {
         let raw = ctx.read(&self.read)?;
         let t: &[u64] = bytemuck::cast_slice(&raw);
         Ok(t[1].wrapping_sub(t[0]) as f64 * ctx.timestamp_period as f64 * 1e-9)
+    }
+}
+
+/// A uniform buffer binding.
+pub(crate) fn uniform_binding() -> wgpu::BindingType {
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Uniform,
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    }
+}
+
+/// A storage buffer binding.
+pub(crate) fn storage_binding(read_only: bool) -> wgpu::BindingType {
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Storage { read_only },
+        has_dynamic_offset: false,
+        min_binding_size: None,
     }
 }
