@@ -242,14 +242,25 @@ fn refinement_follows_the_camera_path() {
 }
 
 /// The error rule's bound on every shipped scene, frame 0, CPVV off: displacement p95 ≤ 2 ×
-/// target (0.25 px, or the scene's own under the error rule). Among them the views where the
-/// visible part of an edge is shorter than half of it — the ground seen near a paraboloid's rim
-/// (`hard/on_axis`), objects behind a sphere near its contour (`hard/grazing`), a concave face
-/// (`hard/concave_multi`) — whose edges are probed for a reflected point past a midpoint that
-/// has none (`refine::STRADDLE_PROBES`; without the probes: 1.38, 0.70 and 2.90 px).
+/// target (0.25 px, or the scene's own under the error rule), and against the ray-traced
+/// reference at most 0.1 % of the mirror pixels more cracks than the distance rule at the
+/// scene's level leaves (today up to 4 pixels more: the corridor 4 against 1, the dish seen from
+/// outside 7 against 4, the hyperboloid 35 against 31), and no more spurious pixels or drawn
+/// points without an exact reflection away from the mirror's silhouette (more than two pixels
+/// from a pixel where the reference does not see the mirror: no spurious image), up to 0.05 %
+/// of the mirror pixels (a pixel or two on these small frames). On the
+/// silhouette ring, where a pixel's centre ray may just miss the grazing band its area shows
+/// (`hard/grazing`: all its spurious pixels, 148 against the distance rule's 102, lie within two
+/// pixels of it), the counts are printed, not bounded. Among them the views where the visible part of an edge is
+/// shorter than half of it — the ground seen near a paraboloid's rim (`hard/on_axis`), objects
+/// behind a sphere near its contour (`hard/grazing`), a concave face (`hard/concave_multi`) —
+/// whose edges are probed for a reflected point past a midpoint that has none
+/// (`refine::STRADDLE_PROBES`; without the probes: 1.38, 0.70 and 2.90 px).
 #[test]
 fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
     use catoptric::forward::{ForwardParams, ForwardRenderer};
+    use catoptric::reference::{render_reference, TraceParams};
+    use catoptric::tessellate::Rule;
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut files: Vec<_> = ["", "hard"]
         .iter()
@@ -261,22 +272,60 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
     assert!(files.len() >= 13, "{files:?}");
     let mut failures = Vec::new();
     for f in &files {
-        let s = Scene::load(f).unwrap();
-        let s = match s.tessellation.rule {
-            catoptric::tessellate::Rule::Error => s,
-            _ => s.with_error_rule(0.25),
+        let scene = Scene::load(f).unwrap();
+        let error = match scene.tessellation.rule {
+            Rule::Error => scene.clone(),
+            Rule::Distance => scene.with_error_rule(0.25),
         };
-        let target = s.tessellation.target_px;
-        let params = ForwardParams {
-            cpvv: Some(false),
-            ..Default::default()
+        let mut distance = scene.clone();
+        distance.tessellation.rule = Rule::Distance;
+        let target = error.tessellation.target_px;
+        let reference = render_reference(&scene, 0, &TraceParams::default());
+        let (w, h) = (reference.width as i64, reference.height as i64);
+        // Within `r` pixels of one where the reference does not see the mirror.
+        let near = |k: usize, r: i64| {
+            let (x, y) = (k as i64 % w, k as i64 / w);
+            (-r..=r).any(|dy| {
+                (-r..=r).any(|dx| {
+                    let (u, v) = (x + dx, y + dy);
+                    u < 0 || v < 0 || u >= w || v >= h || !reference.mirror[(v * w + u) as usize]
+                })
+            })
         };
-        let frame = ForwardRenderer::new(&s, params).unwrap().render(0);
-        let d = catoptric::compare::displacement_px(&s.mirror, &s.camera_at(0), &frame);
-        let p95 = catoptric::compare::Stats::of(&d).p95;
-        eprintln!("{}: p95 {p95:.4} px (target {target})", s.name);
-        if p95 > 2.0 * target {
-            failures.push(format!("{}: {p95}", s.name));
+        let silhouette = |k: usize| near(k, 2);
+        // Cracks; spurious pixels and points without an exact reflection, away from the
+        // silhouette and on it.
+        let compare = |s: &Scene| {
+            let params = ForwardParams {
+                cpvv: Some(false),
+                ..Default::default()
+            };
+            let frame = ForwardRenderer::new(s, params).unwrap().render(0);
+            let (c, images) =
+                catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &frame, &reference);
+            let mut n = [0usize; 4];
+            let disp = catoptric::compare::displacement_px(&s.mirror, &s.camera_at(0), &frame);
+            for k in 0..reference.len() {
+                let rim = silhouette(k) as usize;
+                n[rim] += (images.coverage[k] == 2) as usize;
+                n[2 + rim] += (disp[k] == f64::INFINITY) as usize;
+            }
+            (c, n)
+        };
+        let ((e, en), (d, dn)) = (compare(&error), compare(&distance));
+        eprintln!(
+            "{}: p95 {:.4} px (target {target}); cracks {} / {}, spurious inside {} / {} (on the silhouette {} / {}), no exact reflection inside {} / {} ({} / {}) (error / distance rule, of {} mirror px)",
+            scene.name, e.displacement_px.p95, e.cracks, d.cracks, en[0], dn[0], en[1], dn[1],
+            en[2], dn[2], en[3], dn[3], e.mirror_pixels
+        );
+        let share = |f: f64| (f * e.mirror_pixels as f64).ceil() as usize;
+        let slack = share(0.0005);
+        if e.displacement_px.p95 > 2.0 * target
+            || e.cracks > d.cracks + share(0.001)
+            || en[0] > dn[0] + slack
+            || en[2] > dn[2] + slack
+        {
+            failures.push(scene.name.clone());
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
