@@ -305,10 +305,10 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
                 catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &frame, &reference);
             let mut n = [0usize; 4];
             let disp = catoptric::compare::displacement_px(&s.mirror, &s.camera_at(0), &frame);
-            for k in 0..reference.len() {
+            for (k, (&cov, &dk)) in images.coverage.iter().zip(&disp).enumerate() {
                 let rim = silhouette(k) as usize;
-                n[rim] += (images.coverage[k] == 2) as usize;
-                n[2 + rim] += (disp[k] == f64::INFINITY) as usize;
+                n[rim] += (cov == 2) as usize;
+                n[2 + rim] += (dk == f64::INFINITY) as usize;
             }
             (c, n)
         };
