@@ -270,3 +270,22 @@ fn the_viewer_renders_on_while_the_overlay_computes() {
     );
     assert!(!v.overlay_pending());
 }
+
+/// A level whose mesh the memory budget cannot hold is refused before it is built: the
+/// previous level stays, and the heads-up line says why.
+#[test]
+fn a_level_over_the_memory_budget_is_refused_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut v = Viewer::new(&toy_room(), (160, 120), Device::Cpu, dir.path().into()).unwrap();
+    let mut levels = Vec::new();
+    for _ in 0..10 {
+        v.tick(&[Input::Key(Key::LevelUp)]);
+        levels.push(v.settings.base_level);
+    }
+    eprintln!("levels {levels:?}; {:?}", v.message());
+    let top = *levels.last().unwrap();
+    assert!(top < catoptric::tessellate::MAX_LEVEL, "{levels:?}");
+    assert_eq!(levels[levels.len() - 2], top, "{levels:?}");
+    let m = v.message().expect("a message");
+    assert!(m.contains("GiB"), "{m}");
+}

@@ -30,17 +30,10 @@ pub fn view(a: ViewArgs) -> CmdResult {
         }
         None => Vec::new(),
     };
-    let mut f = catoptric::limits::scene_footprint(
-        &scene,
-        w as u64 * h as u64,
-        // The live frame, the overlay's forward and reference frames, the image.
-        catoptric::limits::PixelCost::Sweep,
-        Some(&scene),
-        catoptric::limits::FORWARD_BYTES_PER_VERTEX,
-    );
-    // The live renderer and the overlay's.
-    f.bytes_per_vertex *= 2;
-    within_budget(f, format!("view {}", path.display()))?;
+    within_budget(
+        Viewer::footprint(&scene, w as u64 * h as u64),
+        format!("view {}", path.display()),
+    )?;
     let (device, note) = device_of(a.device)
         .resolve()
         .map_err(|e| CliError::Failure(e.into()))?;

@@ -275,6 +275,20 @@ impl Viewer {
         })
     }
 
+    /// What a viewer of `scene` at `pixels` holds at its largest ([`crate::limits`]): the live
+    /// frame, the overlay's frames and the image; the live renderer's mesh and the overlay's.
+    pub fn footprint(scene: &Scene, pixels: u64) -> crate::limits::Footprint {
+        let mut f = crate::limits::scene_footprint(
+            scene,
+            pixels,
+            crate::limits::PixelCost::Sweep,
+            Some(scene),
+            crate::limits::FORWARD_BYTES_PER_VERTEX,
+        );
+        f.bytes_per_vertex *= 2;
+        f
+    }
+
     /// The scene of `settings` (tessellation and CPVV policy; the camera is the viewer's).
     fn variant(base: &Scene, s: &Settings) -> Scene {
         let mut v = base.with_base_level(s.base_level);
@@ -305,8 +319,14 @@ impl Viewer {
         {
             Some((_, scene)) => *scene,
             None => {
-                let scene: &'static Scene =
-                    Box::leak(Box::new(Self::variant(&self.base, &self.settings)));
+                let variant = Self::variant(&self.base, &self.settings);
+                let pixels = self.current.width as u64 * self.current.height as u64;
+                if let Err(e) = Self::footprint(&variant, pixels).check("this setting") {
+                    self.say(e.to_string());
+                    self.settings = previous;
+                    return;
+                }
+                let scene: &'static Scene = Box::leak(Box::new(variant));
                 self.scenes.push((self.settings, scene));
                 scene
             }
