@@ -243,9 +243,12 @@ fn refinement_follows_the_camera_path() {
 
 /// The error rule's bound on every shipped scene, frame 0, CPVV off: displacement p95 ≤ 2 ×
 /// target (0.25 px, or the scene's own under the error rule), and against the ray-traced
-/// reference at most 0.1 % of the mirror pixels more cracks than the distance rule at the
-/// scene's level leaves (today up to 4 pixels more: the corridor 4 against 1, the dish seen from
-/// outside 7 against 4, the hyperboloid 35 against 31), and no more spurious pixels or drawn
+/// reference no more holes than the distance rule at the scene's level leaves (cracks more than
+/// a pixel from any outline of the reference's image and two from the silhouette), and at most
+/// 0.1 % of the mirror pixels more cracks in all: those on outlines, where an object's edge in
+/// the reflection moves by up to the target and flips the pixels whose centres it passes (today
+/// up to 4 pixels more: the corridor 4 against 1, the dish seen from outside 7 against 4, the
+/// hyperboloid 35 against 31, all on outlines), and no more spurious pixels or drawn
 /// points without an exact reflection away from the mirror's silhouette (more than two pixels
 /// from a pixel where the reference does not see the mirror: no spurious image), up to 0.05 %
 /// of the mirror pixels (a pixel or two on these small frames). On the
@@ -293,6 +296,20 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
             })
         };
         let silhouette = |k: usize| near(k, 2);
+        // Within a pixel of where the reference's object changes (an outline in the image).
+        let outline = |k: usize| {
+            let (x, y) = (k as i64 % w, k as i64 / w);
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dx| {
+                    let (u, v) = (x + dx, y + dy);
+                    u >= 0
+                        && v >= 0
+                        && u < w
+                        && v < h
+                        && reference.object[(v * w + u) as usize] != reference.object[k]
+                })
+            })
+        };
         // Cracks; spurious pixels and points without an exact reflection, away from the
         // silhouette and on it.
         let compare = |s: &Scene| {
@@ -303,25 +320,29 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
             let frame = ForwardRenderer::new(s, params).unwrap().render(0);
             let (c, images) =
                 catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &frame, &reference);
-            let mut n = [0usize; 4];
+            let mut n = [0usize; 6];
             let disp = catoptric::compare::displacement_px(&s.mirror, &s.camera_at(0), &frame);
             for (k, (&cov, &dk)) in images.coverage.iter().zip(&disp).enumerate() {
                 let rim = silhouette(k) as usize;
                 n[rim] += (cov == 2) as usize;
                 n[2 + rim] += (dk == f64::INFINITY) as usize;
+                if cov == 1 {
+                    n[4 + (rim == 1 || outline(k)) as usize] += 1;
+                }
             }
             (c, n)
         };
         let ((e, en), (d, dn)) = (compare(&error), compare(&distance));
         eprintln!(
-            "{}: p95 {:.4} px (target {target}); cracks {} / {}, spurious inside {} / {} (on the silhouette {} / {}), no exact reflection inside {} / {} ({} / {}) (error / distance rule, of {} mirror px)",
-            scene.name, e.displacement_px.p95, e.cracks, d.cracks, en[0], dn[0], en[1], dn[1],
+            "{}: p95 {:.4} px (target {target}); cracks {} / {} (inside {} / {}), spurious inside {} / {} (on the silhouette {} / {}), no exact reflection inside {} / {} ({} / {}) (error / distance rule, of {} mirror px)",
+            scene.name, e.displacement_px.p95, e.cracks, d.cracks, en[4], dn[4], en[0], dn[0], en[1], dn[1],
             en[2], dn[2], en[3], dn[3], e.mirror_pixels
         );
         let share = |f: f64| (f * e.mirror_pixels as f64).ceil() as usize;
         let slack = share(0.0005);
         if e.displacement_px.p95 > 2.0 * target
             || e.cracks > d.cracks + share(0.001)
+            || en[4] > dn[4] + slack
             || en[0] > dn[0] + slack
             || en[2] > dn[2] + slack
         {
