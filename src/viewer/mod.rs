@@ -512,8 +512,11 @@ impl Viewer {
             (self.settings, self.frame, self.camera, self.version);
         std::thread::spawn(move || {
             let t = Instant::now();
-            // One worker: the live frames keep the rest of the machine.
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build();
+            // One worker, below the live frames' priority: they keep the machine.
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(1)
+                .start_handler(|_| lower_priority())
+                .build();
             let run = || {
                 let reference = render_reference(&scene, frame, &TraceParams::default());
                 let (c, images) = compare_frames(&scene.mirror, &camera, &live, &reference);
@@ -702,5 +705,16 @@ impl Viewer {
     /// The renderer's device ("cpu", or the GPU adapter).
     pub fn device_name(&self) -> String {
         self.renderer.device_name()
+    }
+}
+
+/// Lowers the calling thread's scheduling priority (Linux: a thread's own nice value, +10), so
+/// that the overlay's worker yields the CPU to the live frames; a no-op elsewhere or if refused.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority with `who = 0` changes only the calling thread's nice value (Linux
+    // keeps one per thread); it reads and writes no memory of ours.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
     }
 }
