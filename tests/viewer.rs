@@ -237,9 +237,22 @@ fn the_viewer_renders_on_while_the_overlay_computes() {
     let scene = toy_room();
     let dir = tempfile::tempdir().unwrap();
     let mut v = Viewer::new(&scene, (320, 240), Device::Cpu, dir.path().into()).unwrap();
+    // The job held until five frames have been rendered meanwhile (a viewer that waited for
+    // it would render none of them until the hold ran out, 30 s).
+    v.hold_overlays(true);
     v.tick(&[Input::Key(Key::Overlay)]);
     let first = v.image.clone();
+    let started = std::time::Instant::now();
     let mut during = 0;
+    for _ in 0..5 {
+        v.tick(&[Input::Orbit(2.0, 0.0)]);
+        during += v.stats.last().unwrap().overlay_pending as u32;
+    }
+    assert!(
+        started.elapsed() < catoptric::viewer::OVERLAY_HOLD_MAX,
+        "the frames waited for the overlay"
+    );
+    v.hold_overlays(false);
     let mut ticks = 0;
     // Orbit until the first overlay arrives.
     while v.overlay.is_none() && ticks < 10_000 {
@@ -251,7 +264,7 @@ fn the_viewer_renders_on_while_the_overlay_computes() {
     eprintln!(
         "{during} frames while the overlay computed; median frame {busy_frame:.2} ms during, {idle_frame:.2} ms otherwise (viewer frame {busy_tick:.2} / {idle_tick:.2} ms)"
     );
-    assert!(during >= 2, "{during}");
+    assert!(during >= 5, "{during}");
     // Those frames followed the camera: the image moved.
     assert_ne!(first, v.image);
     // The overlay is of the view when it was asked for, not the current one: a new one is

@@ -284,6 +284,27 @@ impl Context {
         (module, layout, pipeline_layout)
     }
 
+    /// A bind group of `layout` with `buffers[i]` (whole) at binding `i`.
+    pub(crate) fn bind_group(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<_> = (0u32..)
+            .zip(buffers)
+            .map(|(binding, b)| wgpu::BindGroupEntry {
+                binding,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout,
+            entries: &entries,
+        })
+    }
+
     /// A storage buffer of `bytes`, refused with [`GpuError::TooLarge`] above the adapter's
     /// binding limit and with [`GpuError::OutOfMemory`] when the allocation fails.
     pub fn buffer(

@@ -266,24 +266,7 @@ impl Projector {
             .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
         ctx.queue
             .write_buffer(&inbuf, 0, bytemuck::cast_slice(&input));
-        let bind = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("project"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: inbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: outbuf.as_entire_binding(),
-                },
-            ],
-        });
+        let bind = ctx.bind_group("project", &self.layout, &[&uniform, &inbuf, &outbuf]);
         let stamps = super::Timestamps::new(ctx)?;
         let mut enc = ctx
             .device

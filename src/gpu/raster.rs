@@ -162,20 +162,7 @@ impl Rasterizer {
             ctx.queue
                 .write_buffer(&vbuf, 0, bytemuck::cast_slice(verts));
         }
-        let bind = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("raster"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: maskbuf.as_entire_binding(),
-                },
-            ],
-        });
+        let bind = ctx.bind_group("raster", &self.layout, &[&uniform, &maskbuf]);
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let texture = |label, format, usage| {
             ctx.device.create_texture(&wgpu::TextureDescriptor {

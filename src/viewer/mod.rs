@@ -189,6 +189,9 @@ pub struct Viewer {
     job: Option<mpsc::Receiver<Result<Overlay, String>>>,
     /// Block after this tick's overlay request (a script's `wait-overlay` with none running).
     wait_after: bool,
+    /// While set, an overlay job waits before it starts (at most [`OVERLAY_HOLD_MAX`]):
+    /// [`Viewer::hold_overlays`].
+    hold: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// What the displayed image shows, counted up whenever it changes for a reason other than
     /// a repeat of the same state: the view, frame or settings changed, or CPVV refreshed
     /// vertices that had been projected for an earlier camera.
@@ -219,6 +222,9 @@ const ORBIT_RAD_PER_PX: f64 = 0.005;
 const PAN_PER_PX: f64 = 0.002;
 const ZOOM_PER_STEP: f64 = 0.9;
 const FLY_STEP: f64 = 0.05;
+
+/// The longest an overlay job waits while held ([`Viewer::hold_overlays`]).
+pub const OVERLAY_HOLD_MAX: std::time::Duration = std::time::Duration::from_secs(30);
 
 impl Viewer {
     /// A viewer of `scene` at `width × height`, rendering with `device` (resolved by the
@@ -261,6 +267,7 @@ impl Viewer {
             overlay_on: false,
             job: None,
             wait_after: false,
+            hold: Default::default(),
             version: 0,
             seen: None,
             drifting: false,
@@ -488,6 +495,13 @@ impl Viewer {
             .is_some_and(|o| o.version == self.version)
     }
 
+    /// Makes overlay jobs wait before they start while `hold` is set (for at most
+    /// [`OVERLAY_HOLD_MAX`]): a test can then see what the viewer does while one is pending,
+    /// whatever the machine's speed.
+    pub fn hold_overlays(&mut self, hold: bool) {
+        self.hold.store(hold, std::sync::atomic::Ordering::Release);
+    }
+
     /// Whether an overlay is being computed.
     pub fn overlay_pending(&self) -> bool {
         self.job.is_some()
@@ -508,10 +522,15 @@ impl Viewer {
         let mut scene = self.base.clone();
         scene.camera = self.camera;
         scene.camera_path = CameraPath::Static;
+        let hold = self.hold.clone();
         let (settings, frame, camera, version) =
             (self.settings, self.frame, self.camera, self.version);
         std::thread::spawn(move || {
             let t = Instant::now();
+            while hold.load(std::sync::atomic::Ordering::Acquire) && t.elapsed() < OVERLAY_HOLD_MAX
+            {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
             // One worker, below the live frames' priority: they keep the machine.
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(1)
