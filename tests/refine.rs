@@ -243,22 +243,21 @@ fn refinement_follows_the_camera_path() {
 
 /// The error rule's bound on every shipped scene, frame 0, CPVV off: displacement p95 ≤ 2 ×
 /// target (0.25 px, or the scene's own under the error rule), and against the ray-traced
-/// reference no more holes than the distance rule at the scene's level leaves (cracks more than
-/// a pixel from any outline of the reference's image and two from the silhouette), and at most
-/// 0.1 % of the mirror pixels more cracks in all: those on outlines, where an object's edge in
-/// the reflection moves by up to the target and flips the pixels whose centres it passes (today
-/// up to 4 pixels more: the corridor 4 against 1, the dish seen from outside 7 against 4, the
-/// hyperboloid 35 against 31, all on outlines), and no more spurious pixels or drawn
-/// points without an exact reflection away from the mirror's silhouette (more than two pixels
-/// from a pixel where the reference does not see the mirror: no spurious image), up to 0.05 %
-/// of the mirror pixels (a pixel or two on these small frames). On the
+/// reference no more cracks in all than the distance rule at the scene's level leaves, and no
+/// more spurious pixels or drawn points without an exact reflection away from the mirror's
+/// silhouette (more than two pixels from a pixel where the reference does not see the mirror: no
+/// spurious image). Outlines count: an object's edge in the reflection drawn up to the target
+/// from its exact place flips every pixel whose centre lies between the two — a crack on one
+/// side, a spurious pixel on the other — unless the outline's edges are refined until none does
+/// (`refine::OUTLINE_MIN_PX`; without that: the hyperboloid 35 cracks against the distance
+/// rule's 31, the corridor 4 against 1, `hard/floating_outlines` 6 against 0). On the
 /// silhouette ring, where a pixel's centre ray may just miss the grazing band its area shows
-/// (`hard/grazing`: all its spurious pixels, 148 against the distance rule's 102, lie within two
-/// pixels of it), the counts are printed, not bounded. Among them the views where the visible part of an edge is
-/// shorter than half of it — the ground seen near a paraboloid's rim (`hard/on_axis`), objects
-/// behind a sphere near its contour (`hard/grazing`), a concave face (`hard/concave_multi`) —
-/// whose edges are probed for a reflected point past a midpoint that has none
-/// (`refine::STRADDLE_PROBES`; without the probes: 1.38, 0.70 and 2.90 px).
+/// (`hard/grazing`: all its spurious pixels, 150 against the distance rule's 102, lie within two
+/// pixels of it), the counts are printed, not bounded. Among them the views where the visible
+/// part of an edge is shorter than half of it — the ground seen near a paraboloid's rim
+/// (`hard/on_axis`), objects behind a sphere near its contour (`hard/grazing`), a concave face
+/// (`hard/concave_multi`) — whose edges are probed for a reflected point past a midpoint that has
+/// none (`refine::STRADDLE_PROBES`; without the probes: 1.38, 0.70 and 2.90 px).
 #[test]
 fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
     use catoptric::forward::{ForwardParams, ForwardRenderer};
@@ -330,24 +329,64 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
                     n[4 + (rim == 1 || outline(k)) as usize] += 1;
                 }
             }
-            (c, n)
+            (c, n, frame.counters["vertices"])
         };
-        let ((e, en), (d, dn)) = (compare(&error), compare(&distance));
+        let ((e, en, ev), (d, dn, dv)) = (compare(&error), compare(&distance));
         eprintln!(
-            "{}: p95 {:.4} px (target {target}); cracks {} / {} (inside {} / {}), spurious inside {} / {} (on the silhouette {} / {}), no exact reflection inside {} / {} ({} / {}) (error / distance rule, of {} mirror px)",
+            "{}: vertices {ev} / {dv}; p95 {:.4} px (target {target}); cracks {} / {} (inside {} / {}), spurious inside {} / {} (on the silhouette {} / {}), no exact reflection inside {} / {} ({} / {}) (error / distance rule, of {} mirror px)",
             scene.name, e.displacement_px.p95, e.cracks, d.cracks, en[4], dn[4], en[0], dn[0], en[1], dn[1],
             en[2], dn[2], en[3], dn[3], e.mirror_pixels
         );
-        let share = |f: f64| (f * e.mirror_pixels as f64).ceil() as usize;
-        let slack = share(0.0005);
         if e.displacement_px.p95 > 2.0 * target
-            || e.cracks > d.cracks + share(0.001)
-            || en[4] > dn[4] + slack
-            || en[0] > dn[0] + slack
-            || en[2] > dn[2] + slack
+            || e.cracks > d.cracks
+            || en[0] > dn[0]
+            || en[2] > dn[2]
         {
             failures.push(scene.name.clone());
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// `refine::sliver_holds_centre`, on closed forms: a horizontal chord at `y = y0` from `x = 0`
+/// to 10 with its curve's vertex `s` above the middle (the parabola `y0 + 4 t (1 − t) s`) holds
+/// the pixel centre row `y = 10.5` exactly where the parabola passes it; the same transposed,
+/// reversed and bent the other way; not below `min_sag`, not outside the image.
+#[test]
+fn the_sliver_test_finds_the_pixel_centres_between_a_chord_and_its_curve() {
+    use catoptric::tessellate::refine::sliver_holds_centre;
+    use glam::DVec2;
+    let edge = |y0: f64, s: f64| {
+        (
+            DVec2::new(0.0, y0),
+            DVec2::new(5.0, y0 + s),
+            DVec2::new(10.0, y0),
+        )
+    };
+    let t = |(a, m, b): (DVec2, DVec2, DVec2)| {
+        let f = |p: DVec2| DVec2::new(p.y, p.x);
+        (f(a), f(m), f(b))
+    };
+    let big = (64, 64);
+    // Chord at 10.0, vertex at 10.3: the row 10.5 lies beyond the curve.
+    assert!(!sliver_holds_centre(edge(10.0, 0.3), big, 0.0));
+    // Chord at 10.3, vertex at 10.6: the curve passes 10.5 on 2.5 < x < 7.5 (t(1 − t) > 1/6).
+    assert!(sliver_holds_centre(edge(10.3, 0.3), big, 0.0));
+    assert!(!sliver_holds_centre(edge(10.3, 0.3), big, 0.31));
+    // Only the columns x + ½ ∈ {0.5, 1.5, 2.5}: at 2.5 (t = ¼) the parabola is 0.225 above the
+    // chord, past the row (0.2); the triangle (a, m, b) is 0.15 there and would miss it.
+    assert!(sliver_holds_centre(edge(10.3, 0.3), (3, 64), 0.0));
+    assert!(!sliver_holds_centre(edge(10.3, 0.3), (2, 64), 0.0));
+    // Rows above 10 only: the row 10.5 is outside an image 10 rows high.
+    assert!(!sliver_holds_centre(edge(10.3, 0.3), (64, 10), 0.0));
+    // Bent down from 10.7 to 10.4: the row 10.5 lies between.
+    assert!(sliver_holds_centre(edge(10.7, -0.3), big, 0.0));
+    assert!(!sliver_holds_centre(edge(10.4, -0.3), big, 0.0));
+    // Reversed and transposed (the column-by-column walk).
+    let (a, m, b) = edge(10.3, 0.3);
+    assert!(sliver_holds_centre((b, m, a), big, 0.0));
+    assert!(sliver_holds_centre(t((a, m, b)), big, 0.0));
+    assert!(!sliver_holds_centre(t(edge(10.0, 0.3)), big, 0.0));
+    assert!(sliver_holds_centre(t(edge(10.3, 0.3)), (64, 3), 0.0));
+    assert!(!sliver_holds_centre(t(edge(10.3, 0.3)), (64, 2), 0.0));
 }

@@ -23,6 +23,19 @@
 //! end that has (a visible part shorter than half the edge: the ground seen near a paraboloid's
 //! rim, objects near a sphere's contour).
 //!
+//! **Outlines.** Where an edge's image is part of an object's outline in the reflection, an
+//! error below the target still matters: every pixel whose centre lies between the drawn image
+//! (the chord) and the exact one shows the wrong side of the outline — the environment where the
+//! object is (a crack) or the object where it is not. Such an edge also fails while a pixel
+//! centre lies between its chord and the parabola through its images and its midpoint's
+//! ([`sliver_holds_centre`]; not once the two are [`OUTLINE_MIN_PX`] apart or closer). The
+//! outline edges are a piece's border edges (a seam between two pieces of one surface too: both
+//! sides test it alike), the folds — an edge whose two triangles' far corners lie on the same
+//! side of its image, where the image turns back (a closed object's silhouette) — and the other
+//! edges of a fold's triangles, since the exact silhouette lies between lattice lines (a
+//! cylinder's between two of its generators), so it is the edges across it that bring the drawn
+//! fold to it.
+//!
 //! **Split.** Every edge that fails is split at `M`, and the `M` solved for the test becomes the
 //! vertex (nothing is solved twice; an edge that passed keeps its test, never repeated). A
 //! triangle with a failing centre has all three edges split. Each triangle is then re-triangulated
@@ -56,6 +69,11 @@ pub const STRADDLE_FACTOR: f64 = 8.0;
 /// Where an edge across the boundary whose midpoint has no reflection either is probed for one:
 /// these fractions of the way from its unreflected end to its reflected one.
 pub const STRADDLE_PROBES: [f64; 3] = [0.75, 0.875, 0.9375];
+
+/// An edge on an outline of an object's image (see the module docs) whose chord and exact image
+/// are farther apart than this (px) is split while a pixel centre lies between them; below it, a
+/// pixel centre that close to the exact outline is a tie the reference's own rounding decides.
+pub const OUTLINE_MIN_PX: f64 = 1.0 / 1024.0;
 
 /// Hysteresis: an edge split in the previous refinement stays split while its error exceeds
 /// this share of the target (it is split above the target, merged only well below it), so that
@@ -99,6 +117,67 @@ struct EdgeTest {
     sample: Sample,
     images: Images,
     error: f64,
+    /// A pixel centre lies between the edge's drawn image (the chord) and its exact one: were
+    /// the edge an outline, that pixel would show the wrong side of it.
+    flip: bool,
+}
+
+/// The nearest of `set`'s images to the reflection point `r` (on the mirror: the same branch).
+fn nearest(set: &Images, r: DVec3) -> (DVec3, DVec2) {
+    *set.iter()
+        .min_by(|a, b| a.0.distance_squared(r).total_cmp(&b.0.distance_squared(r)))
+        .expect("not empty")
+}
+
+/// Whether a pixel centre `(x + ½, y + ½)` of a `width × height` image lies strictly between
+/// the chord from `a` to `b` and the parabola through `a`, `m`, `b` — the image of the edge
+/// between its drawn and its exact image, to second order: with `t` along the chord and `v` the
+/// signed distance from it, the region `0 < v / s < 4 t (1 − t)`, `s` the sag of `m` across the
+/// chord. False when `|s| ≤ min_sag`. The pixels are visited along the chord's longer axis
+/// (one column or row at a time, the span there solved for), so the cost is the chord's length
+/// in pixels, clipped to the image.
+pub fn sliver_holds_centre(
+    (a, m, b): (DVec2, DVec2, DVec2),
+    (width, height): (u32, u32),
+    min_sag: f64,
+) -> bool {
+    let c = b - a;
+    let len = c.length();
+    if !(len > 1e-12) {
+        return false;
+    }
+    let n = c.perp() / len;
+    let s = (m - 0.5 * (a + b)).dot(n);
+    if !(s.abs() > min_sag) {
+        return false;
+    }
+    // Along x when the chord is mostly horizontal (then |n.y| ≥ 1/√2), else along y: swap.
+    let swap = c.y.abs() > c.x.abs();
+    let (a, c, n, (w, h)) = if swap {
+        let yx = |v: DVec2| DVec2::new(v.y, v.x);
+        (yx(a), yx(c), yx(n), (height, width))
+    } else {
+        (a, c, n, (width, height))
+    };
+    let (x0, x1) = (a.x.min(a.x + c.x), a.x.max(a.x + c.x));
+    let first = ((x0 - 0.5).floor() + 1.0).max(0.0);
+    let last = (x1 - 0.5).ceil().min(w as f64 - 1.0);
+    let mut x = first;
+    while x <= last {
+        let t = (x + 0.5 - a.x) / c.x;
+        if t > 0.0 && t < 1.0 {
+            // On the column, v = (Y − y_chord) n.y.
+            let y0 = a.y + t * c.y;
+            let y1 = y0 + 4.0 * t * (1.0 - t) * s / n.y;
+            let (lo, hi) = (y0.min(y1).max(0.0), y0.max(y1).min(h as f64));
+            let k = (lo - 0.5).floor() + 1.0;
+            if k + 0.5 < hi {
+                return true;
+            }
+        }
+        x += 1.0;
+    }
+    false
 }
 
 /// The screen error of `m` against the mean of `corners`' images (see the module docs).
@@ -121,11 +200,6 @@ fn interpolation_error(corners: &[&Images], m: &Images) -> f64 {
     if m.is_empty() {
         return f64::INFINITY;
     }
-    let nearest = |set: &Images, r: DVec3| {
-        *set.iter()
-            .min_by(|a, b| a.0.distance_squared(r).total_cmp(&b.0.distance_squared(r)))
-            .expect("not empty")
-    };
     let mut worst: f64 = 0.0;
     for &(ra, ia) in corners[0].iter() {
         let mut sum_r = ra;
@@ -182,6 +256,50 @@ impl View<'_> {
 
 fn key(a: u32, b: u32) -> (u32, u32) {
     (a.min(b), a.max(b))
+}
+
+/// The edges on an outline of an object's image: a piece's border edges (one triangle; a seam
+/// between two pieces of one surface counts too, tested the same way from both sides) and the
+/// folds — edges whose two triangles' far corners lie on the same side of the edge's image, so
+/// that the image turns back there (a closed object's silhouette in the reflection).
+fn outline_edges(tris: &[([u32; 3], u32)], images: &[Images]) -> HashSet<(u32, u32)> {
+    let mut far: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+    for (t, _) in tris {
+        for r in 0..3 {
+            far.entry(key(t[r], t[(r + 1) % 3]))
+                .or_default()
+                .push(t[(r + 2) % 3]);
+        }
+    }
+    let folds: HashSet<(u32, u32)> = far
+        .iter()
+        .filter(|((a, b), opposite)| match opposite[..] {
+            [c, d] => {
+                let corners = [*a, *b, c, d].map(|v| &images[v as usize]);
+                if corners.iter().any(|i| i.is_empty()) {
+                    return false;
+                }
+                let (ra, ia) = corners[0][0];
+                let [ib, ic, id] = [1, 2, 3].map(|k| nearest(corners[k], ra).1);
+                let side = |p: DVec2| (ib - ia).perp_dot(p - ia);
+                side(ic) * side(id) >= 0.0
+            }
+            _ => false,
+        })
+        .map(|(&e, _)| e)
+        .collect();
+    let mut outline: HashSet<(u32, u32)> = far
+        .iter()
+        .filter(|(_, opposite)| opposite.len() == 1)
+        .map(|(&e, _)| e)
+        .collect();
+    for (t, _) in tris {
+        let edges = [key(t[0], t[1]), key(t[1], t[2]), key(t[2], t[0])];
+        if edges.iter().any(|e| folds.contains(e)) {
+            outline.extend(edges);
+        }
+    }
+    outline
 }
 
 /// Refines `mesh` (built by [`tessellate`] with the error rule's coarse lattice) for the camera at
@@ -255,9 +373,11 @@ pub fn refine_following(
     let mut stats = RefineStats::default();
     let mut split_keys: HashSet<MidpointKey> = HashSet::new();
     let first_new = mesh.vertex_count();
+    let size = (camera.width, camera.height);
 
     for _ in 0..MAX_PASSES {
         stats.passes += 1;
+        let outline = outline_edges(&tris, &images);
         // 1. Every edge not tested yet, solved at its midpoint.
         let mut edges: Vec<(u32, u32)> = tris
             .iter()
@@ -297,11 +417,19 @@ pub fn refine_following(
                         })
                         .unwrap_or(0.0);
                 }
+                let flip = !m.is_empty()
+                    && !images[b].is_empty()
+                    && images[a].iter().any(|&(ra, ia)| {
+                        let (rb, ib) = nearest(&images[b], ra);
+                        let (_, im) = nearest(&m, 0.5 * (ra + rb));
+                        sliver_holds_centre((ia, im, ib), size, OUTLINE_MIN_PX)
+                    });
                 EdgeTest {
                     params: st,
                     sample,
                     images: m,
                     error,
+                    flip,
                 }
             })
             .collect();
@@ -318,6 +446,7 @@ pub fn refine_following(
         let fails = |e: (u32, u32)| {
             let t = &tested[&e];
             t.error > target
+                || (t.flip && outline.contains(&e))
                 || (t.error > MERGE_FRACTION * target && previous.contains(&mid_key(t, e)))
         };
         let centres: Vec<usize> = (0..tris.len())
