@@ -390,3 +390,35 @@ fn the_sliver_test_finds_the_pixel_centres_between_a_chord_and_its_curve() {
     assert!(sliver_holds_centre(t(edge(10.3, 0.3)), (64, 3), 0.0));
     assert!(!sliver_holds_centre(t(edge(10.3, 0.3)), (64, 2), 0.0));
 }
+
+/// From a lattice too coarse to see the reflection — the particles scene at base level 2 (59
+/// vertices, its floor's lattice points under the paraboloid or far from it) or 1 — refinement
+/// still finds and follows the floor's reflection to the bound: an edge or triangle whose ends
+/// have no reflection point but whose middle has is split (without: p95 11 px and 1 995 crack
+/// pixels at level 2), and the growth bound is at least `refine::MIN_BUDGET` vertices, not only
+/// 16 × the lattice (without: p95 0.75 px at level 1, capped at level 2 with target 0.1 px).
+#[test]
+fn refinement_finds_a_reflection_between_the_lattice_points() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    use catoptric::reference::{render_reference, TraceParams};
+    let particles = shipped("particles.toml");
+    let reference = render_reference(&particles, 0, &TraceParams::default());
+    for (level, target) in [(1, 0.25), (2, 0.25), (2, 0.1)] {
+        let s = particles.with_base_level(level).with_error_rule(target);
+        assert!(tessellate(&s).unwrap().vertex_count() < 100);
+        let params = ForwardParams {
+            cpvv: Some(false),
+            ..Default::default()
+        };
+        let frame = ForwardRenderer::new(&s, params).unwrap().render(0);
+        let (c, _) =
+            catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &frame, &reference);
+        eprintln!(
+            "level {level}, target {target} px: p95 {:.3} px, cracks {} of {} mirror px, {} vertices",
+            c.displacement_px.p95, c.cracks, c.mirror_pixels, frame.counters["vertices"]
+        );
+        assert!(c.displacement_px.p95 <= 2.0 * target, "{c:?}");
+        assert!(c.cracks <= 2, "{c:?}");
+        assert_eq!(frame.counters["refine_capped"], 0);
+    }
+}

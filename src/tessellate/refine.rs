@@ -15,7 +15,9 @@
 //! nearest of `b`'s and `M`'s on the mirror), worst over the branches. A triangle whose three
 //! edges pass is tested at its centre the same way against the mean of its corners' images. An
 //! edge with both ends reflected but no point at its middle (the contour passes between) counts
-//! as infinitely wrong. An edge with an end that has no reflection point crosses the mirror's
+//! as infinitely wrong, and so does an edge (or a triangle) with no end reflected but a
+//! reflected middle (a part of the reflection that no drawn triangle holds: a floor seen in a
+//! paraboloid between the vertices of a coarse lattice). An edge with an end that has no reflection point crosses the mirror's
 //! boundary: the renderer's contour cuts (`forward::rim`) solve the boundary exactly, but the
 //! part inside is still interpolated, so it is split while the image of a reflected point on it
 //! lies more than [`STRADDLE_FACTOR`] targets from its reflected end's — the midpoint, or, when
@@ -43,7 +45,7 @@
 //! diagonal), three → four. The decision belongs to the edge, so the two triangles that share
 //! it agree: the mesh stays conforming (no T-junctions), pass after pass. Passes repeat until
 //! nothing fails, [`MAX_PASSES`] is reached, or the cap would be passed — `vertex_cap`, or
-//! [`MAX_GROWTH`] times the coarse lattice, what the memory budget counted — (the edges that fail
+//! [`MAX_GROWTH`] times the coarse lattice (at least [`MIN_BUDGET`]), what the memory budget counted — (the edges that fail
 //! worst are split first, then refinement stops and says so).
 //!
 //! New vertices on a piece's border edge are CPVV (constantly projected), as the lattice's
@@ -58,9 +60,16 @@ use std::collections::{HashMap, HashSet};
 /// Most refinement passes (each can halve an edge: up to 2¹² finer than the coarse lattice).
 pub const MAX_PASSES: u32 = 12;
 
-/// The error rule grows the coarse lattice at most this many times over (and never past
-/// `vertex_cap`): what the memory budget counts before any refinement runs.
+/// The error rule grows the coarse lattice at most this many times over, or to
+/// [`MIN_BUDGET`] vertices where that is more (and never past `vertex_cap`): what the memory
+/// budget counts before any refinement runs.
 pub const MAX_GROWTH: u64 = 16;
+
+/// The vertices refinement may always reach, however coarse the lattice it starts from (the
+/// particles scene at base level 2 has 59 lattice vertices: 16 times over, they cannot follow
+/// the floor's reflection in the paraboloid): 2¹⁶, about 100 MB of the renderer's per-vertex
+/// state.
+pub const MIN_BUDGET: u64 = 1 << 16;
 
 /// An edge with one end reflected and the other not is split while the image of its reflected
 /// end and of its midpoint lie more than this many targets apart.
@@ -88,6 +97,7 @@ pub type MidpointKey = (u32, u64, u64);
 pub fn refinement_cap(params: &TessellationParams, lattice: u64) -> u64 {
     lattice
         .saturating_mul(MAX_GROWTH)
+        .max(MIN_BUDGET)
         .min(params.vertex_cap)
         .max(lattice)
 }
@@ -194,6 +204,11 @@ fn interpolation_error(corners: &[&Images], m: &Images) -> f64 {
                     .expect("not empty");
                 return im.distance(i) / STRADDLE_FACTOR;
             }
+        }
+        // No corner reflected but the middle is: a part of the reflection that nothing drawn
+        // covers.
+        if corners.iter().all(|c| c.is_empty()) && !m.is_empty() {
+            return f64::INFINITY;
         }
         return 0.0;
     }
