@@ -17,10 +17,11 @@
 //! edge with both ends reflected but no point at its middle (the contour passes between) counts
 //! as infinitely wrong, and so does an edge (or a triangle) with no end reflected but a
 //! reflected middle (a part of the reflection that no drawn triangle holds: a floor seen in a
-//! paraboloid between the vertices of a coarse lattice). An edge with an end that has no reflection point crosses the mirror's
-//! boundary: the renderer's contour cuts (`forward::rim`) solve the boundary exactly, but the
-//! part inside is still interpolated, so it is split while the image of a reflected point on it
-//! lies more than [`STRADDLE_FACTOR`] targets from its reflected end's — the midpoint, or, when
+//! paraboloid between the vertices of a coarse lattice). An edge with an end that has no
+//! reflection point crosses the mirror's boundary: the renderer's contour cuts (`forward::rim`)
+//! solve the boundary exactly, but the part inside is still interpolated, so it is split while
+//! the image of a reflected point on it lies more than [`STRADDLE_FACTOR`] targets from its
+//! reflected end's — the midpoint, or, when
 //! the midpoint has no reflection either, the first of [`STRADDLE_PROBES`] toward the reflected
 //! end that has (a visible part shorter than half the edge: the ground seen near a paraboloid's
 //! rim, objects near a sphere's contour).
@@ -45,8 +46,8 @@
 //! diagonal), three → four. The decision belongs to the edge, so the two triangles that share
 //! it agree: the mesh stays conforming (no T-junctions), pass after pass. Passes repeat until
 //! nothing fails, [`MAX_PASSES`] is reached, or the cap would be passed — `vertex_cap`, or
-//! [`MAX_GROWTH`] times the coarse lattice (at least [`MIN_BUDGET`]), what the memory budget counted — (the edges that fail
-//! worst are split first, then refinement stops and says so).
+//! [`MAX_GROWTH`] times the coarse lattice (at least [`MIN_BUDGET`]), what the memory budget
+//! counted — (the edges that fail worst are split first, then refinement stops and says so).
 //!
 //! New vertices on a piece's border edge are CPVV (constantly projected), as the lattice's
 //! border vertices are; the others follow the CPVV schedule like interior lattice vertices.
