@@ -132,6 +132,23 @@ fn the_report_writes_every_file_its_html_names() {
     // The coarser level has the larger error.
     let l = &report.levels;
     assert!(l[0].displacement_px.mean > l[1].displacement_px.mean);
+    // The error rule at each target from the scene's base level and from the sweep's coarsest,
+    // each within its bound, each a row of the report's table.
+    let rows: Vec<(u32, f64)> = report
+        .error_rule
+        .iter()
+        .map(|l| (l.base_level, l.target_px.unwrap()))
+        .collect();
+    assert_eq!(
+        rows,
+        [(8, 0.5), (8, 0.25), (8, 0.1), (2, 0.5), (2, 0.25), (2, 0.1)]
+    );
+    let md = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    for l in &report.error_rule {
+        let t = l.target_px.unwrap();
+        assert!(l.displacement_px.p95 <= 2.0 * t, "{l:?}");
+        assert!(md.contains(&format!("| {} | {t} | {} |", l.base_level, l.vertices)));
+    }
     // The reference's own displacement is rounding only.
     assert!(report.metrics.reference_self_displacement_px.max < 1e-6);
 }

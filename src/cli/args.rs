@@ -163,9 +163,14 @@ pub struct ReportArgs {
     /// Base tessellation levels of the sweep (1 to 4096).
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     pub levels: Vec<u32>,
-    /// The error rule's target_px values measured beside the sweep (0.01 to 100 px).
+    /// The error rule's target_px values measured beside the sweep (0.01 to 100 px), from each
+    /// of --error-levels.
     #[arg(long, value_delimiter = ',', default_value = "0.5,0.25,0.1", value_parser = parse_target_px)]
     pub targets: Vec<f64>,
+    /// Base levels the error rule starts from (1 to 4096; default: the scene's own and, where
+    /// lower, the coarsest of --levels).
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
+    pub error_levels: Option<Vec<u32>>,
     /// Reference samples per pixel for the image.
     #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub spp: u32,

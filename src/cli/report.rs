@@ -46,6 +46,7 @@ pub fn report(a: ReportArgs) -> CmdResult {
         opts.repeats = a.repeats;
         opts.levels = a.levels.clone();
         opts.targets = a.targets.clone();
+        opts.error_levels = a.error_levels.clone();
         opts.spp = a.spp;
         opts.cpvv_frames = a.cpvv_frames;
         opts.device = device_of(a.device);

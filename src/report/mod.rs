@@ -35,9 +35,13 @@ pub struct ReportOptions {
     pub repeats: usize,
     /// Base tessellation levels of the sweep.
     pub levels: Vec<u32>,
-    /// The error rule's `target_px` values measured beside the sweep (from the scene's base
-    /// level).
+    /// The error rule's `target_px` values measured beside the sweep, from each of
+    /// [`ReportOptions::error_levels`].
     pub targets: Vec<f64>,
+    /// The base levels the error rule's rows start from (`None`: the scene's own and, where it
+    /// is lower, the sweep's coarsest — a coarser lattice that refinement follows with fewer
+    /// vertices, at the risk of missing a feature that no lattice sample sees).
+    pub error_levels: Option<Vec<u32>>,
     /// Reference samples per pixel for the image.
     pub spp: u32,
     /// Frames of the camera path for the CPVV study (default: the scene's, at most 24).
@@ -56,6 +60,7 @@ impl ReportOptions {
             repeats: 5,
             levels: vec![2, 4, 8, 16, 32, 64],
             targets: vec![0.5, 0.25, 0.1],
+            error_levels: None,
             spp: 4,
             cpvv_frames: None,
             mitsuba: None,
@@ -371,9 +376,13 @@ pub fn analyze(
     }
     // The error rule beside it.
     let mut error_rule = Vec::new();
-    for &target in &opts.targets {
-        progress(&format!("error rule, target {target} px"));
-        error_rule.push(measure(&scene.with_error_rule(target))?);
+    for s in error_rule_scenes(scene, opts) {
+        let t = &s.tessellation;
+        progress(&format!(
+            "error rule, target {} px from base level {}",
+            t.target_px, t.base_level
+        ));
+        error_rule.push(measure(&s)?);
     }
     let rate_k = log_log_slope(
         &levels
@@ -498,7 +507,10 @@ pub fn analyze(
     }
     for l in &error_rule {
         headline.push(HeadlineRow {
-            label: format!("err {}", l.target_px.unwrap_or(0.0)),
+            label: match l.base_level == scene.tessellation.base_level {
+                true => format!("err {}", l.target_px.unwrap_or(0.0)),
+                false => format!("err {} L{}", l.target_px.unwrap_or(0.0), l.base_level),
+            },
             method: "forward".into(),
             setting: format!(
                 "error rule, target {} px (from base level {}), exact occlusion, CPVV off",
@@ -668,6 +680,33 @@ pub fn analyze(
     })
 }
 
+/// The error rule's settings that the report measures: each of `opts.targets` from each base
+/// level of [`ReportOptions::error_levels`] (the scene's own first).
+pub fn error_rule_scenes(scene: &Scene, opts: &ReportOptions) -> Vec<Scene> {
+    let own = scene.tessellation.base_level;
+    let levels = opts.error_levels.clone().unwrap_or_else(|| {
+        let coarsest = opts.levels.iter().copied().min().unwrap_or(own);
+        if coarsest < own {
+            vec![own, coarsest]
+        } else {
+            vec![own]
+        }
+    });
+    levels
+        .iter()
+        .flat_map(|&level| {
+            opts.targets.iter().map(move |&t| {
+                let s = if level == own {
+                    scene.clone()
+                } else {
+                    scene.with_base_level(level)
+                };
+                s.with_error_rule(t)
+            })
+        })
+        .collect()
+}
+
 /// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
 /// larger of the two forward renderers at the scene's own tessellation that the per-vertex
 /// check keeps side by side (f64 and f32) and the one renderer of its largest level.
@@ -676,7 +715,7 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
         .levels
         .iter()
         .map(|&l| scene.with_base_level(l))
-        .chain(opts.targets.iter().map(|&t| scene.with_error_rule(t)))
+        .chain(error_rule_scenes(scene, opts))
         .collect();
     let mut f = crate::limits::scene_footprint(
         scene,

@@ -169,6 +169,14 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
             true,
         )
     })?;
+    // The base levels the error rule started from, in the report's order.
+    let mut error_levels: Vec<(u32, String)> = Vec::new();
+    for l in &r.error_rule {
+        if !error_levels.iter().any(|e| e.0 == l.base_level) {
+            let name = format!("error rule from base level {} (targets)", l.base_level);
+            error_levels.push((l.base_level, name));
+        }
+    }
     if !r.error_rule.is_empty() {
         plot_atomically(&dir.join("rules.png"), |p| {
             let by_vertices = |rows: &[super::LevelRow]| {
@@ -184,22 +192,31 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
                 "p95 displacement against virtual vertices",
                 "virtual vertices",
                 "p95 displacement (px)",
-                &[
-                    Series {
-                        name: "distance rule (base levels)",
-                        points: by_vertices(&r.levels),
-                        color: blue,
-                        line: true,
-                        labels: &[],
+                &std::iter::once(Series {
+                    name: "distance rule (base levels)",
+                    points: by_vertices(&r.levels),
+                    color: blue,
+                    line: true,
+                    labels: &[],
+                })
+                .chain(error_levels.iter().zip([orange, green, red]).map(
+                    |((level, name), color)| {
+                        Series {
+                            name,
+                            points: by_vertices(
+                                &r.error_rule
+                                    .iter()
+                                    .filter(|l| l.base_level == *level)
+                                    .cloned()
+                                    .collect::<Vec<_>>(),
+                            ),
+                            color,
+                            line: true,
+                            labels: &[],
+                        }
                     },
-                    Series {
-                        name: "error rule (targets)",
-                        points: by_vertices(&r.error_rule),
-                        color: orange,
-                        line: true,
-                        labels: &[],
-                    },
-                ],
+                ))
+                .collect::<Vec<_>>(),
                 true,
             )
         })?;
@@ -655,10 +672,16 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     }
     let _ = writeln!(s, "\n![tessellation](tessellation.png)\n");
     if !r.error_rule.is_empty() {
-        let _ = writeln!(s, "## The error rule\n\nEvery piece at base level {}, then refined for the camera at frame 0 where the exact image of an edge's midpoint (or a triangle's centre) lies more than `target_px` from the interpolated one (`tessellate::refine`).\n", r.error_rule[0].base_level);
-        let _ = writeln!(s, "| target (px) | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "## The error rule\n\nEvery piece at the base level, then refined for the camera at frame 0 where the exact image of an edge's midpoint (or a triangle's centre) lies more than `target_px` from the interpolated one, and along outlines while a pixel centre lies between an edge's drawn and exact image (`tessellate::refine`). From the scene's base level ({}) and, where lower, from the sweep's coarsest: fewer vertices, but a feature of the reflection that no lattice sample sees can be missed.\n", scene.tessellation.base_level);
+        let _ = writeln!(s, "| from base level | target (px) | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|---|");
         for l in &r.error_rule {
-            let _ = writeln!(s, "| {} | {}", l.target_px.unwrap_or(0.0), cells(l));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {}",
+                l.base_level,
+                l.target_px.unwrap_or(0.0),
+                cells(l)
+            );
         }
         let _ = writeln!(s, "\n![rules](rules.png)\n");
     }
