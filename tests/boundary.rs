@@ -4,6 +4,7 @@
 //! reference's rule, and the set-ups whose camera sees the reflective face only over part of the
 //! quadric load and render.
 
+mod common;
 use catoptric::forward::{ForwardParams, ForwardRenderer};
 use catoptric::frame::Frame;
 use catoptric::reference::{render_reference, TraceParams};
@@ -107,14 +108,7 @@ fn the_classic_set_ups_load_and_render_their_reflections() {
 /// Prints the table of displacement, cracks and colour agreement (docs/measurements.md).
 #[test]
 fn every_shipped_scene_meets_its_expect_bounds() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut paths: Vec<_> = ["", "hard"]
-        .iter()
-        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    paths.sort();
+    let paths = common::shipped_scene_files();
     assert!(paths.len() >= 11, "{paths:?}");
     eprintln!("scene | p95 px | cracks % | colour within 0.01 %");
     for p in paths {

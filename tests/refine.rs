@@ -2,6 +2,7 @@
 //! mesh is conforming, refinement terminates and says when it was capped, the bound holds inside
 //! the triangles, and the result does not depend on the thread count.
 
+mod common;
 use catoptric::reflect::{Precision, Solver, Target};
 use catoptric::scene::Scene;
 use catoptric::tessellate::refine::{refine_for_view, RefineStats, MAX_PASSES};
@@ -263,15 +264,8 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
     use catoptric::forward::{ForwardParams, ForwardRenderer};
     use catoptric::reference::{render_reference, TraceParams};
     use catoptric::tessellate::Rule;
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut files: Vec<_> = ["", "hard"]
-        .iter()
-        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    files.sort();
-    assert!(files.len() >= 13, "{files:?}");
+    let files = common::shipped_scene_files();
+    assert!(files.len() >= 14, "{files:?}");
     let mut failures = Vec::new();
     for f in &files {
         let scene = Scene::load(f).unwrap();

@@ -49,3 +49,16 @@ pub fn fuzz_budget() -> std::time::Duration {
         .unwrap_or(10.0);
     std::time::Duration::from_secs_f64(s)
 }
+
+/// Every shipped scene file (`scenes/*.toml` and `scenes/hard/*.toml`), sorted.
+pub fn shipped_scene_files() -> Vec<std::path::PathBuf> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut files: Vec<_> = ["", "hard"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    files
+}
