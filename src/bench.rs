@@ -529,45 +529,50 @@ pub struct ReferenceBench {
     pub width: u32,
     pub height: u32,
     pub triangles: u64,
+    /// The one-off build: the static part's BVH.
     pub bvh_build_s: f64,
+    /// Per frame: the moving part's BVH rebuilt (0 when nothing moves).
+    pub bvh_update: crate::compare::Timing,
     pub trace: crate::compare::Timing,
+    /// Per frame: update + trace.
+    pub frame: crate::compare::Timing,
     pub rays_per_frame: u64,
     pub rays_per_s_median: f64,
 }
 
 /// Rays/s and frame time of the reference (one ray per pixel centre) on `scene` at
-/// `width × height`, `repeats` timed frames with one BVH.
+/// `width × height`: `repeats` timed frames of frame 0, each with the update of the BVH's
+/// moving part that a frame of the scene needs.
 pub fn bench_reference(
     scene: &crate::scene::Scene,
     width: u32,
     height: u32,
     repeats: usize,
 ) -> ReferenceBench {
-    use crate::reference::{render_into, SceneBvh, TraceParams};
-    use crate::shade::{Occluder, Shader};
+    use crate::reference::{ReferenceRenderer, TraceParams};
     let mut s = scene.clone();
     s.camera.width = width;
     s.camera.height = height;
-    let bvh = SceneBvh::build(&s, 0);
-    let shadows = s.effects().shadows;
-    let cam = s.camera_at(0);
-    let mut times = Vec::new();
-    let mut rays = 0;
-    let mut f = crate::frame::Frame::new(cam.width, cam.height);
+    let mut r = ReferenceRenderer::new(&s, 0, TraceParams::default());
+    let mut f = r.render(0);
+    let (mut update, mut trace, mut frame) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
-        let shader = Shader::new(&s, shadows.then_some(&bvh as &dyn Occluder));
-        render_into(&s, &cam, &bvh, &shader, &TraceParams::default(), &mut f);
-        times.push(f.timings["trace"]);
-        rays = f.counters["rays"];
+        r.render_into(0, &mut f);
+        update.push(f.timings["bvh_update"]);
+        trace.push(f.timings["trace"]);
+        frame.push(f.timings["bvh_update"] + f.timings["trace"]);
     }
-    let trace = crate::compare::Timing::of(&times);
+    let rays = f.counters["rays"];
+    let trace = crate::compare::Timing::of(&trace);
     ReferenceBench {
         scene: s.name.clone(),
         width,
         height,
-        triangles: bvh.triangles.len() as u64,
-        bvh_build_s: bvh.build_time_s,
+        triangles: r.bvh.triangle_count() as u64,
+        bvh_build_s: r.bvh.build_time_s,
+        bvh_update: crate::compare::Timing::of(&update),
         trace,
+        frame: crate::compare::Timing::of(&frame),
         rays_per_frame: rays,
         rays_per_s_median: rays as f64 / trace.median_s,
     }

@@ -416,3 +416,54 @@ fn refinement_finds_a_reflection_between_the_lattice_points() {
         assert_eq!(frame.counters["refine_capped"], 0);
     }
 }
+
+/// Along every shipped scene's camera path (its first 12 frames), CPVV off, the error rule's
+/// mesh adapted frame after frame (`tessellate::follow`) meets the bound a refinement from
+/// scratch meets for the same view: p95 displacement ≤ 2 × target on every frame, and no more
+/// cracks than that refinement leaves plus 0.1 % of the mirror's pixels.
+#[test]
+fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
+    use catoptric::compare::path_errors;
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    use catoptric::reference::{ReferenceRenderer, TraceParams};
+    use catoptric::tessellate::Rule;
+    let params = ForwardParams {
+        cpvv: Some(false),
+        ..ForwardParams::default()
+    };
+    let mut failures = Vec::new();
+    for f in common::shipped_scene_files() {
+        let scene = Scene::load(&f).unwrap();
+        let s = match scene.tessellation.rule {
+            Rule::Error => scene.clone(),
+            Rule::Distance => scene.with_error_rule(0.25),
+        };
+        let target = s.tessellation.target_px;
+        let mut along = ForwardRenderer::new(&s, params).unwrap();
+        let mut reference = ReferenceRenderer::new(&s, 0, TraceParams::default());
+        for frame in 0..s.frames.min(12) {
+            let cam = s.camera_at(frame);
+            let rf = reference.render(frame);
+            let fa = along.render(frame);
+            let (p95, cracks) = path_errors(&s.mirror, &cam, &fa, &rf);
+            let scratch = {
+                let mut fresh = ForwardRenderer::new(&s, params).unwrap();
+                fresh.refine_afresh(frame);
+                fresh.render(frame)
+            };
+            let (p95_scratch, cracks_scratch) = path_errors(&s.mirror, &cam, &scratch, &rf);
+            eprintln!(
+                "{} frame {frame}: vertices {} / {}, p95 {p95:.3} / {p95_scratch:.3} px, cracks {:.3} / {:.3} % (followed / from scratch)",
+                s.name,
+                fa.counters["vertices"],
+                scratch.counters["vertices"],
+                100.0 * cracks,
+                100.0 * cracks_scratch
+            );
+            if p95 > 2.0 * target || cracks > cracks_scratch + 1e-3 {
+                failures.push(format!("{} frame {frame}", s.name));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

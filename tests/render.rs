@@ -1,5 +1,7 @@
 //! Forward renderer and ray-traced reference: exactness properties.
 
+mod common;
+
 use catoptric::compare::{compare_frames, displacement_px, Stats};
 use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
 use catoptric::reference::{
@@ -386,4 +388,63 @@ fn lit_curved_surfaces_do_not_shadow_themselves() {
         "{:.2} % of the pixels much darker than the reference's",
         100.0 * fraction
     );
+}
+
+/// Every field of two frames, bit for bit.
+fn same_bits(a: &catoptric::frame::Frame, b: &catoptric::frame::Frame) -> Result<(), String> {
+    let bits = |v: &[DVec3]| {
+        v.iter()
+            .map(|p| p.to_array().map(f64::to_bits))
+            .collect::<Vec<_>>()
+    };
+    let rgb = |f: &catoptric::frame::Frame| {
+        f.rgb
+            .iter()
+            .map(|c| c.map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
+    let checks = [
+        ("rgb", rgb(a) == rgb(b)),
+        ("mirror", a.mirror == b.mirror),
+        ("object", a.object == b.object),
+        ("source", bits(&a.source) == bits(&b.source)),
+        ("reflection", bits(&a.reflection) == bits(&b.reflection)),
+    ];
+    match checks.iter().find(|(_, same)| !same) {
+        Some((name, _)) => Err(format!("{name} differs")),
+        None => Ok(()),
+    }
+}
+
+/// The reference along each shipped scene's camera path — its static BVH built once, the
+/// moving part (animated objects, particles) rebuilt each frame — renders every frame exactly as
+/// one BVH over every triangle, built from scratch for that frame.
+#[test]
+fn the_reference_along_every_shipped_path_equals_a_whole_rebuild() {
+    use catoptric::reference::{render_with, ReferenceRenderer};
+    use catoptric::shade::{Occluder, Shader};
+    let mut moving = 0;
+    for path in common::shipped_scene_files() {
+        let s = Scene::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let params = TraceParams::default();
+        let mut r = ReferenceRenderer::new(&s, 0, params);
+        let build = r.bvh.build_time_s;
+        for frame in 0..s.frames {
+            let along = r.render(frame);
+            let whole = SceneBvh::build_whole(&s, frame);
+            let occluder = s.effects().shadows.then_some(&whole as &dyn Occluder);
+            let shader = Shader::new(&s, occluder);
+            let rebuilt = render_with(&s, &s.camera_at(frame), &whole, &shader, &params);
+            if let Err(e) = same_bits(&along, &rebuilt) {
+                panic!("{}, frame {frame}: {e}", path.display());
+            }
+            assert_eq!(
+                along.timings["bvh_build"], build,
+                "the static part is built once"
+            );
+            moving += (along.timings["bvh_update"] > 0.0) as u32;
+        }
+    }
+    // The toy room's spinning top and the particles move: their parts were rebuilt.
+    assert!(moving > 20, "{moving} frames with a moving part");
 }

@@ -177,6 +177,10 @@ pub struct ReportArgs {
     /// Frames of the camera path in the CPVV study (default: the scene's, at most 24).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_REPEATS as i64))]
     pub cpvv_frames: Option<u32>,
+    /// Frames of the camera path that the headline follows, from frame 0 (default: the whole
+    /// path; frames 1 … N−1 are timed, each once).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_REPEATS as i64))]
+    pub path_frames: Option<u32>,
     /// Include the Mitsuba 3 cross-check from DIR/summary.json (scripts/mitsuba_check.py's
     /// output; default: OUT/<scene>/mitsuba/ when it exists). With several scenes, DIR/<scene>/.
     #[arg(long)]

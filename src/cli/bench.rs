@@ -209,17 +209,26 @@ pub fn bench_reference_cmd(
         return print_json(&rows);
     }
     println!(
-        "{:<18} {:>9} {:>9} {:>10} {:>26} {:>12}",
-        "scene", "px", "triangles", "BVH ms", "trace ms [95%]", "Mrays/s"
+        "{:<18} {:>9} {:>9} {:>10} {:>12} {:>26} {:>26} {:>12}",
+        "scene",
+        "px",
+        "triangles",
+        "BVH ms",
+        "update ms",
+        "trace ms [95%]",
+        "frame ms [95%]",
+        "Mrays/s"
     );
     for r in rows {
         println!(
-            "{:<18} {:>9} {:>9} {:>10.2} {:>26} {:>12.2}",
+            "{:<18} {:>9} {:>9} {:>10.2} {:>12.2} {:>26} {:>26} {:>12.2}",
             r.scene,
             format!("{}x{}", r.width, r.height),
             r.triangles,
             1e3 * r.bvh_build_s,
+            1e3 * r.bvh_update.median_s,
             ms_interval(&r.trace),
+            ms_interval(&r.frame),
             r.rays_per_s_median / 1e6
         );
     }

@@ -49,6 +49,7 @@ pub fn report(a: ReportArgs) -> CmdResult {
         opts.error_levels = a.error_levels.clone();
         opts.spp = a.spp;
         opts.cpvv_frames = a.cpvv_frames;
+        opts.path_frames = a.path_frames;
         opts.device = device_of(a.device);
         opts.mitsuba = a.mitsuba.as_ref().map(|d| {
             if loaded.len() > 1 || !d.join("summary.json").exists() && d.join(&scene.name).is_dir()

@@ -94,6 +94,34 @@ pub fn displacement_px(mirror: &Mirror, cam: &Camera, frame: &Frame) -> Vec<f64>
         .collect()
 }
 
+/// The displacement statistics of a frame's finite values ([`displacement_px`]'s `+∞`, a drawn
+/// point with no exact reflection, counted apart as `unprojectable`).
+pub fn finite_displacement(disp: &[f64]) -> Vec<f64> {
+    disp.iter()
+        .map(|&d| if d.is_finite() { d } else { f64::NAN })
+        .collect()
+}
+
+/// The geometric part of [`compare_frames`] alone, for a frame of a camera path: the p95
+/// displacement (px) and the share of the reference's mirror pixels that are cracks (the
+/// reference sees an object, the forward frame drew nothing).
+pub fn path_errors(
+    mirror: &Mirror,
+    cam: &Camera,
+    forward: &Frame,
+    reference: &Frame,
+) -> (f64, f64) {
+    let disp = finite_displacement(&displacement_px(mirror, cam, forward));
+    let (mut pixels, mut cracks) = (0usize, 0usize);
+    for k in 0..forward.len() {
+        if reference.mirror[k] {
+            pixels += 1;
+            cracks += (forward.object[k] == 0 && reference.object[k] != 0) as usize;
+        }
+    }
+    (Stats::of(&disp).p95, cracks as f64 / pixels.max(1) as f64)
+}
+
 /// Metrics of a forward frame against a reference frame of the same view.
 #[derive(Clone, Debug, Serialize)]
 pub struct FrameComparison {
@@ -244,10 +272,7 @@ pub fn compare_frames(
         }
     }
     let unprojectable = disp.iter().filter(|d| d.is_infinite()).count();
-    let finite_disp: Vec<f64> = disp
-        .iter()
-        .map(|&d| if d.is_finite() { d } else { f64::NAN })
-        .collect();
+    let finite_disp = finite_displacement(&disp);
     let frac = |x: usize| x as f64 / mirror_pixels.max(1) as f64;
     let rm = rmse(forward, reference, |k| reference.mirror[k]);
     let ri = rmse(forward, reference, |_| true);

@@ -160,15 +160,13 @@ pub struct ForwardRenderer<'a> {
     world: (Vec<DVec3>, Vec<DVec3>),
     world_frame: Option<u32>,
     scratch: Scratch,
-    /// The BVH for shadow rays (only when the scene declares shadows) and the frame it was
-    /// built for.
-    shadow_bvh: Option<(u32, SceneBvh)>,
+    /// The BVH for shadow rays (only when the scene declares shadows), its moving part at the
+    /// last frame rendered.
+    shadow_bvh: Option<SceneBvh>,
     /// What the error rule's last refinement did, under that rule.
     pub refinement: Option<refine::RefineStats>,
-    /// The error rule's coarse lattice (what each refinement starts from).
-    coarse: Option<VirtualMesh>,
-    /// The last refinement's split midpoints (its hysteresis).
-    split_keys: std::collections::HashSet<refine::MidpointKey>,
+    /// The error rule's mesh kept along the path and adapted to each new view.
+    follower: Option<refine::Follower>,
     /// The CPVV clock tick, frame and camera (eye, target) the mesh was last refined for.
     refined_at: Option<(u32, u32, DVec3, DVec3)>,
     /// The CPVV policy in force (the scene's, or the parameters' override).
@@ -294,20 +292,9 @@ impl<'a> ForwardRenderer<'a> {
             }
             _ => None,
         };
-        let mut mesh = tessellate(scene)?;
-        let coarse = (scene.tessellation.rule == Rule::Error).then(|| mesh.clone());
-        let (refinement, split_keys) = if coarse.is_some() {
-            let (stats, keys) = refine::refine_following(
-                scene,
-                &mut mesh,
-                (0, scene.camera_at(0)),
-                params.solver,
-                &Default::default(),
-            );
-            (Some(stats), keys)
-        } else {
-            Default::default()
-        };
+        let mesh = tessellate(scene)?;
+        let follower =
+            (scene.tessellation.rule == Rule::Error).then(|| refine::Follower::new(scene, &mesh));
         let cam0 = scene.camera_at(0);
         let mut cpvv = scene.cpvv;
         if let Some(on) = params.cpvv {
@@ -334,7 +321,7 @@ impl<'a> ForwardRenderer<'a> {
         painter_rank[scene.objects.len()] = scene.objects.len() as u32;
         let n = mesh.vertex_count();
         let outline = rim::outline_edges(&mesh.triangles, &mesh.world_positions(scene, 0));
-        Ok(Self {
+        let mut r = Self {
             scene,
             mesh,
             params,
@@ -350,16 +337,20 @@ impl<'a> ForwardRenderer<'a> {
             world_frame: None,
             scratch: Scratch::default(),
             shadow_bvh: None,
-            refinement,
-            coarse,
-            split_keys,
+            refinement: None,
+            follower,
             refined_at: Some((0, 0, cam0.eye, cam0.target)),
             cpvv_params: cpvv,
             refined_this_frame: true,
             gpu,
             view: None,
             clock: None,
-        })
+        };
+        // The error rule's refinement for frame 0: preprocessing, as the paper's tessellation.
+        if r.follower.is_some() {
+            r.adapt_mesh(0, 0);
+        }
+        Ok(r)
     }
 
     /// The camera of frame `frame`: the view set by [`ForwardRenderer::set_view`], else the
@@ -383,18 +374,16 @@ impl<'a> ForwardRenderer<'a> {
         }
     }
 
-    /// Under the error rule, refines the mesh again for the camera at `frame` when the view has
-    /// changed (the camera, or an animated object) and CPVV would refresh its interior vertices
-    /// now: every frame with CPVV off; with it on, `refresh_every` frames after the last
-    /// refinement or once the camera has moved more than `move_threshold`. A refinement is a
-    /// new mesh, all of whose vertices the frame projects; between two, CPVV keeps stale points
-    /// as it does for the distance rule's fixed mesh.
-    fn follow_view(&mut self, frame: u32) {
+    /// Under the error rule, adapts the mesh to the camera at `frame` when the view has changed
+    /// (the camera, or an animated object) and CPVV would refresh its interior vertices now:
+    /// every frame with CPVV off; with it on, `refresh_every` frames after the last refinement
+    /// or once the camera has moved more than `move_threshold`. Between two, CPVV keeps stale
+    /// points as it does for the distance rule's fixed mesh. Returns the seconds spent
+    /// projecting and refining and the projection's counts, when it ran ([`Self::adapt_mesh`]).
+    fn follow_view(&mut self, frame: u32) -> Option<(f64, f64, [u64; 4])> {
         let tick = self.tick_of(frame);
         self.refined_this_frame = matches!(self.refined_at, Some((t, ..)) if t == tick);
-        let Some(coarse) = &self.coarse else {
-            return;
-        };
+        self.follower.as_ref()?;
         let cam = self.camera_at(frame);
         let animated = self.scene.objects.iter().any(|o| o.animation.is_some());
         let p = self.cpvv_params;
@@ -408,30 +397,120 @@ impl<'a> ForwardRenderer<'a> {
                         || (p.move_threshold > 0.0 && (cam.eye - eye).length() > p.move_threshold))
             }
         };
-        if !due {
+        due.then(|| self.adapt_mesh(frame, tick))
+    }
+
+    /// Under the error rule, drops the mesh followed so far and refines the coarse lattice
+    /// for the camera at `frame` from scratch (what a renderer constructed for that view does;
+    /// the check that following a path loses nothing).
+    pub fn refine_afresh(&mut self, frame: u32) {
+        let Some(f) = &self.follower else {
             return;
-        }
-        let mut mesh = coarse.clone();
-        let (stats, keys) = refine::refine_following(
-            self.scene,
-            &mut mesh,
-            (frame, cam),
-            self.params.solver,
-            &self.split_keys,
-        );
-        let n = mesh.vertex_count();
-        self.schedule = CpvvSchedule::new(&mesh, p);
-        self.outline = rim::outline_edges(&mesh.triangles, &mesh.world_positions(self.scene, 0));
+        };
+        let coarse = f.coarse().clone();
+        self.follower = Some(refine::Follower::new(self.scene, &coarse));
+        let n = coarse.vertex_count();
+        self.mesh = coarse;
         self.solutions = vec![Solutions::new(); n];
         self.beyond = vec![Solutions::new(); n];
         self.vertex_error_px = vec![0.0; n];
-        self.world = Default::default();
+        self.schedule = CpvvSchedule::new(&self.mesh, self.cpvv_params);
         self.world_frame = None;
-        self.mesh = mesh;
+        self.adapt_mesh(frame, self.tick_of(frame));
+        self.outline = rim::outline_edges(
+            &self.mesh.triangles,
+            &self.mesh.world_positions(self.scene, 0),
+        );
+    }
+
+    /// Every vertex of the mesh projected for the camera at `frame`, then the mesh adapted to
+    /// that view ([`refine::Follower::step`]: its test points solved as vertices are, a test
+    /// point that becomes a vertex keeping its solve). Returns the seconds of the projection
+    /// and of the refinement, and the projection's counts (new vertices included).
+    fn adapt_mesh(&mut self, frame: u32, tick: u32) -> (f64, f64, [u64; 4]) {
+        let scene = self.scene;
+        let cam = self.camera_at(frame);
+        let t0 = Instant::now();
+        let (mut world, mut normals) = std::mem::take(&mut self.world);
+        self.mesh
+            .update_world(scene, (self.world_frame, frame), &mut world, &mut normals);
+        self.world_frame = Some(frame);
+        let all: Vec<u32> = (0..self.mesh.vertex_count() as u32).collect();
+        let mut counts = self.project_vertices(cam.eye, &world, &all, cam.focal_px());
+        self.schedule.mark_projected(tick, cam.eye);
+        let project_s = t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let images: Vec<refine::Images> = map_spinning(
+            (0..all.len()).collect(),
+            || (),
+            |_, k| images_of_vertex(&cam, &self.solutions[k], &self.beyond[k]),
+        );
+        let view = crate::tessellate::follow::FrameView::at(scene, frame, cam);
+        let solve = RendererSolve {
+            scene,
+            params: self.params,
+            rim: &self.rim,
+            camera: cam,
+        };
+        let mut follower = self.follower.take().expect("the error rule");
+        let (stats, origin) = follower.step(&mut self.mesh, &view, images, &solve);
+        self.follower = Some(follower);
+        if let Some(origin) = origin {
+            counts = self.take_origin(origin, counts);
+            self.schedule = CpvvSchedule::new(&self.mesh, self.cpvv_params);
+            self.schedule.mark_projected(tick, cam.eye);
+            self.outline =
+                rim::outline_edges(&self.mesh.triangles, &self.mesh.world_positions(scene, 0));
+            self.mesh
+                .update_world(scene, (None, frame), &mut world, &mut normals);
+        }
+        self.world = (world, normals);
         self.refinement = Some(stats);
-        self.split_keys = keys;
         self.refined_at = Some((tick, frame, cam.eye, cam.target));
         self.refined_this_frame = true;
+        (project_s, t1.elapsed().as_secs_f64(), counts)
+    }
+
+    /// The per-vertex answers rearranged after a refinement step: each vertex's from where
+    /// `origin` says (the kept ones moved, the new ones from their tests' solves, whose counts
+    /// are added to `counts`).
+    fn take_origin(
+        &mut self,
+        origin: Vec<refine::Origin<VertexSolve>>,
+        mut counts: [u64; 4],
+    ) -> [u64; 4] {
+        let n = origin.len();
+        let grew = origin
+            .iter()
+            .enumerate()
+            .all(|(k, o)| !matches!(o, refine::Origin::Old(j) if *j as usize != k));
+        let old = match grew {
+            true => Default::default(),
+            false => (
+                std::mem::replace(&mut self.solutions, vec![Solutions::new(); n]),
+                std::mem::replace(&mut self.beyond, vec![Solutions::new(); n]),
+                std::mem::replace(&mut self.vertex_error_px, vec![0.0; n]),
+            ),
+        };
+        self.solutions.resize(n, Solutions::new());
+        self.beyond.resize(n, Solutions::new());
+        self.vertex_error_px.resize(n, 0.0);
+        for (k, o) in origin.into_iter().enumerate() {
+            match o {
+                refine::Origin::Old(j) if !grew => {
+                    let j = j as usize;
+                    self.solutions[k] = old.0[j].clone();
+                    self.beyond[k] = old.1[j].clone();
+                    self.vertex_error_px[k] = old.2[j];
+                }
+                refine::Origin::Old(_) => {}
+                refine::Origin::New(v) => {
+                    let c = self.keep_solve(k, v);
+                    counts = std::array::from_fn(|i| counts[i] + c[i]);
+                }
+            }
+        }
+        counts
     }
 
     /// Counts CPVV's refresh interval (`refresh_every`) and the error rule's re-refinement in

@@ -51,7 +51,126 @@ pub(super) fn solve_vertex(
     solved_from(&r, fell_back, focal_px)
 }
 
+/// One vertex's answer as the error rule's refinement hands it to the renderer: its solve and,
+/// where the mirror has no point, its points past the rim.
+#[derive(Clone)]
+pub(super) struct VertexSolve {
+    solved: Solved,
+    beyond: Solutions,
+}
+
+/// Solves world points `points` seen from `eye` as stage 1 does: the batched solvers in f64, one
+/// at a time for the f32 strategy; past the rim where the mirror has no point. `bufs` are the
+/// caller's reused buffers.
+fn solve_block(
+    (scene, params, rim): (&Scene, ForwardParams, &rim::Rim),
+    eye: DVec3,
+    points: &[DVec3],
+    focal_px: f64,
+    (targets, answers): &mut (Vec<Target>, Vec<Reflection>),
+) -> Vec<VertexSolve> {
+    let solved: Vec<Solved> = if params.precision == Precision::F64 {
+        targets.clear();
+        targets.extend(points.iter().map(|&p| Target::Point(p)));
+        answers.resize(
+            points.len(),
+            Reflection::NotVisible(NotVisibleReason::NoConvergence),
+        );
+        scene.mirror.reflection_points_batch_into(
+            params.solver,
+            Precision::F64,
+            eye,
+            targets,
+            &mut answers[..points.len()],
+        );
+        answers[..points.len()]
+            .iter()
+            .map(|r| solved_from(r, false, focal_px))
+            .collect()
+    } else {
+        points
+            .iter()
+            .map(|&p| solve_vertex(scene, params, eye, p, focal_px))
+            .collect()
+    };
+    solved
+        .into_iter()
+        .zip(points)
+        .map(|(solved, &p)| VertexSolve {
+            beyond: if solved.points.is_empty() && rim.extends() {
+                rim.beyond(eye, p)
+            } else {
+                Solutions::new()
+            },
+            solved,
+        })
+        .collect()
+}
+
+/// The counts stage 1 reports of answers `s`: (not visible, degenerate, f64 fallbacks,
+/// unreliable).
+fn count(s: &Solved) -> [u64; 4] {
+    [
+        (s.status == Status::NotVisible) as u64,
+        (s.status == Status::Degenerate) as u64,
+        s.fell_back as u64,
+        (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64,
+    ]
+}
+
+/// The error rule's test points solved as the renderer solves its vertices
+/// ([`crate::tessellate::follow::Solve`]), so that a test point that becomes a vertex keeps its
+/// solve.
+pub(super) struct RendererSolve<'a> {
+    pub scene: &'a Scene,
+    pub params: ForwardParams,
+    pub rim: &'a rim::Rim,
+    pub camera: Camera,
+}
+
+impl crate::tessellate::follow::Solve for RendererSolve<'_> {
+    type Data = VertexSolve;
+    fn solve(&self, points: &[DVec3]) -> Vec<(VertexSolve, refine::Images)> {
+        const BLOCK: usize = 256;
+        let ctx = (self.scene, self.params, self.rim);
+        let (eye, focal_px) = (self.camera.eye, self.camera.focal_px());
+        let blocks: Vec<&[DVec3]> = points.chunks(BLOCK).collect();
+        map_spinning(
+            blocks,
+            || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
+            |bufs, block| solve_block(ctx, eye, block, focal_px, bufs),
+        )
+        .into_iter()
+        .flatten()
+        .map(|v| {
+            let im = images_of_vertex(&self.camera, &v.solved.points, &v.beyond);
+            (v, im)
+        })
+        .collect()
+    }
+}
+
+/// A vertex's images for the error rule: its reflection points, or where it has none its points
+/// past the rim, as the renderer draws them.
+pub(super) fn images_of_vertex(
+    camera: &Camera,
+    points: &Solutions,
+    beyond: &Solutions,
+) -> refine::Images {
+    let drawn = if points.is_empty() { beyond } else { points };
+    crate::tessellate::follow::images_of(camera, drawn.iter().copied())
+}
+
 impl ForwardRenderer<'_> {
+    /// Stores answers `v` for vertex `k`; returns its counts ([`count`]).
+    pub(super) fn keep_solve(&mut self, k: usize, v: VertexSolve) -> [u64; 4] {
+        let c = count(&v.solved);
+        self.solutions[k] = v.solved.points;
+        self.vertex_error_px[k] = v.solved.error_px;
+        self.beyond[k] = v.beyond;
+        c
+    }
+
     /// Solves the reflection points of the vertices `due` (ascending, unique) seen from `eye`
     /// into the per-vertex arrays; returns the counts of (not visible, degenerate, f64
     /// fallbacks, unreliable).
@@ -84,56 +203,22 @@ impl ForwardRenderer<'_> {
             jobs.push((chunk, base, s_here, e_here, p_here));
             (sols, errs, past, base) = (s_rest, e_rest, p_rest, end);
         }
-        let (params, mirror, rim) = (self.params, &scene.mirror, &self.rim);
+        let ctx = (scene, self.params, &self.rim);
         map_spinning(
             jobs,
             || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
-            |(targets, answers): &mut (Vec<Target>, Vec<Reflection>),
-             (chunk, base, sols, errs, past)| {
+            |bufs, (chunk, base, sols, errs, past)| {
+                let points: Vec<DVec3> = chunk.iter().map(|&v| world[v as usize]).collect();
                 let mut c = [0u64; 4];
-                let mut keep = |v: u32, s: Solved| {
-                    c[0] += (s.status == Status::NotVisible) as u64;
-                    c[1] += (s.status == Status::Degenerate) as u64;
-                    c[2] += s.fell_back as u64;
-                    c[3] += (s.error_px as f64 > UNRELIABLE_IMAGE_ERROR_PX) as u64;
-                    sols[v as usize - base] = s.points;
-                    errs[v as usize - base] = s.error_px;
-                };
-                if params.precision == Precision::F64 {
-                    // Through the batched solvers, answers overwritten in place in
-                    // buffers kept per thread taking part.
-                    targets.clear();
-                    targets.extend(chunk.iter().map(|&v| Target::Point(world[v as usize])));
-                    answers.resize(
-                        chunk.len(),
-                        Reflection::NotVisible(NotVisibleReason::NoConvergence),
-                    );
-                    mirror.reflection_points_batch_into(
-                        params.solver,
-                        Precision::F64,
-                        eye,
-                        targets,
-                        &mut answers[..chunk.len()],
-                    );
-                    for (&v, r) in chunk.iter().zip(answers.iter()) {
-                        keep(v, solved_from(r, false, focal_px));
-                    }
-                } else {
-                    for &v in chunk {
-                        keep(
-                            v,
-                            solve_vertex(scene, params, eye, world[v as usize], focal_px),
-                        );
-                    }
-                }
-                // Past the rim: only where the mirror has no point.
-                for &v in chunk {
+                for (&v, s) in chunk
+                    .iter()
+                    .zip(solve_block(ctx, eye, &points, focal_px, bufs))
+                {
                     let k = v as usize - base;
-                    past[k] = if sols[k].is_empty() && rim.extends() {
-                        rim.beyond(eye, world[v as usize])
-                    } else {
-                        Solutions::new()
-                    };
+                    c = std::array::from_fn(|i| c[i] + count(&s.solved)[i]);
+                    sols[k] = s.solved.points;
+                    errs[k] = s.solved.error_px;
+                    past[k] = s.beyond;
                 }
                 c
             },

@@ -16,23 +16,27 @@ impl ForwardRenderer<'_> {
         out.counters.clear();
         out.camera = Some(cam);
         let mut scratch = std::mem::take(&mut self.scratch);
-        let t_refine = Instant::now();
-        self.follow_view(frame);
-        let refine_s = t_refine.elapsed().as_secs_f64();
-
-        // 1. Project the scheduled vertices.
+        // 1. Project the scheduled vertices (under the error rule, when the view changed: every
+        // vertex, and the mesh adapted to the view).
+        let followed = self.follow_view(frame);
         let t0 = Instant::now();
         let (mut world, mut normals) = std::mem::take(&mut self.world);
         self.mesh
             .update_world(scene, (self.world_frame, frame), &mut world, &mut normals);
         self.world_frame = Some(frame);
-        let due = self
-            .schedule
-            .vertices_for_frame(self.tick_of(frame), cam.eye);
-        self.projected_last_frame.clone_from(&due);
         let focal_px = cam.focal_px();
-        let [not_visible, degenerate, fell_back, unreliable] =
-            self.project_vertices(cam.eye, &world, &due, focal_px);
+        let (due, [not_visible, degenerate, fell_back, unreliable]) = match followed {
+            Some((.., counts)) => ((0..self.mesh.vertex_count() as u32).collect(), counts),
+            None => {
+                let due = self
+                    .schedule
+                    .vertices_for_frame(self.tick_of(frame), cam.eye);
+                let counts = self.project_vertices(cam.eye, &world, &due, focal_px);
+                (due, counts)
+            }
+        };
+        self.projected_last_frame.clone_from(&due);
+        let (follow_project_s, refine_s) = followed.map_or((0.0, 0.0), |f| (f.0, f.1));
         let particles = particle_quads(scene, frame);
         let particle_solutions: Vec<[Solved; 4]> = map_spinning(
             particles.iter().collect(),
@@ -40,8 +44,10 @@ impl ForwardRenderer<'_> {
             |_, q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)),
         );
         // A refinement's solves are projection too (its vertices' and its tests').
-        out.timings
-            .insert("project".into(), t0.elapsed().as_secs_f64() + refine_s);
+        out.timings.insert(
+            "project".into(),
+            t0.elapsed().as_secs_f64() + follow_project_s + refine_s,
+        );
         out.counters
             .insert("vertices".into(), self.mesh.vertex_count() as u64);
         if let Some(r) = &self.refinement {
@@ -182,15 +188,19 @@ impl ForwardRenderer<'_> {
 
         // 4. Shade.
         let t3 = Instant::now();
-        // The shadow BVH: built once, rebuilt only when objects move (animation, particles).
+        // The shadow rays' BVH: its static part built once, its moving part (animation,
+        // particles) updated every frame, as the reference's is.
         if scene.effects().shadows {
-            let e = scene.effects();
-            let stale = self.shadow_bvh.as_ref().is_none_or(|(f, _)| *f != frame);
-            if self.shadow_bvh.is_none() || ((e.animation || e.particles) && stale) {
-                self.shadow_bvh = Some((frame, SceneBvh::build(scene, frame)));
-            }
+            let update = match &mut self.shadow_bvh {
+                Some(b) => b.update(scene, frame),
+                None => {
+                    let b = self.shadow_bvh.insert(SceneBvh::build(scene, frame));
+                    b.update_time_s
+                }
+            };
+            out.timings.insert("shadow_bvh_update".into(), update);
         }
-        let bvh = self.shadow_bvh.as_ref().map(|(_, b)| b);
+        let bvh = self.shadow_bvh.as_ref();
         let shader = Shader::new(scene, bvh.map(|b| b as &dyn Occluder));
         if out.outputs == Outputs::Rgb {
             let fast = ShaderF32::new(&shader);

@@ -349,26 +349,26 @@ impl Rim {
 /// count their common edges. Only these edges are split ([`Rim::split_edge`]): splitting an edge
 /// that another triangle shares unsplit would open a crack between them.
 pub(super) fn outline_edges(triangles: &[[u32; 3]], world: &[DVec3]) -> Vec<u8> {
-    use std::collections::HashMap;
+    use rustc_hash::FxHashMap;
     let size = world
         .iter()
         .fold(0.0_f64, |m, p| m.max(p.abs().max_element()))
         .max(1e-300);
-    let key = |v: u32| {
-        (world[v as usize] / size * 1e9)
-            .round()
-            .to_array()
-            .map(|c| c as i64)
-    };
+    // Each vertex's place: the first vertex at its rounded position.
+    let mut place: FxHashMap<[i64; 3], u32> = FxHashMap::default();
+    let canonical: Vec<u32> = world
+        .iter()
+        .enumerate()
+        .map(|(v, p)| {
+            let key = (*p / size * 1e9).round().to_array().map(|c| c as i64);
+            *place.entry(key).or_insert(v as u32)
+        })
+        .collect();
     let edge = |a: u32, b: u32| {
-        let (ka, kb) = (key(a), key(b));
-        if ka <= kb {
-            (ka, kb)
-        } else {
-            (kb, ka)
-        }
+        let (ka, kb) = (canonical[a as usize], canonical[b as usize]);
+        (ka.min(kb), ka.max(kb))
     };
-    let mut count: HashMap<_, u32> = HashMap::new();
+    let mut count: FxHashMap<(u32, u32), u32> = FxHashMap::default();
     for t in triangles {
         for (i, j) in [(0, 1), (1, 2), (2, 0)] {
             *count.entry(edge(t[i], t[j])).or_default() += 1;

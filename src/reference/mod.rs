@@ -17,7 +17,9 @@ use crate::quadric::{Mirror, WorldMirror};
 use crate::reflect::{Precision, Reflection, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, SurfacePoint};
-use crate::tessellate::{scene_triangles, RealTriangle};
+use crate::tessellate::{
+    particle_triangles, scene_triangles, triangles_of_object, RealTriangle, REFERENCE_CURVED_LEVEL,
+};
 use glam::DVec3;
 use obvhs::cwbvh::CwBvh;
 use obvhs::ray::{Ray, RayHit};
@@ -48,8 +50,11 @@ impl Default for TraceParams {
 #[derive(Clone, Copy, Debug)]
 pub struct TriangleHit {
     pub t: f64,
-    /// Triangle index in [`SceneBvh::triangles`].
+    /// The BVH part (static, moving) and the triangle's index in it.
+    pub part: u32,
     pub triangle: usize,
+    /// The triangle's index in the frame's [`scene_triangles`].
+    pub key: u32,
     /// Barycentrics of corners 1 and 2.
     pub b1: f64,
     pub b2: f64,
@@ -139,37 +144,33 @@ fn widened_ray(o: DVec3, d: DVec3, t_max: f64) -> Ray {
     Ray::new(o.as_vec3a(), d.as_vec3a(), 0.0, far)
 }
 
-/// The scene's triangles in a BVH, with the mirror.
-pub struct SceneBvh {
+/// One BVH over a share of the scene's triangles (a bottom-level structure).
+struct Part {
     bvh: CwBvh,
     /// Triangles in BVH primitive order.
-    pub triangles: Vec<RealTriangle>,
+    triangles: Vec<RealTriangle>,
     /// Their corners, compact, for the f64 test.
     positions: Vec<[DVec3; 3]>,
     /// f32 edges for the conservative pre-test: `(v0, v1 − v0, v2 − v0)`.
     prefilter: Vec<[glam::Vec3A; 3]>,
-    pub mirror: Mirror,
-    world_mirror: WorldMirror,
-    /// The mirror's bounding sphere, for a cheap miss test.
-    mirror_bounds: (DVec3, f64),
-    /// The scene casts shadows: surface points get their shadow-ray lift.
-    shadows: bool,
-    pub build_time_s: f64,
+    /// Each triangle's index in [`scene_triangles`]'s list for the frame: of two hits at the
+    /// same distance (a ray through a shared edge) the lower index wins, so that the image does
+    /// not depend on how the triangles are split into parts or ordered in a BVH.
+    keys: Vec<u32>,
 }
 
-impl SceneBvh {
-    /// Builds the BVH over the scene's triangles at `frame` (objects placed, particles alive).
-    pub fn build(scene: &Scene, frame: u32) -> Self {
-        let start = Instant::now();
-        // Triangles the f32 BVH cannot hold (non-finite after conversion) are left out; scene
-        // validation keeps every coordinate within ±1e6, so this only guards the library API.
-        let tris: Vec<RealTriangle> = scene_triangles(scene, frame)
+impl Part {
+    /// A BVH over `tris`, each with its scene-wide index. Triangles the f32 BVH cannot hold
+    /// (non-finite after conversion) are left out; scene validation keeps every coordinate
+    /// within ±1e6, so this only guards the library API.
+    fn build(tris: Vec<(u32, RealTriangle)>) -> Self {
+        let tris: Vec<(u32, RealTriangle)> = tris
             .into_iter()
-            .filter(|t| t.positions.iter().all(|p| p.as_vec3a().is_finite()))
+            .filter(|(_, t)| t.positions.iter().all(|p| p.as_vec3a().is_finite()))
             .collect();
         let prims: Vec<obvhs::triangle::Triangle> = tris
             .iter()
-            .map(|t| obvhs::triangle::Triangle {
+            .map(|(_, t)| obvhs::triangle::Triangle {
                 v0: t.positions[0].as_vec3a(),
                 v1: t.positions[1].as_vec3a(),
                 v2: t.positions[2].as_vec3a(),
@@ -180,11 +181,9 @@ impl SceneBvh {
             obvhs::BvhBuildParams::medium_build(),
             &mut Duration::default(),
         );
-        let triangles: Vec<RealTriangle> = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| tris[i as usize])
-            .collect();
+        let order = |i: &u32| tris[*i as usize];
+        let (keys, triangles): (Vec<u32>, Vec<RealTriangle>) =
+            bvh.primitive_indices.iter().map(order).unzip();
         let positions: Vec<[DVec3; 3]> = triangles.iter().map(|t| t.positions).collect();
         let prefilter = positions
             .iter()
@@ -198,49 +197,52 @@ impl SceneBvh {
             triangles,
             positions,
             prefilter,
-            mirror: scene.mirror,
-            world_mirror: WorldMirror::new(&scene.mirror),
-            mirror_bounds: crate::tessellate::mirror_bounds(scene),
-            shadows: scene.effects().shadows,
-            build_time_s: start.elapsed().as_secs_f64(),
+            keys,
         }
     }
 
-    /// The nearest triangle hit with `t_min < t < t_max` (f64 watertight test on BVH candidates).
-    pub fn closest_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<TriangleHit> {
+    /// Lowers `best` (`(t, key)` order) to this part's nearest hit with `t_min < t < t_max`.
+    fn closest_hit(
+        &self,
+        (o, d): (DVec3, DVec3),
+        (t_min, t_max): (f64, f64),
+        part: u32,
+        best: &mut Option<TriangleHit>,
+    ) {
         if self.triangles.is_empty() {
-            return None;
+            return;
         }
-        let ray = widened_ray(o, d, t_max);
-        let mut best: Option<TriangleHit> = None;
+        let limit = best.map_or(t_max, |b| b.t);
+        let ray = widened_ray(o, d, limit);
         let mut hit = RayHit::none();
-        let mut limit = t_max;
         let (o32, d32) = (o.as_vec3a(), d.as_vec3a());
         self.bvh.ray_traverse(ray, &mut hit, |_, id| {
             if !prefilter_hit(o32, d32, &self.prefilter[id]) {
                 return f32::INFINITY;
             }
-            match intersect_watertight(o, d, &self.positions[id], t_min, limit) {
-                Some((t, b1, b2)) => {
-                    limit = t;
-                    best = Some(TriangleHit {
-                        t,
-                        triangle: id,
-                        b1,
-                        b2,
-                    });
-                    (t * (1.0 + 1e-5)) as f32
-                }
-                None => f32::INFINITY,
+            let Some((t, b1, b2)) = intersect_watertight(o, d, &self.positions[id], t_min, t_max)
+            else {
+                return f32::INFINITY;
+            };
+            let key = self.keys[id];
+            if best.is_none_or(|b| t < b.t || (t == b.t && key < b.key)) {
+                *best = Some(TriangleHit {
+                    t,
+                    part,
+                    triangle: id,
+                    key,
+                    b1,
+                    b2,
+                });
+                return (t * (1.0 + 1e-5)) as f32;
             }
+            f32::INFINITY
         });
-        best
     }
 
-    /// Whether any triangle is hit with `t_min < t < t_max`: [`SceneBvh::closest_hit`]'s test,
-    /// stopped at the first hit (obvhs's `ray_traverse_miss`) — the same answer, without the
-    /// search for the nearest.
-    pub fn any_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> bool {
+    /// Whether any of this part's triangles is hit with `t_min < t < t_max` (obvhs's
+    /// `ray_traverse_miss`: stopped at the first).
+    fn any_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> bool {
         if self.triangles.is_empty() {
             return false;
         }
@@ -255,6 +257,129 @@ impl SceneBvh {
                 None => f32::INFINITY,
             }
         })
+    }
+}
+
+/// The scene's triangles in BVHs, with the mirror: the **static part** (every object without an
+/// animation) in a BVH built once per scene, and the **moving part** (the animated objects and
+/// the particles, which face the camera and are born and die) in a BVH of its own, rebuilt for
+/// each frame by [`SceneBvh::update`]. A ray is traversed through both with one shrinking
+/// distance limit — the two-instance top level that obvhs's author recommends on the CPU over
+/// its combined TLAS/BLAS traversal. Hits are ordered by `(t, index in the frame's
+/// [`scene_triangles`])`, so the image equals that of one BVH over every triangle, rebuilt for
+/// the frame ([`SceneBvh::build_whole`]; tests/render.rs checks every shipped scene's path).
+pub struct SceneBvh {
+    /// `[static, moving]`, or one part with everything ([`SceneBvh::build_whole`]).
+    parts: Vec<Part>,
+    /// The animated objects' indices and their first index in [`scene_triangles`]'s list.
+    moving_objects: Vec<(usize, u32)>,
+    /// The particles' first index in that list (after every object's triangles).
+    particles_first: u32,
+    /// Whether the moving part has anything to rebuild (animated objects or an emitter).
+    moves: bool,
+    pub mirror: Mirror,
+    world_mirror: WorldMirror,
+    /// The mirror's bounding sphere, for a cheap miss test.
+    mirror_bounds: (DVec3, f64),
+    /// The scene casts shadows: surface points get their shadow-ray lift.
+    shadows: bool,
+    /// The one-off build (s): the static part's BVH (the whole scene's for
+    /// [`SceneBvh::build_whole`]).
+    pub build_time_s: f64,
+    /// The last [`SceneBvh::update`] (s): the moving part's BVH for its frame; 0 when nothing
+    /// moves.
+    pub update_time_s: f64,
+}
+
+impl SceneBvh {
+    /// The static part's BVH (built once) and the moving part's for `frame`.
+    pub fn build(scene: &Scene, frame: u32) -> Self {
+        let start = Instant::now();
+        let (mut fixed, mut moving_objects, mut first) = (Vec::new(), Vec::new(), 0u32);
+        for (k, obj) in scene.objects.iter().enumerate() {
+            let tris = triangles_of_object(obj, frame, REFERENCE_CURVED_LEVEL);
+            if obj.animation.is_some() {
+                moving_objects.push((k, first));
+            } else {
+                fixed.extend((first..).zip(tris.iter().copied()));
+            }
+            first += tris.len() as u32;
+        }
+        let mut bvh = Self::with_parts(scene, vec![Part::build(fixed)]);
+        bvh.moves = !moving_objects.is_empty() || scene.emitter.is_some();
+        bvh.moving_objects = moving_objects;
+        bvh.particles_first = first;
+        bvh.build_time_s = start.elapsed().as_secs_f64();
+        bvh.update(scene, frame);
+        bvh
+    }
+
+    /// One BVH over every triangle of `frame`, built from scratch: what a renderer without a
+    /// static part would do each frame (the check that [`SceneBvh::update`] changes no pixel).
+    pub fn build_whole(scene: &Scene, frame: u32) -> Self {
+        let start = Instant::now();
+        let tris = (0..).zip(scene_triangles(scene, frame)).collect();
+        let mut bvh = Self::with_parts(scene, vec![Part::build(tris)]);
+        bvh.build_time_s = start.elapsed().as_secs_f64();
+        bvh
+    }
+
+    fn with_parts(scene: &Scene, parts: Vec<Part>) -> Self {
+        Self {
+            parts,
+            moving_objects: Vec::new(),
+            particles_first: 0,
+            moves: false,
+            mirror: scene.mirror,
+            world_mirror: WorldMirror::new(&scene.mirror),
+            mirror_bounds: crate::tessellate::mirror_bounds(scene),
+            shadows: scene.effects().shadows,
+            build_time_s: 0.0,
+            update_time_s: 0.0,
+        }
+    }
+
+    /// Rebuilds the moving part for `frame` (the animated objects placed, the particles alive
+    /// and facing that frame's camera); the static part is kept. Returns the seconds it took (0
+    /// when nothing moves), also left in [`SceneBvh::update_time_s`].
+    pub fn update(&mut self, scene: &Scene, frame: u32) -> f64 {
+        if !self.moves {
+            self.update_time_s = 0.0;
+            return 0.0;
+        }
+        let start = Instant::now();
+        let mut tris = Vec::new();
+        for &(k, first) in &self.moving_objects {
+            let own = triangles_of_object(&scene.objects[k], frame, REFERENCE_CURVED_LEVEL);
+            tris.extend((first..).zip(own));
+        }
+        tris.extend((self.particles_first..).zip(particle_triangles(scene, frame)));
+        let part = Part::build(tris);
+        self.parts.truncate(1);
+        self.parts.push(part);
+        self.update_time_s = start.elapsed().as_secs_f64();
+        self.update_time_s
+    }
+
+    /// How many triangles the BVHs hold.
+    pub fn triangle_count(&self) -> usize {
+        self.parts.iter().map(|p| p.triangles.len()).sum()
+    }
+
+    /// The nearest triangle hit with `t_min < t < t_max` (f64 watertight test on BVH candidates;
+    /// of equally near hits, the one first in the frame's [`scene_triangles`]).
+    pub fn closest_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<TriangleHit> {
+        let mut best = None;
+        for (k, part) in self.parts.iter().enumerate() {
+            part.closest_hit((o, d), (t_min, t_max), k as u32, &mut best);
+        }
+        best
+    }
+
+    /// Whether any triangle is hit with `t_min < t < t_max`: [`SceneBvh::closest_hit`]'s test,
+    /// stopped at the first hit — the same answer, without the search for the nearest.
+    pub fn any_hit(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> bool {
+        self.parts.iter().any(|p| p.any_hit(o, d, t_min, t_max))
     }
 
     /// The first mirror hit with `t_min < t < t_max` (world ray; the pose is rigid, so `t` is
@@ -274,7 +399,7 @@ impl SceneBvh {
 
     /// The shading attributes at a triangle hit.
     pub fn surface_point(&self, o: DVec3, d: DVec3, h: &TriangleHit) -> SurfacePoint {
-        let tri = &self.triangles[h.triangle];
+        let tri = &self.parts[h.part as usize].triangles[h.triangle];
         let b0 = 1.0 - h.b1 - h.b2;
         let n = tri.normals[0] * b0 + tri.normals[1] * h.b1 + tri.normals[2] * h.b2;
         let uv = [
@@ -393,13 +518,103 @@ impl From<Counts> for (u64, u64) {
     }
 }
 
-/// Renders frame `frame` of the scene by ray tracing (rayon over rows).
+/// Renders frame `frame` of the scene by ray tracing (rayon over rows), building its BVHs first
+/// (a one-off render; along a path, [`ReferenceRenderer`] keeps the static part).
 pub fn render_reference(scene: &Scene, frame: u32, params: &TraceParams) -> Frame {
-    let cam = scene.camera_at(frame);
-    let bvh = SceneBvh::build(scene, frame);
-    let needs_shadows = scene.effects().shadows;
-    let shader = Shader::new(scene, needs_shadows.then_some(&bvh as &dyn Occluder));
-    render_with(scene, &cam, &bvh, &shader, params)
+    ReferenceRenderer::new(scene, frame, *params).render(frame)
+}
+
+/// The reference along a camera path: the static part's BVH built once, the moving part
+/// updated for each frame ([`SceneBvh::update`]). A frame's cost is that update plus the trace
+/// (timings `bvh_update`, `trace`; the one-off `bvh_build` beside them).
+pub struct ReferenceRenderer<'a> {
+    scene: &'a Scene,
+    pub bvh: SceneBvh,
+    pub params: TraceParams,
+    /// The frame that construction placed the moving part at, until it is rendered.
+    fresh: Option<u32>,
+}
+
+impl<'a> ReferenceRenderer<'a> {
+    /// Builds the BVHs for `frame` (the moving part placed there).
+    pub fn new(scene: &'a Scene, frame: u32, params: TraceParams) -> Self {
+        Self {
+            scene,
+            bvh: SceneBvh::build(scene, frame),
+            params,
+            fresh: Some(frame),
+        }
+    }
+
+    /// Renders `frame` (see [`ReferenceRenderer::render_into`]).
+    pub fn render(&mut self, frame: u32) -> Frame {
+        let cam = self.scene.camera_at(frame);
+        let mut out = Frame::new(cam.width, cam.height);
+        self.render_into(frame, &mut out);
+        out
+    }
+
+    /// Renders `frame` into `out`: the moving part updated for it (every frame of a scene where
+    /// something moves pays the update, also a frame rendered again), then traced.
+    pub fn render_into(&mut self, frame: u32, out: &mut Frame) {
+        // The update at construction placed `frame` already: counted, not done twice.
+        let update = match self.fresh.take() {
+            Some(placed) if placed == frame => self.bvh.update_time_s,
+            _ => self.bvh.update(self.scene, frame),
+        };
+        let cam = self.scene.camera_at(frame);
+        let shader = self.shader();
+        render_into(self.scene, &cam, &self.bvh, &shader, &self.params, out);
+        out.timings.insert("bvh_update".into(), update);
+    }
+
+    /// The seconds that tracing only the pixels `mirror` marks takes at `frame` (placed by the
+    /// last render) (their
+    /// camera rays, the reflected rays and the shadow rays of what those see): the work that
+    /// forward projection replaces. `mirror` is a frame's mirror mask, row-major.
+    pub fn mirror_part_time(&self, frame: u32, mirror: &[bool]) -> f64 {
+        let cam = self.scene.camera_at(frame);
+        let shader = self.shader();
+        let gen = cam.rays();
+        let w = cam.width as usize;
+        let rows: Vec<(usize, &[bool])> = mirror.chunks(w).enumerate().collect();
+        let start = Instant::now();
+        let sum: f64 = crate::parallel::map_spinning(
+            rows,
+            || (),
+            |_, (j, row)| {
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, &m)| m)
+                    .map(|(i, _)| {
+                        let (s, _) = pixel_sample(
+                            self.scene,
+                            &self.bvh,
+                            &shader,
+                            &cam,
+                            &gen,
+                            &self.params,
+                            (i, j),
+                        );
+                        s.rgb.x
+                    })
+                    .sum::<f64>()
+            },
+        )
+        .into_iter()
+        .sum();
+        std::hint::black_box(sum);
+        start.elapsed().as_secs_f64()
+    }
+
+    fn shader(&self) -> Shader<'_> {
+        let occluder = self
+            .scene
+            .effects()
+            .shadows
+            .then_some(&self.bvh as &dyn Occluder);
+        Shader::new(self.scene, occluder)
+    }
 }
 
 /// Renders with a prebuilt BVH (benchmarks reuse it).
@@ -415,7 +630,62 @@ pub fn render_with(
     frame
 }
 
-/// [`render_with`] into an existing frame of the camera's size (reused buffers).
+/// One pixel `(i, j)`: the pixel-centre ray's attributes, and the image from `params.spp`
+/// stratified samples; with its ray and second-bounce counts.
+fn pixel_sample(
+    scene: &Scene,
+    bvh: &SceneBvh,
+    shader: &Shader,
+    cam: &Camera,
+    gen: &crate::scene::camera::RayGenerator,
+    params: &TraceParams,
+    (i, j): (usize, usize),
+) -> (PixelSample, Counts) {
+    let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
+    let k = (params.spp.max(1) as f64).sqrt().ceil() as u32;
+    let c = trace_ray(scene, bvh, shader, cam.eye, gen.direction(px, py));
+    let mut rays = c.rays as u64;
+    let rgb = if k <= 1 {
+        c.rgb
+    } else {
+        let mut sum = DVec3::ZERO;
+        let mut rng = params.jitter_seed.map(|seed| {
+            use rand::SeedableRng;
+            rand_chacha::ChaCha8Rng::seed_from_u64(
+                seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (j * cam.width as usize + i) as u64,
+            )
+        });
+        for a in 0..k {
+            for b in 0..k {
+                let (ox, oy) = match rng.as_mut() {
+                    Some(r) => {
+                        use rand::Rng;
+                        (r.gen::<f64>(), r.gen::<f64>())
+                    }
+                    None => (0.5, 0.5),
+                };
+                let sx = i as f64 + (a as f64 + ox) / k as f64;
+                let sy = j as f64 + (b as f64 + oy) / k as f64;
+                let s = trace_ray(scene, bvh, shader, cam.eye, gen.direction(sx, sy));
+                rays += s.rays as u64;
+                sum += s.rgb;
+            }
+        }
+        sum / (k * k) as f64
+    };
+    let sample = PixelSample {
+        rgb,
+        mirror: c.mirror,
+        object: c.object,
+        source: c.source,
+        reflection: c.reflection,
+        predicted_error_px: f32::NAN,
+    };
+    (sample, Counts(rays, c.second_bounce as u64))
+}
+
+/// [`render_with`] into an existing frame of the camera's size (reused buffers). Timings:
+/// `trace`, and the BVH's one-off `bvh_build`.
 pub fn render_into(
     scene: &Scene,
     cam: &Camera,
@@ -433,52 +703,9 @@ pub fn render_into(
     frame.timings.clear();
     frame.counters.clear();
     let start = Instant::now();
-    let k = (params.spp.max(1) as f64).sqrt().ceil() as u32;
     let gen = cam.rays();
     let (mut rays, second): (u64, u64) = frame
-        .fill(|i, j| {
-            let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
-            let c = trace_ray(scene, bvh, shader, cam.eye, gen.direction(px, py));
-            let mut rays = c.rays as u64;
-            let rgb = if k <= 1 {
-                c.rgb
-            } else {
-                let mut sum = DVec3::ZERO;
-                let mut rng = params.jitter_seed.map(|seed| {
-                    use rand::SeedableRng;
-                    rand_chacha::ChaCha8Rng::seed_from_u64(
-                        seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                            ^ (j * cam.width as usize + i) as u64,
-                    )
-                });
-                for a in 0..k {
-                    for b in 0..k {
-                        let (ox, oy) = match rng.as_mut() {
-                            Some(r) => {
-                                use rand::Rng;
-                                (r.gen::<f64>(), r.gen::<f64>())
-                            }
-                            None => (0.5, 0.5),
-                        };
-                        let sx = i as f64 + (a as f64 + ox) / k as f64;
-                        let sy = j as f64 + (b as f64 + oy) / k as f64;
-                        let s = trace_ray(scene, bvh, shader, cam.eye, gen.direction(sx, sy));
-                        rays += s.rays as u64;
-                        sum += s.rgb;
-                    }
-                }
-                sum / (k * k) as f64
-            };
-            let sample = PixelSample {
-                rgb,
-                mirror: c.mirror,
-                object: c.object,
-                source: c.source,
-                reflection: c.reflection,
-                predicted_error_px: f32::NAN,
-            };
-            (sample, Counts(rays, c.second_bounce as u64))
-        })
+        .fill(|i, j| pixel_sample(scene, bvh, shader, cam, &gen, params, (i, j)))
         .into();
     let shadow = shader
         .shadow_rays
@@ -491,7 +718,7 @@ pub fn render_into(
     frame.counters.insert("rays".into(), rays);
     frame
         .counters
-        .insert("triangles".into(), bvh.triangles.len() as u64);
+        .insert("triangles".into(), bvh.triangle_count() as u64);
     frame.counters.insert("second_bounce".into(), second);
     frame
         .counters

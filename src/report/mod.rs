@@ -9,6 +9,7 @@
 
 pub mod images;
 pub mod mitsuba;
+pub mod path;
 pub mod plots;
 pub mod slurm;
 pub mod stability_page;
@@ -21,7 +22,7 @@ use crate::compare::{
 };
 use crate::forward::{ForwardParams, ForwardRenderer, Occlusion};
 use crate::frame::Frame;
-use crate::reference::{render_reference, TraceParams};
+use crate::reference::{render_reference, ReferenceRenderer, TraceParams};
 use crate::scene::Scene;
 use crate::tessellate::TessellateError;
 use serde::Serialize;
@@ -51,6 +52,8 @@ pub struct ReportOptions {
     pub mitsuba: Option<PathBuf>,
     /// Whether the table gains GPU rows (`Auto`: when an adapter exists).
     pub device: crate::gpu::Device,
+    /// Frames of the camera path that the headline times (default: the whole path).
+    pub path_frames: Option<u32>,
 }
 
 impl ReportOptions {
@@ -65,6 +68,7 @@ impl ReportOptions {
             cpvv_frames: None,
             mitsuba: None,
             device: crate::gpu::Device::Auto,
+            path_frames: None,
         }
     }
 }
@@ -191,6 +195,8 @@ pub struct Report {
     pub stability_tracking: Vec<crate::stability::Tracking>,
     /// The GPU rows' adapter ("gpu: name (backend, type)"), or why they were skipped.
     pub gpu: String,
+    /// Every setting along the camera path: the headline's timings.
+    pub path: path::PathStudy,
     /// The Mitsuba 3 cross-check shown in the report, when there is one.
     #[serde(skip)]
     pub mitsuba: Option<mitsuba::MitsubaCheck>,
@@ -246,11 +252,10 @@ fn timed_forward<'a>(
     Ok((f, Timing::of(&total), Timing::of(&refl), r))
 }
 
-/// The reference's per-frame time: the trace, plus the BVH rebuild when objects move.
-fn reference_frame_time(scene: &Scene, f: &Frame) -> f64 {
-    let e = scene.effects();
-    let rebuild = e.animation || e.particles;
-    f.timings["trace"] + if rebuild { f.timings["bvh_build"] } else { 0.0 }
+/// The reference's per-frame time: the update of its BVH's moving part (0 when nothing moves)
+/// and the trace; the static part's one-off build is not a frame's.
+fn reference_frame_time(f: &Frame) -> f64 {
+    f.timings["bvh_update"] + f.timings["trace"]
 }
 
 /// Least-squares slope of `ln y` against `ln x`.
@@ -284,30 +289,22 @@ pub fn analyze(
 
     // The reference: centre sampling (attributes, timing) and spp samples (image).
     progress("reference");
+    let mut tracer = ReferenceRenderer::new(scene, 0, TraceParams::default());
+    let mut reference = tracer.render(0);
     let mut ref_times = Vec::new();
-    let mut reference = None;
     for _ in 0..opts.repeats.max(1) {
-        let f = render_reference(scene, 0, &TraceParams::default());
-        ref_times.push(reference_frame_time(scene, &f));
-        reference = Some(f);
+        tracer.render_into(0, &mut reference);
+        ref_times.push(reference_frame_time(&reference));
     }
-    let reference = reference.expect("one repeat");
     let reference_time = Timing::of(&ref_times);
+    tracer.params.spp = opts.spp;
+    let mut reference_spp = tracer.render(0);
     let mut spp_times = Vec::new();
-    let mut reference_spp = None;
     for _ in 0..opts.repeats.clamp(1, 3) {
-        let f = render_reference(
-            scene,
-            0,
-            &TraceParams {
-                spp: opts.spp,
-                jitter_seed: None,
-            },
-        );
-        spp_times.push(reference_frame_time(scene, &f));
-        reference_spp = Some(f);
+        tracer.render_into(0, &mut reference_spp);
+        spp_times.push(reference_frame_time(&reference_spp));
     }
-    let reference_spp = reference_spp.expect("one repeat");
+    drop(tracer);
     let reference_self = Stats::of(&crate::compare::displacement_px(mirror, &cam, &reference));
 
     // The forward renderer at the scene's settings, both occlusion modes.
@@ -390,6 +387,14 @@ pub fn analyze(
             .map(|l| (1.0 / l.base_level as f64, l.displacement_px.mean))
             .collect::<Vec<_>>(),
     );
+
+    // The headline: every setting along the camera path.
+    let path = path::measure_path(
+        scene,
+        &path_settings(scene, opts),
+        opts.path_frames,
+        progress,
+    )?;
 
     // CPVV over the camera path.
     let n_frames = opts
@@ -674,10 +679,54 @@ pub fn analyze(
         speedup_reflection_at_half_px,
         threads: rayon::current_num_threads(),
         gpu,
+        path,
         stability_tracking: Vec::new(),
         mitsuba: None,
         frames: Some((forward, reference, reference_spp, error_images)),
     })
+}
+
+/// The forward settings that the report follows the camera path with: the scene's (CPVV off,
+/// and on when the scene has a path), each base level of the sweep and each error-rule setting
+/// (exact occlusion, CPVV off).
+fn path_settings(scene: &Scene, opts: &ReportOptions) -> Vec<path::PathSetting> {
+    let own = scene.tessellation.base_level;
+    let setting = |s: &Scene, cpvv: bool, what: String| path::PathSetting {
+        scene: s.clone(),
+        params: forward_params(Occlusion::Exact, cpvv),
+        setting: what,
+    };
+    let mut out = vec![setting(
+        scene,
+        false,
+        format!("scene settings (base level {own}), CPVV off"),
+    )];
+    if scene.frames > 1 {
+        out.push(setting(
+            scene,
+            true,
+            format!(
+                "scene settings, CPVV on (refresh every {})",
+                scene.cpvv.refresh_every
+            ),
+        ));
+    }
+    for &level in &opts.levels {
+        out.push(setting(
+            &scene.with_base_level(level),
+            false,
+            format!("base level {level}, CPVV off"),
+        ));
+    }
+    for s in error_rule_scenes(scene, opts) {
+        let t = &s.tessellation;
+        let what = format!(
+            "error rule, target {} px (from base level {}), CPVV off",
+            t.target_px, t.base_level
+        );
+        out.push(setting(&s, false, what));
+    }
+    out
 }
 
 /// The error rule's settings that the report measures: each of `opts.targets` from each base
@@ -803,8 +852,36 @@ pub fn summary(report: &Report, index: &Path) -> String {
         "  tessellation rate: mean displacement ∝ h^{:.2}\n",
         m.tessellation_rate_k
     );
+    let p = &report.path;
     s += &format!(
-        "  what accuracy costs in time (GPU rows: {}):\n",
+        "  along the camera path ({} timed frames; median / worst frame, p95 of the worst frame):\n",
+        p.frames.len()
+    );
+    for r in &p.rows {
+        s += &format!(
+            "    {:<11} {:<62} p95 {:>8.3} px  {:>8.2} / {:>8.2} ms\n",
+            r.method.name(),
+            r.setting,
+            r.p95_worst_px,
+            1e3 * r.frame.median_s,
+            1e3 * r.frame.worst_s
+        );
+    }
+    for f in &p.fastest {
+        s += &format!(
+            "  along the path, fastest at p95 ≤ {} px on every frame: {}\n",
+            f.bound_px,
+            match (&f.setting, f.frame_time_ms) {
+                (Some(n), Some(t)) => format!("{n} ({t:.2} ms)"),
+                _ => "none".into(),
+            }
+        );
+    }
+    if let (Some(a), Some(b)) = (p.speedup_frame_at_half_px, p.speedup_reflection_at_half_px) {
+        s += &format!("  along the path at p95 ≤ 0.5 px, reference / forward: frame {a:.2}×, mirror part {b:.2}×\n");
+    }
+    s += &format!(
+        "  still frame (frame 0 repeated; GPU rows: {}):\n",
         report.gpu
     );
     for h in &report.headline {
@@ -818,7 +895,7 @@ pub fn summary(report: &Report, index: &Path) -> String {
     }
     for f in &report.fastest {
         s += &format!(
-            "  fastest at p95 ≤ {} px: {}\n",
+            "  still frame, fastest at p95 ≤ {} px: {}\n",
             f.bound_px,
             match (&f.setting, f.frame_time_ms) {
                 (Some(n), Some(t)) => format!("{n} ({t:.2} ms)"),

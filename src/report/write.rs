@@ -450,6 +450,8 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
         speedup_reflection_at_half_px: Option<f64>,
         levels: &'a [super::LevelRow],
         cpvv: &'a [super::CpvvRow],
+        /// The camera path: the headline's timings and ratios.
+        path: &'a super::path::PathStudy,
     }
     let json = Json {
         metrics: m,
@@ -463,6 +465,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
             speedup_reflection_at_half_px: r.speedup_reflection_at_half_px,
             levels: &r.levels,
             cpvv: &r.cpvv,
+            path: &r.path,
         },
     };
     write_atomically(
@@ -607,7 +610,8 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         }
         let _ = writeln!(s);
     }
-    let _ = writeln!(s, "## What accuracy costs in time\n\nMedian frame time with its 95 % interval over the repeats (ms); the reflection update is projection + rasterisation of the mirror region.\n");
+    s.push_str(&r.path.markdown());
+    let _ = writeln!(s, "## What accuracy costs in time, still frame\n\nFrame 0 rendered again and again: median frame time with its 95 % interval over the repeats (ms). Not a real run's cost: the error rule's refinement for this view was done before the first repeat and is not timed; the reference's BVH update for what moves is timed in every repeat. The reflection update is projection + rasterisation of the mirror region.\n");
     let _ = writeln!(s, "| method | setting | p95 displacement (px) | frame (ms) | reflection update (ms) |\n|---|---|---|---|---|");
     for h in &r.headline {
         let _ = writeln!(
@@ -628,7 +632,7 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     for f in &r.fastest {
         let _ = writeln!(
             s,
-            "- fastest with p95 ≤ {} px: {}",
+            "- still frame, fastest with p95 ≤ {} px: {}",
             f.bound_px,
             match (&f.setting, f.frame_time_ms) {
                 (Some(n), Some(t)) => format!("{n} — {t:.2} ms"),
@@ -638,15 +642,15 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     }
     match (r.speedup_frame_at_half_px, r.speedup_reflection_at_half_px) {
         (Some(a), Some(b)) => {
-            let _ = writeln!(s, "- reference time / forward time at p95 ≤ 0.5 px: whole frame {a:.2}×, reflection update alone {b:.2}×");
+            let _ = writeln!(s, "- still frame, reference time / forward time at p95 ≤ 0.5 px: whole frame {a:.2}×, reflection update against the whole reference frame {b:.2}×");
         }
         _ => {
-            let _ = writeln!(s, "- no forward setting reached p95 ≤ 0.5 px");
+            let _ = writeln!(s, "- still frame: no forward setting reached p95 ≤ 0.5 px");
         }
     }
     let _ = writeln!(
         s,
-        "- reference: BVH build {:.2} ms, {:.2} M rays/s\n",
+        "- reference: static BVH built once in {:.2} ms, {:.2} M rays/s\n",
         1e3 * r.bvh_build_s,
         r.rays_per_s / 1e6
     );

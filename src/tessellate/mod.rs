@@ -15,6 +15,7 @@
 //!
 //! Positions, normals and uvs are in the object's frame; `world_from_object(frame)` places them.
 
+pub mod follow;
 mod mesh;
 mod patch;
 mod reference;

@@ -19,25 +19,37 @@ pub struct RealTriangle {
 pub fn object_triangles(scene: &Scene, frame: u32, curved_level: u32) -> Vec<RealTriangle> {
     let mut out = Vec::new();
     for obj in &scene.objects {
-        let world = obj.world_from_object(frame);
-        let rot = obj.rotation_at(frame);
-        for patch in patches(&obj.shape) {
-            let n = match patch {
-                Patch::Quad { .. } | Patch::Triangle { .. } => 1,
-                _ => curved_level,
-            };
-            let mut m = VirtualMesh::default();
-            append_patch(&mut m, &patch, grid_cells(&patch, n), obj.id, false);
-            for t in &m.triangles {
-                let k = t.map(|k| k as usize);
-                out.push(RealTriangle {
-                    positions: k.map(|k| world.transform_point3(m.positions[k])),
-                    normals: k.map(|k| rot * m.normals[k]),
-                    uvs: k.map(|k| m.uvs[k]),
-                    object: obj.id,
-                    material: m.material[k[0]],
-                });
-            }
+        out.extend(triangles_of_object(obj, frame, curved_level));
+    }
+    out
+}
+
+/// One object's triangles at `frame`, as [`object_triangles`] makes them (its share of that
+/// list, in the same order).
+pub fn triangles_of_object(
+    obj: &crate::scene::Object,
+    frame: u32,
+    curved_level: u32,
+) -> Vec<RealTriangle> {
+    let mut out = Vec::new();
+    let world = obj.world_from_object(frame);
+    let rot = obj.rotation_at(frame);
+    for patch in patches(&obj.shape) {
+        let n = match patch {
+            Patch::Quad { .. } | Patch::Triangle { .. } => 1,
+            _ => curved_level,
+        };
+        let mut m = VirtualMesh::default();
+        append_patch(&mut m, &patch, grid_cells(&patch, n), obj.id, false);
+        for t in &m.triangles {
+            let k = t.map(|k| k as usize);
+            out.push(RealTriangle {
+                positions: k.map(|k| world.transform_point3(m.positions[k])),
+                normals: k.map(|k| rot * m.normals[k]),
+                uvs: k.map(|k| m.uvs[k]),
+                object: obj.id,
+                material: m.material[k[0]],
+            });
         }
     }
     out
@@ -91,7 +103,14 @@ pub fn reference_triangle_estimate(scene: &Scene) -> u64 {
 /// All triangles the reference traces at `frame`: the objects' and the particles'.
 pub fn scene_triangles(scene: &Scene, frame: u32) -> Vec<RealTriangle> {
     let mut tris = object_triangles(scene, frame, REFERENCE_CURVED_LEVEL);
+    tris.extend(particle_triangles(scene, frame));
+    tris
+}
+
+/// The particles' share of [`scene_triangles`] (two triangles per square, after the objects').
+pub fn particle_triangles(scene: &Scene, frame: u32) -> Vec<RealTriangle> {
     let particles = scene.objects.len() as u32;
+    let mut tris = Vec::new();
     for q in particle_quads(scene, frame) {
         for idx in [[0, 1, 2], [0, 2, 3]] {
             tris.push(RealTriangle {

@@ -56,6 +56,13 @@ impl CpvvSchedule {
         out
     }
 
+    /// Records every vertex as projected at `frame` from `eye` (the error rule's refinement
+    /// projected them all).
+    pub fn mark_projected(&mut self, frame: u32, eye: DVec3) {
+        self.last_frame.fill(Some(frame));
+        self.last_eye.fill(eye);
+    }
+
     pub fn counts(&self, frame: u32, projected: usize) -> ScheduleCounts {
         ScheduleCounts {
             frame,
