@@ -24,8 +24,8 @@
 //! (`refine::refine_for_view`); a step on a view already followed tests nothing new.
 
 use super::refine::{
-    flips, fold_at, interpolation_error, probe_straddle, refinement_cap, Images, RefineStats,
-    MAX_PASSES, MERGE_FRACTION,
+    flips, fold_at, interpolation_error, probe_straddle, refinement_cap, sliver_holds_centre,
+    Images, RefineStats, MAX_PASSES, MERGE_FRACTION,
 };
 use super::*;
 use glam::DVec2;
@@ -37,6 +37,11 @@ pub const RETEST_FRACTION: f64 = 0.5;
 
 /// A kept test is retested after this many frames at most.
 pub const MAX_TEST_AGE: u64 = 8;
+
+/// A kept outline test's sag, carried to its chord's new place, is grown by this factor and
+/// this many pixels before its sliver is searched for pixel centres (the exact sag changes with
+/// the view, second order in its motion).
+pub const SLIVER_MARGIN: (f64, f64) = (1.5, 0.02);
 
 /// Merges are carried out once this many midpoints (or 5 % of the vertices, if more) can go.
 pub const MERGE_BATCH: usize = 64;
@@ -84,6 +89,10 @@ impl FrameView {
 struct Test {
     error: f64,
     flip: bool,
+    /// The signed sag of the exact image across the chord (px, toward the chord's left; the
+    /// first branch's): an outline's sliver, carried to the chord's new place each frame.
+    /// NaN where there is none to carry (several branches, an end unreflected).
+    sag: f64,
     /// Which ends (corners) were reflected when it was made.
     seen: u8,
     /// The tick it was made at (this frame's hold for the frame).
@@ -149,6 +158,7 @@ pub struct Follower {
 struct Tested<D> {
     error: f64,
     flip: bool,
+    sag: f64,
     /// The midpoint's sample, answer and images (edges only).
     vertex: Option<(Sample, D, Images)>,
 }
@@ -325,6 +335,28 @@ impl Follower {
         })
     }
 
+    /// Whether the sliver of outline edge `(a, b)`'s kept test, carried to the chord's place
+    /// now (its sag kept, grown by [`SLIVER_MARGIN`]), holds a pixel centre — a flip that only
+    /// a new test can rule out. True where the test carried no sag.
+    fn sliver_may_flip(&self, t: &Option<Test>, (a, b): (u32, u32), images: &[Images]) -> bool {
+        let Some(t) = t else {
+            return true;
+        };
+        let (ia, ib) = (&images[a as usize], &images[b as usize]);
+        if !t.sag.is_finite() || ia.len() != 1 || ib.len() != 1 {
+            return true;
+        }
+        let (pa, pb) = (ia[0].1, ib[0].1);
+        let chord = pb - pa;
+        let len = chord.length();
+        if !(len > 1e-12) {
+            return true;
+        }
+        let grown = t.sag * SLIVER_MARGIN.0 + t.sag.signum() * SLIVER_MARGIN.1;
+        let m = 0.5 * (pa + pb) + chord.perp() / len * grown;
+        sliver_holds_centre((pa, m, pb), self.size, 0.0)
+    }
+
     /// A new test's expiry: staggered by a hash of its vertices the first time.
     fn expiry(&self, old: &Option<Test>, vs: &[u32]) -> u64 {
         match old {
@@ -423,8 +455,9 @@ impl Follower {
         let edges = std::mem::take(&mut self.new_edges);
         let tris = std::mem::take(&mut self.new_tris);
         self.step_edges.extend(&edges);
-        // Outline edges with both ends reflected are tested every frame: whether a pixel centre
-        // lies in an outline's sliver changes with every sub-pixel move of its image.
+        // An outline edge with both ends reflected is tested again when its sliver, carried to
+        // where its chord is now, may hold a pixel centre: whether one lies in it changes with
+        // every sub-pixel move of the image.
         let outline = if first {
             self.outline_set(images)
         } else {
@@ -434,8 +467,10 @@ impl Follower {
             |&(a, b): &(u32, u32)| !images[a as usize].is_empty() && !images[b as usize].is_empty();
         let due_edge = |e: &(u32, u32)| {
             self.edges.get(e).is_some_and(|slot| {
-                (both_seen(e) && outline.contains(e))
-                    || !self.keeps(&slot.test, &[e.0, e.1], images)
+                !self.keeps(&slot.test, &[e.0, e.1], images)
+                    || (both_seen(e)
+                        && outline.contains(e)
+                        && self.sliver_may_flip(&slot.test, *e, images))
             })
         };
         let mut due: Vec<(u32, u32)> = if first {
@@ -454,6 +489,7 @@ impl Follower {
             let test = Test {
                 error: r.error,
                 flip: r.flip,
+                sag: r.sag,
                 seen: Self::seen(&[e.0, e.1], images),
                 made: self.tick,
                 expires: self.expiry(&old, &[e.0, e.1]),
@@ -495,6 +531,7 @@ impl Follower {
             self.centre_tests[k] = Some(Test {
                 error: err,
                 flip: false,
+                sag: f64::NAN,
                 seen: Self::seen(&t, images),
                 made: self.tick,
                 expires: self.expiry(&old, &t),
@@ -657,6 +694,7 @@ impl Follower {
                 Tested {
                     error,
                     flip,
+                    sag: sag_of(&images[a], &images[b], &m),
                     vertex: Some((sample, data, m)),
                 }
             })
@@ -831,6 +869,23 @@ impl Follower {
             .map(|&o| old_images[o as usize].clone())
             .collect();
         origin.into_iter().map(Origin::Old).collect()
+    }
+}
+
+/// The signed sag of midpoint image `m` across the chord between the images `a`, `b` (px, toward
+/// the chord's left), where each has one branch; NaN otherwise.
+fn sag_of(a: &Images, b: &Images, m: &Images) -> f64 {
+    match (&a[..], &b[..], &m[..]) {
+        (&[(_, pa)], &[(_, pb)], &[(_, pm)]) => {
+            let chord = pb - pa;
+            let len = chord.length();
+            if len > 1e-12 {
+                (pm - 0.5 * (pa + pb)).dot(chord.perp() / len)
+            } else {
+                f64::NAN
+            }
+        }
+        _ => f64::NAN,
     }
 }
 
