@@ -417,10 +417,12 @@ fn refinement_finds_a_reflection_between_the_lattice_points() {
     }
 }
 
-/// Along every shipped scene's camera path (its first 12 frames), CPVV off, the error rule's
-/// mesh adapted frame after frame (`tessellate::follow`) meets the bound a refinement from
-/// scratch meets for the same view: p95 displacement ≤ 2 × target on every frame, and no more
-/// cracks than that refinement leaves plus 0.1 % of the mirror's pixels.
+/// Along every shipped scene's whole camera path, CPVV off, the error rule's mesh adapted frame
+/// after frame (`tessellate::follow`) meets the bound a refinement from scratch meets for the
+/// same view: on every frame p95 displacement ≤ 2 × target and within 10 % (+ 0.005 px) of that
+/// refinement's, and no more cracks than it leaves plus 0.1 % of the mirror's pixels. (Planted
+/// mistake, kept tests never made again: the corridor drifts to 0.206 px against 0.152 px by
+/// frame 11.)
 #[test]
 fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
     use catoptric::compare::path_errors;
@@ -441,7 +443,7 @@ fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
         let target = s.tessellation.target_px;
         let mut along = ForwardRenderer::new(&s, params).unwrap();
         let mut reference = ReferenceRenderer::new(&s, 0, TraceParams::default());
-        for frame in 0..s.frames.min(12) {
+        for frame in 0..s.frames {
             let cam = s.camera_at(frame);
             let rf = reference.render(frame);
             let fa = along.render(frame);
@@ -460,7 +462,10 @@ fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
                 100.0 * cracks,
                 100.0 * cracks_scratch
             );
-            if p95 > 2.0 * target || cracks > cracks_scratch + 1e-3 {
+            if p95 > 2.0 * target
+                || p95 > 1.1 * p95_scratch + 0.005
+                || cracks > cracks_scratch + 1e-3
+            {
                 failures.push(format!("{} frame {frame}", s.name));
             }
         }
