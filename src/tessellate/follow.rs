@@ -984,6 +984,7 @@ pub fn images_of(camera: &crate::scene::Camera, points: impl Iterator<Item = DVe
                 .filter(|&(_, _, depth)| depth > 0.0)
                 .map(|(x, y, _)| (r, DVec2::new(x, y)))
         })
+        .take(super::refine::MAX_IMAGES)
         .collect()
 }
 

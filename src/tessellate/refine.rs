@@ -121,8 +121,11 @@ pub struct RefineStats {
     pub edges_failing_at_stop: u64,
 }
 
+/// Most images a vertex keeps (a point's reflections in one quadric).
+pub const MAX_IMAGES: usize = 8;
+
 /// A vertex's images: reflection point (world) and its projection (px), one per branch.
-pub type Images = Vec<(DVec3, DVec2)>;
+pub type Images = arrayvec::ArrayVec<(DVec3, DVec2), MAX_IMAGES>;
 
 /// The nearest of `set`'s images to the reflection point `r` (on the mirror: the same branch).
 pub(super) fn nearest(set: &Images, r: DVec3) -> (DVec3, DVec2) {
@@ -264,7 +267,7 @@ pub(super) fn probe_straddle(
         .find_map(|&f| {
             let lerp = |x: f64, y: f64| x + f * (y - x);
             let qi = images_at((lerp(gone.0, seen.0), lerp(gone.1, seen.1)));
-            (!qi.is_empty()).then(|| interpolation_error(&[seen_images, &Vec::new()], &qi))
+            (!qi.is_empty()).then(|| interpolation_error(&[seen_images, &Images::new()], &qi))
         })
         .unwrap_or(0.0)
 }
