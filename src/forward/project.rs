@@ -134,19 +134,28 @@ impl crate::tessellate::follow::Solve for RendererSolve<'_> {
         const BLOCK: usize = 256;
         let ctx = (self.scene, self.params, self.rim);
         let (eye, focal_px) = (self.camera.eye, self.camera.focal_px());
-        let blocks: Vec<&[DVec3]> = points.chunks(BLOCK).collect();
-        map_spinning(
-            blocks,
-            || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
-            |bufs, block| solve_block(ctx, eye, block, focal_px, bufs),
-        )
-        .into_iter()
-        .flatten()
-        .map(|v| {
-            let im = images_of_vertex(&self.camera, &v.solved.points, &v.beyond);
-            (v, im)
-        })
-        .collect()
+        let solved = if points.len() <= 32 {
+            // A few points (the straddle probes, one at a time from inside a parallel loop):
+            // solved here, without starting the team.
+            solve_block(ctx, eye, points, focal_px, &mut Default::default())
+        } else {
+            let blocks: Vec<&[DVec3]> = points.chunks(BLOCK).collect();
+            map_spinning(
+                blocks,
+                || (Vec::with_capacity(BLOCK), Vec::with_capacity(BLOCK)),
+                |bufs, block| solve_block(ctx, eye, block, focal_px, bufs),
+            )
+            .into_iter()
+            .flatten()
+            .collect()
+        };
+        solved
+            .into_iter()
+            .map(|v| {
+                let im = images_of_vertex(&self.camera, &v.solved.points, &v.beyond);
+                (v, im)
+            })
+            .collect()
     }
 }
 

@@ -29,7 +29,6 @@ use super::refine::{
 };
 use super::*;
 use glam::DVec2;
-use rayon::prelude::*;
 use rustc_hash::{FxHashMap, FxHashSet};
 
 /// A kept test is retested once it erred by more than this share of the target.
@@ -125,8 +124,10 @@ pub struct Follower {
     target: f64,
     cap: usize,
     size: (u32, u32),
-    /// Per object: animated (its new vertices are constantly projected).
+    /// Per object: animated (its new vertices are constantly projected); per vertex: of an
+    /// animated object.
     animated: Vec<bool>,
+    moves: Vec<bool>,
     /// Per vertex: piece and lattice parameters, and depth (0 on the lattice, a midpoint one
     /// more than the deeper of its edge's ends: at most [`MAX_PASSES`], the depth a refinement
     /// from scratch can reach, so that an edge whose halves fail as it did — the fan of a
@@ -179,6 +180,7 @@ impl Follower {
                 .iter()
                 .map(|o| o.animation.is_some())
                 .collect(),
+            moves: Vec::new(),
             piece_of: Vec::new(),
             depth: Vec::new(),
             params: Vec::new(),
@@ -203,6 +205,11 @@ impl Follower {
         let c = &self.coarse;
         self.piece_of = vec![0; c.vertex_count()];
         self.depth = vec![0; c.vertex_count()];
+        self.moves = c
+            .object
+            .iter()
+            .map(|&o| self.animated[o as usize])
+            .collect();
         self.params = vec![(0.0, 0.0); c.vertex_count()];
         self.tris.clear();
         for (k, pc) in c.pieces.iter().enumerate() {
@@ -287,11 +294,12 @@ impl Follower {
     /// Every edge on an outline ([`Follower::on_outline`]) at once.
     fn outline_set(&self, images: &[Images]) -> FxHashSet<(u32, u32)> {
         let all: Vec<(&(u32, u32), &Edge)> = self.edges.iter().collect();
-        let marks: Vec<((u32, u32), bool, bool)> = all
-            .par_iter()
-            .map(|(&e, slot)| (e, slot.tris[1] == NONE, self.is_fold(e, slot, images)))
-            .filter(|&(_, border, fold)| border || fold)
-            .collect();
+        let marks: Vec<((u32, u32), bool, bool)> = spread(all, |(&e, slot)| {
+            (e, slot.tris[1] == NONE, self.is_fold(e, slot, images))
+        })
+        .into_iter()
+        .filter(|&(_, border, fold)| border || fold)
+        .collect();
         let mut out = FxHashSet::default();
         for (e, border, fold) in marks {
             out.insert(e);
@@ -326,9 +334,18 @@ impl Follower {
 
     /// Whether a kept test still holds at this tick for corners `vs`.
     fn keeps(&self, t: &Option<Test>, vs: &[u32], images: &[Images]) -> bool {
+        // An animated object's surface moves under its tests: they hold for their frame only.
+        if self.moves[vs[0] as usize] {
+            return t.is_some_and(|t| t.made == self.tick);
+        }
+        // Where a corner has no reflection, a reflection can appear between the corners
+        // (a part of the scene smaller than the lattice coming into view) with nothing at the
+        // corners to show it: such tests hold for their frame only.
+        let all = (1u8 << vs.len()) - 1;
         t.is_some_and(|t| {
             t.made == self.tick
-                || t.error <= RETEST_FRACTION * self.target
+                || t.seen == all
+                    && t.error <= RETEST_FRACTION * self.target
                     && !t.flip
                     && self.tick < t.expires
                     && t.seen == Self::seen(vs, images)
@@ -427,16 +444,16 @@ impl Follower {
             .iter()
             .filter(|(_, &m)| !busy[m as usize])
             .collect();
-        candidates
-            .par_iter()
-            .filter(|((a, b), &m)| {
-                let (a, b) = (*a as usize, *b as usize);
-                let im = &images[m as usize];
-                let e = interpolation_error(&[&images[a], &images[b]], im);
-                e <= MERGE_FRACTION * self.target && !flips(&images[a], &images[b], im, self.size)
-            })
-            .map(|(_, &m)| m)
-            .collect()
+        spread(candidates, |(&(a, b), &m)| {
+            let (a, b) = (a as usize, b as usize);
+            let im = &images[m as usize];
+            let e = interpolation_error(&[&images[a], &images[b]], im);
+            (e <= MERGE_FRACTION * self.target && !flips(&images[a], &images[b], im, self.size))
+                .then_some(m)
+        })
+        .into_iter()
+        .flatten()
+        .collect()
     }
 
     /// One pass: every edge and centre without a kept test tested, the failing edges split.
@@ -612,6 +629,7 @@ impl Follower {
         mesh.neighbours.push(4);
         mesh.cpvv.push(false);
         self.piece_of.push(self.piece_of[a]);
+        self.moves.push(self.moves[a]);
         self.depth
             .push(self.depth[a].max(self.depth[b as usize]).saturating_add(1));
         self.params.push((0.5 * (pa.0 + pb.0), 0.5 * (pa.1 + pb.1)));
@@ -671,34 +689,31 @@ impl Follower {
             .map(|(&(a, _), s)| self.world_point(view, mesh.object[a as usize], s.position))
             .collect();
         let solved = solver.solve(&points);
-        due.par_iter()
-            .zip(samples)
-            .zip(solved)
-            .map(|((&(a, b), sample), (data, m))| {
-                let (a, b) = (a as usize, b as usize);
-                let mut error = interpolation_error(&[&images[a], &images[b]], &m);
-                if m.is_empty() && images[a].is_empty() != images[b].is_empty() {
-                    let (gone, seen) = if images[a].is_empty() { (a, b) } else { (b, a) };
-                    let patch = &self.patches[self.piece_of[a] as usize];
-                    error = probe_straddle(
-                        (self.params[gone], self.params[seen]),
-                        &images[seen],
-                        |st| {
-                            let q = patch.eval(st.0, st.1).position;
-                            let p = self.world_point(view, mesh.object[a], q);
-                            solver.solve(&[p]).pop().map(|x| x.1).unwrap_or_default()
-                        },
-                    );
-                }
-                let flip = flips(&images[a], &images[b], &m, self.size);
-                Tested {
-                    error,
-                    flip,
-                    sag: sag_of(&images[a], &images[b], &m),
-                    vertex: Some((sample, data, m)),
-                }
-            })
-            .collect()
+        let items: Vec<_> = due.iter().zip(samples).zip(solved).collect();
+        spread(items, |((&(a, b), sample), (data, m))| {
+            let (a, b) = (a as usize, b as usize);
+            let mut error = interpolation_error(&[&images[a], &images[b]], &m);
+            if m.is_empty() && images[a].is_empty() != images[b].is_empty() {
+                let (gone, seen) = if images[a].is_empty() { (a, b) } else { (b, a) };
+                let patch = &self.patches[self.piece_of[a] as usize];
+                error = probe_straddle(
+                    (self.params[gone], self.params[seen]),
+                    &images[seen],
+                    |st| {
+                        let q = patch.eval(st.0, st.1).position;
+                        let p = self.world_point(view, mesh.object[a], q);
+                        solver.solve(&[p]).pop().map(|x| x.1).unwrap_or_default()
+                    },
+                );
+            }
+            let flip = flips(&images[a], &images[b], &m, self.size);
+            Tested {
+                error,
+                flip,
+                sag: sag_of(&images[a], &images[b], &m),
+                vertex: Some((sample, data, m)),
+            }
+        })
     }
 
     /// The centre errors of triangles `due`.
@@ -724,13 +739,11 @@ impl Follower {
             })
             .collect();
         let solved = solver.solve(&points);
-        due.par_iter()
-            .zip(solved)
-            .map(|(&k, (_, m))| {
-                let t = self.tris[k].0.map(|v| v as usize);
-                interpolation_error(&[&images[t[0]], &images[t[1]], &images[t[2]]], &m)
-            })
-            .collect()
+        let items: Vec<_> = due.iter().zip(solved).collect();
+        spread(items, |(&k, (_, m))| {
+            let t = self.tris[k].0.map(|v| v as usize);
+            interpolation_error(&[&images[t[0]], &images[t[1]], &images[t[2]]], &m)
+        })
     }
 
     /// New vertices on a piece's border (an edge of one triangle) and of animated objects are
@@ -792,6 +805,7 @@ impl Follower {
         let history = std::mem::take(&mut self.history);
         let n = self.coarse.vertex_count();
         self.piece_of.truncate(n);
+        self.moves.truncate(n);
         self.params.truncate(n);
         self.depth.truncate(n);
         self.midpoint.clear();
@@ -870,6 +884,25 @@ impl Follower {
             .collect();
         origin.into_iter().map(Origin::Old).collect()
     }
+}
+
+/// `f` over `items` in parallel, 64 at a time, through [`crate::parallel::map_spinning`] (a
+/// rayon parallel iterator inside a forward frame would wait on the frame's spinning team).
+fn spread<T: Send, R: Send>(items: Vec<T>, f: impl Fn(T) -> R + Sync) -> Vec<R> {
+    const CHUNK: usize = 64;
+    let mut chunks = Vec::with_capacity(items.len().div_ceil(CHUNK));
+    let mut it = items.into_iter().peekable();
+    while it.peek().is_some() {
+        chunks.push(it.by_ref().take(CHUNK).collect::<Vec<T>>());
+    }
+    crate::parallel::map_spinning(
+        chunks,
+        || (),
+        |_, c| c.into_iter().map(&f).collect::<Vec<R>>(),
+    )
+    .into_iter()
+    .flatten()
+    .collect()
 }
 
 /// The signed sag of midpoint image `m` across the chord between the images `a`, `b` (px, toward
@@ -991,6 +1024,6 @@ pub fn images_of(camera: &crate::scene::Camera, points: impl Iterator<Item = DVe
 impl Solve for PlainSolve<'_> {
     type Data = ();
     fn solve(&self, points: &[DVec3]) -> Vec<((), Images)> {
-        points.par_iter().map(|&p| ((), self.images(p))).collect()
+        spread(points.to_vec(), |p| ((), self.images(p)))
     }
 }
