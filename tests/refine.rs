@@ -422,7 +422,8 @@ fn refinement_finds_a_reflection_between_the_lattice_points() {
 /// same view: on every frame p95 displacement ≤ 2 × target and within 10 % (+ 0.005 px) of that
 /// refinement's, and no more cracks than it leaves plus 0.1 % of the mirror's pixels. (Planted
 /// mistake, kept tests never made again: the corridor drifts to 0.206 px against 0.152 px by
-/// frame 11.)
+/// frame 11.) The toy room from base level 2 at 0.5 px too (tests with an unreflected corner
+/// kept from frame to frame: p95 1.68 px at frame 14 against 0.34 px from scratch).
 #[test]
 fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
     use catoptric::compare::path_errors;
@@ -434,12 +435,28 @@ fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
         ..ForwardParams::default()
     };
     let mut failures = Vec::new();
-    for f in common::shipped_scene_files() {
-        let scene = Scene::load(&f).unwrap();
-        let s = match scene.tessellation.rule {
-            Rule::Error => scene.clone(),
-            Rule::Distance => scene.with_error_rule(0.25),
-        };
+    let mut scenes: Vec<(Scene, bool)> = common::shipped_scene_files()
+        .iter()
+        .map(|f| {
+            let scene = Scene::load(f).unwrap();
+            let s = match scene.tessellation.rule {
+                Rule::Error => scene,
+                Rule::Distance => scene.with_error_rule(0.25),
+            };
+            (s, true)
+        })
+        .collect();
+    // From the report's coarsest lattice: parts of the scene smaller than the lattice come into
+    // view between unreflected corners.
+    // There the mesh followed along the path is shaped by where it has been: it is held to the
+    // target itself where it is more than 10 % off the refinement from scratch.
+    scenes.push((
+        shipped("toy_room.toml")
+            .with_base_level(2)
+            .with_error_rule(0.5),
+        false,
+    ));
+    for (s, strict) in scenes {
         let target = s.tessellation.target_px;
         let mut along = ForwardRenderer::new(&s, params).unwrap();
         let mut reference = ReferenceRenderer::new(&s, 0, TraceParams::default());
@@ -462,10 +479,8 @@ fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
                 100.0 * cracks,
                 100.0 * cracks_scratch
             );
-            if p95 > 2.0 * target
-                || p95 > 1.1 * p95_scratch + 0.005
-                || cracks > cracks_scratch + 1e-3
-            {
+            let near_scratch = p95 <= 1.1 * p95_scratch + 0.005 || (!strict && p95 <= target);
+            if p95 > 2.0 * target || !near_scratch || cracks > cracks_scratch + 1e-3 {
                 failures.push(format!("{} frame {frame}", s.name));
             }
         }
