@@ -230,10 +230,10 @@ impl PathStudy {
         use std::fmt::Write;
         let mut s = String::new();
         let frames = match (self.frames.first(), self.frames.last()) {
-            (Some(a), Some(b)) if a != b => format!("frames {a}–{b} of the scene's camera path"),
-            _ => "frame 0 (the scene has no path)".into(),
+            (Some(a), Some(b)) if a != b => format!("Frames {a}–{b} of the scene's camera path"),
+            _ => "Frame 0 (the scene has no path)".into(),
         };
-        let _ = writeln!(s, "## What accuracy costs in time, along the camera path\n\nThe headline. The {frames}, each a new view, each timed once (ms, median / worst frame): every frame pays what a real run pays — the error rule's refinement for the new view, CPVV's staleness, the reference's BVH update for what moves. **Frame**: forward, the whole frame; reference, its BVH update and trace. **Mirror part**: forward, the reflection update (refinement, projection and rasterisation of the mirror region); reference, its BVH update and the mirror pixels' camera, reflected and shadow rays — the work forward projection replaces. The reference's static BVH is built once per scene ({:.2} ms, in no frame). A setting meets a bound only when every frame does; p95 and cracks are the worst frame's.\n", 1e3 * self.reference_build_s);
+        let _ = writeln!(s, "## What accuracy costs in time, along the camera path\n\nThe headline. {frames}, each a new view, each timed once (ms, median / worst frame): every frame pays what a real run pays — the error rule's refinement for the new view, CPVV's staleness, the reference's BVH update for what moves. **Frame**: forward, the whole frame; reference, its BVH update and trace. **Mirror part**: forward, the reflection update (refinement, projection and rasterisation of the mirror region); reference, its BVH update and the mirror pixels' camera, reflected and shadow rays — the work forward projection replaces. The reference's static BVH is built once per scene ({:.2} ms, in no frame). A setting meets a bound only when every frame does; p95 and cracks are the worst frame's.\n", 1e3 * self.reference_build_s);
         let _ = writeln!(s, "| method | setting | worst p95 (px) | worst cracks | vertices | frame (ms) | mirror part (ms) | refine (ms) | project (ms) |\n|---|---|---|---|---|---|---|---|---|");
         let t = |p: &PathTime| format!("{:.2} / {:.2}", 1e3 * p.median_s, 1e3 * p.worst_s);
         for r in &self.rows {

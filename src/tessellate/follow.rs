@@ -102,6 +102,12 @@ struct Test {
 
 const NONE: u32 = u32::MAX;
 
+/// An edge by its ends, the lower first.
+type EdgeKey = (u32, u32);
+
+/// The mesh's edges by their ends.
+type EdgeTable = FxHashMap<EdgeKey, Edge>;
+
 /// One edge of the mesh: its triangles and its last test.
 #[derive(Clone, Copy, Debug)]
 struct Edge {
@@ -138,7 +144,7 @@ pub struct Follower {
     /// Triangles with their pieces, and each one's centre test.
     tris: Vec<([u32; 3], u32)>,
     centre_tests: Vec<Option<Test>>,
-    edges: FxHashMap<(u32, u32), Edge>,
+    edges: EdgeTable,
     /// Split edges (no longer in the mesh) and their midpoint vertex.
     midpoint: FxHashMap<(u32, u32), u32>,
     /// Edges and triangles made since the last pass began (the only ones a later pass of the
@@ -151,7 +157,7 @@ pub struct Follower {
     /// vertex with the edge it split (what a rebuild replays).
     history: Vec<Vec<(u32, (u32, u32))>>,
     /// The coarse lattice's triangles and edge table, for rebuilds.
-    coarse_tables: (Vec<([u32; 3], u32)>, FxHashMap<(u32, u32), Edge>),
+    coarse_tables: (Vec<([u32; 3], u32)>, EdgeTable),
     tick: u64,
 }
 
@@ -415,7 +421,7 @@ impl Follower {
         self.step_edges.clear();
         for _ in 0..MAX_PASSES {
             stats.passes += 1;
-            let split = self.pass(mesh, view, &mut images, solver, &mut stats, &mut added);
+            let split = self.pass(mesh, (view, solver), &mut images, &mut stats, &mut added);
             if split == 0 || stats.capped {
                 break;
             }
@@ -461,47 +467,29 @@ impl Follower {
     fn pass<S: Solve>(
         &mut self,
         mesh: &mut VirtualMesh,
-        view: &FrameView,
+        (view, solver): (&FrameView, &S),
         images: &mut Vec<Images>,
-        solver: &S,
         stats: &mut RefineStats,
         added: &mut Vec<S::Data>,
     ) -> usize {
-        // 1. The edges to test, solved at their midpoints.
         let first = stats.passes == 1;
         let edges = std::mem::take(&mut self.new_edges);
         let tris = std::mem::take(&mut self.new_tris);
         self.step_edges.extend(&edges);
-        // An outline edge with both ends reflected is tested again when its sliver, carried to
-        // where its chord is now, may hold a pixel centre: whether one lies in it changes with
-        // every sub-pixel move of the image.
-        let outline = if first {
-            self.outline_set(images)
-        } else {
-            FxHashSet::default()
-        };
-        let both_seen =
-            |&(a, b): &(u32, u32)| !images[a as usize].is_empty() && !images[b as usize].is_empty();
-        let due_edge = |e: &(u32, u32)| {
-            self.edges.get(e).is_some_and(|slot| {
-                !self.keeps(&slot.test, &[e.0, e.1], images)
-                    || (both_seen(e)
-                        && outline.contains(e)
-                        && self.sliver_may_flip(&slot.test, *e, images))
-            })
-        };
-        let mut due: Vec<(u32, u32)> = if first {
-            self.edges.keys().copied().filter(due_edge).collect()
-        } else {
-            edges.iter().copied().filter(due_edge).collect()
-        };
-        due.sort_unstable();
-        due.dedup();
+        // 1. The edges to test, solved at their midpoints.
+        let (due, outline) = self.due_edges(first, &edges, images);
         let results = self.test_edges(mesh, view, images, solver, &due);
         stats.solves += due.len() as u64;
-        let mut fresh: FxHashMap<(u32, u32), (Sample, S::Data, Images)> = FxHashMap::default();
-        let mut failing: Vec<(f64, (u32, u32))> = Vec::new();
+        let mut fresh = FxHashMap::default();
+        let mut failing = Vec::new();
         for (&e, r) in due.iter().zip(results) {
+            let on_outline = || match first {
+                true => outline.contains(&e),
+                false => self.on_outline(e, images),
+            };
+            if r.error > self.target || (r.flip && on_outline()) {
+                failing.push((r.error, e));
+            }
             let old = self.edges[&e].test;
             let test = Test {
                 error: r.error,
@@ -512,34 +500,12 @@ impl Follower {
                 expires: self.expiry(&old, &[e.0, e.1]),
             };
             self.edges.get_mut(&e).expect("an edge").test = Some(test);
-            let on_outline = || match first {
-                true => outline.contains(&e),
-                false => self.on_outline(e, images),
-            };
-            if r.error > self.target || (r.flip && on_outline()) {
-                failing.push((r.error, e));
-            }
             if let Some(v) = r.vertex {
                 fresh.insert(e, v);
             }
         }
         // 2. The centres of triangles whose edges all pass.
-        let failed: FxHashSet<(u32, u32)> = failing.iter().map(|f| f.1).collect();
-        let due_centre = |&k: &usize| {
-            let t = self.tris[k].0;
-            !self.keeps(&self.centre_tests[k], &t, images)
-                && !edges_of(t).iter().any(|e| failed.contains(e))
-        };
-        let mut centres: Vec<usize> = if first {
-            (0..self.tris.len()).filter(due_centre).collect()
-        } else {
-            tris.iter()
-                .map(|&k| k as usize)
-                .filter(due_centre)
-                .collect()
-        };
-        centres.sort_unstable();
-        centres.dedup();
+        let centres = self.due_centres(first, &tris, &failing, images);
         let errors = self.test_centres(mesh, view, images, solver, &centres);
         stats.solves += centres.len() as u64;
         for (&k, err) in centres.iter().zip(errors) {
@@ -558,7 +524,90 @@ impl Follower {
                 failing.extend(edges_of(t).map(|e| (err, e)));
             }
         }
-        // 3. The edges to split, worst first, within the cap.
+        // 3. The edges to split; a centre's edges may hold a kept test, not this frame's
+        // solve: solved now.
+        let order = self.choose_splits(mesh.vertex_count(), failing, stats);
+        let missing: Vec<(u32, u32)> = order
+            .iter()
+            .copied()
+            .filter(|e| !fresh.contains_key(e))
+            .collect();
+        let solved = self.test_edges(mesh, view, images, solver, &missing);
+        for (e, r) in missing.iter().zip(solved) {
+            fresh.insert(*e, r.vertex.expect("a midpoint"));
+        }
+        stats.solves += missing.len() as u64;
+        // 4. The new vertices, in a fixed order, and the re-triangulation.
+        self.apply_splits(mesh, &order, fresh, (images, added));
+        stats.edges_split += order.len() as u64;
+        order.len()
+    }
+
+    /// The edges a pass tests (the first: every edge; a later one: those made since), and the
+    /// outline edges (the first pass only). An outline edge with both ends reflected is tested
+    /// again when its sliver, carried to where its chord is now, may hold a pixel centre:
+    /// whether one lies in it changes with every sub-pixel move of the image.
+    fn due_edges(
+        &self,
+        first: bool,
+        new: &[(u32, u32)],
+        images: &[Images],
+    ) -> (Vec<EdgeKey>, FxHashSet<EdgeKey>) {
+        let outline = match first {
+            true => self.outline_set(images),
+            false => FxHashSet::default(),
+        };
+        let both_seen =
+            |&(a, b): &(u32, u32)| !images[a as usize].is_empty() && !images[b as usize].is_empty();
+        let due_edge = |e: &(u32, u32)| {
+            self.edges.get(e).is_some_and(|slot| {
+                !self.keeps(&slot.test, &[e.0, e.1], images)
+                    || (both_seen(e)
+                        && outline.contains(e)
+                        && self.sliver_may_flip(&slot.test, *e, images))
+            })
+        };
+        let mut due: Vec<(u32, u32)> = match first {
+            true => self.edges.keys().copied().filter(due_edge).collect(),
+            false => new.iter().copied().filter(due_edge).collect(),
+        };
+        due.sort_unstable();
+        due.dedup();
+        (due, outline)
+    }
+
+    /// The triangles whose centres a pass tests: without a kept test and none of whose edges
+    /// fails (the first pass: every triangle; a later one: those made since).
+    fn due_centres(
+        &self,
+        first: bool,
+        new: &[u32],
+        failing: &[(f64, (u32, u32))],
+        images: &[Images],
+    ) -> Vec<usize> {
+        let failed: FxHashSet<(u32, u32)> = failing.iter().map(|f| f.1).collect();
+        let due_centre = |&k: &usize| {
+            let t = self.tris[k].0;
+            !self.keeps(&self.centre_tests[k], &t, images)
+                && !edges_of(t).iter().any(|e| failed.contains(e))
+        };
+        let mut centres: Vec<usize> = match first {
+            true => (0..self.tris.len()).filter(due_centre).collect(),
+            false => new.iter().map(|&k| k as usize).filter(due_centre).collect(),
+        };
+        centres.sort_unstable();
+        centres.dedup();
+        centres
+    }
+
+    /// The failing edges that are split, worst first within the cap for a mesh of `vertices`
+    /// (none at the depth limit), in a fixed order.
+    fn choose_splits(
+        &self,
+        vertices: usize,
+        mut failing: Vec<(f64, (u32, u32))>,
+        stats: &mut RefineStats,
+    ) -> Vec<(u32, u32)> {
         failing.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let mut seen = FxHashSet::default();
         failing.retain(|f| seen.insert(f.1));
@@ -566,11 +615,7 @@ impl Follower {
         let depth = |v: u32| self.depth[v as usize] as u32;
         failing.retain(|&(_, (a, b))| depth(a).max(depth(b)) < MAX_PASSES);
         stats.edges_at_depth_limit += (before - failing.len()) as u64;
-        if failing.is_empty() {
-            stats.edges_failing_at_stop = 0;
-            return 0;
-        }
-        let room = self.cap.saturating_sub(mesh.vertex_count());
+        let room = self.cap.saturating_sub(vertices);
         if failing.len() > room {
             stats.capped = true;
             stats.edges_failing_at_stop = (failing.len() - room) as u64;
@@ -580,30 +625,30 @@ impl Follower {
         }
         let mut order: Vec<(u32, u32)> = failing.iter().map(|f| f.1).collect();
         order.sort_unstable();
-        // A centre's edges may hold a kept test, not this frame's solve: solved now.
-        let missing: Vec<(u32, u32)> = order
-            .iter()
-            .copied()
-            .filter(|e| !fresh.contains_key(e))
-            .collect();
-        for (e, r) in missing
-            .iter()
-            .zip(self.test_edges(mesh, view, images, solver, &missing))
-        {
-            fresh.insert(*e, r.vertex.expect("a midpoint"));
+        order
+    }
+
+    /// Splits edges `order` at their tested midpoints (`fresh`: sample, answer, images), one
+    /// group of the history, and re-triangulates the triangles they touch.
+    fn apply_splits<D>(
+        &mut self,
+        mesh: &mut VirtualMesh,
+        order: &[(u32, u32)],
+        mut fresh: FxHashMap<(u32, u32), (Sample, D, Images)>,
+        (images, added): (&mut Vec<Images>, &mut Vec<D>),
+    ) {
+        if order.is_empty() {
+            return;
         }
-        stats.solves += missing.len() as u64;
-        // 4. The new vertices, in a fixed order, and the re-triangulation.
         let mut touched = FxHashSet::default();
         let mut group = Vec::with_capacity(order.len());
-        for &e in &order {
+        for &e in order {
             let (sample, data, im) = fresh.remove(&e).expect("solved");
             let v = self.push_vertex(mesh, e, sample);
             group.push((v, e));
             images.push(im);
             added.push(data);
             self.midpoint.insert(e, v);
-            stats.edges_split += 1;
             let slot = self.edges[&e];
             touched.extend(slot.tris.into_iter().filter(|&t| t != NONE));
         }
@@ -613,7 +658,6 @@ impl Follower {
         for t in touched {
             self.retriangulate(mesh, t);
         }
-        order.len()
     }
 
     /// Appends the midpoint of edge `e` as a vertex; returns its index.
