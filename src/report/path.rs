@@ -225,6 +225,25 @@ fn fastest_meeting(rows: &[PathRow], bound: f64, method: Option<PathMethod>) -> 
 }
 
 impl PathStudy {
+    /// The headline in one paragraph (markdown), for the top of the report.
+    pub fn summary(&self) -> String {
+        let half = self.fastest.iter().find(|f| f.bound_px == 0.5);
+        let fastest = match half.and_then(|f| f.setting.as_deref().zip(f.frame_time_ms)) {
+            Some((name, ms)) => format!("{name} ({ms:.2} ms median frame)"),
+            None => "none of the measured settings".into(),
+        };
+        let ratios = match (self.speedup_frame_at_half_px, self.speedup_reflection_at_half_px) {
+            (Some(a), Some(b)) => format!(
+                "reference / forward time **{a:.2}×** for the whole frame, **{b:.2}×** for the mirror part (above 1: forward is faster)"
+            ),
+            _ => "no forward setting keeps it on every frame".into(),
+        };
+        format!(
+            "**Headline** (along the camera path, {} frames, every frame at p95 ≤ 0.5 px): fastest {fastest}; {ratios}. Details under *What accuracy costs in time, along the camera path*.\n\n",
+            self.frames.len()
+        )
+    }
+
     /// The report's section (markdown).
     pub fn markdown(&self) -> String {
         use std::fmt::Write;

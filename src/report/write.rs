@@ -520,6 +520,7 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         m.effects_simulated.join(", ")
     };
     let _ = writeln!(s, "**Effects simulated:** {effects}.\n");
+    s.push_str(&r.path.summary());
     let _ = writeln!(s, "## Renders\n\nForward projection (left), ray-traced reference at pixel centres (middle), |difference| × 4 (right).\n\n![side by side](side_by_side.png)\n");
     let _ = writeln!(
         s,
