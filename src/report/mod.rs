@@ -129,6 +129,16 @@ pub struct Fastest {
     pub frame_time_ms: Option<f64>,
 }
 
+impl Fastest {
+    /// "setting — t ms", or that none met the bound.
+    pub fn describe(&self) -> String {
+        match (&self.setting, self.frame_time_ms) {
+            (Some(n), Some(t)) => format!("{n} — {t:.2} ms"),
+            _ => "none of the measured settings".into(),
+        }
+    }
+}
+
 /// Deterministic part of the report (identical across runs and thread counts).
 #[derive(Clone, Debug, Serialize)]
 pub struct Metrics {
@@ -871,10 +881,7 @@ pub fn summary(report: &Report, index: &Path) -> String {
         s += &format!(
             "  along the path, fastest at p95 ≤ {} px on every frame: {}\n",
             f.bound_px,
-            match (&f.setting, f.frame_time_ms) {
-                (Some(n), Some(t)) => format!("{n} ({t:.2} ms)"),
-                _ => "none".into(),
-            }
+            f.describe()
         );
     }
     if let (Some(a), Some(b)) = (p.speedup_frame_at_half_px, p.speedup_reflection_at_half_px) {
@@ -897,10 +904,7 @@ pub fn summary(report: &Report, index: &Path) -> String {
         s += &format!(
             "  still frame, fastest at p95 ≤ {} px: {}\n",
             f.bound_px,
-            match (&f.setting, f.frame_time_ms) {
-                (Some(n), Some(t)) => format!("{n} ({t:.2} ms)"),
-                _ => "none".into(),
-            }
+            f.describe()
         );
     }
     for v in &m.verdicts {

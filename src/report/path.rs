@@ -274,12 +274,9 @@ impl PathStudy {
         for f in &self.fastest {
             let _ = writeln!(
                 s,
-                "- fastest with p95 ≤ {} px on every frame: {}",
+                "- fastest with p95 ≤ {} px on every frame (median frame): {}",
                 f.bound_px,
-                match (&f.setting, f.frame_time_ms) {
-                    (Some(n), Some(t)) => format!("{n} — {t:.2} ms (median frame)"),
-                    _ => "none of the measured settings".into(),
-                }
+                f.describe()
             );
         }
         let _ = match (self.speedup_frame_at_half_px, self.speedup_reflection_at_half_px) {

@@ -635,10 +635,7 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             s,
             "- still frame, fastest with p95 ≤ {} px: {}",
             f.bound_px,
-            match (&f.setting, f.frame_time_ms) {
-                (Some(n), Some(t)) => format!("{n} — {t:.2} ms"),
-                _ => "none of the measured settings".into(),
-            }
+            f.describe()
         );
     }
     match (r.speedup_frame_at_half_px, r.speedup_reflection_at_half_px) {
