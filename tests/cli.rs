@@ -663,4 +663,20 @@ fn sweep_slurm_writes_a_job_only_for_a_valid_sweep() {
     assert!(array.contains("--shard \"${SLURM_ARRAY_TASK_ID}/3\" --resume"));
     assert!(job.join("merge.sbatch").is_file() && job.join("README.md").is_file());
     assert!(!out.exists(), "writing the job ran nothing");
+    // Without --tasks, a sweep of fewer than four configurations gets one task each (it was
+    // refused: "--tasks 4: the sweep has 2 configurations").
+    let small = dir.path().join("small");
+    let (code, _, err) = catoptric(&[
+        "sweep",
+        scene,
+        "--tessellation",
+        "2,3",
+        "--out",
+        out.to_str().unwrap(),
+        "--slurm",
+        small.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let array = std::fs::read_to_string(small.join("sweep.sbatch")).unwrap();
+    assert!(array.contains("#SBATCH --array=0-1\n"), "{array}");
 }

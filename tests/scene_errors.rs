@@ -133,6 +133,19 @@ fn obj_errors_name_the_obj_line_and_the_scene_key() {
             "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n",
             "m.obj:4: face 1 uses vertex 2 with a non-finite coordinate",
         ),
+        // Syntax errors that the OBJ parser reports without a line.
+        (
+            "v one 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+            "m.obj:1: vertex 1: \"one\" is not a number",
+        ),
+        (
+            "v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n",
+            "m.obj:2: vertex 2 has 2 numbers; give 3",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 x\nf 1//1 2//1 3//1\n",
+            "m.obj:4: normal 1: \"x\" is not a number",
+        ),
     ];
     for (obj, expected) in cases {
         std::fs::write(dir.path().join("m.obj"), obj).unwrap();

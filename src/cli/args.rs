@@ -236,7 +236,8 @@ pub struct SweepArgs {
     /// and a merge job after them (submit with `bash DIR/submit.sh`).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["shard", "resume", "merge"])]
     pub slurm: Option<PathBuf>,
-    /// Array tasks of the --slurm job (default 4; at most the number of configurations).
+    /// Array tasks of the --slurm job (default: 4, or the number of configurations if fewer;
+    /// at most the number of configurations).
     #[arg(long, requires = "slurm", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
     pub tasks: Option<usize>,
 }

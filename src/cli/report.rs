@@ -194,7 +194,8 @@ fn slurm_job(
     use clap::ValueEnum;
     catoptric::report::sweep::check(scene, spec).map_err(sorted)?;
     let configs = spec.configs().len();
-    let tasks = a.tasks.unwrap_or(4);
+    // Default: 4 tasks, or one per configuration where there are fewer.
+    let tasks = a.tasks.unwrap_or(configs.clamp(1, 4));
     if tasks > configs {
         return Err(CliError::Input(anyhow::anyhow!(
             "--tasks {tasks}: the sweep has {configs} configurations; give at most {configs} tasks"

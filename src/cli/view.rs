@@ -59,12 +59,7 @@ pub fn view(a: ViewArgs) -> CmdResult {
         window::ViewerError::NoDisplay(_) => CliError::Failure(e.into()),
         other => CliError::Failure(other.into()),
     })?;
-    let [(idle_tick, idle_frame), (busy_tick, busy_frame)] = viewer.timing_summary();
-    eprintln!(
-        "view: {} frames on {}; median frame {idle_frame:.2} ms (viewer frame {idle_tick:.2} ms), while an overlay computed {busy_frame:.2} ms ({busy_tick:.2} ms)",
-        viewer.stats.len(),
-        viewer.device_name()
-    );
+    eprintln!("{}", viewer.timing_line());
     if let Some(o) = &viewer.overlay {
         eprintln!(
             "view: overlay p95 {:.4} px (frame {}, computed in {:.2} s)",

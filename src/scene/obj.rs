@@ -213,17 +213,41 @@ impl SceneError {
     }
 }
 
-/// Checks every face index of an OBJ against the vertices declared before it (1-based, negative =
-/// relative), so that a bad index is reported with its line: `(line, message)`.
+/// Checks every vertex statement's numbers and every face index of an OBJ against the vertices
+/// declared before it (1-based, negative = relative), so that a bad number or index is reported
+/// with its line: `(line, message)`.
 pub(super) fn check_obj_indices(text: &str) -> Result<(), (usize, String)> {
     let (mut nv, mut nvt, mut nvn) = (0i64, 0i64, 0i64);
     let mut faces = 0usize;
     for (n, line) in text.lines().enumerate() {
+        // A comment runs to the end of the line.
+        let line = line.split('#').next().unwrap_or_default();
         let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => nv += 1,
-            Some("vt") => nvt += 1,
-            Some("vn") => nvn += 1,
+        let statement = words.next();
+        let numbers = |what: &str, k: i64, least: usize| -> Result<(), (usize, String)> {
+            let values: Vec<&str> = line.split_whitespace().skip(1).collect();
+            if let Some(w) = values.iter().find(|w| w.parse::<f64>().is_err()) {
+                return Err((n + 1, format!("{what} {k}: \"{w}\" is not a number")));
+            }
+            if values.len() < least {
+                let got = values.len();
+                return Err((n + 1, format!("{what} {k} has {got} numbers; give {least}")));
+            }
+            Ok(())
+        };
+        match statement {
+            Some("v") => {
+                nv += 1;
+                numbers("vertex", nv, 3)?;
+            }
+            Some("vt") => {
+                nvt += 1;
+                numbers("texture coordinate", nvt, 1)?;
+            }
+            Some("vn") => {
+                nvn += 1;
+                numbers("normal", nvn, 3)?;
+            }
             Some("f") => {
                 faces += 1;
                 for w in words {

@@ -698,6 +698,12 @@ impl Viewer {
         Ok(dir)
     }
 
+    /// The session's timing line: frames, device, and the median frame (and viewer frame) times
+    /// without and while an overlay computed, each said in words where there was no such frame.
+    pub fn timing_line(&self) -> String {
+        timing_line(self.stats.len(), &self.device_name(), self.timing_summary())
+    }
+
     /// Median tick and frame times (ms) over the ticks without and with an overlay being
     /// computed: `[(tick, frame) idle, (tick, frame) during]` (`NaN` where there was none).
     pub fn timing_summary(&self) -> [(f64, f64); 2] {
@@ -735,5 +741,39 @@ fn lower_priority() {
     // keeps one per thread); it reads and writes no memory of ours.
     unsafe {
         libc::setpriority(libc::PRIO_PROCESS, 0, 10);
+    }
+}
+
+/// [`Viewer::timing_line`] from its parts: `summary` as [`Viewer::timing_summary`] gives it.
+pub fn timing_line(frames: usize, device: &str, summary: [(f64, f64); 2]) -> String {
+    let [(idle_tick, idle_frame), (busy_tick, busy_frame)] = summary;
+    let idle = match idle_frame.is_finite() {
+        true => format!("median frame {idle_frame:.2} ms (viewer frame {idle_tick:.2} ms)"),
+        false => "no frame rendered without an overlay computing".into(),
+    };
+    let busy = match busy_frame.is_finite() {
+        true => format!("while an overlay computed {busy_frame:.2} ms ({busy_tick:.2} ms)"),
+        false => "no frame rendered while an overlay computed".into(),
+    };
+    format!("view: {frames} frames on {device}; {idle}, {busy}")
+}
+
+#[cfg(test)]
+mod timing_tests {
+    /// No frame during an overlay is said in words, not as `NaN ms`.
+    #[test]
+    fn the_timing_line_says_when_no_frame_was_rendered() {
+        let nan = f64::NAN;
+        let line = super::timing_line(3, "cpu", [(16.7, 7.5), (nan, nan)]);
+        assert_eq!(
+            line,
+            "view: 3 frames on cpu; median frame 7.50 ms (viewer frame 16.70 ms), no frame rendered while an overlay computed"
+        );
+        let line = super::timing_line(5, "cpu", [(16.7, 7.5), (20.0, 9.25)]);
+        assert!(
+            line.ends_with("while an overlay computed 9.25 ms (20.00 ms)"),
+            "{line}"
+        );
+        assert!(!super::timing_line(0, "cpu", [(nan, nan); 2]).contains("NaN"));
     }
 }
