@@ -2,7 +2,9 @@
 //! solver, GPU frames against CPU frames, and the errors without an adapter.
 //!
 //! Without an adapter the GPU tests say so and pass, unless `CATOPTRIC_REQUIRE_GPU=1` (CI sets
-//! it: there they must run).
+//! it: there they must run); each skipped test says SKIPPED on the test command's output.
+
+mod common;
 
 use catoptric::bench::MirrorCase;
 use catoptric::compare::{displacement_px, Stats};
@@ -14,6 +16,8 @@ use catoptric::{Precision, Reflection, Solver, Target};
 use std::path::Path;
 use std::process::Command;
 
+/// The GPU context, or `None` (the calling test said SKIPPED on the test command's output) when
+/// there is none and `CATOPTRIC_REQUIRE_GPU=1` is not set.
 fn context() -> Option<&'static gpu::Context> {
     match gpu::context() {
         Ok(c) => Some(c),
@@ -21,7 +25,11 @@ fn context() -> Option<&'static gpu::Context> {
             if std::env::var("CATOPTRIC_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("CATOPTRIC_REQUIRE_GPU=1 but {e}");
             }
-            eprintln!("skipped: {e}");
+            let test = std::thread::current()
+                .name()
+                .unwrap_or("a GPU test")
+                .to_string();
+            common::skipped(&test, &e.to_string());
             None
         }
     }
@@ -258,7 +266,8 @@ fn without_an_adapter_gpu_is_an_error_and_auto_falls_back() {
 fn auto_leaves_a_software_adapter_to_device_gpu() {
     let Some(ctx) = context() else { return };
     if ctx.adapter.device_type != catoptric::gpu::AdapterType::Cpu {
-        eprintln!("skipped: {} is a hardware adapter", ctx.adapter_name());
+        let why = format!("{} is a hardware adapter", ctx.adapter_name());
+        common::skipped("auto_leaves_a_software_adapter_to_device_gpu", &why);
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -62,3 +62,19 @@ pub fn shipped_scene_files() -> Vec<std::path::PathBuf> {
     files.sort();
     files
 }
+
+/// Says on the test command's own output that `test` checked nothing, and why: written to the
+/// process's standard error stream itself (`/dev/stderr`), past the test harness's capture of
+/// `eprintln!`, which hides the output of passing tests — so that "N passed" is not read as N
+/// checks made.
+pub fn skipped(test: &str, why: &str) {
+    use std::io::Write;
+    let line = format!("SKIPPED {test}: {why}\n");
+    // One write, so that tests on other threads do not interleave their lines.
+    match std::fs::OpenOptions::new().append(true).open("/dev/stderr") {
+        Ok(mut f) => {
+            let _ = f.write_all(line.as_bytes());
+        }
+        Err(_) => eprint!("{line}"),
+    }
+}
