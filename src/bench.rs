@@ -249,10 +249,7 @@ pub fn bench_solvers(
                             threads
                         );
                         progress(&label);
-                        if !filter
-                            .split_whitespace()
-                            .all(|w| label.split(' ').any(|l| l == w))
-                        {
+                        if !passes(filter, &label) {
                             continue;
                         }
                         let (med, lo, hi) =
@@ -282,6 +279,27 @@ pub fn bench_solvers(
 /// (the kernel solves one camera's points per dispatch, as a frame does). The rate is points per
 /// second of GPU time (timestamp queries; host wall time where the adapter has none); `threads`
 /// is 0. Rows named `gpu-kernel … wall` give the host's view: upload, dispatch, wait, read-back.
+/// The label of a GPU kernel row of `bench solvers`.
+fn gpu_row_label(case: MirrorCase, precision: &str) -> String {
+    format!("gpu-kernel {} positive {precision}", case.name())
+}
+
+/// Whether `label` passes the `--only` filter: every word of it is a word of the label.
+fn passes(filter: &str, label: &str) -> bool {
+    filter
+        .split_whitespace()
+        .all(|w| label.split(' ').any(|l| l == w))
+}
+
+/// Whether any GPU kernel row passes `filter` (else `bench solvers` needs no GPU at all).
+pub fn gpu_rows_wanted(filter: &str) -> bool {
+    MirrorCase::ALL.iter().any(|&case| {
+        ["f32", "refined"]
+            .iter()
+            .any(|p| passes(filter, &gpu_row_label(case, p)))
+    })
+}
+
 pub fn bench_solvers_gpu(
     points: usize,
     repeats: usize,
@@ -298,11 +316,8 @@ pub fn bench_solvers_gpu(
             (GpuPrecision::F32, "f32"),
             (GpuPrecision::Refined, "refined"),
         ] {
-            let label = format!("gpu-kernel {} positive {name}", case.name());
-            if !filter
-                .split_whitespace()
-                .all(|w| label.split(' ').any(|l| l == w))
-            {
+            let label = gpu_row_label(case, name);
+            if !passes(filter, &label) {
                 continue;
             }
             proj.project(ctx, &mirror, eye, &pts, precision)?; // warm-up (shader compilation)

@@ -680,3 +680,52 @@ fn sweep_slurm_writes_a_job_only_for_a_valid_sweep() {
     let array = std::fs::read_to_string(small.join("sweep.sbatch")).unwrap();
     assert!(array.contains("#SBATCH --array=0-1\n"), "{array}");
 }
+
+/// Without `XDG_RUNTIME_DIR` (Slurm, cron, CI runners, plain ssh shells) nothing but catoptric's
+/// own lines reaches the standard error stream — Mesa's Vulkan drivers printed `error:
+/// XDG_RUNTIME_DIR is invalid or not set in the environment.` twice — and `bench solvers` with
+/// no GPU row asked for does not probe the GPU (it said "no GPU rows").
+#[test]
+fn no_driver_words_reach_the_terminal() {
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_catoptric"))
+            .args(args)
+            .env_remove("XDG_RUNTIME_DIR")
+            .output()
+            .expect("run catoptric");
+        assert!(out.status.success(), "{args:?}");
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/toy_room.toml");
+    let forward = run(&[
+        "bench",
+        "forward",
+        scene,
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--vertices",
+        "300",
+        "--frames",
+        "1",
+    ]);
+    // catoptric's own lines start with the command's name (its progress bar aside); none is
+    // the driver's `error: …`.
+    assert!(!forward.contains("XDG_RUNTIME_DIR"), "{forward}");
+    assert!(
+        !forward.lines().any(|l| l.starts_with("error:")),
+        "{forward}"
+    );
+    let solvers = run(&[
+        "bench",
+        "solvers",
+        "--points",
+        "100",
+        "--repeats",
+        "1",
+        "--only",
+        "fast f64",
+    ]);
+    assert!(!solvers.contains("GPU"), "{solvers}");
+}

@@ -28,7 +28,11 @@ pub fn bench_solvers_cmd(
         bar.set_message(msg.to_string());
     });
     bar.finish_and_clear();
-    let (device, note) = device.resolve().map_err(|e| CliError::Failure(e.into()))?;
+    // The GPU is probed only when a GPU row is asked for.
+    let (device, note) = match catoptric::bench::gpu_rows_wanted(only) {
+        true => device.resolve().map_err(|e| CliError::Failure(e.into()))?,
+        false => (catoptric::gpu::Device::Cpu, None),
+    };
     if let Some(note) = note {
         eprintln!("bench solvers: no GPU rows ({note})");
     }

@@ -114,7 +114,35 @@ pub struct Context {
     uncaptured: Arc<Mutex<Option<GpuError>>>,
 }
 
+/// Mesa's Vulkan drivers print `error: XDG_RUNTIME_DIR is invalid or not set in the
+/// environment.` on the standard error stream, twice, when that variable is unset (under Slurm,
+/// cron, a CI runner, a plain ssh shell), in words that look like catoptric's own errors. Where
+/// it is unset, it is set for this process to a private folder of its own (mode 0700, under the
+/// temporary folder) before the driver loads, so the driver has nothing to say.
+fn quiet_runtime_dir() {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+        static ONCE: OnceLock<()> = OnceLock::new();
+        ONCE.get_or_init(|| {
+            if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| !d.is_empty()) {
+                return;
+            }
+            // SAFETY: getuid has no preconditions and cannot fail.
+            let uid = unsafe { libc::getuid() };
+            let dir = std::env::temp_dir().join(format!("catoptric-runtime-{uid}"));
+            // Made now, or left by an earlier run of the same user.
+            let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+            let ours = std::fs::metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid);
+            if ours {
+                std::env::set_var("XDG_RUNTIME_DIR", &dir);
+            }
+        });
+    }
+}
+
 fn instance() -> wgpu::Instance {
+    quiet_runtime_dir();
     wgpu::Instance::new(wgpu::InstanceDescriptor {
         backends: wgpu::Backends::VULKAN,
         flags: wgpu::InstanceFlags::empty(),
