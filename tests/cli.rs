@@ -729,3 +729,64 @@ fn no_driver_words_reach_the_terminal() {
     ]);
     assert!(!solvers.contains("GPU"), "{solvers}");
 }
+
+/// A report folder is one run's: while another run holds it (its lock names a running process)
+/// a second `report` into it exits 1 naming that process and changes no file there; a lock left
+/// by a process that has ended is taken over. (Two reports into one folder both exited 0, the
+/// folder holding whichever wrote each file last.)
+#[test]
+fn a_report_folder_is_written_by_one_run_at_a_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/hard/close_camera.toml");
+    let folder = dir.path().join("close_camera");
+    std::fs::create_dir_all(&folder).unwrap();
+    let lock = folder.join(".catoptric.lock");
+    let mine = std::process::id();
+    std::fs::write(&lock, format!("{mine}\n")).unwrap();
+    std::fs::write(folder.join("index.html"), "earlier run").unwrap();
+    let out = dir.path().to_str().unwrap();
+    let args = [
+        "report",
+        scene,
+        "--out",
+        out,
+        "--repeats",
+        "1",
+        "--levels",
+        "2",
+        "--targets",
+        "0.5",
+        "--path-frames",
+        "1",
+        "--cpvv-frames",
+        "1",
+        "--spp",
+        "1",
+        "--device",
+        "cpu",
+    ];
+    let (code, _, err) = catoptric(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "is being written by another catoptric run (process {mine})"
+        )),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(folder.join("index.html")).unwrap(),
+        "earlier run"
+    );
+    // A process that has ended.
+    let mut child = Command::new("true").spawn().unwrap();
+    let gone = child.id();
+    child.wait().unwrap();
+    std::fs::write(&lock, format!("{gone}\n")).unwrap();
+    let (code, _, err) = catoptric(&args);
+    assert_eq!(code, 0, "{err}");
+    assert_ne!(
+        std::fs::read_to_string(folder.join("index.html")).unwrap(),
+        "earlier run"
+    );
+    assert!(!lock.exists(), "the run removed its lock");
+}

@@ -225,6 +225,8 @@ pub enum ReportError {
     Mitsuba(#[from] mitsuba::MitsubaError),
     #[error(transparent)]
     OverBudget(#[from] crate::limits::OverBudget),
+    #[error(transparent)]
+    Locked(#[from] crate::files::LockError),
     #[error("cannot write the report into {dir}")]
     Io {
         dir: String,
@@ -807,6 +809,8 @@ pub fn run(
         Some(dir) => Some(mitsuba::MitsubaCheck::load(dir)?),
         None => mitsuba::MitsubaCheck::load(&opts.out_dir.join("mitsuba")).ok(),
     };
+    // One run writes a report folder at a time: a second one is refused before it measures.
+    let _lock = crate::files::FolderLock::take(&opts.out_dir)?;
     let mut report = analyze(scene, opts, progress)?;
     report.mitsuba = mitsuba;
     // The solvers' stability suite (scene-independent, < 1 s) beside the report, so that its
