@@ -719,19 +719,16 @@ impl Follower {
         solver: &S,
         due: &[(u32, u32)],
     ) -> Vec<Tested<S::Data>> {
-        let samples: Vec<Sample> = due
-            .iter()
-            .map(|&(a, b)| {
-                let (pa, pb) = (self.params[a as usize], self.params[b as usize]);
-                self.patches[self.piece_of[a as usize] as usize]
-                    .eval(0.5 * (pa.0 + pb.0), 0.5 * (pa.1 + pb.1))
-            })
-            .collect();
-        let points: Vec<DVec3> = due
-            .iter()
-            .zip(&samples)
-            .map(|(&(a, _), s)| self.world_point(view, mesh.object[a as usize], s.position))
-            .collect();
+        // The midpoints on their surfaces, and in the world (in parallel: curved patches cost).
+        let (samples, points): (Vec<Sample>, Vec<DVec3>) = spread(due.to_vec(), |(a, b)| {
+            let (pa, pb) = (self.params[a as usize], self.params[b as usize]);
+            let s = self.patches[self.piece_of[a as usize] as usize]
+                .eval(0.5 * (pa.0 + pb.0), 0.5 * (pa.1 + pb.1));
+            let p = self.world_point(view, mesh.object[a as usize], s.position);
+            (s, p)
+        })
+        .into_iter()
+        .unzip();
         let solved = solver.solve(&points);
         let items: Vec<_> = due.iter().zip(samples).zip(solved).collect();
         spread(items, |((&(a, b), sample), (data, m))| {
@@ -769,19 +766,16 @@ impl Follower {
         solver: &S,
         due: &[usize],
     ) -> Vec<f64> {
-        let points: Vec<DVec3> = due
-            .iter()
-            .map(|&k| {
-                let (t, piece) = self.tris[k];
-                let p = t.map(|v| self.params[v as usize]);
-                let st = (
-                    (p[0].0 + p[1].0 + p[2].0) / 3.0,
-                    (p[0].1 + p[1].1 + p[2].1) / 3.0,
-                );
-                let local = self.patches[piece as usize].eval(st.0, st.1).position;
-                self.world_point(view, mesh.object[t[0] as usize], local)
-            })
-            .collect();
+        let points: Vec<DVec3> = spread(due.to_vec(), |k| {
+            let (t, piece) = self.tris[k];
+            let p = t.map(|v| self.params[v as usize]);
+            let st = (
+                (p[0].0 + p[1].0 + p[2].0) / 3.0,
+                (p[0].1 + p[1].1 + p[2].1) / 3.0,
+            );
+            let local = self.patches[piece as usize].eval(st.0, st.1).position;
+            self.world_point(view, mesh.object[t[0] as usize], local)
+        });
         let solved = solver.solve(&points);
         let items: Vec<_> = due.iter().zip(solved).collect();
         spread(items, |(&k, (_, m))| {
