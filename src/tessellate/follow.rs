@@ -161,13 +161,28 @@ pub struct Follower {
     tick: u64,
 }
 
-/// A test's outcome in one pass.
-struct Tested<D> {
+/// An edge test's outcome in one pass.
+#[derive(Clone, Copy)]
+struct Tested {
     error: f64,
     flip: bool,
     sag: f64,
-    /// The midpoint's sample, answer and images (edges only).
-    vertex: Option<(Sample, D, Images)>,
+}
+
+/// A pass's edge tests: outcomes, and the midpoints' samples and solves by the same index (taken
+/// out for the edges that are split).
+struct EdgeTests<D> {
+    outcomes: Vec<Tested>,
+    samples: Vec<Sample>,
+    solved: Vec<Option<(D, Images)>>,
+}
+
+impl<D> EdgeTests<D> {
+    /// Test `k`'s midpoint as a vertex: sample, answer, images.
+    fn take(&mut self, k: usize) -> (Sample, D, Images) {
+        let (d, im) = self.solved[k].take().expect("taken once");
+        (self.samples[k], d, im)
+    }
 }
 
 impl Follower {
@@ -478,11 +493,12 @@ impl Follower {
         self.step_edges.extend(&edges);
         // 1. The edges to test, solved at their midpoints.
         let (due, outline) = self.due_edges(first, &edges, images);
-        let results = self.test_edges(mesh, view, images, solver, &due);
+        let mut results = self.test_edges(mesh, view, images, solver, &due);
         stats.solves += due.len() as u64;
         let mut fresh = FxHashMap::default();
         let mut failing = Vec::new();
-        for (&e, r) in due.iter().zip(results) {
+        for (k, &e) in due.iter().enumerate() {
+            let r = results.outcomes[k];
             let on_outline = || match first {
                 true => outline.contains(&e),
                 false => self.on_outline(e, images),
@@ -500,9 +516,7 @@ impl Follower {
                 expires: self.expiry(&old, &[e.0, e.1]),
             };
             self.edges.get_mut(&e).expect("an edge").test = Some(test);
-            if let Some(v) = r.vertex {
-                fresh.insert(e, v);
-            }
+            fresh.insert(e, k);
         }
         // 2. The centres of triangles whose edges all pass.
         let centres = self.due_centres(first, &tris, &failing, images);
@@ -532,13 +546,21 @@ impl Follower {
             .copied()
             .filter(|e| !fresh.contains_key(e))
             .collect();
-        let solved = self.test_edges(mesh, view, images, solver, &missing);
-        for (e, r) in missing.iter().zip(solved) {
-            fresh.insert(*e, r.vertex.expect("a midpoint"));
+        let mut solved = self.test_edges(mesh, view, images, solver, &missing);
+        let mut vertices: FxHashMap<EdgeKey, (Sample, S::Data, Images)> = FxHashMap::default();
+        for &e in &order {
+            let v = match fresh.get(&e) {
+                Some(&k) => results.take(k),
+                None => {
+                    let k = missing.binary_search(&e).expect("solved just now");
+                    solved.take(k)
+                }
+            };
+            vertices.insert(e, v);
         }
         stats.solves += missing.len() as u64;
         // 4. The new vertices, in a fixed order, and the re-triangulation.
-        self.apply_splits(mesh, &order, fresh, (images, added));
+        self.apply_splits(mesh, &order, vertices, (images, added));
         stats.edges_split += order.len() as u64;
         order.len()
     }
@@ -718,7 +740,7 @@ impl Follower {
         images: &[Images],
         solver: &S,
         due: &[(u32, u32)],
-    ) -> Vec<Tested<S::Data>> {
+    ) -> EdgeTests<S::Data> {
         // The midpoints on their surfaces, and in the world (in parallel: curved patches cost).
         let (samples, points): (Vec<Sample>, Vec<DVec3>) = spread(due.to_vec(), |(a, b)| {
             let (pa, pb) = (self.params[a as usize], self.params[b as usize]);
@@ -730,10 +752,11 @@ impl Follower {
         .into_iter()
         .unzip();
         let solved = solver.solve(&points);
-        let items: Vec<_> = due.iter().zip(samples).zip(solved).collect();
-        spread(items, |((&(a, b), sample), (data, m))| {
+        let items: Vec<(usize, EdgeKey)> = due.iter().copied().enumerate().collect();
+        let outcomes = spread(items, |(k, (a, b))| {
             let (a, b) = (a as usize, b as usize);
-            let mut error = interpolation_error(&[&images[a], &images[b]], &m);
+            let m = &solved[k].1;
+            let mut error = interpolation_error(&[&images[a], &images[b]], m);
             if m.is_empty() && images[a].is_empty() != images[b].is_empty() {
                 let (gone, seen) = if images[a].is_empty() { (a, b) } else { (b, a) };
                 let patch = &self.patches[self.piece_of[a] as usize];
@@ -747,14 +770,17 @@ impl Follower {
                     },
                 );
             }
-            let flip = flips(&images[a], &images[b], &m, self.size);
             Tested {
                 error,
-                flip,
-                sag: sag_of(&images[a], &images[b], &m),
-                vertex: Some((sample, data, m)),
+                flip: flips(&images[a], &images[b], m, self.size),
+                sag: sag_of(&images[a], &images[b], m),
             }
-        })
+        });
+        EdgeTests {
+            outcomes,
+            samples,
+            solved: solved.into_iter().map(Some).collect(),
+        }
     }
 
     /// The centre errors of triangles `due`.

@@ -121,8 +121,8 @@ pub struct RefineStats {
     pub edges_failing_at_stop: u64,
 }
 
-/// Most images a vertex keeps (a point's reflections in one quadric).
-pub const MAX_IMAGES: usize = 8;
+/// Most images a vertex keeps (the renderer keeps as many reflection points a vertex).
+pub const MAX_IMAGES: usize = 4;
 
 /// A vertex's images: reflection point (world) and its projection (px), one per branch.
 pub type Images = arrayvec::ArrayVec<(DVec3, DVec2), MAX_IMAGES>;
