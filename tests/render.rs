@@ -448,3 +448,28 @@ fn the_reference_along_every_shipped_path_equals_a_whole_rebuild() {
     // The toy room's spinning top and the particles move: their parts were rebuilt.
     assert!(moving > 20, "{moving} frames with a moving part");
 }
+
+/// The direct view draws a coarse triangle where the camera sees it, also when the triangle
+/// reaches behind the camera or far outside the image: a floor of one cell under the camera
+/// and a wall of one cell beside it, both level 1, show on the same pixels as in the reference
+/// (which traces them), to the pixels on their silhouettes.
+#[test]
+fn the_direct_view_clips_triangles_that_reach_behind_the_camera() {
+    let s = scene(
+        "[camera]\neye = [0.0, -1.5, 0.6]\ntarget = [0.0, 0.0, 0.4]\nfov_y_deg = 60.0\nresolution = [96, 72]\n\n[mirror]\nshape = \"sphere\"\nradius = 0.3\nposition = [0.0, 0.0, 0.4]\n\n[[objects]]\nname = \"floor\"\nkind = \"quad\"\nsize = [20.0, 20.0]\ntessellation = 1\nchecker = { colors = [[0.9, 0.2, 0.1], [0.9, 0.9, 0.9]], cells = 8 }\n\n[[objects]]\nname = \"wall\"\nkind = \"quad\"\nsize = [20.0, 3.0]\nposition = [0.8, 0.0, 1.5]\nrotation_deg = [90.0, 0.0, 90.0]\ntessellation = 1\ncolor = [0.2, 0.5, 0.9]\n",
+    );
+    let mut r = ForwardRenderer::new(&s, ForwardParams::default()).unwrap();
+    let f = r.render(0);
+    let reference = render_reference(&s, 0, &TraceParams::default());
+    let (mut shown, mut differ) = ([0usize; 3], 0usize);
+    for k in 0..f.object.len() {
+        if f.mirror[k] || reference.mirror[k] {
+            continue;
+        }
+        shown[reference.object[k].min(2) as usize] += 1;
+        differ += usize::from(f.object[k] != reference.object[k]);
+    }
+    assert!(shown[1] > 1000 && shown[2] > 1000, "{shown:?}");
+    let total: usize = shown.iter().sum();
+    assert!(differ * 200 <= total, "{differ} of {total} pixels differ");
+}

@@ -43,12 +43,18 @@ impl ForwardRenderer<'_> {
                 && (-w..=2.0 * w).contains(&v.screen.x)
                 && (-h..=2.0 * h).contains(&v.screen.y)
         };
-        let in_front = |t: &[u32; 3]| t.iter().all(|&k| verts[k as usize].view_depth > 0.0);
-        self.mesh.direct_triangles(corner_ok, |t| {
-            if in_front(&t) {
+        let mut inside = Vec::new();
+        inside.extend((0..verts.len() as u32).map(&corner_ok));
+        let clip = Clip::new(cam);
+        let mut lattice = Vec::new();
+        self.mesh.direct_triangles(corner_ok, |t| lattice.push(t));
+        for t in lattice {
+            if t.iter().all(|&k| inside[k as usize]) {
                 tris.push(RasterTri { v: t, rank: 0 });
+            } else {
+                clip.triangle(t, verts, tris);
             }
-        });
+        }
         let pid = self.scene.objects.len() as u32;
         for q in particles {
             let base = verts.len() as u32;
@@ -68,11 +74,91 @@ impl ForwardRenderer<'_> {
                 });
             }
             for idx in [[0, 1, 2], [0, 2, 3]] {
-                let v = idx.map(|i| base + i);
-                if v.iter().all(|&k| verts[k as usize].view_depth > 0.0) {
-                    tris.push(RasterTri { v, rank: 0 });
+                clip.triangle(idx.map(|i| base + i), verts, tris);
+            }
+        }
+    }
+}
+
+/// The direct view's clipping: the part of a triangle in front of the camera whose image lies
+/// in the guard band (one image size around the image), cut exactly in the world by the planes
+/// of [`crate::scene::camera::Projector::clip_planes`] (Sutherland–Hodgman), the new corners'
+/// source point, normal and uv interpolated along the cut edges (all affine on the triangle)
+/// and projected. A triangle reaching behind the camera is so drawn where it is seen, not
+/// dropped; one wholly inside is left as it is.
+struct Clip {
+    projector: crate::scene::camera::Projector,
+    planes: [(DVec3, f64); 5],
+}
+
+impl Clip {
+    fn new(cam: &Camera) -> Self {
+        let projector = cam.projector();
+        let (w, h) = (cam.width as f64, cam.height as f64);
+        // In front by a millionth of the view's distance: the rest of the band bounds the
+        // image of what is kept, so its depth can be that small.
+        let near = 1e-6 * cam.eye.distance(cam.target);
+        let planes = projector.clip_planes((-w, 2.0 * w), (-h, 2.0 * h), near);
+        Self { projector, planes }
+    }
+
+    /// Appends the visible part of triangle `t` (indices into `verts`) as a fan.
+    fn triangle(&self, t: [u32; 3], verts: &mut Vec<RasterVertex>, tris: &mut Vec<RasterTri>) {
+        let side = |v: &RasterVertex, (n, d): (DVec3, f64)| n.dot(v.source) + d;
+        let mut poly: Vec<(Option<u32>, RasterVertex)> =
+            t.iter().map(|&k| (Some(k), verts[k as usize])).collect();
+        for &plane in &self.planes {
+            if poly.is_empty() {
+                return;
+            }
+            let mut out = Vec::with_capacity(poly.len() + 1);
+            for i in 0..poly.len() {
+                let (a, b) = (&poly[i], &poly[(i + 1) % poly.len()]);
+                let (fa, fb) = (side(&a.1, plane), side(&b.1, plane));
+                if fa >= 0.0 {
+                    out.push(*a);
+                }
+                if (fa >= 0.0) != (fb >= 0.0) {
+                    out.push((None, self.between(&a.1, &b.1, fa / (fa - fb))));
                 }
             }
+            poly = out;
+        }
+        if poly.len() < 3 {
+            return;
+        }
+        let ids: Vec<u32> = poly
+            .into_iter()
+            .map(|(k, v)| {
+                k.unwrap_or_else(|| {
+                    verts.push(v);
+                    verts.len() as u32 - 1
+                })
+            })
+            .collect();
+        for k in 1..ids.len() - 1 {
+            tris.push(RasterTri {
+                v: [ids[0], ids[k], ids[k + 1]],
+                rank: 0,
+            });
+        }
+    }
+
+    /// The point at `s` from `a` to `b`, projected.
+    fn between(&self, a: &RasterVertex, b: &RasterVertex, s: f64) -> RasterVertex {
+        let source = a.source.lerp(b.source, s);
+        let (screen, z) = self
+            .projector
+            .project(source)
+            .map_or((DVec2::NAN, f64::NAN), |(x, y, z)| (DVec2::new(x, y), z));
+        RasterVertex {
+            screen,
+            view_depth: z,
+            depth: z,
+            source,
+            normal: a.normal.lerp(b.normal, s).normalize_or(a.normal),
+            uv: [0, 1].map(|c| a.uv[c] + s * (b.uv[c] - a.uv[c])),
+            ..*a
         }
     }
 }

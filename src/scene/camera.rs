@@ -166,6 +166,30 @@ pub struct Projector {
 }
 
 impl Projector {
+    /// The planes bounding the part of space whose image lies in the pixel rectangle
+    /// `[x0, x1] × [y0, y1]` in front of the camera, as `(n, d)` with `n·p + d ≥ 0` inside
+    /// (world frame): `px ≥ x0 ⟺ (p − c)·(right + (cx − x0) f) ≥ 0`, and likewise for the
+    /// others (`px = cx + (p − c)·right / z`, `z = (p − c)·f`), then `z ≥ near`. Affine in `p`,
+    /// so a triangle is clipped by them exactly in the world, attributes and all.
+    pub fn clip_planes(
+        &self,
+        (x0, x1): (f64, f64),
+        (y0, y1): (f64, f64),
+        near: f64,
+    ) -> [(DVec3, f64); 5] {
+        let (cx, cy) = self.centre;
+        let f = self.forward;
+        let plane = |n: DVec3| (n, -n.dot(self.eye));
+        [
+            plane(self.right + f * (cx - x0)),
+            plane(-self.right + f * (x1 - cx)),
+            // py = cy − (p − c)·up / z.
+            plane(-self.up + f * (cy - y0)),
+            plane(self.up + f * (y1 - cy)),
+            (f, -f.dot(self.eye) - near),
+        ]
+    }
+
     #[inline]
     pub fn project(&self, p: DVec3) -> Option<(f64, f64, f64)> {
         let v = p - self.eye;
