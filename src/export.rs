@@ -281,6 +281,30 @@ pub enum View {
     Lit,
 }
 
+/// Whether a mesh's triangles enclose a volume with their own winding: `Some(1)` when they are
+/// closed and consistently wound (each edge, by its ends' positions, used once each way) and
+/// the signed volume `Σ p₀ · (p₁ × p₂) / 6` is positive (wound outward), `Some(−1)` when it is
+/// negative; `None` for an open or inconsistently wound mesh, whose triangles are then faced
+/// away from its centroid. A torus's inner side faces its centroid: only the winding says
+/// which side is out.
+fn mesh_winding<'t>(tris: impl Iterator<Item = &'t RealTriangle>) -> Option<f64> {
+    let mut directed: std::collections::HashMap<([u64; 3], [u64; 3]), u32> = Default::default();
+    let mut volume = 0.0;
+    for t in tris {
+        let p = t.positions;
+        volume += p[0].dot(p[1].cross(p[2])) / 6.0;
+        for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+            let key = |q: DVec3| q.to_array().map(f64::to_bits);
+            *directed.entry((key(p[i]), key(p[j]))).or_default() += 1;
+        }
+    }
+    let closed = !directed.is_empty()
+        && directed
+            .iter()
+            .all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1));
+    (closed && volume != 0.0).then(|| volume.signum())
+}
+
 /// An object surface's BSDF (and emitter) for `view`; `albedo(name)` gives the albedo parameter.
 ///
 /// Unlit: a black diffuse BSDF under an area emitter whose radiance is the albedo, with flat
@@ -361,6 +385,7 @@ pub fn export_mitsuba(
             Shape::Mesh(m) => m.materials.iter().collect(),
             _ => vec![&obj.material],
         };
+        let winding = mesh_winding(tris.iter().filter(|t| t.object == obj.id));
         for (mi, mat) in materials.iter().enumerate() {
             let mine: Vec<&RealTriangle> = tris
                 .iter()
@@ -372,7 +397,8 @@ pub fn export_mitsuba(
             let stem = format!("object_{}_{}", obj.id, mi);
             // Mitsuba's area emitters emit from the front side only, catoptric's surfaces are
             // two-sided: closed primitives keep their outward winding; open ones (quads, discs)
-            // face the mirror, and mesh triangles face away from the mesh's centroid.
+            // face the mirror; a closed mesh faces out ([`mesh_winding`]), an open one's
+            // triangles face away from its centroid.
             let open = matches!(obj.shape, Shape::Quad { .. } | Shape::Disc { .. });
             let centroid = mine
                 .iter()
@@ -388,7 +414,10 @@ pub fn export_mitsuba(
                     let toward = if open {
                         centre - p[0]
                     } else if is_mesh {
-                        p[0] - centroid
+                        match winding {
+                            Some(side) => n * side,
+                            None => p[0] - centroid,
+                        }
                     } else {
                         n
                     };
@@ -515,6 +544,36 @@ mod tests {
     fn corridor() -> Scene {
         Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/ancient_corridor.toml"))
             .expect("shipped scene")
+    }
+
+    /// A closed mesh is faced by its own winding: the torus (wound outward) is kept, the same
+    /// triangles wound inward are flipped, and half of it (open) has no winding to go by. The
+    /// centroid rule alone would turn the inside of the ring inward (Mitsuba rendered it black).
+    #[test]
+    fn a_closed_meshs_winding_says_which_side_is_out() {
+        let scene = Scene::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hard/torus_over_paraboloid.toml"),
+        )
+        .expect("shipped scene");
+        let torus = scene.objects.iter().find(|o| o.name == "torus").unwrap();
+        let tris = crate::tessellate::triangles_of_object(torus, 0, 1);
+        assert_eq!(tris.len(), 4096);
+        assert_eq!(mesh_winding(tris.iter()), Some(1.0));
+        let inward: Vec<RealTriangle> = tris
+            .iter()
+            .map(|t| RealTriangle {
+                positions: [t.positions[0], t.positions[2], t.positions[1]],
+                ..*t
+            })
+            .collect();
+        assert_eq!(mesh_winding(inward.iter()), Some(-1.0));
+        // The half of the ring on one side of a plane through its centre (open).
+        let c = torus.position;
+        let half: Vec<&RealTriangle> = tris
+            .iter()
+            .filter(|t| (t.positions[0] - c).x > 0.0)
+            .collect();
+        assert_eq!(mesh_winding(half.into_iter()), None);
     }
 
     /// The lit export writes each light as Mitsuba's emitter with catoptric's own intensity and

@@ -299,7 +299,10 @@ fn the_direct_triangles_tile_each_piece_as_its_lattice_does() {
                 "{name}: {a} vs {b}, {pc:?}"
             );
             match pc.shape {
-                PieceShape::Curved => assert!(tris.as_slice() == own, "{name}: {pc:?}"),
+                // A curved piece, or a mesh (its faces in many planes): its own lattice.
+                PieceShape::Curved | PieceShape::AffineMesh => {
+                    assert!(tris.as_slice() == own, "{name}: {pc:?}")
+                }
                 _ => {
                     // Every triangle is the lattice's own or has only accepted corners, wound as
                     // the lattice (the same normal direction).
@@ -337,4 +340,84 @@ fn the_direct_triangles_tile_each_piece_as_its_lattice_does() {
     // Refusing more corners splits more: 6 700, 16 340, 22 100, 26 970 triangles here.
     assert!(totals.windows(2).all(|w| w[0] < w[1]), "{totals:?}");
     assert_eq!(totals[3], mesh.triangles.len());
+}
+
+fn torus_scene(level: u32) -> Scene {
+    let objects = format!(
+        "[[objects]]\nkind = \"mesh\"\npath = \"{}\"\nposition = [0.0, 2.5, 0.0]\ntessellation = {level}\n",
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes/assets/torus.obj")
+            .display()
+    );
+    scene(&objects, "")
+}
+
+/// Each edge of `tris` (by its ends) and the number of triangles on it.
+fn edge_uses(tris: &[[u32; 3]]) -> std::collections::HashMap<(u32, u32), u32> {
+    let mut uses = std::collections::HashMap::new();
+    for t in tris {
+        for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+            *uses.entry((t[i].min(t[j]), t[i].max(t[j]))).or_insert(0) += 1;
+        }
+    }
+    uses
+}
+
+/// An OBJ mesh is one piece whose triangles share their vertices: the 64 × 32 torus at level 1
+/// is its 2 048 vertices and 4 096 triangles, closed (every edge on two triangles, so no border
+/// vertex is constantly projected); at level 3 each of its 6 144 edges gets 2 points and each
+/// face 1, shared by the faces on both sides (still closed), every point on its face's plane.
+#[test]
+fn an_obj_mesh_is_one_piece_whose_triangles_share_their_vertices() {
+    for (level, vertices) in [(1u32, 2048usize), (3, 2048 + 2 * 6144 + 4096)] {
+        let mesh = tessellate(&torus_scene(level)).unwrap();
+        assert_eq!(mesh.pieces.len(), 1, "level {level}");
+        assert_eq!(mesh.vertex_count(), vertices, "level {level}");
+        assert_eq!(mesh.triangles.len(), 4096 * (level * level) as usize);
+        assert!(edge_uses(&mesh.triangles).values().all(|&n| n == 2));
+        assert_eq!(mesh.cpvv_count(), 0, "level {level}");
+        // Each triangle of the lattice lies in the plane of the face it came from: its
+        // normal is along the face's (the faces' lattices follow one another, n² each).
+        let obj = match &torus_scene(level).objects[0].shape {
+            catoptric::scene::Shape::Mesh(m) => m.clone(),
+            _ => unreachable!(),
+        };
+        for (k, t) in mesh.triangles.iter().enumerate() {
+            let face = obj.positions[k / (level * level) as usize];
+            let n = (face[1] - face[0]).cross(face[2] - face[0]).normalize();
+            for &v in t {
+                let off = (mesh.positions[v as usize] - face[0]).dot(n);
+                assert!(off.abs() < 1e-12, "triangle {k}: {off}");
+            }
+        }
+    }
+}
+
+/// Welding keeps apart what the OBJ keeps apart: corners at one place with different uvs (the
+/// spinning top's seam) stay two vertices, and a third triangle on an edge (a non-manifold fan)
+/// gets corners of its own, so that no edge has more than two triangles.
+#[test]
+fn welding_keeps_uv_seams_and_leaves_no_edge_with_three_triangles() {
+    use catoptric::scene::TriangleMesh;
+    use catoptric::tessellate::Welded;
+    let (o, x, y, z) = (DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z);
+    let fan = TriangleMesh {
+        positions: vec![[o, x, y], [x, o, z], [o, x, -y], [o, x, -z]],
+        uvs: vec![[[0.0; 2]; 3]; 4],
+        material: vec![0; 4],
+        materials: Vec::new(),
+    };
+    let w = Welded::of(&fan);
+    // Faces 0 and 1 share o and x; face 2 shares them too (the edge's second side is face
+    // 1, so face 2 is the third: its own corners), as is face 3.
+    assert_eq!(w.corners[0][0], w.corners[1][1]);
+    assert_eq!(w.corners[0][1], w.corners[1][0]);
+    assert_eq!(w.vertex_count(), 4 + 3 + 3);
+    assert!(w.edges.iter().all(|&(_, n)| n <= 2));
+    assert_eq!(w.edges.iter().filter(|&&(_, n)| n == 2).count(), 1);
+    let mut seam = fan.clone();
+    seam.uvs[1] = [[1.0, 0.0], [0.0; 2], [0.0; 2]]; // x seen by face 1 at another uv
+    let w = Welded::of(&seam);
+    assert_ne!(w.corners[0][1], w.corners[1][0]);
+    assert_eq!(w.corners[0][0], w.corners[1][1]);
 }

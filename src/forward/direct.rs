@@ -48,13 +48,26 @@ impl ForwardRenderer<'_> {
         let clip = Clip::new(cam);
         let mut lattice = Vec::new();
         self.mesh.direct_triangles(corner_ok, |t| lattice.push(t));
-        for t in lattice {
+        let first = tris.len();
+        for (i, &t) in lattice.iter().enumerate() {
+            let flat = match self.flat_object[self.mesh.object[t[0] as usize] as usize] {
+                true => i as u32,
+                false => SMOOTH,
+            };
+            let tri = RasterTri {
+                v: t,
+                rank: 0,
+                flat,
+            };
             if t.iter().all(|&k| inside[k as usize]) {
-                tris.push(RasterTri { v: t, rank: 0 });
+                tris.push(tri);
             } else {
-                clip.triangle(t, verts, tris);
+                clip.triangle(tri, verts, tris);
             }
         }
+        flat_shade(verts, &mut tris[first..], |i| {
+            face_normal(lattice[i as usize].map(|k| world[k as usize]))
+        });
         let pid = self.scene.objects.len() as u32;
         for q in particles {
             let base = verts.len() as u32;
@@ -74,7 +87,16 @@ impl ForwardRenderer<'_> {
                 });
             }
             for idx in [[0, 1, 2], [0, 2, 3]] {
-                clip.triangle(idx.map(|i| base + i), verts, tris);
+                let v = idx.map(|i| base + i);
+                clip.triangle(
+                    RasterTri {
+                        v,
+                        rank: 0,
+                        flat: SMOOTH,
+                    },
+                    verts,
+                    tris,
+                );
             }
         }
     }
@@ -102,8 +124,9 @@ impl Clip {
         Self { projector, planes }
     }
 
-    /// Appends the visible part of triangle `t` (indices into `verts`) as a fan.
-    fn triangle(&self, t: [u32; 3], verts: &mut Vec<RasterVertex>, tris: &mut Vec<RasterTri>) {
+    /// Appends the visible part of triangle `tri` as a fan (its rank and face kept).
+    fn triangle(&self, tri: RasterTri, verts: &mut Vec<RasterVertex>, tris: &mut Vec<RasterTri>) {
+        let t = tri.v;
         let side = |v: &RasterVertex, (n, d): (DVec3, f64)| n.dot(v.source) + d;
         let mut poly: Vec<(Option<u32>, RasterVertex)> =
             t.iter().map(|&k| (Some(k), verts[k as usize])).collect();
@@ -139,7 +162,7 @@ impl Clip {
         for k in 1..ids.len() - 1 {
             tris.push(RasterTri {
                 v: [ids[0], ids[k], ids[k + 1]],
-                rank: 0,
+                ..tri
             });
         }
     }

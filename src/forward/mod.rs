@@ -153,6 +153,8 @@ pub struct ForwardRenderer<'a> {
     pub vertex_error_px: Vec<f32>,
     /// Draw order of objects in Painter mode (farthest from the mirror first).
     painter_rank: Vec<u32>,
+    /// Per object: a mesh, its faces shaded flat ([`flat_shade`]).
+    flat_object: Vec<bool>,
     /// The virtual vertices the last rendered frame re-projected.
     pub projected_last_frame: Vec<u32>,
     /// The virtual vertices' world positions and normals at frame `world_frame` (kept: only
@@ -218,11 +220,53 @@ struct RasterVertex {
     error_px: f32,
 }
 
-/// A triangle to rasterise: three indices into the vertex table, and its draw rank.
+/// A triangle to rasterise: three indices into the vertex table, its draw rank, and the face
+/// whose plane shades it.
 #[derive(Clone, Copy, Debug)]
 struct RasterTri {
     v: [u32; 3],
     rank: u32,
+    /// The mesh face it is part of (the pass's own numbering), shaded flat with that face's
+    /// normal ([`flat_shade`]), or [`SMOOTH`]: its vertices' normals interpolated.
+    flat: u32,
+}
+
+/// [`RasterTri::flat`] of a triangle shaded with its vertices' normals.
+const SMOOTH: u32 = u32::MAX;
+
+/// Gives every flat triangle's vertices its face's normal `normal_of(flat)`: a vertex whose
+/// normal differs is copied with that normal (a mesh's vertices are shared by faces of other
+/// planes), so that every shading path sees a flat triangle, as the reference traces it.
+fn flat_shade(
+    verts: &mut Vec<RasterVertex>,
+    tris: &mut [RasterTri],
+    normal_of: impl Fn(u32) -> DVec3,
+) {
+    let mut copies: rustc_hash::FxHashMap<(u32, u32), u32> = Default::default();
+    let mut last = (SMOOTH, DVec3::ZERO);
+    for t in tris.iter_mut().filter(|t| t.flat != SMOOTH) {
+        if last.0 != t.flat {
+            last = (t.flat, normal_of(t.flat));
+        }
+        let n = last.1;
+        for v in &mut t.v {
+            let old = *v;
+            if verts[old as usize].normal == n {
+                continue;
+            }
+            *v = *copies.entry((old, t.flat)).or_insert_with(|| {
+                let mut c = verts[old as usize];
+                c.normal = n;
+                verts.push(c);
+                verts.len() as u32 - 1
+            });
+        }
+    }
+}
+
+/// The unit normal of the plane through `p` (a face's corners, wound as the face).
+fn face_normal(p: [DVec3; 3]) -> DVec3 {
+    (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero()
 }
 
 /// A visibility buffer: per pixel of its window, the depth of the drawn point and the triangle
@@ -332,6 +376,11 @@ impl<'a> ForwardRenderer<'a> {
             outline,
             vertex_error_px: vec![0.0; n],
             painter_rank,
+            flat_object: scene
+                .objects
+                .iter()
+                .map(|o| matches!(o.shape, crate::scene::Shape::Mesh(_)))
+                .collect(),
             projected_last_frame: Vec::new(),
             world: Default::default(),
             world_frame: None,

@@ -632,6 +632,7 @@ mod tests {
         let t = RasterTri {
             v: [0, 1, 2],
             rank: 0,
+            flat: crate::forward::SMOOTH,
         };
         let cases = [
             [floor, floor, floor],

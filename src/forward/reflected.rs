@@ -149,14 +149,21 @@ impl ForwardRenderer<'_> {
             reflected_vertex(&projector, eye, p, r, (n, uv, object, material), error_px)
         };
         let range = |v: usize| first[v]..first[v + 1];
+        // Mesh faces are shaded flat, numbered by their virtual triangle.
+        let flat_of = |k: usize| match self.flat_object
+            [self.mesh.object[self.mesh.triangles[k][0] as usize] as usize]
+        {
+            true => k as u32,
+            false => SMOOTH,
+        };
         let (mut dropped_invisible, mut dropped_branch) = (0u64, 0u64);
         // Triangles with some vertices without a point, the others with one each: cut below.
-        let mut to_cut: Vec<[usize; 3]> = Vec::new();
-        let mut emit = |t: [usize; 3], object: u32, tris: &mut Vec<RasterTri>| {
+        let mut to_cut: Vec<([usize; 3], u32)> = Vec::new();
+        let mut emit = |t: [usize; 3], (object, flat): (u32, u32), tris: &mut Vec<RasterTri>| {
             let [ra, rb, rc] = t.map(range);
             if ra.is_empty() || rb.is_empty() || rc.is_empty() {
                 if [&ra, &rb, &rc].iter().all(|r| r.len() <= 1) {
-                    to_cut.push(t);
+                    to_cut.push((t, flat));
                 } else {
                     dropped_invisible += 1;
                 }
@@ -167,6 +174,7 @@ impl ForwardRenderer<'_> {
                 tris.push(RasterTri {
                     v: [ra.start, rb.start, rc.start],
                     rank,
+                    flat,
                 });
                 return;
             }
@@ -188,6 +196,7 @@ impl ForwardRenderer<'_> {
                     tris.push(RasterTri {
                         v: [sa, sb, sc],
                         rank,
+                        flat,
                     });
                 } else {
                     dropped_branch += 1;
@@ -198,30 +207,31 @@ impl ForwardRenderer<'_> {
         let mut to_split: Vec<usize> = Vec::new();
         for (k, t) in self.mesh.triangles.iter().enumerate() {
             let t = t.map(|v| v as usize);
+            let of = (self.mesh.object[t[0]], flat_of(k));
             if let Some(&(e, m)) = tri_notch.get(&k) {
                 // Split at the notch: (t_e, m, t_opposite) and (m, t_e+1, t_opposite).
                 let (i, j, o) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
                 // Each half has a hidden corner: `emit` hands it to the cuts below.
-                emit([i, m, o], self.mesh.object[i], tris);
-                emit([m, j, o], self.mesh.object[i], tris);
+                emit([i, m, o], of, tris);
+                emit([m, j, o], of, tris);
                 continue;
             }
             if self.outline[k] != 0 && t.iter().all(|&v| range(v).len() == 1) {
                 to_split.push(k);
                 continue;
             }
-            emit(t, self.mesh.object[t[0]], tris);
+            emit(t, of, tris);
         }
         for q in 0..particles.len() {
             let b = nv + 4 * q;
-            emit([b, b + 1, b + 2], pid, tris);
-            emit([b, b + 2, b + 3], pid, tris);
+            emit([b, b + 1, b + 2], (pid, SMOOTH), tris);
+            emit([b, b + 2, b + 3], (pid, SMOOTH), tris);
         }
 
         // The contour: every edge from a vertex with a point to one without, cut once (in
         // parallel) and shared by the triangles on both its sides.
         let mut edges: Vec<(usize, usize)> = Vec::new();
-        for t in &to_cut {
+        for (t, _) in &to_cut {
             for (i, j) in [(0, 1), (1, 2), (2, 0)] {
                 let (a, b) = (t[i], t[j]);
                 match (range(a).is_empty(), range(b).is_empty()) {
@@ -269,7 +279,7 @@ impl ForwardRenderer<'_> {
         let polygons: Vec<Option<Polygon>> = map_spinning(
             to_cut.clone(),
             || (),
-            |_, t| {
+            |_, (t, _)| {
                 let corner = |i: usize| {
                     let v = t[i];
                     let r = range(v);
@@ -362,9 +372,14 @@ impl ForwardRenderer<'_> {
         for (&k, (centroid, edges)) in to_split.iter().zip(split) {
             let t = self.mesh.triangles[k].map(|v| v as usize);
             let rank = self.painter_rank[self.mesh.object[t[0]] as usize];
+            let flat = flat_of(k);
             let corners = t.map(|v| range(v).start);
             if edges.iter().all(|e| e.is_empty()) {
-                tris.push(RasterTri { v: corners, rank });
+                tris.push(RasterTri {
+                    v: corners,
+                    rank,
+                    flat,
+                });
                 continue;
             }
             let error_px = verts[corners[0] as usize].error_px;
@@ -393,6 +408,7 @@ impl ForwardRenderer<'_> {
                     tris.push(RasterTri {
                         v: [hub, a, b],
                         rank,
+                        flat,
                     });
                 }
             }
@@ -400,7 +416,8 @@ impl ForwardRenderer<'_> {
         let mut cut_triangles = 0u64;
         // On a convex face seen from outside every cut lies on the occluding contour.
         let skirts = rim.finds_notches(eye);
-        for (t, poly) in to_cut.iter().zip(polygons) {
+        for ((t, flat), poly) in to_cut.iter().zip(polygons) {
+            let flat = *flat;
             let Some(mut poly) = poly.filter(|p| p.corners.len() >= 3) else {
                 dropped_invisible += 1;
                 continue;
@@ -419,6 +436,7 @@ impl ForwardRenderer<'_> {
                 tris.push(RasterTri {
                     v: [poly.corners[0], poly.corners[k], poly.corners[k + 1]],
                     rank,
+                    flat,
                 });
             }
             // The skirt past the contour: the chain from the first cut to the last is copied
@@ -456,10 +474,12 @@ impl ForwardRenderer<'_> {
                     tris.push(RasterTri {
                         v: [chain[k], chain[k + 1], o1],
                         rank,
+                        flat,
                     });
                     tris.push(RasterTri {
                         v: [chain[k], o1, o0],
                         rank,
+                        flat,
                     });
                 }
             }
@@ -468,6 +488,9 @@ impl ForwardRenderer<'_> {
         if self.params.occlusion == Occlusion::Painter {
             tris.sort_by_key(|t| t.rank);
         }
+        flat_shade(verts, tris, |k| {
+            face_normal(self.mesh.triangles[k as usize].map(|v| world[v as usize]))
+        });
         [
             dropped_invisible,
             dropped_branch,

@@ -53,6 +53,14 @@ const MAX_SPLITS: u32 = 4;
 /// 75.5° from the normal.
 const GRAZING_COS: f64 = 0.25;
 
+/// How many of [`Mirror::extended`]'s margins the sheet [`Rim::cut`] solves on spans.
+const WHOLE_SHEET_MARGINS: f64 = 64.0;
+
+/// Edge parameters [`Rim::cut`] backs off from the contour by before it solves there (the
+/// image moves with the square root of the distance to the contour: 1e-7 of an edge is well
+/// under a hundredth of its image's length).
+const CONTOUR_BACK_OFF: [f64; 3] = [1e-7, 1e-5, 1e-3];
+
 /// Points of an edge tested for a notch ([`Rim::notch`]).
 const NOTCH_SAMPLES: u32 = 7;
 
@@ -62,6 +70,10 @@ pub(super) struct Rim {
     /// The extended sheet (`None` unless the face is the convex side of a convex sheet and the
     /// extent does not already span the whole sheet).
     extended: Option<Mirror>,
+    /// The sheet far past the extended extent ([`WHOLE_SHEET_MARGINS`]), and the surface of
+    /// the extent [`Rim::point_near`] finds points on (the extended one, or the mirror's own
+    /// where nothing extends it) ([`Rim::cut_on_sheet`]).
+    whole: (Mirror, Surface<f64>),
     /// The true extent, in the mirror frame.
     surface: Surface<f64>,
     mirror_from_world: DAffine3,
@@ -88,6 +100,13 @@ impl Rim {
             // a mirror that already spans its whole sheet has nothing past its rim.
             extended: (mirror.surface::<f64>().occlusion_impossible() && extended != *mirror)
                 .then_some(extended),
+            whole: (
+                mirror.extended_by(WHOLE_SHEET_MARGINS),
+                match mirror.surface::<f64>().occlusion_impossible() {
+                    true => extended.surface(),
+                    false => mirror.surface(),
+                },
+            ),
             surface: mirror.surface(),
             mirror_from_world: mirror.mirror_from_world(),
             solver,
@@ -129,10 +148,17 @@ impl Rim {
         let local_eye = V3::from_dvec3(m.transform_point3(eye));
         (1..=NOTCH_SAMPLES)
             .map(|k| k as f64 / (NOTCH_SAMPLES + 1) as f64)
-            .find(|&s| {
-                let q = V3::from_dvec3(m.transform_point3(a.lerp(b, s)));
-                Problem::new(self.surface, local_eye, GTarget::Point(q)).segment_enters_body()
-            })
+            .find(|&s| self.hidden(local_eye, m.transform_point3(a.lerp(b, s))))
+    }
+
+    /// On a convex face seen from outside ([`Rim::finds_notches`]; `local_eye` and `q` in the
+    /// mirror frame): whether `q` has no reflection point on the sheet, without solving: it is
+    /// inside the sheet's convex body, or the segment from the eye to it enters the body
+    /// ([`Problem::segment_enters_body`]).
+    fn hidden(&self, local_eye: V3<f64>, q: DVec3) -> bool {
+        let q = V3::from_dvec3(q);
+        !(self.surface.value(q) > 0.0)
+            || Problem::new(self.surface, local_eye, GTarget::Point(q)).segment_enters_body()
     }
 
     /// The reflection points of `p` seen from `eye` on the extended sheet that lie past the
@@ -275,50 +301,67 @@ impl Rim {
         self.split_edge(eye, m, b, image, out, depth + 1);
     }
 
-    /// Cuts the edge from `a` (whose reflection point is `ra`) to `b` (which has none) where
-    /// visibility ends; `image` maps a point to the screen (px), `None` behind the camera.
-    pub fn cut(
+    /// [`Rim::cut`] on a convex face seen from outside, below the contour's parameter `l`:
+    /// there every point has one reflection point on the sheet, which one solve on the whole
+    /// sheet finds (a solve on the mirror or the extended sheet that finds nothing costs as
+    /// much as several that succeed). Where the point just before the contour (backed off by
+    /// [`CONTOUR_BACK_OFF`], the solve converging badly at grazing) lies on the extended
+    /// extent, that is the cut; where it lies past it, visibility ends at the extended
+    /// extent's end, found by bisection on the sheet's solves as [`Rim::bisect`] does. `None`
+    /// where no solve near the contour converges.
+    fn cut_on_sheet(
         &self,
         eye: DVec3,
         (a, ra): (DVec3, DVec3),
         b: DVec3,
-        image: impl Fn(DVec3) -> Option<glam::DVec2>,
-    ) -> Cut {
-        let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
-        let mut last = ra;
-        // A convex face seen from outside: P(t) has a reflection point on the sheet exactly
-        // where the segment c–P(t) does not enter the sheet's convex body
-        // ([`crate::reflect::problem::Problem::segment_enters_body`]), a test without a solve.
-        // The bisection runs on it to 2⁻⁴⁰ of the edge, then solves once at its visible end;
-        // where that finds nothing (past the extended extent) it runs on solves as below.
-        let local_eye = V3::from_dvec3(self.mirror_from_world.transform_point3(eye));
-        if self.surface.occlusion_impossible() && self.surface.value(local_eye) > 0.0 {
-            let (mut l, mut h) = (0.0_f64, 1.0_f64);
-            for _ in 0..40 {
-                let mid = 0.5 * (l + h);
-                let q = self.mirror_from_world.transform_point3(a.lerp(b, mid));
-                let prob = Problem::new(self.surface, local_eye, GTarget::Point(V3::from_dvec3(q)));
-                if prob.segment_enters_body() {
-                    h = mid;
-                } else {
-                    l = mid;
-                }
-            }
-            if l == 0.0 {
-                return Cut { t: 0.0, point: ra };
-            }
-            // At the boundary the reflection grazes and a solver can fail to converge: back off
-            // until it finds the point.
-            for back in [0.0, 1e-9, 1e-7, 1e-5, 1e-3] {
-                let t = (l - back).max(0.0);
-                if let Some(r) = self.point_near(eye, a.lerp(b, t), ra) {
-                    return Cut { t, point: r };
-                }
-            }
+        l: f64,
+        image: &impl Fn(DVec3) -> Option<glam::DVec2>,
+    ) -> Option<Cut> {
+        let (sheet, extended) = &self.whole;
+        let on_sheet = |t: f64| -> Option<DVec3> {
+            let r = sheet.reflection_points(
+                self.solver,
+                Precision::F64,
+                eye,
+                Target::Point(a.lerp(b, t)),
+            );
+            r.points().first().map(|rp| rp.point)
+        };
+        let on_extended = |r: DVec3| {
+            extended.in_extent(
+                V3::from_dvec3(self.mirror_from_world.transform_point3(r)),
+                0.0,
+            )
+        };
+        let r = CONTOUR_BACK_OFF
+            .iter()
+            .map(|&back| (l - back).max(0.0))
+            .find_map(|t| on_sheet(t).map(|r| (t, r)));
+        let (t, r) = r?;
+        if on_extended(r) {
+            return Some(Cut { t, point: r });
         }
+        Some(self.bisect(
+            (0.0, t),
+            ra,
+            |t, _| on_sheet(t).filter(|&r| on_extended(r)),
+            image,
+        ))
+    }
+
+    /// Bisection on `[lo, hi]` for where `point_at(t, near)` stops finding a point (it finds
+    /// `last` at `lo`; `near` is the last point found), stopped once the image of the last point found can move by less than [`STEP_PX`]
+    /// before the boundary, or after [`MAX_STEPS`].
+    fn bisect(
+        &self,
+        (mut lo, mut hi): (f64, f64),
+        mut last: DVec3,
+        point_at: impl Fn(f64, DVec3) -> Option<DVec3>,
+        image: &impl Fn(DVec3) -> Option<glam::DVec2>,
+    ) -> Cut {
         for _ in 0..MAX_STEPS {
             let mid = 0.5 * (lo + hi);
-            match self.point_near(eye, a.lerp(b, mid), last) {
+            match point_at(mid, last) {
                 Some(r) => {
                     let moved = match (image(r), image(last)) {
                         (Some(x), Some(y)) => x.distance(y),
@@ -339,6 +382,47 @@ impl Rim {
             }
         }
         Cut { t: lo, point: last }
+    }
+
+    /// Cuts the edge from `a` (whose reflection point is `ra`) to `b` (which has none) where
+    /// visibility ends; `image` maps a point to the screen (px), `None` behind the camera.
+    pub fn cut(
+        &self,
+        eye: DVec3,
+        (a, ra): (DVec3, DVec3),
+        b: DVec3,
+        image: impl Fn(DVec3) -> Option<glam::DVec2>,
+    ) -> Cut {
+        // A convex face seen from outside: P(t) has a reflection point on the sheet exactly
+        // where it is outside the sheet's convex body and the segment c–P(t) does not enter
+        // it ([`Rim::hidden`]), a test without a solve. The bisection runs on it to 2⁻⁴⁰ of the
+        // edge, then solves on the sheet near its visible end ([`Rim::cut_on_sheet`]); where
+        // no solve there converges it runs on solves as below.
+        let local_eye = V3::from_dvec3(self.mirror_from_world.transform_point3(eye));
+        if self.surface.occlusion_impossible() && self.surface.value(local_eye) > 0.0 {
+            let (mut l, mut h) = (0.0_f64, 1.0_f64);
+            for _ in 0..40 {
+                let mid = 0.5 * (l + h);
+                let q = self.mirror_from_world.transform_point3(a.lerp(b, mid));
+                if self.hidden(local_eye, q) {
+                    h = mid;
+                } else {
+                    l = mid;
+                }
+            }
+            if l == 0.0 {
+                return Cut { t: 0.0, point: ra };
+            }
+            if let Some(cut) = self.cut_on_sheet(eye, (a, ra), b, l, &image) {
+                return cut;
+            }
+        }
+        self.bisect(
+            (0.0, 1.0),
+            ra,
+            |t, last| self.point_near(eye, a.lerp(b, t), last),
+            &image,
+        )
     }
 }
 

@@ -331,8 +331,13 @@ impl Mirror {
     /// the rim's exact image. Each ray meets a sheet's convex body at most twice, once on each
     /// face, so a pixel of the true mirror is never covered by the image of a point beyond it.
     pub fn extended(&self) -> Mirror {
+        self.extended_by(1.0)
+    }
+
+    /// [`Mirror::extended`] with `times` that margin on each side.
+    pub fn extended_by(&self, times: f64) -> Mirror {
         let (lo, hi) = (self.extent.z_min, self.extent.z_max);
-        let margin = (hi - lo).max(self.quadric.c.abs().sqrt()).max(1e-6);
+        let margin = times * (hi - lo).max(self.quadric.c.abs().sqrt()).max(1e-6);
         let (mut z_min, mut z_max) = (lo - margin, hi + margin);
         if let Some(&(s_lo, s_hi)) = self
             .quadric

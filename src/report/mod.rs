@@ -207,6 +207,9 @@ pub struct Report {
     pub gpu: String,
     /// Every setting along the camera path: the headline's timings.
     pub path: path::PathStudy,
+    /// Sweep levels left out because their mesh would exceed the scene's vertex cap
+    /// ([`fitting_levels`]).
+    pub left_out_levels: Vec<u32>,
     /// The Mitsuba 3 cross-check shown in the report, when there is one.
     #[serde(skip)]
     pub mitsuba: Option<mitsuba::MitsubaCheck>,
@@ -676,6 +679,7 @@ pub fn analyze(
             .collect(),
     };
     Ok(Report {
+        left_out_levels: Vec::new(),
         metrics,
         levels,
         error_rule,
@@ -768,10 +772,41 @@ pub fn error_rule_scenes(scene: &Scene, opts: &ReportOptions) -> Vec<Scene> {
         .collect()
 }
 
+/// `opts` with the sweep levels whose mesh fits the scene's vertex cap and, with the frames,
+/// the memory budget; and those left out (a 4 096-triangle mesh at level 64 is 8 million
+/// vertices: the sweep stops where the scene itself would be refused). All of them are kept
+/// if fewer than two fit, so that the refusal says why.
+pub fn fitting_levels(scene: &Scene, opts: &ReportOptions) -> (ReportOptions, Vec<u32>) {
+    let cap = scene.tessellation.vertex_cap;
+    let fits = |level: u32| {
+        let s = scene.with_base_level(level);
+        let f = crate::limits::scene_footprint(
+            scene,
+            crate::limits::scene_pixels(scene),
+            crate::limits::PixelCost::Report,
+            [&s],
+            crate::limits::FORWARD_BYTES_PER_VERTEX,
+        );
+        crate::tessellate::vertex_estimate(&s) <= cap && f.bytes() <= crate::limits::budget()
+    };
+    let (fit, over): (Vec<u32>, Vec<u32>) = opts.levels.iter().partition(|&&l| fits(l));
+    if fit.len() < 2 {
+        return (opts.clone(), Vec::new());
+    }
+    (
+        ReportOptions {
+            levels: fit,
+            ..opts.clone()
+        },
+        over,
+    )
+}
+
 /// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
 /// larger of the two forward renderers at the scene's own tessellation that the per-vertex
 /// check keeps side by side (f64 and f32) and the one renderer of its largest level.
 pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprint {
+    let opts = &fitting_levels(scene, opts).0;
     let levels: Vec<Scene> = opts
         .levels
         .iter()
@@ -804,6 +839,8 @@ pub fn run(
     progress: &dyn Fn(&str),
 ) -> Result<(Report, PathBuf), ReportError> {
     footprint(scene, opts).check(&format!("the report on {}", scene.name))?;
+    let (opts, left_out) = fitting_levels(scene, opts);
+    let opts = &opts;
     // The Mitsuba check is read first: a bad --mitsuba directory fails before any measurement.
     let mitsuba = match &opts.mitsuba {
         Some(dir) => Some(mitsuba::MitsubaCheck::load(dir)?),
@@ -813,6 +850,7 @@ pub fn run(
     let _lock = crate::files::FolderLock::take(&opts.out_dir)?;
     let mut report = analyze(scene, opts, progress)?;
     report.mitsuba = mitsuba;
+    report.left_out_levels = left_out;
     // The solvers' stability suite (scene-independent, < 1 s) beside the report, so that its
     // link always resolves.
     progress("stability suite");

@@ -654,6 +654,9 @@ fn markdown(scene: &Scene, r: &Report) -> String {
     );
     let _ = writeln!(s, "![pareto](pareto.png)\n");
     let _ = writeln!(s, "## Tessellation sweep\n\nMean displacement ∝ h^k with **k = {:.2}** (h = 1/base level; least squares on the log–log points).\n", m.tessellation_rate_k);
+    if !r.left_out_levels.is_empty() {
+        let _ = writeln!(s, "Base levels {:?} left out: their meshes would exceed `tessellation.vertex_cap` ({}).\n", r.left_out_levels, scene.tessellation.vertex_cap);
+    }
     let _ = writeln!(s, "| base level | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
     // A sweep row's cells after its setting.
     let cells = |l: &super::LevelRow| {

@@ -125,7 +125,8 @@ fn edges_of(t: [u32; 3]) -> [(u32, u32); 3] {
 
 /// The refined mesh of the error rule, kept along a path (see the module docs).
 pub struct Follower {
-    patches: Vec<Patch>,
+    /// Per piece, its patch (`None`: a mesh, affine on each triangle).
+    patches: Vec<Option<Patch>>,
     coarse: VirtualMesh,
     target: f64,
     cap: usize,
@@ -234,7 +235,10 @@ impl Follower {
         self.params = vec![(0.0, 0.0); c.vertex_count()];
         self.tris.clear();
         for (k, pc) in c.pieces.iter().enumerate() {
-            let lattice = lattice_params(&self.patches[k], pc.cells);
+            let lattice = match &self.patches[k] {
+                Some(patch) => lattice_params(patch, pc.cells),
+                None => vec![(0.0, 0.0); pc.vertex_count as usize],
+            };
             for (v, st) in (pc.first_vertex..pc.first_vertex + pc.vertex_count).zip(lattice) {
                 self.piece_of[v as usize] = k as u32;
                 self.params[v as usize] = st;
@@ -732,6 +736,33 @@ impl Follower {
         }
     }
 
+    /// The sample at weights `w` of vertices `vs` of one piece: its patch at the weighted
+    /// parameters, or on a mesh (affine on each triangle) the weighted vertices' own position
+    /// and uv, exactly the surface's point (the normal weighted too).
+    fn sample_at(&self, mesh: &VirtualMesh, vs: &[u32], w: &[f64]) -> Sample {
+        let piece = self.piece_of[vs[0] as usize] as usize;
+        if let Some(patch) = &self.patches[piece] {
+            let (s, t) = vs.iter().zip(w).fold((0.0, 0.0), |(s, t), (&v, &wk)| {
+                let p = self.params[v as usize];
+                (s + wk * p.0, t + wk * p.1)
+            });
+            return patch.eval(s, t);
+        }
+        let mut out = Sample {
+            position: DVec3::ZERO,
+            normal: DVec3::ZERO,
+            uv: [0.0; 2],
+        };
+        for (&v, &wk) in vs.iter().zip(w) {
+            let v = v as usize;
+            out.position += mesh.positions[v] * wk;
+            out.normal += mesh.normals[v] * wk;
+            out.uv = [0, 1].map(|c| out.uv[c] + wk * mesh.uvs[v][c]);
+        }
+        out.normal = out.normal.normalize_or(mesh.normals[vs[0] as usize]);
+        out
+    }
+
     /// Tests edges `due` at their midpoints (see [`super::refine`]'s module docs).
     fn test_edges<S: Solve>(
         &self,
@@ -743,9 +774,7 @@ impl Follower {
     ) -> EdgeTests<S::Data> {
         // The midpoints on their surfaces, and in the world (in parallel: curved patches cost).
         let (samples, points): (Vec<Sample>, Vec<DVec3>) = spread(due.to_vec(), |(a, b)| {
-            let (pa, pb) = (self.params[a as usize], self.params[b as usize]);
-            let s = self.patches[self.piece_of[a as usize] as usize]
-                .eval(0.5 * (pa.0 + pb.0), 0.5 * (pa.1 + pb.1));
+            let s = self.sample_at(mesh, &[a, b], &[0.5, 0.5]);
             let p = self.world_point(view, mesh.object[a as usize], s.position);
             (s, p)
         })
@@ -759,16 +788,12 @@ impl Follower {
             let mut error = interpolation_error(&[&images[a], &images[b]], m);
             if m.is_empty() && images[a].is_empty() != images[b].is_empty() {
                 let (gone, seen) = if images[a].is_empty() { (a, b) } else { (b, a) };
-                let patch = &self.patches[self.piece_of[a] as usize];
-                error = probe_straddle(
-                    (self.params[gone], self.params[seen]),
-                    &images[seen],
-                    |st| {
-                        let q = patch.eval(st.0, st.1).position;
-                        let p = self.world_point(view, mesh.object[a], q);
-                        solver.solve(&[p]).pop().map(|x| x.1).unwrap_or_default()
-                    },
-                );
+                error = probe_straddle(&images[seen], |f| {
+                    let ends = [gone as u32, seen as u32];
+                    let q = self.sample_at(mesh, &ends, &[1.0 - f, f]).position;
+                    let p = self.world_point(view, mesh.object[a], q);
+                    solver.solve(&[p]).pop().map(|x| x.1).unwrap_or_default()
+                });
             }
             Tested {
                 error,
@@ -793,13 +818,8 @@ impl Follower {
         due: &[usize],
     ) -> Vec<f64> {
         let points: Vec<DVec3> = spread(due.to_vec(), |k| {
-            let (t, piece) = self.tris[k];
-            let p = t.map(|v| self.params[v as usize]);
-            let st = (
-                (p[0].0 + p[1].0 + p[2].0) / 3.0,
-                (p[0].1 + p[1].1 + p[2].1) / 3.0,
-            );
-            let local = self.patches[piece as usize].eval(st.0, st.1).position;
+            let t = self.tris[k].0;
+            let local = self.sample_at(mesh, &t, &[1.0 / 3.0; 3]).position;
             self.world_point(view, mesh.object[t[0] as usize], local)
         });
         let solved = solver.solve(&points);

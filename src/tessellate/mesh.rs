@@ -75,6 +75,9 @@ pub enum PieceShape {
     AffineQuad,
     /// A mesh triangle (flat, uv affine in barycentrics): drawn exactly by its three corners.
     AffineTriangle,
+    /// A whole mesh, its triangles sharing their vertices ([`super::weld`]): flat faces, each
+    /// drawn by its lattice triangles.
+    AffineMesh,
     /// A curved piece (sphere face, cylinder side) or one whose outline the lattice only
     /// approximates (a disc): only its lattice triangles draw it as the reflection sees it.
     Curved,
@@ -217,7 +220,9 @@ impl VirtualMesh {
                         lattice.iter().for_each(|t| emit(*t));
                     }
                 }
-                PieceShape::Curved => lattice.iter().for_each(|t| emit(*t)),
+                PieceShape::Curved | PieceShape::AffineMesh => {
+                    lattice.iter().for_each(|t| emit(*t))
+                }
             }
         }
     }
@@ -233,8 +238,26 @@ impl VirtualMesh {
     }
 }
 
+/// What a piece is tessellated from: a patch's lattice, or a whole mesh's (one surface whose
+/// triangles share their vertices, [`super::weld`]).
+#[derive(Clone, Debug)]
+pub enum Piece {
+    Patch(Patch),
+    Mesh(Arc<TriangleMesh>, Arc<Welded>),
+}
+
+impl Piece {
+    /// Vertices and triangles of its lattice at level `n` (saturating).
+    fn counts(&self, n: u32) -> (u64, u64) {
+        match self {
+            Piece::Patch(p) => patch_counts(p, grid_cells(p, n)),
+            Piece::Mesh(_, w) => w.lattice_counts(n),
+        }
+    }
+}
+
 /// A piece with its chosen level and its distance to the mirror.
-pub(super) type PlannedPiece = (Patch, u32, f64);
+pub(super) type PlannedPiece = (Piece, u32, f64);
 
 /// The level chosen for each piece of an object.
 pub(super) fn object_levels(
@@ -243,16 +266,27 @@ pub(super) fn object_levels(
     bounds: (DVec3, f64),
 ) -> Vec<PlannedPiece> {
     let world = obj.world_from_object(0);
+    let level = |d: f64| {
+        obj.tessellation.unwrap_or_else(|| match params.rule {
+            Rule::Distance => level_for_distance(params, d),
+            // The error rule's coarse lattice, refined for the view (`refine`).
+            Rule::Error => params.base_level,
+        })
+    };
+    if let Shape::Mesh(m) = &obj.shape {
+        // One piece, at the level of its nearest triangle.
+        let d = patches(&obj.shape)
+            .iter()
+            .map(|p| patch_distance(p, &world, bounds))
+            .fold(f64::INFINITY, f64::min);
+        let piece = Piece::Mesh(m.clone(), Arc::new(Welded::of(m)));
+        return vec![(piece, level(d), d)];
+    }
     patches(&obj.shape)
         .into_iter()
         .map(|p| {
             let d = patch_distance(&p, &world, bounds);
-            let n = obj.tessellation.unwrap_or_else(|| match params.rule {
-                Rule::Distance => level_for_distance(params, d),
-                // The error rule's coarse lattice, refined for the view (`refine`).
-                Rule::Error => params.base_level,
-            });
-            (p, n, d)
+            (Piece::Patch(p), level(d), d)
         })
         .collect()
 }
@@ -271,7 +305,7 @@ pub(super) fn plan(scene: &Scene) -> Vec<(u32, Vec<PlannedPiece>)> {
 pub(super) fn plan_vertices(plan: &[(u32, Vec<PlannedPiece>)]) -> u64 {
     plan.iter()
         .flat_map(|(_, ps)| ps.iter())
-        .map(|(p, n, _)| patch_counts(p, grid_cells(p, *n)).0)
+        .map(|(p, n, _)| p.counts(*n).0)
         .fold(0u64, u64::saturating_add)
 }
 
@@ -312,11 +346,25 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
     let mut mesh = VirtualMesh::default();
     for (object, pieces) in plan {
         let animated = scene.objects[object as usize].animation.is_some();
-        for (patch, n, distance) in pieces {
-            let cells = grid_cells(&patch, n);
+        for (piece, n, distance) in pieces {
             let first = mesh.positions.len() as u32;
             let first_triangle = mesh.triangles.len() as u32;
-            append_patch(&mut mesh, &patch, cells, object, animated);
+            let (cells, shape) = match &piece {
+                Piece::Patch(patch) => {
+                    let cells = grid_cells(patch, n);
+                    append_patch(&mut mesh, patch, cells, object, animated);
+                    let shape = match patch {
+                        Patch::Quad { .. } => PieceShape::AffineQuad,
+                        Patch::Triangle { .. } => PieceShape::AffineTriangle,
+                        _ => PieceShape::Curved,
+                    };
+                    (cells, shape)
+                }
+                Piece::Mesh(m, w) => {
+                    append_mesh(&mut mesh, m, w, n, (object, animated));
+                    ((n, n), PieceShape::AffineMesh)
+                }
+            };
             mesh.pieces.push(PieceInfo {
                 object,
                 level: n,
@@ -326,11 +374,7 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
                 vertex_count: mesh.positions.len() as u32 - first,
                 first_triangle,
                 triangle_count: mesh.triangles.len() as u32 - first_triangle,
-                shape: match patch {
-                    Patch::Quad { .. } => PieceShape::AffineQuad,
-                    Patch::Triangle { .. } => PieceShape::AffineTriangle,
-                    _ => PieceShape::Curved,
-                },
+                shape,
             });
         }
     }
@@ -338,11 +382,16 @@ pub fn tessellate(scene: &Scene) -> Result<VirtualMesh, TessellateError> {
 }
 
 /// Each piece's patch, in the order of [`VirtualMesh::pieces`] (what [`tessellate`] built them
-/// from).
-pub fn piece_patches(scene: &Scene) -> Vec<Patch> {
+/// from); `None` for a mesh, affine on each of its triangles.
+pub fn piece_patches(scene: &Scene) -> Vec<Option<Patch>> {
     plan(scene)
         .into_iter()
-        .flat_map(|(_, pieces)| pieces.into_iter().map(|(p, _, _)| p))
+        .flat_map(|(_, pieces)| {
+            pieces.into_iter().map(|(p, _, _)| match p {
+                Piece::Patch(p) => Some(p),
+                Piece::Mesh(..) => None,
+            })
+        })
         .collect()
 }
 

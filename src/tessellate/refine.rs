@@ -253,20 +253,15 @@ pub(super) fn flips(a: &Images, b: &Images, m: &Images, size: (u32, u32)) -> boo
 }
 
 /// The error of an edge across the boundary whose midpoint has no reflection either: the first
-/// of [`STRADDLE_PROBES`] from its unreflected end's parameters `gone` toward its reflected
-/// end's `seen` that has a reflection (`images_at` solves a point given by its parameters), its
-/// image's distance from the reflected end's (images `seen_images`), as the module docs say;
-/// 0 when none has.
-pub(super) fn probe_straddle(
-    (gone, seen): ((f64, f64), (f64, f64)),
-    seen_images: &Images,
-    images_at: impl Fn((f64, f64)) -> Images,
-) -> f64 {
+/// of [`STRADDLE_PROBES`] (fractions of the way from its unreflected end toward its reflected
+/// one) that has a reflection (`images_at` solves the point at a fraction), its image's
+/// distance from the reflected end's (images `seen_images`), as the module docs say; 0 when
+/// none has.
+pub(super) fn probe_straddle(seen_images: &Images, images_at: impl Fn(f64) -> Images) -> f64 {
     STRADDLE_PROBES
         .iter()
         .find_map(|&f| {
-            let lerp = |x: f64, y: f64| x + f * (y - x);
-            let qi = images_at((lerp(gone.0, seen.0), lerp(gone.1, seen.1)));
+            let qi = images_at(f);
             (!qi.is_empty()).then(|| interpolation_error(&[seen_images, &Images::new()], &qi))
         })
         .unwrap_or(0.0)
