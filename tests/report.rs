@@ -239,3 +239,34 @@ fn an_interrupted_sweep_resumes_to_exactly_the_uninterrupted_rows() {
         .collect();
     assert_eq!(merged, expected);
 }
+
+/// The sweep leaves out the levels the scene could not be tessellated or held at, and says so:
+/// the torus mesh (4 096 triangles, error rule from base 1) at the default levels keeps those
+/// whose mesh fits the vertex cap and the memory budget, each of them within both, and drops
+/// the rest (level 64 is 8 million vertices); the toy room keeps all of them.
+#[test]
+fn the_sweep_leaves_out_levels_over_the_vertex_cap_or_the_budget() {
+    use catoptric::report::fitting_levels;
+    let torus = Scene::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/hard/torus_over_paraboloid.toml"),
+    )
+    .unwrap();
+    let opts = ReportOptions::new("unused".into());
+    let (kept, left_out) = fitting_levels(&torus, &opts);
+    assert!(left_out.contains(&64), "{left_out:?}");
+    assert!(kept.levels.len() >= 2, "{:?}", kept.levels);
+    let mut all = [kept.levels.clone(), left_out.clone()].concat();
+    all.sort_unstable();
+    assert_eq!(all, opts.levels);
+    for &l in &kept.levels {
+        let s = torus.with_base_level(l);
+        assert!(catoptric::tessellate::vertex_estimate(&s) <= s.tessellation.vertex_cap);
+    }
+    // What is kept passes the report's own memory check.
+    catoptric::report::footprint(&torus, &opts)
+        .check("the torus report")
+        .unwrap();
+    let (kept, left_out) = fitting_levels(&toy_room(), &opts);
+    assert!(left_out.is_empty(), "{left_out:?}");
+    assert_eq!(kept.levels, opts.levels);
+}
