@@ -130,7 +130,7 @@ fn albedo_xml(
         Pattern::Image(t) => {
             let file = format!("{stem}.exr");
             let px: Vec<[f32; 3]> = t
-                .texels
+                .texels()
                 .iter()
                 .map(|c| {
                     [

@@ -28,6 +28,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod bench;
+pub mod budget;
 pub mod double_double;
 pub mod error;
 pub mod files;

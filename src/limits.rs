@@ -14,24 +14,9 @@
 //! triangle OBJ (release build, `/usr/bin/time -f %M`; `docs/measurements.md`), rounded up by
 //! 10–30 %, so that a run the budget admits stays under it.
 
+pub use crate::budget::{budget, set_budget, DEFAULT_BUDGET};
 use crate::scene::Scene;
 use crate::tessellate::{reference_triangle_estimate, vertex_estimate};
-use std::sync::atomic::{AtomicU64, Ordering};
-
-/// The default budget (bytes): 1 GiB.
-pub const DEFAULT_BUDGET: u64 = 1 << 30;
-
-static BUDGET: AtomicU64 = AtomicU64::new(DEFAULT_BUDGET);
-
-/// Sets the process's memory budget (bytes).
-pub fn set_budget(bytes: u64) {
-    BUDGET.store(bytes, Ordering::Relaxed);
-}
-
-/// The process's memory budget (bytes).
-pub fn budget() -> u64 {
-    BUDGET.load(Ordering::Relaxed)
-}
 
 /// Bytes every command holds beside its per-item state: the binary, thread stacks, allocator
 /// arenas, a small scene.
@@ -102,6 +87,8 @@ pub struct Footprint {
     pub bytes_per_point: u64,
     /// Bytes of an input CSV (`project`), each costing [`PROJECT_BYTES_PER_CSV_BYTE`].
     pub csv_bytes: u64,
+    /// Bytes the scene's images hold ([`texture_bytes`]).
+    pub texture_bytes: u64,
 }
 
 impl Footprint {
@@ -113,6 +100,7 @@ impl Footprint {
             (self.scene_triangles, BYTES_PER_SCENE_TRIANGLE),
             (self.points, self.bytes_per_point),
             (self.csv_bytes, PROJECT_BYTES_PER_CSV_BYTE),
+            (self.texture_bytes, 1),
         ]
         .iter()
         .map(|&(n, b)| n.saturating_mul(b))
@@ -159,6 +147,7 @@ impl Footprint {
                 "bytes of CSV",
                 "the CSV's size",
             ),
+            (self.texture_bytes, 1, "bytes of images", "the images' size"),
         ] {
             if n > 0 && b > 0 {
                 parts.push((n.saturating_mul(b), format!("{n} {name}"), lower));
@@ -181,7 +170,7 @@ impl Footprint {
 
 /// What rendering `scene` at `pixels` holds: the frames (`cost` per pixel), the virtual mesh of
 /// each tessellation in `tessellations` (the largest counts, `bytes_per_vertex` each: one of
-/// the constants above) and the scene's triangles.
+/// the constants above), the scene's triangles and its images.
 pub fn scene_footprint<'s>(
     scene: &Scene,
     pixels: u64,
@@ -203,8 +192,42 @@ pub fn scene_footprint<'s>(
         vertices,
         bytes_per_vertex,
         scene_triangles: reference_triangle_estimate(scene),
+        texture_bytes: texture_bytes(scene),
         ..Default::default()
     }
+}
+
+/// What the scene's images hold (bytes): each distinct texture's planes, 12 bytes a texel and
+/// their padding (loaded once, shared by both renderers).
+pub fn texture_bytes(scene: &Scene) -> u64 {
+    use crate::scene::{Environment, Material, Pattern, Shape};
+    use std::sync::Arc;
+    let mut seen: Vec<*const crate::scene::Texture> = Vec::new();
+    let mut total = 0u64;
+    let mut add = |t: &Arc<crate::scene::Texture>| {
+        if !seen.contains(&Arc::as_ptr(t)) {
+            seen.push(Arc::as_ptr(t));
+            total = total.saturating_add(t.bytes());
+        }
+    };
+    if let Environment::Map(t) = &scene.environment {
+        add(t);
+    }
+    let mut material = |m: &Material| {
+        if let Pattern::Image(t) = &m.pattern {
+            add(t);
+        }
+        if let Some(t) = &m.lightmap {
+            add(t);
+        }
+    };
+    for o in &scene.objects {
+        material(&o.material);
+        if let Shape::Mesh(mesh) = &o.shape {
+            mesh.materials.iter().for_each(&mut material);
+        }
+    }
+    total
 }
 
 /// The scene's camera resolution in pixels.

@@ -6,7 +6,14 @@ use std::path::Path;
 
 /// The layers, lowest first (as in docs/architecture.md).
 const LAYERS: &[&[&str]] = &[
-    &["double_double", "error", "files", "parallel", "stats"],
+    &[
+        "budget",
+        "double_double",
+        "error",
+        "files",
+        "parallel",
+        "stats",
+    ],
     &["real"],
     &["roots"],
     &["quadric"],

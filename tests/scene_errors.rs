@@ -163,8 +163,8 @@ fn huge_png(w: u32, h: u32) -> Vec<u8> {
 }
 
 /// Assets that would fill memory or render wrong are refused from their headers and texels:
-/// a small PNG of a 20000 × 20000 image (4.8 GB of float copies), an EXR environment map with
-/// a NaN texel.
+/// a small PNG of a 20000 × 20000 image (6.3 GiB while it loads, above the default budget), an
+/// EXR environment map with a NaN texel.
 #[test]
 fn oversized_and_non_finite_images_are_refused_before_decoding() {
     let dir = tempfile::tempdir().unwrap();
@@ -189,7 +189,7 @@ fn oversized_and_non_finite_images_are_refused_before_decoding() {
     assert!(
         err.contains("objects[0].texture:")
             && err.contains(
-                "the image is 20000 × 20000 = 400000000 texels, above the limit of 16777216"
+                "the image is 20000 × 20000 = 400000000 texels: loading it would hold about 6.33 GiB, above the memory budget of 1.00 GiB: use a smaller image, or raise the budget with --max-memory <GiB>"
             ),
         "{err}"
     );
@@ -199,4 +199,46 @@ fn oversized_and_non_finite_images_are_refused_before_decoding() {
             && err.contains("texel (1, 0) is [NaN, 0.5, 0.5]: texels must be finite and ≥ 0"),
         "{err}"
     );
+}
+
+/// The common size of a latitude–longitude HDR map, 8192 × 4096, loads under the default
+/// budget (it was refused at 4096 × 4096 texels, each kept three times), every texel where the
+/// image has it and the wrap intact; held as three f32 planes, 12 bytes a texel and a padding.
+#[test]
+fn an_8k_environment_map_loads_under_the_default_budget() {
+    use catoptric::scene::Texture;
+    let (w, h) = (8192u32, 4096u32);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sky8k.png");
+    let code = |i: u32, j: u32| {
+        [
+            (i % 256) as u8,
+            (j % 256) as u8,
+            ((i / 256 + j / 256) % 256) as u8,
+        ]
+    };
+    image::RgbImage::from_fn(w, h, |i, j| image::Rgb(code(i, j)))
+        .save(&path)
+        .unwrap();
+    let t = Texture::load(&path).unwrap();
+    assert_eq!((t.width, t.height), (w, h));
+    let linear = |c: u8| catoptric::scene::texture::srgb_to_linear(c as f32 / 255.0);
+    for (i, j) in [(0, 0), (8191, 0), (4000, 2047), (8191, 4095), (257, 3001)] {
+        assert_eq!(
+            t.texel(i as usize, j as usize),
+            code(i, j).map(linear),
+            "({i}, {j})"
+        );
+    }
+    // Texel centres sample to themselves, across the seam too.
+    let centre = |i: u32, j: u32| {
+        (
+            (i as f64 + 0.5) / w as f64,
+            1.0 - (j as f64 + 0.5) / h as f64,
+        )
+    };
+    let (u, v) = centre(8191, 10);
+    let c = t.sample(u, v);
+    let want = code(8191, 10).map(linear);
+    assert!((c.x - want[0] as f64).abs() < 1e-6 && (c.z - want[2] as f64).abs() < 1e-6);
 }

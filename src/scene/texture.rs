@@ -14,11 +14,8 @@ use wide::{f32x8, i32x8, CmpEq};
 pub struct Texture {
     pub width: u32,
     pub height: u32,
-    pub texels: Vec<[f32; 3]>,
-    /// The texels again, one 16-byte vector each (one load a tap for the scalar f32 sampler).
-    texels_simd: Vec<Vec3A>,
-    /// And as three planes R, G, B (what the eight-lane sampler reads), padded for the repeat
-    /// wrap: `height + 2` rows of `width + PAD_COLUMNS` values, texel `(i mod w, j mod h)` for
+    /// The texels as three planes R, G, B (every sampler reads them; 12 bytes a texel), padded
+    /// for the repeat wrap: `height + 2` rows of `width + PAD_COLUMNS` values, texel `(i mod w, j mod h)` for
     /// `i ∈ [−PAD_LEFT, w + PAD_COLUMNS − PAD_LEFT)`, `j ∈ [−1, h]` at padded column
     /// `i + PAD_LEFT` and row `j + 1`, so that every upper-left tap (`i, j ≥ −1`) is in the
     /// planes unwrapped, its right and lower neighbours are the next column and row, and eight
@@ -52,10 +49,26 @@ pub fn linear_to_srgb(c: f64) -> f64 {
     }
 }
 
-/// The most texels an image asset may have (4096 × 4096): checked from its header before it is
-/// decoded, so that a small file of a huge image (a 60 kB 1-bit PNG of 20000 × 20000) is refused
-/// instead of filling memory.
-pub const MAX_TEXELS: u64 = 4096 * 4096;
+/// The most texels an image asset may have (2³⁰), whatever the budget: checked from its header
+/// before it is decoded, as the budget is ([`Texture::load`]).
+pub const MAX_TEXELS: u64 = 1 << 30;
+
+/// Peak bytes a texel holds while an EXR loads: its decoded layer (12) and the planes (12),
+/// rounded up. Any other image: [`load_bytes_per_texel`].
+pub const EXR_LOAD_BYTES_PER_TEXEL: u64 = 25;
+
+/// Peak bytes a texel holds while an image of `color` loads ([`Texture::from_image`]): the
+/// decoded buffer, its conversion (3 bytes to 8-bit RGB, 12 to f32 RGB, none for f32 RGB(A))
+/// and the planes (12), plus one.
+pub fn load_bytes_per_texel(color: image::ColorType) -> u64 {
+    use image::ColorType as C;
+    let conversion = match color {
+        C::Rgb32F | C::Rgba32F => 0,
+        C::L8 | C::La8 | C::Rgb8 | C::Rgba8 => 3,
+        _ => 12,
+    };
+    color.bytes_per_pixel() as u64 + conversion + 12 + 1
+}
 
 impl Texture {
     /// A texture of `width × height` linear RGB texels, row 0 at the top.
@@ -65,7 +78,13 @@ impl Texture {
             width as usize * height as usize,
             "texel count"
         );
-        let texels_simd = texels.iter().map(|&c| Vec3A::from_array(c)).collect();
+        let w = width as usize;
+        Self::from_fn(width, height, |i, j| texels[j * w + i])
+    }
+
+    /// A texture of `width × height` linear RGB texels, texel `(i, j)` (row `j` from the top)
+    /// given by `texel`: the planes filled directly, no copy of the image kept.
+    pub fn from_fn(width: u32, height: u32, texel: impl Fn(usize, usize) -> [f32; 3]) -> Self {
         let (w, h) = (width as usize, height as usize);
         // Padded column i and row j hold texel (i − PAD_LEFT, j − 1), wrapped.
         let wrapped = |i: usize, pad: usize, n: usize| (i + n * pad - pad) % n;
@@ -74,42 +93,75 @@ impl Texture {
                 .flat_map(|j| {
                     (0..w + PAD_COLUMNS).map(move |i| (wrapped(i, PAD_LEFT, w), wrapped(j, 1, h)))
                 })
-                .map(|(i, j)| texels[j * w + i][c])
+                .map(|(i, j)| texel(i, j)[c])
                 .collect()
         });
         Self {
             width,
             height,
-            texels,
-            texels_simd,
             planes,
             size_f32: (width as f32, height as f32),
         }
     }
 
+    /// Texel `(i, j)` (column, row from the top; in range).
+    #[inline]
+    pub fn texel(&self, i: usize, j: usize) -> [f32; 3] {
+        let k = (j + 1) * self.stride() + i + PAD_LEFT;
+        [self.planes[0][k], self.planes[1][k], self.planes[2][k]]
+    }
+
+    /// What the texture holds (bytes): its padded planes.
+    pub fn bytes(&self) -> u64 {
+        self.planes.iter().map(|p| 4 * p.len() as u64).sum()
+    }
+
+    /// Every texel, row by row from the top.
+    pub fn texels(&self) -> Vec<[f32; 3]> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        (0..h)
+            .flat_map(|j| (0..w).map(move |i| (i, j)))
+            .map(|(i, j)| self.texel(i, j))
+            .collect()
+    }
+
     /// Loads PNG, JPEG (sRGB, decoded to linear) or EXR (linear). The message names what failed.
-    /// The image's size is read from its header and checked against [`MAX_TEXELS`] before
-    /// anything is decoded; an EXR's texels must be finite and non-negative.
+    /// The image's size and type are read from its header before anything is decoded, and
+    /// refused where loading it would hold more than the memory budget
+    /// ([`load_bytes_per_texel`], [`crate::budget`]) or it has more than [`MAX_TEXELS`]; an
+    /// EXR's texels must be finite and non-negative.
     pub fn load(path: &Path) -> Result<Self, String> {
-        let check = |w: u64, h: u64| {
-            if w.saturating_mul(h) > MAX_TEXELS {
+        let exr = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        let check = |w: u64, h: u64, per: u64| {
+            let texels = w.saturating_mul(h);
+            let need = texels.saturating_mul(per);
+            let budget = crate::budget::budget();
+            if texels > MAX_TEXELS {
                 Err(format!(
-                    "the image is {w} × {h} = {} texels, above the limit of {MAX_TEXELS} (4096 × 4096; every texel is kept as three f32 planes and a copy)",
-                    w.saturating_mul(h)
+                    "the image is {w} × {h} = {texels} texels, above the limit of {MAX_TEXELS}"
+                ))
+            } else if need > budget {
+                Err(format!(
+                    "the image is {w} × {h} = {texels} texels: loading it would hold about {:.2} GiB, above the memory budget of {:.2} GiB: use a smaller image, or raise the budget with --max-memory <GiB>",
+                    crate::budget::gib(need),
+                    crate::budget::gib(budget)
                 ))
             } else {
                 Ok(())
             }
         };
-        if path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
-        {
+        if exr {
             let meta = exr::meta::MetaData::read_from_file(path, false)
                 .map_err(|e| format!("cannot decode EXR: {e}"))?;
             for header in &meta.headers {
                 let size = header.layer_size;
-                check(size.width() as u64, size.height() as u64)?;
+                check(
+                    size.width() as u64,
+                    size.height() as u64,
+                    EXR_LOAD_BYTES_PER_TEXEL,
+                )?;
             }
             return Self::load_exr(path);
         }
@@ -119,36 +171,56 @@ impl Texture {
                 .with_guessed_format()
                 .map_err(|e| format!("cannot read: {e}"))
         };
-        let (w, h) = open()?
-            .into_dimensions()
+        let decoder = open()?
+            .into_decoder()
             .map_err(|e| format!("cannot decode image: {e}"))?;
-        check(w as u64, h as u64)?;
+        let ((w, h), color) = (
+            image::ImageDecoder::dimensions(&decoder),
+            image::ImageDecoder::color_type(&decoder),
+        );
+        drop(decoder);
+        check(w as u64, h as u64, load_bytes_per_texel(color))?;
         let img = open()?
             .decode()
             .map_err(|e| format!("cannot decode image: {e}"))?;
-        let linear = matches!(img, image::DynamicImage::ImageRgb32F(_))
-            || matches!(img, image::DynamicImage::ImageRgba32F(_));
-        let rgb = img.to_rgb32f();
-        let (width, height) = rgb.dimensions();
+        Self::from_image(img)
+    }
+
+    /// A decoded image as a texture: float images as they are (linear), 8-bit ones through
+    /// a table of their 256 sRGB codes, others converted to f32 first (sRGB).
+    fn from_image(img: image::DynamicImage) -> Result<Self, String> {
+        use image::DynamicImage as D;
+        let (width, height) = (img.width(), img.height());
         if width == 0 || height == 0 {
             return Err("the image has zero size".into());
         }
-        let texels = rgb
-            .pixels()
-            .map(|p| {
-                let c = p.0;
-                if linear {
-                    c
-                } else {
-                    [
-                        srgb_to_linear(c[0]),
-                        srgb_to_linear(c[1]),
-                        srgb_to_linear(c[2]),
-                    ]
-                }
-            })
-            .collect();
-        Ok(Self::new(width, height, texels))
+        let w = width as usize;
+        Ok(match img {
+            D::ImageRgb32F(b) => {
+                Self::from_fn(width, height, |i, j| b.get_pixel(i as u32, j as u32).0)
+            }
+            D::ImageRgba32F(b) => Self::from_fn(width, height, |i, j| {
+                let c = b.get_pixel(i as u32, j as u32).0;
+                [c[0], c[1], c[2]]
+            }),
+            D::ImageLuma8(_) | D::ImageLumaA8(_) | D::ImageRgb8(_) | D::ImageRgba8(_) => {
+                let table: Vec<f32> = (0..256).map(|c| srgb_to_linear(c as f32 / 255.0)).collect();
+                let rgb = img.to_rgb8();
+                drop(img);
+                let raw = rgb.as_raw();
+                Self::from_fn(width, height, |i, j| {
+                    let k = 3 * (j * w + i);
+                    [0, 1, 2].map(|c| table[raw[k + c] as usize])
+                })
+            }
+            other => {
+                let rgb = other.to_rgb32f();
+                drop(other);
+                Self::from_fn(width, height, |i, j| {
+                    rgb.get_pixel(i as u32, j as u32).0.map(srgb_to_linear)
+                })
+            }
+        })
     }
 
     /// Reads the first RGB(A) layer of an OpenEXR file (linear).
@@ -181,7 +253,7 @@ impl Texture {
                 texels[k]
             ));
         }
-        Ok(Self::new(w as u32, h as u32, texels))
+        Ok(Self::from_fn(w as u32, h as u32, |i, j| texels[j * w + i]))
     }
 
     /// Bilinear sample at `uv` (repeat wrapping, v up); texel (i, j) is centred at
@@ -210,9 +282,8 @@ impl Texture {
             (i, if i + 1 == n as usize { 0 } else { i + 1 })
         };
         let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
-        let w = self.width as usize;
         let t = |i: usize, j: usize| {
-            let c = self.texels[j * w + i];
+            let c = self.texel(i, j);
             DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64)
         };
         let top = t(i0, j0).lerp(t(i1, j0), fx);
@@ -357,15 +428,13 @@ impl Texture {
             (i, if i + 1 == n as usize { 0 } else { i + 1 })
         };
         let ((i0, i1), (j0, j1)) = (wrap(x0, self.width), wrap(y0, self.height));
-        let stride = self.width as usize;
-        let t = &self.texels_simd;
-        let (r0, r1) = (j0 * stride, j1 * stride);
+        let t = |i: usize, j: usize| Vec3A::from_array(self.texel(i, j));
         let w = bilinear_weights(fx, fy);
-        t[r1 + i1].mul_add(
+        t(i1, j1).mul_add(
             Vec3A::splat(w[3]),
-            t[r1 + i0].mul_add(
+            t(i0, j1).mul_add(
                 Vec3A::splat(w[2]),
-                t[r0 + i1].mul_add(Vec3A::splat(w[1]), t[r0 + i0] * w[0]),
+                t(i1, j0).mul_add(Vec3A::splat(w[1]), t(i0, j0) * w[0]),
             ),
         )
     }
