@@ -239,7 +239,7 @@ impl PathStudy {
             _ => "no forward setting keeps it on every frame".into(),
         };
         format!(
-            "**Headline** (along the camera path, {} frames, every frame at p95 ≤ 0.5 px): fastest {fastest}; {ratios}. Details under *What accuracy costs in time, along the camera path*.\n\n",
+            "**Headline** (along the camera path, {} frames, every frame at p95 ≤ 0.5 px): fastest {fastest}; {ratios}. Details under “What accuracy costs in time, along the camera path”.\n\n",
             self.frames.len()
         )
     }
