@@ -57,7 +57,7 @@ pub const MAX_TEXELS: u64 = 1 << 30;
 /// rounded up. Any other image: [`load_bytes_per_texel`].
 pub const EXR_LOAD_BYTES_PER_TEXEL: u64 = 25;
 
-/// Peak bytes a texel holds while an image of `color` loads ([`Texture::from_image`]): the
+/// Peak bytes a texel holds while an image of `color` loads (`Texture::from_image`): the
 /// decoded buffer, its conversion (3 bytes to 8-bit RGB, 12 to f32 RGB, none for f32 RGB(A))
 /// and the planes (12), plus one.
 pub fn load_bytes_per_texel(color: image::ColorType) -> u64 {
