@@ -235,26 +235,37 @@ struct RasterTri {
 const SMOOTH: u32 = u32::MAX;
 
 /// Gives every flat triangle's vertices its face's normal `normal_of(flat)`: a vertex whose
-/// normal differs is copied with that normal (a mesh's vertices are shared by faces of other
-/// planes), so that every shading path sees a flat triangle, as the reference traces it.
+/// normal differs (by more than [`FLAT_NORMAL_TOLERANCE`]) is copied with that normal (a mesh's
+/// vertices are shared by faces of other planes), once per vertex and plane, so that every
+/// shading path sees a flat triangle, as the reference traces it. A face's lattice triangles
+/// share its plane: their vertices inside the face keep theirs, those on its edges are copied
+/// once for it.
 fn flat_shade(
     verts: &mut Vec<RasterVertex>,
     tris: &mut [RasterTri],
     normal_of: impl Fn(u32) -> DVec3,
 ) {
-    let mut copies: rustc_hash::FxHashMap<(u32, u32), u32> = Default::default();
+    let mut copies: rustc_hash::FxHashMap<(u32, [i64; 3]), u32> = Default::default();
     let mut last = (SMOOTH, DVec3::ZERO);
     for t in tris.iter_mut().filter(|t| t.flat != SMOOTH) {
         if last.0 != t.flat {
             last = (t.flat, normal_of(t.flat));
         }
         let n = last.1;
+        // The plane, to the tolerance: a face's lattice triangles find the same copies.
+        let plane = (n / FLAT_NORMAL_TOLERANCE)
+            .round()
+            .to_array()
+            .map(|c| c as i64);
         for v in &mut t.v {
             let old = *v;
-            if verts[old as usize].normal == n {
+            if verts[old as usize]
+                .normal
+                .abs_diff_eq(n, FLAT_NORMAL_TOLERANCE)
+            {
                 continue;
             }
-            *v = *copies.entry((old, t.flat)).or_insert_with(|| {
+            *v = *copies.entry((old, plane)).or_insert_with(|| {
                 let mut c = verts[old as usize];
                 c.normal = n;
                 verts.push(c);
@@ -263,6 +274,10 @@ fn flat_shade(
         }
     }
 }
+
+/// How far (per component) a vertex's normal may be from its flat triangle's and be kept
+/// ([`flat_shade`]): rounding, not a shading difference.
+const FLAT_NORMAL_TOLERANCE: f64 = 1e-9;
 
 /// The unit normal of the plane through `p` (a face's corners, wound as the face).
 fn face_normal(p: [DVec3; 3]) -> DVec3 {
