@@ -3,10 +3,8 @@
 //! the batched API (`reflect::batch`).
 
 use catoptric::bench::{workload, MirrorCase};
-use catoptric::reflect::batch::solve_batch_into;
-use catoptric::reflect::{
-    solve_reflection_points, NotVisibleReason, Precision, Reflection, Solver,
-};
+use catoptric::reflect::batch::solve_into;
+use catoptric::reflect::{solve, NotVisibleReason, Options, Precision, Reflections, Solver};
 use catoptric::Face;
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
@@ -35,8 +33,11 @@ fn solvers(c: &mut Criterion) {
                 group.bench_function(BenchmarkId::new(solver.name(), precision.name()), |b| {
                     b.iter(|| {
                         for cfg in &configs {
-                            black_box(solve_reflection_points(
-                                solver, precision, &surface, cfg.eye, cfg.target,
+                            black_box(solve(
+                                &surface,
+                                cfg.eye,
+                                cfg.target,
+                                &Options::new(solver, precision),
                             ));
                         }
                     })
@@ -44,10 +45,15 @@ fn solvers(c: &mut Criterion) {
             }
         }
         let items: Vec<_> = configs.iter().map(|c| (c.eye, c.target)).collect();
-        let mut answers = vec![Reflection::NotVisible(NotVisibleReason::NoConvergence); n];
+        let mut answers = vec![Reflections::NotVisible(NotVisibleReason::NoConvergence); n];
         group.bench_function(BenchmarkId::new("fast-batched", "f64"), |b| {
             b.iter(|| {
-                solve_batch_into(Solver::Fast, Precision::F64, &surface, &items, &mut answers);
+                solve_into(
+                    &surface,
+                    &items,
+                    &Options::new(Solver::Fast, Precision::F64),
+                    &mut answers,
+                );
                 black_box(&answers);
             })
         });

@@ -2,8 +2,9 @@
 //! solver × mirror × precision × thread count, median points/s with a 95 % interval over repeats.
 
 use crate::quadric::{Face, Mirror, Sheet};
-use crate::reflect::batch::solve_batch_into;
-use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
+use crate::reflect::batch::solve_into;
+use crate::reflect::Options;
+use crate::reflect::{NotVisibleReason, Precision, Reflections, Solver, Target};
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -187,12 +188,12 @@ pub fn measure(
                 .map_init(Vec::new, |out, chunk| {
                     out.resize(
                         chunk.len(),
-                        Reflection::NotVisible(NotVisibleReason::NoConvergence),
+                        Reflections::NotVisible(NotVisibleReason::NoConvergence),
                     );
-                    solve_batch_into(solver, precision, &surface, chunk, out);
+                    solve_into(&surface, chunk, &Options::new(solver, precision), out);
                     out.iter()
                         .map(|r| match r {
-                            Reflection::Visible(v) => v.len(),
+                            Reflections::Visible(v) => v.len(),
                             _ => 0,
                         })
                         .sum::<usize>()

@@ -29,20 +29,16 @@
 
 pub mod bench;
 pub mod budget;
-pub mod double_double;
 pub mod error;
 pub mod files;
 pub mod project;
-pub mod quadric;
-pub mod real;
-pub mod reflect;
-pub mod roots;
 
+/// The core crate's modules, at the paths the harness has always used.
+pub use catoptric_core::{double_double, quadric, real, reflect, roots};
 pub use error::{CsvError, GeometryError, SceneError};
 pub use quadric::{Extent, Face, Mirror, Quadric, QuadricKind, Sheet};
 pub use reflect::{
-    solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
-    Target,
+    NotVisibleReason, Options, Precision, ReflectionPoint, Reflections, Solver, Target,
 };
 pub mod compare;
 pub mod export;

@@ -12,7 +12,7 @@
 
 use crate::error::CsvError;
 use crate::quadric::Mirror;
-use crate::reflect::{solve_reflection_points, Precision, Reflection, Solver, Target};
+use crate::reflect::{Options, Precision, Reflections, Solver};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::io::Write;
@@ -107,25 +107,27 @@ pub fn parse_points(bytes: &[u8], name: &str) -> Result<Vec<DVec3>, CsvError> {
     Ok(out)
 }
 
-/// Solves every point (in parallel) and returns the reflections in input order.
+/// Solves every point (in parallel) and returns the reflections in input order. `eye` and
+/// `points` are in the frame `mirror`'s pose maps into (the mirror's own frame for the
+/// identity pose that `catoptric project` builds), and so are the answers.
 pub fn project_points(
     mirror: &Mirror,
     eye: DVec3,
     points: &[DVec3],
     solver: Solver,
     precision: Precision,
-) -> Vec<Reflection> {
-    let surface = mirror.surface::<f64>();
+) -> Vec<Reflections> {
+    let options = Options::new(solver, precision);
     points
         .par_iter()
-        .map(|&p| solve_reflection_points(solver, precision, &surface, eye, Target::Point(p)))
+        .map(|&p| mirror.reflections(eye, p, &options))
         .collect()
 }
 
 /// Writes the output CSV text for `points` and their `reflections`.
 pub fn write_csv(
     points: &[DVec3],
-    reflections: &[Reflection],
+    reflections: &[Reflections],
     out: &mut impl Write,
 ) -> std::io::Result<()> {
     writeln!(out, "point,solution,x,y,z,rx,ry,rz,residual_rad,status")?;
@@ -135,7 +137,7 @@ pub fn write_csv(
             .iter()
             .map(|q| (q.point, q.residual_rad))
             .collect();
-        if let Reflection::Degenerate(d) = r {
+        if let Reflections::Degenerate(d) = r {
             rows.extend(d.rings.iter().map(|ring| (ring.sample, ring.residual_rad)));
         }
         if rows.is_empty() {

@@ -5,9 +5,7 @@
 //! on the first tenth of them.
 
 use catoptric::bench::{face_name, workload, MirrorCase};
-use catoptric::reflect::{
-    solve_reflection_points, Precision, Reflection, ReflectionPoint, Solver, Target,
-};
+use catoptric::reflect::{solve, Options, Precision, ReflectionPoint, Reflections, Solver, Target};
 use catoptric::Face;
 use rayon::prelude::*;
 
@@ -56,12 +54,11 @@ fn solvers_agree_on_random_configurations() {
                 .map(|(i, c)| {
                     let mut dis = [0usize; 4];
                     let mut bad = 0;
-                    let poly = solve_reflection_points(
-                        Solver::Polynomial,
-                        Precision::F64,
+                    let poly = solve(
                         &s,
                         c.eye,
                         c.target,
+                        &Options::new(Solver::Polynomial, Precision::F64),
                     );
                     for (k, &sv) in solvers.iter().enumerate() {
                         if sv == Solver::Reference && i >= n / 10 {
@@ -70,7 +67,7 @@ fn solvers_agree_on_random_configurations() {
                         let r = if sv == Solver::Polynomial {
                             poly.clone()
                         } else {
-                            solve_reflection_points(sv, Precision::F64, &s, c.eye, c.target)
+                            solve(&s, c.eye, c.target, &Options::new(sv, Precision::F64))
                         };
                         for p in r.points() {
                             assert!(
@@ -82,7 +79,7 @@ fn solvers_agree_on_random_configurations() {
                                 eprintln!("residual {:e} {sv:?} {c:?}", p.residual_rad);
                             }
                         }
-                        if let Reflection::Degenerate(d) = &r {
+                        if let Reflections::Degenerate(d) = &r {
                             assert!(d.rings.iter().all(|g| g.radius.is_finite()));
                         }
                         if !same_set(r.points(), poly.points()) {
@@ -160,8 +157,8 @@ fn f32_error_against_f64_is_measured_and_bounded() {
             let mut errs: Vec<f64> = cfgs
                 .par_iter()
                 .filter_map(|c| {
-                    let a = solve_reflection_points(sv, Precision::F64, &s, c.eye, c.target);
-                    let b = solve_reflection_points(sv, Precision::F32, &s, c.eye, c.target);
+                    let a = solve(&s, c.eye, c.target, &Options::new(sv, Precision::F64));
+                    let b = solve(&s, c.eye, c.target, &Options::new(sv, Precision::F32));
                     match (a.points(), b.points()) {
                         ([p], [q]) => {
                             Some((p.point - q.point).length() / p.point.length().max(1.0))
@@ -218,7 +215,7 @@ fn two_roots_at_one_height_on_different_branches_are_both_kept() {
         Solver::QuadricIntersection,
         Solver::Reference,
     ] {
-        let r = solve_reflection_points(solver, Precision::F64, &s, eye, target);
+        let r = solve(&s, eye, target, &Options::new(solver, Precision::F64));
         let pts = r.points();
         assert_eq!(pts.len(), 2, "{solver:?}: {r:?}");
         for want in [across, near_p] {
@@ -283,14 +280,13 @@ fn f32_answers_claim_no_point_that_f64_does_not_find() {
                 Solver::Reference,
                 Solver::QuadricIntersection,
             ] {
-                let ok = |prec| match solve_reflection_points(
-                    solver,
-                    prec,
+                let ok = |prec| match solve(
                     &surface,
                     eye,
                     Target::Point(p),
+                    &Options::new(solver, prec),
                 ) {
-                    Reflection::Visible(v) => v.to_vec(),
+                    Reflections::Visible(v) => v.to_vec(),
                     _ => Vec::new(),
                 };
                 let (p64, p32) = (ok(Precision::F64), ok(Precision::F32));

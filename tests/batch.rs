@@ -12,22 +12,22 @@
 
 use catoptric::bench::{face_name, workload, MirrorCase};
 use catoptric::quadric::Surface;
-use catoptric::reflect::batch::{solve_batch, solve_batch_into};
+use catoptric::reflect::batch::solve_into;
 use catoptric::reflect::{
-    solve_reflection_points, NotVisibleReason, Precision, Reflection, Solver, Target,
+    solve, NotVisibleReason, Options, Precision, Reflections, Solver, Target,
 };
 use catoptric::Face;
 use glam::DVec3;
 
 fn same_answer(
-    batch: &Reflection,
-    scalar: &Reflection,
+    batch: &Reflections,
+    scalar: &Reflections,
     scale: f64,
     max_residual: f64,
-    widened: impl Fn() -> Reflection,
+    widened: impl Fn() -> Reflections,
 ) -> Result<(), String> {
     match (batch, scalar) {
-        (Reflection::Visible(a), Reflection::Visible(b)) => {
+        (Reflections::Visible(a), Reflections::Visible(b)) => {
             if a.len() != b.len() {
                 return Err(format!("{} points vs {}", a.len(), b.len()));
             }
@@ -52,22 +52,22 @@ fn same_answer(
             }
             Ok(())
         }
-        (Reflection::NotVisible(a), Reflection::NotVisible(b)) if a == b => Ok(()),
+        (Reflections::NotVisible(a), Reflections::NotVisible(b)) if a == b => Ok(()),
         // The polynomial solver (the scalar fast path's fallback) searches the extent only and
         // calls a solution outside it "behind"; the batched Gauss–Newton finds it on the whole
         // sheet. The same mirror with its extent widened 100-fold must then show it (to the
         // polynomial or the reference solver).
         // (Likewise where the scalar path gave up: `no_convergence`.)
         (
-            Reflection::NotVisible(NotVisibleReason::OutsideExtent),
-            Reflection::NotVisible(NotVisibleReason::Behind | NotVisibleReason::NoConvergence),
+            Reflections::NotVisible(NotVisibleReason::OutsideExtent),
+            Reflections::NotVisible(NotVisibleReason::Behind | NotVisibleReason::NoConvergence),
         ) => match widened() {
-            Reflection::Visible(_) => Ok(()),
+            Reflections::Visible(_) => Ok(()),
             other => Err(format!(
                 "outside_extent vs behind; the widened mirror says {other:?}"
             )),
         },
-        (Reflection::Degenerate(_), Reflection::Degenerate(_)) => (batch == scalar)
+        (Reflections::Degenerate(_), Reflections::Degenerate(_)) => (batch == scalar)
             .then_some(())
             .ok_or_else(|| "degenerate answers differ".into()),
         _ => Err(format!("{batch:?} vs {scalar:?}")),
@@ -91,13 +91,13 @@ fn batches_return_the_scalar_answers() {
                 // Odd block lengths: every lane position and the padded tail are exercised.
                 let mut out = Vec::new();
                 for block in items[..n].chunks(61) {
-                    solve_batch(solver, precision, &s, block, &mut out);
+                    append_batch(&s, block, &Options::new(solver, precision), &mut out);
                 }
                 assert_eq!(out.len(), n);
                 let mut visible = 0;
                 for (k, (answer, &(eye, target))) in out.iter().zip(&items).enumerate() {
-                    let scalar = solve_reflection_points(solver, precision, &s, eye, target);
-                    visible += matches!(scalar, Reflection::Visible(_)) as usize;
+                    let scalar = solve(&s, eye, target, &Options::new(solver, precision));
+                    visible += matches!(scalar, Reflections::Visible(_)) as usize;
                     let max_residual = if precision == Precision::F64 {
                         1e-12
                     } else {
@@ -114,11 +114,10 @@ fn batches_return_the_scalar_answers() {
                             aperture_squared: f64::INFINITY,
                             ..s
                         };
-                        let found = |solver| {
-                            solve_reflection_points(solver, Precision::F64, &w, eye, target)
-                        };
+                        let found =
+                            |solver| solve(&w, eye, target, &Options::new(solver, Precision::F64));
                         match found(Solver::Polynomial) {
-                            Reflection::Visible(v) => Reflection::Visible(v),
+                            Reflections::Visible(v) => Reflections::Visible(v),
                             _ => found(Solver::Reference),
                         }
                     };
@@ -150,17 +149,21 @@ fn batches_overwrite_earlier_answers_in_place() {
     let s = m.surface::<f64>();
     let items: Vec<(DVec3, Target)> = cfgs.iter().map(|c| (c.eye, c.target)).collect();
     let mut fresh = Vec::new();
-    solve_batch(Solver::Fast, Precision::F64, &s, &items, &mut fresh);
+    append_batch(&s, &items, &Options::default(), &mut fresh);
     // Answers of another frame (shifted by one) are overwritten with this frame's.
-    let mut reused = vec![Reflection::NotVisible(NotVisibleReason::NoConvergence); items.len()];
-    solve_batch_into(
-        Solver::Fast,
-        Precision::F64,
+    let mut reused = vec![Reflections::NotVisible(NotVisibleReason::NoConvergence); items.len()];
+    solve_into(
         &s,
         &items[1..],
+        &Options::new(Solver::Fast, Precision::F64),
         &mut reused[1..],
     );
-    solve_batch_into(Solver::Fast, Precision::F64, &s, &items, &mut reused);
+    solve_into(
+        &s,
+        &items,
+        &Options::new(Solver::Fast, Precision::F64),
+        &mut reused,
+    );
     assert_eq!(fresh, reused);
     // Non-finite input is an answer like any other.
     let bad = [(
@@ -168,9 +171,24 @@ fn batches_overwrite_earlier_answers_in_place() {
         Target::Point(DVec3::new(0.0, 2.0, 2.0)),
     )];
     let mut out = Vec::new();
-    solve_batch(Solver::Fast, Precision::F64, &s, &bad, &mut out);
+    append_batch(&s, &bad, &Options::default(), &mut out);
     assert_eq!(
         out,
-        vec![Reflection::NotVisible(NotVisibleReason::InvalidInput)]
+        vec![Reflections::NotVisible(NotVisibleReason::InvalidInput)]
     );
+}
+
+/// Appends the batched answers for `items` to `out`.
+fn append_batch(
+    s: &Surface<f64>,
+    items: &[(DVec3, Target)],
+    options: &Options,
+    out: &mut Vec<Reflections>,
+) {
+    let start = out.len();
+    out.resize(
+        start + items.len(),
+        Reflections::NotVisible(NotVisibleReason::NoConvergence),
+    );
+    solve_into(s, items, options, &mut out[start..]);
 }

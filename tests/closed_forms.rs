@@ -1,15 +1,15 @@
 //! The closed-form configurations of the math note §6 and the hard cases of §5, each as a named
 //! test with its known answer, for every solver.
 
-use catoptric::reflect::{solve_reflection_points, Precision, Reflection, Solver, Target};
+use catoptric::reflect::{solve, Options, Precision, Reflections, Solver, Target};
 use catoptric::{Face, Mirror, NotVisibleReason, Sheet};
 use glam::DVec3;
 
-fn solve_all(m: &Mirror, eye: DVec3, t: Target) -> Vec<(Solver, Reflection)> {
+fn solve_all(m: &Mirror, eye: DVec3, t: Target) -> Vec<(Solver, Reflections)> {
     let s = m.surface::<f64>();
     Solver::ALL
         .iter()
-        .map(|&sv| (sv, solve_reflection_points(sv, Precision::F64, &s, eye, t)))
+        .map(|&sv| (sv, solve(&s, eye, t, &Options::new(sv, Precision::F64))))
         .collect()
 }
 
@@ -167,7 +167,7 @@ fn camera_and_point_on_the_axis_of_a_convex_mirror_give_the_vertex() {
         Target::Point(DVec3::new(0.0, 0.0, 3.0)),
     ) {
         match r {
-            Reflection::Degenerate(d) => {
+            Reflections::Degenerate(d) => {
                 assert_eq!(d.vertices.len(), 1, "{sv:?}");
                 assert!((d.vertices[0].point - DVec3::new(0.0, 0.0, 2.0)).length() < 1e-15);
                 assert!(d.rings.is_empty(), "{sv:?}: {d:?}");
@@ -187,7 +187,7 @@ fn camera_and_point_on_the_axis_of_a_concave_sphere_give_a_ring() {
         DVec3::new(0.0, 0.0, 0.5),
         Target::Point(DVec3::new(0.0, 0.0, -0.5)),
     ) {
-        let Reflection::Degenerate(d) = r else {
+        let Reflections::Degenerate(d) = r else {
             panic!("{sv:?}: {r:?}")
         };
         assert_eq!(d.rings.len(), 1, "{sv:?}: {d:?}");
@@ -298,8 +298,18 @@ fn far_points_and_directions_agree() {
     let dir = DVec3::new(0.6, -0.8, 0.3).normalize();
     let s = m.surface::<f64>();
     for sv in Solver::ALL {
-        let a = solve_reflection_points(sv, Precision::F64, &s, eye, Target::Point(dir * 1e12));
-        let b = solve_reflection_points(sv, Precision::F64, &s, eye, Target::Direction(dir));
+        let a = solve(
+            &s,
+            eye,
+            Target::Point(dir * 1e12),
+            &Options::new(sv, Precision::F64),
+        );
+        let b = solve(
+            &s,
+            eye,
+            Target::Direction(dir),
+            &Options::new(sv, Precision::F64),
+        );
         assert_eq!(a.points().len(), 1, "{sv:?}");
         assert_eq!(b.points().len(), 1, "{sv:?}");
         assert!(
@@ -315,12 +325,11 @@ fn near_sphere_ellipsoids_stay_stable() {
     let eye = DVec3::new(3.0, 1.0, 2.0);
     let p = DVec3::new(-1.0, 4.0, 0.5);
     let sphere = Mirror::sphere(1.0).unwrap();
-    let r0 = solve_reflection_points(
-        Solver::Reference,
-        Precision::F64,
+    let r0 = solve(
         &sphere.surface(),
         eye,
         Target::Point(p),
+        &Options::new(Solver::Reference, Precision::F64),
     )
     .points()[0]
         .point;
@@ -351,7 +360,7 @@ fn point_behind_a_convex_mirror_is_not_visible() {
     ) {
         assert_eq!(
             r,
-            Reflection::NotVisible(NotVisibleReason::Behind),
+            Reflections::NotVisible(NotVisibleReason::Behind),
             "{sv:?}"
         );
     }
@@ -365,7 +374,7 @@ fn camera_inside_a_convex_mirror_sees_nothing() {
         DVec3::new(0.2, 0.1, 0.0),
         Target::Point(DVec3::new(-3.0, 0.5, 0.0)),
     ) {
-        assert!(matches!(r, Reflection::NotVisible(_)), "{sv:?}: {r:?}");
+        assert!(matches!(r, Reflections::NotVisible(_)), "{sv:?}: {r:?}");
     }
 }
 
@@ -380,7 +389,7 @@ fn solution_outside_the_extent_is_reported_as_such() {
     ) {
         assert_eq!(
             r,
-            Reflection::NotVisible(NotVisibleReason::OutsideExtent),
+            Reflections::NotVisible(NotVisibleReason::OutsideExtent),
             "{sv:?}"
         );
     }
@@ -405,7 +414,7 @@ fn very_wide_mirror_keeps_its_reflection_point() {
     ));
     let point = |z_max: f64, solver| {
         let s = Surface { z_max, ..base };
-        match solve_reflection_points(solver, Precision::F64, &s, eye, target).points() {
+        match solve(&s, eye, target, &Options::new(solver, Precision::F64)).points() {
             [p] => {
                 assert!(p.residual_rad <= 1e-12, "residual {:e}", p.residual_rad);
                 p.point

@@ -11,8 +11,9 @@ use catoptric::compare::{displacement_px, Stats};
 use catoptric::forward::{ForwardParams, ForwardRenderer};
 use catoptric::frame::Frame;
 use catoptric::gpu::{self, Device, GpuPrecision, GpuStatus, Projector};
+use catoptric::reflect::Options;
 use catoptric::scene::Scene;
-use catoptric::{Precision, Reflection, Solver, Target};
+use catoptric::{Precision, Reflections, Solver, Target};
 use std::path::Path;
 use std::process::Command;
 
@@ -62,11 +63,15 @@ fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &Projector) -> Agr
         ..Default::default()
     };
     for (p, g) in pts.iter().zip(&out.points) {
-        let cpu = extended.reflection_points(Solver::Fast, Precision::F64, eye, Target::Point(*p));
+        let cpu = extended.reflections(
+            eye,
+            Target::Point(*p),
+            &Options::new(Solver::Fast, Precision::F64),
+        );
         match (&cpu, g.status) {
-            (Reflection::Visible(_), GpuStatus::Unsettled(_)) => a.unsettled_visible += 1,
+            (Reflections::Visible(_), GpuStatus::Unsettled(_)) => a.unsettled_visible += 1,
             (_, GpuStatus::Unsettled(_)) => {}
-            (Reflection::Visible(v), GpuStatus::Visible | GpuStatus::Beyond) => {
+            (Reflections::Visible(v), GpuStatus::Visible | GpuStatus::Beyond) => {
                 a.both += 1;
                 let rp = &v[0];
                 let d = (rp.point - g.point).length();
@@ -76,7 +81,7 @@ fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &Projector) -> Agr
                     a.outside_prediction += 1;
                 }
             }
-            (Reflection::NotVisible(_), GpuStatus::Behind | GpuStatus::Outside) => {}
+            (Reflections::NotVisible(_), GpuStatus::Behind | GpuStatus::Outside) => {}
             _ => a.disagree += 1,
         }
     }

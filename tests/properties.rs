@@ -6,8 +6,8 @@
 
 use catoptric::bench::MirrorCase;
 use catoptric::reflect::{
-    solve_f32_checked, solve_reflection_points, Precision, Reflection, ReflectionPoint, Solver,
-    Target, F32_ESTIMATE_SAFETY,
+    solve_f32_checked, Options, Precision, ReflectionPoint, Reflections, Solver, Target,
+    F32_ESTIMATE_SAFETY,
 };
 use catoptric::Face;
 use glam::{DAffine3, DQuat, DVec3};
@@ -68,15 +68,9 @@ fn setup() -> impl Strategy<Value = Setup> {
         })
 }
 
-fn solve(s: &Setup, solver: Solver, eye: DVec3, point: DVec3) -> Reflection {
+fn solve(s: &Setup, solver: Solver, eye: DVec3, point: DVec3) -> Reflections {
     let m = s.case.mirror(s.face);
-    solve_reflection_points(
-        solver,
-        Precision::F64,
-        &m.surface(),
-        eye,
-        Target::Point(point),
-    )
+    m.reflections(eye, point, &Options::new(solver, Precision::F64))
 }
 
 /// The nearest returned point to `p`.
@@ -148,13 +142,8 @@ proptest! {
         let local = s.case.mirror(s.face);
         let posed = local.with_pose(pose);
         for solver in [Solver::Polynomial, Solver::Fast] {
-            let a = local.reflection_points(solver, Precision::F64, s.eye, Target::Point(s.point));
-            let b = posed.reflection_points(
-                solver,
-                Precision::F64,
-                pose.transform_point3(s.eye),
-                Target::Point(pose.transform_point3(s.point)),
-            );
+            let a = local.reflections(s.eye, Target::Point(s.point), &Options::new(solver, Precision::F64));
+            let b = posed.reflections(pose.transform_point3(s.eye), Target::Point(pose.transform_point3(s.point)), &Options::new(solver, Precision::F64));
             let (pa, pb) = (a.points(), b.points());
             // Solution counts may differ only for a point the estimate flags (a near-double root).
             if pa.len() != pb.len() {
@@ -174,7 +163,7 @@ proptest! {
         let m = s.case.mirror(s.face);
         for solver in [Solver::QuadricIntersection, Solver::Polynomial, Solver::Fast] {
             // A bound of 1e-4 rad: 0.1 px for a camera of 1000 px focal length.
-            let (r32, fell_back) = solve_f32_checked(solver, &m.surface(), s.eye, Target::Point(s.point), 1e-4);
+            let (r32, fell_back) = solve_f32_checked(&m.surface(), s.eye, Target::Point(s.point), solver, 1e-4);
             let r64 = solve(&s, Solver::Polynomial, s.eye, s.point);
             if fell_back {
                 continue;
@@ -211,7 +200,7 @@ proptest! {
         prop_assume!(m.quadric.value(eye) < 0.0 && m.quadric.value(point) < 0.0);
         let s = m.surface::<f64>();
         for solver in [Solver::QuadricIntersection, Solver::Polynomial, Solver::Fast, Solver::Reference] {
-            let r = solve_reflection_points(solver, Precision::F64, &s, eye, Target::Point(point));
+            let r = catoptric::reflect::solve(&s, eye, Target::Point(point), &Options::new(solver, Precision::F64));
             for p in r.points() {
                 let x = catoptric::real::V3::from_dvec3(p.point);
                 for q in [eye, point] {

@@ -3,6 +3,7 @@
 //! the triangles, and the result does not depend on the thread count.
 
 mod common;
+use catoptric::reflect::Options;
 use catoptric::reflect::{Precision, Solver, Target};
 use catoptric::scene::Scene;
 use catoptric::tessellate::refine::{refine_for_view, RefineStats, MAX_PASSES};
@@ -128,9 +129,11 @@ fn the_error_bound_holds_at_interior_points() {
     let cam = s.camera_at(0);
     let world: Vec<_> = s.objects.iter().map(|o| o.world_from_object(0)).collect();
     let image = |p: glam::DVec3| {
-        let r = s
-            .mirror
-            .reflection_points(Solver::Fast, Precision::F64, cam.eye, Target::Point(p));
+        let r = s.mirror.reflections(
+            cam.eye,
+            Target::Point(p),
+            &Options::new(Solver::Fast, Precision::F64),
+        );
         let pts = r.points();
         (pts.len() == 1)
             .then(|| cam.project(pts[0].point))

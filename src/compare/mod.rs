@@ -13,7 +13,8 @@
 
 use crate::frame::Frame;
 use crate::quadric::{Face, Mirror};
-use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::reflect::Options;
+use crate::reflect::{Precision, Reflections, Solver, Target};
 use crate::scene::Camera;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -61,10 +62,14 @@ pub fn exact_solver(mirror: &Mirror) -> Solver {
 
 /// The image positions of every reflection of world point `p` (exact).
 pub fn exact_images(mirror: &Mirror, cam: &Camera, p: DVec3, solver: Solver) -> Vec<(f64, f64)> {
-    let pts = match mirror.reflection_points(solver, Precision::F64, cam.eye, Target::Point(p)) {
-        Reflection::Visible(v) => v.iter().map(|r| r.point).collect::<Vec<_>>(),
-        Reflection::Degenerate(d) => d.vertices.iter().map(|r| r.point).collect(),
-        Reflection::NotVisible(_) => Vec::new(),
+    let pts = match mirror.reflections(
+        cam.eye,
+        Target::Point(p),
+        &Options::new(solver, Precision::F64),
+    ) {
+        Reflections::Visible(v) => v.iter().map(|r| r.point).collect::<Vec<_>>(),
+        Reflections::Degenerate(d) => d.vertices.iter().map(|r| r.point).collect(),
+        Reflections::NotVisible(_) => Vec::new(),
     };
     pts.into_iter()
         .filter_map(|r| cam.project(r).map(|(x, y, _)| (x, y)))
@@ -437,15 +442,14 @@ pub fn compare_vertices(
         .par_iter()
         .zip(solutions.par_iter())
         .map(|(p, used)| {
-            let truth: Vec<DVec3> = match mirror.reflection_points(
-                Solver::Reference,
-                Precision::F64,
+            let truth: Vec<DVec3> = match mirror.reflections(
                 cam.eye,
                 Target::Point(*p),
+                &Options::new(Solver::Reference, Precision::F64),
             ) {
-                Reflection::Visible(v) => v.iter().map(|r| r.point).collect(),
-                Reflection::Degenerate(d) => d.vertices.iter().map(|r| r.point).collect(),
-                Reflection::NotVisible(_) => Vec::new(),
+                Reflections::Visible(v) => v.iter().map(|r| r.point).collect(),
+                Reflections::Degenerate(d) => d.vertices.iter().map(|r| r.point).collect(),
+                Reflections::NotVisible(_) => Vec::new(),
             };
             let residuals = used
                 .iter()

@@ -52,7 +52,7 @@ use crate::quadric::{MirrorHit, WorldMirror};
 use crate::reference::SceneBvh;
 use crate::reflect::condition::UNRELIABLE_IMAGE_ERROR_PX;
 use crate::reflect::roots::quadratic_roots;
-use crate::reflect::{NotVisibleReason, Precision, Reflection, Solver, Target};
+use crate::reflect::{NotVisibleReason, Precision, Reflections, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, ShaderF32, SurfacePoint};
 use crate::tessellate::{

@@ -1,14 +1,15 @@
 //! Stage 1, projection: the reflection points of the scheduled virtual vertices.
 
 use super::*;
+use crate::reflect::Options;
 
 /// A solver's answer for one vertex as the renderer keeps it (up to [`MAX_BRANCHES`] points and
 /// their worst predicted image error for a camera of `focal_px`).
-pub(super) fn solved_from(r: &Reflection, fell_back: bool, focal_px: f64) -> Solved {
+pub(super) fn solved_from(r: &Reflections, fell_back: bool, focal_px: f64) -> Solved {
     let status = match r {
-        Reflection::Visible(_) => Status::Visible,
-        Reflection::NotVisible(_) => Status::NotVisible,
-        Reflection::Degenerate(_) => Status::Degenerate,
+        Reflections::Visible(_) => Status::Visible,
+        Reflections::NotVisible(_) => Status::NotVisible,
+        Reflections::Degenerate(_) => Status::Degenerate,
     };
     let mut out = Solved {
         points: Solutions::new(),
@@ -38,13 +39,17 @@ pub(super) fn solve_vertex(
     let mirror = &scene.mirror;
     let (r, fell_back) = match params.precision {
         Precision::F64 => (
-            mirror.reflection_points(params.solver, Precision::F64, eye, Target::Point(p)),
+            mirror.reflections(
+                eye,
+                Target::Point(p),
+                &Options::new(params.solver, Precision::F64),
+            ),
             false,
         ),
-        Precision::F32 => mirror.reflection_points_f32_checked(
-            params.solver,
+        Precision::F32 => mirror.reflections_f32_checked(
             eye,
             Target::Point(p),
+            params.solver,
             UNRELIABLE_IMAGE_ERROR_PX / focal_px,
         ),
     };
@@ -67,20 +72,19 @@ fn solve_block(
     eye: DVec3,
     points: &[DVec3],
     focal_px: f64,
-    (targets, answers): &mut (Vec<Target>, Vec<Reflection>),
+    (targets, answers): &mut (Vec<Target>, Vec<Reflections>),
 ) -> Vec<VertexSolve> {
     let solved: Vec<Solved> = if params.precision == Precision::F64 {
         targets.clear();
         targets.extend(points.iter().map(|&p| Target::Point(p)));
         answers.resize(
             points.len(),
-            Reflection::NotVisible(NotVisibleReason::NoConvergence),
+            Reflections::NotVisible(NotVisibleReason::NoConvergence),
         );
-        scene.mirror.reflection_points_batch_into(
-            params.solver,
-            Precision::F64,
+        scene.mirror.reflections_into(
             eye,
             targets,
+            &Options::new(params.solver, Precision::F64),
             &mut answers[..points.len()],
         );
         answers[..points.len()]

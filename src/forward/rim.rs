@@ -32,7 +32,8 @@ use super::Solutions;
 use crate::quadric::{Mirror, Surface};
 use crate::real::V3;
 use crate::reflect::problem::{Problem, Target as GTarget};
-use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::reflect::Options;
+use crate::reflect::{Precision, Reflections, Solver, Target};
 use glam::{DAffine3, DVec3};
 
 /// Most bisection steps on an edge (2⁻³² of its length).
@@ -168,8 +169,12 @@ impl Rim {
         let Some(ext) = &self.extended else {
             return out;
         };
-        let r = ext.reflection_points(self.solver, Precision::F64, eye, Target::Point(p));
-        if let Reflection::Visible(points) = r {
+        let r = ext.reflections(
+            eye,
+            Target::Point(p),
+            &Options::new(self.solver, Precision::F64),
+        );
+        if let Reflections::Visible(points) = r {
             for rp in points.iter() {
                 let local = V3::from_dvec3(self.mirror_from_world.transform_point3(rp.point));
                 if !self.surface.in_extent(local, 0.0) && !out.is_full() {
@@ -185,7 +190,7 @@ impl Rim {
         let target = Target::Point(p);
         let on = self
             .mirror
-            .reflection_points(self.solver, Precision::F64, eye, target);
+            .reflections(eye, target, &Options::new(self.solver, Precision::F64));
         let nearest = |pts: &mut dyn Iterator<Item = DVec3>| {
             pts.min_by(|a, b| {
                 a.distance_squared(near)
@@ -319,11 +324,10 @@ impl Rim {
     ) -> Option<Cut> {
         let (sheet, extended) = &self.whole;
         let on_sheet = |t: f64| -> Option<DVec3> {
-            let r = sheet.reflection_points(
-                self.solver,
-                Precision::F64,
+            let r = sheet.reflections(
                 eye,
                 Target::Point(a.lerp(b, t)),
+                &Options::new(self.solver, Precision::F64),
             );
             r.points().first().map(|rp| rp.point)
         };
@@ -498,7 +502,11 @@ mod tests {
         let eye = DVec3::new(3.0, 0.0, 0.5);
         let p = DVec3::new(2.0, 0.5, 3.0);
         assert!(cap
-            .reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(p))
+            .reflections(
+                eye,
+                Target::Point(p),
+                &Options::new(Solver::Polynomial, Precision::F64)
+            )
             .points()
             .is_empty());
         let past = rim.beyond(eye, p);
@@ -523,9 +531,13 @@ mod tests {
         assert!(rim.finds_notches(eye));
         let (a, b) = (DVec3::new(-1.6, 0.0, -2.0), DVec3::new(1.6, 0.0, -2.0));
         let solve = |p| {
-            ball.reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(p))
-                .points()
-                .len()
+            ball.reflections(
+                eye,
+                Target::Point(p),
+                &Options::new(Solver::Polynomial, Precision::F64),
+            )
+            .points()
+            .len()
         };
         assert_eq!((solve(a), solve(b)), (1, 1));
         let s = rim.notch(eye, a, b).expect("the middle is hidden");
@@ -545,11 +557,19 @@ mod tests {
         // From beside the ball to straight behind it.
         let (a, b) = (DVec3::new(2.0, 0.0, -2.0), DVec3::new(0.0, 0.0, -3.0));
         let ra = ball
-            .reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(a))
+            .reflections(
+                eye,
+                Target::Point(a),
+                &Options::new(Solver::Polynomial, Precision::F64),
+            )
             .points()[0]
             .point;
         assert!(ball
-            .reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(b))
+            .reflections(
+                eye,
+                Target::Point(b),
+                &Options::new(Solver::Polynomial, Precision::F64)
+            )
             .points()
             .is_empty());
         // An image plane 1000 px per unit angle: steps below 0.01 px are 1e-5 rad.
@@ -570,7 +590,11 @@ mod tests {
         let past = a.lerp(b, cut.t + 1e-3);
 
         assert!(ball
-            .reflection_points(Solver::Polynomial, Precision::F64, eye, Target::Point(past))
+            .reflections(
+                eye,
+                Target::Point(past),
+                &Options::new(Solver::Polynomial, Precision::F64)
+            )
             .points()
             .is_empty());
     }

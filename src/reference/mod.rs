@@ -14,7 +14,8 @@
 use crate::frame::{Frame, PixelSample, NONE};
 pub use crate::quadric::MirrorHit;
 use crate::quadric::{Mirror, WorldMirror};
-use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::reflect::Options;
+use crate::reflect::{Precision, Reflections, Solver, Target};
 use crate::scene::{Camera, Scene};
 use crate::shade::{Occluder, Shader, SurfacePoint};
 use crate::tessellate::{
@@ -729,8 +730,12 @@ pub fn render_into(
 /// point `p` seen by `cam`, found by the core reference solver (multistart + polish), each with
 /// its mirror point.
 pub fn reflection_pixels(mirror: &Mirror, cam: &Camera, p: DVec3) -> Vec<(f64, f64, DVec3)> {
-    match mirror.reflection_points(Solver::Reference, Precision::F64, cam.eye, Target::Point(p)) {
-        Reflection::Visible(v) => v
+    match mirror.reflections(
+        cam.eye,
+        Target::Point(p),
+        &Options::new(Solver::Reference, Precision::F64),
+    ) {
+        Reflections::Visible(v) => v
             .iter()
             .filter_map(|rp| cam.project(rp.point).map(|(x, y, _)| (x, y, rp.point)))
             .collect(),

@@ -32,7 +32,7 @@ use crate::double_double::Dd;
 use crate::quadric::{Face, Mirror, Surface};
 use crate::real::{Real, V3};
 use crate::reflect::problem::{Problem, Target as PTarget};
-use crate::reflect::{Precision, Reflection, Solver, Target};
+use crate::reflect::{Options, Precision, Reflections, Solver, Target};
 pub use catalogue::catalogue;
 use glam::{DAffine3, DVec3};
 use num_traits::Float;
@@ -172,25 +172,25 @@ pub struct Results {
 }
 
 /// Solves one case in one arithmetic: the answer and whether the f32 strategy fell back.
-fn solve_case(c: &Case, solver: Solver, arithmetic: Arithmetic) -> (Reflection, bool) {
+fn solve_case(c: &Case, solver: Solver, arithmetic: Arithmetic) -> (Reflections, bool) {
     match arithmetic {
         Arithmetic::F64 => (
             c.mirror
-                .reflection_points(solver, Precision::F64, c.eye, c.target),
+                .reflections(c.eye, c.target, &Options::new(solver, Precision::F64)),
             false,
         ),
         Arithmetic::F32 => (
             c.mirror
-                .reflection_points(solver, Precision::F32, c.eye, c.target),
+                .reflections(c.eye, c.target, &Options::new(solver, Precision::F32)),
             false,
         ),
         Arithmetic::F32Checked => {
             // The threshold as an image error seen from c (R is about one mirror size away).
             let distance = c.truth.first().map_or(c.scale, |t| (c.eye - *t).length());
-            c.mirror.reflection_points_f32_checked(
-                solver,
+            c.mirror.reflections_f32_checked(
                 c.eye,
                 c.target,
+                solver,
                 F32_CHECKED_MAX_ERROR * c.scale / distance,
             )
         }
@@ -203,7 +203,7 @@ fn score(fam: &Family, value: f64, c: &Case, solver: Solver, arithmetic: Arithme
     let pts = r.points();
     let tol = arithmetic.tolerance();
     let ring_found = c.ring_radius.map(|radius| match &r {
-        Reflection::Degenerate(d) => d
+        Reflections::Degenerate(d) => d
             .rings
             .iter()
             .any(|g| (g.radius - radius).abs() <= tol * c.scale),
@@ -212,7 +212,7 @@ fn score(fam: &Family, value: f64, c: &Case, solver: Solver, arithmetic: Arithme
     // A degenerate answer (vertices + rings) stands for the true points that lie on its rings:
     // how near-axis configurations are reported inside the classification band.
     let rings: &[crate::reflect::Ring] = match &r {
-        Reflection::Degenerate(d) => &d.rings,
+        Reflections::Degenerate(d) => &d.rings,
         _ => &[],
     };
     let ring_distance = |t: DVec3| -> f64 {
@@ -274,7 +274,7 @@ fn score(fam: &Family, value: f64, c: &Case, solver: Solver, arithmetic: Arithme
             };
             u * c.truth.iter().map(|t| t.length()).fold(0.0, f64::max) / c.scale
         },
-        snapped: matches!(r, Reflection::Degenerate(_)) && c.ring_radius.is_none(),
+        snapped: matches!(r, Reflections::Degenerate(_)) && c.ring_radius.is_none(),
         fell_back,
         finite,
         ok,

@@ -28,6 +28,7 @@ use super::refine::{
     Images, RefineStats, MAX_PASSES, MERGE_FRACTION,
 };
 use super::*;
+use crate::reflect::Options;
 use glam::DVec2;
 use rustc_hash::{FxHashMap, FxHashSet};
 
@@ -1080,7 +1081,11 @@ impl<'a> PlainSolve<'a> {
         use crate::reflect::{Precision, Target};
         let eye = self.camera.eye;
         let solve = |m: &crate::quadric::Mirror| {
-            m.reflection_points(self.solver, Precision::F64, eye, Target::Point(p))
+            m.reflections(
+                eye,
+                Target::Point(p),
+                &Options::new(self.solver, Precision::F64),
+            )
         };
         let mut r = solve(&self.mirror);
         if r.points().is_empty() {

@@ -7,7 +7,7 @@
 
 use super::polynomial::meridian;
 use super::problem::{Problem, Target};
-use super::{Candidates, DegenerateReflection, Reflection, ReflectionPoint, Ring};
+use super::{Candidates, DegenerateReflection, ReflectionPoint, Reflections, Ring};
 use crate::quadric::{QuadricKind, Surface};
 use crate::real::{Real, V3};
 use arrayvec::ArrayVec;
@@ -20,7 +20,7 @@ pub fn solve<R: Real>(
     origin: V3<R>,
     axis: V3<R>,
     check: &Problem<f64>,
-) -> Reflection {
+) -> Reflections {
     // Work in a frame whose z axis is the symmetry axis through `origin`.
     let e1 = axis.any_orthonormal();
     let e2 = axis.cross(e1);
@@ -131,5 +131,5 @@ pub fn solve<R: Real>(
             });
         }
     }
-    Reflection::Degenerate(out)
+    Reflections::Degenerate(out)
 }

@@ -20,12 +20,12 @@
 //! `λ² = K A / (A (n̂ₓ² + n̂_y²) + n̂_z²)` (A ≠ 0) or `λ = B / (2 n̂_z)` (A = 0).
 
 use super::problem::{Problem, Target};
-use super::{NotVisibleReason, Reflection, ReflectionPoint, Solver};
+use super::{NotVisibleReason, ReflectionPoint, Reflections, Solver};
 use crate::quadric::QuadricKind;
 use crate::real::{hypot as len2, Real, V3};
 use arrayvec::ArrayVec;
 
-pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
+pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflections {
     if p.occlusion_impossible() && p.s.value(p.eye) > R::zero() {
         if p.s.kind == QuadricKind::Sphere {
             if let Some(done) = sphere(p, check) {
@@ -36,7 +36,7 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflection {
         {
             if p.target_point().is_none_or(|q| p.s.value(q) > R::zero()) && p.segment_enters_body()
             {
-                return Reflection::NotVisible(NotVisibleReason::Behind);
+                return Reflections::NotVisible(NotVisibleReason::Behind);
             }
             if let Some((r, iters)) = gauss_newton(p) {
                 if let Some(done) = settle(p, check, r, iters, false) {
@@ -57,7 +57,7 @@ fn settle<R: Real>(
     mut r: V3<R>,
     mut iters: u32,
     sphere: bool,
-) -> Option<Reflection> {
+) -> Option<Reflections> {
     let full_accuracy = R::k(if R::AT_LEAST_F64 { 5e-13 } else { 1e-5 });
     let mut residual = p.law_residual(r);
     // The plane basis of the sphere path loses digits when c, O and P are nearly collinear (e₂
@@ -87,17 +87,17 @@ fn settle<R: Real>(
                 iters,
                 super::problem::unit_roundoff::<R>(),
             ));
-            Some(Reflection::Visible(v))
+            Some(Reflections::Visible(v))
         }
         // The unique solution of the convex sheet is outside the mirror's extent.
         Err(NotVisibleReason::OutsideExtent) if converged => {
-            Some(Reflection::NotVisible(NotVisibleReason::OutsideExtent))
+            Some(Reflections::NotVisible(NotVisibleReason::OutsideExtent))
         }
         // On a sphere seen from outside, a visible reflection point lies on the minor arc between
         // the directions of c and P, where f has its only root: if that root fails the face
         // test, P is behind the horizon.
         Err(NotVisibleReason::WrongFace) if sphere => {
-            Some(Reflection::NotVisible(NotVisibleReason::Behind))
+            Some(Reflections::NotVisible(NotVisibleReason::Behind))
         }
         _ => None,
     }
@@ -109,7 +109,7 @@ fn settle<R: Real>(
 /// `[0, tan(θ_P/2)]` (no trigonometry in the loop). `None` when the configuration is not the
 /// simple one (c, O, P collinear; P on the sphere) and the general machinery must decide.
 #[inline]
-fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
+fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflections> {
     let one = R::one();
     let two = R::k(2.0);
     let o = V3::new(R::zero(), R::zero(), -p.s.b * p.s.half());
@@ -131,7 +131,7 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
     if finite && !(vl > one + R::k(8.0) * R::epsilon()) {
         // Inside the ball: the non-reflective side. On the sphere: the general rules.
         return (vl < one - R::k(8.0) * R::epsilon())
-            .then_some(Reflection::NotVisible(NotVisibleReason::Behind));
+            .then_some(Reflections::NotVisible(NotVisibleReason::Behind));
     }
     // tan(θ_P/2) without cancellation, and the seed: θ_P split by how close each end is
     // (g(d) = d/(d + 1) saturates for far points).
@@ -202,7 +202,7 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflection> {
     let margin = R::k(-64.0) * R::epsilon();
     let toward_p = p1 * cs + p2 * sn - if finite { one } else { R::zero() };
     if c1 * cs - one < margin || toward_p < margin {
-        return Some(Reflection::NotVisible(NotVisibleReason::Behind));
+        return Some(Reflections::NotVisible(NotVisibleReason::Behind));
     }
     settle(p, check, o + (e1 * cs + e2 * sn) * r, it, true)
 }

@@ -155,7 +155,7 @@ impl<R: Real> Problem<R> {
         candidates: &[V3<R>],
         search_iterations: u32,
         check: &Problem<f64>,
-    ) -> Reflection {
+    ) -> Reflections {
         let check_occlusion = !self.occlusion_impossible();
         let mut settled: ArrayVec<Settled, MAX_CANDIDATES> = ArrayVec::new();
         use std::any::Any;
@@ -209,7 +209,7 @@ impl<R: Real> Problem<R> {
             }
         }
         if found.is_empty() {
-            return Reflection::NotVisible(worst.map_or(NotVisibleReason::Behind, |r| {
+            return Reflections::NotVisible(worst.map_or(NotVisibleReason::Behind, |r| {
                 if r == NotVisibleReason::WrongFace {
                     NotVisibleReason::Behind
                 } else {
@@ -219,6 +219,6 @@ impl<R: Real> Problem<R> {
         }
         let eye = self.eye.to_dvec3();
         found.sort_by(|a, b| a.point.distance(eye).total_cmp(&b.point.distance(eye)));
-        Reflection::Visible(found)
+        Reflections::Visible(found)
     }
 }

@@ -481,9 +481,10 @@ impl WorldMirror {
     }
 }
 
-/// Mirrors for unit tests: one of every kind, with and without apertures.
-#[cfg(test)]
-pub(crate) mod test_mirrors {
+/// Mirrors for unit tests (here and in the harness): one of every kind, with and without
+/// apertures.
+#[doc(hidden)]
+pub mod test_mirrors {
     use super::{Extent, Face, Mirror, Quadric};
 
     /// `((A, B, C), (z_min, z_max, aperture radius))`.

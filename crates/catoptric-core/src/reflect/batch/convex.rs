@@ -24,7 +24,7 @@ use super::lanes::{
 };
 use super::{settle_lanes, write_answer, Inputs, BLOCK, GROUPS, LANES};
 use crate::quadric::Surface;
-use crate::reflect::{Reflection, Target};
+use crate::reflect::{Reflections, Target};
 use arrayvec::ArrayVec;
 use glam::DVec3;
 use wide::{CmpEq, CmpGt, CmpLe, CmpLt};
@@ -284,7 +284,7 @@ impl Lanes {
 
 /// The convex face seen from outside, up to [`BLOCK`] configurations (module docs). Writes one
 /// answer per configuration into `out`.
-pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [Reflection]) {
+pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [Reflections]) {
     let n = configs.len();
     let body = Body::new(s);
     let mut lanes = ArrayVec::<Lanes, { BLOCK / LANES }>::new();

@@ -28,6 +28,7 @@ pub mod batch;
 pub mod condition;
 mod degenerate;
 pub mod fast;
+mod mirror;
 pub mod polynomial;
 pub mod problem;
 pub mod quadric_intersection;
@@ -144,7 +145,7 @@ pub struct DegenerateReflection {
 
 /// The answer of a solver for one point.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Reflection {
+pub enum Reflections {
     /// One or more reflection points, sorted by distance from the camera.
     Visible(ArrayVec<ReflectionPoint, MAX_SOLUTIONS>),
     NotVisible(NotVisibleReason),
@@ -152,7 +153,7 @@ pub enum Reflection {
     Degenerate(DegenerateReflection),
 }
 
-impl Reflection {
+impl Reflections {
     /// The isolated reflection points (the vertices of a degenerate case included).
     pub fn points(&self) -> &[ReflectionPoint] {
         match self {
@@ -226,16 +227,39 @@ pub type Candidates<R> = ArrayVec<V3<R>, MAX_CANDIDATES>;
 /// minima and valley seeds on a concave face: tens of them).
 pub const MAX_CANDIDATES: usize = 64;
 
-/// Solves for all visible reflection points of `target` seen from `eye`, both in the mirror frame
-/// of `surface` (given in f64; cast to the requested precision).
-pub fn solve_reflection_points(
-    solver: Solver,
-    precision: Precision,
-    surface: &Surface<f64>,
-    eye: DVec3,
-    target: Target,
-) -> Reflection {
-    match precision {
+/// How a reflection is solved: the solver and the arithmetic it runs in. The default is what
+/// the renderers use: [`Solver::Fast`] in f64.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Options {
+    pub solver: Solver,
+    pub precision: Precision,
+}
+
+impl Options {
+    pub const fn new(solver: Solver, precision: Precision) -> Self {
+        Self { solver, precision }
+    }
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self::new(Solver::Fast, Precision::F64)
+    }
+}
+
+impl From<DVec3> for Target {
+    /// A finite point.
+    fn from(p: DVec3) -> Self {
+        Target::Point(p)
+    }
+}
+
+/// [`crate::quadric::Mirror::reflections`] in the mirror frame: all visible reflection points of
+/// `target` seen from `eye`, both given in the frame of `surface` (in f64; cast to the
+/// requested precision), and the answer in it.
+pub fn solve(surface: &Surface<f64>, eye: DVec3, target: Target, options: &Options) -> Reflections {
+    let solver = options.solver;
+    match options.precision {
         Precision::F64 => solve_in::<f64>(solver, surface, eye, target),
         Precision::F32 => vetted_f32(
             solve_in::<f32>(solver, &surface.cast(), eye, target),
@@ -260,8 +284,13 @@ pub const F32_VET_DISTANCE: f64 = 1e-4;
 /// with none becomes `NotVisible(NoConvergence)`. f32 may miss a point (documented); with this
 /// it never claims one that is not there: near-degenerate configurations (P near a focus seen
 /// from the other) gave up to 8 f32 points with residuals up to 2e-3 rad where f64 has 2.
-pub fn vetted_f32(r: Reflection, surface: &Surface<f64>, eye: DVec3, target: Target) -> Reflection {
-    let Reflection::Visible(points) = r else {
+pub fn vetted_f32(
+    r: Reflections,
+    surface: &Surface<f64>,
+    eye: DVec3,
+    target: Target,
+) -> Reflections {
+    let Reflections::Visible(points) = r else {
         return r;
     };
     let check = Problem::<f64>::new(*surface, V3::from_dvec3(eye), solver_target(target));
@@ -289,11 +318,11 @@ pub fn vetted_f32(r: Reflection, surface: &Surface<f64>, eye: DVec3, target: Tar
         }
     }
     if truths.is_empty() {
-        return Reflection::NotVisible(NotVisibleReason::NoConvergence);
+        return Reflections::NotVisible(NotVisibleReason::NoConvergence);
     }
     let mut keep: Vec<usize> = truths.iter().map(|t| t.1).collect();
     keep.sort_unstable();
-    Reflection::Visible(keep.into_iter().map(|k| points[k]).collect())
+    Reflections::Visible(keep.into_iter().map(|k| points[k]).collect())
 }
 
 /// How far the f32 solvers' observed error may exceed the first-order estimate (the stability
@@ -307,12 +336,12 @@ pub const F32_ESTIMATE_SAFETY: f64 = 32.0;
 /// points. Returns the answer and whether it came
 /// from the f64 fallback.
 pub fn solve_f32_checked(
-    solver: Solver,
     surface: &Surface<f64>,
     eye: DVec3,
     target: Target,
+    solver: Solver,
     max_image_error_rad: f64,
-) -> (Reflection, bool) {
+) -> (Reflections, bool) {
     let fast = solve_in::<f32>(solver, &surface.cast(), eye, target);
     // A convex face seen from outside has one point, which the f32 solve validated; elsewhere
     // (several images) every f32 point is re-validated in f64.
@@ -325,7 +354,7 @@ pub fn solve_f32_checked(
     // near-axis configurations with a coarse tolerance, and its answer is then "not visible" or
     // "degenerate" where f64 finds the point.
     let trusted = match &fast {
-        Reflection::Visible(v) => v
+        Reflections::Visible(v) => v
             .iter()
             .all(|p| F32_ESTIMATE_SAFETY * p.sensitivity.image_error_rad() <= max_image_error_rad),
         _ => false,
@@ -337,16 +366,16 @@ pub fn solve_f32_checked(
     }
 }
 
-/// [`solve_reflection_points`] in the precision `R`.
+/// [`solve`] in the precision `R`.
 pub fn solve_in<R: Real>(
     solver: Solver,
     surface: &Surface<R>,
     eye: DVec3,
     target: Target,
-) -> Reflection {
+) -> Reflections {
     let prob = Problem::new(*surface, V3::from_dvec3(eye), solver_target(target));
     if !prob.inputs_finite() {
-        return Reflection::NotVisible(NotVisibleReason::InvalidInput);
+        return Reflections::NotVisible(NotVisibleReason::InvalidInput);
     }
     let f64_check = Problem::<f64>::new(surface.cast(), V3::from_dvec3(eye), solver_target(target));
     match solver {
@@ -360,124 +389,5 @@ pub(crate) fn solver_target<R: Real>(t: Target) -> GTarget<R> {
     match t {
         Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
         Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),
-    }
-}
-
-/// `target` in the frame `m` maps into.
-fn to_frame(m: &glam::DAffine3, target: Target) -> Target {
-    match target {
-        Target::Point(p) => Target::Point(m.transform_point3(p)),
-        Target::Direction(d) => Target::Direction(m.transform_vector3(d)),
-    }
-}
-
-impl crate::quadric::Mirror {
-    /// All visible reflection points of a world-space `target` seen from a world-space `eye`, in
-    /// world coordinates (the pose is applied on the way in and out; the solve runs in the mirror
-    /// frame).
-    pub fn reflection_points(
-        &self,
-        solver: Solver,
-        precision: Precision,
-        eye: DVec3,
-        target: Target,
-    ) -> Reflection {
-        self.solve_in_mirror_frame(eye, target, |s, e, t| {
-            solve_reflection_points(solver, precision, s, e, t)
-        })
-    }
-
-    /// [`solve_f32_checked`] in world coordinates (`max_image_error_rad` as seen from `eye`).
-    pub fn reflection_points_f32_checked(
-        &self,
-        solver: Solver,
-        eye: DVec3,
-        target: Target,
-        max_image_error_rad: f64,
-    ) -> (Reflection, bool) {
-        let mut fell_back = false;
-        let r = self.solve_in_mirror_frame(eye, target, |s, e, t| {
-            let (r, f) = solve_f32_checked(solver, s, e, t, max_image_error_rad);
-            fell_back = f;
-            r
-        });
-        (r, fell_back)
-    }
-
-    /// [`crate::quadric::Mirror::reflection_points`] for many world-space targets seen from one
-    /// eye, through the batched solvers ([`batch`]), into `out` (one answer per target,
-    /// overwritten in place: keep `out` from call to call, as a render loop does, and no
-    /// answer is moved whole).
-    pub fn reflection_points_batch_into(
-        &self,
-        solver: Solver,
-        precision: Precision,
-        eye: DVec3,
-        targets: &[Target],
-        out: &mut [Reflection],
-    ) {
-        let m = self.mirror_from_world();
-        let local_eye = m.transform_point3(eye);
-        let surface = self.surface();
-        // Blocks of 64 configurations on the stack.
-        for (block, answers) in targets.chunks(64).zip(out.chunks_mut(64)) {
-            let configs: arrayvec::ArrayVec<(DVec3, Target), 64> = block
-                .iter()
-                .map(|&t| (local_eye, to_frame(&m, t)))
-                .collect();
-            batch::solve_batch_into(solver, precision, &surface, &configs, answers);
-        }
-        for (r, &t) in out.iter_mut().zip(targets) {
-            self.answer_to_world(r, eye, t);
-        }
-    }
-
-    /// Runs `solve` in the mirror frame and maps its answer (points, rings, sensitivities) back
-    /// to world coordinates.
-    fn solve_in_mirror_frame(
-        &self,
-        eye: DVec3,
-        target: Target,
-        solve: impl FnOnce(&Surface<f64>, DVec3, Target) -> Reflection,
-    ) -> Reflection {
-        let m = self.mirror_from_world();
-        let mut r = solve(
-            &self.surface(),
-            m.transform_point3(eye),
-            to_frame(&m, target),
-        );
-        self.answer_to_world(&mut r, eye, target);
-        r
-    }
-
-    /// Maps a mirror-frame answer for the world-space `eye` and `target` back to world
-    /// coordinates (in place).
-    fn answer_to_world(&self, r: &mut Reflection, eye: DVec3, target: Target) {
-        let w = self.world_from_mirror;
-        let target_world = match target {
-            Target::Point(p) => p.length(),
-            Target::Direction(_) => 0.0,
-        };
-        // The identity pose transforms exactly; any other rounds every coordinate once.
-        let rounds = w != glam::DAffine3::IDENTITY;
-        let to_world = |p: &mut ReflectionPoint| {
-            p.point = w.transform_point3(p.point);
-            if rounds {
-                p.sensitivity
-                    .add_pose_rounding(eye.length(), target_world, p.point.length());
-            }
-        };
-        match r {
-            Reflection::Visible(v) => v.iter_mut().for_each(to_world),
-            Reflection::Degenerate(d) => {
-                d.vertices.iter_mut().for_each(to_world);
-                for ring in d.rings.iter_mut() {
-                    ring.center = w.transform_point3(ring.center);
-                    ring.sample = w.transform_point3(ring.sample);
-                    ring.axis = w.transform_vector3(ring.axis);
-                }
-            }
-            Reflection::NotVisible(_) => {}
-        }
     }
 }

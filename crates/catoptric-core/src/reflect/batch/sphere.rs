@@ -5,7 +5,7 @@
 use super::lanes::{flag, lane, select, splat, Mask, F, V};
 use super::{settle_lanes, write_answer, Inputs, Lane, BLOCK, GROUPS, LANES};
 use crate::quadric::Surface;
-use crate::reflect::{Reflection, Target};
+use crate::reflect::{Reflections, Target};
 use arrayvec::ArrayVec;
 use glam::DVec3;
 use wide::{CmpEq, CmpGe, CmpGt, CmpLe, CmpLt};
@@ -153,7 +153,7 @@ impl Newton {
 
 /// The sphere's convex face seen from outside, up to [`BLOCK`] configurations (module docs).
 /// Writes one answer per configuration into `out`.
-pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [&mut Reflection]) {
+pub(super) fn block(s: &Surface<f64>, configs: &[(DVec3, Target)], out: &mut [&mut Reflections]) {
     let n = configs.len();
     debug_assert!(n <= BLOCK);
     // Set-up, LANES at a time (the last chunk padded with its first configuration).

@@ -22,7 +22,7 @@
 //! * Every lane the vector kernels do not settle (the configuration is not the simple one, the
 //!   iteration did not converge within the scalar path's 60 steps, a grazing face test), and every
 //!   other solver, mirror or precision, is solved by the scalar path: a batch returns what
-//!   [`super::solve_reflection_points`] returns for each configuration, up to the last digits of
+//!   [`super::solve`] returns for each configuration, up to the last digits of
 //!   a converged point (tests/batch.rs checks it).
 
 mod candidates;
@@ -34,8 +34,7 @@ pub use candidates::settle_candidates;
 
 use super::condition::Sensitivity;
 use super::{
-    solve_reflection_points, NotVisibleReason, Precision, Reflection, ReflectionPoint, Solver,
-    Target,
+    solve, NotVisibleReason, Options, Precision, ReflectionPoint, Reflections, Solver, Target,
 };
 use crate::quadric::{QuadricKind, Surface};
 use arrayvec::ArrayVec;
@@ -53,35 +52,22 @@ const BLOCK: usize = 64;
 /// square-root latency overlaps the others'.
 const GROUPS: usize = 4;
 
-/// Solves every `(eye, target)` configuration (mirror frame of `surface`) and appends the answers
-/// to `out`, in order: the same answers as [`solve_reflection_points`] one by one.
-pub fn solve_batch(
-    solver: Solver,
-    precision: Precision,
+/// Solves every `(eye, target)` configuration (mirror frame of `surface`) into `out`
+/// (`out.len() == configs.len()`), overwriting each answer in place: the same answers as
+/// [`super::solve`] one by one. What a render loop that re-projects the same vertices every frame
+/// uses (an answer is written without moving the whole [`Reflections`]);
+/// [`crate::quadric::Mirror::reflections_into`] is its world-frame form.
+///
+/// # Panics
+/// If `out` and `configs` differ in length.
+pub fn solve_into(
     surface: &Surface<f64>,
     configs: &[(DVec3, Target)],
-    out: &mut Vec<Reflection>,
-) {
-    let start = out.len();
-    out.resize(
-        start + configs.len(),
-        Reflection::NotVisible(NotVisibleReason::NoConvergence),
-    );
-    solve_batch_into(solver, precision, surface, configs, &mut out[start..]);
-}
-
-/// [`solve_batch`] into existing answers (`out.len() == configs.len()`), overwriting them in
-/// place: what a render loop that re-projects the same vertices every frame uses (an answer is
-/// written without moving the whole [`Reflection`]).
-pub fn solve_batch_into(
-    solver: Solver,
-    precision: Precision,
-    surface: &Surface<f64>,
-    configs: &[(DVec3, Target)],
-    out: &mut [Reflection],
+    options: &Options,
+    out: &mut [Reflections],
 ) {
     assert_eq!(configs.len(), out.len(), "one answer per configuration");
-    let fast_f64 = solver == Solver::Fast && precision == Precision::F64;
+    let fast_f64 = *options == Options::new(Solver::Fast, Precision::F64);
     // The convex face seen from outside, where the fast path applies (one solution at most).
     let convex = fast_f64 && surface.occlusion_impossible();
     if convex && surface.kind == QuadricKind::Sphere {
@@ -89,10 +75,10 @@ pub fn solve_batch_into(
             // Targets the sphere hides from the eye are answered at once (the convex kernel
             // tests its lanes itself); the others are solved together.
             let mut live = ArrayVec::<(DVec3, Target), BLOCK>::new();
-            let mut slots = ArrayVec::<&mut Reflection, BLOCK>::new();
+            let mut slots = ArrayVec::<&mut Reflections, BLOCK>::new();
             for (&config, answer) in block.iter().zip(answers.iter_mut()) {
                 if hidden_by_body(surface, config) {
-                    *answer = Reflection::NotVisible(NotVisibleReason::Behind);
+                    *answer = Reflections::NotVisible(NotVisibleReason::Behind);
                 } else {
                     live.push(config);
                     slots.push(answer);
@@ -108,7 +94,7 @@ pub fn solve_batch_into(
         }
     } else {
         for (&(eye, target), answer) in configs.iter().zip(out) {
-            *answer = solve_reflection_points(solver, precision, surface, eye, target);
+            *answer = solve(surface, eye, target, options);
         }
     }
 }
@@ -132,11 +118,11 @@ fn hidden_by_body(s: &Surface<f64>, (eye, target): (DVec3, Target)) -> bool {
 
 /// Sets `answer` to the single point `p` in place.
 #[inline(always)]
-fn set_single_point(answer: &mut Reflection, p: ReflectionPoint) {
-    if !matches!(answer, Reflection::Visible(_)) {
-        *answer = Reflection::Visible(ArrayVec::new());
+fn set_single_point(answer: &mut Reflections, p: ReflectionPoint) {
+    if !matches!(answer, Reflections::Visible(_)) {
+        *answer = Reflections::Visible(ArrayVec::new());
     }
-    if let Reflection::Visible(v) = answer {
+    if let Reflections::Visible(v) = answer {
         v.clear();
         v.push(p);
     }
@@ -293,17 +279,17 @@ fn write_answer(
     lane: Lane,
     converged: bool,
     iterations: u32,
-    answer: &mut Reflection,
+    answer: &mut Reflections,
 ) {
     match lane {
         Lane::Point(mut pt) if converged => {
             pt.iterations = iterations;
             set_single_point(answer, pt);
         }
-        Lane::NotVisible(reason) if converged => *answer = Reflection::NotVisible(reason),
+        Lane::NotVisible(reason) if converged => *answer = Reflections::NotVisible(reason),
         _ => {
             let (eye, target) = config;
-            *answer = solve_reflection_points(Solver::Fast, Precision::F64, s, eye, target)
+            *answer = solve(s, eye, target, &Options::default())
         }
     }
 }
@@ -365,12 +351,11 @@ mod tests {
                 tried += 1;
                 if hidden_by_body(&s, config) {
                     culled += 1;
-                    let r = solve_reflection_points(
-                        Solver::Reference,
-                        Precision::F64,
+                    let r = solve(
                         &s,
                         eye,
                         Target::Point(p),
+                        &Options::new(Solver::Reference, Precision::F64),
                     );
                     assert!(
                         r.points().is_empty(),

@@ -6,8 +6,8 @@ mod validate;
 
 use super::NotVisibleReason;
 use super::{
-    degenerate, polynomial, quadric_intersection, reference, Candidates, Reflection,
-    ReflectionPoint, Solver, MAX_CANDIDATES, MAX_SOLUTIONS,
+    degenerate, polynomial, quadric_intersection, reference, Candidates, ReflectionPoint,
+    Reflections, Solver, MAX_CANDIDATES, MAX_SOLUTIONS,
 };
 use crate::quadric::{QuadricKind, Surface};
 use crate::real::{angle_between, Real, V3};
@@ -423,7 +423,7 @@ impl<R: Real> Problem<R> {
 
     /// A point P on the mirror itself is its own reflection point (R = P, û_P undefined): it is
     /// visible where c sees its face, inside the extent. `None` when P is not on the mirror.
-    pub fn target_on_mirror(&self) -> Option<Reflection> {
+    pub fn target_on_mirror(&self) -> Option<Reflections> {
         let q = self.target_point()?;
         let nv = self.s.normal(q);
         if self.s.value(q).abs()
@@ -435,15 +435,15 @@ impl<R: Real> Problem<R> {
         }
         let uc = (self.eye - q).normalize();
         if !(self.s.sigma * nv.dot(uc) > R::zero()) {
-            return Some(Reflection::NotVisible(NotVisibleReason::WrongFace));
+            return Some(Reflections::NotVisible(NotVisibleReason::WrongFace));
         }
         if !self.s.in_extent(q, R::zero()) {
-            return Some(Reflection::NotVisible(NotVisibleReason::OutsideExtent));
+            return Some(Reflections::NotVisible(NotVisibleReason::OutsideExtent));
         }
         if !self.occlusion_impossible()
             && self.s.segment_hits_mirror(q, uc, (self.eye - q).length())
         {
-            return Some(Reflection::NotVisible(NotVisibleReason::SelfOccluded));
+            return Some(Reflections::NotVisible(NotVisibleReason::SelfOccluded));
         }
         // R = P: the point moves with P along the surface, and is rounded once.
         let u = unit_roundoff::<R>();
@@ -460,11 +460,11 @@ impl<R: Real> Problem<R> {
                 rounding_unit: u * self.s.scale.f64().max(f64::MIN_POSITIVE),
             },
         });
-        Some(Reflection::Visible(v))
+        Some(Reflections::Visible(v))
     }
 
     /// The driver shared by the candidate-based solvers.
-    pub fn solve_with(&self, solver: Solver, check: &Problem<f64>) -> Reflection {
+    pub fn solve_with(&self, solver: Solver, check: &Problem<f64>) -> Reflections {
         if let Some(r) = self.target_on_mirror() {
             return r;
         }
