@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # Do two catoptric binaries write the same outputs? Renders frames 0-1 of every shipped scene with
 # both renderers (the forward renderer with every output, the reference), and the default report on
-# the toy room (two levels, one repeat), with each binary; then compares every file byte for byte,
-# except frame.json, metrics.json and the report's text, which are compared with their timing
-# values (keys or lines naming ms, seconds or throughput) left out. Exits 1 on any difference.
+# the toy room (two levels, one repeat), with each binary; then compares every file, timing
+# values aside (below). Exits 1 on any difference. SKIP_RUN=1 compares an earlier WORK_DIR again.
 #
 #   bash scripts/same_outputs.sh OLD_BINARY NEW_BINARY [WORK_DIR]
 set -euo pipefail
@@ -18,63 +17,55 @@ run() { # binary out_dir
   for s in $scenes; do
     local name=${s#scenes/}
     name=${name%.toml}
-    "$bin" render "$s" --method forward --frames 0..2 --device cpu --out "$out/$name/forward" > /dev/null
-    "$bin" render "$s" --method reference --frames 0..2 --out "$out/$name/reference" > /dev/null
+    # Frames 0-1, or frame 0 of a scene that has one.
+    local frames=0..2
+    "$bin" render "$s" --method reference --frames $frames --out "$out/$name/reference" > /dev/null 2>&1 || frames=0..1
+    rm -rf "$out/$name/reference"
+    "$bin" render "$s" --method forward --frames $frames --device cpu --out "$out/$name/forward" > /dev/null
+    "$bin" render "$s" --method reference --frames $frames --out "$out/$name/reference" > /dev/null
   done
   "$bin" report --repeats 1 --levels 2,4 --targets 0.5 --path-frames 3 --cpvv-frames 2 --device cpu --out "$out/report" > /dev/null
 }
 
-run "$old" "$work/old"
-run "$new" "$work/new"
+[ "${SKIP_RUN:-0}" = 1 ] || { run "$old" "$work/old"; run "$new" "$work/new"; }
 
-# JSON without timing values: keys that hold times (ms, s, per second) or machine facts dropped.
-strip_json() {
-  python3 - "$1" <<'EOF'
-import json, re, sys
-TIMING = re.compile(r"(ms|_s|seconds|per_s|per_second|time|timings|threads|machine|date|median|worst|speedup|ratio)", re.I)
+# Every file of the old run against the new one: JSON with timing keys left out, CSV with timing
+# columns left out, text with the numbers written with one to three decimals (the report's times,
+# speeds and ratios) masked, the report's plots aside (their axes are times), every other file
+# byte for byte.
+python3 - "$work" <<'PY'
+import csv, json, os, re, sys
+work = sys.argv[1]
+TIMING = re.compile(r"(ms|_s$|seconds|per_s|per_second|time|timings|threads|machine|date|median|worst|speedup|ratio)", re.I)
+SHORT = re.compile(r"[0-9]+\.[0-9]{1,3}(?= ?[^ %0-9]|$)", re.M)
 def clean(v):
     if isinstance(v, dict):
         return {k: clean(x) for k, x in v.items() if not TIMING.search(k)}
     if isinstance(v, list):
         return [clean(x) for x in v]
     return v
-print(json.dumps(clean(json.load(open(sys.argv[1]))), sort_keys=True, indent=1))
-EOF
-}
-
-status=0
-checked=0
-while IFS= read -r f; do
-  rel=${f#"$work/old/"}
-  g="$work/new/$rel"
-  checked=$((checked + 1))
-  if [ ! -e "$g" ]; then
-    echo "only in old: $rel"; status=1; continue
-  fi
-  case "$f" in
-    *.json)
-      if ! diff -q <(strip_json "$f") <(strip_json "$g") > /dev/null; then
-        echo "differs (timings aside): $rel"; status=1
-      fi ;;
-    *.md|*.html|*.csv|*.txt|*.log|*.svg)
-      # Text with timings in it: lines naming a time or a speed-up left out.
-      if ! diff -q <(grep -vE "ms|[0-9] ?s\b|×|speed|time|machine|date|thread" "$f") \
-                   <(grep -vE "ms|[0-9] ?s\b|×|speed|time|machine|date|thread" "$g") > /dev/null; then
-        echo "differs (timing lines aside): $rel"; status=1
-      fi ;;
-    *.png)
-      # Images of timings (the report's plots) aside: every other image byte for byte.
-      case "$rel" in
-        report/*) ;;
-        *) cmp -s "$f" "$g" || { echo "differs: $rel"; status=1; } ;;
-      esac ;;
-    *)
-      cmp -s "$f" "$g" || { echo "differs: $rel"; status=1; } ;;
-  esac
-done < <(find "$work/old" -type f | sort)
-extra=$(cd "$work/new" && find . -type f | sed 's|^\./||' | while read -r r; do [ -e "$work/old/$r" ] || echo "$r"; done)
-if [ -n "$extra" ]; then
-  echo "only in new: $extra"; status=1
-fi
-echo "$checked files compared in $work: $([ $status -eq 0 ] && echo same || echo DIFFERENT)"
-exit $status
+def table(path):
+    rows = list(csv.reader(open(path, newline="")))
+    keep = [k for k, name in enumerate(rows[0] if rows else []) if not TIMING.search(name)]
+    return [[r[k] for k in keep if k < len(r)] for r in rows]
+def same(rel, a, b):
+    if rel.endswith(".json"):
+        return clean(json.load(open(a))) == clean(json.load(open(b)))
+    if rel.endswith(".csv"):
+        return table(a) == table(b)
+    if rel.endswith((".md", ".html", ".txt", ".log", ".svg")):
+        return SHORT.sub("T", open(a).read()) == SHORT.sub("T", open(b).read())
+    if rel.endswith(".png") and rel.startswith("report/"):
+        return True
+    return open(a, "rb").read() == open(b, "rb").read()
+old, new = os.path.join(work, "old"), os.path.join(work, "new")
+def files(root):
+    return sorted(os.path.relpath(os.path.join(d, f), root) for d, _, fs in os.walk(root) for f in fs)
+a, b = files(old), files(new)
+bad = [f"only in old: {r}" for r in sorted(set(a) - set(b))]
+bad += [f"only in new: {r}" for r in sorted(set(b) - set(a))]
+bad += [f"differs: {r}" for r in a if r in b and not same(r, os.path.join(old, r), os.path.join(new, r))]
+print("\n".join(bad))
+print(f"{len(a)} files compared in {work}: {'DIFFERENT' if bad else 'same'}")
+sys.exit(1 if bad else 0)
+PY

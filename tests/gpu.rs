@@ -3,6 +3,7 @@
 //!
 //! Without an adapter the GPU tests say so and pass, unless `CATOPTRIC_REQUIRE_GPU=1` (CI sets
 //! it: there they must run); each skipped test says SKIPPED on the test command's output.
+#![cfg(feature = "gpu")]
 
 mod common;
 

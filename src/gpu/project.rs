@@ -9,10 +9,17 @@
 //! does not cover (a concave face, a face seen from inside) is refused whole by
 //! [`Projector::supports`].
 
+#[cfg(feature = "gpu")]
 use super::{Context, GpuError, GpuPrecision};
+#[cfg(feature = "gpu")]
 use crate::quadric::{Mirror, QuadricKind};
+#[cfg(feature = "gpu")]
 use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
+
+#[cfg(not(feature = "gpu"))]
+pub use super::absent::Projector;
+#[cfg(feature = "gpu")]
 use std::time::Instant;
 
 /// Newton steps in double-f32 after the f32 solve (refined mode). Each multiplies the error by
@@ -20,10 +27,12 @@ use std::time::Instant;
 /// mirror's size) below 1e-12.
 pub const REFINE_STEPS: u32 = 2;
 
+#[cfg(feature = "gpu")]
 /// The f32 law tolerance's base (rad), as the CPU solvers' f32 validation
 /// ([`crate::reflect`]'s `law_tolerance`).
 const LAW_TOLERANCE_F32: f32 = 2e-3;
 
+#[cfg(feature = "gpu")]
 /// Threads per workgroup (`@workgroup_size` in the shader).
 const WORKGROUP: u32 = 64;
 
@@ -93,6 +102,7 @@ pub struct GpuProjection {
     pub readback_s: f64,
 }
 
+#[cfg(feature = "gpu")]
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Params {
@@ -106,6 +116,7 @@ struct Params {
     misc: [u32; 4],
 }
 
+#[cfg(feature = "gpu")]
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Point {
@@ -119,17 +130,20 @@ pub fn split(x: f64) -> (f32, f32) {
     (hi, (x - hi as f64) as f32)
 }
 
+#[cfg(feature = "gpu")]
 fn split3(v: DVec3, w: f32) -> ([f32; 4], [f32; 4]) {
     let (x, y, z) = (split(v.x), split(v.y), split(v.z));
     ([x.0, y.0, z.0, w], [x.1, y.1, z.1, 0.0])
 }
 
+#[cfg(feature = "gpu")]
 /// The compiled kernel.
 pub struct Projector {
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
 }
 
+#[cfg(feature = "gpu")]
 impl Projector {
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);

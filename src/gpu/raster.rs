@@ -6,19 +6,27 @@
 //! (`Less`); the painter's mode draws in order and the last triangle wins (`Always`: Vulkan
 //! writes a pixel's fragments in primitive order).
 
+#[cfg(feature = "gpu")]
 use super::{Context, GpuError};
+#[cfg(feature = "gpu")]
 use bytemuck::{Pod, Zeroable};
+
+#[cfg(not(feature = "gpu"))]
+pub use super::absent::Rasterizer;
+#[cfg(feature = "gpu")]
 use std::time::Instant;
 
 /// One vertex as the GPU draws it: screen x, y (px, y down), view depth, test depth; and its
 /// triangle.
 #[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default)]
+#[cfg_attr(feature = "gpu", derive(Pod, Zeroable))]
 pub struct RasterVertex {
     pub screen_depth: [f32; 4],
     pub tri: u32,
 }
 
+#[cfg(feature = "gpu")]
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Params {
@@ -40,6 +48,7 @@ pub struct Visibility {
     pub wall_s: f64,
 }
 
+#[cfg(feature = "gpu")]
 /// The compiled render pipelines (nearest wins; last wins).
 pub struct Rasterizer {
     nearest: wgpu::RenderPipeline,
@@ -47,10 +56,14 @@ pub struct Rasterizer {
     layout: wgpu::BindGroupLayout,
 }
 
+#[cfg(feature = "gpu")]
 const TRI_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
+#[cfg(feature = "gpu")]
 const DEPTH_OUT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+#[cfg(feature = "gpu")]
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+#[cfg(feature = "gpu")]
 impl Rasterizer {
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);

@@ -26,6 +26,8 @@
 pub mod hud;
 pub mod script;
 pub mod window;
+#[cfg(feature = "viewer")]
+mod windowed;
 
 use crate::compare::{compare_frames, Stats};
 use crate::forward::{ForwardParams, ForwardRenderer, Occlusion};

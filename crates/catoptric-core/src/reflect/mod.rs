@@ -56,7 +56,8 @@ pub enum Target {
 /// One reflection point with its quality figures.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ReflectionPoint {
-    /// R in the mirror frame.
+    /// R, in the frame the eye and the target were given in: the mirror frame for [`solve`],
+    /// the world frame for [`crate::quadric::Mirror::reflections`].
     pub point: DVec3,
     /// The signed law-of-reflection residual ∠(û_P, r̂) in radians, evaluated in f64 at `point`
     /// (also for f32 solves: that is the error an f32 solver really makes).
