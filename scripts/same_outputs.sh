@@ -29,9 +29,10 @@ run() { # binary out_dir
 
 [ "${SKIP_RUN:-0}" = 1 ] || { run "$old" "$work/old"; run "$new" "$work/new"; }
 
-# Every file of the old run against the new one: JSON with timing keys left out, CSV with timing
-# columns left out, text with the numbers written with one to three decimals (the report's times,
-# speeds and ratios) masked, the report's plots aside (their axes are times), every other file
+# Every file of the old run against the new one: JSON with timing values left out (its keys, in
+# order, compared too); CSV with timing columns left out; text with the numbers written with one
+# to three decimals (the report's times, speeds and ratios) masked and the lines saying which
+# method is fastest left out; the report's plots aside (their axes are times); every other file
 # byte for byte.
 python3 - "$work" <<'PY'
 import csv, json, os, re, sys
@@ -44,17 +45,29 @@ def clean(v):
     if isinstance(v, list):
         return [clean(x) for x in v]
     return v
+def shape(v):
+    # Every key, in order, with the values left out: timing keys must stay the same too.
+    if isinstance(v, dict):
+        return [(k, shape(x)) for k, x in v.items()]
+    if isinstance(v, list):
+        return [shape(x) for x in v]
+    return None
 def table(path):
     rows = list(csv.reader(open(path, newline="")))
     keep = [k for k, name in enumerate(rows[0] if rows else []) if not TIMING.search(name)]
     return [[r[k] for k in keep if k < len(r)] for r in rows]
+def text(path):
+    # Which method is fastest is a timing too: those lines are left out.
+    lines = [l for l in open(path).read().split("\n") if "fastest" not in l]
+    return SHORT.sub("T", "\n".join(lines))
 def same(rel, a, b):
     if rel.endswith(".json"):
-        return clean(json.load(open(a))) == clean(json.load(open(b)))
+        x, y = json.load(open(a)), json.load(open(b))
+        return clean(x) == clean(y) and shape(x) == shape(y)
     if rel.endswith(".csv"):
         return table(a) == table(b)
     if rel.endswith((".md", ".html", ".txt", ".log", ".svg")):
-        return SHORT.sub("T", open(a).read()) == SHORT.sub("T", open(b).read())
+        return text(a) == text(b)
     if rel.endswith(".png") and rel.startswith("report/"):
         return True
     return open(a, "rb").read() == open(b, "rb").read()

@@ -506,10 +506,10 @@ pub fn bench_forward(
             0
         };
         r.render_into(frame, &mut f);
-        refl.push(f.timings["reflection_update"]);
-        total.push(f.timings["total"]);
-        for (name, t) in &f.timings {
-            stages.entry(name.clone()).or_default().push(*t);
+        refl.push(f.stats.forward().timings.reflection_update);
+        total.push(f.stats.forward().timings.total);
+        for (name, t) in f.stats.timings() {
+            stages.entry(name.to_string()).or_default().push(t);
         }
     }
     let frame = crate::compare::Timing::of(&total);
@@ -574,11 +574,11 @@ pub fn bench_reference(
     let (mut update, mut trace, mut frame) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
         r.render_into(0, &mut f);
-        update.push(f.timings["bvh_update"]);
-        trace.push(f.timings["trace"]);
-        frame.push(f.timings["bvh_update"] + f.timings["trace"]);
+        update.push(f.stats.trace().timings.bvh_update);
+        trace.push(f.stats.trace().timings.trace);
+        frame.push(f.stats.trace().timings.bvh_update + f.stats.trace().timings.trace);
     }
-    let rays = f.counters["rays"];
+    let rays = f.stats.trace().counters.rays;
     let trace = crate::compare::Timing::of(&trace);
     ReferenceBench {
         scene: s.name.clone(),

@@ -186,24 +186,29 @@ fn gpu_frames_match_cpu_frames() {
                 cpu.len()
             );
             let gpu_p95 = p95(&gpu);
-            let fallback = gpu.counters["gpu_vertices_cpu_fallback"];
+            let fallback = gpu
+                .stats
+                .forward()
+                .counters
+                .gpu
+                .map_or(0, |g| g.vertices_cpu_fallback());
             eprintln!(
                 "{name} {precision:?}: object id equal on {:.3} % of {} mirror px; p95 cpu {cpu_p95:.4} gpu {gpu_p95:.4} px; {fallback} of {} vertices on the CPU",
                 100.0 * share,
                 mirror.len(),
-                gpu.counters["vertices_projected"],
+                gpu.stats.forward().counters.vertices_projected,
             );
             assert!(share >= 0.995, "{name} {precision:?}: {share}");
             assert!((gpu_p95 - cpu_p95).abs() <= 0.05, "{name} {precision:?}");
             if name.contains("concave") {
-                assert_eq!(fallback, gpu.counters["vertices_projected"]);
-                assert!(!gpu.timings.contains_key("project_gpu"));
+                assert_eq!(fallback, gpu.stats.forward().counters.vertices_projected);
+                assert!(gpu.stats.forward().timings.project_gpu.is_none());
             } else {
                 // Near grazing the root the kernel converges to can lie past the horizon
                 // (`gpu_unsettled_wrong_face`): the CPU's general rules decide there.
                 let most = if name.contains("grazing") { 10 } else { 50 };
                 assert!(
-                    fallback * most <= gpu.counters["vertices_projected"],
+                    fallback * most <= gpu.stats.forward().counters.vertices_projected,
                     "{name}: {fallback} on the CPU"
                 );
             }

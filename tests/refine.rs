@@ -221,12 +221,16 @@ fn refinement_follows_the_camera_path() {
         let reference = render_reference(&s, frame, &TraceParams::default());
         let (c, _) =
             catoptric::compare::compare_frames(&s.mirror, &s.camera_at(frame), &f, &reference);
-        let n = f.counters["vertices"];
-        assert_eq!(f.counters["refine_refreshed"], 1, "frame {frame}");
+        let n = f.stats.forward().counters.vertices;
+        assert_eq!(
+            f.stats.forward().counters.refine.map_or(0, |r| r.refreshed),
+            1,
+            "frame {frame}"
+        );
         eprintln!(
             "frame {frame}: {n} vertices, p95 {:.3} px, refinement {:.1} ms",
             c.displacement_px.p95,
-            1e3 * f.timings["refine"]
+            1e3 * f.stats.forward().timings.refine.unwrap_or(0.0)
         );
         assert!(
             c.displacement_px.p95 <= target + 0.1,
@@ -326,7 +330,7 @@ fn the_error_rule_meets_its_bound_on_every_shipped_scene() {
                     n[4 + (rim == 1 || outline(k)) as usize] += 1;
                 }
             }
-            (c, n, frame.counters["vertices"])
+            (c, n, frame.stats.forward().counters.vertices)
         };
         let ((e, en, ev), (d, dn, dv)) = (compare(&error), compare(&distance));
         eprintln!(
@@ -412,11 +416,19 @@ fn refinement_finds_a_reflection_between_the_lattice_points() {
             catoptric::compare::compare_frames(&s.mirror, &s.camera_at(0), &frame, &reference);
         eprintln!(
             "level {level}, target {target} px: p95 {:.3} px, cracks {} of {} mirror px, {} vertices",
-            c.displacement_px.p95, c.cracks, c.mirror_pixels, frame.counters["vertices"]
+            c.displacement_px.p95, c.cracks, c.mirror_pixels, frame.stats.forward().counters.vertices
         );
         assert!(c.displacement_px.p95 <= 2.0 * target, "{c:?}");
         assert!(c.cracks <= 2, "{c:?}");
-        assert_eq!(frame.counters["refine_capped"], 0);
+        assert_eq!(
+            frame
+                .stats
+                .forward()
+                .counters
+                .refine
+                .map_or(0, |r| r.capped),
+            0
+        );
     }
 }
 
@@ -477,8 +489,8 @@ fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
             eprintln!(
                 "{} frame {frame}: vertices {} / {}, p95 {p95:.3} / {p95_scratch:.3} px, cracks {:.3} / {:.3} % (followed / from scratch)",
                 s.name,
-                fa.counters["vertices"],
-                scratch.counters["vertices"],
+                fa.stats.forward().counters.vertices,
+                scratch.stats.forward().counters.vertices,
                 100.0 * cracks,
                 100.0 * cracks_scratch
             );

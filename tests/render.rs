@@ -229,12 +229,15 @@ fn undeclared_effects_cost_nothing() {
     let without = render_reference(&scene(&light(false)), 0, &TraceParams::default());
     let with = render_reference(&scene(&light(true)), 0, &TraceParams::default());
     let unlit = render_reference(&scene(&base), 0, &TraceParams::default());
-    assert_eq!(without.counters["shadow_rays"], 0);
-    assert_eq!(without.counters["rays"], unlit.counters["rays"]);
-    assert!(with.counters["shadow_rays"] > 1000);
+    assert_eq!(without.stats.trace().counters.shadow_rays, 0);
+    assert_eq!(
+        without.stats.trace().counters.rays,
+        unlit.stats.trace().counters.rays
+    );
+    assert!(with.stats.trace().counters.shadow_rays > 1000);
     let s = scene(&light(false));
     let mut fwd = ForwardRenderer::new(&s, ForwardParams::default()).unwrap();
-    assert_eq!(fwd.render(0).counters["shadow_rays"], 0);
+    assert_eq!(fwd.render(0).stats.forward().counters.shadow_rays, 0);
 }
 
 #[test]
@@ -289,7 +292,10 @@ fn the_real_time_rgb_pass_matches_the_analysis_pass() {
                 "{name} frame {frame}: {:.4} % of pixels differ (worst {worst})",
                 100.0 * share
             );
-            assert_eq!(a.counters["triangles_drawn"], b.counters["triangles_drawn"]);
+            assert_eq!(
+                a.stats.forward().counters.triangles_drawn,
+                b.stats.forward().counters.triangles_drawn
+            );
         }
     }
 }
@@ -439,10 +445,11 @@ fn the_reference_along_every_shipped_path_equals_a_whole_rebuild() {
                 panic!("{}, frame {frame}: {e}", path.display());
             }
             assert_eq!(
-                along.timings["bvh_build"], build,
+                along.stats.trace().timings.bvh_build,
+                build,
                 "the static part is built once"
             );
-            moving += (along.timings["bvh_update"] > 0.0) as u32;
+            moving += (along.stats.trace().timings.bvh_update > 0.0) as u32;
         }
     }
     // The toy room's spinning top and the particles move: their parts were rebuilt.

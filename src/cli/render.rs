@@ -159,7 +159,7 @@ pub fn render(a: RenderArgs) -> CmdResult {
                 r.render_into(frame, &mut f);
                 if frame >= f0 {
                     write(frame, &f)?;
-                    bar.set_message(format!("{:.1} ms", 1e3 * f.timings["total"]));
+                    bar.set_message(format!("{:.1} ms", 1e3 * f.stats.forward().timings.total));
                     bar.inc(1);
                 }
             }
@@ -174,7 +174,7 @@ pub fn render(a: RenderArgs) -> CmdResult {
                 write(frame, &f)?;
                 bar.set_message(format!(
                     "{:.1} Mrays/s",
-                    f.counters["rays_per_s"] as f64 / 1e6
+                    f.stats.trace().counters.rays_per_s as f64 / 1e6
                 ));
                 bar.inc(1);
             }

@@ -45,7 +45,9 @@ mod render;
 mod rim;
 mod visibility;
 
-use crate::frame::{Frame, Outputs, PixelSample, NONE};
+use crate::frame::{
+    ForwardStats, Frame, FrameStats, GpuCounters, Outputs, PixelSample, RefineCounters, NONE,
+};
 use crate::gpu::{Device, GpuError};
 use crate::parallel::{map_into, map_into_indexed, map_spinning, with_team};
 use crate::quadric::{MirrorHit, WorldMirror};

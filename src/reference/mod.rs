@@ -11,7 +11,7 @@
 //! f32; every candidate triangle is then intersected in f64 with the watertight test of Woop,
 //! Benthin and Wald (JCGT 2013) \[WBW13\], so that rays through shared edges never slip through.
 
-use crate::frame::{Frame, PixelSample, NONE};
+use crate::frame::{Frame, FrameStats, PixelSample, TraceCounters, TraceStats, TraceTimings, NONE};
 pub use crate::quadric::MirrorHit;
 use crate::quadric::{Mirror, WorldMirror};
 use crate::reflect::Options;
@@ -566,7 +566,9 @@ impl<'a> ReferenceRenderer<'a> {
         let cam = self.scene.camera_at(frame);
         let shader = self.shader();
         render_into(self.scene, &cam, &self.bvh, &shader, &self.params, out);
-        out.timings.insert("bvh_update".into(), update);
+        if let FrameStats::Trace(t) = &mut out.stats {
+            t.timings.bvh_update = update;
+        }
     }
 
     /// The seconds that tracing only the pixels `mirror` marks takes at `frame` (placed by the
@@ -701,8 +703,7 @@ pub fn render_into(
         "frame size"
     );
     frame.camera = Some(*cam);
-    frame.timings.clear();
-    frame.counters.clear();
+    frame.stats = FrameStats::None;
     let start = Instant::now();
     let gen = cam.rays();
     let (mut rays, second): (u64, u64) = frame
@@ -712,18 +713,22 @@ pub fn render_into(
         .shadow_rays
         .load(std::sync::atomic::Ordering::Relaxed);
     rays += shadow;
-    frame.counters.insert("shadow_rays".into(), shadow);
     let trace = start.elapsed().as_secs_f64();
-    frame.timings.insert("bvh_build".into(), bvh.build_time_s);
-    frame.timings.insert("trace".into(), trace);
-    frame.counters.insert("rays".into(), rays);
-    frame
-        .counters
-        .insert("triangles".into(), bvh.triangle_count() as u64);
-    frame.counters.insert("second_bounce".into(), second);
-    frame
-        .counters
-        .insert("rays_per_s".into(), (rays as f64 / trace.max(1e-9)) as u64);
+    frame.stats = FrameStats::Trace(TraceStats {
+        timings: TraceTimings {
+            bvh_build: bvh.build_time_s,
+            // A prebuilt BVH: nothing updated for this frame ([`ReferenceRenderer`] sets it).
+            bvh_update: 0.0,
+            trace,
+        },
+        counters: TraceCounters {
+            rays,
+            rays_per_s: (rays as f64 / trace.max(1e-9)) as u64,
+            second_bounce: second,
+            shadow_rays: shadow,
+            triangles: bvh.triangle_count() as u64,
+        },
+    });
 }
 
 /// Per-vertex ground truth: the exact image positions `(px, py)` of the reflections of the world

@@ -261,8 +261,8 @@ fn timed_forward<'a>(
     let mut f = r.render(0);
     for _ in 0..repeats.max(1) {
         r.render_into(0, &mut f);
-        total.push(f.timings["total"]);
-        refl.push(f.timings["reflection_update"]);
+        total.push(f.stats.forward().timings.total);
+        refl.push(f.stats.forward().timings.reflection_update);
     }
     Ok((f, Timing::of(&total), Timing::of(&refl), r))
 }
@@ -270,7 +270,7 @@ fn timed_forward<'a>(
 /// The reference's per-frame time: the update of its BVH's moving part (0 when nothing moves)
 /// and the trace; the static part's one-off build is not a frame's.
 fn reference_frame_time(f: &Frame) -> f64 {
-    f.timings["bvh_update"] + f.timings["trace"]
+    f.stats.trace().timings.bvh_update + f.stats.trace().timings.trace
 }
 
 /// Least-squares slope of `ln y` against `ln x`.
@@ -356,8 +356,13 @@ pub fn analyze(
     let used: Vec<Vec<_>> = picks.iter().map(|&k| r32.solutions[k].to_vec()).collect();
     let predicted: Vec<f32> = picks.iter().map(|&k| r32.vertex_error_px[k]).collect();
     let vertices_f32 = compare_vertices(mirror, &cam, &points, &used, &predicted);
-    let f32_fallback_share = f32_frame.counters["vertices_f64_fallback"] as f64
-        / f32_frame.counters["vertices_projected"].max(1) as f64;
+    let f32_fallback_share = f32_frame
+        .stats
+        .forward()
+        .counters
+        .vertices_f64_fallback
+        .unwrap_or(0) as f64
+        / f32_frame.stats.forward().counters.vertices_projected.max(1) as f64;
     drop(r32);
     let virtual_vertices = r.mesh.vertex_count();
     let cpvv_vertices = r.mesh.cpvv_count();
@@ -372,8 +377,8 @@ pub fn analyze(
         Ok(LevelRow {
             base_level: s.tessellation.base_level,
             target_px: s.tessellation.error_target(),
-            vertices: f.counters["vertices"],
-            triangles_drawn: f.counters["triangles_drawn"],
+            vertices: f.stats.forward().counters.vertices,
+            triangles_drawn: f.stats.forward().counters.triangles_drawn,
             displacement_px: c.displacement_px,
             crack_fraction: c.crack_fraction,
             object_mismatch_fraction: c.object_mismatch_fraction,
@@ -466,10 +471,10 @@ pub fn analyze(
                 crack_fraction_full: cf.crack_fraction,
                 displacement_p95_cpvv: co.displacement_px.p95,
                 displacement_p95_full: cf.displacement_px.p95,
-                project_time_cpvv_s: fo.timings["project"],
-                project_time_full_s: ff.timings["project"],
-                frame_time_cpvv_s: fo.timings["total"],
-                frame_time_full_s: ff.timings["total"],
+                project_time_cpvv_s: fo.stats.forward().timings.project,
+                project_time_full_s: ff.stats.forward().timings.project,
+                frame_time_cpvv_s: fo.stats.forward().timings.total,
+                frame_time_full_s: ff.stats.forward().timings.total,
             });
         }
     }
@@ -578,8 +583,12 @@ pub fn analyze(
                         method: "forward-gpu".into(),
                         setting: format!(
                             "{label}, {what}, exact occlusion ({} of {} vertices on the CPU)",
-                            f.counters["gpu_vertices_cpu_fallback"],
-                            f.counters["vertices_projected"]
+                            f.stats
+                                .forward()
+                                .counters
+                                .gpu
+                                .map_or(0, |g| g.vertices_cpu_fallback()),
+                            f.stats.forward().counters.vertices_projected
                         ),
                         displacement_px_p95: c.displacement_px.p95,
                         frame_time: ft,
@@ -689,8 +698,9 @@ pub fn analyze(
         reference_time,
         reference_spp_time: Timing::of(&spp_times),
         reference_spp: opts.spp,
-        bvh_build_s: reference.timings["bvh_build"],
-        rays_per_s: reference.counters["rays"] as f64 / reference.timings["trace"].max(1e-12),
+        bvh_build_s: reference.stats.trace().timings.bvh_build,
+        rays_per_s: reference.stats.trace().counters.rays as f64
+            / reference.stats.trace().timings.trace.max(1e-12),
         speedup_frame_at_half_px,
         speedup_reflection_at_half_px,
         threads: rayon::current_num_threads(),

@@ -110,12 +110,12 @@ pub fn timed_frames(frames: u32, limit: Option<u32>) -> Vec<u32> {
 fn reference_path(scene: &Scene, frames: &[u32]) -> (Vec<Frame>, PathRow, f64) {
     let mut r = ReferenceRenderer::new(scene, 0, TraceParams::default());
     let mut warm = r.render(0);
-    let build = warm.timings["bvh_build"];
+    let build = warm.stats.trace().timings.bvh_build;
     let (mut whole, mut part, mut out) = (Vec::new(), Vec::new(), Vec::new());
     for &f in frames {
         r.render_into(f, &mut warm);
-        let update = warm.timings["bvh_update"];
-        whole.push(update + warm.timings["trace"]);
+        let update = warm.stats.trace().timings.bvh_update;
+        whole.push(update + warm.stats.trace().timings.trace);
         part.push(update + r.mirror_part_time(f, &warm.mirror));
         out.push(warm.clone());
     }
@@ -151,14 +151,14 @@ fn forward_path(
     let (mut p95, mut cracks, mut vertices) = (0.0f64, 0.0f64, Vec::new());
     for (&frame, rf) in frames.iter().zip(reference) {
         r.render_into(frame, &mut f);
-        let refine = f.timings.get("refine").copied();
-        t[0].push(f.timings["total"]);
-        t[1].push(f.timings["reflection_update"]);
-        t[2].push(f.timings["project"] - refine.unwrap_or(0.0));
+        let refine = f.stats.forward().timings.refine;
+        t[0].push(f.stats.forward().timings.total);
+        t[1].push(f.stats.forward().timings.reflection_update);
+        t[2].push(f.stats.forward().timings.project - refine.unwrap_or(0.0));
         if let Some(x) = refine {
             t[3].push(x);
         }
-        vertices.push(f.counters["vertices"] as f64);
+        vertices.push(f.stats.forward().counters.vertices as f64);
         let cam = s.scene.camera_at(frame);
         let (frame_p95, frame_cracks) = path_errors(&s.scene.mirror, &cam, &f, rf);
         p95 = p95.max(frame_p95);

@@ -295,11 +295,11 @@ fn measure(
         let mut r = ForwardRenderer::new(&s, params)?;
         for frame in 0..n {
             let f = r.render(frame);
-            total.push(f.timings["total"]);
-            refl.push(f.timings["reflection_update"]);
-            proj.push(f.timings["project"]);
+            total.push(f.stats.forward().timings.total);
+            refl.push(f.stats.forward().timings.reflection_update);
+            proj.push(f.stats.forward().timings.project);
             if rep == 0 {
-                vertices = f.counters["vertices"];
+                vertices = f.stats.forward().counters.vertices;
                 let reference = references
                     .entry(frame)
                     .or_insert_with(|| render_reference(scene, frame, &TraceParams::default()));

@@ -564,8 +564,8 @@ impl Viewer {
     /// Counts [`Viewer::version`] up when the frame just rendered shows something new.
     fn track_version(&mut self) {
         let state = (self.camera, self.frame, self.settings);
-        let c = &self.current.counters;
-        let all = c["vertices_projected"] >= c["vertices"];
+        let c = &self.current.stats.forward().counters;
+        let all = c.vertices_projected >= c.vertices;
         if self.seen != Some(state) {
             self.seen = Some(state);
             self.version += 1;
@@ -629,11 +629,11 @@ impl Viewer {
         self.compose();
         let f = &self.current;
         let stats = TickStats {
-            frame_ms: 1e3 * f.timings["total"],
-            reflection_ms: 1e3 * f.timings["reflection_update"],
+            frame_ms: 1e3 * f.stats.forward().timings.total,
+            reflection_ms: 1e3 * f.stats.forward().timings.reflection_update,
             tick_ms: 0.0,
-            vertices: f.counters["vertices"],
-            projected: f.counters["vertices_projected"],
+            vertices: f.stats.forward().counters.vertices,
+            projected: f.stats.forward().counters.vertices_projected,
             overlay_pending: pending,
         };
         if self.hud < 2 {

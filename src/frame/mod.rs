@@ -14,6 +14,12 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+mod stats;
+pub use stats::{
+    ForwardCounters, ForwardStats, ForwardTimings, FrameStats, GpuCounters, RefineCounters,
+    TraceCounters, TraceStats, TraceTimings,
+};
+
 /// Which per-pixel outputs a [`Frame`] holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -47,9 +53,8 @@ pub struct Frame {
     /// [`crate::reflect::condition`]); NaN where no solver was involved (direct view,
     /// environment, the ray-traced reference).
     pub predicted_error_px: Vec<f32>,
-    /// Seconds per stage.
-    pub timings: BTreeMap<String, f64>,
-    pub counters: BTreeMap<String, u64>,
+    /// What the renderer measured ([`FrameStats`]).
+    pub stats: FrameStats,
     /// The camera the frame was rendered from (written into `frame.json`, read back by
     /// `render --camera-from`).
     pub camera: Option<crate::scene::Camera>,
@@ -89,8 +94,7 @@ impl Frame {
             source: vec![NONE; m],
             reflection: vec![NONE; m],
             predicted_error_px: vec![f32::NAN; m],
-            timings: BTreeMap::new(),
-            counters: BTreeMap::new(),
+            stats: FrameStats::None,
             camera: None,
         }
     }
@@ -247,15 +251,15 @@ impl Frame {
     /// `frame.json`: size, outputs, mirror pixels, timings and counters.
     fn write_meta(&self, dir: &Path) -> std::io::Result<()> {
         #[derive(Serialize)]
-        struct Meta<'a> {
+        struct Meta {
             width: u32,
             height: u32,
             outputs: Outputs,
             /// Not kept by an RGB-only frame (it has no mask).
             #[serde(skip_serializing_if = "Option::is_none")]
             mirror_pixels: Option<usize>,
-            timings_s: &'a BTreeMap<String, f64>,
-            counters: &'a BTreeMap<String, u64>,
+            timings_s: BTreeMap<&'static str, f64>,
+            counters: BTreeMap<&'static str, u64>,
             #[serde(skip_serializing_if = "Option::is_none")]
             camera: Option<crate::scene::Camera>,
         }
@@ -264,8 +268,8 @@ impl Frame {
             height: self.height,
             outputs: self.outputs,
             mirror_pixels: (self.outputs == Outputs::All).then(|| self.mirror_pixels()),
-            timings_s: &self.timings,
-            counters: &self.counters,
+            timings_s: self.stats.timings(),
+            counters: self.stats.counters(),
             camera: self.camera,
         };
         let json = serde_json::to_vec_pretty(&meta).map_err(std::io::Error::other)?;
