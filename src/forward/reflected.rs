@@ -738,3 +738,54 @@ pub(super) fn reflected_vertex(
         error_px,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_skirt_is_the_chain_moved_away_from_the_fan_corner_by_its_width() {
+        // A chain along y = 10 (screen px), the fan's corner below it at y = 0: the copies lie
+        // CONTOUR_SKIRT_PX further down the screen's +y, the band is two triangles a link.
+        let mut verts: Vec<RasterVertex> = (0..3)
+            .map(|k| RasterVertex {
+                screen: DVec2::new(10.0 * k as f64, 10.0),
+                object: 7,
+                ..Default::default()
+            })
+            .collect();
+        let mut tris = Vec::new();
+        skirt(
+            &[0, 1, 2],
+            DVec2::new(10.0, 0.0),
+            (3, SMOOTH),
+            &mut verts,
+            &mut tris,
+        );
+        assert_eq!(verts.len(), 6);
+        for k in 0..3 {
+            let (v, copy) = (verts[k], verts[3 + k]);
+            assert_eq!(copy.screen, v.screen + DVec2::new(0.0, CONTOUR_SKIRT_PX));
+            assert_eq!(copy.object, 7);
+        }
+        let v: Vec<[u32; 3]> = tris.iter().map(|t| t.v).collect();
+        assert_eq!(v, vec![[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]]);
+        assert!(tris.iter().all(|t| t.rank == 3 && t.flat == SMOOTH));
+    }
+
+    #[test]
+    fn a_contour_cut_is_found_by_its_edge() {
+        let cut = |t: f64| rim::Cut {
+            t,
+            point: DVec3::splat(t),
+        };
+        let c = ContourCuts {
+            edges: vec![(0, 4), (2, 1), (3, 9)],
+            cuts: vec![cut(0.1), cut(0.2), cut(0.3)],
+            vertex: vec![10, 11, 12],
+        };
+        let (found, v) = c.of(2, 1);
+        assert_eq!((found.t, v), (0.2, 11));
+        assert_eq!(c.of(3, 9).1, 12);
+    }
+}
