@@ -32,8 +32,8 @@ run() { # binary out_dir
 # Every file of the old run against the new one: JSON with timing values left out (its keys, in
 # order, compared too); CSV with timing columns left out; text with the numbers written with one
 # to three decimals (the report's times, speeds and ratios) masked and the lines saying which
-# method is fastest left out; the report's plots aside (their axes are times); every other file
-# byte for byte.
+# method is fastest left out; the report's two plots of times (pareto.png, cpvv_speed.png) aside;
+# every other file byte for byte.
 python3 - "$work" <<'PY'
 import csv, json, os, re, sys
 work = sys.argv[1]
@@ -68,7 +68,7 @@ def same(rel, a, b):
         return table(a) == table(b)
     if rel.endswith((".md", ".html", ".txt", ".log", ".svg")):
         return text(a) == text(b)
-    if rel.endswith(".png") and rel.startswith("report/"):
+    if rel.endswith(("pareto.png", "cpvv_speed.png")) and rel.startswith("report/"):
         return True
     return open(a, "rb").read() == open(b, "rb").read()
 old, new = os.path.join(work, "old"), os.path.join(work, "new")

@@ -30,92 +30,25 @@ pub fn check(path: &std::path::Path, json: bool) -> CmdResult {
 }
 
 pub fn render(a: RenderArgs) -> CmdResult {
-    use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
-    let input = CliError::Input;
-    let mut scene = load_scene(&a.scene).map_err(|e| input(e.into()))?;
-    if a.unlit {
-        scene.lights.clear();
-    }
-    if let Some(level) = a.base_level {
-        scene = scene.with_base_level(level);
-    }
-    if let Some(rule) = a.rule {
-        scene.tessellation.rule = match rule {
-            RuleArg::Distance => catoptric::tessellate::Rule::Distance,
-            RuleArg::Error => catoptric::tessellate::Rule::Error,
-        };
-    }
-    if let Some(path) = &a.camera_from {
-        scene.camera = camera_from(path)?;
-        scene.camera_path = catoptric::scene::CameraPath::Static;
-    }
+    let scene = scene_to_render(&a)?;
     let (f0, f1) = a.frames.unwrap_or((0, scene.frames));
     if f1 > scene.frames {
-        return Err(input(anyhow::anyhow!(
+        return Err(CliError::Input(anyhow::anyhow!(
             "--frames {f0}..{f1}: the scene has {} frames",
             scene.frames
         )));
     }
-    // Each option belongs to one method: one given for the other is refused, not ignored.
-    let forward_only = [
-        ("--cpvv", a.cpvv.is_some()),
-        ("--occlusion", a.occlusion.is_some()),
-        ("--solver", a.solver.is_some()),
-        ("--precision", a.precision.is_some()),
-        ("--outputs", a.outputs.is_some()),
-        ("--device", a.device.is_some()),
-        ("--base-level", a.base_level.is_some()),
-        ("--rule", a.rule.is_some()),
-    ];
-    let reference_only = [("--spp", a.spp.is_some()), ("--seed", a.seed.is_some())];
-    let (other, not_here) = match a.method {
-        MethodArg::Forward => ("reference", &reference_only[..]),
-        MethodArg::Reference => ("forward", &forward_only[..]),
-    };
-    if let Some((flag, _)) = not_here.iter().find(|(_, given)| *given) {
-        return Err(input(anyhow::anyhow!(
-            "{flag} applies to --method {other} only"
-        )));
-    }
-    // The device first: the GPU path's buffers count in the memory budget.
-    let device = match a.method {
-        MethodArg::Forward => {
-            let (device, note) = device_of(a.device.unwrap_or_default())
-                .resolve()
-                .map_err(|e| CliError::Failure(e.into()))?;
-            if let Some(note) = note {
-                eprintln!("render: {note}");
-            }
-            device
-        }
-        MethodArg::Reference => catoptric::gpu::Device::Cpu,
-    };
-    let mut footprint = catoptric::limits::scene_footprint(
-        &scene,
-        catoptric::limits::scene_pixels(&scene),
-        catoptric::limits::PixelCost::Frame,
-        match a.method {
-            MethodArg::Forward => Some(&scene),
-            MethodArg::Reference => None,
-        },
-        match a.outputs {
-            Some(OutputsArg::Rgb) => catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX,
-            _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
-        },
-    );
-    if device == catoptric::gpu::Device::Gpu {
-        footprint.bytes_per_pixel += catoptric::limits::GPU_BYTES_PER_PIXEL;
-        footprint.bytes_per_vertex += catoptric::limits::GPU_BYTES_PER_VERTEX;
-    }
-    within_budget(footprint, format!("render {}", a.scene.display()))?;
+    refuse_the_other_methods_options(&a)?;
+    let device = device_within_budget(&a, &scene)?;
     let spp = a.spp.unwrap_or(1);
     if spp == 0 || spp > 4096 {
-        return Err(input(anyhow::anyhow!(
+        return Err(CliError::Input(anyhow::anyhow!(
             "--spp must be between 1 and 4096, got {spp}"
         )));
     }
     let out = a
         .out
+        .clone()
         .unwrap_or_else(|| PathBuf::from("reports").join(&scene.name));
     let method = match a.method {
         MethodArg::Forward => "forward",
@@ -133,37 +66,7 @@ pub fn render(a: RenderArgs) -> CmdResult {
             .map_err(CliError::Failure)
     };
     match a.method {
-        MethodArg::Forward => {
-            let params = ForwardParams {
-                solver: solver_of(a.solver.unwrap_or(SolverArg::Fast)),
-                occlusion: match a.occlusion.unwrap_or(OcclusionArg::Exact) {
-                    OcclusionArg::Painter => Occlusion::Painter,
-                    OcclusionArg::Exact => Occlusion::Exact,
-                },
-                cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
-                precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
-                device,
-            };
-            let mut r = ForwardRenderer::new(&scene, params).map_err(|e| match e {
-                catoptric::forward::ForwardError::Tessellate(t) => input(in_scene(&a.scene, t)),
-                other => forward_error(other),
-            })?;
-            let cam = scene.camera_at(0);
-            let mut f = catoptric::frame::Frame::with_outputs(
-                cam.width,
-                cam.height,
-                a.outputs.unwrap_or(OutputsArg::All).outputs(),
-            );
-            // CPVV staleness depends on the frames before: render from frame 0, write the asked.
-            for frame in 0..f1 {
-                r.render_into(frame, &mut f);
-                if frame >= f0 {
-                    write(frame, &f)?;
-                    bar.set_message(format!("{:.1} ms", 1e3 * f.stats.forward().timings.total));
-                    bar.inc(1);
-                }
-            }
-        }
+        MethodArg::Forward => render_forward(&a, &scene, device, (f0, f1), &bar, &write)?,
         MethodArg::Reference => {
             let params = catoptric::reference::TraceParams {
                 spp,
@@ -182,6 +85,133 @@ pub fn render(a: RenderArgs) -> CmdResult {
     }
     bar.finish_and_clear();
     eprintln!("{} frames → {}", f1 - f0, out.join(method).display());
+    Ok(())
+}
+
+/// The scene file with the command line's overrides: unlit, base level, rule, a camera from a
+/// `frame.json`.
+fn scene_to_render(a: &RenderArgs) -> Result<catoptric::scene::Scene, CliError> {
+    let input = CliError::Input;
+    let mut scene = load_scene(&a.scene).map_err(|e| input(e.into()))?;
+    if a.unlit {
+        scene.lights.clear();
+    }
+    if let Some(level) = a.base_level {
+        scene = scene.with_base_level(level);
+    }
+    if let Some(rule) = a.rule {
+        scene.tessellation.rule = match rule {
+            RuleArg::Distance => catoptric::tessellate::Rule::Distance,
+            RuleArg::Error => catoptric::tessellate::Rule::Error,
+        };
+    }
+    if let Some(path) = &a.camera_from {
+        scene.camera = camera_from(path)?;
+        scene.camera_path = catoptric::scene::CameraPath::Static;
+    }
+    Ok(scene)
+}
+
+/// Each option belongs to one method: one given for the other is refused, not ignored.
+fn refuse_the_other_methods_options(a: &RenderArgs) -> CmdResult {
+    let forward_only = [
+        ("--cpvv", a.cpvv.is_some()),
+        ("--occlusion", a.occlusion.is_some()),
+        ("--solver", a.solver.is_some()),
+        ("--precision", a.precision.is_some()),
+        ("--outputs", a.outputs.is_some()),
+        ("--device", a.device.is_some()),
+        ("--base-level", a.base_level.is_some()),
+        ("--rule", a.rule.is_some()),
+    ];
+    let reference_only = [("--spp", a.spp.is_some()), ("--seed", a.seed.is_some())];
+    let (other, not_here) = match a.method {
+        MethodArg::Forward => ("reference", &reference_only[..]),
+        MethodArg::Reference => ("forward", &forward_only[..]),
+    };
+    match not_here.iter().find(|(_, given)| *given) {
+        Some((flag, _)) => Err(CliError::Input(anyhow::anyhow!(
+            "{flag} applies to --method {other} only"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The device the frames run on (the GPU path's buffers count in the memory budget), once the
+/// command's estimated peak is known to fit the budget.
+fn device_within_budget(
+    a: &RenderArgs,
+    scene: &catoptric::scene::Scene,
+) -> Result<catoptric::gpu::Device, CliError> {
+    let device = match a.method {
+        MethodArg::Forward => {
+            let (device, note) = device_of(a.device.unwrap_or_default())
+                .resolve()
+                .map_err(|e| CliError::Failure(e.into()))?;
+            if let Some(note) = note {
+                eprintln!("render: {note}");
+            }
+            device
+        }
+        MethodArg::Reference => catoptric::gpu::Device::Cpu,
+    };
+    let mut footprint = catoptric::limits::scene_footprint(
+        scene,
+        catoptric::limits::scene_pixels(scene),
+        catoptric::limits::PixelCost::Frame,
+        match a.method {
+            MethodArg::Forward => Some(scene),
+            MethodArg::Reference => None,
+        },
+        match a.outputs {
+            Some(OutputsArg::Rgb) => catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX,
+            _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
+        },
+    );
+    if device == catoptric::gpu::Device::Gpu {
+        footprint.bytes_per_pixel += catoptric::limits::GPU_BYTES_PER_PIXEL;
+        footprint.bytes_per_vertex += catoptric::limits::GPU_BYTES_PER_VERTEX;
+    }
+    within_budget(footprint, format!("render {}", a.scene.display()))?;
+    Ok(device)
+}
+
+/// The forward renderer's frames `f0..f1`, rendered from frame 0 (CPVV staleness depends on
+/// the frames before), each asked one written.
+fn render_forward(
+    a: &RenderArgs,
+    scene: &catoptric::scene::Scene,
+    device: catoptric::gpu::Device,
+    (f0, f1): (u32, u32),
+    bar: &indicatif::ProgressBar,
+    write: &dyn Fn(u32, &catoptric::frame::Frame) -> CmdResult,
+) -> CmdResult {
+    use catoptric::forward::{ForwardParams, ForwardRenderer, Occlusion};
+    let params = ForwardParams {
+        solver: solver_of(a.solver.unwrap_or(SolverArg::Fast)),
+        occlusion: match a.occlusion.unwrap_or(OcclusionArg::Exact) {
+            OcclusionArg::Painter => Occlusion::Painter,
+            OcclusionArg::Exact => Occlusion::Exact,
+        },
+        cpvv: a.cpvv.map(|c| matches!(c, OnOff::On)),
+        precision: precision_of(a.precision.unwrap_or(PrecisionArg::F64)),
+        device,
+    };
+    let mut r = ForwardRenderer::new(scene, params).map_err(|e| match e {
+        catoptric::forward::ForwardError::Tessellate(t) => CliError::Input(in_scene(&a.scene, t)),
+        other => forward_error(other),
+    })?;
+    let cam = scene.camera_at(0);
+    let outputs = a.outputs.unwrap_or(OutputsArg::All).outputs();
+    let mut f = catoptric::frame::Frame::with_outputs(cam.width, cam.height, outputs);
+    for frame in 0..f1 {
+        r.render_into(frame, &mut f);
+        if frame >= f0 {
+            write(frame, &f)?;
+            bar.set_message(format!("{:.1} ms", 1e3 * f.stats.forward().timings.total));
+            bar.inc(1);
+        }
+    }
     Ok(())
 }
 

@@ -1,12 +1,9 @@
 //! Writes a [`Report`]: images, plots, CSV tables, `metrics.json`, `report.md` and a
 //! self-contained `index.html` (images beside it), every file atomically.
 
-use super::plots::{colour_bar, xy_plot, Series};
-use super::{images, Report};
+use super::Report;
 use crate::files::write_atomically;
-use crate::frame::write_png;
 use crate::scene::Scene;
-use plotters::style::RGBColor;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -64,308 +61,23 @@ struct HeadlineCsv<'a> {
 /// Writes everything into `dir`; returns the path of `index.html`.
 pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<PathBuf> {
     std::fs::create_dir_all(dir)?;
-    let m = &r.metrics;
+    super::figures::write_figures(r, dir)?;
+    write_tables(r, dir)?;
+    write_metrics(r, dir)?;
+    let mut md = markdown(scene, r);
+    if let Some(check) = &r.mitsuba {
+        let section = check.section(dir)?;
+        let at = md.find("## See also").unwrap_or(md.len());
+        md.insert_str(at, &section);
+    }
+    write_atomically(&dir.join("report.md"), md.as_bytes())?;
+    let index = dir.join("index.html");
+    write_atomically(&index, html(r, &md).as_bytes())?;
+    Ok(index)
+}
 
-    // Renders, differences and error images.
-    if let Some((fwd, reference, reference_spp, err)) = &r.frames {
-        let (w, h) = (fwd.width, fwd.height);
-        write_png(&dir.join("forward.png"), &fwd.rgb8())?;
-        write_png(&dir.join("reference.png"), &reference.rgb8())?;
-        write_png(&dir.join("reference_spp.png"), &reference_spp.rgb8())?;
-        let diff = images::difference(fwd, reference);
-        write_png(&dir.join("difference.png"), &diff)?;
-        write_png(
-            &dir.join("side_by_side.png"),
-            &images::side_by_side(&[&fwd.rgb8(), &reference.rgb8(), &diff]),
-        )?;
-        let dmax = m.main.displacement_px.p99.max(0.25);
-        write_png(
-            &dir.join("displacement_heatmap.png"),
-            &images::heatmap(w, h, &err.displacement_px, dmax),
-        )?;
-        plot_atomically(&dir.join("displacement_scale.png"), |p| {
-            colour_bar(p, dmax, "displacement error (px)")
-        })?;
-        // ꟻLIP's own error visualisation (magma colour map, 0 black → 1 yellow-white).
-        let flip_rgb = nv_flip::FlipImageFloat::with_data(w, h, &err.flip)
-            .apply_color_lut(&nv_flip::magma_lut())
-            .to_vec();
-        let flip_img = image::RgbImage::from_raw(w, h, flip_rgb).expect("FLIP image size");
-        write_png(&dir.join("flip.png"), &flip_img)?;
-        let smax = m.main.source_error.p99.max(1e-6);
-        write_png(
-            &dir.join("source_error_heatmap.png"),
-            &images::heatmap(w, h, &err.source_error, smax),
-        )?;
-        plot_atomically(&dir.join("source_error_scale.png"), |p| {
-            colour_bar(p, smax, "source-point error (scene units)")
-        })?;
-        write_png(
-            &dir.join("coverage.png"),
-            &images::coverage_map(w, h, &err.coverage, &reference.mirror),
-        )?;
-    }
-
-    // Plots.
-    let blue = RGBColor(31, 119, 180);
-    let orange = RGBColor(255, 127, 14);
-    let green = RGBColor(44, 160, 44);
-    let red = RGBColor(214, 39, 40);
-    plot_atomically(&dir.join("tessellation.png"), |p| {
-        xy_plot(
-            p,
-            &format!(
-                "Displacement error vs tessellation (mean ∝ h^{:.2})",
-                m.tessellation_rate_k
-            ),
-            "base tessellation level (cells per side)",
-            "displacement error (px)",
-            &[
-                Series {
-                    name: "mean",
-                    points: r
-                        .levels
-                        .iter()
-                        .map(|l| (l.base_level as f64, l.displacement_px.mean))
-                        .collect(),
-                    color: blue,
-                    line: true,
-                    labels: &[],
-                },
-                Series {
-                    name: "p95",
-                    points: r
-                        .levels
-                        .iter()
-                        .map(|l| (l.base_level as f64, l.displacement_px.p95))
-                        .collect(),
-                    color: orange,
-                    line: true,
-                    labels: &[],
-                },
-                Series {
-                    name: "p99",
-                    points: r
-                        .levels
-                        .iter()
-                        .map(|l| (l.base_level as f64, l.displacement_px.p99))
-                        .collect(),
-                    color: green,
-                    line: true,
-                    labels: &[],
-                },
-                Series {
-                    name: "max",
-                    points: r
-                        .levels
-                        .iter()
-                        .map(|l| (l.base_level as f64, l.displacement_px.max))
-                        .collect(),
-                    color: red,
-                    line: true,
-                    labels: &[],
-                },
-            ],
-            true,
-        )
-    })?;
-    // The base levels the error rule started from, in the report's order.
-    let mut error_levels: Vec<(u32, String)> = Vec::new();
-    for l in &r.error_rule {
-        if !error_levels.iter().any(|e| e.0 == l.base_level) {
-            let name = format!("error rule from base level {} (targets)", l.base_level);
-            error_levels.push((l.base_level, name));
-        }
-    }
-    if !r.error_rule.is_empty() {
-        plot_atomically(&dir.join("rules.png"), |p| {
-            let by_vertices = |rows: &[super::LevelRow]| {
-                let mut v: Vec<(f64, f64)> = rows
-                    .iter()
-                    .map(|l| (l.vertices as f64, l.displacement_px.p95))
-                    .collect();
-                v.sort_by(|a, b| a.0.total_cmp(&b.0));
-                v
-            };
-            xy_plot(
-                p,
-                "p95 displacement against virtual vertices",
-                "virtual vertices",
-                "p95 displacement (px)",
-                &std::iter::once(Series {
-                    name: "distance rule (base levels)",
-                    points: by_vertices(&r.levels),
-                    color: blue,
-                    line: true,
-                    labels: &[],
-                })
-                .chain(error_levels.iter().zip([orange, green, red]).map(
-                    |((level, name), color)| {
-                        Series {
-                            name,
-                            points: by_vertices(
-                                &r.error_rule
-                                    .iter()
-                                    .filter(|l| l.base_level == *level)
-                                    .cloned()
-                                    .collect::<Vec<_>>(),
-                            ),
-                            color,
-                            line: true,
-                            labels: &[],
-                        }
-                    },
-                ))
-                .collect::<Vec<_>>(),
-                true,
-            )
-        })?;
-    }
-    plot_atomically(&dir.join("pareto.png"), |p| {
-        let labels = |method: &str| -> Vec<String> {
-            r.headline
-                .iter()
-                .filter(|h| h.method == method)
-                .map(|h| h.label.clone())
-                .collect()
-        };
-        let (fwd_labels, gpu_labels) = (labels("forward"), labels("forward-gpu"));
-        let fwd: Vec<(f64, f64)> = r
-            .headline
-            .iter()
-            .filter(|h| h.method == "forward")
-            .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95))
-            .collect();
-        let gpu: Vec<(f64, f64)> = r
-            .headline
-            .iter()
-            .filter(|h| h.method == "forward-gpu")
-            .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95))
-            .collect();
-        // The reference is exact: drawn at the floor of the axis (1e-3 px) for visibility.
-        let reference: Vec<(f64, f64)> = r
-            .headline
-            .iter()
-            .filter(|h| h.method == "reference")
-            .map(|h| (1e3 * h.frame_time.median_s, h.displacement_px_p95.max(1e-3)))
-            .collect();
-        xy_plot(
-            p,
-            "What accuracy costs in time (p95 displacement vs frame time)",
-            "frame time (ms, median)",
-            "p95 displacement error (px)",
-            &[
-                Series {
-                    name: "forward settings",
-                    points: fwd,
-                    color: blue,
-                    line: false,
-                    labels: &fwd_labels,
-                },
-                Series {
-                    name: "forward, GPU",
-                    points: gpu,
-                    color: green,
-                    line: false,
-                    labels: &gpu_labels,
-                },
-                Series {
-                    name: "reference (exact; shown at 1e-3 px)",
-                    points: reference,
-                    color: red,
-                    line: false,
-                    labels: &[],
-                },
-            ],
-            true,
-        )
-    })?;
-    if !r.cpvv.is_empty() {
-        plot_atomically(&dir.join("cpvv_error.png"), |p| {
-            xy_plot(
-                p,
-                "CPVV over the camera path: error per frame",
-                "frame",
-                "displacement error (px)",
-                &[
-                    Series {
-                        name: "stale vertices, p95",
-                        points: r
-                            .cpvv
-                            .iter()
-                            .map(|c| (c.frame as f64, c.stale_displacement_px.p95))
-                            .collect(),
-                        color: red,
-                        line: true,
-                        labels: &[],
-                    },
-                    Series {
-                        name: "frame p95, CPVV",
-                        points: r
-                            .cpvv
-                            .iter()
-                            .map(|c| (c.frame as f64, c.displacement_p95_cpvv))
-                            .collect(),
-                        color: orange,
-                        line: true,
-                        labels: &[],
-                    },
-                    Series {
-                        name: "frame p95, full projection",
-                        points: r
-                            .cpvv
-                            .iter()
-                            .map(|c| (c.frame as f64, c.displacement_p95_full))
-                            .collect(),
-                        color: blue,
-                        line: true,
-                        labels: &[],
-                    },
-                ],
-                false,
-            )
-        })?;
-        plot_atomically(&dir.join("cpvv_speed.png"), |p| {
-            xy_plot(
-                p,
-                "CPVV over the camera path: work per frame",
-                "frame",
-                "share / speed-up",
-                &[
-                    Series {
-                        name: "share of vertices re-projected",
-                        points: r
-                            .cpvv
-                            .iter()
-                            .map(|c| (c.frame as f64, c.projected_share))
-                            .collect(),
-                        color: blue,
-                        line: true,
-                        labels: &[],
-                    },
-                    Series {
-                        name: "projection speed-up vs full",
-                        points: r
-                            .cpvv
-                            .iter()
-                            .map(|c| {
-                                (
-                                    c.frame as f64,
-                                    c.project_time_full_s / c.project_time_cpvv_s.max(1e-12),
-                                )
-                            })
-                            .collect(),
-                        color: green,
-                        line: true,
-                        labels: &[],
-                    },
-                ],
-                false,
-            )
-        })?;
-    }
-
-    // Tables.
+/// `tessellation.csv`, `headline.csv` and `cpvv.csv`.
+fn write_tables(r: &Report, dir: &Path) -> std::io::Result<()> {
     write_atomically(
         &dir.join("tessellation.csv"),
         &csv_bytes(r.levels.iter().map(|l| LevelCsv {
@@ -396,23 +108,6 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
             reflection_ms_median: h.reflection_time.map(|t| 1e3 * t.median_s),
         }))?,
     )?;
-    #[derive(Serialize)]
-    struct CpvvCsv {
-        frame: u32,
-        vertices: usize,
-        projected: usize,
-        projected_share: f64,
-        stale_displacement_px_p95: f64,
-        stale_displacement_px_max: f64,
-        displacement_p95_cpvv: f64,
-        displacement_p95_full: f64,
-        crack_fraction_cpvv: f64,
-        crack_fraction_full: f64,
-        project_ms_cpvv: f64,
-        project_ms_full: f64,
-        frame_ms_cpvv: f64,
-        frame_ms_full: f64,
-    }
     write_atomically(
         &dir.join("cpvv.csv"),
         &csv_bytes(r.cpvv.iter().map(|c| CpvvCsv {
@@ -432,8 +127,30 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
             frame_ms_full: 1e3 * c.frame_time_full_s,
         }))?,
     )?;
+    Ok(())
+}
 
-    // metrics.json: the deterministic metrics, then the timings.
+/// A row of `cpvv.csv`.
+#[derive(Serialize)]
+struct CpvvCsv {
+    frame: u32,
+    vertices: usize,
+    projected: usize,
+    projected_share: f64,
+    stale_displacement_px_p95: f64,
+    stale_displacement_px_max: f64,
+    displacement_p95_cpvv: f64,
+    displacement_p95_full: f64,
+    crack_fraction_cpvv: f64,
+    crack_fraction_full: f64,
+    project_ms_cpvv: f64,
+    project_ms_full: f64,
+    frame_ms_cpvv: f64,
+    frame_ms_full: f64,
+}
+
+/// `metrics.json`: the deterministic metrics, then the timings.
+fn write_metrics(r: &Report, dir: &Path) -> std::io::Result<()> {
     #[derive(Serialize)]
     struct Json<'a> {
         metrics: &'a super::Metrics,
@@ -454,7 +171,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
         path: &'a super::path::PathStudy,
     }
     let json = Json {
-        metrics: m,
+        metrics: &r.metrics,
         timings: Timings {
             threads: r.threads,
             headline: &r.headline,
@@ -472,17 +189,7 @@ pub fn write_report(scene: &Scene, r: &Report, dir: &Path) -> std::io::Result<Pa
         &dir.join("metrics.json"),
         &serde_json::to_vec_pretty(&json).map_err(io)?,
     )?;
-
-    let mut md = markdown(scene, r);
-    if let Some(check) = &r.mitsuba {
-        let section = check.section(dir)?;
-        let at = md.find("## See also").unwrap_or(md.len());
-        md.insert_str(at, &section);
-    }
-    write_atomically(&dir.join("report.md"), md.as_bytes())?;
-    let index = dir.join("index.html");
-    write_atomically(&index, html(r, &md).as_bytes())?;
-    Ok(index)
+    Ok(())
 }
 
 /// Four decimals, or three significant digits in scientific notation below 1e-3.
@@ -505,9 +212,21 @@ fn ms(t: &crate::compare::Timing) -> String {
 
 /// The Markdown report (also the body of the HTML one).
 fn markdown(scene: &Scene, r: &Report) -> String {
-    let m = &r.metrics;
-    let c = &m.main;
     let mut s = String::new();
+    md_intro(&mut s, scene, r);
+    md_accuracy(&mut s, r);
+    md_verdicts(&mut s, r);
+    s.push_str(&r.path.markdown());
+    md_still_frame(&mut s, r);
+    md_sweep(&mut s, scene, r);
+    md_cpvv(&mut s, scene, r);
+    md_see_also(&mut s, r);
+    s
+}
+
+/// The title, the frame and mirror, the effects and the camera path's summary; the renders.
+fn md_intro(s: &mut String, scene: &Scene, r: &Report) {
+    let m = &r.metrics;
     let _ = writeln!(s, "# catoptric report — {}\n", m.scene);
     let _ = writeln!(
         s,
@@ -527,6 +246,12 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         "Reference with {} stratified samples per pixel:\n\n![reference spp](reference_spp.png)\n",
         r.reference_spp
     );
+}
+
+/// The forward renderer's accuracy at the scene's settings: the error table, the pixel and vertex counts, the error images, painter's occlusion.
+fn md_accuracy(s: &mut String, r: &Report) {
+    let m = &r.metrics;
+    let c = &r.metrics.main;
     let _ = writeln!(
         s,
         "## Accuracy of the forward renderer (scene settings, exact occlusion)\n"
@@ -596,6 +321,11 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         "Painter's occlusion instead of exact: p95 displacement {:.4} px, object mismatch {:.2} %, cracks {:.2} %.\n",
         m.painter.displacement_px.p95, 100.0 * m.painter.object_mismatch_fraction, 100.0 * m.painter.crack_fraction
     );
+}
+
+/// The scene's `[expect]` verdicts.
+fn md_verdicts(s: &mut String, r: &Report) {
+    let m = &r.metrics;
     if !m.verdicts.is_empty() {
         let _ = writeln!(s, "## `[expect]` verdicts\n\n| bound | kind | limit | measured | verdict |\n|---|---|---|---|---|");
         for v in &m.verdicts {
@@ -611,7 +341,10 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         }
         let _ = writeln!(s);
     }
-    s.push_str(&r.path.markdown());
+}
+
+/// What accuracy costs in time on the still frame: the headline table, the fastest settings, the reference's speed.
+fn md_still_frame(s: &mut String, r: &Report) {
     let _ = writeln!(s, "## What accuracy costs in time, still frame\n\nFrame 0 rendered again and again: median frame time with its 95 % interval over the repeats (ms). Not a real run's cost: the error rule's refinement for this view was done before the first repeat and is not timed; the reference's BVH update for what moves is timed in every repeat. The reflection update is projection + rasterisation of the mirror region.\n");
     let _ = writeln!(s, "| method | setting | p95 displacement (px) | frame (ms) | reflection update (ms) |\n|---|---|---|---|---|");
     for h in &r.headline {
@@ -653,6 +386,11 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         r.rays_per_s / 1e6
     );
     let _ = writeln!(s, "![pareto](pareto.png)\n");
+}
+
+/// The tessellation sweep and the error rule.
+fn md_sweep(s: &mut String, scene: &Scene, r: &Report) {
+    let m = &r.metrics;
     let _ = writeln!(s, "## Tessellation sweep\n\nMean displacement ∝ h^k with **k = {:.2}** (h = 1/base level; least squares on the log–log points).\n", m.tessellation_rate_k);
     if !r.left_out_levels.is_empty() {
         let _ = writeln!(s, "Base levels {:?} left out: their meshes would exceed `tessellation.vertex_cap` ({}).\n", r.left_out_levels, scene.tessellation.vertex_cap);
@@ -690,6 +428,10 @@ fn markdown(scene: &Scene, r: &Report) -> String {
         }
         let _ = writeln!(s, "\n![rules](rules.png)\n");
     }
+}
+
+/// CPVV over the camera path.
+fn md_cpvv(s: &mut String, scene: &Scene, r: &Report) {
     if !r.cpvv.is_empty() {
         let _ = writeln!(s, "## CPVV over the camera path\n\nRefresh every {} frames{}; stale vertices keep the reflection point of their last projection.\n", scene.cpvv.refresh_every, if scene.cpvv.move_threshold > 0.0 { format!(" or when the camera moves more than {}", scene.cpvv.move_threshold) } else { String::new() });
         let _ = writeln!(s, "| frame | re-projected | stale displacement p95 / max (px) | p95 CPVV / full (px) | cracks CPVV / full | projection CPVV / full (ms) |\n|---|---|---|---|---|---|");
@@ -701,13 +443,16 @@ fn markdown(scene: &Scene, r: &Report) -> String {
             "\n![cpvv error](cpvv_error.png)\n\n![cpvv speed](cpvv_speed.png)\n"
         );
     }
+}
+
+/// The stability suite, the condition estimate's tracking, the Mitsuba check and the files.
+fn md_see_also(s: &mut String, r: &Report) {
     let _ = writeln!(s, "## See also\n\n- [The solvers' stability suite](stability/stability.html): hard-case families swept to their limits, every solver in f64, f32 and the f32 strategy against a double-double truth, with the measured bands (`catoptric stability` writes it alone).");
     for t in &r.stability_tracking {
         let _ = writeln!(s, "- Condition estimate, {}: observed error ≤ predicted in {:.1} % of {} cases, median observed/predicted 10^{:.2}, log–log correlation {:.2}.", t.precision, 100.0 * t.within_prediction, t.rows, t.log10_ratio_median, t.correlation);
     }
     let _ = writeln!(s, "- The Mitsuba 3 cross-check: `scripts/mitsuba_check.py` writes `reports/<scene>/mitsuba/summary.json`.\n");
     let _ = writeln!(s, "## Files\n\n`metrics.json` (deterministic metrics, then timings), `headline.csv`, `tessellation.csv`, `cpvv.csv`, the PNG images above.\n");
-    s
 }
 
 fn html(r: &Report, md: &str) -> String {
