@@ -3,6 +3,9 @@
 
 use super::*;
 
+/// The OBJ's materials as tobj read them (an error where its library could not be read).
+type MtlResult = Result<Vec<tobj::Material>, tobj::LoadError>;
+
 impl Builder<'_> {
     /// Loads an OBJ (with its MTL, if any): faces fan-triangulated, every index, coordinate and
     /// face area checked, errors naming the OBJ file and line.
@@ -30,26 +33,61 @@ impl Builder<'_> {
             }
             .with_key(self, key));
         }
+        let obj_dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let (models, mats) = self.parse_obj(key, &file, &text, &obj_dir)?;
+        let materials = self.obj_materials(key, (&file, &text, &obj_dir), mats, fallback)?;
+        let mut out = TriangleMesh {
+            materials,
+            ..Default::default()
+        };
+        let (mut face_index, mut warned_uv) = (0usize, false);
+        for model in &models {
+            let at = (file.as_str(), &face_lines[..]);
+            self.add_model(key, at, model, &mut out, (&mut face_index, &mut warned_uv))?;
+        }
+        if out.positions.is_empty() {
+            return Err(self.loc.err(key, format!("{file} has no faces")));
+        }
+        Ok(out)
+    }
+
+    /// The OBJ parsed from the text already read (capped); its material libraries are read with
+    /// the same cap, relative to the OBJ's folder.
+    fn parse_obj(
+        &self,
+        key: &[Seg],
+        file: &str,
+        text: &str,
+        obj_dir: &Path,
+    ) -> Result<(Vec<tobj::Model>, MtlResult), SceneError> {
         let opts = tobj::LoadOptions {
             triangulate: false,
             single_index: true,
             ..Default::default()
         };
-        // The OBJ is parsed from the text already read (capped); its material libraries are
-        // read with the same cap, relative to the OBJ's folder.
-        let obj_dir = full.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let (models, mats) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |mtl| {
+        tobj::load_obj_buf(&mut text.as_bytes(), &opts, |mtl| {
             let mtl_text = read_asset_text(&obj_dir.join(mtl), MAX_OBJ_BYTES)
                 .map_err(|_| tobj::LoadError::OpenFileFailed)?;
             tobj::load_mtl_buf(&mut mtl_text.as_bytes())
         })
         .map_err(|e| {
             SceneError::File {
-                file: file.clone(),
+                file: file.to_string(),
                 message: format!("invalid OBJ: {e}"),
             }
             .with_key(self, key)
-        })?;
+        })
+    }
+
+    /// The mesh's materials: the object's own first, then the MTL's (diffuse colour and
+    /// texture); an unreadable library is a warning and leaves the object's own.
+    fn obj_materials(
+        &mut self,
+        key: &[Seg],
+        (file, text, obj_dir): (&str, &str, &Path),
+        mats: MtlResult,
+        fallback: &Material,
+    ) -> Result<Vec<Material>, SceneError> {
         let mut materials = vec![fallback.clone()];
         if let Err(e) = &mats {
             if text.lines().any(|l| l.trim_start().starts_with("mtllib")) {
@@ -82,109 +120,114 @@ impl Builder<'_> {
                 });
             }
         }
-        let mut out = TriangleMesh {
-            materials,
-            ..Default::default()
-        };
-        let mut face_index = 0usize;
-        let mut warned_uv = false;
-        for model in &models {
-            let mesh = &model.mesh;
-            let nv = mesh.positions.len() / 3;
-            let at = |s: &Self, face: usize, msg: String| {
-                SceneError::File {
-                    file: format!("{file}:{}", face_lines.get(face).copied().unwrap_or(0)),
-                    message: msg,
-                }
-                .with_key(s, key)
-            };
-            let vert = |k: usize| {
-                DVec3::new(
-                    mesh.positions[3 * k] as f64,
-                    mesh.positions[3 * k + 1] as f64,
-                    mesh.positions[3 * k + 2] as f64,
-                )
-            };
-            let uv = |k: usize| {
-                if mesh.texcoords.len() >= 2 * (k + 1) {
-                    [
-                        mesh.texcoords[2 * k] as f64,
-                        mesh.texcoords[2 * k + 1] as f64,
-                    ]
-                } else {
-                    [0.0, 0.0]
-                }
-            };
-            let arities: Vec<u32> = if mesh.face_arities.is_empty() {
-                vec![3; mesh.indices.len() / 3]
-            } else {
-                mesh.face_arities.clone()
-            };
-            let mat = mesh.material_id.map_or(0, |m| m as u32 + 1);
-            if mesh.texcoords.is_empty() && out.materials[mat as usize].is_textured() && !warned_uv
-            {
-                self.warnings
-                    .push(format!("{file}: a textured material on faces without uv"));
-                warned_uv = true;
+        Ok(materials)
+    }
+
+    /// One OBJ model's faces fan-triangulated into `out`, each checked (arity, indices, finite
+    /// coordinates, area) with the face's line in the message; `face_index` counts faces across
+    /// models, `warned_uv` says the missing-uv warning was given.
+    fn add_model(
+        &mut self,
+        key: &[Seg],
+        (file, face_lines): (&str, &[usize]),
+        model: &tobj::Model,
+        out: &mut TriangleMesh,
+        (face_index, warned_uv): (&mut usize, &mut bool),
+    ) -> Result<(), SceneError> {
+        let mesh = &model.mesh;
+        let nv = mesh.positions.len() / 3;
+        let at = |s: &Self, face: usize, msg: String| {
+            SceneError::File {
+                file: format!("{file}:{}", face_lines.get(face).copied().unwrap_or(0)),
+                message: msg,
             }
-            let mut start = 0usize;
-            for &n in &arities {
-                let idx = &mesh.indices[start..start + n as usize];
-                start += n as usize;
-                if n < 3 {
+            .with_key(s, key)
+        };
+        let vert = |k: usize| {
+            DVec3::new(
+                mesh.positions[3 * k] as f64,
+                mesh.positions[3 * k + 1] as f64,
+                mesh.positions[3 * k + 2] as f64,
+            )
+        };
+        let uv = |k: usize| {
+            if mesh.texcoords.len() >= 2 * (k + 1) {
+                [
+                    mesh.texcoords[2 * k] as f64,
+                    mesh.texcoords[2 * k + 1] as f64,
+                ]
+            } else {
+                [0.0, 0.0]
+            }
+        };
+        let arities: Vec<u32> = if mesh.face_arities.is_empty() {
+            vec![3; mesh.indices.len() / 3]
+        } else {
+            mesh.face_arities.clone()
+        };
+        let mat = mesh.material_id.map_or(0, |m| m as u32 + 1);
+        if mesh.texcoords.is_empty() && out.materials[mat as usize].is_textured() && !*warned_uv {
+            self.warnings
+                .push(format!("{file}: a textured material on faces without uv"));
+            *warned_uv = true;
+        }
+        let mut start = 0usize;
+        for &n in &arities {
+            let idx = &mesh.indices[start..start + n as usize];
+            start += n as usize;
+            if n < 3 {
+                return Err(at(
+                    self,
+                    *face_index,
+                    format!(
+                        "face {} has {n} vertices (needs 3 or more)",
+                        *face_index + 1
+                    ),
+                ));
+            }
+            for &k in idx {
+                if k as usize >= nv {
                     return Err(at(
                         self,
-                        face_index,
-                        format!("face {} has {n} vertices (needs 3 or more)", face_index + 1),
+                        *face_index,
+                        format!(
+                            "face {} uses vertex {} but the file has {nv}",
+                            *face_index + 1,
+                            k + 1
+                        ),
                     ));
                 }
-                for &k in idx {
-                    if k as usize >= nv {
-                        return Err(at(
-                            self,
-                            face_index,
-                            format!(
-                                "face {} uses vertex {} but the file has {nv}",
-                                face_index + 1,
-                                k + 1
-                            ),
-                        ));
-                    }
-                    if !vert(k as usize).is_finite() {
-                        return Err(at(
-                            self,
-                            face_index,
-                            format!(
-                                "face {} uses vertex {} with a non-finite coordinate",
-                                face_index + 1,
-                                k + 1
-                            ),
-                        ));
-                    }
+                if !vert(k as usize).is_finite() {
+                    return Err(at(
+                        self,
+                        *face_index,
+                        format!(
+                            "face {} uses vertex {} with a non-finite coordinate",
+                            *face_index + 1,
+                            k + 1
+                        ),
+                    ));
                 }
-                for j in 1..idx.len() - 1 {
-                    let (a, b, c) = (idx[0] as usize, idx[j] as usize, idx[j + 1] as usize);
-                    let tri = [vert(a), vert(b), vert(c)];
-                    let area = 0.5 * (tri[1] - tri[0]).cross(tri[2] - tri[0]).length();
-                    let extent = (tri[1] - tri[0]).length().max((tri[2] - tri[0]).length());
-                    if !(area > 1e-12 * extent * extent) {
-                        return Err(at(
-                            self,
-                            face_index,
-                            format!("face {} has zero area", face_index + 1),
-                        ));
-                    }
-                    out.positions.push(tri);
-                    out.uvs.push([uv(a), uv(b), uv(c)]);
-                    out.material.push(mat);
-                }
-                face_index += 1;
             }
+            for j in 1..idx.len() - 1 {
+                let (a, b, c) = (idx[0] as usize, idx[j] as usize, idx[j + 1] as usize);
+                let tri = [vert(a), vert(b), vert(c)];
+                let area = 0.5 * (tri[1] - tri[0]).cross(tri[2] - tri[0]).length();
+                let extent = (tri[1] - tri[0]).length().max((tri[2] - tri[0]).length());
+                if !(area > 1e-12 * extent * extent) {
+                    return Err(at(
+                        self,
+                        *face_index,
+                        format!("face {} has zero area", *face_index + 1),
+                    ));
+                }
+                out.positions.push(tri);
+                out.uvs.push([uv(a), uv(b), uv(c)]);
+                out.material.push(mat);
+            }
+            *face_index += 1;
         }
-        if out.positions.is_empty() {
-            return Err(self.loc.err(key, format!("{file} has no faces")));
-        }
-        Ok(out)
+        Ok(())
     }
 }
 
