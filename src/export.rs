@@ -378,7 +378,28 @@ pub fn export_mitsuba(
         cam.eye.x, cam.eye.y, cam.eye.z, cam.target.x, cam.target.y, cam.target.z, cam.up.x, cam.up.y, cam.up.z,
         cam.width, cam.height
     );
-    // Objects: one emissive PLY per object and material.
+    objects_xml(scene, dir, view, centre, &mut xml)?;
+    particles_xml(scene, dir, view, &mut xml)?;
+    let _ = writeln!(xml, "  {}", mirror_xml(scene, dir)?);
+    if view == View::Lit {
+        xml.push_str(&lights_xml(scene));
+    }
+    environment_xml(scene, dir, &mut xml)?;
+    xml.push_str("</scene>\n");
+    let p = dir.join("scene.xml");
+    write_atomically(&p, xml.as_bytes()).map_err(io(&p))?;
+    write_export_meta(scene, dir, view)?;
+    Ok(dir.join("scene.xml"))
+}
+
+/// Objects: one emissive PLY per object and material.
+fn objects_xml(
+    scene: &Scene,
+    dir: &Path,
+    view: View,
+    centre: DVec3,
+    xml: &mut String,
+) -> Result<(), ExportError> {
     let tris = object_triangles(scene, 0, REFERENCE_CURVED_LEVEL);
     for obj in &scene.objects {
         let materials: Vec<&Material> = match &obj.shape {
@@ -395,43 +416,7 @@ pub fn export_mitsuba(
                 continue;
             }
             let stem = format!("object_{}_{}", obj.id, mi);
-            // Mitsuba's area emitters emit from the front side only, catoptric's surfaces are
-            // two-sided: closed primitives keep their outward winding; open ones (quads, discs)
-            // face the mirror; a closed mesh faces out ([`mesh_winding`]), an open one's
-            // triangles face away from its centroid.
-            let open = matches!(obj.shape, Shape::Quad { .. } | Shape::Disc { .. });
-            let centroid = mine
-                .iter()
-                .map(|t| (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0)
-                .sum::<DVec3>()
-                / mine.len() as f64;
-            let is_mesh = matches!(obj.shape, Shape::Mesh(_));
-            let data: Vec<_> = mine
-                .iter()
-                .map(|t| {
-                    let p = t.positions;
-                    let n = (p[1] - p[0]).cross(p[2] - p[0]);
-                    let toward = if open {
-                        centre - p[0]
-                    } else if is_mesh {
-                        match winding {
-                            Some(side) => n * side,
-                            None => p[0] - centroid,
-                        }
-                    } else {
-                        n
-                    };
-                    if n.dot(toward) < 0.0 {
-                        (
-                            [p[0], p[2], p[1]],
-                            [t.normals[0], t.normals[2], t.normals[1]],
-                            [t.uvs[0], t.uvs[2], t.uvs[1]],
-                        )
-                    } else {
-                        (p, t.normals, t.uvs)
-                    }
-                })
-                .collect();
+            let data = facing(obj, &mine, winding, centre);
             let p = dir.join(format!("{stem}.ply"));
             write_atomically(&p, &ply(&data)).map_err(io(&p))?;
             let material = surface_xml(view, |name| albedo_xml(mat, name, dir, &stem, &obj.name))?;
@@ -442,7 +427,61 @@ pub fn export_mitsuba(
             );
         }
     }
-    // Particles alive at frame 0: camera-facing squares emitting the emitter's colour.
+    Ok(())
+}
+
+/// An object's triangles (one material's), each wound to face where Mitsuba's one-sided area
+/// emitter must emit (Mitsuba's area emitters emit from the front side only, catoptric's
+/// surfaces are two-sided): closed primitives keep their outward winding; open ones (quads,
+/// discs) face the mirror (its centre `centre`); a closed mesh faces out ([`mesh_winding`]:
+/// `winding`), an open one's triangles face away from its centroid.
+fn facing(
+    obj: &crate::scene::Object,
+    mine: &[&RealTriangle],
+    winding: Option<f64>,
+    centre: DVec3,
+) -> Vec<PlyTriangle> {
+    let open = matches!(obj.shape, Shape::Quad { .. } | Shape::Disc { .. });
+    let centroid = mine
+        .iter()
+        .map(|t| (t.positions[0] + t.positions[1] + t.positions[2]) / 3.0)
+        .sum::<DVec3>()
+        / mine.len() as f64;
+    let is_mesh = matches!(obj.shape, Shape::Mesh(_));
+    mine.iter()
+        .map(|t| {
+            let p = t.positions;
+            let n = (p[1] - p[0]).cross(p[2] - p[0]);
+            let toward = if open {
+                centre - p[0]
+            } else if is_mesh {
+                match winding {
+                    Some(side) => n * side,
+                    None => p[0] - centroid,
+                }
+            } else {
+                n
+            };
+            if n.dot(toward) < 0.0 {
+                (
+                    [p[0], p[2], p[1]],
+                    [t.normals[0], t.normals[2], t.normals[1]],
+                    [t.uvs[0], t.uvs[2], t.uvs[1]],
+                )
+            } else {
+                (p, t.normals, t.uvs)
+            }
+        })
+        .collect()
+}
+
+/// Particles alive at frame 0: camera-facing squares emitting the emitter's colour.
+fn particles_xml(
+    scene: &Scene,
+    dir: &Path,
+    view: View,
+    xml: &mut String,
+) -> Result<(), ExportError> {
     if let Some(e) = &scene.emitter {
         let quads = crate::tessellate::particle_quads(scene, 0);
         if !quads.is_empty() {
@@ -474,10 +513,11 @@ pub fn export_mitsuba(
             );
         }
     }
-    let _ = writeln!(xml, "  {}", mirror_xml(scene, dir)?);
-    if view == View::Lit {
-        xml.push_str(&lights_xml(scene));
-    }
+    Ok(())
+}
+
+/// The environment: a constant emitter, or the map resampled onto Mitsuba's grid.
+fn environment_xml(scene: &Scene, dir: &Path, xml: &mut String) -> Result<(), ExportError> {
     match &scene.environment {
         Environment::Color(c) => {
             let _ = writeln!(xml, "  <emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}, {}, {}\"/></emitter>", c.x, c.y, c.z);
@@ -506,9 +546,12 @@ pub fn export_mitsuba(
             let _ = writeln!(xml, "  <emitter type=\"envmap\"><string name=\"filename\" value=\"environment.exr\"/><transform name=\"to_world\"><matrix value=\"0 0 1 0  1 0 0 0  0 1 0 0  0 0 0 1\"/></transform></emitter>");
         }
     }
-    xml.push_str("</scene>\n");
-    let p = dir.join("scene.xml");
-    write_atomically(&p, xml.as_bytes()).map_err(io(&p))?;
+    Ok(())
+}
+
+/// `export.json`: the object names and what the check needs to read the render.
+fn write_export_meta(scene: &Scene, dir: &Path, view: View) -> Result<(), ExportError> {
+    let cam = scene.camera_at(0);
     // The object names, for the check's report.
     let names: Vec<(String, u32)> = scene
         .objects
@@ -534,7 +577,7 @@ pub fn export_mitsuba(
             .as_bytes(),
     )
     .map_err(io(&p))?;
-    Ok(dir.join("scene.xml"))
+    Ok(())
 }
 
 #[cfg(test)]
