@@ -250,6 +250,14 @@ pub(super) fn ring_case(delta: f64) -> Case {
 
 /// The catalogue.
 pub fn catalogue() -> Vec<Family> {
+    let mut all = distance_and_grazing_families();
+    all.extend(shape_limit_families());
+    all.extend(axis_and_fold_families());
+    all
+}
+
+/// Grazing incidence and extreme distances of P and c (sphere, ellipsoid).
+fn distance_and_grazing_families() -> Vec<Family> {
     let decades = |a: i32, b: i32| -> Vec<f64> { (a..=b).map(|k| 10f64.powi(k)).collect() };
     vec![
         Family {
@@ -286,6 +294,13 @@ pub fn catalogue() -> Vec<Family> {
             values: decades(0, 12),
             build: |d| sphere_case(0.7, d, 3.0),
         },
+    ]
+}
+
+/// Shapes at the limits between kinds: ellipsoids near a sphere, quadrics near a paraboloid, very flat and far mirrors.
+fn shape_limit_families() -> Vec<Family> {
+    let decades = |a: i32, b: i32| -> Vec<f64> { (a..=b).map(|k| 10f64.powi(k)).collect() };
+    vec![
         Family {
             name: "A → 1⁻ (prolate, nearly a sphere)",
             parameter: "1 − A",
@@ -338,6 +353,13 @@ pub fn catalogue() -> Vec<Family> {
                 backwards(m, DVec3::new(0.6, 0.0, 0.8), DVec3::Y, 0.7, 3.0, 3.0)
             },
         },
+    ]
+}
+
+/// Configurations near the axis, near the surface, at infinity, and where solutions merge or a ring breaks.
+fn axis_and_fold_families() -> Vec<Family> {
+    let decades = |a: i32, b: i32| -> Vec<f64> { (a..=b).map(|k| 10f64.powi(k)).collect() };
+    vec![
         Family {
             name: "toward the axis (sphere, c on the axis)",
             parameter: "polar angle of R",
