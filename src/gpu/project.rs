@@ -212,47 +212,7 @@ impl Projector {
                 readback_s: 0.0,
             });
         }
-        let s = mirror.surface::<f64>();
-        let ext = mirror.extended().extent;
-        let (a, b, c) = (split(s.a), split(s.b), split(s.c));
-        let (eye_hi, eye_lo) = split3(eye, 0.0);
-        let (z0, side) = s.mirror_sheet().unwrap_or((0.0, 0.0));
-        let params = Params {
-            q_hi: [a.0, b.0, c.0, 1.0],
-            q_lo: [a.1, b.1, c.1, s.scale as f32],
-            eye_hi,
-            eye_lo,
-            extent: [
-                s.z_min as f32,
-                s.z_max as f32,
-                if s.aperture_squared.is_finite() {
-                    s.aperture_squared as f32
-                } else {
-                    -1.0
-                },
-                LAW_TOLERANCE_F32,
-            ],
-            sheet: [
-                ext.z_min as f32,
-                ext.z_max as f32,
-                s.interior_point_z() as f32,
-                if s.kind == QuadricKind::HyperboloidTwoSheets {
-                    side as f32
-                } else {
-                    0.0
-                },
-            ],
-            sheet2: [z0 as f32, 1.0, 0.0, 0.0],
-            misc: [
-                n as u32,
-                match precision {
-                    GpuPrecision::F32 => 0,
-                    GpuPrecision::Refined => REFINE_STEPS,
-                },
-                std::env::var("CATOPTRIC_GPU_DEBUG").map_or(0, |_| 1),
-                0,
-            ],
-        };
+        let params = kernel_params(mirror, eye, n, precision);
         let input: Vec<Point> = points
             .iter()
             .map(|&p| {
@@ -309,49 +269,104 @@ impl Projector {
             None => None,
         };
         if std::env::var("CATOPTRIC_GPU_DEBUG").is_ok() {
-            for (p, r) in points.iter().zip(results).take(5) {
-                let (x, y) = (p.x.abs(), p.y.abs());
-                let dd = |k: usize, a: &[f32; 4]| a[k] as f64 + a[k + 1] as f64;
-                eprintln!(
-                    "add {:.3e} mul {:.3e} div {:.3e} sqrt {:.3e}",
-                    (dd(0, &r.hi) - (p.x + p.y)) / (p.x + p.y),
-                    (dd(2, &r.hi) - p.x * p.y) / (p.x * p.y),
-                    (dd(0, &r.lo) - p.x / p.y) / (p.x / p.y),
-                    (dd(2, &r.lo) - x) / x,
-                );
-                let _ = y;
-            }
+            print_debug(points, results);
         }
-        let points = results
-            .iter()
-            .map(|r| {
-                let status = match r.hi[3] as u32 {
-                    0 => GpuStatus::Visible,
-                    1 => GpuStatus::Beyond,
-                    2 => GpuStatus::Behind,
-                    3 => GpuStatus::Outside,
-                    4 => GpuStatus::Unsettled(Unsettled::InsideBody),
-                    5 => GpuStatus::Unsettled(Unsettled::NoSeed),
-                    7 => GpuStatus::Unsettled(Unsettled::WrongFace),
-                    _ => GpuStatus::Unsettled(Unsettled::NotConverged),
-                };
-                let point = DVec3::new(
-                    r.hi[0] as f64 + r.lo[0] as f64,
-                    r.hi[1] as f64 + r.lo[1] as f64,
-                    r.hi[2] as f64 + r.lo[2] as f64,
-                );
-                GpuPoint {
-                    status,
-                    point,
-                    iterations: r.lo[3].to_bits(),
-                }
-            })
-            .collect();
+        let points = results.iter().map(decode).collect();
         Ok(GpuProjection {
             points,
             gpu_s,
             wall_s: t0.elapsed().as_secs_f64(),
             readback_s,
         })
+    }
+}
+
+/// The kernel's uniform block for `mirror` seen from `eye` (mirror frame), `n` points.
+#[cfg(feature = "gpu")]
+fn kernel_params(mirror: &Mirror, eye: DVec3, n: usize, precision: GpuPrecision) -> Params {
+    let s = mirror.surface::<f64>();
+    let ext = mirror.extended().extent;
+    let (a, b, c) = (split(s.a), split(s.b), split(s.c));
+    let (eye_hi, eye_lo) = split3(eye, 0.0);
+    let (z0, side) = s.mirror_sheet().unwrap_or((0.0, 0.0));
+    Params {
+        q_hi: [a.0, b.0, c.0, 1.0],
+        q_lo: [a.1, b.1, c.1, s.scale as f32],
+        eye_hi,
+        eye_lo,
+        extent: [
+            s.z_min as f32,
+            s.z_max as f32,
+            if s.aperture_squared.is_finite() {
+                s.aperture_squared as f32
+            } else {
+                -1.0
+            },
+            LAW_TOLERANCE_F32,
+        ],
+        sheet: [
+            ext.z_min as f32,
+            ext.z_max as f32,
+            s.interior_point_z() as f32,
+            if s.kind == QuadricKind::HyperboloidTwoSheets {
+                side as f32
+            } else {
+                0.0
+            },
+        ],
+        sheet2: [z0 as f32, 1.0, 0.0, 0.0],
+        misc: [
+            n as u32,
+            match precision {
+                GpuPrecision::F32 => 0,
+                GpuPrecision::Refined => REFINE_STEPS,
+            },
+            std::env::var("CATOPTRIC_GPU_DEBUG").map_or(0, |_| 1),
+            0,
+        ],
+    }
+}
+
+/// One point's answer decoded: the status code in `hi.w`, the point as `hi + lo`, the
+/// iterations in `lo.w`'s bits.
+#[cfg(feature = "gpu")]
+fn decode(r: &Point) -> GpuPoint {
+    let status = match r.hi[3] as u32 {
+        0 => GpuStatus::Visible,
+        1 => GpuStatus::Beyond,
+        2 => GpuStatus::Behind,
+        3 => GpuStatus::Outside,
+        4 => GpuStatus::Unsettled(Unsettled::InsideBody),
+        5 => GpuStatus::Unsettled(Unsettled::NoSeed),
+        7 => GpuStatus::Unsettled(Unsettled::WrongFace),
+        _ => GpuStatus::Unsettled(Unsettled::NotConverged),
+    };
+    let point = DVec3::new(
+        r.hi[0] as f64 + r.lo[0] as f64,
+        r.hi[1] as f64 + r.lo[1] as f64,
+        r.hi[2] as f64 + r.lo[2] as f64,
+    );
+    GpuPoint {
+        status,
+        point,
+        iterations: r.lo[3].to_bits(),
+    }
+}
+
+/// `CATOPTRIC_GPU_DEBUG`: the kernel's double-f32 arithmetic checks for the first points
+/// (its results then hold x + y, x y, x / y and √x instead of answers).
+#[cfg(feature = "gpu")]
+fn print_debug(points: &[DVec3], results: &[Point]) {
+    for (p, r) in points.iter().zip(results).take(5) {
+        let (x, y) = (p.x.abs(), p.y.abs());
+        let dd = |k: usize, a: &[f32; 4]| a[k] as f64 + a[k + 1] as f64;
+        eprintln!(
+            "add {:.3e} mul {:.3e} div {:.3e} sqrt {:.3e}",
+            (dd(0, &r.hi) - (p.x + p.y)) / (p.x + p.y),
+            (dd(2, &r.hi) - p.x * p.y) / (p.x * p.y),
+            (dd(0, &r.lo) - p.x / p.y) / (p.x / p.y),
+            (dd(2, &r.lo) - x) / x,
+        );
+        let _ = y;
     }
 }

@@ -147,7 +147,6 @@ impl Rasterizer {
             });
         }
         use wgpu::BufferUsages as U;
-        let n_px = width as u64 * height as u64;
         let params = Params {
             size: [width as f32, height as f32],
             inv_depth: 1.0 / (max_depth.max(f32::MIN_POSITIVE) * 1.0001),
@@ -176,35 +175,7 @@ impl Rasterizer {
                 .write_buffer(&vbuf, 0, bytemuck::cast_slice(verts));
         }
         let bind = ctx.bind_group("raster", &self.layout, &[&uniform, &maskbuf]);
-        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let texture = |label, format, usage| {
-            ctx.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-                texture_binding_view_dimension: None,
-            })
-        };
-        use wgpu::TextureUsages as T;
-        let tri_tex = texture("tri", TRI_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC);
-        let depth_out = texture(
-            "depth out",
-            DEPTH_OUT_FORMAT,
-            T::RENDER_ATTACHMENT | T::COPY_SRC,
-        );
-        let depth_tex = texture("depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT);
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(super::from_wgpu(e));
-        }
+        let [tri_tex, depth_out, depth_tex] = targets(ctx, (width, height))?;
         let row_bytes = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let read_bytes = row_bytes as u64 * height as u64;
@@ -214,40 +185,15 @@ impl Rasterizer {
         let mut enc = ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        {
-            let view = |t: &wgpu::Texture| t.create_view(&Default::default());
-            let (tv, dv, zv) = (view(&tri_tex), view(&depth_out), view(&depth_tex));
-            let colour = |v| {
-                Some(wgpu::RenderPassColorAttachment {
-                    view: v,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })
-            };
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("raster"),
-                color_attachments: &[colour(&tv), colour(&dv)],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &zv,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: stamps.as_ref().map(|s| s.render_writes()),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(if painter { &self.last } else { &self.nearest });
-            pass.set_bind_group(0, &bind, &[]);
-            pass.set_vertex_buffer(0, vbuf.slice(..));
-            pass.draw(0..verts.len() as u32, 0..1);
-        }
+        let pipeline = if painter { &self.last } else { &self.nearest };
+        let textures = [&tri_tex, &depth_out, &depth_tex];
+        encode_pass(
+            &mut enc,
+            pipeline,
+            (&bind, &vbuf, verts.len() as u32),
+            textures,
+            stamps.as_ref(),
+        );
         for (tex, buf) in [(&tri_tex, &tri_read), (&depth_out, &depth_read)] {
             enc.copy_texture_to_buffer(
                 tex.as_image_copy(),
@@ -272,19 +218,7 @@ impl Rasterizer {
         ctx.queue.submit([enc.finish()]);
         ctx.wait()?;
         let (tris, depths) = (ctx.read(&tri_read)?, ctx.read(&depth_read)?);
-        let mut tri = Vec::with_capacity(n_px as usize);
-        let mut depth = Vec::with_capacity(n_px as usize);
-        for j in 0..height as usize {
-            let row = j * row_bytes as usize;
-            let t: &[u32] = bytemuck::cast_slice(&tris[row..row + width as usize * 4]);
-            let d: &[f32] = bytemuck::cast_slice(&depths[row..row + width as usize * 4]);
-            tri.extend(t.iter().map(|&k| k.checked_sub(1)));
-            depth.extend(
-                d.iter()
-                    .zip(t)
-                    .map(|(&d, &k)| if k == 0 { f32::INFINITY } else { d }),
-            );
-        }
+        let (tri, depth) = unpack(&tris, &depths, (width, height), row_bytes);
         let gpu_s = match stamps {
             Some(s) => Some(s.seconds(ctx)?),
             None => None,
@@ -296,4 +230,109 @@ impl Rasterizer {
             wall_s: t0.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// The render targets, `width × height`: the triangle ids, the depths written out, and the
+/// depth buffer (an out-of-memory error from the driver is a [`GpuError`]).
+#[cfg(feature = "gpu")]
+fn targets(ctx: &Context, (width, height): (u32, u32)) -> Result<[wgpu::Texture; 3], GpuError> {
+    let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let texture = |label, format, usage| {
+        ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage,
+            view_formats: &[],
+            texture_binding_view_dimension: None,
+        })
+    };
+    use wgpu::TextureUsages as T;
+    let tri_tex = texture("tri", TRI_FORMAT, T::RENDER_ATTACHMENT | T::COPY_SRC);
+    let depth_out = texture(
+        "depth out",
+        DEPTH_OUT_FORMAT,
+        T::RENDER_ATTACHMENT | T::COPY_SRC,
+    );
+    let depth_tex = texture("depth", DEPTH_FORMAT, T::RENDER_ATTACHMENT);
+    if let Some(e) = pollster::block_on(scope.pop()) {
+        return Err(super::from_wgpu(e));
+    }
+    Ok([tri_tex, depth_out, depth_tex])
+}
+
+/// The render pass: every vertex drawn with `pipeline` into the targets (cleared first).
+#[cfg(feature = "gpu")]
+fn encode_pass(
+    enc: &mut wgpu::CommandEncoder,
+    pipeline: &wgpu::RenderPipeline,
+    (bind, vbuf, n_verts): (&wgpu::BindGroup, &wgpu::Buffer, u32),
+    [tri_tex, depth_out, depth_tex]: [&wgpu::Texture; 3],
+    stamps: Option<&super::Timestamps>,
+) {
+    let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+    let (tv, dv, zv) = (view(tri_tex), view(depth_out), view(depth_tex));
+    let colour = |v| {
+        Some(wgpu::RenderPassColorAttachment {
+            view: v,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                store: wgpu::StoreOp::Store,
+            },
+        })
+    };
+    let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("raster"),
+        color_attachments: &[colour(&tv), colour(&dv)],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: &zv,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(1.0),
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: stamps.map(|s| s.render_writes()),
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bind, &[]);
+    pass.set_vertex_buffer(0, vbuf.slice(..));
+    pass.draw(0..n_verts, 0..1);
+}
+
+/// The read-back rows (`row_bytes` apart) as per-pixel triangles (`None`: nothing drawn; the
+/// target stores id + 1) and depths (infinite where nothing was drawn).
+#[cfg(feature = "gpu")]
+fn unpack(
+    tris: &[u8],
+    depths: &[u8],
+    (width, height): (u32, u32),
+    row_bytes: u32,
+) -> (Vec<Option<u32>>, Vec<f32>) {
+    let n_px = width as u64 * height as u64;
+    let mut tri = Vec::with_capacity(n_px as usize);
+    let mut depth = Vec::with_capacity(n_px as usize);
+    for j in 0..height as usize {
+        let row = j * row_bytes as usize;
+        let t: &[u32] = bytemuck::cast_slice(&tris[row..row + width as usize * 4]);
+        let d: &[f32] = bytemuck::cast_slice(&depths[row..row + width as usize * 4]);
+        tri.extend(t.iter().map(|&k| k.checked_sub(1)));
+        depth.extend(
+            d.iter()
+                .zip(t)
+                .map(|(&d, &k)| if k == 0 { f32::INFINITY } else { d }),
+        );
+    }
+    (tri, depth)
 }
