@@ -269,38 +269,7 @@ impl Setup {
         // each first estimated in floating point and then settled by the exact integer test.
         let width = i1 - i0;
         for j in j0..=j1 {
-            let (mut n0, mut n1) = (0i64, width);
-            for k in 0..3 {
-                let (e, sx) = (row_start[k] + bias[k], step_x[k]);
-                // Edge k holds for the steps n with e + n·sx ≥ 0.
-                if sx == 0 {
-                    if e < 0 {
-                        n1 = -1;
-                    }
-                } else {
-                    let holds = |n: i64| e + n * sx >= 0;
-                    let mut n = (-(e as f64) / sx as f64).clamp(-1.0, width as f64 + 1.0) as i64;
-                    if sx > 0 {
-                        // Smallest n that holds.
-                        while n > -1 && holds(n - 1) {
-                            n -= 1;
-                        }
-                        while !holds(n) && n <= width {
-                            n += 1;
-                        }
-                        n0 = n0.max(n);
-                    } else {
-                        // Largest n that holds.
-                        while n < width + 1 && holds(n + 1) {
-                            n += 1;
-                        }
-                        while !holds(n) && n >= 0 {
-                            n -= 1;
-                        }
-                        n1 = n1.min(n);
-                    }
-                }
-            }
+            let (n0, n1) = covered_run(row_start, step_x, bias, width);
             if n0 <= n1 {
                 let e: [i64; 3] = std::array::from_fn(|k| row_start[k] + n0 * step_x[k]);
                 debug_assert!(covered(&e));
@@ -320,6 +289,47 @@ impl Setup {
             }
         }
     }
+}
+
+/// A row's covered run `[n0, n1]` (steps from its first column; empty when `n0 > n1`) of a
+/// triangle whose edge functions are `row_start` there and change by `step_x` a column, within
+/// `0..=width`: the three edges' bounds, each first estimated in floating point and then
+/// settled by the exact integer test `e + bias + n·sx ≥ 0`.
+#[inline]
+fn covered_run(row_start: [i64; 3], step_x: [i64; 3], bias: [i64; 3], width: i64) -> (i64, i64) {
+    let (mut n0, mut n1) = (0i64, width);
+    for k in 0..3 {
+        let (e, sx) = (row_start[k] + bias[k], step_x[k]);
+        // Edge k holds for the steps n with e + n·sx ≥ 0.
+        if sx == 0 {
+            if e < 0 {
+                n1 = -1;
+            }
+        } else {
+            let holds = |n: i64| e + n * sx >= 0;
+            let mut n = (-(e as f64) / sx as f64).clamp(-1.0, width as f64 + 1.0) as i64;
+            if sx > 0 {
+                // Smallest n that holds.
+                while n > -1 && holds(n - 1) {
+                    n -= 1;
+                }
+                while !holds(n) && n <= width {
+                    n += 1;
+                }
+                n0 = n0.max(n);
+            } else {
+                // Largest n that holds.
+                while n < width + 1 && holds(n + 1) {
+                    n += 1;
+                }
+                while !holds(n) && n >= 0 {
+                    n -= 1;
+                }
+                n1 = n1.min(n);
+            }
+        }
+    }
+    (n0, n1)
 }
 
 /// Triangles whose pixel bounds are at least this many columns wide are walked row by row over
@@ -464,5 +474,25 @@ mod tests {
         let mut m = 0;
         rasterize([v[0], v[2], v[1]], 10, 0..10, |_, _, _| m += 1);
         assert_eq!(n, m);
+    }
+}
+
+#[cfg(test)]
+mod run_tests {
+    use super::covered_run;
+
+    #[test]
+    fn a_rows_covered_run_is_where_all_three_edges_hold() {
+        // −5 + 2n ≥ 0 from n = 3; 7 − 2n ≥ 0 up to n = 3; an edge that always holds.
+        assert_eq!(covered_run([-5, 0, 0], [2, 0, 0], [0; 3], 10), (3, 10));
+        assert_eq!(covered_run([7, 0, 0], [-2, 0, 0], [0; 3], 10), (0, 3));
+        assert_eq!(covered_run([-5, 7, 0], [2, -2, 0], [0; 3], 10), (3, 3));
+        // The bias makes a tie hold: −6 + 2n + 0 ≥ 0 from n = 3, with bias −1 from n = 4.
+        assert_eq!(covered_run([-6, 0, 0], [2, 0, 0], [-1, 0, 0], 10), (4, 10));
+        // A constant edge that fails everywhere: empty.
+        let (n0, n1) = covered_run([-1, 0, 0], [0, 0, 0], [0; 3], 10);
+        assert!(n0 > n1);
+        // Clamped to the row's columns.
+        assert_eq!(covered_run([100, 0, 0], [-1, 0, 0], [0; 3], 10), (0, 10));
     }
 }
