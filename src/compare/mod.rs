@@ -335,9 +335,27 @@ pub struct Verdict {
     pub name: String,
     pub bound: f64,
     pub measured: f64,
-    /// `"max"` (measured ≤ bound) or `"min"` (measured ≥ bound).
-    pub kind: &'static str,
+    pub kind: BoundKind,
     pub pass: bool,
+}
+
+/// Which side of an `[expect]` bound passes (serialised `max` / `min`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundKind {
+    /// Measured ≤ bound.
+    Max,
+    /// Measured ≥ bound.
+    Min,
+}
+
+impl std::fmt::Display for BoundKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(match self {
+            BoundKind::Max => "max",
+            BoundKind::Min => "min",
+        })
+    }
 }
 
 /// The scene's `[expect]` bounds checked against a comparison (and, when given, the per-vertex
@@ -348,12 +366,11 @@ pub fn check_expect(
     vertices: Option<&VertexComparison>,
 ) -> Vec<Verdict> {
     let mut out = Vec::new();
-    let mut push = |name: &str, bound: Option<f64>, measured: f64, kind: &'static str| {
+    let mut push = |name: &str, bound: Option<f64>, measured: f64, kind: BoundKind| {
         if let Some(b) = bound {
-            let pass = if kind == "max" {
-                measured <= b
-            } else {
-                measured >= b
+            let pass = match kind {
+                BoundKind::Max => measured <= b,
+                BoundKind::Min => measured >= b,
             };
             out.push(Verdict {
                 name: name.into(),
@@ -368,38 +385,38 @@ pub fn check_expect(
         "displacement_px_p95_max",
         expect.displacement_px_p95_max,
         frame.displacement_px.p95,
-        "max",
+        BoundKind::Max,
     );
     push(
         "displacement_px_max",
         expect.displacement_px_max,
         frame.displacement_px.max,
-        "max",
+        BoundKind::Max,
     );
     push(
         "crack_fraction_max",
         expect.crack_fraction_max,
         frame.crack_fraction,
-        "max",
+        BoundKind::Max,
     );
     push(
         "object_mismatch_fraction_max",
         expect.object_mismatch_fraction_max,
         frame.object_mismatch_fraction,
-        "max",
+        BoundKind::Max,
     );
     push(
         "psnr_db_min",
         expect.psnr_db_min,
         frame.psnr_image_db,
-        "min",
+        BoundKind::Min,
     );
     if let Some(v) = vertices {
         push(
             "vertex_error_px_max",
             expect.vertex_error_px_max,
             v.error_px.max,
-            "max",
+            BoundKind::Max,
         );
     }
     out

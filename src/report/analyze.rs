@@ -4,6 +4,7 @@
 
 use super::*;
 use crate::forward::ForwardRenderer;
+use path::Method;
 
 /// The reference at frame 0: one ray per pixel centre (attributes, timing) and `spp` stratified
 /// samples (the image).
@@ -359,10 +360,10 @@ fn headline_rows(
 ) -> Vec<HeadlineRow> {
     let own = scene.tessellation.base_level;
     let row =
-        |label: String, method: &str, setting: String, p95: f64, t: (Timing, Option<Timing>)| {
+        |label: String, method: Method, setting: String, p95: f64, t: (Timing, Option<Timing>)| {
             HeadlineRow {
                 label,
-                method: method.into(),
+                method,
                 setting,
                 displacement_px_p95: p95,
                 frame_time: t.0,
@@ -373,28 +374,28 @@ fn headline_rows(
     let mut headline = vec![
         row(
             "1 spp".into(),
-            "reference",
+            Method::Reference,
             "1 ray per pixel centre".into(),
             reference.self_px.p95,
             (reference.time, None),
         ),
         row(
             format!("{} spp", opts.spp),
-            "reference",
+            Method::Reference,
             format!("{} spp stratified", opts.spp),
             reference.self_px.p95,
             (reference.spp_time, None),
         ),
         row(
             format!("L{own} exact"),
-            "forward",
+            Method::Forward,
             format!("scene settings (base level {own}), exact occlusion"),
             run.main.displacement_px.p95,
             (fwd_time, Some(fwd_refl)),
         ),
         row(
             format!("L{own} painter"),
-            "forward",
+            Method::Forward,
             format!("scene settings (base level {own}), Painter's occlusion"),
             run.painter.displacement_px.p95,
             (painter_time, Some(painter_refl)),
@@ -405,7 +406,7 @@ fn headline_rows(
         let t = (l.frame_time, Some(l.reflection_time));
         headline.push(row(
             format!("L{}", l.base_level),
-            "forward",
+            Method::Forward,
             setting,
             l.displacement_px.p95,
             t,
@@ -422,7 +423,13 @@ fn headline_rows(
             l.base_level
         );
         let t = (l.frame_time, Some(l.reflection_time));
-        headline.push(row(label, "forward", setting, l.displacement_px.p95, t));
+        headline.push(row(
+            label,
+            Method::Forward,
+            setting,
+            l.displacement_px.p95,
+            t,
+        ));
     }
     headline
 }
@@ -473,7 +480,7 @@ fn gpu_rows(
                 .replace(" px", "");
             headline.push(HeadlineRow {
                 label: format!("{label} {short}"),
-                method: "forward-gpu".into(),
+                method: Method::ForwardGpu,
                 setting: format!(
                     "{label}, {what}, exact occlusion ({} of {} vertices on the CPU)",
                     counters.gpu.map_or(0, |g| g.vertices_cpu_fallback()),
@@ -498,7 +505,7 @@ fn cpvv_headline(scene: &Scene, cpvv: &[CpvvRow]) -> Option<HeadlineRow> {
     let every = scene.cpvv.refresh_every;
     Some(HeadlineRow {
         label: format!("CPVV {every}"),
-        method: "forward".into(),
+        method: Method::Forward,
         setting: format!(
             "scene settings, CPVV on (refresh every {every}), worst frame of {}",
             cpvv.len()
@@ -533,7 +540,9 @@ fn speedups_at_half_px(headline: &[HeadlineRow], reference: &Timing) -> (Option<
     let half = headline
         .iter()
         .filter(|h| {
-            h.method == "forward" && h.reflection_time.is_some() && h.displacement_px_p95 <= 0.5
+            h.method == Method::Forward
+                && h.reflection_time.is_some()
+                && h.displacement_px_p95 <= 0.5
         })
         .min_by(|x, y| x.frame_time.median_s.total_cmp(&y.frame_time.median_s));
     (
@@ -570,10 +579,10 @@ impl CpvvMetrics {
 mod tests {
     use super::*;
 
-    fn row(method: &str, p95: f64, frame_ms: f64, reflection_ms: Option<f64>) -> HeadlineRow {
+    fn row(method: Method, p95: f64, frame_ms: f64, reflection_ms: Option<f64>) -> HeadlineRow {
         HeadlineRow {
             label: String::new(),
-            method: method.into(),
+            method,
             setting: format!("{method} at {p95} px"),
             displacement_px_p95: p95,
             frame_time: Timing::of(&[frame_ms / 1e3]),
@@ -584,11 +593,11 @@ mod tests {
     #[test]
     fn the_fastest_setting_within_each_bound_and_the_speedups_at_half_a_pixel() {
         let headline = [
-            row("reference", 0.0, 40.0, None),
-            row("forward", 0.9, 5.0, Some(2.0)),
-            row("forward", 0.4, 10.0, Some(4.0)),
-            row("forward-gpu", 0.3, 1.0, Some(0.5)),
-            row("forward", 0.2, 20.0, Some(8.0)),
+            row(Method::Reference, 0.0, 40.0, None),
+            row(Method::Forward, 0.9, 5.0, Some(2.0)),
+            row(Method::Forward, 0.4, 10.0, Some(4.0)),
+            row(Method::ForwardGpu, 0.3, 1.0, Some(0.5)),
+            row(Method::Forward, 0.2, 20.0, Some(8.0)),
         ];
         let fastest = fastest_per_bound(&headline);
         let got: Vec<Option<f64>> = fastest.iter().map(|f| f.frame_time_ms).collect();

@@ -1,6 +1,7 @@
 //! The report's pictures: the renders and error images of frame 0, and the plots (tessellation,
 //! rules, the accuracy–time Pareto plot, CPVV along the path), each written atomically.
 
+use super::path::Method;
 use super::plots::{colour_bar, xy_plot, Series};
 use super::write::plot_atomically;
 use super::{images, LevelRow, Report};
@@ -150,7 +151,7 @@ fn plot_rules(r: &Report, dir: &Path) -> std::io::Result<()> {
 
 /// `pareto.png`: every headline setting's p95 displacement against its frame time.
 fn plot_pareto(r: &Report, dir: &Path) -> std::io::Result<()> {
-    let rows = |method: &'static str| r.headline.iter().filter(move |h| h.method == method);
+    let rows = |method: Method| r.headline.iter().filter(move |h| h.method == method);
     let labels = |method| -> Vec<String> { rows(method).map(|h| h.label.clone()).collect() };
     let points = |method, floor: f64| -> Vec<(f64, f64)> {
         rows(method)
@@ -162,7 +163,7 @@ fn plot_pareto(r: &Report, dir: &Path) -> std::io::Result<()> {
             })
             .collect()
     };
-    let (fwd_labels, gpu_labels) = (labels("forward"), labels("forward-gpu"));
+    let (fwd_labels, gpu_labels) = (labels(Method::Forward), labels(Method::ForwardGpu));
     let labelled = |name, points, color, labels| Series {
         name,
         points,
@@ -173,20 +174,20 @@ fn plot_pareto(r: &Report, dir: &Path) -> std::io::Result<()> {
     let series = [
         labelled(
             "forward settings",
-            points("forward", 0.0),
+            points(Method::Forward, 0.0),
             BLUE,
             &fwd_labels[..],
         ),
         labelled(
             "forward, GPU",
-            points("forward-gpu", 0.0),
+            points(Method::ForwardGpu, 0.0),
             GREEN,
             &gpu_labels[..],
         ),
         // The reference is exact: drawn at the floor of the axis (1e-3 px) for visibility.
         labelled(
             "reference (exact; shown at 1e-3 px)",
-            points("reference", 1e-3),
+            points(Method::Reference, 1e-3),
             RED,
             &[],
         ),

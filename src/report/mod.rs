@@ -114,7 +114,7 @@ pub struct CpvvRow {
 /// One row of the headline table.
 #[derive(Clone, Debug, Serialize)]
 pub struct HeadlineRow {
-    pub method: String,
+    pub method: path::Method,
     pub setting: String,
     /// The setting in a few characters (the Pareto plot's point labels).
     pub label: String,

@@ -17,20 +17,30 @@ use crate::reference::{ReferenceRenderer, TraceParams};
 use crate::scene::Scene;
 use serde::Serialize;
 
-/// What a row measures.
+/// What a row of the report's tables measures: the ray-traced reference, the forward
+/// renderer on the CPU, or the forward renderer with its projection and visibility on the GPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum PathMethod {
+pub enum Method {
     Reference,
     Forward,
+    ForwardGpu,
 }
 
-impl PathMethod {
+impl Method {
+    /// The name the tables print (and serialise): `reference`, `forward`, `forward-gpu`.
     pub fn name(self) -> &'static str {
         match self {
             Self::Reference => "reference",
             Self::Forward => "forward",
+            Self::ForwardGpu => "forward-gpu",
         }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.name())
     }
 }
 
@@ -54,7 +64,7 @@ impl PathTime {
 /// One setting along the path.
 #[derive(Clone, Debug, Serialize)]
 pub struct PathRow {
-    pub method: PathMethod,
+    pub method: Method,
     pub setting: String,
     /// The whole frame: forward `total` (refinement included); reference BVH update + trace.
     pub frame: PathTime,
@@ -125,7 +135,7 @@ fn reference_path(scene: &Scene, frames: &[u32]) -> (Vec<Frame>, PathRow, f64) {
     });
     let p95_worst_px = own.fold(0.0, f64::max);
     let row = PathRow {
-        method: PathMethod::Reference,
+        method: Method::Reference,
         setting: "1 ray per pixel centre; static BVH built once, moving part rebuilt per frame"
             .into(),
         frame: PathTime::of(&whole),
@@ -165,7 +175,7 @@ fn forward_path(
         cracks = cracks.max(frame_cracks);
     }
     Ok(PathRow {
-        method: PathMethod::Forward,
+        method: Method::Forward,
         setting: s.setting.clone(),
         frame: PathTime::of(&t[0]),
         mirror_part: PathTime::of(&t[1]),
@@ -204,7 +214,7 @@ pub fn measure_path(
             }
         })
         .collect();
-    let half = fastest_meeting(&rows, 0.5, Some(PathMethod::Forward));
+    let half = fastest_meeting(&rows, 0.5, Some(Method::Forward));
     let (whole, part) = (rows[0].frame.median_s, rows[0].mirror_part.median_s);
     Ok(PathStudy {
         speedup_frame_at_half_px: half.map(|h| whole / h.frame.median_s),
@@ -218,7 +228,7 @@ pub fn measure_path(
 
 /// The row with the lowest median frame among those whose every frame meets `bound` (of
 /// `method` only, when given).
-fn fastest_meeting(rows: &[PathRow], bound: f64, method: Option<PathMethod>) -> Option<&PathRow> {
+fn fastest_meeting(rows: &[PathRow], bound: f64, method: Option<Method>) -> Option<&PathRow> {
     rows.iter()
         .filter(|r| r.p95_worst_px <= bound && method.is_none_or(|m| r.method == m))
         .min_by(|a, b| a.frame.median_s.total_cmp(&b.frame.median_s))

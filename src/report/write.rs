@@ -99,7 +99,7 @@ fn write_tables(r: &Report, dir: &Path) -> std::io::Result<()> {
     write_atomically(
         &dir.join("headline.csv"),
         &csv_bytes(r.headline.iter().map(|h| HeadlineCsv {
-            method: &h.method,
+            method: h.method.name(),
             setting: &h.setting,
             displacement_px_p95: h.displacement_px_p95,
             frame_ms_median: 1e3 * h.frame_time.median_s,
