@@ -45,7 +45,7 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflections {
             }
         }
     }
-    p.solve_with(Solver::Polynomial, check)
+    super::driver::solve_by_candidates(p, Solver::Polynomial, check)
 }
 
 /// Polishes once more if needed, validates, and turns a converged fast-path point into the

@@ -27,6 +27,7 @@
 pub mod batch;
 pub mod condition;
 mod degenerate;
+mod driver;
 pub mod fast;
 mod mirror;
 pub mod polynomial;
@@ -381,7 +382,7 @@ pub fn solve_in<R: Real>(
     let f64_check = Problem::<f64>::new(surface.cast(), V3::from_dvec3(eye), solver_target(target));
     match solver {
         Solver::Fast => fast::solve(&prob, &f64_check),
-        _ => prob.solve_with(solver, &f64_check),
+        _ => driver::solve_by_candidates(&prob, solver, &f64_check),
     }
 }
 

@@ -5,10 +5,7 @@
 mod validate;
 
 use super::NotVisibleReason;
-use super::{
-    degenerate, polynomial, quadric_intersection, reference, Candidates, ReflectionPoint,
-    Reflections, Solver, MAX_CANDIDATES, MAX_SOLUTIONS,
-};
+use super::{Candidates, ReflectionPoint, Reflections, MAX_CANDIDATES, MAX_SOLUTIONS};
 use crate::quadric::{QuadricKind, Surface};
 use crate::real::{angle_between, Real, V3};
 use arrayvec::ArrayVec;
@@ -461,32 +458,6 @@ impl<R: Real> Problem<R> {
             },
         });
         Some(Reflections::Visible(v))
-    }
-
-    /// The driver shared by the candidate-based solvers.
-    pub fn solve_with(&self, solver: Solver, check: &Problem<f64>) -> Reflections {
-        if let Some(r) = self.target_on_mirror() {
-            return r;
-        }
-        let cfg = self.classify();
-        if let Config::Degenerate { origin, axis } = cfg {
-            return degenerate::solve(self, origin, axis, check);
-        }
-        let mut cands: Candidates<R> = ArrayVec::new();
-        let iters = match solver {
-            Solver::QuadricIntersection | Solver::Fast => {
-                quadric_intersection::candidates(self, &cfg, &mut cands)
-            }
-            Solver::Polynomial => polynomial::candidates(self, &cfg, &mut cands),
-            Solver::Reference => reference::candidates(self, &mut cands),
-        };
-        let near = match solver {
-            // f32 coefficients merge roots 10⁸ times further apart: the grid's threshold.
-            Solver::Polynomial if R::AT_LEAST_F64 => FOOT_SEED_NEAR_POLYNOMIAL,
-            _ => FOOT_SEED_NEAR_GRID,
-        };
-        self.push_foot_seeds(&mut cands, R::k(near));
-        self.finalize(&cands, iters, check)
     }
 }
 
