@@ -18,9 +18,9 @@ run() { # binary out_dir
     local name=${s#scenes/}
     name=${name%.toml}
     # Frames 0-1, or frame 0 of a scene that has one.
-    local frames=0..2
-    "$bin" render "$s" --method reference --frames $frames --out "$out/$name/reference" > /dev/null 2>&1 || frames=0..1
-    rm -rf "$out/$name/reference"
+    local n frames
+    n=$("$bin" check "$s" --json | python3 -c 'import json, sys; print(json.load(sys.stdin)["frames"])')
+    frames=0..$((n < 2 ? n : 2))
     "$bin" render "$s" --method forward --frames $frames --device cpu --out "$out/$name/forward" > /dev/null
     "$bin" render "$s" --method reference --frames $frames --out "$out/$name/reference" > /dev/null
   done

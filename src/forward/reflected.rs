@@ -119,6 +119,9 @@ struct Reflecting<'r, 'a> {
     n_own: usize,
     /// The notches' virtual vertices: the edge `(a, b)` and the parameter from `a`.
     notches: Vec<(usize, usize, f64)>,
+    /// A convex face seen from outside ([`rim::Rim::finds_notches`]): notches are looked for,
+    /// and every cut lies on the occluding contour (cut triangles get a skirt).
+    convex_outside: bool,
 }
 
 impl<'r, 'a> Reflecting<'r, 'a> {
@@ -143,6 +146,7 @@ impl<'r, 'a> Reflecting<'r, 'a> {
             first: Vec::with_capacity(nv + 4 * particles.len() + 1),
             n_own: nv + 4 * particles.len(),
             notches: Vec::new(),
+            convex_outside: renderer.rim.finds_notches(cam.eye),
         };
         for (k, p) in world.iter().enumerate() {
             rf.first.push(verts.len() as u32);
@@ -266,7 +270,7 @@ impl<'r, 'a> Reflecting<'r, 'a> {
     ) -> std::collections::HashMap<usize, (usize, usize)> {
         let rim = &self.renderer.rim;
         let mut tri_notch: std::collections::HashMap<usize, (usize, usize)> = Default::default();
-        if rim.finds_notches(self.eye) {
+        if self.convex_outside {
             let single = |v: usize| self.first[v + 1] - self.first[v] == 1;
             let point = |v: usize| verts[self.first[v] as usize].mirror_point;
             let grazing: Vec<bool> = (0..self.nv)
@@ -631,7 +635,7 @@ impl<'r, 'a> Reflecting<'r, 'a> {
                 flat,
             });
         }
-        if self.renderer.rim.finds_notches(self.eye) {
+        if self.convex_outside {
             let chain_start = poly.corners.len() - 2 - poly.boundary.len();
             let from = verts[poly.corners[0] as usize].screen;
             skirt(

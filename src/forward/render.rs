@@ -256,6 +256,7 @@ impl ForwardRenderer<'_> {
                 view,
                 scratch,
                 shader: &shader,
+                shadows: scene.effects().shadows,
             };
             out.fill(|i, j| (pass.pixel(i, j), 0u64));
         }
@@ -306,6 +307,8 @@ struct FullShade<'a> {
     view: &'a MirrorView,
     scratch: &'a Scratch,
     shader: &'a Shader<'a>,
+    /// The scene traces shadow rays (its effects, looked up once a frame).
+    shadows: bool,
 }
 
 /// A pixel's outputs with no predicted error.
@@ -326,7 +329,6 @@ impl FullShade<'_> {
         let s = self.scratch;
         let k = j * self.cam.width as usize + i;
         let (px_x, px_y) = (i as f64 + 0.5, j as f64 + 0.5);
-        let shadows = self.scene.effects().shadows;
         match s.mirror[k] {
             MIRROR_FRONT => self.mirror_pixel(i, j, (px_x, px_y)),
             MIRROR_BACK => sample(DVec3::splat(0.2), false, 0, NONE, NONE),
@@ -334,7 +336,7 @@ impl FullShade<'_> {
                 Some(t) => {
                     let tri = &s.direct_tris[t as usize];
                     let b = bary_at(&s.direct_verts, tri, px_x, px_y);
-                    let sp = interpolate(&s.direct_verts, tri, b, shadows);
+                    let sp = interpolate(&s.direct_verts, tri, b, self.shadows);
                     let rgb = self.shader.radiance(&sp, self.cam.eye);
                     sample(rgb, false, sp.object + 1, sp.position, NONE)
                 }
@@ -369,7 +371,7 @@ impl FullShade<'_> {
         };
         let tri = &s.refl_tris[t as usize];
         let b = bary_at(&s.refl_verts, tri, px_x, px_y);
-        let sp = interpolate(&s.refl_verts, tri, b, self.scene.effects().shadows);
+        let sp = interpolate(&s.refl_verts, tri, b, self.shadows);
         let r = interpolate_mirror(&s.refl_verts, tri, b);
         PixelSample {
             predicted_error_px: tri

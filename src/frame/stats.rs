@@ -41,27 +41,29 @@ impl FrameStats {
 
     /// `frame.json`'s `timings_s`: every stage that ran, by name (seconds).
     pub fn timings(&self) -> BTreeMap<&'static str, f64> {
-        let list = match self {
+        present(match self {
             FrameStats::None => Vec::new(),
             FrameStats::Forward(s) => s.timings.entries(),
             FrameStats::Trace(s) => s.timings.entries(),
-        };
-        list.into_iter()
-            .filter_map(|(k, v)| v.map(|v| (k, v)))
-            .collect()
+        })
     }
 
     /// `frame.json`'s `counters`: every count kept, by name.
     pub fn counters(&self) -> BTreeMap<&'static str, u64> {
-        let list = match self {
+        present(match self {
             FrameStats::None => Vec::new(),
             FrameStats::Forward(s) => s.counters.entries(),
             FrameStats::Trace(s) => s.counters.entries(),
-        };
-        list.into_iter()
-            .filter_map(|(k, v)| v.map(|v| (k, v)))
-            .collect()
+        })
     }
+}
+
+/// The entries that are there, sorted by name.
+fn present<T>(entries: Vec<(&'static str, Option<T>)>) -> BTreeMap<&'static str, T> {
+    entries
+        .into_iter()
+        .filter_map(|(k, v)| v.map(|v| (k, v)))
+        .collect()
 }
 
 /// A forward frame's stage times and counts.

@@ -83,7 +83,11 @@ pub fn analyze(
     };
     let (speedup_frame_at_half_px, speedup_reflection_at_half_px) =
         speedups_at_half_px(&headline, &reference.time);
-    let trace = reference.frame.stats.trace().clone();
+    let trace = reference.frame.stats.trace();
+    let (bvh_build_s, rays_per_s) = (
+        trace.timings.bvh_build,
+        trace.counters.rays as f64 / trace.timings.trace.max(1e-12),
+    );
     Ok(Report {
         left_out_levels: Vec::new(),
         metrics,
@@ -95,8 +99,8 @@ pub fn analyze(
         reference_time: reference.time,
         reference_spp_time: reference.spp_time,
         reference_spp: opts.spp,
-        bvh_build_s: trace.timings.bvh_build,
-        rays_per_s: trace.counters.rays as f64 / trace.timings.trace.max(1e-12),
+        bvh_build_s,
+        rays_per_s,
         speedup_frame_at_half_px,
         speedup_reflection_at_half_px,
         threads: rayon::current_num_threads(),
