@@ -115,7 +115,6 @@ impl Footprint {
             return Ok(());
         }
         let mut parts = Vec::new();
-        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
         for (n, b, name, lower) in [
             (
                 self.pixels,
@@ -156,8 +155,8 @@ impl Footprint {
         parts.sort_by_key(|p| std::cmp::Reverse(p.0));
         Err(OverBudget {
             what: what.to_string(),
-            need_gib: gib(need),
-            budget_gib: gib(budget),
+            need,
+            budget,
             held: parts
                 .iter()
                 .map(|p| p.1.clone())
@@ -237,13 +236,23 @@ pub fn scene_pixels(scene: &Scene) -> u64 {
 
 /// A command that would hold more memory than the budget allows.
 #[derive(Debug, thiserror::Error)]
-#[error("{what} would hold about {need_gib:.2} GiB ({held}), above the memory budget of {budget_gib:.2} GiB: lower {lower}, or raise the budget with --max-memory <GiB>")]
+#[error("{what} would hold about {} ({held}), above the memory budget of {}: lower {lower}, or raise the budget with --max-memory <GiB>", size(*.need), size(*.budget))]
 pub struct OverBudget {
     pub what: String,
-    pub need_gib: f64,
-    pub budget_gib: f64,
+    /// The estimate and the budget (bytes).
+    pub need: u64,
+    pub budget: u64,
     pub held: String,
     pub lower: String,
+}
+
+/// `bytes` as people read it: MiB below a GiB (whole), GiB above (two decimals).
+pub fn size(bytes: u64) -> String {
+    const GIB: f64 = (1u64 << 30) as f64;
+    match bytes < 1 << 30 {
+        true => format!("{:.0} MiB", bytes as f64 / (1u64 << 20) as f64),
+        false => format!("{:.2} GiB", bytes as f64 / GIB),
+    }
 }
 
 #[cfg(test)]
@@ -270,5 +279,7 @@ mod tests {
         };
         assert!(small.check("report").is_ok());
         assert_eq!(small.bytes(), BASE + 320 * 240 * 900);
+        assert_eq!(size(small.bytes()), "114 MiB");
+        assert_eq!(size(3 << 29), "1.50 GiB");
     }
 }

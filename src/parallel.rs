@@ -221,6 +221,30 @@ pub fn with_team<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     })
 }
 
+/// `f` over `items` in parallel, `chunk` at a time through [`map_spinning`] (for items of a
+/// few hundred nanoseconds, whose one-at-a-time hand-out would cost as much as the work); the
+/// results in the items' order.
+pub fn map_chunks<T: Send, R: Send>(
+    items: Vec<T>,
+    chunk: usize,
+    f: impl Fn(T) -> R + Sync,
+) -> Vec<R> {
+    let chunk = chunk.max(1);
+    let mut chunks = Vec::with_capacity(items.len().div_ceil(chunk));
+    let mut it = items.into_iter().peekable();
+    while it.peek().is_some() {
+        chunks.push(it.by_ref().take(chunk).collect::<Vec<T>>());
+    }
+    map_spinning(
+        chunks,
+        || (),
+        |_, c| c.into_iter().map(&f).collect::<Vec<R>>(),
+    )
+    .into_iter()
+    .flatten()
+    .collect()
+}
+
 /// `out[k] = f(&items[k])` for every `k` (`out` as long as `items`), in parallel chunks of
 /// `chunk` items written in place through [`map_spinning`] (the caller keeps `out` across frames:
 /// no allocation).

@@ -179,6 +179,36 @@ fn the_error_bound_holds_at_interior_points() {
     );
 }
 
+/// The renderer settles a test without a solve where no corner has an image and the test point
+/// surely has none (`Solve::surely_unseen`): its first refinement is the refinement from scratch
+/// that solves every test (`refine_for_view`), vertex for vertex, on scenes where many tests are
+/// settled so (the spherical mirror's shadow; a few under the dish).
+#[test]
+fn tests_settled_without_a_solve_leave_the_refinement_unchanged() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    for (name, least) in [
+        ("toy_room.toml", 2000),
+        ("hard/torus_over_paraboloid.toml", 100),
+    ] {
+        let s = with_error_rule(shipped(name), 0.25);
+        let (scratch, stats) = refined(&s);
+        let mut r = ForwardRenderer::new(&s, ForwardParams::default()).unwrap();
+        let settled = r.render(0).stats.forward().counters.refine.unwrap();
+        eprintln!(
+            "{name}: {} tests solved from scratch; the renderer {} solved, {} settled unseen",
+            stats.solves, settled.solves, settled.tests_unseen
+        );
+        assert!(settled.tests_unseen > least, "{name}: {settled:?}");
+        assert_eq!(
+            settled.solves + settled.tests_unseen,
+            stats.solves,
+            "{name}"
+        );
+        assert_eq!(r.mesh.positions, scratch.positions, "{name}");
+        assert_eq!(r.mesh.triangles, scratch.triangles, "{name}");
+    }
+}
+
 /// The same refined mesh on one thread and on two.
 #[test]
 fn refinement_is_identical_on_one_and_two_threads() {

@@ -506,18 +506,12 @@ impl<'a> ForwardRenderer<'a> {
         self.schedule.mark_projected(tick, cam.eye);
         let project_s = t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
-        let images: Vec<refine::Images> = map_spinning(
-            (0..all.len()).collect(),
-            || (),
-            |_, k| images_of_vertex(&cam, &self.solutions[k], &self.beyond[k]),
-        );
+        let images: Vec<refine::Images> =
+            crate::parallel::map_chunks((0..all.len()).collect(), 256, |k| {
+                images_of_vertex(&cam, &self.solutions[k], &self.beyond[k])
+            });
         let view = crate::tessellate::follow::FrameView::at(scene, frame, cam);
-        let solve = RendererSolve {
-            scene,
-            params: self.params,
-            rim: &self.rim,
-            camera: cam,
-        };
+        let solve = RendererSolve::new(scene, self.params, &self.rim, cam);
         let mut follower = self.follower.take().expect("the error rule");
         let (stats, origin) = follower.step(&mut self.mesh, &view, images, &solve);
         self.follower = Some(follower);

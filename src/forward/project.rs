@@ -130,6 +130,22 @@ pub(super) struct RendererSolve<'a> {
     pub params: ForwardParams,
     pub rim: &'a rim::Rim,
     pub camera: Camera,
+    /// The eye sees a convex face from outside ([`rim::Rim::finds_notches`]): where a point
+    /// has no image can be told without solving ([`rim::Rim::hidden`]).
+    pub tells_hidden: bool,
+}
+
+impl<'a> RendererSolve<'a> {
+    /// The renderer's solves for `camera`.
+    pub fn new(scene: &'a Scene, params: ForwardParams, rim: &'a rim::Rim, camera: Camera) -> Self {
+        Self {
+            tells_hidden: rim.finds_notches(camera.eye),
+            scene,
+            params,
+            rim,
+            camera,
+        }
+    }
 }
 
 impl crate::tessellate::follow::Solve for RendererSolve<'_> {
@@ -160,6 +176,12 @@ impl crate::tessellate::follow::Solve for RendererSolve<'_> {
                 (v, im)
             })
             .collect()
+    }
+
+    /// Inside the mirror's convex body, or behind it from the eye: no reflection point on the
+    /// mirror nor on its extension past the rim (where [`images_of_vertex`] takes its images).
+    fn surely_unseen(&self, p: DVec3) -> bool {
+        self.tells_hidden && self.rim.hidden_from(self.camera.eye, p)
     }
 }
 

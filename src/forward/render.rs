@@ -101,6 +101,7 @@ impl ForwardRenderer<'_> {
                 refreshed: self.refined_this_frame as u64,
                 passes: r.passes as u64,
                 solves: r.solves,
+                tests_unseen: r.tests_unseen,
                 vertices_added: r.vertices_added,
                 capped: r.capped as u64,
                 edges_failing_at_stop: r.edges_failing_at_stop,

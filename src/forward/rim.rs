@@ -162,6 +162,17 @@ impl Rim {
             || Problem::new(self.surface, local_eye, GTarget::Point(q)).segment_enters_body()
     }
 
+    /// [`Rim::hidden`] in the world: on a convex face seen from outside
+    /// ([`Rim::finds_notches`]), whether world point `q` has no reflection point into `eye` on
+    /// the whole sheet, without solving.
+    pub fn hidden_from(&self, eye: DVec3, q: DVec3) -> bool {
+        let m = &self.mirror_from_world;
+        self.hidden(
+            V3::from_dvec3(m.transform_point3(eye)),
+            m.transform_point3(q),
+        )
+    }
+
     /// The reflection points of `p` seen from `eye` on the extended sheet that lie past the
     /// mirror's extent (empty where the quadric is not convex).
     pub fn beyond(&self, eye: DVec3, p: DVec3) -> Solutions {
@@ -519,6 +530,44 @@ mod tests {
         let (uc, up) = ((eye - r).normalize(), (p - r).normalize());
         let refl = 2.0 * n.dot(uc) * n - uc;
         assert!(refl.angle_between(up) < 1e-10);
+    }
+
+    /// `hidden_from` says a point has no image only where the solver finds none, on the cap
+    /// and past its rim: seeded random points around a sphere cap and a paraboloid dish seen
+    /// from outside, hundreds of them hidden (inside the body or in its shadow).
+    #[test]
+    fn a_point_hidden_without_solving_has_no_reflection_point() {
+        use rand::{Rng, SeedableRng};
+        let cap = Mirror::sphere(1.0)
+            .unwrap()
+            .with_z_range(-1.0, 0.3)
+            .unwrap();
+        let dish = Mirror::paraboloid(0.25, 0.6).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for (mirror, eye) in [
+            (cap, DVec3::new(3.0, 0.0, 0.5)),
+            (dish, DVec3::new(2.0, 0.3, 0.4)),
+        ] {
+            let rim = Rim::new(&mirror, Solver::Fast);
+            assert!(rim.finds_notches(eye));
+            let solve = |m: &Mirror, p| {
+                let o = Options::new(Solver::Polynomial, Precision::F64);
+                m.reflections(eye, Target::Point(p), &o).points().len()
+            };
+            let mut hidden = 0;
+            for _ in 0..4000 {
+                let p = DVec3::new(
+                    rng.gen_range(-4.0..2.0),
+                    rng.gen_range(-3.0..3.0),
+                    rng.gen_range(-3.0..3.0),
+                );
+                if rim.hidden_from(eye, p) {
+                    hidden += 1;
+                    assert_eq!(solve(&mirror, p) + solve(&mirror.extended(), p), 0, "{p}");
+                }
+            }
+            assert!(hidden > 200, "{hidden}");
+        }
     }
 
     /// An edge from one side of a ball to the other behind it, seen from the front: both ends

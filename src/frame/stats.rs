@@ -169,6 +169,8 @@ pub struct RefineCounters {
     pub refreshed: u64,
     pub passes: u64,
     pub solves: u64,
+    /// Tests settled without a solve (no image at the corners nor, surely, at the point).
+    pub tests_unseen: u64,
     pub vertices_added: u64,
     /// 1 when the refinement stopped at its vertex cap.
     pub capped: u64,
@@ -212,6 +214,7 @@ impl ForwardCounters {
             ("refine_passes", r.map(|r| r.passes)),
             ("refine_refreshed", r.map(|r| r.refreshed)),
             ("refine_solves", r.map(|r| r.solves)),
+            ("refine_tests_unseen", r.map(|r| r.tests_unseen)),
             ("refine_vertices_added", r.map(|r| r.vertices_added)),
             ("shadow_rays", Some(self.shadow_rays)),
             (

@@ -19,6 +19,10 @@
 //!    not) is unchanged and it is younger than [`MAX_TEST_AGE`] frames (the first expiry of each
 //!    test staggered over that many frames, so that the retests spread evenly). Every test that
 //!    can fail is thus from this frame, and a kept one erred by half the target or less.
+//!    A test none of whose corners has an image is settled without a solve where its point
+//!    surely has none either ([`Solve::surely_unseen`]: on a convex mirror seen from outside,
+//!    inside the body or in its shadow) — its solve would give no image and its error 0 — and
+//!    on an object that does not move it is kept while that still holds, asked each frame.
 //!
 //! The first step, from the coarse lattice with no tests kept, is the refinement from scratch
 //! (`refine::refine_for_view`); a step on a view already followed tests nothing new.
@@ -61,6 +65,13 @@ pub trait Solve: Sync {
     type Data: Clone + Send + Sync;
     /// For each world point: the caller's answer and its images (reflection point, pixel).
     fn solve(&self, points: &[DVec3]) -> Vec<(Self::Data, Images)>;
+    /// Whether world point `p` surely has no image — no reflection point on the mirror nor
+    /// past its rim — decided without solving; `false` where that cannot be told. A test whose
+    /// corners have no image and whose test point surely has none is settled without a solve:
+    /// its solve would give no image, and its error is then 0 (`refine::interpolation_error`).
+    fn surely_unseen(&self, _p: DVec3) -> bool {
+        false
+    }
 }
 
 /// The view a step follows.
@@ -99,6 +110,27 @@ struct Test {
     made: u64,
     /// The tick from which it must be made again.
     expires: u64,
+    /// Made with no image at the corners nor at its point, on an object that does not move:
+    /// that point (world). The test holds while the corners stay without an image and the
+    /// point surely has none ([`Solve::surely_unseen`], asked again each frame): its solve
+    /// now would give what it gave.
+    unseen_at: Option<DVec3>,
+}
+
+impl Test {
+    /// The test just made at `tick`, its outcome `r` with corners `seen` (bits) and its
+    /// point `p` (world) on an object that `moves` or not; `expires` from [`Follower::expiry`].
+    fn made(r: Tested, seen: u8, (p, moves): (DVec3, bool), (tick, expires): (u64, u64)) -> Self {
+        Test {
+            error: r.error,
+            flip: r.flip,
+            sag: r.sag,
+            seen,
+            made: tick,
+            expires,
+            unseen_at: (seen == 0 && r.error == 0.0 && !moves).then_some(p),
+        }
+    }
 }
 
 const NONE: u32 = u32::MAX;
@@ -176,6 +208,8 @@ struct Tested {
 struct EdgeTests<D> {
     outcomes: Vec<Tested>,
     samples: Vec<Sample>,
+    /// The midpoints in the world.
+    points: Vec<DVec3>,
     solved: Vec<Option<(D, Images)>>,
 }
 
@@ -359,17 +393,20 @@ impl Follower {
     }
 
     /// Whether a kept test still holds at this tick for corners `vs`.
-    fn keeps(&self, t: &Option<Test>, vs: &[u32], images: &[Images]) -> bool {
+    fn keeps<S: Solve>(&self, t: &Option<Test>, vs: &[u32], images: &[Images], solver: &S) -> bool {
         // An animated object's surface moves under its tests: they hold for their frame only.
         if self.moves[vs[0] as usize] {
             return t.is_some_and(|t| t.made == self.tick);
         }
         // Where a corner has no reflection, a reflection can appear between the corners
         // (a part of the scene smaller than the lattice coming into view) with nothing at the
-        // corners to show it: such tests hold for their frame only.
+        // corners to show it: such tests hold for their frame only, unless no corner has an
+        // image and the test point surely has none now either (what its solve would give).
         let all = (1u8 << vs.len()) - 1;
         t.is_some_and(|t| {
             t.made == self.tick
+                || t.unseen_at
+                    .is_some_and(|p| Self::seen(vs, images) == 0 && solver.surely_unseen(p))
                 || t.seen == all
                     && t.error <= RETEST_FRACTION * self.target
                     && !t.flip
@@ -497,9 +534,11 @@ impl Follower {
         let tris = std::mem::take(&mut self.new_tris);
         self.step_edges.extend(&edges);
         // 1. The edges to test, solved at their midpoints.
-        let (due, outline) = self.due_edges(first, &edges, images);
-        let mut results = self.test_edges(mesh, view, images, solver, &due);
-        stats.solves += due.len() as u64;
+        let (due, outline) = self.due_edges((first, solver), &edges, images);
+        let mut results = self.test_edges(mesh, view, images, solver, (&due, true));
+        let solved = results.solved.iter().filter(|x| x.is_some()).count() as u64;
+        stats.solves += solved;
+        stats.tests_unseen += due.len() as u64 - solved;
         let mut fresh = FxHashMap::default();
         let mut failing = Vec::new();
         for (k, &e) in due.iter().enumerate() {
@@ -512,32 +551,36 @@ impl Follower {
                 failing.push((r.error, e));
             }
             let old = self.edges[&e].test;
-            let test = Test {
-                error: r.error,
-                flip: r.flip,
-                sag: r.sag,
-                seen: Self::seen(&[e.0, e.1], images),
-                made: self.tick,
-                expires: self.expiry(&old, &[e.0, e.1]),
-            };
+            let test = Test::made(
+                r,
+                Self::seen(&[e.0, e.1], images),
+                (results.points[k], self.moves[e.0 as usize]),
+                (self.tick, self.expiry(&old, &[e.0, e.1])),
+            );
             self.edges.get_mut(&e).expect("an edge").test = Some(test);
-            fresh.insert(e, k);
+            if results.solved[k].is_some() {
+                fresh.insert(e, k);
+            }
         }
         // 2. The centres of triangles whose edges all pass.
-        let centres = self.due_centres(first, &tris, &failing, images);
-        let errors = self.test_centres(mesh, view, images, solver, &centres);
-        stats.solves += centres.len() as u64;
-        for (&k, err) in centres.iter().zip(errors) {
+        let centres = self.due_centres((first, solver), &tris, &failing, images);
+        let (errors, solved) = self.test_centres(mesh, view, images, solver, &centres);
+        stats.solves += solved;
+        stats.tests_unseen += centres.len() as u64 - solved;
+        for (&k, (err, p)) in centres.iter().zip(errors) {
             let t = self.tris[k].0;
             let old = self.centre_tests[k];
-            self.centre_tests[k] = Some(Test {
+            let r = Tested {
                 error: err,
                 flip: false,
                 sag: f64::NAN,
-                seen: Self::seen(&t, images),
-                made: self.tick,
-                expires: self.expiry(&old, &t),
-            });
+            };
+            self.centre_tests[k] = Some(Test::made(
+                r,
+                Self::seen(&t, images),
+                (p, self.moves[t[0] as usize]),
+                (self.tick, self.expiry(&old, &t)),
+            ));
             if err > self.target {
                 stats.centres_failed += 1;
                 failing.extend(edges_of(t).map(|e| (err, e)));
@@ -551,7 +594,7 @@ impl Follower {
             .copied()
             .filter(|e| !fresh.contains_key(e))
             .collect();
-        let mut solved = self.test_edges(mesh, view, images, solver, &missing);
+        let mut solved = self.test_edges(mesh, view, images, solver, (&missing, false));
         let mut vertices: FxHashMap<EdgeKey, (Sample, S::Data, Images)> = FxHashMap::default();
         for &e in &order {
             let v = match fresh.get(&e) {
@@ -574,9 +617,9 @@ impl Follower {
     /// outline edges (the first pass only). An outline edge with both ends reflected is tested
     /// again when its sliver, carried to where its chord is now, may hold a pixel centre:
     /// whether one lies in it changes with every sub-pixel move of the image.
-    fn due_edges(
+    fn due_edges<S: Solve>(
         &self,
-        first: bool,
+        (first, solver): (bool, &S),
         new: &[(u32, u32)],
         images: &[Images],
     ) -> (Vec<EdgeKey>, FxHashSet<EdgeKey>) {
@@ -588,7 +631,7 @@ impl Follower {
             |&(a, b): &(u32, u32)| !images[a as usize].is_empty() && !images[b as usize].is_empty();
         let due_edge = |e: &(u32, u32)| {
             self.edges.get(e).is_some_and(|slot| {
-                !self.keeps(&slot.test, &[e.0, e.1], images)
+                !self.keeps(&slot.test, &[e.0, e.1], images, solver)
                     || (both_seen(e)
                         && outline.contains(e)
                         && self.sliver_may_flip(&slot.test, *e, images))
@@ -605,9 +648,9 @@ impl Follower {
 
     /// The triangles whose centres a pass tests: without a kept test and none of whose edges
     /// fails (the first pass: every triangle; a later one: those made since).
-    fn due_centres(
+    fn due_centres<S: Solve>(
         &self,
-        first: bool,
+        (first, solver): (bool, &S),
         new: &[u32],
         failing: &[(f64, (u32, u32))],
         images: &[Images],
@@ -615,7 +658,7 @@ impl Follower {
         let failed: FxHashSet<(u32, u32)> = failing.iter().map(|f| f.1).collect();
         let due_centre = |&k: &usize| {
             let t = self.tris[k].0;
-            !self.keeps(&self.centre_tests[k], &t, images)
+            !self.keeps(&self.centre_tests[k], &t, images, solver)
                 && !edges_of(t).iter().any(|e| failed.contains(e))
         };
         let mut centres: Vec<usize> = match first {
@@ -764,28 +807,34 @@ impl Follower {
         out
     }
 
-    /// Tests edges `due` at their midpoints (see [`super::refine`]'s module docs).
+    /// Tests edges `due` at their midpoints (see [`super::refine`]'s module docs); with
+    /// `settle`, those whose ends and midpoint have no image without a solve
+    /// ([`Solve::surely_unseen`]; their `solved` is `None`).
     fn test_edges<S: Solve>(
         &self,
         mesh: &VirtualMesh,
         view: &FrameView,
         images: &[Images],
         solver: &S,
-        due: &[(u32, u32)],
+        (due, settle): (&[(u32, u32)], bool),
     ) -> EdgeTests<S::Data> {
         // The midpoints on their surfaces, and in the world (in parallel: curved patches cost).
-        let (samples, points): (Vec<Sample>, Vec<DVec3>) = spread(due.to_vec(), |(a, b)| {
+        let unseen = |v: u32| images[v as usize].is_empty();
+        let placed: Vec<(Sample, DVec3, bool)> = spread(due.to_vec(), |(a, b)| {
             let s = self.sample_at(mesh, &[a, b], &[0.5, 0.5]);
             let p = self.world_point(view, mesh.object[a as usize], s.position);
-            (s, p)
-        })
-        .into_iter()
-        .unzip();
-        let solved = solver.solve(&points);
+            (
+                s,
+                p,
+                settle && unseen(a) && unseen(b) && solver.surely_unseen(p),
+            )
+        });
+        let solved = solve_unsettled(solver, &placed, |x| (x.1, x.2));
+        let none = Images::new();
         let items: Vec<(usize, EdgeKey)> = due.iter().copied().enumerate().collect();
         let outcomes = spread(items, |(k, (a, b))| {
             let (a, b) = (a as usize, b as usize);
-            let m = &solved[k].1;
+            let m = solved[k].as_ref().map_or(&none, |x| &x.1);
             let mut error = interpolation_error(&[&images[a], &images[b]], m);
             if m.is_empty() && images[a].is_empty() != images[b].is_empty() {
                 let (gone, seen) = if images[a].is_empty() { (a, b) } else { (b, a) };
@@ -804,12 +853,14 @@ impl Follower {
         });
         EdgeTests {
             outcomes,
-            samples,
-            solved: solved.into_iter().map(Some).collect(),
+            points: placed.iter().map(|x| x.1).collect(),
+            samples: placed.into_iter().map(|x| x.0).collect(),
+            solved,
         }
     }
 
-    /// The centre errors of triangles `due`.
+    /// The centre errors of triangles `due` with their centres (world), and how many of them
+    /// were solved (the others settled unseen, [`Solve::surely_unseen`]).
     fn test_centres<S: Solve>(
         &self,
         mesh: &VirtualMesh,
@@ -817,18 +868,25 @@ impl Follower {
         images: &[Images],
         solver: &S,
         due: &[usize],
-    ) -> Vec<f64> {
-        let points: Vec<DVec3> = spread(due.to_vec(), |k| {
+    ) -> (Vec<(f64, DVec3)>, u64) {
+        let points: Vec<(DVec3, bool)> = spread(due.to_vec(), |k| {
             let t = self.tris[k].0;
             let local = self.sample_at(mesh, &t, &[1.0 / 3.0; 3]).position;
-            self.world_point(view, mesh.object[t[0] as usize], local)
+            let p = self.world_point(view, mesh.object[t[0] as usize], local);
+            let unseen = t.iter().all(|&v| images[v as usize].is_empty());
+            (p, unseen && solver.surely_unseen(p))
         });
-        let solved = solver.solve(&points);
+        let solved = solve_unsettled(solver, &points, |&x| x);
+        let count = solved.iter().filter(|x| x.is_some()).count() as u64;
+        let none = Images::new();
         let items: Vec<_> = due.iter().zip(solved).collect();
-        spread(items, |(&k, (_, m))| {
+        let errors = spread(items, |(&k, m)| {
             let t = self.tris[k].0.map(|v| v as usize);
-            interpolation_error(&[&images[t[0]], &images[t[1]], &images[t[2]]], &m)
-        })
+            let m = m.as_ref().map_or(&none, |x| &x.1);
+            interpolation_error(&[&images[t[0]], &images[t[1]], &images[t[2]]], m)
+        });
+        let tested = errors.into_iter().zip(points.iter().map(|x| x.0));
+        (tested.collect(), count)
     }
 
     /// New vertices on a piece's border (an edge of one triangle) and of animated objects are
@@ -971,23 +1029,33 @@ impl Follower {
     }
 }
 
-/// `f` over `items` in parallel, 64 at a time, through [`crate::parallel::map_spinning`] (a
-/// rayon parallel iterator inside a forward frame would wait on the frame's spinning team).
+/// The solves of the test points of `items` (`point_of`: the point and whether it is settled
+/// unseen without a solve), by item: `None` for the settled ones.
+fn solve_unsettled<S: Solve, T>(
+    solver: &S,
+    items: &[T],
+    point_of: impl Fn(&T) -> (DVec3, bool),
+) -> Vec<Option<(S::Data, Images)>> {
+    let points: Vec<DVec3> = items
+        .iter()
+        .map(&point_of)
+        .filter(|x| !x.1)
+        .map(|x| x.0)
+        .collect();
+    let mut solved = solver.solve(&points).into_iter();
+    items
+        .iter()
+        .map(|x| match point_of(x).1 {
+            true => None,
+            false => solved.next(),
+        })
+        .collect()
+}
+
+/// `f` over `items` in parallel, 64 at a time ([`crate::parallel::map_chunks`]: a rayon
+/// parallel iterator inside a forward frame would wait on the frame's spinning team).
 fn spread<T: Send, R: Send>(items: Vec<T>, f: impl Fn(T) -> R + Sync) -> Vec<R> {
-    const CHUNK: usize = 64;
-    let mut chunks = Vec::with_capacity(items.len().div_ceil(CHUNK));
-    let mut it = items.into_iter().peekable();
-    while it.peek().is_some() {
-        chunks.push(it.by_ref().take(CHUNK).collect::<Vec<T>>());
-    }
-    crate::parallel::map_spinning(
-        chunks,
-        || (),
-        |_, c| c.into_iter().map(&f).collect::<Vec<R>>(),
-    )
-    .into_iter()
-    .flatten()
-    .collect()
+    crate::parallel::map_chunks(items, 64, f)
 }
 
 /// The signed sag of midpoint image `m` across the chord between the images `a`, `b` (px, toward

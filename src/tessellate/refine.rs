@@ -107,6 +107,9 @@ pub struct RefineStats {
     pub passes: u32,
     /// Reflection solves for the tests (edge midpoints and triangle centres).
     pub solves: u64,
+    /// Tests settled without a solve: no image at their corners nor, surely, at their point
+    /// ([`super::follow::Solve::surely_unseen`]).
+    pub tests_unseen: u64,
     pub edges_split: u64,
     pub centres_failed: u64,
     pub vertices_added: u64,
