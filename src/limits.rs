@@ -6,15 +6,19 @@
 //! The estimate is linear in what a command holds:
 //!
 //! ```text
-//! bytes ≈ BASE + pixels · b_pixel(command) + virtual vertices · b_vertex
-//!              + scene triangles · b_triangle + points · b_point(command)
+//! bytes ≈ BASE + driver + pixels · b_pixel(command) + virtual vertices · b_vertex
+//!              + scene triangles · b_triangle + points · b_point(command) + image bytes
 //! ```
+//!
+//! `driver` is what loading the GPU driver left resident, measured when it was loaded
+//! ([`crate::budget::noting_driver`]; 0 until a command probes for a GPU, and where the system
+//! does not tell the resident size): about 46 MB for Mesa's lavapipe.
 //!
 //! Each coefficient is the peak resident size per item measured on the toy room and a 1 M
 //! triangle OBJ (release build, `/usr/bin/time -f %M`; `docs/measurements.md`), rounded up by
 //! 10–30 %, so that a run the budget admits stays under it.
 
-pub use crate::budget::{budget, set_budget, DEFAULT_BUDGET};
+pub use crate::budget::{budget, driver_bytes, set_budget, size, DEFAULT_BUDGET};
 use crate::scene::Scene;
 use crate::tessellate::{reference_triangle_estimate, vertex_estimate};
 
@@ -25,11 +29,16 @@ pub const BASE: u64 = 48 << 20;
 /// What a command holds per pixel (bytes): frame buffers, visibility and mirror buffers, the
 /// encoders' copies while writing. Measured peaks: forward 135, reference 122 (`render`), 260
 /// (`sweep`, a reference frame beside each configuration's), 728 (`report`, which keeps the
-/// reference at several sample counts, the CPVV frames and the comparison maps).
+/// reference at several sample counts, the CPVV frames and the comparison maps). The forward
+/// renderer's per-frame buffers (raster targets, the reflected geometry's, the allocator's
+/// pages for them) grow with the frame too: 300–400 bytes a pixel more than the reference's
+/// under mimalloc (2026-12-25, `docs/measurements.md`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PixelCost {
-    /// `render`, `bench forward`, `bench reference`: one frame at a time.
+    /// `render --method reference`, `bench reference`, `check`: one frame at a time.
     Frame = 160,
+    /// `render` (forward), `bench forward`: one forward frame at a time.
+    Forward = 480,
     /// `sweep`: the reference frame and one forward frame.
     Sweep = 320,
     /// `report`: the reference frames, the forward frames and the maps compared.
@@ -104,13 +113,18 @@ impl Footprint {
         ]
         .iter()
         .map(|&(n, b)| n.saturating_mul(b))
-        .fold(BASE, u64::saturating_add)
+        .fold(BASE.saturating_add(driver_bytes()), u64::saturating_add)
     }
 
     /// Refuses a footprint above the budget; `what` names the work ("render scenes/a.toml").
+    /// With the environment variable `CATOPTRIC_PRINT_ESTIMATE` set, the estimate is printed
+    /// to stderr (how `docs/measurements.md` sets it beside the measured peaks).
     pub fn check(&self, what: &str) -> Result<(), OverBudget> {
         let need = self.bytes();
         let budget = budget();
+        if std::env::var_os("CATOPTRIC_PRINT_ESTIMATE").is_some() {
+            eprintln!("catoptric: {what}: estimated peak {need} bytes ({self:?})");
+        }
         if need <= budget {
             return Ok(());
         }
@@ -147,6 +161,12 @@ impl Footprint {
                 "the CSV's size",
             ),
             (self.texture_bytes, 1, "bytes of images", "the images' size"),
+            (
+                driver_bytes(),
+                1,
+                "bytes of the GPU driver",
+                "the work (--device cpu loads none)",
+            ),
         ] {
             if n > 0 && b > 0 {
                 parts.push((n.saturating_mul(b), format!("{n} {name}"), lower));
@@ -246,15 +266,6 @@ pub struct OverBudget {
     pub lower: String,
 }
 
-/// `bytes` as people read it: MiB below a GiB (whole), GiB above (two decimals).
-pub fn size(bytes: u64) -> String {
-    const GIB: f64 = (1u64 << 30) as f64;
-    match bytes < 1 << 30 {
-        true => format!("{:.0} MiB", bytes as f64 / (1u64 << 20) as f64),
-        false => format!("{:.2} GiB", bytes as f64 / GIB),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -278,8 +289,10 @@ mod tests {
             ..Default::default()
         };
         assert!(small.check("report").is_ok());
-        assert_eq!(small.bytes(), BASE + 320 * 240 * 900);
-        assert_eq!(size(small.bytes()), "114 MiB");
+        // The GPU driver's share, which another test may load meanwhile.
+        let (d0, b, d1) = (driver_bytes(), small.bytes(), driver_bytes());
+        assert!([d0, d1].contains(&(b - BASE - 320 * 240 * 900)), "{b}");
+        assert_eq!(size(BASE + 320 * 240 * 900), "114 MiB");
         assert_eq!(size(3 << 29), "1.50 GiB");
     }
 }

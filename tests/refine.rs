@@ -279,6 +279,51 @@ fn refinement_follows_the_camera_path() {
     );
 }
 
+/// CPVV under the error rule: the mesh is adapted only when CPVV refreshes (every 6 frames
+/// here), every vertex is projected each frame. Every frame of the path meets p95 ≤ 2 × target
+/// — the toy room (a spinning top among the objects) and the torus, a closed mesh with no
+/// border vertex (before, its interior waited for the refresh: worst frame 11.3 px).
+#[test]
+fn with_cpvv_on_every_frame_of_the_path_meets_twice_the_target() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    use catoptric::reference::{render_reference, TraceParams};
+    for name in ["toy_room.toml", "hard/torus_over_paraboloid.toml"] {
+        let target = 0.25;
+        let mut s = with_error_rule(shipped(name), target);
+        s.cpvv.enabled = true;
+        s.cpvv.refresh_every = 6;
+        let frames = s.frames.min(13);
+        let params = ForwardParams {
+            cpvv: Some(true),
+            ..ForwardParams::default()
+        };
+        let mut r = ForwardRenderer::new(&s, params).unwrap();
+        let mut refreshed = 0;
+        for frame in 0..frames {
+            let f = r.render(frame);
+            let reference = render_reference(&s, frame, &TraceParams::default());
+            let (c, _) =
+                catoptric::compare::compare_frames(&s.mirror, &s.camera_at(frame), &f, &reference);
+            let counters = &f.stats.forward().counters;
+            refreshed += counters.refine.map_or(0, |r| r.refreshed);
+            assert_eq!(
+                counters.vertices_projected, counters.vertices,
+                "{name} {frame}"
+            );
+            eprintln!("{name} frame {frame}: p95 {:.3} px", c.displacement_px.p95);
+            assert!(
+                c.displacement_px.p95 <= 2.0 * target,
+                "{name} frame {frame}: p95 {}",
+                c.displacement_px.p95
+            );
+        }
+        assert!(
+            (2..=4).contains(&refreshed),
+            "{name}: {refreshed} refreshes"
+        );
+    }
+}
+
 /// The error rule's bound on every shipped scene, frame 0, CPVV off: displacement p95 ≤ 2 ×
 /// target (0.25 px, or the scene's own under the error rule), and against the ray-traced
 /// reference no more cracks in all than the distance rule at the scene's level leaves, and no

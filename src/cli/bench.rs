@@ -104,7 +104,7 @@ pub fn bench_forward_cmd(
         let mut f = catoptric::limits::scene_footprint(
             s,
             w as u64 * h as u64,
-            catoptric::limits::PixelCost::Frame,
+            catoptric::limits::PixelCost::Forward,
             None,
             if outputs == catoptric::frame::Outputs::Rgb {
                 catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX

@@ -158,7 +158,10 @@ fn device_within_budget(
     let mut footprint = catoptric::limits::scene_footprint(
         scene,
         catoptric::limits::scene_pixels(scene),
-        catoptric::limits::PixelCost::Frame,
+        match a.method {
+            MethodArg::Forward => catoptric::limits::PixelCost::Forward,
+            MethodArg::Reference => catoptric::limits::PixelCost::Frame,
+        },
         match a.method {
             MethodArg::Forward => Some(scene),
             MethodArg::Reference => None,

@@ -443,8 +443,11 @@ impl<'a> ForwardRenderer<'a> {
     /// Under the error rule, adapts the mesh to the camera at `frame` when the view has changed
     /// (the camera, or an animated object) and CPVV would refresh its interior vertices now:
     /// every frame with CPVV off; with it on, `refresh_every` frames after the last refinement
-    /// or once the camera has moved more than `move_threshold`. Between two, CPVV keeps stale
-    /// points as it does for the distance rule's fixed mesh. Returns the seconds spent
+    /// or once the camera has moved more than `move_threshold`. That is what CPVV means under
+    /// the error rule: between two refreshes the mesh stays as adapted to an earlier view, but
+    /// every one of its vertices is projected each frame (a few thousand, 10–20 times cheaper
+    /// than the adaptation), so no point is stale — the paper's CPVV keeps the distance rule's
+    /// interior points stale instead, its mesh being fixed. Returns the seconds spent
     /// projecting and refining and the projection's counts, when it ran ([`Self::adapt_mesh`]).
     fn follow_view(&mut self, frame: u32) -> Option<(f64, f64, [u64; 4])> {
         let tick = self.tick_of(frame);

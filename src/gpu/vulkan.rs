@@ -93,7 +93,7 @@ fn adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter, GpuError> {
 pub fn probe() -> Result<wgpu::AdapterInfo, GpuError> {
     static PROBE: OnceLock<Result<wgpu::AdapterInfo, GpuError>> = OnceLock::new();
     PROBE
-        .get_or_init(|| adapter(&instance()).map(|a| a.get_info()))
+        .get_or_init(|| crate::budget::noting_driver(|| adapter(&instance()).map(|a| a.get_info())))
         .clone()
 }
 
@@ -102,7 +102,7 @@ pub fn probe() -> Result<wgpu::AdapterInfo, GpuError> {
 pub fn context() -> Result<&'static Context, GpuError> {
     static CONTEXT: OnceLock<Result<Context, GpuError>> = OnceLock::new();
     CONTEXT
-        .get_or_init(Context::new)
+        .get_or_init(|| crate::budget::noting_driver(Context::new))
         .as_ref()
         .map_err(Clone::clone)
 }

@@ -432,6 +432,10 @@ pub fn run(
     opts: &ReportOptions,
     progress: &dyn Fn(&str),
 ) -> Result<(Report, PathBuf), ReportError> {
+    // The GPU rows' probe loads the driver; done first, so that the estimate counts it.
+    if opts.device != crate::gpu::Device::Cpu {
+        let _ = opts.device.resolve();
+    }
     footprint(scene, opts).check(&format!("the report on {}", scene.name))?;
     let (opts, left_out) = fitting_levels(scene, opts);
     let opts = &opts;

@@ -144,9 +144,9 @@ impl Texture {
                 ))
             } else if need > budget {
                 Err(format!(
-                    "the image is {w} × {h} = {texels} texels: loading it would hold about {:.2} GiB, above the memory budget of {:.2} GiB: use a smaller image, or raise the budget with --max-memory <GiB>",
-                    crate::budget::gib(need),
-                    crate::budget::gib(budget)
+                    "the image is {w} × {h} = {texels} texels: loading it would hold about {}, above the memory budget of {}: use a smaller image, or raise the budget with --max-memory <GiB>",
+                    crate::budget::size(need),
+                    crate::budget::size(budget)
                 ))
             } else {
                 Ok(())

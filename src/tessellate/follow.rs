@@ -351,27 +351,6 @@ impl Follower {
         })
     }
 
-    /// Every edge on an outline ([`Follower::on_outline`]) at once.
-    fn outline_set(&self, images: &[Images]) -> FxHashSet<(u32, u32)> {
-        let all: Vec<(&(u32, u32), &Edge)> = self.edges.iter().collect();
-        let marks: Vec<((u32, u32), bool, bool)> = spread(all, |(&e, slot)| {
-            (e, slot.tris[1] == NONE, self.is_fold(e, slot, images))
-        })
-        .into_iter()
-        .filter(|&(_, border, fold)| border || fold)
-        .collect();
-        let mut out = FxHashSet::default();
-        for (e, border, fold) in marks {
-            out.insert(e);
-            if fold && !border {
-                for &t in &self.edges[&e].tris {
-                    out.extend(edges_of(self.tris[t as usize].0));
-                }
-            }
-        }
-        out
-    }
-
     fn is_fold(&self, (a, b): (u32, u32), slot: &Edge, images: &[Images]) -> bool {
         if slot.tris[1] == NONE {
             return false;
@@ -534,7 +513,7 @@ impl Follower {
         let tris = std::mem::take(&mut self.new_tris);
         self.step_edges.extend(&edges);
         // 1. The edges to test, solved at their midpoints.
-        let (due, outline) = self.due_edges((first, solver), &edges, images);
+        let due = self.due_edges((first, solver), &edges, images);
         let mut results = self.test_edges(mesh, view, images, solver, (&due, true));
         let solved = results.solved.iter().filter(|x| x.is_some()).count() as u64;
         stats.solves += solved;
@@ -543,11 +522,7 @@ impl Follower {
         let mut failing = Vec::new();
         for (k, &e) in due.iter().enumerate() {
             let r = results.outcomes[k];
-            let on_outline = || match first {
-                true => outline.contains(&e),
-                false => self.on_outline(e, images),
-            };
-            if r.error > self.target || (r.flip && on_outline()) {
+            if r.error > self.target || (r.flip && self.on_outline(e, images)) {
                 failing.push((r.error, e));
             }
             let old = self.edges[&e].test;
@@ -613,37 +588,38 @@ impl Follower {
         order.len()
     }
 
-    /// The edges a pass tests (the first: every edge; a later one: those made since), and the
-    /// outline edges (the first pass only). An outline edge with both ends reflected is tested
-    /// again when its sliver, carried to where its chord is now, may hold a pixel centre:
-    /// whether one lies in it changes with every sub-pixel move of the image.
+    /// The edges a pass tests (the first: every edge, in parallel; a later one: those made
+    /// since). An outline edge with both ends reflected is tested again when its sliver, carried
+    /// to where its chord is now, may hold a pixel centre: whether one lies in it changes with
+    /// every sub-pixel move of the image (the sliver is looked at first, the outline then).
     fn due_edges<S: Solve>(
         &self,
         (first, solver): (bool, &S),
         new: &[(u32, u32)],
         images: &[Images],
-    ) -> (Vec<EdgeKey>, FxHashSet<EdgeKey>) {
-        let outline = match first {
-            true => self.outline_set(images),
-            false => FxHashSet::default(),
-        };
+    ) -> Vec<EdgeKey> {
         let both_seen =
             |&(a, b): &(u32, u32)| !images[a as usize].is_empty() && !images[b as usize].is_empty();
         let due_edge = |e: &(u32, u32)| {
             self.edges.get(e).is_some_and(|slot| {
                 !self.keeps(&slot.test, &[e.0, e.1], images, solver)
                     || (both_seen(e)
-                        && outline.contains(e)
-                        && self.sliver_may_flip(&slot.test, *e, images))
+                        && self.sliver_may_flip(&slot.test, *e, images)
+                        && self.on_outline(*e, images))
             })
         };
         let mut due: Vec<(u32, u32)> = match first {
-            true => self.edges.keys().copied().filter(due_edge).collect(),
+            true => spread(self.edges.keys().copied().collect(), |e| {
+                due_edge(&e).then_some(e)
+            })
+            .into_iter()
+            .flatten()
+            .collect(),
             false => new.iter().copied().filter(due_edge).collect(),
         };
         due.sort_unstable();
         due.dedup();
-        (due, outline)
+        due
     }
 
     /// The triangles whose centres a pass tests: without a kept test and none of whose edges
