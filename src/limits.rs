@@ -10,7 +10,7 @@
 //!              + scene triangles · b_triangle + points · b_point(command) + image bytes
 //! ```
 //!
-//! `driver` is what loading the GPU driver left resident, measured when it was loaded
+//! (`report` and `sweep` add [`HARNESS_BYTES`].) `driver` is what loading the GPU driver left resident, measured when it was loaded
 //! ([`crate::budget::noting_driver`]; 0 until a command probes for a GPU, and where the system
 //! does not tell the resident size): about 46 MB for Mesa's lavapipe.
 //!
@@ -66,6 +66,12 @@ pub const GPU_BYTES_PER_PIXEL: u64 = 64;
 /// a triangle's corners, about two triangles per vertex), rounded up.
 pub const GPU_BYTES_PER_VERTEX: u64 = 256;
 
+/// What `report` and `sweep` hold beside their frames and meshes (bytes): the reference
+/// renderer kept beside the forward one, the comparison's and the plots' buffers, the
+/// allocator's pages between configurations. Measured on the shipped scenes (2026-12-25,
+/// `docs/measurements.md`): the sweeps' peaks were 18–74 MB above the rest of the estimate.
+pub const HARNESS_BYTES: u64 = 80 << 20;
+
 /// Bytes the virtual mesh alone holds per vertex (`check`; measured 95).
 pub const MESH_BYTES_PER_VERTEX: u64 = 128;
 
@@ -98,6 +104,8 @@ pub struct Footprint {
     pub csv_bytes: u64,
     /// Bytes the scene's images hold ([`texture_bytes`]).
     pub texture_bytes: u64,
+    /// Bytes held whatever the sizes ([`HARNESS_BYTES`] for `report` and `sweep`).
+    pub fixed_bytes: u64,
 }
 
 impl Footprint {
@@ -110,6 +118,7 @@ impl Footprint {
             (self.points, self.bytes_per_point),
             (self.csv_bytes, PROJECT_BYTES_PER_CSV_BYTE),
             (self.texture_bytes, 1),
+            (self.fixed_bytes, 1),
         ]
         .iter()
         .map(|&(n, b)| n.saturating_mul(b))

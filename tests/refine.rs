@@ -324,6 +324,25 @@ fn with_cpvv_on_every_frame_of_the_path_meets_twice_the_target() {
     }
 }
 
+/// CPVV under the distance rule, the paper's: between refreshes only the constantly projected
+/// vertices (the pieces' borders) are projected.
+#[test]
+fn with_cpvv_on_the_distance_rule_projects_only_the_border_between_refreshes() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    let s = shipped("toy_room.toml");
+    let params = ForwardParams {
+        cpvv: Some(true),
+        ..ForwardParams::default()
+    };
+    let mut r = ForwardRenderer::new(&s, params).unwrap();
+    let border = r.mesh.cpvv.iter().filter(|&&c| c).count() as u64;
+    let projected: Vec<u64> = (0..3)
+        .map(|f| r.render(f).stats.forward().counters.vertices_projected)
+        .collect();
+    assert!(border < r.mesh.vertex_count() as u64 / 4, "{border}");
+    assert_eq!(projected, [r.mesh.vertex_count() as u64, border, border]);
+}
+
 /// The error rule's bound on every shipped scene, frame 0, CPVV off: displacement p95 ≤ 2 ×
 /// target (0.25 px, or the scene's own under the error rule), and against the ray-traced
 /// reference no more cracks in all than the distance rule at the scene's level leaves, and no

@@ -374,13 +374,16 @@ pub fn fitting_levels(scene: &Scene, opts: &ReportOptions) -> (ReportOptions, Ve
     let cap = scene.tessellation.vertex_cap;
     let fits = |level: u32| {
         let s = scene.with_base_level(level);
-        let f = crate::limits::scene_footprint(
-            scene,
-            crate::limits::scene_pixels(scene),
-            crate::limits::PixelCost::Report,
-            [&s],
-            crate::limits::FORWARD_BYTES_PER_VERTEX,
-        );
+        let f = crate::limits::Footprint {
+            fixed_bytes: crate::limits::HARNESS_BYTES,
+            ..crate::limits::scene_footprint(
+                scene,
+                crate::limits::scene_pixels(scene),
+                crate::limits::PixelCost::Report,
+                [&s],
+                crate::limits::FORWARD_BYTES_PER_VERTEX,
+            )
+        };
         crate::tessellate::vertex_estimate(&s) <= cap && f.bytes() <= crate::limits::budget()
     };
     let (fit, over): (Vec<u32>, Vec<u32>) = opts.levels.iter().partition(|&&l| fits(l));
@@ -422,6 +425,7 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
         crate::limits::FORWARD_BYTES_PER_VERTEX,
     );
     f.vertices = f.vertices.max(own.vertices.saturating_mul(2));
+    f.fixed_bytes = crate::limits::HARNESS_BYTES;
     f
 }
 
