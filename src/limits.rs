@@ -29,16 +29,11 @@ pub const BASE: u64 = 48 << 20;
 /// What a command holds per pixel (bytes): frame buffers, visibility and mirror buffers, the
 /// encoders' copies while writing. Measured peaks: forward 135, reference 122 (`render`), 260
 /// (`sweep`, a reference frame beside each configuration's), 728 (`report`, which keeps the
-/// reference at several sample counts, the CPVV frames and the comparison maps). The forward
-/// renderer's per-frame buffers (raster targets, the reflected geometry's, the allocator's
-/// pages for them) grow with the frame too: 300–400 bytes a pixel more than the reference's
-/// under mimalloc (2026-12-25, `docs/measurements.md`).
+/// reference at several sample counts, the CPVV frames and the comparison maps).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PixelCost {
-    /// `render --method reference`, `bench reference`, `check`: one frame at a time.
+    /// `render`, `bench forward`, `bench reference`, `check`: one frame at a time.
     Frame = 160,
-    /// `render` (forward), `bench forward`: one forward frame at a time.
-    Forward = 480,
     /// `sweep`: the reference frame and one forward frame.
     Sweep = 320,
     /// `report`: the reference frames, the forward frames and the maps compared.
@@ -65,6 +60,12 @@ pub const GPU_BYTES_PER_PIXEL: u64 = 64;
 /// read-back (32 B), the mirror-frame copy (24 B), the rasteriser's vertices (20 B for each of
 /// a triangle's corners, about two triangles per vertex), rounded up.
 pub const GPU_BYTES_PER_VERTEX: u64 = 256;
+
+/// What the forward renderer holds whatever the frame's size (bytes): its stages' buffers and
+/// the allocator's pages for them, 4–28 MB above the rest of the estimate on the shipped scenes
+/// at 320 × 240 (2026-12-25, `docs/measurements.md`); at 1628 × 1221 the frame's pixels cost
+/// about 140 bytes each.
+pub const FORWARD_FIXED_BYTES: u64 = 32 << 20;
 
 /// What `report` and `sweep` hold beside their frames and meshes (bytes): the reference
 /// renderer kept beside the forward one, the comparison's and the plots' buffers, the
@@ -104,7 +105,8 @@ pub struct Footprint {
     pub csv_bytes: u64,
     /// Bytes the scene's images hold ([`texture_bytes`]).
     pub texture_bytes: u64,
-    /// Bytes held whatever the sizes ([`HARNESS_BYTES`] for `report` and `sweep`).
+    /// Bytes held whatever the sizes ([`HARNESS_BYTES`] for `report` and `sweep`,
+    /// [`FORWARD_FIXED_BYTES`] for a forward `render` or `bench forward`).
     pub fixed_bytes: u64,
 }
 

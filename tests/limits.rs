@@ -453,52 +453,61 @@ fn limited(args: &[String], dir: &Path) -> (End, u64, String) {
     (end, rss_kib, reader.join().unwrap())
 }
 
-/// The budget's estimate is conservative: the toy room rendered (both methods) at the largest
-/// 4 : 3 resolution the 1 GiB budget admits completes under the 1 GiB address-space limit, and
-/// one 10 % larger is refused.
+/// The budget's estimate is conservative: the toy room rendered by each method at the largest
+/// 4 : 3 resolution the 1 GiB budget admits for it (the forward renderer holds more)
+/// completes under the 1 GiB address-space limit, and one 5 % larger is refused. The forward
+/// render runs on the CPU (`--device cpu`): no GPU driver is loaded, whose resident share the
+/// estimate would add.
 #[test]
 fn the_largest_admitted_render_fits_under_the_limit() {
+    use catoptric::limits::PixelCost;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("scenes/toy_room.toml")).unwrap();
     let mut scene =
         catoptric::scene::Scene::from_str(&text, &root.join("scenes/toy_room.toml")).unwrap();
-    let admitted = |s: &catoptric::scene::Scene| {
-        catoptric::limits::scene_footprint(
-            s,
-            catoptric::limits::scene_pixels(s),
-            catoptric::limits::PixelCost::Frame,
-            [s],
-            catoptric::limits::FORWARD_BYTES_PER_VERTEX,
-        )
-        .check("render")
-        .is_ok()
-    };
-    let mut k = 80;
-    loop {
-        scene.camera.width = 4 * (k + 1);
-        scene.camera.height = 3 * (k + 1);
-        if !admitted(&scene) {
-            break;
-        }
-        k += 1;
-    }
     let dir = tempfile::tempdir().unwrap();
-    for (side, want) in [(k, 0), (k * 105 / 100, 2)] {
-        let scaled = text.replace(
-            "resolution = [320, 240]",
-            &format!("resolution = [{}, {}]", 4 * side, 3 * side),
-        );
-        let path = dir.path().join("big.toml");
-        std::fs::write(
-            &path,
-            scaled.replace(
-                "assets/",
-                &format!("{}/", root.join("scenes/assets").display()),
-            ),
-        )
-        .unwrap();
-        for method in ["forward", "reference"] {
-            let args: Vec<String> = [
+    for (method, forward) in [("forward", true), ("reference", false)] {
+        let admitted = |s: &catoptric::scene::Scene| {
+            catoptric::limits::Footprint {
+                fixed_bytes: match forward {
+                    true => catoptric::limits::FORWARD_FIXED_BYTES,
+                    false => 0,
+                },
+                ..catoptric::limits::scene_footprint(
+                    s,
+                    catoptric::limits::scene_pixels(s),
+                    PixelCost::Frame,
+                    forward.then_some(s),
+                    catoptric::limits::FORWARD_BYTES_PER_VERTEX,
+                )
+            }
+            .check("render")
+            .is_ok()
+        };
+        let mut k = 80;
+        loop {
+            scene.camera.width = 4 * (k + 1);
+            scene.camera.height = 3 * (k + 1);
+            if !admitted(&scene) {
+                break;
+            }
+            k += 1;
+        }
+        for (side, want) in [(k, 0), (k * 105 / 100, 2)] {
+            let scaled = text.replace(
+                "resolution = [320, 240]",
+                &format!("resolution = [{}, {}]", 4 * side, 3 * side),
+            );
+            let path = dir.path().join("big.toml");
+            std::fs::write(
+                &path,
+                scaled.replace(
+                    "assets/",
+                    &format!("{}/", root.join("scenes/assets").display()),
+                ),
+            )
+            .unwrap();
+            let mut args: Vec<String> = [
                 "render",
                 path.to_str().unwrap(),
                 "--method",
@@ -510,6 +519,9 @@ fn the_largest_admitted_render_fits_under_the_limit() {
             ]
             .map(String::from)
             .to_vec();
+            if method == "forward" {
+                args.extend(["--device", "cpu"].map(String::from));
+            }
             let (end, rss, stderr) = limited(&args, dir.path());
             assert_eq!(
                 end,
@@ -521,7 +533,7 @@ fn the_largest_admitted_render_fits_under_the_limit() {
             assert!(rss <= RESIDENT_KIB, "{method}: {rss} KiB resident");
             if want == 0 {
                 println!(
-                    "{method} at {} × {}: {} MiB resident",
+                    "{method} at {} × {}: {} MiB resident (the largest admitted)",
                     4 * side,
                     3 * side,
                     rss >> 10
@@ -529,7 +541,6 @@ fn the_largest_admitted_render_fits_under_the_limit() {
             }
         }
     }
-    println!("largest admitted toy room render: {} × {}", 4 * k, 3 * k);
 }
 
 #[test]

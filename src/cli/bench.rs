@@ -104,7 +104,7 @@ pub fn bench_forward_cmd(
         let mut f = catoptric::limits::scene_footprint(
             s,
             w as u64 * h as u64,
-            catoptric::limits::PixelCost::Forward,
+            catoptric::limits::PixelCost::Frame,
             None,
             if outputs == catoptric::frame::Outputs::Rgb {
                 catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX
@@ -113,6 +113,7 @@ pub fn bench_forward_cmd(
             },
         );
         f.vertices = most;
+        f.fixed_bytes = catoptric::limits::FORWARD_FIXED_BYTES;
         within_budget(f, format!("bench forward on {}", s.name))?;
     }
     let mut rows = Vec::new();

@@ -158,10 +158,7 @@ fn device_within_budget(
     let mut footprint = catoptric::limits::scene_footprint(
         scene,
         catoptric::limits::scene_pixels(scene),
-        match a.method {
-            MethodArg::Forward => catoptric::limits::PixelCost::Forward,
-            MethodArg::Reference => catoptric::limits::PixelCost::Frame,
-        },
+        catoptric::limits::PixelCost::Frame,
         match a.method {
             MethodArg::Forward => Some(scene),
             MethodArg::Reference => None,
@@ -171,6 +168,9 @@ fn device_within_budget(
             _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
         },
     );
+    if matches!(a.method, MethodArg::Forward) {
+        footprint.fixed_bytes = catoptric::limits::FORWARD_FIXED_BYTES;
+    }
     if device == catoptric::gpu::Device::Gpu {
         footprint.bytes_per_pixel += catoptric::limits::GPU_BYTES_PER_PIXEL;
         footprint.bytes_per_vertex += catoptric::limits::GPU_BYTES_PER_VERTEX;

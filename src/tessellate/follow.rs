@@ -539,28 +539,8 @@ impl Follower {
         }
         // 2. The centres of triangles whose edges all pass.
         let centres = self.due_centres((first, solver), &tris, &failing, images);
-        let (errors, solved) = self.test_centres(mesh, view, images, solver, &centres);
-        stats.solves += solved;
-        stats.tests_unseen += centres.len() as u64 - solved;
-        for (&k, (err, p)) in centres.iter().zip(errors) {
-            let t = self.tris[k].0;
-            let old = self.centre_tests[k];
-            let r = Tested {
-                error: err,
-                flip: false,
-                sag: f64::NAN,
-            };
-            self.centre_tests[k] = Some(Test::made(
-                r,
-                Self::seen(&t, images),
-                (p, self.moves[t[0] as usize]),
-                (self.tick, self.expiry(&old, &t)),
-            ));
-            if err > self.target {
-                stats.centres_failed += 1;
-                failing.extend(edges_of(t).map(|e| (err, e)));
-            }
-        }
+        let tested = self.test_centres(mesh, view, images, solver, &centres);
+        self.record_centres(&centres, tested, images, (&mut failing, stats));
         // 3. The edges to split; a centre's edges may hold a kept test, not this frame's
         // solve: solved now.
         let order = self.choose_splits(mesh.vertex_count(), failing, stats);
@@ -586,6 +566,38 @@ impl Follower {
         self.apply_splits(mesh, &order, vertices, (images, added));
         stats.edges_split += order.len() as u64;
         order.len()
+    }
+
+    /// Keeps the centre tests just made of triangles `centres` (`tested`: their errors and
+    /// points, and how many were solved); the edges of those that fail join `failing`.
+    fn record_centres(
+        &mut self,
+        centres: &[usize],
+        (errors, solved): (Vec<(f64, DVec3)>, u64),
+        images: &[Images],
+        (failing, stats): (&mut Vec<(f64, EdgeKey)>, &mut RefineStats),
+    ) {
+        stats.solves += solved;
+        stats.tests_unseen += centres.len() as u64 - solved;
+        for (&k, (err, p)) in centres.iter().zip(errors) {
+            let t = self.tris[k].0;
+            let old = self.centre_tests[k];
+            let r = Tested {
+                error: err,
+                flip: false,
+                sag: f64::NAN,
+            };
+            self.centre_tests[k] = Some(Test::made(
+                r,
+                Self::seen(&t, images),
+                (p, self.moves[t[0] as usize]),
+                (self.tick, self.expiry(&old, &t)),
+            ));
+            if err > self.target {
+                stats.centres_failed += 1;
+                failing.extend(edges_of(t).map(|e| (err, e)));
+            }
+        }
     }
 
     /// The edges a pass tests (the first: every edge, in parallel; a later one: those made
