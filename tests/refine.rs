@@ -573,13 +573,14 @@ fn the_followed_mesh_meets_the_bound_along_every_shipped_path() {
             let cam = s.camera_at(frame);
             let rf = reference.render(frame);
             let fa = along.render(frame);
-            let (p95, cracks) = path_errors(&s.mirror, &cam, &fa, &rf);
+            let (p95, cracks) = path_errors(&s.mirror, &cam, &fa, (&rf.mirror, &rf.object));
             let scratch = {
                 let mut fresh = ForwardRenderer::new(&s, params).unwrap();
                 fresh.refine_afresh(frame);
                 fresh.render(frame)
             };
-            let (p95_scratch, cracks_scratch) = path_errors(&s.mirror, &cam, &scratch, &rf);
+            let (p95_scratch, cracks_scratch) =
+                path_errors(&s.mirror, &cam, &scratch, (&rf.mirror, &rf.object));
             eprintln!(
                 "{} frame {frame}: vertices {} / {}, p95 {p95:.3} / {p95_scratch:.3} px, cracks {:.3} / {:.3} % (followed / from scratch)",
                 s.name,

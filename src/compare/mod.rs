@@ -109,19 +109,21 @@ pub fn finite_displacement(disp: &[f64]) -> Vec<f64> {
 
 /// The geometric part of [`compare_frames`] alone, for a frame of a camera path: the p95
 /// displacement (px) and the share of the reference's mirror pixels that are cracks (the
-/// reference sees an object, the forward frame drew nothing).
+/// reference sees an object, the forward frame drew nothing). Of the reference it needs only
+/// the mirror mask and the object ids (`reference`: a frame's `mirror` and `object`), which is
+/// all that a path's comparisons keep of each reference frame.
 pub fn path_errors(
     mirror: &Mirror,
     cam: &Camera,
     forward: &Frame,
-    reference: &Frame,
+    (ref_mirror, ref_object): (&[bool], &[u32]),
 ) -> (f64, f64) {
     let disp = finite_displacement(&displacement_px(mirror, cam, forward));
     let (mut pixels, mut cracks) = (0usize, 0usize);
     for k in 0..forward.len() {
-        if reference.mirror[k] {
+        if ref_mirror[k] {
             pixels += 1;
-            cracks += (forward.object[k] == 0 && reference.object[k] != 0) as usize;
+            cracks += (forward.object[k] == 0 && ref_object[k] != 0) as usize;
         }
     }
     (Stats::of(&disp).p95, cracks as f64 / pixels.max(1) as f64)

@@ -12,7 +12,6 @@
 use super::{Fastest, ReportError};
 use crate::compare::{path_errors, Stats};
 use crate::forward::{ForwardParams, ForwardRenderer};
-use crate::frame::Frame;
 use crate::reference::{ReferenceRenderer, TraceParams};
 use crate::scene::Scene;
 use serde::Serialize;
@@ -116,24 +115,33 @@ pub fn timed_frames(frames: u32, limit: Option<u32>) -> Vec<u32> {
     }
 }
 
-/// The reference along the path: its frames (for the comparisons) and its row.
-fn reference_path(scene: &Scene, frames: &[u32]) -> (Vec<Frame>, PathRow, f64) {
+/// What the path's comparisons keep of a reference frame: its mirror mask and object ids
+/// ([`path_errors`]), 5 bytes a pixel of the frame's 69 — a report on a path of 23 frames at
+/// 320 × 240 held 110 MB less (2026-12-25).
+struct Coverage {
+    mirror: Vec<bool>,
+    object: Vec<u32>,
+}
+
+/// The reference along the path: what the comparisons need of its frames, and its row.
+fn reference_path(scene: &Scene, frames: &[u32]) -> (Vec<Coverage>, PathRow, f64) {
     let mut r = ReferenceRenderer::new(scene, 0, TraceParams::default());
     let mut warm = r.render(0);
     let build = warm.stats.trace().timings.bvh_build;
     let (mut whole, mut part, mut out) = (Vec::new(), Vec::new(), Vec::new());
+    let mut p95_worst_px = 0.0f64;
     for &f in frames {
         r.render_into(f, &mut warm);
         let update = warm.stats.trace().timings.bvh_update;
         whole.push(update + warm.stats.trace().timings.trace);
         part.push(update + r.mirror_part_time(f, &warm.mirror));
-        out.push(warm.clone());
+        let d = crate::compare::displacement_px(&scene.mirror, &scene.camera_at(f), &warm);
+        p95_worst_px = p95_worst_px.max(Stats::of(&crate::compare::finite_displacement(&d)).p95);
+        out.push(Coverage {
+            mirror: warm.mirror.clone(),
+            object: warm.object.clone(),
+        });
     }
-    let own = out.iter().zip(frames).map(|(f, &k)| {
-        let d = crate::compare::displacement_px(&scene.mirror, &scene.camera_at(k), f);
-        Stats::of(&crate::compare::finite_displacement(&d)).p95
-    });
-    let p95_worst_px = own.fold(0.0, f64::max);
     let row = PathRow {
         method: Method::Reference,
         setting: "1 ray per pixel centre; static BVH built once, moving part rebuilt per frame"
@@ -153,7 +161,7 @@ fn reference_path(scene: &Scene, frames: &[u32]) -> (Vec<Frame>, PathRow, f64) {
 fn forward_path(
     s: &PathSetting,
     frames: &[u32],
-    reference: &[Frame],
+    reference: &[Coverage],
 ) -> Result<PathRow, ReportError> {
     let mut r = ForwardRenderer::new(&s.scene, s.params)?;
     let mut f = r.render(0);
@@ -170,7 +178,8 @@ fn forward_path(
         }
         vertices.push(f.stats.forward().counters.vertices as f64);
         let cam = s.scene.camera_at(frame);
-        let (frame_p95, frame_cracks) = path_errors(&s.scene.mirror, &cam, &f, rf);
+        let (frame_p95, frame_cracks) =
+            path_errors(&s.scene.mirror, &cam, &f, (&rf.mirror, &rf.object));
         p95 = p95.max(frame_p95);
         cracks = cracks.max(frame_cracks);
     }
