@@ -117,7 +117,7 @@ pub fn timed_frames(frames: u32, limit: Option<u32>) -> Vec<u32> {
 
 /// What the path's comparisons keep of a reference frame: its mirror mask and object ids
 /// ([`path_errors`]), 5 bytes a pixel of the frame's 69 — a report on a path of 23 frames at
-/// 320 × 240 held 110 MB less (2026-12-25).
+/// 320 × 240 held about 120 MiB less (2026-12-25).
 struct Coverage {
     mirror: Vec<bool>,
     object: Vec<u32>,
