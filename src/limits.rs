@@ -10,9 +10,11 @@
 //!              + scene triangles · b_triangle + points · b_point(command) + image bytes
 //! ```
 //!
-//! (`report` and `sweep` add [`HARNESS_BYTES`].) `driver` is what loading the GPU driver left resident, measured when it was loaded
-//! ([`crate::budget::noting_driver`]; 0 until a command probes for a GPU, and where the system
-//! does not tell the resident size): about 46 MB for Mesa's lavapipe.
+//! plus what a command holds whatever the sizes ([`FORWARD_FIXED_BYTES`] for the forward
+//! renderer, [`HARNESS_BYTES`] for `report` and `sweep`). `driver` is what loading the GPU
+//! driver left resident, measured when it was loaded ([`crate::budget::noting_driver`]; 0
+//! until a command probes for a GPU, and where the system does not tell the resident size):
+//! about 46 MiB for Mesa's lavapipe.
 //!
 //! Each coefficient is the peak resident size per item measured on the toy room and a 1 M
 //! triangle OBJ (release build, `/usr/bin/time -f %M`; `docs/measurements.md`), rounded up by
@@ -62,7 +64,7 @@ pub const GPU_BYTES_PER_PIXEL: u64 = 64;
 pub const GPU_BYTES_PER_VERTEX: u64 = 256;
 
 /// What the forward renderer holds whatever the frame's size (bytes): its stages' buffers and
-/// the allocator's pages for them, 4–28 MB above the rest of the estimate on the shipped scenes
+/// the allocator's pages for them, 4–28 MiB above the rest of the estimate on the shipped scenes
 /// at 320 × 240 (2026-12-25, `docs/measurements.md`); at 1628 × 1221 the frame's pixels cost
 /// about 140 bytes each.
 pub const FORWARD_FIXED_BYTES: u64 = 32 << 20;
@@ -70,7 +72,7 @@ pub const FORWARD_FIXED_BYTES: u64 = 32 << 20;
 /// What `report` and `sweep` hold beside their frames and meshes (bytes): the reference
 /// renderer kept beside the forward one, the comparison's and the plots' buffers, the
 /// allocator's pages between configurations. Measured on the shipped scenes (2026-12-25,
-/// `docs/measurements.md`): the sweeps' peaks were 18–74 MB above the rest of the estimate.
+/// `docs/measurements.md`): the sweeps' peaks were 18–74 MiB above the rest of the estimate.
 pub const HARNESS_BYTES: u64 = 80 << 20;
 
 /// Bytes the virtual mesh alone holds per vertex (`check`; measured 95).

@@ -9,8 +9,9 @@ use std::process::ExitCode;
 
 /// mimalloc keeps the frame's short-lived buffers (the error rule's tests, the reflected
 /// geometry) in its own pages instead of mapping and unmapping them each frame as glibc's
-/// allocator does for blocks above its mmap threshold: the page faults were a tenth of a path
-/// frame's time (docs/measurements.md, 2026-12-25).
+/// allocator does for blocks above its mmap threshold: page faults were 8 % of a path render's
+/// samples, and the error rule's refinement about halved without them (docs/measurements.md,
+/// 2026-12-25).
 #[global_allocator]
 static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 

@@ -337,6 +337,18 @@ struct Scratch {
     shade_reflected: Vec<realtime::ShadeTri>,
 }
 
+/// Which vertices each frame projects: CPVV's schedule under the distance rule; under the
+/// error rule (`error_rule`) every vertex every frame, CPVV there timing only the mesh's
+/// adaptation to the view ([`ForwardRenderer::follow_view`]).
+fn projection_schedule(
+    mesh: &VirtualMesh,
+    cpvv: crate::tessellate::CpvvParams,
+    error_rule: bool,
+) -> CpvvSchedule {
+    let enabled = cpvv.enabled && !error_rule;
+    CpvvSchedule::new(mesh, crate::tessellate::CpvvParams { enabled, ..cpvv })
+}
+
 impl<'a> ForwardRenderer<'a> {
     pub fn new(scene: &'a Scene, mut params: ForwardParams) -> Result<Self, ForwardError> {
         params.device = params.device.resolve()?.0;
@@ -361,7 +373,7 @@ impl<'a> ForwardRenderer<'a> {
         if let Some(on) = params.cpvv {
             cpvv.enabled = on;
         }
-        let schedule = CpvvSchedule::new(&mesh, cpvv);
+        let schedule = projection_schedule(&mesh, cpvv, follower.is_some());
         let (centre, _) = mirror_bounds(scene);
         let mut order: Vec<(f64, u32)> = scene
             .objects
@@ -483,7 +495,7 @@ impl<'a> ForwardRenderer<'a> {
         self.solutions = vec![Solutions::new(); n];
         self.beyond = vec![Solutions::new(); n];
         self.vertex_error_px = vec![0.0; n];
-        self.schedule = CpvvSchedule::new(&self.mesh, self.cpvv_params);
+        self.schedule = projection_schedule(&self.mesh, self.cpvv_params, true);
         self.world_frame = None;
         self.adapt_mesh(frame, self.tick_of(frame));
         self.outline = rim::outline_edges(
@@ -520,7 +532,7 @@ impl<'a> ForwardRenderer<'a> {
         self.follower = Some(follower);
         if let Some(origin) = origin {
             counts = self.take_origin(origin, counts);
-            self.schedule = CpvvSchedule::new(&self.mesh, self.cpvv_params);
+            self.schedule = projection_schedule(&self.mesh, self.cpvv_params, true);
             self.schedule.mark_projected(tick, cam.eye);
             self.outline =
                 rim::outline_edges(&self.mesh.triangles, &self.mesh.world_positions(scene, 0));

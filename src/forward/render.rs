@@ -56,17 +56,9 @@ impl ForwardRenderer<'_> {
         let (due, [not_visible, degenerate, fell_back, unreliable]) = match followed {
             Some((.., counts)) => ((0..self.mesh.vertex_count() as u32).collect(), counts),
             None => {
-                let due = match self.follower.is_some() {
-                    // The error rule's CPVV: the mesh's adaptation waits for the refresh, its
-                    // points do not ([`Self::follow_view`]).
-                    true => {
-                        self.schedule.mark_projected(self.tick_of(frame), cam.eye);
-                        (0..self.mesh.vertex_count() as u32).collect()
-                    }
-                    false => self
-                        .schedule
-                        .vertices_for_frame(self.tick_of(frame), cam.eye),
-                };
+                let due = self
+                    .schedule
+                    .vertices_for_frame(self.tick_of(frame), cam.eye);
                 let counts = self.project_vertices(cam.eye, &world, &due, focal_px);
                 (due, counts)
             }

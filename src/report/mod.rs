@@ -374,16 +374,7 @@ pub fn fitting_levels(scene: &Scene, opts: &ReportOptions) -> (ReportOptions, Ve
     let cap = scene.tessellation.vertex_cap;
     let fits = |level: u32| {
         let s = scene.with_base_level(level);
-        let f = crate::limits::Footprint {
-            fixed_bytes: crate::limits::HARNESS_BYTES,
-            ..crate::limits::scene_footprint(
-                scene,
-                crate::limits::scene_pixels(scene),
-                crate::limits::PixelCost::Report,
-                [&s],
-                crate::limits::FORWARD_BYTES_PER_VERTEX,
-            )
-        };
+        let f = held(scene, [&s]);
         crate::tessellate::vertex_estimate(&s) <= cap && f.bytes() <= crate::limits::budget()
     };
     let (fit, over): (Vec<u32>, Vec<u32>) = opts.levels.iter().partition(|&&l| fits(l));
@@ -410,23 +401,28 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
         .map(|&l| scene.with_base_level(l))
         .chain(error_rule_scenes(scene, opts))
         .collect();
-    let mut f = crate::limits::scene_footprint(
-        scene,
-        crate::limits::scene_pixels(scene),
-        crate::limits::PixelCost::Report,
-        &levels,
-        crate::limits::FORWARD_BYTES_PER_VERTEX,
-    );
-    let own = crate::limits::scene_footprint(
-        scene,
-        0,
-        crate::limits::PixelCost::Report,
-        [scene],
-        crate::limits::FORWARD_BYTES_PER_VERTEX,
-    );
-    f.vertices = f.vertices.max(own.vertices.saturating_mul(2));
-    f.fixed_bytes = crate::limits::HARNESS_BYTES;
+    let mut f = held(scene, &levels);
+    let own = held(scene, [scene]).vertices;
+    f.vertices = f.vertices.max(own.saturating_mul(2));
     f
+}
+
+/// The report's frames and its own share ([`crate::limits::HARNESS_BYTES`]) with the largest
+/// forward renderer of `tessellations`.
+fn held<'s>(
+    scene: &Scene,
+    tessellations: impl IntoIterator<Item = &'s Scene>,
+) -> crate::limits::Footprint {
+    crate::limits::Footprint {
+        fixed_bytes: crate::limits::HARNESS_BYTES,
+        ..crate::limits::scene_footprint(
+            scene,
+            crate::limits::scene_pixels(scene),
+            crate::limits::PixelCost::Report,
+            tessellations,
+            crate::limits::FORWARD_BYTES_PER_VERTEX,
+        )
+    }
 }
 
 /// Runs the report and writes it into `opts.out_dir` (see the module docs); returns the report
