@@ -54,9 +54,9 @@ impl MirrorCase {
     }
 }
 
-/// One configuration: camera centre and target in the mirror frame.
+/// One reflection query of a workload: camera centre and target in the mirror frame.
 #[derive(Clone, Copy, Debug)]
-pub struct Config {
+pub struct Query {
     pub eye: DVec3,
     pub target: Target,
 }
@@ -81,7 +81,7 @@ pub fn point_workload(case: MirrorCase, n: usize, seed: u64) -> (Mirror, DVec3, 
 /// Concave face (σ = −1): camera and point on the concave side (inside the ellipsoid or sphere,
 /// inside the paraboloid's or sheet's bowl). Many configurations are not visible; that is part
 /// of what is tested.
-pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, Vec<Config>) {
+pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, Vec<Query>) {
     let mirror = case.mirror(face);
     let q = mirror.quadric;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ ((case as u64) << 32) ^ ((face as u64) << 40));
@@ -128,7 +128,7 @@ pub fn workload(case: MirrorCase, face: Face, n: usize, seed: u64) -> (Mirror, V
                 face == Face::Positive && i.is_multiple_of(8),
             ))
         };
-        out.push(Config { eye, target });
+        out.push(Query { eye, target });
     }
     (mirror, out)
 }
@@ -169,7 +169,7 @@ pub fn measure(
     solver: Solver,
     precision: Precision,
     mirror: &Mirror,
-    configs: &[Config],
+    configs: &[Query],
     threads: usize,
     repeats: usize,
 ) -> (f64, f64, f64) {
@@ -307,9 +307,9 @@ pub fn bench_solvers_gpu(
     seed: u64,
     filter: &str,
 ) -> Result<Vec<Throughput>, crate::gpu::GpuError> {
-    use crate::gpu::{GpuPrecision, Projector};
+    use crate::gpu::{GpuPrecision, ReflectionKernel};
     let ctx = crate::gpu::context()?;
-    let proj = Projector::new(ctx)?;
+    let proj = ReflectionKernel::new(ctx)?;
     let mut out = Vec::new();
     for case in MirrorCase::ALL {
         let (mirror, eye, pts) = point_workload(case, points, seed);

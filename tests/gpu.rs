@@ -11,7 +11,7 @@ use catoptric::bench::MirrorCase;
 use catoptric::compare::{displacement_px, Stats};
 use catoptric::forward::{ForwardParams, ForwardRenderer};
 use catoptric::frame::Frame;
-use catoptric::gpu::{self, Device, GpuPrecision, GpuStatus, Projector};
+use catoptric::gpu::{self, Device, GpuPrecision, GpuStatus, ReflectionKernel};
 use catoptric::reflect::Options;
 use catoptric::scene::Scene;
 use catoptric::{Precision, Reflections, Solver, Target};
@@ -53,7 +53,7 @@ struct Agreement {
     worst_relative: f64,
 }
 
-fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &Projector) -> Agreement {
+fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &ReflectionKernel) -> Agreement {
     let ctx = gpu::context().unwrap();
     let (mirror, eye, pts) = catoptric::bench::point_workload(case, 4000, 7);
     let scale = mirror.surface::<f64>().scale;
@@ -96,7 +96,7 @@ fn agreement(case: MirrorCase, precision: GpuPrecision, proj: &Projector) -> Agr
 #[test]
 fn gpu_points_match_the_f64_solver() {
     let Some(ctx) = context() else { return };
-    let proj = Projector::new(ctx).unwrap();
+    let proj = ReflectionKernel::new(ctx).unwrap();
     eprintln!("adapter: {}", ctx.adapter_name());
     for case in MirrorCase::ALL {
         for precision in [GpuPrecision::F32, GpuPrecision::Refined] {

@@ -223,3 +223,50 @@ fn the_checker_sees_a_path_upward() {
         vec!["report".to_string()]
     );
 }
+
+/// The reflection solvers' shared problem (`reflect/problem.rs` and its files) is a leaf of
+/// `reflect`: the solvers and the batched kernels import it, it imports none of them, and no
+/// code in the core reaches a type by a run-time downcast.
+#[test]
+fn the_solvers_problem_names_no_solver_and_the_core_downcasts_nothing() {
+    const SOLVERS: &[&str] = &[
+        "batch",
+        "degenerate",
+        "driver",
+        "fast",
+        "polynomial",
+        "quadric_intersection",
+        "reference",
+    ];
+    let core = root().join("crates/catoptric-core/src");
+    let mut files = Vec::new();
+    walk(&core, &mut files);
+    let mut problem_files = 0;
+    for f in &files {
+        let rel = f
+            .strip_prefix(&core)
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        let c = code(&std::fs::read_to_string(f).unwrap());
+        assert!(
+            !c.contains("dyn Any") && !c.contains("downcast"),
+            "{rel}: a run-time downcast"
+        );
+        if rel == "reflect/problem.rs" || rel.starts_with("reflect/problem/") {
+            problem_files += 1;
+            for s in SOLVERS {
+                for prefix in ["super::", "reflect::", "crate::"] {
+                    assert!(
+                        !c.contains(&format!("{prefix}{s}")),
+                        "{rel} names the solver module `{s}`"
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        problem_files >= 2,
+        "only {problem_files} problem files seen"
+    );
+}

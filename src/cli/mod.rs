@@ -3,15 +3,23 @@
 
 pub mod args;
 mod bench;
+mod check;
+mod export;
 mod project;
 mod render;
 mod report;
+mod stability;
+mod sweep;
 mod view;
 
 pub use bench::{bench_forward_cmd, bench_reference_cmd, bench_solvers_cmd};
-pub use project::{project, stability};
-pub use render::{check, export_mitsuba, render};
-pub use report::{report, sweep};
+pub use check::check;
+pub use export::export_mitsuba;
+pub use project::project;
+pub use render::render;
+pub use report::report;
+pub use stability::stability;
+pub use sweep::sweep;
 pub use view::view;
 
 use anyhow::Context;

@@ -1,33 +1,7 @@
-//! `check`, `render` and `export mitsuba`.
+//! `render`.
 
 use super::args::*;
 use super::*;
-
-pub fn check(path: &std::path::Path, json: bool) -> CmdResult {
-    let scene = catoptric::scene::Scene::load(path).map_err(|e| CliError::Input(e.into()))?;
-    within_budget(
-        catoptric::limits::scene_footprint(
-            &scene,
-            0,
-            catoptric::limits::PixelCost::Frame,
-            [&scene],
-            catoptric::limits::MESH_BYTES_PER_VERTEX,
-        ),
-        format!("check {}", path.display()),
-    )?;
-    let mesh = catoptric::tessellate::tessellate(&scene)
-        .map_err(|e| CliError::Input(in_scene(path, e)))?;
-    let summary = catoptric::tessellate::SceneSummary::of(&scene, &mesh);
-    if json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).map_err(|e| CliError::Failure(e.into()))?
-        );
-    } else {
-        print!("{summary}");
-    }
-    Ok(())
-}
 
 pub fn render(a: RenderArgs) -> CmdResult {
     let scene = scene_to_render(&a)?;
@@ -215,31 +189,6 @@ fn render_forward(
             bar.inc(1);
         }
     }
-    Ok(())
-}
-
-pub fn export_mitsuba(
-    path: &std::path::Path,
-    out: &std::path::Path,
-    spp: u32,
-    view: catoptric::export::View,
-) -> CmdResult {
-    let scene = load_scene(path).map_err(|e| CliError::Input(e.into()))?;
-    within_budget(
-        catoptric::limits::scene_footprint(
-            &scene,
-            0,
-            catoptric::limits::PixelCost::Frame,
-            None,
-            catoptric::limits::MESH_BYTES_PER_VERTEX,
-        ),
-        format!("export mitsuba {}", path.display()),
-    )?;
-    let xml = catoptric::export::export_mitsuba(&scene, out, spp, view).map_err(|e| match e {
-        catoptric::export::ExportError::Unsupported { .. } => CliError::Input(e.into()),
-        other => CliError::Failure(other.into()),
-    })?;
-    eprintln!("Mitsuba scene → {}", xml.display());
     Ok(())
 }
 

@@ -119,7 +119,7 @@ pub enum ForwardError {
 /// The GPU's part of a forward renderer: the context and the compiled projection kernel.
 struct GpuStage {
     ctx: &'static crate::gpu::Context,
-    projector: crate::gpu::Projector,
+    projector: crate::gpu::ReflectionKernel,
     rasterizer: crate::gpu::raster::Rasterizer,
     /// Visibility passes that failed on the GPU and ran on the CPU (since construction).
     raster_failures: u64,
@@ -133,7 +133,7 @@ struct GpuStage {
 const MAX_BRANCHES: usize = 4;
 
 /// Reflection points of one vertex (world frame).
-pub type Solutions = ArrayVec<DVec3, MAX_BRANCHES>;
+pub type MirrorPoints = ArrayVec<DVec3, MAX_BRANCHES>;
 
 /// The renderer's state across frames: the virtual mesh, the CPVV schedule and every vertex's
 /// last reflection points.
@@ -143,10 +143,10 @@ pub struct ForwardRenderer<'a> {
     pub params: ForwardParams,
     schedule: CpvvSchedule,
     /// Last reflection points per virtual vertex (stale where not re-projected).
-    pub solutions: Vec<Solutions>,
+    pub solutions: Vec<MirrorPoints>,
     /// For the vertices without any: their points on the extended sheet past the mirror's rim
     /// (the support of the triangles that straddle the rim, [`rim`]).
-    beyond: Vec<Solutions>,
+    beyond: Vec<MirrorPoints>,
     rim: rim::Rim,
     /// Per mesh triangle, its edges on an object's outline ([`rim::outline_edges`]).
     outline: Vec<u8>,
@@ -188,8 +188,8 @@ pub struct ForwardRenderer<'a> {
 
 /// What the solver found for one vertex ([`solved_from`]).
 #[derive(Clone)]
-struct Solved {
-    points: Solutions,
+struct VertexReflections {
+    points: MirrorPoints,
     /// Predicted image error (px), worst over `points`.
     error_px: f32,
     status: Status,
@@ -357,7 +357,7 @@ impl<'a> ForwardRenderer<'a> {
                 let ctx = crate::gpu::context()?;
                 Some(GpuStage {
                     ctx,
-                    projector: crate::gpu::Projector::new(ctx)?,
+                    projector: crate::gpu::ReflectionKernel::new(ctx)?,
                     rasterizer: crate::gpu::raster::Rasterizer::new(ctx)?,
                     raster_failures: 0,
                     last: (None, 0.0, [0; 5]),
@@ -399,8 +399,8 @@ impl<'a> ForwardRenderer<'a> {
             mesh,
             params,
             schedule,
-            solutions: vec![Solutions::new(); n],
-            beyond: vec![Solutions::new(); n],
+            solutions: vec![MirrorPoints::new(); n],
+            beyond: vec![MirrorPoints::new(); n],
             rim: rim::Rim::new(&scene.mirror, params.solver),
             outline,
             vertex_error_px: vec![0.0; n],
@@ -492,8 +492,8 @@ impl<'a> ForwardRenderer<'a> {
         self.follower = Some(refine::Follower::new(self.scene, &coarse));
         let n = coarse.vertex_count();
         self.mesh = coarse;
-        self.solutions = vec![Solutions::new(); n];
-        self.beyond = vec![Solutions::new(); n];
+        self.solutions = vec![MirrorPoints::new(); n];
+        self.beyond = vec![MirrorPoints::new(); n];
         self.vertex_error_px = vec![0.0; n];
         self.schedule = projection_schedule(&self.mesh, self.cpvv_params, true);
         self.world_frame = None;
@@ -562,13 +562,13 @@ impl<'a> ForwardRenderer<'a> {
         let old = match grew {
             true => Default::default(),
             false => (
-                std::mem::replace(&mut self.solutions, vec![Solutions::new(); n]),
-                std::mem::replace(&mut self.beyond, vec![Solutions::new(); n]),
+                std::mem::replace(&mut self.solutions, vec![MirrorPoints::new(); n]),
+                std::mem::replace(&mut self.beyond, vec![MirrorPoints::new(); n]),
                 std::mem::replace(&mut self.vertex_error_px, vec![0.0; n]),
             ),
         };
-        self.solutions.resize(n, Solutions::new());
-        self.beyond.resize(n, Solutions::new());
+        self.solutions.resize(n, MirrorPoints::new());
+        self.beyond.resize(n, MirrorPoints::new());
         self.vertex_error_px.resize(n, 0.0);
         for (k, o) in origin.into_iter().enumerate() {
             match o {

@@ -5,14 +5,14 @@ use crate::reflect::Options;
 
 /// A solver's answer for one vertex as the renderer keeps it (up to [`MAX_BRANCHES`] points and
 /// their worst predicted image error for a camera of `focal_px`).
-pub(super) fn solved_from(r: &Reflections, fell_back: bool, focal_px: f64) -> Solved {
+pub(super) fn solved_from(r: &Reflections, fell_back: bool, focal_px: f64) -> VertexReflections {
     let status = match r {
         Reflections::Visible(_) => Status::Visible,
         Reflections::NotVisible(_) => Status::NotVisible,
         Reflections::Degenerate(_) => Status::Degenerate,
     };
-    let mut out = Solved {
-        points: Solutions::new(),
+    let mut out = VertexReflections {
+        points: MirrorPoints::new(),
         error_px: 0.0,
         status,
         fell_back,
@@ -35,7 +35,7 @@ pub(super) fn solve_vertex(
     eye: DVec3,
     p: DVec3,
     focal_px: f64,
-) -> Solved {
+) -> VertexReflections {
     let mirror = &scene.mirror;
     let (r, fell_back) = match params.precision {
         Precision::F64 => (
@@ -60,8 +60,8 @@ pub(super) fn solve_vertex(
 /// where the mirror has no point, its points past the rim.
 #[derive(Clone)]
 pub(super) struct VertexSolve {
-    solved: Solved,
-    beyond: Solutions,
+    solved: VertexReflections,
+    beyond: MirrorPoints,
 }
 
 /// Solves world points `points` seen from `eye` as stage 1 does: the batched solvers in f64, one
@@ -74,7 +74,7 @@ fn solve_block(
     focal_px: f64,
     (targets, answers): &mut (Vec<Target>, Vec<Reflections>),
 ) -> Vec<VertexSolve> {
-    let solved: Vec<Solved> = if params.precision == Precision::F64 {
+    let solved: Vec<VertexReflections> = if params.precision == Precision::F64 {
         targets.clear();
         targets.extend(points.iter().map(|&p| Target::Point(p)));
         answers.resize(
@@ -104,7 +104,7 @@ fn solve_block(
             beyond: if solved.points.is_empty() && rim.extends() {
                 rim.beyond(eye, p)
             } else {
-                Solutions::new()
+                MirrorPoints::new()
             },
             solved,
         })
@@ -113,7 +113,7 @@ fn solve_block(
 
 /// The counts stage 1 reports of answers `s`: (not visible, degenerate, f64 fallbacks,
 /// unreliable).
-fn count(s: &Solved) -> [u64; 4] {
+fn count(s: &VertexReflections) -> [u64; 4] {
     [
         (s.status == Status::NotVisible) as u64,
         (s.status == Status::Degenerate) as u64,
@@ -189,8 +189,8 @@ impl crate::tessellate::follow::Solve for RendererSolve<'_> {
 /// past the rim, as the renderer draws them.
 pub(super) fn images_of_vertex(
     camera: &Camera,
-    points: &Solutions,
-    beyond: &Solutions,
+    points: &MirrorPoints,
+    beyond: &MirrorPoints,
 ) -> refine::Images {
     let drawn = if points.is_empty() { beyond } else { points };
     crate::tessellate::follow::images_of(camera, drawn.iter().copied())
@@ -264,7 +264,7 @@ impl ForwardRenderer<'_> {
 }
 
 impl ForwardRenderer<'_> {
-    /// Stage 1 on the GPU ([`crate::gpu::Projector`]): the due vertices moved into the mirror
+    /// Stage 1 on the GPU ([`crate::gpu::ReflectionKernel`]): the due vertices moved into the mirror
     /// frame (f64, split into two f32 each), solved in one dispatch, and brought back to the
     /// world frame. The points the kernel does not settle are solved on the CPU, one at a time,
     /// and counted. GPU points carry no condition estimate (`vertex_error_px` 0): their error
@@ -284,7 +284,7 @@ impl ForwardRenderer<'_> {
         let local_eye = to_mirror.transform_point3(eye);
         let stage = self.gpu.as_mut()?;
         let unsupported = [0, 0, 0, 0, due.len() as u64];
-        if !crate::gpu::Projector::supports(mirror, local_eye) {
+        if !crate::gpu::ReflectionKernel::supports(mirror, local_eye) {
             stage.last = (None, 0.0, unsupported);
             return None;
         }
@@ -310,7 +310,7 @@ impl ForwardRenderer<'_> {
         let mut unsettled = [0u64; 5];
         for (&v, g) in due.iter().zip(&out.points) {
             let k = v as usize;
-            let (mut sols, mut past) = (Solutions::new(), Solutions::new());
+            let (mut sols, mut past) = (MirrorPoints::new(), MirrorPoints::new());
             let mut error_px = 0.0;
             match g.status {
                 crate::gpu::GpuStatus::Visible => sols.push(to_world.transform_point3(g.point)),

@@ -18,7 +18,7 @@ impl ForwardRenderer<'_> {
         cam: &Camera,
         world: &[DVec3],
         normals: &[DVec3],
-        particles: (&[[crate::tessellate::Sample; 4]], &[[Solved; 4]]),
+        particles: (&[[crate::tessellate::Sample; 4]], &[[VertexReflections; 4]]),
         verts: &mut Vec<RasterVertex>,
         tris: &mut Vec<RasterTri>,
     ) -> [u64; 4] {
@@ -130,7 +130,10 @@ impl<'r, 'a> Reflecting<'r, 'a> {
         renderer: &'r ForwardRenderer<'a>,
         cam: &Camera,
         (world, normals): (&'r [DVec3], &'r [DVec3]),
-        (particles, particle_solutions): (&'r [[crate::tessellate::Sample; 4]], &[[Solved; 4]]),
+        (particles, particle_solutions): (
+            &'r [[crate::tessellate::Sample; 4]],
+            &[[VertexReflections; 4]],
+        ),
         verts: &mut Vec<RasterVertex>,
     ) -> Self {
         let nv = world.len();

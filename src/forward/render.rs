@@ -8,7 +8,7 @@ struct Placed {
     world: Vec<DVec3>,
     normals: Vec<DVec3>,
     particles: Vec<[crate::tessellate::Sample; 4]>,
-    particle_solutions: Vec<[Solved; 4]>,
+    particle_solutions: Vec<[VertexReflections; 4]>,
 }
 
 /// Stage 2's result besides the scratch buffers: the mirror as the camera sees it this frame.
@@ -66,7 +66,7 @@ impl ForwardRenderer<'_> {
         self.projected_last_frame.clone_from(&due);
         let (follow_project_s, refine_s) = followed.map_or((0.0, 0.0), |f| (f.0, f.1));
         let particles = particle_quads(scene, frame);
-        let particle_solutions: Vec<[Solved; 4]> = map_spinning(
+        let particle_solutions: Vec<[VertexReflections; 4]> = map_spinning(
             particles.iter().collect(),
             || (),
             |_, q| q.map(|c| solve_vertex(scene, self.params, cam.eye, c.position, focal_px)),

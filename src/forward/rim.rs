@@ -28,10 +28,10 @@
 //! - **Outlines** (edges no other triangle shares, [`outline_edges`]): split at solved midpoints
 //!   where their image bends from the chord by more than [`CHORD_PX`] ([`Rim::split_edge`]).
 
-use super::Solutions;
+use super::MirrorPoints;
 use crate::quadric::{Mirror, Surface};
 use crate::real::V3;
-use crate::reflect::problem::{Problem, Target as GTarget};
+use crate::reflect::problem::{Problem, Source};
 use crate::reflect::Options;
 use crate::reflect::{Precision, Reflections, Solver, Target};
 use glam::{DAffine3, DVec3};
@@ -159,7 +159,7 @@ impl Rim {
     fn hidden(&self, local_eye: V3<f64>, q: DVec3) -> bool {
         let q = V3::from_dvec3(q);
         !(self.surface.value(q) > 0.0)
-            || Problem::new(self.surface, local_eye, GTarget::Point(q)).segment_enters_body()
+            || Problem::new(self.surface, local_eye, Source::Point(q)).segment_enters_body()
     }
 
     /// [`Rim::hidden`] in the world: on a convex face seen from outside
@@ -175,8 +175,8 @@ impl Rim {
 
     /// The reflection points of `p` seen from `eye` on the extended sheet that lie past the
     /// mirror's extent (empty where the quadric is not convex).
-    pub fn beyond(&self, eye: DVec3, p: DVec3) -> Solutions {
-        let mut out = Solutions::new();
+    pub fn beyond(&self, eye: DVec3, p: DVec3) -> MirrorPoints {
+        let mut out = MirrorPoints::new();
         let Some(ext) = &self.extended else {
             return out;
         };

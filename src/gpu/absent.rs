@@ -1,5 +1,5 @@
 //! The GPU path's names in a build without the `gpu` feature: [`context`] always answers
-//! [`GpuError::NotBuilt`], so none of [`Context`], [`Projector`] and [`Rasterizer`] can be made
+//! [`GpuError::NotBuilt`], so none of [`Context`], [`ReflectionKernel`] and [`Rasterizer`] can be made
 //! (they are empty enums) and their methods, which the renderers call only on a context they
 //! got, cannot run. The callers need no `cfg` of their own.
 
@@ -32,9 +32,9 @@ pub(super) fn auto() -> Result<(Device, Option<String>), GpuError> {
 }
 
 /// The reflection-point kernel, absent.
-pub enum Projector {}
+pub enum ReflectionKernel {}
 
-impl Projector {
+impl ReflectionKernel {
     /// Never succeeds: `ctx` cannot exist.
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
         match *ctx {}

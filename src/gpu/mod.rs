@@ -5,7 +5,7 @@
 //! - [`Context`]: the adapter, device and queue (one per process, [`context`]); every wgpu
 //!   error is turned into a [`GpuError`] (the library never lets wgpu's default handler panic),
 //!   and every wait has a timeout.
-//! - [`project::Projector`]: the compute pass that solves reflection points (WGSL,
+//! - [`project::ReflectionKernel`]: the compute pass that solves reflection points (WGSL,
 //!   `src/gpu/project.wgsl`) in f32 or f32 refined by double-f32 Newton steps
 //!   ([`GpuPrecision`]).
 //!
@@ -14,7 +14,7 @@
 //!
 //! The wgpu code is behind the cargo feature `gpu` (on by default). Built without it
 //! (`--no-default-features`), the same names exist but [`context`] answers
-//! [`GpuError::NotBuilt`], so no [`Context`], [`Projector`] or [`raster::Rasterizer`] can be
+//! [`GpuError::NotBuilt`], so no [`Context`], [`ReflectionKernel`] or [`raster::Rasterizer`] can be
 //! made: `--device gpu` fails with that message and `auto` runs on the CPU.
 
 #[cfg(not(feature = "gpu"))]
@@ -32,7 +32,7 @@ use thiserror::Error;
 use absent::auto;
 #[cfg(not(feature = "gpu"))]
 pub use absent::{context, Context};
-pub use project::{GpuPoint, GpuProjection, GpuStatus, Projector, Unsettled};
+pub use project::{GpuPoint, GpuProjection, GpuStatus, ReflectionKernel, Unsettled};
 #[cfg(feature = "gpu")]
 use vulkan::auto;
 #[cfg(feature = "gpu")]

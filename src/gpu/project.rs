@@ -7,7 +7,7 @@
 //! seed, an unconverged polish, a root on the wrong side of the horizon) comes back
 //! [`GpuStatus::Unsettled`], for the caller to solve on the CPU and count. A mirror the kernel
 //! does not cover (a concave face, a face seen from inside) is refused whole by
-//! [`Projector::supports`].
+//! [`ReflectionKernel::supports`].
 
 #[cfg(feature = "gpu")]
 use super::{Context, GpuError, GpuPrecision};
@@ -18,7 +18,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::DVec3;
 
 #[cfg(not(feature = "gpu"))]
-pub use super::absent::Projector;
+pub use super::absent::ReflectionKernel;
 #[cfg(feature = "gpu")]
 use std::time::Instant;
 
@@ -64,7 +64,7 @@ pub enum Unsettled {
     NotConverged,
     /// The root is on the far side of the horizon (near grazing: the CPU's rules decide).
     WrongFace,
-    /// The kernel does not cover the mirror or the view ([`Projector::supports`]).
+    /// The kernel does not cover the mirror or the view ([`ReflectionKernel::supports`]).
     Unsupported,
 }
 
@@ -138,13 +138,13 @@ fn split3(v: DVec3, w: f32) -> ([f32; 4], [f32; 4]) {
 
 #[cfg(feature = "gpu")]
 /// The compiled kernel.
-pub struct Projector {
+pub struct ReflectionKernel {
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
 }
 
 #[cfg(feature = "gpu")]
-impl Projector {
+impl ReflectionKernel {
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let (module, layout, pipeline_layout) = ctx.program(
@@ -186,7 +186,7 @@ impl Projector {
     }
 
     /// Solves every point of `points` (mirror frame) seen from `eye` (mirror frame). The caller
-    /// has checked [`Projector::supports`]; otherwise every point comes back unsettled.
+    /// has checked [`ReflectionKernel::supports`]; otherwise every point comes back unsettled.
     pub fn project(
         &self,
         ctx: &Context,

@@ -6,10 +6,10 @@ pub(super) fn dd(v: DVec3) -> V3<Dd> {
     V3::new(Dd::new(v.x), Dd::new(v.y), Dd::new(v.z))
 }
 
-pub(super) fn dd_target(t: Target) -> PTarget<Dd> {
+pub(super) fn dd_target(t: Target) -> Source<Dd> {
     match t {
-        Target::Point(p) => PTarget::Point(dd(p)),
-        Target::Direction(d) => PTarget::Direction(dd(d.normalize())),
+        Target::Point(p) => Source::Point(dd(p)),
+        Target::Direction(d) => Source::Direction(dd(d.normalize())),
     }
 }
 
@@ -102,7 +102,7 @@ pub(super) fn sphere_plane_truth(
     fallback: DVec3,
 ) -> (Vec<DVec3>, Option<f64>) {
     let s: Surface<Dd> = mirror.surface::<f64>().cast();
-    let prob = Problem::new(s, dd(eye), PTarget::Point(dd(target)));
+    let prob = Problem::new(s, dd(eye), Source::Point(dd(target)));
     let o = V3::new(Dd::new(0.0), Dd::new(0.0), -s.b * s.half());
     let radius = (s.c + s.b * s.b * Dd::new(0.25)).sqrt();
     let e1 = (prob.eye - o).normalize();

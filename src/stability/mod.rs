@@ -31,7 +31,7 @@ mod catalogue;
 use crate::double_double::Dd;
 use crate::quadric::{Face, Mirror, Surface};
 use crate::real::{Real, V3};
-use crate::reflect::problem::{Problem, Target as PTarget};
+use crate::reflect::problem::{Problem, Source};
 use crate::reflect::{Options, Precision, Reflections, Solver, Target};
 pub use catalogue::catalogue;
 use glam::{DAffine3, DVec3};

@@ -20,17 +20,17 @@
 pub mod follow;
 mod mesh;
 mod patch;
-mod reference;
 pub mod refine;
 mod schedule;
 mod summary;
+mod triangles;
 pub mod weld;
 
 pub use mesh::*;
 pub use patch::*;
-pub use reference::*;
 pub use schedule::*;
 pub use summary::*;
+pub use triangles::*;
 use weld::append_mesh;
 pub use weld::Welded;
 

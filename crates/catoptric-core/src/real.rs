@@ -16,6 +16,9 @@ pub trait Real: Float + Debug + Send + Sync + AddAssign + SubAssign + Default + 
     const NAME: &'static str;
     /// At least f64's precision: the solvers' tolerances for f64 apply (f32 has looser ones).
     const AT_LEAST_F64: bool;
+    /// The type is `f64` itself: a problem in it is its own f64 check, so the f64-only batched
+    /// kernels (`reflect::batch`) may take it in place of the generic scalar code.
+    const IS_F64: bool;
     /// Converts an `f64` constant (rounding to nearest for `f32`).
     fn k(x: f64) -> Self;
     /// Widens to `f64` for reporting.
@@ -25,6 +28,7 @@ pub trait Real: Float + Debug + Send + Sync + AddAssign + SubAssign + Default + 
 impl Real for f64 {
     const NAME: &'static str = "f64";
     const AT_LEAST_F64: bool = true;
+    const IS_F64: bool = true;
     #[inline(always)]
     fn k(x: f64) -> Self {
         x
@@ -38,6 +42,7 @@ impl Real for f64 {
 impl Real for f32 {
     const NAME: &'static str = "f32";
     const AT_LEAST_F64: bool = false;
+    const IS_F64: bool = false;
     #[inline(always)]
     fn k(x: f64) -> Self {
         x as f32
@@ -225,6 +230,7 @@ pub fn discriminant<R: Real>(a: R, b: R, c: R) -> R {
 impl Real for crate::double_double::Dd {
     const NAME: &'static str = "dd";
     const AT_LEAST_F64: bool = true;
+    const IS_F64: bool = false;
     #[inline(always)]
     fn k(x: f64) -> Self {
         Self::new(x)

@@ -33,7 +33,7 @@
 //! the inputs. The stability suite checks that these estimates track the observed errors
 //! (`catoptric stability`).
 
-use super::problem::{Problem, Target};
+use super::problem::{Problem, Source};
 use crate::real::V3;
 use serde::Serialize;
 
@@ -112,8 +112,8 @@ impl Problem<f64> {
         let lr = r.length();
         let to_eye = pinv / lin.lc;
         let (to_target, target_term) = match self.target {
-            Target::Point(p) => (pinv / lin.lp, (p.length() + lr) / lin.lp),
-            Target::Direction(_) => (pinv, 1.0),
+            Source::Point(p) => (pinv / lin.lp, (p.length() + lr) / lin.lp),
+            Source::Direction(_) => (pinv, 1.0),
         };
         let s = &self.s;
         let z = r.z;
@@ -133,6 +133,78 @@ impl Problem<f64> {
             error: u * (tangential + shift + lr),
             eye_distance: lin.lc,
             rounding_unit: u * s.scale.max(f64::MIN_POSITIVE),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reflect::planted::{seeded, Planted};
+    use crate::reflect::problem::{unit_roundoff, POLISH_ITERATIONS};
+
+    /// R of the planted configuration with the eye moved by `de` and P by `dp`, by the polish
+    /// from the planted R (a small move: the same solution branch).
+    fn moved(pl: &Planted, de: V3<f64>, dp: V3<f64>) -> V3<f64> {
+        let p = Problem::new(pl.surface, pl.eye + de, Source::Point(pl.point + dp));
+        p.polish(pl.r, POLISH_ITERATIONS).point
+    }
+
+    /// The bounds ‖∂R/∂c‖ and ‖∂R/∂P‖ (the 2-norms of the derivatives) hold every directional
+    /// derivative, measured by central differences, and are not loose by more than the 2×2
+    /// pseudo-inverse's conditioning allows.
+    #[test]
+    fn the_derivative_bounds_hold_the_measured_derivatives() {
+        let mut checked = 0;
+        for pl in seeded(6, 51, false) {
+            let p = pl.problem();
+            let sens = p.sensitivity(pl.r, unit_roundoff::<f64>());
+            if sens.condition() > 1e6 {
+                continue; // near a fold: differences would leave the branch
+            }
+            checked += 1;
+            let h = 1e-6 * p.s.scale;
+            let (mut worst_eye, mut worst_target) = (0.0f64, 0.0f64);
+            for axis in [
+                V3::new(1.0, 0.0, 0.0),
+                V3::new(0.0, 1.0, 0.0),
+                V3::new(0.0, 0.0, 1.0),
+            ] {
+                let zero = V3::zero();
+                let d_eye = (moved(&pl, axis * h, zero) - moved(&pl, axis * -h, zero)).length();
+                let d_target = (moved(&pl, zero, axis * h) - moved(&pl, zero, axis * -h)).length();
+                worst_eye = worst_eye.max(d_eye / (2.0 * h));
+                worst_target = worst_target.max(d_target / (2.0 * h));
+            }
+            for (what, measured, bound) in [
+                ("eye", worst_eye, sens.to_eye),
+                ("target", worst_target, sens.to_target),
+            ] {
+                assert!(
+                    measured <= bound * (1.0 + 1e-4) + 1e-9,
+                    "∂R/∂{what}: measured {measured:e} above the bound {bound:e} at {pl:?}"
+                );
+                assert!(
+                    bound <= 1e3 * measured.max(1e-12),
+                    "∂R/∂{what}: bound {bound:e} a thousand times the measured {measured:e} at {pl:?}"
+                );
+            }
+        }
+        assert!(checked >= 60, "only {checked} configurations checked");
+    }
+
+    #[test]
+    fn the_image_error_is_the_point_error_seen_from_the_eye() {
+        for pl in seeded(2, 52, false) {
+            let p = pl.problem();
+            let s = p.sensitivity(pl.r, unit_roundoff::<f32>());
+            assert_eq!(s.eye_distance, (pl.eye - pl.r).length());
+            assert_eq!(s.image_error_rad(), s.error / s.eye_distance);
+            assert_eq!(s.image_error_px(800.0), s.image_error_rad() * 800.0);
+            // At least the rounding of R itself; f32's estimate 2²⁹ times f64's.
+            assert!(s.error >= unit_roundoff::<f32>() * pl.r.length());
+            let s64 = p.sensitivity(pl.r, unit_roundoff::<f64>());
+            assert!((s.error / s64.error / 2f64.powi(29) - 1.0).abs() < 1e-12);
         }
     }
 }

@@ -6,7 +6,7 @@
 //! case too.
 
 use super::polynomial::meridian;
-use super::problem::{Problem, Target};
+use super::problem::{Problem, Source};
 use super::{Candidates, DegenerateReflection, ReflectionPoint, Reflections, Ring};
 use crate::quadric::{QuadricKind, Surface};
 use crate::real::{Real, V3};
@@ -45,8 +45,8 @@ pub fn solve<R: Real>(
         p.s
     };
     let target = match p.target {
-        Target::Point(q) => Target::Point(to_local(q)),
-        Target::Direction(d) => Target::Direction(V3::new(d.dot(e1), d.dot(e2), d.dot(axis))),
+        Source::Point(q) => Source::Point(to_local(q)),
+        Source::Direction(d) => Source::Direction(V3::new(d.dot(e1), d.dot(e2), d.dot(axis))),
     };
     let local = Problem::new(local_surface, to_local(p.eye), target);
     let check_occlusion = !p.occlusion_impossible();
@@ -73,8 +73,8 @@ pub fn solve<R: Real>(
                 (d - axis * d.dot(axis)).length().f64()
             };
             let target_offset = match p.target {
-                Target::Point(q) => off_axis(q),
-                Target::Direction(d) => (d - axis * d.dot(axis)).length().f64(),
+                Source::Point(q) => off_axis(q),
+                Source::Direction(d) => (d - axis * d.dot(axis)).length().f64(),
             };
             rp.sensitivity.error +=
                 rp.sensitivity.to_eye * off_axis(p.eye) + rp.sensitivity.to_target * target_offset;
@@ -132,4 +132,66 @@ pub fn solve<R: Real>(
         }
     }
     Reflections::Degenerate(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::test_mirrors::{mirror, CASES};
+    use crate::quadric::Face;
+    use crate::reflect::problem::Structure;
+
+    fn on_axis(p: &Problem<f64>) -> Reflections {
+        let Structure::Degenerate { origin, axis } = p.classify() else {
+            panic!("not degenerate: {:?}", p.classify());
+        };
+        solve(p, origin, axis, p)
+    }
+
+    /// c and P on a sphere's line through its centre: normal incidence at the vertex facing
+    /// them, |R| = r.
+    #[test]
+    fn on_the_axis_of_a_convex_sphere_the_vertex_reflects() {
+        let s = mirror(CASES[0], Face::Positive).surface::<f64>();
+        let r = s.c.sqrt();
+        let dir = V3::new(0.3, -0.4, 0.2).normalize();
+        let p = Problem::new(s, dir * (4.0 * r), Source::Point(dir * (2.0 * r)));
+        let Reflections::Degenerate(d) = on_axis(&p) else {
+            panic!("{:?}", on_axis(&p));
+        };
+        assert!(d.rings.is_empty(), "{d:?}");
+        assert_eq!(d.vertices.len(), 1, "{d:?}");
+        let v = V3::from_dvec3(d.vertices[0].point);
+        assert!((v - dir * r).length() < 1e-14, "{v:?}");
+    }
+
+    /// Inside a paraboloid, c on the axis and P where the reflected ray from a chosen R crosses
+    /// the axis: the whole circle through R reflects (a ring of radius ρ(z_R) at height z_R).
+    #[test]
+    fn inside_a_paraboloid_a_planted_circle_is_a_ring() {
+        let s = mirror(CASES[4], Face::Negative).surface::<f64>();
+        let z = 0.4;
+        let rho = s.radius_squared_at(z).sqrt();
+        let r = V3::new(rho, 0.0, z);
+        let eye = V3::new(0.0, 0.0, 1.5);
+        let n = s.normal(r).normalize() * s.sigma;
+        let uc = (eye - r).normalize();
+        let up = n * (2.0 * n.dot(uc)) - uc;
+        assert!(up.x < 0.0, "the reflected ray runs toward the axis");
+        let point = r + up * (-rho / up.x);
+        let p = Problem::new(s, eye, Source::Point(point));
+        let Reflections::Degenerate(d) = on_axis(&p) else {
+            panic!("{:?}", on_axis(&p));
+        };
+        let ring = d
+            .rings
+            .iter()
+            .find(|g| (g.center.z - z).abs() < 1e-9)
+            .unwrap_or_else(|| panic!("no ring at z = {z}: {d:?}"));
+        assert!((ring.radius - rho).abs() < 1e-9, "{ring:?}");
+        assert!(
+            ring.residual_rad < 1e-9 && ring.visible_fraction == 1.0,
+            "{ring:?}"
+        );
+    }
 }

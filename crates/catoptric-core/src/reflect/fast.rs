@@ -19,7 +19,7 @@
 //! the Gauss map `n̂ ↦ X` is explicit, `x = λ n̂ₓ, y = λ n̂_y, A z + B/2 = λ n̂_z` with
 //! `λ² = K A / (A (n̂ₓ² + n̂_y²) + n̂_z²)` (A ≠ 0) or `λ = B / (2 n̂_z)` (A = 0).
 
-use super::problem::{Problem, Target};
+use super::problem::{Problem, Source};
 use super::{NotVisibleReason, ReflectionPoint, Reflections, Solver};
 use crate::quadric::QuadricKind;
 use crate::real::{hypot as len2, Real, V3};
@@ -31,7 +31,7 @@ pub fn solve<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Reflections {
             if let Some(done) = sphere(p, check) {
                 return done;
             }
-        } else if !matches!(p.classify(), super::problem::Config::Degenerate { .. })
+        } else if !matches!(p.classify(), super::problem::Structure::Degenerate { .. })
             && p.target_on_mirror().is_none()
         {
             if p.target_point().is_none_or(|q| p.s.value(q) > R::zero()) && p.segment_enters_body()
@@ -119,8 +119,8 @@ fn sphere<R: Real>(p: &Problem<R>, check: &Problem<f64>) -> Option<Reflections> 
     let c1 = cl * inv_r;
     // P in the plane (units of r), or the direction for a point at infinity.
     let (v, finite) = match p.target {
-        Target::Point(q) => ((q - o) * inv_r, true),
-        Target::Direction(d) => (d, false),
+        Source::Point(q) => ((q - o) * inv_r, true),
+        Source::Direction(d) => (d, false),
     };
     let vl = v.length();
     let p1 = v.dot(e1);
@@ -212,14 +212,14 @@ fn gauss_newton<R: Real>(p: &Problem<R>) -> Option<(V3<R>, u32)> {
     let s = &p.s;
     let o = V3::new(R::zero(), R::zero(), s.interior_point_z());
     let dir_p = match p.target {
-        Target::Point(q) => (q - o).normalize(),
-        Target::Direction(d) => d,
+        Source::Point(q) => (q - o).normalize(),
+        Source::Direction(d) => d,
     };
     let n = ((p.eye - o).normalize() + dir_p).normalize();
     let seed = gauss_map_point(p, n)?;
     let mut pol = p.polish(seed, 30);
     // A point close to the mirror reflects next to its foot point: try that seed too.
-    if let Target::Point(q) = p.target {
+    if let Source::Point(q) = p.target {
         let foot = p.retract(q);
         if pol.residual > R::k(1e-6) && (foot - q).length() < R::k(0.25) * s.scale {
             let alt = p.polish(foot, 30);
@@ -261,4 +261,56 @@ fn gauss_map_point<R: Real>(p: &Problem<R>, n: V3<R>) -> Option<V3<R>> {
     };
     let r = V3::new(x, y, z);
     r.is_finite().then_some(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::test_mirrors::{mirror, CASES};
+    use crate::quadric::Face;
+    use crate::reflect::planted::seeded;
+
+    /// On a convex face seen from outside a visible point has exactly one reflection point: the
+    /// planted one, to rounding, from the sphere's bracketed Newton and the other quadrics'
+    /// Gauss-map seed alike.
+    #[test]
+    fn a_convex_face_seen_from_outside_gives_the_one_planted_point() {
+        let mut checked = 0;
+        for pl in seeded(10, 41, false) {
+            let p = pl.problem();
+            let convex_outside = p.occlusion_impossible() && p.s.value(p.eye) > 0.0;
+            if !convex_outside || p.validate(pl.r, false).is_err() {
+                continue;
+            }
+            checked += 1;
+            let Reflections::Visible(found) = solve(&p, &p) else {
+                panic!("nothing found at {pl:?}: {:?}", solve(&p, &p));
+            };
+            assert_eq!(found.len(), 1, "{found:?} at {pl:?}");
+            let miss = (V3::from_dvec3(found[0].point) - pl.r).length() / p.s.scale;
+            assert!(miss < 1e-12, "{miss:e} from the planted point at {pl:?}");
+            assert!(found[0].residual_rad < 1e-14);
+        }
+        assert!(checked >= 20, "only {checked} convex configurations");
+    }
+
+    /// When the segment c–P passes through the convex body, no ray from P reaches c by the
+    /// outside face: `behind`, without a search.
+    #[test]
+    fn a_segment_through_the_body_is_behind() {
+        for case in [CASES[0], CASES[2], CASES[4]] {
+            let s = mirror(case, Face::Positive).surface::<f64>();
+            let mid = V3::new(0.0, 0.0, s.interior_point_z());
+            let d = V3::new(1.0, 0.3, 0.2).normalize() * (3.0 * s.scale);
+            // Off the line through the centre (a sphere's axis there), still through the body.
+            let aside = V3::new(0.0, 0.05, 0.0) * s.scale;
+            let p = Problem::new(s, mid + d, Source::Point(mid - d + aside));
+            assert!(p.segment_enters_body());
+            assert_eq!(
+                solve(&p, &p),
+                Reflections::NotVisible(NotVisibleReason::Behind),
+                "{case:?}"
+            );
+        }
+    }
 }

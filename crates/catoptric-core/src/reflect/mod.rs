@@ -21,26 +21,28 @@
 //! |---|---|---|
 //! | [`Solver::QuadricIntersection`] | zeros of the equal-angle residual along Q ∩ S, S the quadric of \[GON10\] | `quadric_intersection.rs` |
 //! | [`Solver::Polynomial`] | real roots of the case's polynomial in z: degree 4 sphere, 5/6 planar, 7 paraboloid, 8 general \[AGR11\] | `polynomial.rs` |
-//! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `reference.rs` |
+//! | [`Solver::Reference`] | multistart damped Gauss–Newton from every local minimum of the residual on a (φ, z) grid | `grid.rs` |
 //! | [`Solver::Fast`] | convex face seen from outside: one bracketed Newton (sphere) or Gauss–Newton from the Gauss-map seed; anything else falls back to the polynomial solver | `fast.rs` |
 
 pub mod batch;
 pub mod condition;
 mod degenerate;
 mod driver;
-pub mod fast;
+mod fast;
+mod grid;
 mod mirror;
-pub mod polynomial;
+#[cfg(test)]
+mod planted;
+mod polynomial;
 pub mod problem;
-pub mod quadric_intersection;
-pub mod reference;
+mod quadric_intersection;
 pub use crate::roots;
 
 use crate::quadric::Surface;
 use crate::real::{Real, V3};
 use arrayvec::ArrayVec;
 use glam::DVec3;
-use problem::{Problem, Target as GTarget};
+use problem::{Problem, Source};
 use serde::{Deserialize, Serialize};
 
 /// The most reflection points any configuration has (the general polynomial has degree 8).
@@ -387,9 +389,9 @@ pub fn solve_in<R: Real>(
 }
 
 /// The target in the solvers' precision (directions normalised).
-pub(crate) fn solver_target<R: Real>(t: Target) -> GTarget<R> {
+pub(crate) fn solver_target<R: Real>(t: Target) -> Source<R> {
     match t {
-        Target::Point(p) => GTarget::Point(V3::from_dvec3(p)),
-        Target::Direction(d) => GTarget::Direction(V3::from_dvec3(d.normalize())),
+        Target::Point(p) => Source::Point(V3::from_dvec3(p)),
+        Target::Direction(d) => Source::Direction(V3::from_dvec3(d.normalize())),
     }
 }

@@ -42,7 +42,7 @@
 //! roots in [−1, 1]. (E_z vanishes identically when S contains a meridian plane: those
 //! configurations take the planar model.)
 
-use super::problem::{Config, Problem, Target};
+use super::problem::{Problem, Source, Structure};
 use super::quadric_intersection::{circle_candidates, SectionLines};
 use super::roots::{chebyshev_nodes, chebyshev_vandermonde_inverse, eval, real_roots_in};
 use super::Candidates;
@@ -53,10 +53,10 @@ use std::sync::OnceLock;
 
 /// Appends candidates from the polynomial of the configuration's case; returns the work count
 /// (polynomial evaluations).
-pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
+pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Structure<R>, out: &mut Candidates<R>) -> u32 {
     match *cfg {
-        Config::SpherePlane { o, e1, e2 } => sphere(p, o, e1, e2, out),
-        Config::Meridian {
+        Structure::SpherePlane { o, e1, e2 } => sphere(p, o, e1, e2, out),
+        Structure::Meridian {
             e,
             crossing_circle_z,
         } => {
@@ -67,11 +67,11 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
             }
             n
         }
-        Config::General => {
+        Structure::General => {
             let (lo, hi) = p.search_interval();
             search_pieces(p, lo, hi, |a, b| general(p, a, b, out))
         }
-        Config::Degenerate { .. } => 0,
+        Structure::Degenerate { .. } => 0,
     }
 }
 
@@ -80,8 +80,8 @@ fn sphere<R: Real>(p: &Problem<R>, o: V3<R>, e1: V3<R>, e2: V3<R>, out: &mut Can
     let r = (p.s.c + p.s.b * p.s.b * R::k(0.25)).sqrt();
     let c1 = (p.eye - o).length() / r;
     let (p1, p2, w) = match p.target {
-        Target::Point(q) => ((q - o).dot(e1) / r, (q - o).dot(e2) / r, R::one()),
-        Target::Direction(d) => (d.dot(e1), d.dot(e2), R::zero()),
+        Source::Point(q) => ((q - o).dot(e1) / r, (q - o).dot(e2) / r, R::one()),
+        Source::Direction(d) => (d.dot(e1), d.dot(e2), R::zero()),
     };
     let (two, four, six) = (R::k(2.0), R::k(4.0), R::k(6.0));
     let q = [
@@ -181,7 +181,7 @@ fn normalized<R: Real>(p: &Problem<R>, lo: R, hi: R) -> (Problem<R>, R, R) {
     };
     let shift = |x: V3<R>| (x - V3::new(R::zero(), R::zero(), m)) / h;
     let target = match p.target {
-        Target::Point(q) => Target::Point(shift(q)),
+        Source::Point(q) => Source::Point(shift(q)),
         d => d,
     };
     (Problem::new(ns, shift(p.eye), target), m, h)
@@ -198,8 +198,8 @@ pub fn meridian<R: Real>(p: &Problem<R>, e: V3<R>, lo: R, hi: R, out: &mut Candi
     let (zero, one, two) = (R::zero(), R::one(), R::k(2.0));
     let (cr, cz) = (np.eye.dot(e), np.eye.z);
     let (pr, pz, w) = match np.target {
-        Target::Point(q) => (q.dot(e), q.z, one),
-        Target::Direction(d) => (d.dot(e), d.z, zero),
+        Source::Point(q) => (q.dot(e), q.z, one),
+        Source::Direction(d) => (d.dot(e), d.z, zero),
     };
     let n_r = Bi::lin(zero, one, zero);
     let n_z = Bi::lin(s.half() * s.b, zero, s.a);
@@ -282,7 +282,7 @@ pub fn search_pieces<R: Real>(
     let s = &p.s;
     let mut len = p.eye.length().max(s.c.abs().sqrt()).max(s.b.abs());
     let mut centre = p.eye.z;
-    if let Target::Point(q) = p.target {
+    if let Source::Point(q) = p.target {
         len = len.max(q.length());
         centre = R::k(0.5) * (centre + q.z);
     }
@@ -341,9 +341,21 @@ fn general<R: Real>(p: &Problem<R>, lo: R, hi: R, out: &mut Candidates<R>) -> u3
     }
     let zero = R::zero();
     for z in real_roots_in(&coeffs[..n], -R::one(), R::one()) {
-        let t2 = geo.t2(z);
-        if !(t2 >= -R::k(1e-6)) {
-            continue; // complex branch points: no real reflection point at this height
+        let line = geo.line(z);
+        let t2 = geo.t2_on(z, line);
+        // Complex branch points: no real reflection point at this height — unless the line misses
+        // the circle by rounding only. That is judged by length, ρ² − dist(axis, line)² = t² w
+        // (t is a parameter along v = (−β, α, 0), |v|² = w), not by t² itself: at a junction of
+        // the branches (the line tangent to the circle, R where the plane of incidence holds the
+        // circle's tangent) a root off by 10⁻⁹ gave t² = −3·10⁻³ with w = 2·10⁻⁵, a miss of 10⁻⁷,
+        // and the point was lost (`tests::the_candidates_hold_every_planted_reflection_point`).
+        // The parameter's own test (t² ≥ −10⁻⁶) stays beside it: where w is large it is the
+        // looser of the two, and f32's branch points at the stability suite's junctions
+        // (`catoptric stability`, A → 1⁻) need it.
+        let w = line.0 * line.0 + line.1 * line.1;
+        let tol = R::k(1e-6);
+        if !(t2 >= -tol || t2 * w >= -tol * (geo.rho2(z).abs() + R::one())) {
+            continue;
         }
         let t = t2.max(zero).sqrt();
         let (_, e_plus, e_minus) = branch_product(&np, &geo, z);
@@ -400,8 +412,8 @@ fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R
     let (a0x, a0y, a0z) = (p.eye.x - r0x, p.eye.y - r0y, p.eye.z - z);
     // Only the z components of the cross products enter: b₀'s z does not.
     let (b0x, b0y, kappa) = match p.target {
-        Target::Point(q) => (q.x - r0x, q.y - r0y, R::one()),
-        Target::Direction(d) => (d.x, d.y, R::zero()),
+        Source::Point(q) => (q.x - r0x, q.y - r0y, R::one()),
+        Source::Direction(d) => (d.x, d.y, R::zero()),
     };
     let v_b0 = cz(vx, vy, b0x, b0y);
     let l0 = cz(u0x, u0y, b0x, b0y);
@@ -431,8 +443,8 @@ fn branch_product<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R) -> (R, R
 fn branch_scale_squared<R: Real>(p: &Problem<R>, geo: &SectionLines<R>, z: R, r: V3<R>) -> R {
     let uu = (r - V3::new(R::zero(), R::zero(), geo.axis_height(z))).length_squared();
     let bb = match p.target {
-        Target::Point(q) => (q - r).length_squared(),
-        Target::Direction(_) => R::one(),
+        Source::Point(q) => (q - r).length_squared(),
+        Source::Direction(_) => R::one(),
     };
     (uu * uu * (p.eye - r).length_squared() * bb).max(R::min_positive_value())
 }
@@ -459,5 +471,41 @@ fn interpolation_tables(n: usize) -> (&'static [f64], &'static [f64]) {
 fn push<R: Real>(out: &mut Candidates<R>, x: V3<R>) {
     if !out.is_full() && x.is_finite() {
         out.push(x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reflect::planted::{polished_miss, seeded};
+
+    /// Every planted reflection point is among the candidates (polished, within 10⁻⁹ of the
+    /// mirror's size), on every test mirror and face, whatever else the candidates hold: in
+    /// general position and where R is a junction of the S-curve's branches.
+    #[test]
+    fn the_candidates_hold_every_planted_reflection_point() {
+        for junctions in [false, true] {
+            missed_planted(junctions);
+        }
+    }
+
+    fn missed_planted(junctions: bool) {
+        let mut missed = Vec::new();
+        let planted = seeded(12, 21, junctions);
+        for pl in &planted {
+            let p = pl.problem();
+            let mut cands: Candidates<f64> = arrayvec::ArrayVec::new();
+            candidates(&p, &p.classify(), &mut cands);
+            let miss = polished_miss(pl, &cands);
+            if !(miss < 1e-9) {
+                missed.push((miss, cands.len(), *pl));
+            }
+        }
+        assert!(
+            missed.is_empty(),
+            "{} of {} planted points missed (junctions: {junctions}): {missed:#?}",
+            missed.len(),
+            planted.len()
+        );
     }
 }

@@ -10,9 +10,10 @@ use crate::quadric::{QuadricKind, Surface};
 use crate::real::{angle_between, Real, V3};
 use arrayvec::ArrayVec;
 
-/// The target in the solver's precision.
+/// Where the light comes from, in the solver's precision: the point P, or a direction toward a
+/// point at infinity — the public [`crate::reflect::Target`] converted (directions normalised).
 #[derive(Clone, Copy, Debug)]
-pub enum Target<R> {
+pub enum Source<R> {
     Point(V3<R>),
     /// Unit direction from the mirror toward a point at infinity.
     Direction(V3<R>),
@@ -20,7 +21,7 @@ pub enum Target<R> {
 
 /// Which special structure the configuration has (docs/math.md §2, §5).
 #[derive(Clone, Copy, Debug)]
-pub enum Config<R> {
+pub enum Structure<R> {
     /// A sphere: the plane through its centre `o`, c and P (basis `e1` toward c, `e2` in-plane).
     SpherePlane {
         o: V3<R>,
@@ -49,7 +50,7 @@ pub enum Config<R> {
 pub struct Problem<R> {
     pub s: Surface<R>,
     pub eye: V3<R>,
-    pub target: Target<R>,
+    pub target: Source<R>,
 }
 
 /// The residual ε = û_P − r̂ linearised at a point R: unit normal n̂ (and |n|), unit directions
@@ -102,23 +103,23 @@ pub struct Polished<R> {
 }
 
 impl<R: Real> Problem<R> {
-    pub fn new(s: Surface<R>, eye: V3<R>, target: Target<R>) -> Self {
+    pub fn new(s: Surface<R>, eye: V3<R>, target: Source<R>) -> Self {
         Self { s, eye, target }
     }
 
     pub fn inputs_finite(&self) -> bool {
         self.eye.is_finite()
             && match self.target {
-                Target::Point(p) => p.is_finite(),
-                Target::Direction(d) => d.is_finite() && d.length_squared() > R::zero(),
+                Source::Point(p) => p.is_finite(),
+                Source::Direction(d) => d.is_finite() && d.length_squared() > R::zero(),
             }
     }
 
     /// The point P (or, for a direction, `None`).
     pub fn target_point(&self) -> Option<V3<R>> {
         match self.target {
-            Target::Point(p) => Some(p),
-            Target::Direction(_) => None,
+            Source::Point(p) => Some(p),
+            Source::Direction(_) => None,
         }
     }
 
@@ -126,8 +127,8 @@ impl<R: Real> Problem<R> {
     #[inline(always)]
     pub fn u_target(&self, r: V3<R>) -> (V3<R>, R) {
         match self.target {
-            Target::Point(p) => (p - r).normalize_len(),
-            Target::Direction(d) => (d, R::infinity()),
+            Source::Point(p) => (p - r).normalize_len(),
+            Source::Direction(d) => (d, R::infinity()),
         }
     }
 
@@ -282,7 +283,7 @@ impl<R: Real> Problem<R> {
     }
 
     /// The case of the configuration (docs/math.md §2 and §5).
-    pub fn classify(&self) -> Config<R> {
+    pub fn classify(&self) -> Structure<R> {
         let s = &self.s;
         let tol = if R::AT_LEAST_F64 {
             R::k(1e-10)
@@ -294,28 +295,28 @@ impl<R: Real> Problem<R> {
             let o = V3::new(R::zero(), R::zero(), -s.b * s.half());
             let (e1, _) = (c - o).normalize_len();
             let v = match self.target {
-                Target::Point(p) => p - o,
-                Target::Direction(d) => d,
+                Source::Point(p) => p - o,
+                Source::Direction(d) => d,
             };
             let along = v - e1 * e1.dot(v);
             let (e2, l2) = along.normalize_len();
             if l2 <= tol * v.length() {
-                return Config::Degenerate {
+                return Structure::Degenerate {
                     origin: o,
                     axis: e1,
                 };
             }
-            return Config::SpherePlane { o, e1, e2 };
+            return Structure::SpherePlane { o, e1, e2 };
         }
         let ch = c.x.hypot(c.y);
         let c_on_axis = ch <= tol * (c.max_abs() + s.scale);
         // Horizontal part of P, or of the target direction.
         let (th, t_on_axis, tx, ty) = match self.target {
-            Target::Point(p) => {
+            Source::Point(p) => {
                 let h = p.x.hypot(p.y);
                 (h, h <= tol * (p.max_abs() + s.scale), p.x, p.y)
             }
-            Target::Direction(d) => {
+            Source::Direction(d) => {
                 let h = d.x.hypot(d.y);
                 (h, h <= tol, d.x, d.y)
             }
@@ -323,27 +324,27 @@ impl<R: Real> Problem<R> {
         let z_axis = V3::new(R::zero(), R::zero(), R::one());
         let origin = V3::zero();
         if c_on_axis && t_on_axis {
-            return Config::Degenerate {
+            return Structure::Degenerate {
                 origin,
                 axis: z_axis,
             };
         }
         // m_z = det[e_z, c, P]: zero iff c, P and the axis are coplanar.
         let (dx, dy) = match self.target {
-            Target::Point(p) => (p.x - c.x, p.y - c.y),
-            Target::Direction(d) => (d.x, d.y),
+            Source::Point(p) => (p.x - c.x, p.y - c.y),
+            Source::Direction(d) => (d.x, d.y),
         };
         let mz = c.x * dy - c.y * dx;
         let dh = dx.hypot(dy);
         let parallel = dh
             <= tol
                 * match self.target {
-                    Target::Point(p) => (p - c).length(),
-                    Target::Direction(_) => R::one(),
+                    Source::Point(p) => (p - c).length(),
+                    Source::Direction(_) => R::one(),
                 };
         let coplanar = c_on_axis || t_on_axis || parallel || mz.abs() <= tol * ch * dh;
         if !coplanar {
-            return Config::General;
+            return Structure::General;
         }
         let e = if !c_on_axis {
             V3::new(c.x / ch, c.y / ch, R::zero())
@@ -355,8 +356,8 @@ impl<R: Real> Problem<R> {
             if !c_on_axis && !t_on_axis && !parallel && (R::one() - s.a).abs() > tol {
                 let (cr, dr) = (c.dot(e), e.x * dx + e.y * dy);
                 let dz = match self.target {
-                    Target::Point(p) => p.z - c.z,
-                    Target::Direction(d) => d.z,
+                    Source::Point(p) => p.z - c.z,
+                    Source::Direction(d) => d.z,
                 };
                 // c + λ d on the axis: c_ρ + λ d_ρ = 0
                 let lam = -cr / dr;
@@ -365,7 +366,7 @@ impl<R: Real> Problem<R> {
             } else {
                 None
             };
-        Config::Meridian {
+        Structure::Meridian {
             e,
             crossing_circle_z,
         }
@@ -413,7 +414,7 @@ impl<R: Real> Problem<R> {
             }
         };
         seed(self.eye);
-        if let Target::Point(q) = self.target {
+        if let Source::Point(q) = self.target {
             seed(q);
         }
     }
@@ -464,9 +465,10 @@ impl<R: Real> Problem<R> {
 /// The polish's iteration limit for a candidate.
 pub const POLISH_ITERATIONS: u32 = 40;
 
-/// A candidate polished and judged by [`Problem::finalize`].
+/// A candidate polished and judged ([`Problem::settle_each`] or the batched lanes), before
+/// [`Problem::finalize`] deduplicates.
 #[derive(Clone, Copy, Debug)]
-pub struct Settled {
+pub struct Judged {
     /// The polished point.
     pub point: glam::DVec3,
     /// Its law residual (rad), evaluated in f64.
@@ -506,5 +508,135 @@ fn merge_reason(a: Option<NotVisibleReason>, b: NotVisibleReason) -> NotVisibleR
     match a {
         Some(a) if rank(a) >= rank(b) => a,
         _ => b,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::test_mirrors::{mirror, CASES};
+    use crate::quadric::Face;
+    use crate::reflect::planted::{plant, seeded};
+
+    /// A unit step along the surface at R (perpendicular to the normal and to the meridian).
+    fn along_surface(p: &Problem<f64>, r: V3<f64>) -> V3<f64> {
+        let n = p.s.normal(r).normalize();
+        n.any_orthonormal()
+    }
+
+    #[test]
+    fn the_residuals_vanish_at_a_planted_point_and_grow_off_it() {
+        for pl in seeded(8, 11, false) {
+            let p = pl.problem();
+            assert!(p.s.value(pl.r).abs() < 1e-12, "{pl:?} off the surface");
+            let law = p.law_residual(pl.r);
+            assert!(
+                law < 1e-12,
+                "law residual {law:e} at the planted point {pl:?}"
+            );
+            let eq = p.equal_angle_residual(pl.r).abs();
+            assert!(eq < 1e-12, "equal-angle residual {eq:e} at {pl:?}");
+            assert!(p.eps(pl.r).length() < 1e-12);
+            // One hundredth of the mirror along the surface: the law fails by about the angle
+            // the normal turns plus the directions' turn, far above any tolerance.
+            let off = p.retract(pl.r + along_surface(&p, pl.r) * (0.01 * p.s.scale));
+            let moved = p.law_residual(off);
+            assert!(
+                moved > 1e-4 && moved > 1e3 * p.law_tolerance(off),
+                "law residual {moved:e} a hundredth of the mirror away at {pl:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn retract_lands_on_the_surface_and_polish_returns_to_the_planted_point() {
+        for pl in seeded(8, 12, false) {
+            let p = pl.problem();
+            let n = p.s.normal(pl.r).normalize();
+            let t = along_surface(&p, pl.r);
+            let start = pl.r + (n * 0.03 + t * 0.02) * p.s.scale;
+            let on = p.retract(start);
+            let scale2 = p.s.scale * p.s.scale;
+            assert!(
+                p.s.value(on).abs() <= 1e-12 * scale2.max(1.0),
+                "retracted value {:e}",
+                p.s.value(on)
+            );
+            let polished = p.polish(start, POLISH_ITERATIONS);
+            let miss = (polished.point - pl.r).length() / p.s.scale;
+            assert!(
+                miss < 1e-9,
+                "polish ended {miss:e} mirror sizes from the planted point ({} iterations, |ε| {:e}) at {pl:?}",
+                polished.iterations,
+                polished.residual
+            );
+        }
+    }
+
+    #[test]
+    fn classify_names_each_special_structure() {
+        let sphere = mirror(CASES[0], Face::Positive).surface::<f64>();
+        let paraboloid = mirror(CASES[4], Face::Positive).surface::<f64>();
+        let of = |s: Surface<f64>, eye: [f64; 3], q: [f64; 3]| {
+            Problem::new(
+                s,
+                V3::new(eye[0], eye[1], eye[2]),
+                Source::Point(V3::new(q[0], q[1], q[2])),
+            )
+            .classify()
+        };
+        assert!(matches!(
+            of(sphere, [2.0, 1.0, 0.5], [-1.0, 2.0, 0.3]),
+            Structure::SpherePlane { .. }
+        ));
+        // c, the sphere's centre and P on one line: every plane through it is a plane of
+        // symmetry.
+        assert!(matches!(
+            of(sphere, [0.0, 0.0, 2.0], [0.0, 0.0, 1.0]),
+            Structure::Degenerate { .. }
+        ));
+        assert!(matches!(
+            of(paraboloid, [0.0, 0.0, 2.0], [0.0, 0.0, 1.0]),
+            Structure::Degenerate { .. }
+        ));
+        // c and P in the meridian plane y = 0, off the axis.
+        assert!(matches!(
+            of(paraboloid, [1.0, 0.0, 2.0], [-0.5, 0.0, 1.5]),
+            Structure::Meridian { .. }
+        ));
+        assert!(matches!(
+            of(paraboloid, [1.0, 0.3, 2.0], [-0.5, 0.4, 1.5]),
+            Structure::General
+        ));
+    }
+
+    #[test]
+    fn a_point_on_the_mirror_is_its_own_reflection_point() {
+        let s = mirror(CASES[2], Face::Positive).surface::<f64>();
+        let pl = plant(s, 0.5, [0.7, 0.3, 1.0], 0.5, 0.5).unwrap();
+        let p = Problem::new(s, pl.eye, Source::Point(pl.r));
+        let Some(Reflections::Visible(found)) = p.target_on_mirror() else {
+            panic!(
+                "P on the mirror not settled at once: {:?}",
+                p.target_on_mirror()
+            );
+        };
+        assert_eq!(found[0].point, pl.r.to_dvec3());
+        // Seen from the other side, the same point is on the mirror's back.
+        let behind = pl.r * 2.0 - pl.eye;
+        let p = Problem::new(s, behind, Source::Point(pl.r));
+        assert_eq!(
+            p.target_on_mirror(),
+            Some(Reflections::NotVisible(NotVisibleReason::WrongFace))
+        );
+        // Off the mirror: not this case.
+        let p = Problem::new(s, pl.eye, Source::Point(pl.point));
+        assert_eq!(p.target_on_mirror(), None);
+    }
+
+    #[test]
+    fn unit_roundoff_is_half_an_ulp_of_one() {
+        assert_eq!(unit_roundoff::<f64>(), 2f64.powi(-53));
+        assert_eq!(unit_roundoff::<f32>(), 2f64.powi(-24));
     }
 }

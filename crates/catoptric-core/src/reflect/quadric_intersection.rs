@@ -28,7 +28,7 @@
 //! c–P crosses the axis, S also contains the horizontal plane at `z*` and its circle is searched
 //! by azimuth.
 
-use super::problem::{Config, Problem, Target};
+use super::problem::{Problem, Source, Structure};
 use super::Candidates;
 use crate::real::{Real, V3};
 
@@ -54,9 +54,9 @@ const MAX_SUBDIVISION: usize = 64;
 const JUNCTION_SAMPLES: usize = 16;
 
 /// Appends candidate reflection points found along Q ∩ S; returns the refinement iterations used.
-pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates<R>) -> u32 {
+pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Structure<R>, out: &mut Candidates<R>) -> u32 {
     match *cfg {
-        Config::SpherePlane { o, e1, e2 } => {
+        Structure::SpherePlane { o, e1, e2 } => {
             let r = (p.s.c + p.s.b * p.s.b * R::k(0.25)).sqrt();
             let at = |th: R| {
                 let (s, c) = th.sin_cos();
@@ -64,7 +64,7 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
             };
             periodic_search(|th| p.equal_angle_residual(at(th)), at, out)
         }
-        Config::Meridian {
+        Structure::Meridian {
             e,
             crossing_circle_z,
         } => {
@@ -75,11 +75,11 @@ pub fn candidates<R: Real>(p: &Problem<R>, cfg: &Config<R>, out: &mut Candidates
             }
             it
         }
-        Config::General => {
+        Structure::General => {
             let geo = SectionLines::new(p);
             curve_search(p, |z| geo.t2(z), |z, t| geo.point(z, t), out)
         }
-        Config::Degenerate { .. } => 0,
+        Structure::Degenerate { .. } => 0,
     }
 }
 
@@ -95,8 +95,8 @@ pub struct SectionLines<R> {
 impl<R: Real> SectionLines<R> {
     pub fn new(p: &Problem<R>) -> Self {
         let (d, m) = match p.target {
-            Target::Point(q) => (q - p.eye, p.eye.cross(q)),
-            Target::Direction(dir) => (dir, p.eye.cross(dir)),
+            Source::Point(q) => (q - p.eye, p.eye.cross(q)),
+            Source::Direction(dir) => (dir, p.eye.cross(dir)),
         };
         Self {
             d,
@@ -444,4 +444,40 @@ pub fn bracket_root<R: Real>(
         }
     }
     (x, it)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reflect::planted::{polished_miss, seeded};
+
+    /// Every planted reflection point is among the candidates (polished, within 10⁻⁹ of the
+    /// mirror's size), on every test mirror and face, whatever else the candidates hold: in
+    /// general position and where R is a junction of the S-curve's branches.
+    #[test]
+    fn the_candidates_hold_every_planted_reflection_point() {
+        for junctions in [false, true] {
+            missed_planted(junctions);
+        }
+    }
+
+    fn missed_planted(junctions: bool) {
+        let mut missed = Vec::new();
+        let planted = seeded(12, 21, junctions);
+        for pl in &planted {
+            let p = pl.problem();
+            let mut cands: Candidates<f64> = arrayvec::ArrayVec::new();
+            candidates(&p, &p.classify(), &mut cands);
+            let miss = polished_miss(pl, &cands);
+            if !(miss < 1e-9) {
+                missed.push((miss, cands.len(), *pl));
+            }
+        }
+        assert!(
+            missed.is_empty(),
+            "{} of {} planted points missed (junctions: {junctions}): {missed:#?}",
+            missed.len(),
+            planted.len()
+        );
+    }
 }

@@ -20,7 +20,7 @@ use super::lanes::{
 use super::{Inputs, LANES};
 use crate::real::{Real, V3};
 use crate::reflect::condition::Sensitivity;
-use crate::reflect::problem::{Problem, Settled, Target, POLISH_ITERATIONS};
+use crate::reflect::problem::{Judged, Problem, Source, POLISH_ITERATIONS};
 use crate::reflect::{NotVisibleReason, MAX_CANDIDATES};
 use arrayvec::ArrayVec;
 use glam::DVec3;
@@ -30,19 +30,19 @@ use wide::{CmpGt, CmpLe};
 /// (the polynomial's roots are accurate to 10⁻¹⁴–10⁻¹⁰ rad: one or two steps finish them).
 const LANE_STEPS: u32 = 3;
 
-/// Polishes and judges `cands` (candidates of `p`), appending one [`Settled`] per candidate in
+/// Polishes and judges `cands` (candidates of `p`), appending one [`Judged`] per candidate in
 /// order.
 pub fn settle_candidates<R: Real>(
     p: &Problem<f64>,
     cands: &[V3<R>],
     check_occlusion: bool,
-    out: &mut ArrayVec<Settled, MAX_CANDIDATES>,
+    out: &mut ArrayVec<Judged, MAX_CANDIDATES>,
 ) {
     let s = &p.s;
     let eps = f64::EPSILON;
     let (raw, finite) = match p.target {
-        Target::Point(q) => (q, true),
-        Target::Direction(d) => (d, false),
+        Source::Point(q) => (q, true),
+        Source::Direction(d) => (d, false),
     };
     let bcast = |v: V3<f64>| V {
         x: splat(v.x),
@@ -144,7 +144,7 @@ pub fn settle_candidates<R: Real>(
             } else {
                 Ok(())
             };
-            out.push(Settled {
+            out.push(Judged {
                 point,
                 residual_rad: lane(residual, i),
                 polish_residual: lane(residual, i),

@@ -10,7 +10,7 @@
 //! overlap.
 //!
 //! * **Sphere, convex face seen from outside** (the common case of [`Solver::Fast`] in f64): the
-//!   bracketed Newton iteration of [`super::fast`] in the plane of the centre, c and P — same
+//!   bracketed Newton iteration of the fast path (`reflect/fast.rs`) in the plane of the centre, c and P — same
 //!   function, same bracket — with the seed `tan(w θ_P/2)` replaced by the rational
 //!   interpolation `w t_P / (1 + (1 − w)(√(1 + t_P²) − 1))`, `t_P = tan(θ_P/2)` (exact at
 //!   w = 0, ½, 1, no trigonometry), and a stopping rule that also ends on a step small enough

@@ -90,8 +90,8 @@ impl<R: Real> Problem<R> {
             return false; // P not outside K: the test does not apply
         }
         let (d, t_max) = match self.target {
-            Target::Point(p) => (p - c, R::one()),
-            Target::Direction(d) => (d, R::infinity()),
+            Source::Point(p) => (p - c, R::one()),
+            Source::Direction(d) => (d, R::infinity()),
         };
         // f(t) = F(c + t d) = qa t² + 2 qb t + qc, lowest at t = −qb/qa when qa > 0.
         let qa = d.x * d.x + d.y * d.y + s.a * d.z * d.z;
@@ -127,7 +127,7 @@ impl<R: Real> Problem<R> {
         cand: V3<R>,
         check: &Problem<f64>,
         check_occlusion: bool,
-    ) -> Settled {
+    ) -> Judged {
         let p = self.polish(cand, POLISH_ITERATIONS);
         let point = p.point.to_dvec3();
         let residual_rad = check.law_residual(V3::<f64>::from_dvec3(point));
@@ -137,7 +137,7 @@ impl<R: Real> Problem<R> {
         } else {
             self.law_residual(p.point)
         };
-        Settled {
+        Judged {
             point,
             residual_rad,
             polish_residual: p.residual.f64(),
@@ -147,37 +147,38 @@ impl<R: Real> Problem<R> {
         }
     }
 
-    /// Polishes, validates and deduplicates candidates; residuals are re-evaluated in f64 by
-    /// `check` (the same problem in f64). In f64 the candidates are polished and judged
-    /// [`crate::reflect::batch::LANES`] at a time ([`crate::reflect::batch::settle_candidates`]).
-    pub fn finalize(
+    /// Polishes and judges each candidate by the scalar polish (`Problem::settle`), appending
+    /// one [`Judged`] per candidate in order; residuals are re-evaluated in f64 by `check` (the
+    /// same problem in f64). The batched f64 lanes do the same for f64 problems
+    /// (`reflect::batch::settle_candidates`; the driver picks).
+    pub fn settle_each(
         &self,
         candidates: &[V3<R>],
+        check: &Problem<f64>,
+        check_occlusion: bool,
+        out: &mut ArrayVec<Judged, MAX_CANDIDATES>,
+    ) {
+        out.extend(
+            candidates
+                .iter()
+                .map(|&c| self.settle(c, check, check_occlusion)),
+        );
+    }
+
+    /// The answer from the settled candidates: accepted points deduplicated (of two that
+    /// polished onto one point the smaller residual stays) and sorted by distance from c, or
+    /// the most telling reason none was accepted. Sensitivities not yet known are evaluated in
+    /// f64 by `check` (the same problem in f64).
+    pub fn finalize(
+        &self,
+        settled: &[Judged],
         search_iterations: u32,
         check: &Problem<f64>,
     ) -> Reflections {
-        let check_occlusion = !self.occlusion_impossible();
-        let mut settled: ArrayVec<Settled, MAX_CANDIDATES> = ArrayVec::new();
-        use std::any::Any;
-        match (self as &dyn Any).downcast_ref::<Problem<f64>>() {
-            Some(p64) => {
-                crate::reflect::batch::settle_candidates(
-                    p64,
-                    candidates,
-                    check_occlusion,
-                    &mut settled,
-                );
-            }
-            None => settled.extend(
-                candidates
-                    .iter()
-                    .map(|&c| self.settle(c, check, check_occlusion)),
-            ),
-        }
         let mut found: ArrayVec<ReflectionPoint, MAX_SOLUTIONS> = ArrayVec::new();
         let mut worst = None::<NotVisibleReason>;
         let dedupe_tol = R::k(if R::AT_LEAST_F64 { 1e-7 } else { 1e-3 }) * self.s.scale;
-        for c in &settled {
+        for c in settled {
             // A candidate that polished onto a point already accepted (several roots or seeds
             // of one solution) counts only if it is the better of the two.
             let dup = found
@@ -220,5 +221,107 @@ impl<R: Real> Problem<R> {
         let eye = self.eye.to_dvec3();
         found.sort_by(|a, b| a.point.distance(eye).total_cmp(&b.point.distance(eye)));
         Reflections::Visible(found)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadric::test_mirrors::{mirror, CASES};
+    use crate::quadric::Face;
+    use crate::reflect::planted::plant;
+
+    fn judged(
+        point: glam::DVec3,
+        residual_rad: f64,
+        verdict: Result<(), NotVisibleReason>,
+    ) -> Judged {
+        Judged {
+            point,
+            residual_rad,
+            polish_residual: residual_rad,
+            iterations: 3,
+            verdict,
+            sensitivity: None,
+        }
+    }
+
+    #[test]
+    fn finalize_keeps_the_better_of_two_copies_and_sorts_by_distance_from_the_eye() {
+        let s = mirror(CASES[2], Face::Positive).surface::<f64>();
+        let pl = plant(s, 0.5, [0.4, 0.3, 0.8], 0.5, 0.5).unwrap();
+        let p = pl.problem();
+        let eye = pl.eye.to_dvec3();
+        let near = pl.r.to_dvec3();
+        let far = near + (near - eye) * 0.5;
+        let copy = near + glam::DVec3::splat(1e-9 * s.scale);
+        let settled = [
+            judged(far, 2e-15, Ok(())),
+            judged(near, 5e-13, Ok(())),
+            judged(copy, 1e-15, Ok(())),
+            judged(near * 3.0, 0.4, Err(NotVisibleReason::NoConvergence)),
+        ];
+        let Reflections::Visible(found) = p.finalize(&settled, 7, &p) else {
+            panic!("no points kept");
+        };
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert_eq!(
+            found[0].point, copy,
+            "the copy with the smaller residual stays, first"
+        );
+        assert_eq!(found[1].point, far);
+        assert_eq!(found[0].iterations, 7 + 3);
+        assert!(found[0].sensitivity.error > 0.0, "sensitivity evaluated");
+    }
+
+    #[test]
+    fn finalize_reports_the_rejection_nearest_to_a_solution() {
+        let s = mirror(CASES[2], Face::Positive).surface::<f64>();
+        let p = plant(s, 0.5, [0.4, 0.3, 0.8], 0.5, 0.5).unwrap().problem();
+        let x = glam::DVec3::new(0.1, 0.2, 0.3);
+        let reasons = |rs: &[NotVisibleReason]| {
+            let settled: Vec<Judged> = rs.iter().map(|&r| judged(x, 1e-14, Err(r))).collect();
+            p.finalize(&settled, 0, &p)
+        };
+        use NotVisibleReason::*;
+        assert_eq!(reasons(&[]), Reflections::NotVisible(Behind));
+        // A point on the back face only: the camera is behind the mirror for it.
+        assert_eq!(reasons(&[WrongFace]), Reflections::NotVisible(Behind));
+        assert_eq!(
+            reasons(&[WrongFace, OutsideExtent, NoConvergence]),
+            Reflections::NotVisible(OutsideExtent)
+        );
+        assert_eq!(
+            reasons(&[NoConvergence, SelfOccluded, OutsideExtent]),
+            Reflections::NotVisible(SelfOccluded)
+        );
+        // A candidate that polished nowhere near a solution is no failure.
+        let spurious = [Judged {
+            polish_residual: 0.5,
+            ..judged(x, 0.5, Err(NoConvergence))
+        }];
+        assert_eq!(
+            p.finalize(&spurious, 0, &p),
+            Reflections::NotVisible(Behind)
+        );
+    }
+
+    #[test]
+    fn validate_rejects_the_back_face_and_points_off_the_law() {
+        let s = mirror(CASES[2], Face::Positive).surface::<f64>();
+        let pl = plant(s, 0.5, [0.4, 0.3, 0.8], 0.5, 0.5).unwrap();
+        let p = pl.problem();
+        assert_eq!(p.validate(pl.r, true), Ok(()));
+        let back = Problem::new(
+            Surface {
+                sigma: -s.sigma,
+                ..s
+            },
+            pl.eye,
+            Source::Point(pl.point),
+        );
+        assert_eq!(back.validate(pl.r, true), Err(NotVisibleReason::WrongFace));
+        let off = p.retract(pl.r + V3::new(0.0, 0.0, 0.02));
+        assert_eq!(p.validate(off, true), Err(NotVisibleReason::NoConvergence));
     }
 }

@@ -1,0 +1,268 @@
+//! Exact first derivatives of a reflection point R with respect to the point P, the camera centre
+//! c and the mirror's coefficients q = (A, B, C), by the implicit-function theorem.
+//!
+//! R is defined by the surface and the law of reflection (the reflected-ray residual of
+//! [`super::problem::Problem::polish`]):
+//!
+//! ```text
+//! F(R; q) = x² + y² + A z² + B z − C = 0
+//! ε(R; c, P, q) = û_P − r̂ = 0,   r̂ = 2 (n̂·û_c) n̂ − û_c,   n = (x, y, A z + B/2)
+//! ```
+//!
+//! Both û_P and r̂ are unit vectors, so at a solution every variation of ε is orthogonal to
+//! û_P: ε contributes two equations, its components along an orthonormal pair b₁, b₂ ⊥ û_P.
+//! With G = (F, b₁·ε, b₂·ε) and θ any of P, c, q, differentiating G(R(θ); θ) = 0 gives
+//!
+//! ```text
+//! ∂R/∂θ = −(∂G/∂R)⁻¹ ∂G/∂θ
+//! dû_c = −(I − û_c û_cᵀ) dR / |c − R|      dû_P = −(I − û_P û_Pᵀ) dR / |P − R|
+//! dn̂  = (I − n̂ n̂ᵀ) dn / |n|,  dn = diag(1, 1, A) dR + (0, 0, z dA + dB/2)
+//! dr̂  = 2 (dn̂·û_c + n̂·dû_c) n̂ + 2 (n̂·û_c) dn̂ − dû_c,      dε = dû_P − dr̂
+//! ∂F/∂R = 2n,   ∂F/∂(A, B, C) = (z², z, −1)
+//! ∂ε/∂c = −H (I − û_c û_cᵀ)/|c − R| (H = 2 n̂ n̂ᵀ − I),   ∂ε/∂P = (I − û_P û_Pᵀ)/|P − R|
+//! ```
+//!
+//! `∂G/∂R` is singular exactly where R is ill-posed — at a fold (caustic), where two solutions
+//! merge — which is where [`super::condition`]'s estimate grows too; there the derivatives
+//! are `None`. A ring of solutions (c and P on an axis) has no isolated R and no derivative.
+
+use crate::quadric::{Mirror, Surface};
+use glam::{DMat3, DVec3};
+
+/// `∂R/∂P`, `∂R/∂c` and `∂R/∂(A, B, C)` at one reflection point: column j of each matrix is the
+/// derivative of R by the j-th coordinate (x, y, z of P or c; A, B, C of the mirror).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derivatives {
+    pub d_point: DMat3,
+    pub d_eye: DMat3,
+    pub d_mirror: DMat3,
+}
+
+/// The terms of the linearisation at R.
+struct At {
+    uc: DVec3,
+    lc: f64,
+    up: DVec3,
+    lp: f64,
+    n: DVec3,
+    nh: DVec3,
+    nl: f64,
+    mu: f64,
+}
+
+impl At {
+    fn new(s: &Surface<f64>, eye: DVec3, point: DVec3, r: DVec3) -> Self {
+        let (uc, lc) = unit(eye - r);
+        let (up, lp) = unit(point - r);
+        let n = DVec3::new(r.x, r.y, s.a * r.z + 0.5 * s.b);
+        let (nh, nl) = unit(n);
+        Self {
+            uc,
+            lc,
+            up,
+            lp,
+            n,
+            nh,
+            nl,
+            mu: nh.dot(uc),
+        }
+    }
+
+    /// `dr̂` for a change `dn` of the (unnormalised) normal and `duc` of û_c.
+    fn d_reflected(&self, dn: DVec3, duc: DVec3) -> DVec3 {
+        let dnh = (dn - self.nh * self.nh.dot(dn)) / self.nl;
+        self.nh * (2.0 * (dnh.dot(self.uc) + self.nh.dot(duc))) + dnh * (2.0 * self.mu) - duc
+    }
+
+    /// `dε` for a move `v` of R on a mirror with coefficient `a` = A.
+    fn d_eps_by_r(&self, v: DVec3, a: f64) -> DVec3 {
+        let duc = -(v - self.uc * self.uc.dot(v)) / self.lc;
+        let dup = -(v - self.up * self.up.dot(v)) / self.lp;
+        dup - self.d_reflected(DVec3::new(v.x, v.y, a * v.z), duc)
+    }
+}
+
+fn unit(v: DVec3) -> (DVec3, f64) {
+    let l = v.length();
+    (v / l, l)
+}
+
+/// The derivatives at the reflection point `r` of light from `point` into `eye` on `surface`
+/// (all in the mirror frame); `None` at a fold (∂G/∂R numerically singular) or when `r` is
+/// not a regular reflection point (on c or P, a vanishing normal).
+pub fn derivatives(
+    surface: &Surface<f64>,
+    eye: DVec3,
+    point: DVec3,
+    r: DVec3,
+) -> Option<Derivatives> {
+    let s = surface;
+    let at = At::new(s, eye, point, r);
+    if !(at.lc > 0.0 && at.lp > 0.0 && at.nl > 0.0) {
+        return None;
+    }
+    let b1 = at.up.any_orthonormal_vector();
+    let b2 = at.up.cross(b1);
+    // Rows of ∂G/∂R: 2n, b₁ᵀ Dε, b₂ᵀ Dε (Dε column by column).
+    let de = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| at.d_eps_by_r(e, s.a));
+    let row = |b: DVec3| DVec3::new(b.dot(de[0]), b.dot(de[1]), b.dot(de[2]));
+    let g_r = DMat3::from_cols(at.n * 2.0, row(b1), row(b2)).transpose();
+    let det = g_r.determinant();
+    let size = (at.n * 2.0).length() * row(b1).length() * row(b2).length();
+    if !(det.abs() > 1e-12 * size) {
+        return None;
+    }
+    let inv = g_r.inverse();
+    // ∂G/∂θ column by column: (∂F/∂θ_j, b₁·∂ε/∂θ_j, b₂·∂ε/∂θ_j), then −(∂G/∂R)⁻¹ of each.
+    let solve = |f: [f64; 3], eps: [DVec3; 3]| {
+        let cols = [0, 1, 2].map(|j| -(inv * DVec3::new(f[j], b1.dot(eps[j]), b2.dot(eps[j]))));
+        DMat3::from_cols(cols[0], cols[1], cols[2])
+    };
+    let by_point = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| (e - at.up * at.up.dot(e)) / at.lp);
+    let by_eye = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| {
+        let duc = (e - at.uc * at.uc.dot(e)) / at.lc;
+        -at.d_reflected(DVec3::ZERO, duc)
+    });
+    let z = r.z;
+    let dn = [DVec3::new(0.0, 0.0, z), DVec3::new(0.0, 0.0, 0.5), DVec3::ZERO];
+    let by_mirror = dn.map(|dn| -at.d_reflected(dn, DVec3::ZERO));
+    Some(Derivatives {
+        d_point: solve([0.0; 3], by_point),
+        d_eye: solve([0.0; 3], by_eye),
+        d_mirror: solve([z * z, z, -1.0], by_mirror),
+    })
+}
+
+impl Mirror {
+    /// [`derivatives`] in the world frame: `eye`, `point` and the reflection point `r` (one of
+    /// [`Mirror::reflections`]' points for them) in world coordinates, and so the derivatives
+    /// (`∂R/∂(A, B, C)` is R's world-frame motion as the mirror's own coefficients change).
+    pub fn reflection_derivatives(
+        &self,
+        eye: DVec3,
+        point: DVec3,
+        r: DVec3,
+    ) -> Option<Derivatives> {
+        let m = self.mirror_from_world();
+        let d = derivatives(
+            &self.surface(),
+            m.transform_point3(eye),
+            m.transform_point3(point),
+            m.transform_point3(r),
+        )?;
+        // A rigid pose: R_w = L R_m + t, θ_m = Lᵀ (θ_w − t), so ∂R_w/∂θ_w = L (∂R_m/∂θ_m) Lᵀ.
+        let l = self.world_from_mirror.matrix3;
+        let lt = l.transpose();
+        Some(Derivatives {
+            d_point: l * d.d_point * lt,
+            d_eye: l * d.d_eye * lt,
+            d_mirror: l * d.d_mirror,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::real::V3;
+    use crate::reflect::planted::{seeded, Planted};
+    use crate::reflect::problem::{unit_roundoff, Problem, Source, POLISH_ITERATIONS};
+
+    /// R of `pl` with the eye, P and the coefficients moved, by the polish from the planted R.
+    fn moved(pl: &Planted, de: DVec3, dp: DVec3, dq: DVec3) -> DVec3 {
+        let s = Surface {
+            a: pl.surface.a + dq.x,
+            b: pl.surface.b + dq.y,
+            c: pl.surface.c + dq.z,
+            ..pl.surface
+        };
+        let p = Problem::new(
+            s,
+            pl.eye + V3::from_dvec3(de),
+            Source::Point(pl.point + V3::from_dvec3(dp)),
+        );
+        p.polish(pl.r, POLISH_ITERATIONS).point.to_dvec3()
+    }
+
+    /// Central differences of R (step h) by the j-th coordinate of one input group.
+    fn differences(pl: &Planted, group: usize, h: f64) -> DMat3 {
+        let col = |j: usize| {
+            let mut d = [DVec3::ZERO; 3];
+            d[group][j] = h;
+            let plus = moved(pl, d[0], d[1], d[2]);
+            let minus = moved(pl, -d[0], -d[1], -d[2]);
+            (plus - minus) / (2.0 * h)
+        };
+        DMat3::from_cols(col(0), col(1), col(2))
+    }
+
+    fn rel(a: DMat3, b: DMat3) -> f64 {
+        let n = |m: DMat3| (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt();
+        n(a - b) / n(b).max(1e-300)
+    }
+
+    /// Against central differences of the polished solution on 10⁴ seeded configurations of
+    /// every test mirror and face (general position), wherever the condition estimate calls
+    /// the point well conditioned (κ ≤ 10⁴): relative error ≤ 10⁻⁶ for each input group.
+    #[test]
+    fn the_derivatives_agree_with_central_differences() {
+        let mut checked = 0;
+        let mut worst = [0.0f64; 3];
+        for pl in seeded(10_000 / 14 + 1, 61, false) {
+            let p = pl.problem();
+            let sens = p.sensitivity(pl.r, unit_roundoff::<f64>());
+            if sens.condition() > 1e4 {
+                continue;
+            }
+            let (r, eye, point) = (pl.r.to_dvec3(), pl.eye.to_dvec3(), pl.point.to_dvec3());
+            let d = derivatives(&pl.surface, eye, point, r).expect("a regular point");
+            let h = 1e-5 * pl.surface.scale;
+            for (g, exact) in [d.d_eye, d.d_point, d.d_mirror].into_iter().enumerate() {
+                let e = rel(exact, differences(&pl, g, h));
+                worst[g] = worst[g].max(e);
+                assert!(e <= 1e-6, "group {g}: relative error {e:e} at {pl:?}");
+            }
+            checked += 1;
+        }
+        assert!(checked >= 8_000, "only {checked} well-conditioned configurations");
+        eprintln!("worst relative errors (eye, point, mirror): {worst:?} over {checked}");
+    }
+
+    /// The world-frame derivatives of a posed mirror are the mirror frame's, rotated.
+    #[test]
+    fn a_posed_mirror_rotates_its_derivatives() {
+        let pl = seeded(1, 62, false)[4];
+        let m = Mirror::new(
+            crate::quadric::Quadric {
+                a: pl.surface.a,
+                b: pl.surface.b,
+                c: pl.surface.c,
+            },
+            crate::quadric::Extent {
+                z_min: pl.surface.z_min,
+                z_max: pl.surface.z_max,
+                aperture_radius: None,
+            },
+            if pl.surface.sigma > 0.0 {
+                crate::quadric::Face::Positive
+            } else {
+                crate::quadric::Face::Negative
+            },
+        )
+        .unwrap();
+        let pose = glam::DAffine3::from_rotation_translation(
+            glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 1.1),
+            DVec3::new(0.5, -2.0, 1.0),
+        );
+        let posed = m.with_pose(pose);
+        let w = |v: V3<f64>| pose.transform_point3(v.to_dvec3());
+        let local = m
+            .reflection_derivatives(pl.eye.to_dvec3(), pl.point.to_dvec3(), pl.r.to_dvec3())
+            .unwrap();
+        let world = posed.reflection_derivatives(w(pl.eye), w(pl.point), w(pl.r)).unwrap();
+        let l = pose.matrix3;
+        assert!(rel(world.d_point, l * local.d_point * l.transpose()) < 1e-12);
+        assert!(rel(world.d_eye, l * local.d_eye * l.transpose()) < 1e-12);
+        assert!(rel(world.d_mirror, l * local.d_mirror) < 1e-12);
+    }
+}
