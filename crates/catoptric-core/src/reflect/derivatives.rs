@@ -124,7 +124,11 @@ pub fn derivatives(
         -at.d_reflected(DVec3::ZERO, duc)
     });
     let z = r.z;
-    let dn = [DVec3::new(0.0, 0.0, z), DVec3::new(0.0, 0.0, 0.5), DVec3::ZERO];
+    let dn = [
+        DVec3::new(0.0, 0.0, z),
+        DVec3::new(0.0, 0.0, 0.5),
+        DVec3::ZERO,
+    ];
     let by_mirror = dn.map(|dn| -at.d_reflected(dn, DVec3::ZERO));
     Some(Derivatives {
         d_point: solve([0.0; 3], by_point),
@@ -164,68 +168,95 @@ impl Mirror {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::real::V3;
+    use crate::double_double::Dd;
+    use crate::real::{Real, V3};
     use crate::reflect::planted::{seeded, Planted};
     use crate::reflect::problem::{unit_roundoff, Problem, Source, POLISH_ITERATIONS};
 
-    /// R of `pl` with the eye, P and the coefficients moved, by the polish from the planted R.
-    fn moved(pl: &Planted, de: DVec3, dp: DVec3, dq: DVec3) -> DVec3 {
-        let s = Surface {
-            a: pl.surface.a + dq.x,
-            b: pl.surface.b + dq.y,
-            c: pl.surface.c + dq.z,
-            ..pl.surface
-        };
+    /// R of `pl` with the eye, P and the coefficients moved by `d[0]`, `d[1]`, `d[2]` (exactly,
+    /// in double-double), by the double-double polish from the planted R.
+    fn moved(pl: &Planted, d: [DVec3; 3], sign: f64) -> V3<Dd> {
+        let k = |x: f64| Dd::k(x);
+        let dd = |v: V3<f64>| V3::new(k(v.x), k(v.y), k(v.z));
+        let step = |v: DVec3| V3::new(k(v.x), k(v.y), k(v.z)) * k(sign);
+        let mut s = pl.surface.cast::<Dd>();
+        s.a += k(d[2].x * sign);
+        s.b += k(d[2].y * sign);
+        s.c += k(d[2].z * sign);
         let p = Problem::new(
             s,
-            pl.eye + V3::from_dvec3(de),
-            Source::Point(pl.point + V3::from_dvec3(dp)),
+            dd(pl.eye) + step(d[0]),
+            Source::Point(dd(pl.point) + step(d[1])),
         );
-        p.polish(pl.r, POLISH_ITERATIONS).point.to_dvec3()
+        p.polish(dd(pl.r), POLISH_ITERATIONS).point
     }
 
-    /// Central differences of R (step h) by the j-th coordinate of one input group.
+    /// Central differences of R in double-double (step h) by each coordinate of one input group:
+    /// truncation O(h²) and rounding O(10⁻³²/h), both far below f64's rounding at h = 10⁻¹⁰.
     fn differences(pl: &Planted, group: usize, h: f64) -> DMat3 {
         let col = |j: usize| {
             let mut d = [DVec3::ZERO; 3];
             d[group][j] = h;
-            let plus = moved(pl, d[0], d[1], d[2]);
-            let minus = moved(pl, -d[0], -d[1], -d[2]);
-            (plus - minus) / (2.0 * h)
+            let diff = moved(pl, d, 1.0) - moved(pl, d, -1.0);
+            DVec3::new(diff.x.f64(), diff.y.f64(), diff.z.f64()) / (2.0 * h)
         };
         DMat3::from_cols(col(0), col(1), col(2))
     }
 
     fn rel(a: DMat3, b: DMat3) -> f64 {
-        let n = |m: DMat3| (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt();
+        let n = |m: DMat3| {
+            (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared())
+                .sqrt()
+        };
         n(a - b) / n(b).max(1e-300)
     }
 
-    /// Against central differences of the polished solution on 10⁴ seeded configurations of
-    /// every test mirror and face (general position), wherever the condition estimate calls
-    /// the point well conditioned (κ ≤ 10⁴): relative error ≤ 10⁻⁶ for each input group.
+    /// Against central differences in double-double on 10⁴ seeded configurations of every test
+    /// mirror and face in general position and 10⁴ at the S-curve's branch junctions: relative
+    /// error (Frobenius) ≤ 10⁻⁶ for each input group wherever the condition estimate calls the
+    /// point well conditioned (κ ≤ 10⁴). Prints the worst error per decade of κ (docs/math.md,
+    /// "Derivatives").
     #[test]
     fn the_derivatives_agree_with_central_differences() {
+        let mut by_decade = std::collections::BTreeMap::<i32, (usize, [f64; 3])>::new();
         let mut checked = 0;
-        let mut worst = [0.0f64; 3];
-        for pl in seeded(10_000 / 14 + 1, 61, false) {
-            let p = pl.problem();
-            let sens = p.sensitivity(pl.r, unit_roundoff::<f64>());
-            if sens.condition() > 1e4 {
-                continue;
+        for junctions in [false, true] {
+            for pl in seeded(10_000 / 14 + 1, 61, junctions) {
+                let p = pl.problem();
+                let kappa = p.sensitivity(pl.r, unit_roundoff::<f64>()).condition();
+                let (r, eye, point) = (pl.r.to_dvec3(), pl.eye.to_dvec3(), pl.point.to_dvec3());
+                let Some(d) = derivatives(&pl.surface, eye, point, r) else {
+                    assert!(kappa > 1e4, "no derivative at κ = {kappa:e}: {pl:?}");
+                    continue;
+                };
+                let h = 1e-10 * pl.surface.scale;
+                let slot = by_decade.entry(kappa.log10().floor() as i32).or_default();
+                slot.0 += 1;
+                for (g, exact) in [d.d_eye, d.d_point, d.d_mirror].into_iter().enumerate() {
+                    let e = rel(exact, differences(&pl, g, h));
+                    slot.1[g] = slot.1[g].max(e);
+                    assert!(
+                        kappa > 1e4 || e <= 1e-6,
+                        "group {g} (eye, point, mirror): relative error {e:e} at κ = {kappa:e}, {pl:?}"
+                    );
+                }
+                checked += usize::from(kappa <= 1e4);
             }
-            let (r, eye, point) = (pl.r.to_dvec3(), pl.eye.to_dvec3(), pl.point.to_dvec3());
-            let d = derivatives(&pl.surface, eye, point, r).expect("a regular point");
-            let h = 1e-5 * pl.surface.scale;
-            for (g, exact) in [d.d_eye, d.d_point, d.d_mirror].into_iter().enumerate() {
-                let e = rel(exact, differences(&pl, g, h));
-                worst[g] = worst[g].max(e);
-                assert!(e <= 1e-6, "group {g}: relative error {e:e} at {pl:?}");
-            }
-            checked += 1;
         }
-        assert!(checked >= 8_000, "only {checked} well-conditioned configurations");
-        eprintln!("worst relative errors (eye, point, mirror): {worst:?} over {checked}");
+        assert!(
+            checked >= 16_000,
+            "only {checked} well-conditioned configurations"
+        );
+        eprintln!("| κ | configurations | worst ∂R/∂c | worst ∂R/∂P | worst ∂R/∂(A, B, C) |");
+        for (dec, (n, w)) in by_decade {
+            eprintln!(
+                "| 1e{dec}–1e{} | {n} | {:.1e} | {:.1e} | {:.1e} |",
+                dec + 1,
+                w[0],
+                w[1],
+                w[2]
+            );
+        }
     }
 
     /// The world-frame derivatives of a posed mirror are the mirror frame's, rotated.
@@ -259,7 +290,9 @@ mod tests {
         let local = m
             .reflection_derivatives(pl.eye.to_dvec3(), pl.point.to_dvec3(), pl.r.to_dvec3())
             .unwrap();
-        let world = posed.reflection_derivatives(w(pl.eye), w(pl.point), w(pl.r)).unwrap();
+        let world = posed
+            .reflection_derivatives(w(pl.eye), w(pl.point), w(pl.r))
+            .unwrap();
         let l = pose.matrix3;
         assert!(rel(world.d_point, l * local.d_point * l.transpose()) < 1e-12);
         assert!(rel(world.d_eye, l * local.d_eye * l.transpose()) < 1e-12);

@@ -27,6 +27,7 @@
 pub mod batch;
 pub mod condition;
 mod degenerate;
+pub mod derivatives;
 mod driver;
 mod fast;
 mod grid;

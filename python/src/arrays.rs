@@ -1,0 +1,340 @@
+//! numpy arrays in and out: `(..., 3)` float64 inputs read in place, and the answers laid out
+//! as `(..., K)` arrays with K the most rows any point has (NaN-padded).
+
+use catoptric_core::reflect::Reflections;
+use catoptric_core::Mirror;
+use glam::{DMat3, DVec3};
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+
+/// The status codes of `status` (index = code; −1 pads a point's unused rows): the CLI's
+/// `catoptric project` statuses.
+pub const STATUS: [&str; 3] = ["ok", "not_visible", "degenerate"];
+
+/// Batches this large are laid out on rayon's threads (smaller ones on the caller's: a pool's
+/// start costs more than they take).
+pub const PARALLEL_FROM: usize = 64;
+
+fn code(r: &Reflections) -> i8 {
+    match r {
+        Reflections::Visible(_) => 0,
+        Reflections::NotVisible(_) => 1,
+        Reflections::Degenerate(_) => 2,
+    }
+}
+
+/// A shape as Python prints it, with the trailing 3.
+pub fn lead_shape(lead: &[usize]) -> Vec<usize> {
+    lead.iter().copied().chain([3]).collect()
+}
+
+/// `(leading shape, the array borrowed read-only)` of a float64, C-contiguous `(..., 3)` array.
+/// `what` names the argument in messages.
+pub fn read_points<'py>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+) -> PyResult<(Vec<usize>, PyReadonlyArrayDyn<'py, f64>)> {
+    let arr = obj.cast::<PyArrayDyn<f64>>().map_err(|_| {
+        let got = obj
+            .getattr("dtype")
+            .map(|d| format!("a {} array", d))
+            .unwrap_or_else(|_| format!("{}", obj.get_type()));
+        PyTypeError::new_err(format!(
+            "{what}: expected a float64 numpy array of shape (..., 3), got {got} \
+             (np.asarray(x, dtype=np.float64))"
+        ))
+    })?;
+    let shape = arr.shape().to_vec();
+    if shape.last() != Some(&3) {
+        return Err(PyValueError::new_err(format!(
+            "{what} has shape {shape:?}: expected (..., 3)"
+        )));
+    }
+    if !arr.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!(
+            "{what} is not C-contiguous: pass np.ascontiguousarray({what})"
+        )));
+    }
+    Ok((shape[..shape.len() - 1].to_vec(), arr.readonly()))
+}
+
+/// The array's memory as points, in place (no copy).
+pub fn as_points<'a>(a: &'a PyReadonlyArrayDyn<'_, f64>) -> PyResult<&'a [DVec3]> {
+    let flat = a.as_slice()?;
+    // SAFETY: `DVec3` is `#[repr(C)]` { x, y, z: f64 } (size 24, alignment 8, no padding), so
+    // `len / 3` of them occupy exactly the `len` f64 of a C-contiguous (..., 3) array, whose
+    // alignment is f64's; the borrow is read-only and lives as long as `a`'s.
+    const _: () = assert!(std::mem::size_of::<DVec3>() == 24 && std::mem::align_of::<DVec3>() == 8);
+    Ok(unsafe { std::slice::from_raw_parts(flat.as_ptr().cast::<DVec3>(), flat.len() / 3) })
+}
+
+/// The first row with a non-finite coordinate (in parallel on large arrays).
+pub fn first_non_finite(points: &[DVec3]) -> Option<usize> {
+    if points.len() < PARALLEL_FROM {
+        points.iter().position(|v| !v.is_finite())
+    } else {
+        points.par_iter().position_first(|v| !v.is_finite())
+    }
+}
+
+/// The error for row `i` of `what`, `v`, not finite.
+pub fn not_finite(what: &str, i: usize, v: DVec3) -> PyErr {
+    PyValueError::new_err(format!(
+        "{what}: row {i} is {:?}: coordinates must be finite",
+        v.to_array()
+    ))
+}
+
+/// One row of a point's answer: a reflection point (or a ring's sample point), its residual,
+/// its predicted error (NaN for a ring sample) and whether it is an isolated point.
+#[derive(Clone, Copy)]
+struct Row {
+    point: DVec3,
+    residual_rad: f64,
+    error: f64,
+    isolated: bool,
+}
+
+/// The rows of `catoptric project`'s CSV for one answer, at most `limit`: the points (a
+/// degenerate answer's vertices), then one sample of each ring.
+fn rows(r: &Reflections, limit: usize) -> impl Iterator<Item = Row> + '_ {
+    let rings = match r {
+        Reflections::Degenerate(d) => &d.rings[..],
+        _ => &[],
+    };
+    let points = r.points().iter().map(|q| Row {
+        point: q.point,
+        residual_rad: q.residual_rad,
+        error: q.sensitivity.error,
+        isolated: true,
+    });
+    let samples = rings.iter().map(|g| Row {
+        point: g.sample,
+        residual_rad: g.residual_rad,
+        error: f64::NAN,
+        isolated: false,
+    });
+    points.chain(samples).take(limit)
+}
+
+/// Points solved by one task: their rows are kept compact (the answers themselves, a few
+/// hundred bytes each, are dropped at once), and laid out once the widest point is known.
+const CHUNK: usize = 1024;
+
+/// The rows of one chunk's points, in order, with each point's row count and status code.
+struct Chunk {
+    counts: Vec<usize>,
+    codes: Vec<i8>,
+    rows: Vec<Row>,
+}
+
+/// What the solves of a batch found, chunk by chunk.
+pub struct Found {
+    chunks: Vec<Chunk>,
+    n: usize,
+}
+
+impl Found {
+    /// Solves every point (`solve(i)` for point i) on the caller's rayon pool, [`CHUNK`] points
+    /// a task (on the caller's thread below [`PARALLEL_FROM`] points), keeping at most `limit`
+    /// rows a point.
+    pub fn solve(n: usize, limit: usize, solve: impl Fn(usize) -> Reflections + Sync) -> Self {
+        let chunk = |c: usize| {
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let mut out = Chunk {
+                counts: Vec::with_capacity(range.len()),
+                codes: Vec::with_capacity(range.len()),
+                rows: Vec::with_capacity(range.len()),
+            };
+            for i in range {
+                let r = solve(i);
+                let before = out.rows.len();
+                out.rows.extend(rows(&r, limit));
+                out.counts.push(out.rows.len() - before);
+                out.codes.push(code(&r));
+            }
+            out
+        };
+        let chunks = n.div_ceil(CHUNK);
+        let chunks = if n < PARALLEL_FROM {
+            (0..chunks).map(chunk).collect()
+        } else {
+            (0..chunks).into_par_iter().map(chunk).collect()
+        };
+        Self { chunks, n }
+    }
+}
+
+/// The answers of a batch as flat row-major buffers of `n` points × `k` rows.
+pub struct Answers {
+    k: usize,
+    r: Vec<f64>,
+    count: Vec<i64>,
+    status: Vec<i8>,
+    residual: Vec<f64>,
+    error: Vec<f64>,
+    /// `∂R/∂P`, `∂R/∂c`, `∂R/∂(A, B, C)`, 9 values per row each (row-major 3 × 3).
+    grads: Option<[Vec<f64>; 3]>,
+}
+
+/// One chunk's slice of every output buffer.
+struct Out<'a> {
+    r: &'a mut [f64],
+    count: &'a mut [i64],
+    status: &'a mut [i8],
+    residual: &'a mut [f64],
+    error: &'a mut [f64],
+    grads: Option<[&'a mut [f64]; 3]>,
+}
+
+impl Answers {
+    /// Lays out what was found (in parallel, a chunk a task), with the derivatives of every
+    /// isolated point when `gradients` (`eye(i)`, `point(i)`: point i's inputs).
+    pub fn gather(
+        m: &Mirror,
+        eyes: &[DVec3],
+        points: &[DVec3],
+        found: Found,
+        gradients: bool,
+    ) -> Self {
+        let n = found.n;
+        let k = found
+            .chunks
+            .iter()
+            .flat_map(|c| c.counts.iter().copied())
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        // Zeroed allocations come from the system as untouched pages; each task writes its own
+        // chunk in full (padding included, `fill_chunk`), so the pages are first touched there,
+        // on the pool's threads, and every value is written once.
+        let mut a = Self {
+            k,
+            r: vec![0.0; n * k * 3],
+            count: vec![0; n],
+            status: vec![0; n * k],
+            residual: vec![0.0; n * k],
+            error: vec![0.0; n * k],
+            grads: gradients.then(|| std::array::from_fn(|_| vec![0.0; n * k * 9])),
+        };
+        let outs = a.split(k);
+        let fill = |(c, (chunk, out)): (usize, (&Chunk, Out))| {
+            fill_chunk(m, eyes, points, c * CHUNK, k, chunk, out)
+        };
+        if n < PARALLEL_FROM {
+            found.chunks.iter().zip(outs).enumerate().for_each(fill);
+        } else {
+            found.chunks.par_iter().zip(outs).enumerate().for_each(fill);
+        }
+        a
+    }
+
+    /// The output buffers cut into one [`Out`] per chunk of [`CHUNK`] points.
+    fn split(&mut self, k: usize) -> Vec<Out<'_>> {
+        let mut grads = self.grads.as_mut().map(|[p, e, m]| {
+            [p, e, m].map(|g| g.chunks_mut(CHUNK * k * 9).map(Some).collect::<Vec<_>>())
+        });
+        let mut outs = Vec::new();
+        let parts = self
+            .r
+            .chunks_mut(CHUNK * k * 3)
+            .zip(self.count.chunks_mut(CHUNK))
+            .zip(self.status.chunks_mut(CHUNK * k))
+            .zip(self.residual.chunks_mut(CHUNK * k))
+            .zip(self.error.chunks_mut(CHUNK * k));
+        for (c, ((((r, count), status), residual), error)) in parts.enumerate() {
+            let grads = grads
+                .as_mut()
+                .map(|g| g.each_mut().map(|v| v[c].take().unwrap()));
+            outs.push(Out {
+                r,
+                count,
+                status,
+                residual,
+                error,
+                grads,
+            });
+        }
+        outs
+    }
+
+    pub fn into_dict<'py>(self, py: Python<'py>, lead: &[usize]) -> PyResult<Bound<'py, PyDict>> {
+        let shape = |tail: &[usize]| IxDyn(&lead.iter().chain(tail).copied().collect::<Vec<_>>());
+        let k = self.k;
+        let d = PyDict::new(py);
+        let f = |v: Vec<f64>, tail: &[usize]| -> PyResult<_> {
+            Ok(ArrayD::from_shape_vec(shape(tail), v)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?
+                .into_pyarray(py))
+        };
+        d.set_item("R", f(self.r, &[k, 3])?)?;
+        let count = ArrayD::from_shape_vec(shape(&[]), self.count)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        d.set_item("count", count.into_pyarray(py))?;
+        let status = ArrayD::from_shape_vec(shape(&[k]), self.status)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        d.set_item("status", status.into_pyarray(py))?;
+        d.set_item("residual_rad", f(self.residual, &[k])?)?;
+        d.set_item("predicted_error", f(self.error, &[k])?)?;
+        if let Some([dp, de, dm]) = self.grads {
+            d.set_item("dR_dP", f(dp, &[k, 3, 3])?)?;
+            d.set_item("dR_deye", f(de, &[k, 3, 3])?)?;
+            d.set_item("dR_dmirror", f(dm, &[k, 3, 3])?)?;
+        }
+        Ok(d)
+    }
+}
+
+/// Writes one chunk's rows (points `first`… of the batch) into its slices of the buffers,
+/// padding included (NaN, status −1).
+fn fill_chunk(
+    m: &Mirror,
+    eyes: &[DVec3],
+    points: &[DVec3],
+    first: usize,
+    k: usize,
+    chunk: &Chunk,
+    mut out: Out,
+) {
+    out.r.fill(f64::NAN);
+    out.residual.fill(f64::NAN);
+    out.error.fill(f64::NAN);
+    out.status.fill(-1);
+    if let Some(g) = out.grads.as_mut() {
+        g.iter_mut().for_each(|b| b.fill(f64::NAN));
+    }
+    let mut rows = chunk.rows.iter();
+    for (p, (&c, &code)) in chunk.counts.iter().zip(&chunk.codes).enumerate() {
+        out.count[p] = c as i64;
+        out.status[p * k..p * k + c.max(1)].fill(code);
+        let i = first + p;
+        let eye = eyes[if eyes.len() == 1 { 0 } else { i }];
+        for (j, row) in rows.by_ref().take(c).enumerate() {
+            let at = p * k + j;
+            out.r[3 * at..3 * at + 3].copy_from_slice(&row.point.to_array());
+            out.residual[at] = row.residual_rad;
+            out.error[at] = row.error;
+            let Some(g) = out.grads.as_mut() else {
+                continue;
+            };
+            let d = row
+                .isolated
+                .then(|| m.reflection_derivatives(eye, points[i], row.point))
+                .flatten();
+            if let Some(d) = d {
+                for (buf, mat) in g.iter_mut().zip([d.d_point, d.d_eye, d.d_mirror]) {
+                    buf[9 * at..9 * at + 9].copy_from_slice(&row_major(mat));
+                }
+            }
+        }
+    }
+}
+
+/// `m` row-major: entry (i, j) = ∂R_i/∂θ_j = column j's i-th component.
+fn row_major(m: DMat3) -> [f64; 9] {
+    m.transpose().to_cols_array()
+}

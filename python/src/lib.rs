@@ -1,0 +1,128 @@
+//! `catoptric._catoptric`: the Python extension over `catoptric-core`. Arrays come in as numpy
+//! float64 views (read in place, never copied), the solves run on rayon's threads with the GIL
+//! released, and the answers go back as new numpy arrays. `catoptric/__init__.py` re-exports
+//! what is here; its `.pyi` stub states the types.
+
+mod arrays;
+mod mirror;
+
+use arrays::{as_points, first_non_finite, lead_shape, not_finite, read_points, Answers, Found};
+use catoptric_core::reflect::{Options, Precision, Solver};
+use mirror::PyMirror;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+const SOLVERS: [Solver; 4] = [
+    Solver::Fast,
+    Solver::QuadricIntersection,
+    Solver::Polynomial,
+    Solver::Reference,
+];
+
+fn options(solver: &str, precision: &str) -> PyResult<Options> {
+    let s = SOLVERS.iter().find(|s| s.name() == solver).ok_or_else(|| {
+        let names: Vec<&str> = SOLVERS.iter().map(|s| s.name()).collect();
+        PyValueError::new_err(format!(
+            "solver={solver:?}: expected one of {}",
+            names.join(", ")
+        ))
+    })?;
+    let p = match precision {
+        "f64" => Precision::F64,
+        "f32" => Precision::F32,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "precision={precision:?}: expected \"f64\" or \"f32\""
+            )))
+        }
+    };
+    Ok(Options::new(*s, p))
+}
+
+/// A rayon pool of `threads` threads, made once per count and kept.
+fn pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
+    static POOLS: OnceLock<Mutex<HashMap<usize, Arc<rayon::ThreadPool>>>> = OnceLock::new();
+    let mut pools = POOLS.get_or_init(Default::default).lock().unwrap();
+    if let Some(p) = pools.get(&threads) {
+        return Ok(p.clone());
+    }
+    let p = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| PyValueError::new_err(format!("threads={threads}: {e}")))?;
+    let p = Arc::new(p);
+    pools.insert(threads, p.clone());
+    Ok(p)
+}
+
+/// Reflection points of light from each point into the camera centre `eye`, on `mirror`
+/// (module docs of the Python package: `help(catoptric.reflect)`).
+#[pyfunction]
+#[pyo3(signature = (points, eye, mirror, *, solver = "fast", precision = "f64", all_solutions = true, gradients = false, threads = None))]
+#[allow(clippy::too_many_arguments)]
+fn reflect<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    eye: &Bound<'py, PyAny>,
+    mirror: &PyMirror,
+    solver: &str,
+    precision: &str,
+    all_solutions: bool,
+    gradients: bool,
+    threads: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let options = options(solver, precision)?;
+    if threads == Some(0) {
+        return Err(PyValueError::new_err(
+            "threads=0: give at least 1 (or None for all)",
+        ));
+    }
+    let (lead, points) = read_points(points, "points")?;
+    let (eye_lead, eye) = read_points(eye, "eye")?;
+    if !(eye_lead.is_empty() || eye_lead == lead) {
+        return Err(PyValueError::new_err(format!(
+            "eye has shape {:?}: expected (3,) or the points' shape {:?}",
+            lead_shape(&eye_lead),
+            lead_shape(&lead)
+        )));
+    }
+    let (pts, eyes) = (as_points(&points)?, as_points(&eye)?);
+    if let Some(i) = first_non_finite(eyes) {
+        return Err(not_finite("eye", i, eyes[i]));
+    }
+    let m = mirror.inner;
+    let pool = threads.map(pool).transpose()?;
+    let answers = py.detach(|| {
+        // `Mirror::reflections` point by point, as `catoptric project` solves them (so the two
+        // agree bit for bit).
+        let eye_of = |i: usize| eyes[if eyes.len() == 1 { 0 } else { i }];
+        let limit = if all_solutions { usize::MAX } else { 1 };
+        let work = || {
+            if let Some(i) = first_non_finite(pts) {
+                return Err(i);
+            }
+            let found = Found::solve(pts.len(), limit, |i| {
+                m.reflections(eye_of(i), pts[i], &options)
+            });
+            Ok(Answers::gather(&m, eyes, pts, found, gradients))
+        };
+        match pool {
+            Some(p) => p.install(work),
+            None => work(),
+        }
+    });
+    let answers = answers.map_err(|i| not_finite("points", i, pts[i]))?;
+    answers.into_dict(py, &lead)
+}
+
+#[pymodule]
+fn _catoptric(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMirror>()?;
+    m.add_function(wrap_pyfunction!(reflect, m)?)?;
+    m.add("STATUS", arrays::STATUS.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
