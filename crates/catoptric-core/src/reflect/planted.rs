@@ -5,6 +5,7 @@
 //! rounding of the construction). R may still be occluded or have other solutions beside it.
 
 use super::problem::{Problem, Source};
+use super::Candidates;
 use crate::quadric::test_mirrors::{mirror, CASES};
 use crate::quadric::{Face, Surface};
 use crate::real::V3;
@@ -104,11 +105,35 @@ pub fn seeded(per_case: usize, seed: u64, junctions: bool) -> Vec<Planted> {
 
 /// The candidate nearest R, polished by [`Problem::polish`]: its distance from R in units of the
 /// mirror's scale (∞ when there is no candidate).
-pub fn polished_miss(p: &Planted, candidates: &[V3<f64>]) -> f64 {
+fn polished_miss(p: &Planted, candidates: &[V3<f64>]) -> f64 {
     let prob = p.problem();
     candidates
         .iter()
         .map(|&c| prob.polish(c, super::problem::POLISH_ITERATIONS).point)
         .map(|q| (q - p.r).length() / p.surface.scale)
         .fold(f64::INFINITY, f64::min)
+}
+
+/// Asserts that `candidates` (one solver's candidate search) holds every planted reflection
+/// point — polished, within 10⁻⁹ of the mirror's size — on every test mirror and face, in general
+/// position and at the S-curve's branch junctions (12 configurations a mirror and face each).
+pub fn assert_candidates_hold(candidates: impl Fn(&Problem<f64>, &mut Candidates<f64>)) {
+    for junctions in [false, true] {
+        let planted = seeded(12, 21, junctions);
+        let mut missed = Vec::new();
+        for pl in &planted {
+            let mut cands: Candidates<f64> = arrayvec::ArrayVec::new();
+            candidates(&pl.problem(), &mut cands);
+            let miss = polished_miss(pl, &cands);
+            if !(miss < 1e-9) {
+                missed.push((miss, cands.len(), *pl));
+            }
+        }
+        assert!(
+            missed.is_empty(),
+            "{} of {} planted points missed (junctions: {junctions}): {missed:#?}",
+            missed.len(),
+            planted.len()
+        );
+    }
 }

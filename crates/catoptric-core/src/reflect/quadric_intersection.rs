@@ -449,35 +449,14 @@ pub fn bracket_root<R: Real>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::reflect::planted::{polished_miss, seeded};
 
     /// Every planted reflection point is among the candidates (polished, within 10⁻⁹ of the
-    /// mirror's size), on every test mirror and face, whatever else the candidates hold: in
-    /// general position and where R is a junction of the S-curve's branches.
+    /// mirror's size), on every test mirror and face, in general position and where R is a
+    /// junction of the S-curve's branches.
     #[test]
     fn the_candidates_hold_every_planted_reflection_point() {
-        for junctions in [false, true] {
-            missed_planted(junctions);
-        }
-    }
-
-    fn missed_planted(junctions: bool) {
-        let mut missed = Vec::new();
-        let planted = seeded(12, 21, junctions);
-        for pl in &planted {
-            let p = pl.problem();
-            let mut cands: Candidates<f64> = arrayvec::ArrayVec::new();
-            candidates(&p, &p.classify(), &mut cands);
-            let miss = polished_miss(pl, &cands);
-            if !(miss < 1e-9) {
-                missed.push((miss, cands.len(), *pl));
-            }
-        }
-        assert!(
-            missed.is_empty(),
-            "{} of {} planted points missed (junctions: {junctions}): {missed:#?}",
-            missed.len(),
-            planted.len()
-        );
+        crate::reflect::planted::assert_candidates_hold(|p, out| {
+            candidates(p, &p.classify(), out);
+        });
     }
 }
