@@ -229,6 +229,30 @@ pub fn scene_footprint<'s>(
     }
 }
 
+/// What `catoptric render` (and the Python `Scene.render`) holds for one method: the forward
+/// renderer's frames, mesh and fixed share, with its GPU buffers when `gpu` (`rgb_only`: an
+/// RGB-only frame); or the ray tracer's frames and scene.
+pub fn render_footprint(scene: &Scene, forward: bool, rgb_only: bool, gpu: bool) -> Footprint {
+    let mut f = scene_footprint(
+        scene,
+        scene_pixels(scene),
+        PixelCost::Frame,
+        forward.then_some(scene),
+        match rgb_only {
+            true => FORWARD_RGB_BYTES_PER_VERTEX,
+            false => FORWARD_BYTES_PER_VERTEX,
+        },
+    );
+    if forward {
+        f.fixed_bytes = FORWARD_FIXED_BYTES;
+    }
+    if gpu {
+        f.bytes_per_pixel += GPU_BYTES_PER_PIXEL;
+        f.bytes_per_vertex += GPU_BYTES_PER_VERTEX;
+    }
+    f
+}
+
 /// What the scene's images hold (bytes): each distinct texture's planes, 12 bytes a texel and
 /// their padding (loaded once, shared by both renderers).
 pub fn texture_bytes(scene: &Scene) -> u64 {

@@ -1,4 +1,4 @@
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -108,3 +108,69 @@ def reflect(
     gradients=True adds dR_dP, dR_deye (..., K, 3, 3): entry [i, j] = ∂R_i/∂x_j, and dR_dmirror
     (..., K, 3, 3): columns A, B, C; NaN where R is a ring's sample or at a fold. The rows of a
     point are those of ``catoptric project``'s CSV, bit for bit."""
+
+class Camera:
+    """A pinhole camera (the scene format's): pixel (px, py) rightward and downward from the
+    top-left corner, pixel centres at half-integers, ``focal_px`` pixels per unit tangent."""
+
+    def __init__(
+        self,
+        eye: Vec3,
+        target: Vec3,
+        *,
+        up: Vec3 = (0.0, 0.0, 1.0),
+        fov_y_deg: float = 45.0,
+        resolution: Tuple[int, int] = (640, 480),
+    ) -> None: ...
+    @property
+    def eye(self) -> Vec3: ...
+    @property
+    def target(self) -> Vec3: ...
+    @property
+    def fov_y_deg(self) -> float: ...
+    @property
+    def resolution(self) -> Tuple[int, int]: ...
+    @property
+    def focal_px(self) -> float: ...
+    @property
+    def basis(self) -> Tuple[Vec3, Vec3, Vec3]:
+        """Unit (forward, right, up)."""
+    def project(self, p: Vec3) -> Optional[Tuple[float, float, float]]:
+        """(px, py, depth) of a world point, or None behind the camera."""
+
+class Scene:
+    """A scene file, loaded and validated as ``catoptric`` loads it (a bad file raises
+    ValueError with its file, line and field)."""
+
+    @staticmethod
+    def load(path: str) -> "Scene": ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def warnings(self) -> Sequence[str]: ...
+    @property
+    def mirror(self) -> Mirror: ...
+    def camera(self, frame: int = 0) -> Camera: ...
+    def render(
+        self,
+        method: str = "forward",
+        frame: int = 0,
+        *,
+        solver: str = "fast",
+        precision: str = "f64",
+        occlusion: str = "exact",
+        cpvv: Optional[bool] = None,
+        spp: int = 1,
+        seed: Optional[int] = None,
+    ) -> Dict[str, Any]:
+        """Frame ``frame`` by "forward" or "reference": rgb (H, W, 3) float32 linear, mask (H, W)
+        bool, object_id (H, W) uint32, source_point and reflection_point (H, W, 3) float64 (NaN
+        where none), predicted_error_px (H, W) float32 — the ``render`` command's EXRs before
+        their f32 rounding of points — and "scene", "frame" for ``compare``."""
+
+def compare(a: Dict[str, Any], b: Dict[str, Any]) -> Dict[str, Any]:
+    """The report's comparison of frame ``a`` (under test) with ``b`` (the reference) on the
+    scene and frame ``a`` names: the keys of metrics.json's "main" (displacement_px, cracks,
+    psnr, ssim, FLIP, …). ``b`` may come from any renderer with the same arrays."""

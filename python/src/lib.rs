@@ -4,7 +4,9 @@
 //! what is here; its `.pyi` stub states the types.
 
 mod arrays;
+mod camera;
 mod mirror;
+mod scene;
 
 use arrays::{as_points, first_non_finite, lead_shape, not_finite, read_points, Answers, Found};
 use catoptric_core::reflect::{Options, Precision, Solver};
@@ -22,7 +24,7 @@ const SOLVERS: [Solver; 4] = [
     Solver::Reference,
 ];
 
-fn options(solver: &str, precision: &str) -> PyResult<Options> {
+pub(crate) fn options(solver: &str, precision: &str) -> PyResult<Options> {
     let s = SOLVERS.iter().find(|s| s.name() == solver).ok_or_else(|| {
         let names: Vec<&str> = SOLVERS.iter().map(|s| s.name()).collect();
         PyValueError::new_err(format!(
@@ -121,6 +123,9 @@ fn reflect<'py>(
 #[pymodule]
 fn _catoptric(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMirror>()?;
+    m.add_class::<camera::PyCamera>()?;
+    m.add_class::<scene::PyScene>()?;
+    m.add_function(wrap_pyfunction!(scene::compare, m)?)?;
     m.add_function(wrap_pyfunction!(reflect, m)?)?;
     m.add("STATUS", arrays::STATUS.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

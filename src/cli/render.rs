@@ -129,26 +129,12 @@ fn device_within_budget(
         }
         MethodArg::Reference => catoptric::gpu::Device::Cpu,
     };
-    let mut footprint = catoptric::limits::scene_footprint(
+    let footprint = catoptric::limits::render_footprint(
         scene,
-        catoptric::limits::scene_pixels(scene),
-        catoptric::limits::PixelCost::Frame,
-        match a.method {
-            MethodArg::Forward => Some(scene),
-            MethodArg::Reference => None,
-        },
-        match a.outputs {
-            Some(OutputsArg::Rgb) => catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX,
-            _ => catoptric::limits::FORWARD_BYTES_PER_VERTEX,
-        },
+        matches!(a.method, MethodArg::Forward),
+        matches!(a.outputs, Some(OutputsArg::Rgb)),
+        device == catoptric::gpu::Device::Gpu,
     );
-    if matches!(a.method, MethodArg::Forward) {
-        footprint.fixed_bytes = catoptric::limits::FORWARD_FIXED_BYTES;
-    }
-    if device == catoptric::gpu::Device::Gpu {
-        footprint.bytes_per_pixel += catoptric::limits::GPU_BYTES_PER_PIXEL;
-        footprint.bytes_per_vertex += catoptric::limits::GPU_BYTES_PER_VERTEX;
-    }
     within_budget(footprint, format!("render {}", a.scene.display()))?;
     Ok(device)
 }

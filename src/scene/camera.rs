@@ -32,6 +32,14 @@ impl Camera {
             .get("camera")
             .ok_or("no `camera` (frames written before the camera was recorded have none)")?;
         let cam: Camera = serde_json::from_value(c.clone()).map_err(|e| format!("camera: {e}"))?;
+        cam.checked()
+    }
+
+    /// This camera checked as a scene's camera is: finite, the target away from the eye, `up`
+    /// not along the view, the field of view in (0°, 180°), 1 to [`super::MAX_PIXELS`] pixels;
+    /// `up` normalised. The error names the field (`camera.fov_y_deg …`).
+    pub fn checked(self) -> Result<Camera, String> {
+        let cam = self;
         let finite = |name: &str, x: DVec3| {
             x.is_finite()
                 .then_some(())
