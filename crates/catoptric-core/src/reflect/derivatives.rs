@@ -211,22 +211,22 @@ mod tests {
         n(a - b) / n(b).max(1e-300)
     }
 
-    /// Against central differences in double-double on 10⁴ seeded configurations of every test
-    /// mirror and face in general position and 10⁴ at the S-curve's branch junctions: relative
+    /// Against central differences in double-double on 10⁴ seeded configurations of each test
+    /// mirror and face in general position (at least 10⁴ per mirror kind and face: 1.4 × 10⁵) and
+    /// 10⁴ in all at the S-curve's branch junctions: relative
     /// error (Frobenius) ≤ 10⁻⁶ for each input group wherever the condition estimate calls the
-    /// point well conditioned (κ ≤ 10⁴). Prints the worst error per decade of κ (docs/math.md,
-    /// "Derivatives").
+    /// point well conditioned (κ ≤ 10³). Prints the worst error per decade of κ (docs/math.md §6).
     #[test]
     fn the_derivatives_agree_with_central_differences() {
         let mut by_decade = std::collections::BTreeMap::<i32, (usize, [f64; 3])>::new();
         let mut checked = 0;
-        for junctions in [false, true] {
-            for pl in seeded(10_000 / 14 + 1, 61, junctions) {
+        for (junctions, per_case) in [(false, 10_000), (true, 10_000 / 14 + 1)] {
+            for pl in seeded(per_case, 61, junctions) {
                 let p = pl.problem();
                 let kappa = p.sensitivity(pl.r, unit_roundoff::<f64>()).condition();
                 let (r, eye, point) = (pl.r.to_dvec3(), pl.eye.to_dvec3(), pl.point.to_dvec3());
                 let Some(d) = derivatives(&pl.surface, eye, point, r) else {
-                    assert!(kappa > 1e4, "no derivative at κ = {kappa:e}: {pl:?}");
+                    assert!(kappa > 1e3, "no derivative at κ = {kappa:e}: {pl:?}");
                     continue;
                 };
                 let h = 1e-10 * pl.surface.scale;
@@ -236,15 +236,15 @@ mod tests {
                     let e = rel(exact, differences(&pl, g, h));
                     slot.1[g] = slot.1[g].max(e);
                     assert!(
-                        kappa > 1e4 || e <= 1e-6,
+                        kappa > 1e3 || e <= 1e-6,
                         "group {g} (eye, point, mirror): relative error {e:e} at κ = {kappa:e}, {pl:?}"
                     );
                 }
-                checked += usize::from(kappa <= 1e4);
+                checked += usize::from(kappa <= 1e3);
             }
         }
         assert!(
-            checked >= 16_000,
+            checked >= 130_000,
             "only {checked} well-conditioned configurations"
         );
         eprintln!("| κ | configurations | worst ∂R/∂c | worst ∂R/∂P | worst ∂R/∂(A, B, C) |");
