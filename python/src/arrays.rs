@@ -210,16 +210,16 @@ impl Answers {
             .unwrap_or(0)
             .max(1);
         // Zeroed allocations come from the system as untouched pages; each task writes its own
-        // chunk in full (padding included, `fill_chunk`), so the pages are first touched there,
+        // chunk in full, padding included (`fill_chunk`), so the pages are first touched there,
         // on the pool's threads, and every value is written once.
         let mut a = Self {
             k,
-            r: vec![0.0; n * k * 3],
-            count: vec![0; n],
-            status: vec![0; n * k],
-            residual: vec![0.0; n * k],
-            error: vec![0.0; n * k],
-            grads: gradients.then(|| std::array::from_fn(|_| vec![0.0; n * k * 9])),
+            r: zeroed(n * k * 3),
+            count: zeroed(n),
+            status: zeroed(n * k),
+            residual: zeroed(n * k),
+            error: zeroed(n * k),
+            grads: gradients.then(|| std::array::from_fn(|_| zeroed(n * k * 9))),
         };
         let outs = a.split(k);
         let fill = |(c, (chunk, out)): (usize, (&Chunk, Out))| {
@@ -300,38 +300,63 @@ fn fill_chunk(
     chunk: &Chunk,
     mut out: Out,
 ) {
-    out.r.fill(f64::NAN);
-    out.residual.fill(f64::NAN);
-    out.error.fill(f64::NAN);
-    out.status.fill(-1);
-    if let Some(g) = out.grads.as_mut() {
-        g.iter_mut().for_each(|b| b.fill(f64::NAN));
-    }
+    const NAN3: [f64; 3] = [f64::NAN; 3];
+    const NAN9: [f64; 9] = [f64::NAN; 9];
     let mut rows = chunk.rows.iter();
     for (p, (&c, &code)) in chunk.counts.iter().zip(&chunk.codes).enumerate() {
         out.count[p] = c as i64;
-        out.status[p * k..p * k + c.max(1)].fill(code);
         let i = first + p;
         let eye = eyes[if eyes.len() == 1 { 0 } else { i }];
-        for (j, row) in rows.by_ref().take(c).enumerate() {
+        // Each value written once: the point's rows, then its padding.
+        for j in 0..k {
             let at = p * k + j;
-            out.r[3 * at..3 * at + 3].copy_from_slice(&row.point.to_array());
-            out.residual[at] = row.residual_rad;
-            out.error[at] = row.error;
+            let row = if j < c { rows.next() } else { None };
+            out.status[at] = if j < c.max(1) { code } else { -1 };
+            out.r[3 * at..3 * at + 3].copy_from_slice(&row.map_or(NAN3, |r| r.point.to_array()));
+            out.residual[at] = row.map_or(f64::NAN, |r| r.residual_rad);
+            out.error[at] = row.map_or(f64::NAN, |r| r.error);
             let Some(g) = out.grads.as_mut() else {
                 continue;
             };
             let d = row
-                .isolated
-                .then(|| m.reflection_derivatives(eye, points[i], row.point))
-                .flatten();
-            if let Some(d) = d {
-                for (buf, mat) in g.iter_mut().zip([d.d_point, d.d_eye, d.d_mirror]) {
-                    buf[9 * at..9 * at + 9].copy_from_slice(&row_major(mat));
+                .filter(|r| r.isolated)
+                .and_then(|r| m.reflection_derivatives(eye, points[i], r.point));
+            let mats = d.map_or([NAN9; 3], |d| {
+                [d.d_point, d.d_eye, d.d_mirror].map(row_major)
+            });
+            for (buf, v) in g.iter_mut().zip(mats) {
+                buf[9 * at..9 * at + 9].copy_from_slice(&v);
+            }
+        }
+    }
+}
+
+/// `len` zeros, as untouched pages from the system; on Linux, buffers of several megabytes are
+/// marked for transparent huge pages (`madvise`), so that their first touch costs one fault per
+/// 2 MiB rather than per 4 KiB (the gradients' 216 MB for 10⁶ points faulted 53 000 times).
+fn zeroed<T: Clone + Default>(len: usize) -> Vec<T> {
+    let v = vec![T::default(); len];
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = len * std::mem::size_of::<T>();
+        if bytes >= 4 * HUGE {
+            let start = v.as_ptr() as usize;
+            let aligned = start.next_multiple_of(HUGE);
+            let end = (start + bytes) / HUGE * HUGE;
+            if end > aligned {
+                // SAFETY: advice only, on whole pages inside the vector's own allocation.
+                unsafe {
+                    libc::madvise(
+                        aligned as *mut libc::c_void,
+                        end - aligned,
+                        libc::MADV_HUGEPAGE,
+                    );
                 }
             }
         }
     }
+    v
 }
 
 /// `m` row-major: entry (i, j) = ∂R_i/∂θ_j = column j's i-th component.

@@ -120,6 +120,31 @@ fn reflect<'py>(
     answers.into_dict(py, &lead)
 }
 
+/// The bench's baseline (`python/benches/reflect.py`): the same solves as [`reflect`] on the same
+/// pool, each answer counted and dropped — the Rust batch with no arrays to fill. Returns the
+/// number of reflection points found.
+#[pyfunction]
+fn _solves_only(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    eye: [f64; 3],
+    mirror: &PyMirror,
+) -> PyResult<usize> {
+    use rayon::prelude::*;
+    let (_, points) = read_points(points, "points")?;
+    let pts = as_points(&points)?;
+    let (m, eye, options) = (
+        mirror.inner,
+        glam::DVec3::from_array(eye),
+        Options::default(),
+    );
+    Ok(py.detach(|| {
+        pts.par_iter()
+            .map(|&p| m.reflections(eye, p, &options).points().len())
+            .sum()
+    }))
+}
+
 #[pymodule]
 fn _catoptric(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMirror>()?;
@@ -127,6 +152,7 @@ fn _catoptric(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::PyScene>()?;
     m.add_function(wrap_pyfunction!(scene::compare, m)?)?;
     m.add_function(wrap_pyfunction!(reflect, m)?)?;
+    m.add_function(wrap_pyfunction!(_solves_only, m)?)?;
     m.add("STATUS", arrays::STATUS.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -147,6 +147,9 @@ impl Mirror {
         point: DVec3,
         r: DVec3,
     ) -> Option<Derivatives> {
+        if self.world_from_mirror == glam::DAffine3::IDENTITY {
+            return derivatives(&self.surface(), eye, point, r);
+        }
         let m = self.mirror_from_world();
         let d = derivatives(
             &self.surface(),
