@@ -60,8 +60,22 @@ fn pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
     Ok(p)
 }
 
-/// Reflection points of light from each point into the camera centre `eye`, on `mirror`
-/// (module docs of the Python package: `help(catoptric.reflect)`).
+/// Every reflection point of light from each of `points` (float64, C-contiguous, shape
+/// (..., 3), world frame) into the camera centre `eye` (shape (3,) or the points' shape) on
+/// `mirror`.
+///
+/// solver: "fast" (default; exact: the convex face's closed paths with the polynomial solver
+/// behind them), "quadric-intersection", "polynomial" or "reference"; precision "f64" or "f32".
+/// all_solutions=False keeps the one nearest the camera. threads: rayon threads (None: all
+/// cores); the GIL is released while solving.
+///
+/// Returns a dict, K the most rows any point has (at least 1), NaN-padded: R (..., K, 3);
+/// count (...,) int64; status (..., K) int8 (STATUS[code]: ok, not_visible, degenerate; -1
+/// pads); residual_rad (..., K): the law-of-reflection residual; predicted_error (..., K): the
+/// first-order error estimate of R (scene units) for the precision solved in. gradients=True
+/// adds dR_dP, dR_deye (..., K, 3, 3), entry [i, j] = dR_i/dx_j, and dR_dmirror (..., K, 3, 3),
+/// columns A, B, C: exact, by the implicit-function theorem; NaN where R is a ring's sample or
+/// at a fold. A point's rows are those of `catoptric project`'s CSV, bit for bit.
 #[pyfunction]
 #[pyo3(signature = (points, eye, mirror, *, solver = "fast", precision = "f64", all_solutions = true, gradients = false, threads = None))]
 #[allow(clippy::too_many_arguments)]
