@@ -122,7 +122,7 @@ fn rows(r: &Reflections, limit: usize) -> impl Iterator<Item = Row> + '_ {
 }
 
 /// Points solved by one task: their rows are kept compact (the answers themselves, a few
-/// hundred bytes each, are dropped at once), and laid out once the widest point is known.
+/// hundred bytes each, are dropped at once) until the task lays them out.
 const CHUNK: usize = 1024;
 
 /// The rows of one chunk's points, in order, with each point's row count and status code.
@@ -132,40 +132,30 @@ struct Chunk {
     rows: Vec<Row>,
 }
 
-/// What the solves of a batch found, chunk by chunk.
-pub struct Found {
-    chunks: Vec<Chunk>,
-    n: usize,
+/// The points `range` solved (`solve(i)` for point i), at most `limit` rows a point kept.
+fn solve_chunk(
+    range: std::ops::Range<usize>,
+    limit: usize,
+    solve: &(impl Fn(usize) -> Reflections + Sync),
+) -> Chunk {
+    let mut out = Chunk {
+        counts: Vec::with_capacity(range.len()),
+        codes: Vec::with_capacity(range.len()),
+        rows: Vec::with_capacity(range.len()),
+    };
+    for i in range {
+        let r = solve(i);
+        let before = out.rows.len();
+        out.rows.extend(rows(&r, limit));
+        out.counts.push(out.rows.len() - before);
+        out.codes.push(code(&r));
+    }
+    out
 }
 
-impl Found {
-    /// Solves every point (`solve(i)` for point i) on the caller's rayon pool, [`CHUNK`] points
-    /// a task (on the caller's thread below [`PARALLEL_FROM`] points), keeping at most `limit`
-    /// rows a point.
-    pub fn solve(n: usize, limit: usize, solve: impl Fn(usize) -> Reflections + Sync) -> Self {
-        let chunk = |c: usize| {
-            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
-            let mut out = Chunk {
-                counts: Vec::with_capacity(range.len()),
-                codes: Vec::with_capacity(range.len()),
-                rows: Vec::with_capacity(range.len()),
-            };
-            for i in range {
-                let r = solve(i);
-                let before = out.rows.len();
-                out.rows.extend(rows(&r, limit));
-                out.counts.push(out.rows.len() - before);
-                out.codes.push(code(&r));
-            }
-            out
-        };
-        let chunks = n.div_ceil(CHUNK);
-        let chunks = if n < PARALLEL_FROM {
-            (0..chunks).map(chunk).collect()
-        } else {
-            (0..chunks).into_par_iter().map(chunk).collect()
-        };
-        Self { chunks, n }
+impl Chunk {
+    fn widest(&self) -> usize {
+        self.counts.iter().copied().max().unwrap_or(0)
     }
 }
 
@@ -192,27 +182,73 @@ struct Out<'a> {
 }
 
 impl Answers {
-    /// Lays out what was found (in parallel, a chunk a task), with the derivatives of every
-    /// isolated point when `gradients` (`eye(i)`, `point(i)`: point i's inputs).
-    pub fn gather(
+    /// Solves every point (`solve(i)` for point i, at most `limit` rows kept) on the caller's
+    /// rayon pool, [`CHUNK`] points a task (on the caller's thread below [`PARALLEL_FROM`]
+    /// points), and lays the answers out with the derivatives of every isolated point when
+    /// `gradients`. The width K is guessed from the first chunk, so that every other chunk is
+    /// written out while its rows are fresh; a chunk with a wider point waits, and the buffers
+    /// are widened once for all of them.
+    pub fn solve(
         m: &Mirror,
         eyes: &[DVec3],
         points: &[DVec3],
-        found: Found,
-        gradients: bool,
+        (limit, gradients): (usize, bool),
+        solve: impl Fn(usize) -> Reflections + Sync,
     ) -> Self {
-        let n = found.n;
-        let k = found
-            .chunks
-            .iter()
-            .flat_map(|c| c.counts.iter().copied())
-            .max()
-            .unwrap_or(0)
-            .max(1);
-        // Zeroed allocations come from the system as untouched pages; each task writes its own
-        // chunk in full, padding included (`fill_chunk`), so the pages are first touched there,
-        // on the pool's threads, and every value is written once.
-        let mut a = Self {
+        let n = points.len();
+        let head = solve_chunk(0..n.min(CHUNK), limit, &solve);
+        let k = head.widest().max(1);
+        let mut a = Self::zeroed(n, k, gradients);
+        let lay = |c: usize, chunk: Chunk, out: Out| -> Option<(usize, Chunk)> {
+            if chunk.widest() > k {
+                return Some((c, chunk));
+            }
+            fill_chunk(m, eyes, points, c * CHUNK, k, &chunk, out);
+            None
+        };
+        let mut outs = a.split(k).into_iter();
+        let mut wider: Vec<(usize, Chunk)> = outs
+            .next()
+            .and_then(|o| lay(0, head, o))
+            .into_iter()
+            .collect();
+        let rest: Vec<(usize, Out)> = outs.enumerate().map(|(c, o)| (c + 1, o)).collect();
+        let task = |(c, out): (usize, Out)| {
+            lay(
+                c,
+                solve_chunk(c * CHUNK..((c + 1) * CHUNK).min(n), limit, &solve),
+                out,
+            )
+        };
+        if n < PARALLEL_FROM {
+            wider.extend(rest.into_iter().filter_map(task));
+        } else {
+            wider.extend(rest.into_par_iter().filter_map(task).collect::<Vec<_>>());
+        }
+        if wider.is_empty() {
+            return a;
+        }
+        let k = wider.iter().map(|(_, c)| c.widest()).max().unwrap_or(k);
+        let mut a = a.widened(k);
+        let mut outs: Vec<Option<Out>> = a.split(k).into_iter().map(Some).collect();
+        let todo: Vec<(usize, Chunk, Out)> = wider
+            .into_iter()
+            .map(|(c, chunk)| {
+                let out = outs[c].take().expect("each chunk once");
+                (c, chunk, out)
+            })
+            .collect();
+        todo.into_par_iter()
+            .for_each(|(c, chunk, out)| fill_chunk(m, eyes, points, c * CHUNK, k, &chunk, out));
+        drop(outs);
+        a
+    }
+
+    /// Buffers for `n` points of `k` rows: zeroed allocations come from the system as untouched
+    /// pages; each task writes its own chunk in full, padding included (`fill_chunk`), so the
+    /// pages are first touched there, on the pool's threads, and every value is written once.
+    fn zeroed(n: usize, k: usize, gradients: bool) -> Self {
+        Self {
             k,
             r: zeroed(n * k * 3),
             count: zeroed(n),
@@ -220,17 +256,40 @@ impl Answers {
             residual: zeroed(n * k),
             error: zeroed(n * k),
             grads: gradients.then(|| std::array::from_fn(|_| zeroed(n * k * 9))),
-        };
-        let outs = a.split(k);
-        let fill = |(c, (chunk, out)): (usize, (&Chunk, Out))| {
-            fill_chunk(m, eyes, points, c * CHUNK, k, chunk, out)
-        };
-        if n < PARALLEL_FROM {
-            found.chunks.iter().zip(outs).enumerate().for_each(fill);
-        } else {
-            found.chunks.par_iter().zip(outs).enumerate().for_each(fill);
         }
-        a
+    }
+
+    /// The same answers `k` rows wide (k ≥ the present width): each point's rows copied, the
+    /// new rows padding (NaN, status −1).
+    fn widened(self, k: usize) -> Self {
+        let (n, k0) = (self.count.len(), self.k);
+        let widen = |v: Vec<f64>, per: usize| -> Vec<f64> {
+            let mut w = zeroed(n * k * per);
+            w.par_chunks_mut(k * per)
+                .zip(v.par_chunks(k0 * per))
+                .for_each(|(w, v)| {
+                    w[..k0 * per].copy_from_slice(v);
+                    w[k0 * per..].fill(f64::NAN);
+                });
+            w
+        };
+        let mut status = zeroed(n * k);
+        status
+            .par_chunks_mut(k)
+            .zip(self.status.par_chunks(k0))
+            .for_each(|(w, v)| {
+                w[..k0].copy_from_slice(v);
+                w[k0..].fill(-1);
+            });
+        Self {
+            k,
+            r: widen(self.r, 3),
+            count: self.count,
+            status,
+            residual: widen(self.residual, 1),
+            error: widen(self.error, 1),
+            grads: self.grads.map(|g| g.map(|g| widen(g, 9))),
+        }
     }
 
     /// The output buffers cut into one [`Out`] per chunk of [`CHUNK`] points.

@@ -8,7 +8,7 @@ mod camera;
 mod mirror;
 mod scene;
 
-use arrays::{as_points, first_non_finite, lead_shape, not_finite, read_points, Answers, Found};
+use arrays::{as_points, first_non_finite, lead_shape, not_finite, read_points, Answers};
 use catoptric_core::reflect::{Options, Precision, Solver};
 use mirror::PyMirror;
 use pyo3::exceptions::PyValueError;
@@ -120,10 +120,8 @@ fn reflect<'py>(
             if let Some(i) = first_non_finite(pts) {
                 return Err(i);
             }
-            let found = Found::solve(pts.len(), limit, |i| {
-                m.reflections(eye_of(i), pts[i], &options)
-            });
-            Ok(Answers::gather(&m, eyes, pts, found, gradients))
+            let solve = |i: usize| m.reflections(eye_of(i), pts[i], &options);
+            Ok(Answers::solve(&m, eyes, pts, (limit, gradients), solve))
         };
         match pool {
             Some(p) => p.install(work),

@@ -210,3 +210,25 @@ def test_the_package_docstring_example_runs():
 
     failed, tried = doctest.testmod(catoptric, raise_on_error=False)
     assert tried >= 3 and failed == 0
+
+
+def test_a_wider_point_after_the_first_thousand_widens_every_row_in_place():
+    """The width K is guessed from the first 1 024 points; a later point with more reflection
+    points widens the arrays, the earlier rows kept and padded."""
+    name, mirror, quadric, z_range, face, eye, box = MIRRORS[1]
+    sample = seeded_points(400, 2, box)
+    counts = catoptric.reflect(sample, np.array(eye), mirror)["count"]
+    one, many = sample[np.argmax(counts == 1)], sample[np.argmax(counts)]
+    assert counts.max() >= 2
+    batch = np.ascontiguousarray(np.array([one] * 1500 + [many] * 700 + [one] * 10))
+    out = catoptric.reflect(batch, np.array(eye), mirror, gradients=True, threads=2)
+    k = out["R"].shape[1]
+    assert k == counts.max()
+    for p, rows in [(one, slice(0, 1500)), (many, slice(1500, 2200)), (one, slice(2200, None))]:
+        single = catoptric.reflect(p[None, :].copy(), np.array(eye), mirror, gradients=True)
+        c = single["count"][0]
+        assert (out["count"][rows] == c).all()
+        for key in ["R", "residual_rad", "predicted_error", "status", "dR_dP"]:
+            got = out[key][rows]
+            np.testing.assert_array_equal(got[:, :c], np.broadcast_to(single[key][0, :c], got[:, :c].shape))
+        assert np.isnan(out["R"][rows][:, c:]).all() and (out["status"][rows][:, c:] == -1).all()
