@@ -93,8 +93,8 @@ def reflect(
     threads: Optional[int] = None,
 ) -> Dict[str, np.ndarray]:
     """Every reflection point of light from each of ``points`` (float64, C-contiguous, shape
-    (..., 3), world frame) into the camera centre ``eye`` (shape (3,) or the points' shape) on
-    ``mirror``.
+    (..., 3), world frame) into the camera centre ``eye`` (shape (3,), the points' shape, or any
+    shape that broadcasts to it) on ``mirror``.
 
     solver: "fast" (default; exact, the convex face's closed paths with the polynomial solver
     behind them), "quadric-intersection", "polynomial" or "reference"; precision "f64" or "f32".

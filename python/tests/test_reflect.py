@@ -232,3 +232,13 @@ def test_a_wider_point_after_the_first_thousand_widens_every_row_in_place():
             got = out[key][rows]
             np.testing.assert_array_equal(got[:, :c], np.broadcast_to(single[key][0, :c], got[:, :c].shape))
         assert np.isnan(out["R"][rows][:, c:]).all() and (out["status"][rows][:, c:] == -1).all()
+
+
+def test_an_eye_that_broadcasts_is_one_eye_per_point():
+    m = catoptric.Mirror.sphere(1.0)
+    pts = seeded_points(8, 12).reshape(2, 4, 3)
+    eyes = np.array([[[0.0, 0.0, 3.0]], [[0.5, 0.2, 2.5]]])  # (2, 1, 3)
+    out = catoptric.reflect(pts, eyes, m)
+    for i in range(2):
+        one = catoptric.reflect(np.ascontiguousarray(pts[i]), eyes[i, 0], m)
+        np.testing.assert_array_equal(out["R"][i][:, : one["R"].shape[1]], one["R"])
