@@ -253,6 +253,26 @@ pub fn render_footprint(scene: &Scene, forward: bool, rgb_only: bool, gpu: bool)
     f
 }
 
+/// What `report` (`cost` = [`PixelCost::Report`]) or `sweep` ([`PixelCost::Sweep`]) holds: its
+/// frames, its own share ([`HARNESS_BYTES`]) and the largest forward renderer of
+/// `tessellations`.
+pub fn harness_footprint<'s>(
+    scene: &Scene,
+    cost: PixelCost,
+    tessellations: impl IntoIterator<Item = &'s Scene>,
+) -> Footprint {
+    Footprint {
+        fixed_bytes: HARNESS_BYTES,
+        ..scene_footprint(
+            scene,
+            scene_pixels(scene),
+            cost,
+            tessellations,
+            FORWARD_BYTES_PER_VERTEX,
+        )
+    }
+}
+
 /// What the scene's images hold (bytes): each distinct texture's planes, 12 bytes a texel and
 /// their padding (loaded once, shared by both renderers).
 pub fn texture_bytes(scene: &Scene) -> u64 {

@@ -24,6 +24,11 @@ const SOLVERS: [Solver; 4] = [
     Solver::Reference,
 ];
 
+/// A library error as Python's `ValueError`, with its message.
+pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
 pub(crate) fn options(solver: &str, precision: &str) -> PyResult<Options> {
     let s = SOLVERS.iter().find(|s| s.name() == solver).ok_or_else(|| {
         let names: Vec<&str> = SOLVERS.iter().map(|s| s.name()).collect();

@@ -2,6 +2,7 @@
 //! `project`'s raw quadric, with the same parameters, the same checks and the same pose rule
 //! (the mirror frame's origin at `position`, its z axis along `axis`).
 
+use crate::value_error;
 use catoptric_core::{Extent, Face, Mirror, Quadric, Sheet};
 use glam::{DAffine3, DQuat, DVec3};
 use pyo3::exceptions::PyValueError;
@@ -12,10 +13,6 @@ use pyo3::prelude::*;
 #[pyclass(frozen, name = "Mirror", module = "catoptric", skip_from_py_object)]
 pub struct PyMirror {
     pub inner: Mirror,
-}
-
-fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
 }
 
 fn face_of(face: &str) -> PyResult<Face> {
@@ -90,16 +87,10 @@ impl PyMirror {
         axis: [f64; 3],
     ) -> PyResult<Self> {
         let q = Quadric::new(a, b, c);
-        let (z0, z1) = match z_range {
-            Some(r) => r,
-            None => match q.real_z_intervals().as_slice() {
-                [(lo, hi)] if lo.is_finite() && hi.is_finite() => (*lo, *hi),
-                _ => {
-                    return Err(PyValueError::new_err(format!(
-                        "the quadric ({a}, {b}, {c}) is unbounded: give z_range=(z_min, z_max)"
-                    )))
-                }
-            },
+        let Some((z0, z1)) = z_range.or(q.bounded_z_range()) else {
+            return Err(PyValueError::new_err(format!(
+                "the quadric ({a}, {b}, {c}) is unbounded: give z_range=(z_min, z_max)"
+            )));
         };
         let extent = Extent {
             z_min: z0,

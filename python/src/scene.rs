@@ -5,6 +5,7 @@
 
 use crate::camera::PyCamera;
 use crate::mirror::PyMirror;
+use crate::value_error;
 use catoptric::compare::compare_frames;
 use catoptric::forward::{ForwardError, ForwardParams, ForwardRenderer, Occlusion};
 use catoptric::frame::{Frame, Outputs};
@@ -23,10 +24,6 @@ use std::sync::Arc;
 pub struct PyScene {
     inner: Arc<Scene>,
     path: String,
-}
-
-fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
 }
 
 /// The forward renderer's options from their names (those of `catoptric render`).

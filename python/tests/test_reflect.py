@@ -5,6 +5,7 @@ import csv
 import os
 import subprocess
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -121,19 +122,21 @@ def test_shapes_broadcast_and_options():
     np.testing.assert_array_equal(nearest["R"][..., 0, :], out["R"][..., 0, :])
 
 
-def differences(points, eye, mirror, i, h):
-    """Central differences of R of point i by P and by c (one solution, same branch)."""
-    cols_p, cols_e = [], []
+def jacobian(f, x, h):
+    """Central differences of f (an array) by each coordinate of the 3-vector x: columns j."""
+    cols = []
     for j in range(3):
         d = np.zeros(3)
         d[j] = h
-        rp = catoptric.reflect(points[i : i + 1] + d, eye, mirror)["R"][0, 0]
-        rm = catoptric.reflect(points[i : i + 1] - d, eye, mirror)["R"][0, 0]
-        cols_p.append((rp - rm) / (2 * h))
-        rp = catoptric.reflect(points[i : i + 1], eye + d, mirror)["R"][0, 0]
-        rm = catoptric.reflect(points[i : i + 1], eye - d, mirror)["R"][0, 0]
-        cols_e.append((rp - rm) / (2 * h))
-    return np.array(cols_p).T, np.array(cols_e).T
+        cols.append((f(x + d) - f(x - d)) / (2 * h))
+    return np.array(cols).T
+
+
+def differences(points, eye, mirror, i, h):
+    """Central differences of R of point i by P and by c (one solution, same branch)."""
+    by_p = jacobian(lambda p: catoptric.reflect(p[None, :], eye, mirror)["R"][0, 0], points[i], h)
+    by_e = jacobian(lambda e: catoptric.reflect(points[i : i + 1], e, mirror)["R"][0, 0], eye, h)
+    return by_p, by_e
 
 
 def test_gradients_match_differences_of_reflect_on_a_posed_mirror():
@@ -164,19 +167,28 @@ def test_gradients_leave_the_answers_unchanged():
 
 
 def test_the_gil_is_released_while_solving():
+    """A Python thread keeps running while another thread's reflect solves: with the GIL held
+    through the solve it could not run at all between the call's start and its end."""
     m = catoptric.Mirror.sphere(1.0)
-    pts, eye = seeded_points(20000, 9), np.array([0.0, 0.0, 3.0])
-    results = {}
+    pts, eye = seeded_points(100000, 9), np.array([0.0, 0.0, 3.0])
+    span, results = {}, {}
 
-    def run(key):
-        results[key] = catoptric.reflect(pts, eye, m, solver="polynomial", threads=1)["R"]
+    def run():
+        t0 = time.perf_counter()
+        results["R"] = catoptric.reflect(pts, eye, m, solver="polynomial", threads=1)["R"]
+        span["call"] = (t0, time.perf_counter())
 
-    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    np.testing.assert_array_equal(results[0], results[1])
+    worker = threading.Thread(target=run)
+    ticks = []
+    worker.start()
+    while worker.is_alive():
+        ticks.append(time.perf_counter())
+    worker.join()
+    t0, t1 = span["call"]
+    margin = 0.1 * (t1 - t0)
+    inside = sum(t0 + margin < t < t1 - margin for t in ticks)
+    assert inside > 1000, f"the main thread ran {inside} times inside the {1e3 * (t1 - t0):.0f} ms call"
+    np.testing.assert_array_equal(results["R"], catoptric.reflect(pts, eye, m, solver="polynomial")["R"])
 
 
 @pytest.mark.parametrize(

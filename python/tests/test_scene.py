@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import catoptric
-from test_reflect import ROOT, cli_binary, seeded_points
+from test_reflect import ROOT, cli_binary, jacobian, seeded_points
 
 OpenEXR = pytest.importorskip("OpenEXR", reason="pip install OpenEXR: the EXR comparison did not run")
 
@@ -72,14 +72,7 @@ def test_project_to_image_is_the_renderers_projection_with_its_jacobian():
             assert out["pixels"][i, k].tolist() == pytest.approx([px, py], abs=1e-9)
         if out["count"][i] != 1 or out["predicted_error"][i, 0] > 1e-13:
             continue
-        cols = []
-        for j in range(3):
-            d = np.zeros(3)
-            d[j] = h
-            plus = catoptric.project_to_image(points[i : i + 1] + d, cam, mirror)["pixels"][0, 0]
-            minus = catoptric.project_to_image(points[i : i + 1] - d, cam, mirror)["pixels"][0, 0]
-            cols.append((plus - minus) / (2 * h))
-        fd = np.array(cols).T
+        fd = jacobian(lambda p: catoptric.project_to_image(p[None, :], cam, mirror)["pixels"][0, 0], points[i], h)
         exact = out["dpixels_dP"][i, 0]
         assert np.linalg.norm(exact - fd) <= 1e-5 * np.linalg.norm(exact)
     w, hgt = cam.resolution

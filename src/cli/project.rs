@@ -10,17 +10,13 @@ use glam::DVec3;
 pub fn project(a: ProjectArgs) -> CmdResult {
     let input = CliError::Input;
     let q = Quadric::new(a.quadric[0], a.quadric[1], a.quadric[2]);
-    let [z_min, z_max] = match a.z_range {
+    let [z_min, z_max] = match a.z_range.or(q.bounded_z_range().map(|(lo, hi)| [lo, hi])) {
         Some(r) => r,
         None => {
-            let iv = q.real_z_intervals();
-            match iv.as_slice() {
-                [(lo, hi)] if lo.is_finite() && hi.is_finite() => [*lo, *hi],
-                _ => return Err(input(anyhow::anyhow!(
-                    "--quadric {},{},{} is unbounded: give the mirror's extent with --z-range ZMIN,ZMAX",
-                    q.a, q.b, q.c
-                ))),
-            }
+            return Err(input(anyhow::anyhow!(
+            "--quadric {},{},{} is unbounded: give the mirror's extent with --z-range ZMIN,ZMAX",
+            q.a, q.b, q.c
+        )))
         }
     };
     let face = face_of(a.face);

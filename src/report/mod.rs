@@ -407,22 +407,12 @@ pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprin
     f
 }
 
-/// The report's frames and its own share ([`crate::limits::HARNESS_BYTES`]) with the largest
-/// forward renderer of `tessellations`.
+/// The report's frames and its own share with the largest forward renderer of `tessellations`.
 fn held<'s>(
     scene: &Scene,
     tessellations: impl IntoIterator<Item = &'s Scene>,
 ) -> crate::limits::Footprint {
-    crate::limits::Footprint {
-        fixed_bytes: crate::limits::HARNESS_BYTES,
-        ..crate::limits::scene_footprint(
-            scene,
-            crate::limits::scene_pixels(scene),
-            crate::limits::PixelCost::Report,
-            tessellations,
-            crate::limits::FORWARD_BYTES_PER_VERTEX,
-        )
-    }
+    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Report, tessellations)
 }
 
 /// Runs the report and writes it into `opts.out_dir` (see the module docs); returns the report

@@ -249,16 +249,7 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
             std::iter::once(s).chain(errors)
         })
         .collect();
-    crate::limits::Footprint {
-        fixed_bytes: crate::limits::HARNESS_BYTES,
-        ..crate::limits::scene_footprint(
-            scene,
-            crate::limits::scene_pixels(scene),
-            crate::limits::PixelCost::Sweep,
-            &levels,
-            crate::limits::FORWARD_BYTES_PER_VERTEX,
-        )
-    }
+    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Sweep, &levels)
 }
 
 /// The occlusion mode's name in the CSV.

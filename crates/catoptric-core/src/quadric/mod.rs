@@ -135,6 +135,16 @@ impl Quadric {
         }
     }
 
+    /// The one bounded interval of [`Quadric::real_z_intervals`] (a sphere's or an ellipsoid's
+    /// whole height), or `None` where the surface's real heights are unbounded or in two pieces:
+    /// the z range a mirror defaults to when none is given.
+    pub fn bounded_z_range(&self) -> Option<(f64, f64)> {
+        match self.real_z_intervals().as_slice() {
+            [(lo, hi)] if lo.is_finite() && hi.is_finite() => Some((*lo, *hi)),
+            _ => None,
+        }
+    }
+
     /// The closed interval of heights where the surface has real points, `ρ²(z) ≥ 0`, as a list of
     /// at most two intervals (a two-sheet hyperboloid has two unbounded ones). Infinite ends are
     /// `±∞`.
