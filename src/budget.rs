@@ -48,6 +48,24 @@ pub fn resident_bytes() -> Option<u64> {
     }
 }
 
+/// The process's peak resident memory so far (bytes; Linux: `/proc/self/status`'s `VmHWM`,
+/// the high-water mark of this program's own address space, which unlike `getrusage`'s
+/// `ru_maxrss` does not carry the peak of a parent that forked and executed it); `None`
+/// elsewhere.
+pub fn peak_resident_bytes() -> Option<u64> {
+    #[cfg(target_os = "linux")]
+    {
+        let status = std::fs::read_to_string("/proc/self/status").ok()?;
+        let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kib.saturating_mul(1024))
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        None
+    }
+}
+
 /// Notes that loading the GPU driver (its libraries, an instance, a device) grew the resident
 /// memory by `bytes`; the estimates count every such growth from then on.
 pub fn note_driver(bytes: u64) {

@@ -6,32 +6,42 @@
 //! The estimate is linear in what a command holds:
 //!
 //! ```text
-//! bytes ≈ BASE + driver + pixels · b_pixel(command) + virtual vertices · b_vertex
-//!              + scene triangles · b_triangle + points · b_point(command) + image bytes
+//! bytes ≈ BASE + driver + pixels · b_pixel(command) + mesh vertices · b_vertex
+//!              + 2 · mesh triangles · b_drawn + refined vertices · b_refine
+//!              + traced scene triangles · b_triangle + points · b_point(command) + image bytes
 //! ```
 //!
 //! plus what a command holds whatever the sizes ([`FORWARD_FIXED_BYTES`] for the forward
-//! renderer, [`HARNESS_BYTES`] for `report` and `sweep`). `driver` is what loading the GPU
-//! driver left resident, measured when it was loaded ([`crate::budget::noting_driver`]; 0
-//! until a command probes for a GPU, and where the system does not tell the resident size):
-//! about 46 MiB for Mesa's lavapipe.
+//! renderer, [`HARNESS_BYTES`] for `report` and `sweep`). A forward mesh's triangles are each
+//! drawn at most twice, directly and in the mirror (a mesh seen whole does both). The mesh is
+//! the distance rule's lattice, counted from the plan; under the error rule it is measured by
+//! refining the coarse lattice for the first, middle and last frames the command renders
+//! ([`crate::tessellate::mesh_size`]), since no formula of the scene's numbers says how many
+//! vertices a view needs. `driver` is what loading the GPU driver left resident, measured when
+//! it was loaded ([`crate::budget::noting_driver`]; 0 until a command probes for a GPU, and
+//! where the system does not tell the resident size): about 48 MiB for Mesa's lavapipe.
 //!
-//! Each coefficient is the peak resident size per item measured on the toy room and a 1 M
-//! triangle OBJ (release build, `/usr/bin/time -f %M`; `docs/measurements.md`), rounded up by
-//! 10–30 %, so that a run the budget admits stays under it.
+//! Each coefficient is the peak resident size per item measured on the shipped scenes (release
+//! build, the system allocator, `/usr/bin/time -f %M`; heap profiles for the per-item split;
+//! `docs/measurements.md`), rounded up, so that a run the budget admits stays under it and the
+//! estimate stays within twice what is held.
 
-pub use crate::budget::{budget, driver_bytes, set_budget, size, DEFAULT_BUDGET};
+pub use crate::budget::{
+    budget, driver_bytes, peak_resident_bytes, set_budget, size, DEFAULT_BUDGET,
+};
 use crate::scene::Scene;
-use crate::tessellate::{reference_triangle_estimate, vertex_estimate};
+use crate::tessellate::{reference_triangle_estimate, sampled_frames, MeshSize};
 
-/// Bytes every command holds beside its per-item state: the binary, thread stacks, allocator
-/// arenas, a small scene.
-pub const BASE: u64 = 48 << 20;
+/// Bytes every command holds beside its per-item state: the binary, the libraries, thread
+/// stacks, allocator arenas, a small scene (measured: 13.4 MiB for a reference render of a
+/// 12-triangle scene at 160 × 120).
+pub const BASE: u64 = 12 << 20;
 
 /// What a command holds per pixel (bytes): frame buffers, visibility and mirror buffers, the
-/// encoders' copies while writing. Measured peaks: forward 135, reference 122 (`render`), 260
-/// (`sweep`, a reference frame beside each configuration's), 728 (`report`, which keeps the
-/// reference at several sample counts, the CPVV frames and the comparison maps).
+/// encoders' copies while writing. Measured slopes (toy room, 320 × 240 to 1280 × 960): forward
+/// 133–136, reference 121 (`render`); 260 (`sweep`, a reference frame beside each
+/// configuration's); 728 (`report`, which keeps the reference at several sample counts, the
+/// CPVV frames and the comparison maps).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PixelCost {
     /// `render`, `bench forward`, `bench reference`, `check`: one frame at a time.
@@ -42,16 +52,44 @@ pub enum PixelCost {
     Report = 900,
 }
 
-/// Bytes the forward renderer holds per virtual vertex for a frame of every output (mesh,
-/// solutions on the mirror and past its rim, world positions, raster vertices of every branch,
-/// triangle setups). Measured: 1 060 on the toy room (`render`), about 1 085 in the ancient
-/// corridor's report, 920 on one 820 k-vertex quad seen whole, directly and in the mirror.
-pub const FORWARD_BYTES_PER_VERTEX: u64 = 1200;
+/// What a virtual mesh costs (bytes): per vertex, and per drawing of one of its triangles
+/// (each is drawn at most twice: directly and in the mirror).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshCost {
+    pub per_vertex: u64,
+    pub per_drawn_triangle: u64,
+}
+
+/// The forward renderer's mesh for a frame of every output. Per vertex: the mesh, its solutions
+/// on the mirror and past its rim, world positions and normals, the projection schedule; per
+/// drawing of a triangle: its raster vertices, clipped pieces and set-up. Measured on the torus
+/// mesh at level 8, which draws all of its 262 187 lattice triangles directly and in the mirror
+/// (heap profile: set-ups 172 B a drawing, reflected and direct geometry 150 B; mesh and
+/// renderer 465 B a vertex; `docs/measurements.md`).
+pub const FORWARD: MeshCost = MeshCost {
+    per_vertex: 500,
+    per_drawn_triangle: 360,
+};
 
 /// The same for the real-time RGB pass (`--outputs rgb`, `bench forward`), whose f32 shading
-/// prepares every drawn triangle once more. Measured on the 820 k-vertex quad: 1 230
-/// (`render --outputs rgb`), 1 450 (`bench forward`).
-pub const FORWARD_RGB_BYTES_PER_VERTEX: u64 = 1600;
+/// prepares every drawn triangle once more: measured 300 B more a drawing on the torus.
+pub const FORWARD_RGB: MeshCost = MeshCost {
+    per_vertex: 500,
+    per_drawn_triangle: 680,
+};
+
+/// The virtual mesh alone, none of it drawn (`check`, `export`; measured 95 B a vertex).
+pub const MESH_ONLY: MeshCost = MeshCost {
+    per_vertex: 128,
+    per_drawn_triangle: 0,
+};
+
+/// What the error rule's refinement holds per vertex of the refined mesh beside the
+/// renderer's own (bytes): its triangles, edge table and tests, and their growth while a pass
+/// splits. Measured: about 4 000 on the torus mesh from base level 8 (132 000 vertices, most of
+/// them the lattice's: 766 MiB resident against 234 MiB for the same mesh under the distance
+/// rule), 2 000–3 000 on a concave mirror's folds (`hard/concave_multi`, 38 872 vertices).
+pub const REFINE_BYTES_PER_VERTEX: u64 = 4500;
 
 /// What the GPU path adds per pixel (`--device gpu`): the visibility targets (triangle, depth
 /// out, depth test: 12 B, in host memory under a software driver), their read-back buffers
@@ -64,23 +102,17 @@ pub const GPU_BYTES_PER_PIXEL: u64 = 64;
 pub const GPU_BYTES_PER_VERTEX: u64 = 256;
 
 /// What the forward renderer holds whatever the frame's size (bytes): its stages' buffers and
-/// the allocator's pages for them, 4–28 MiB above the rest of the estimate on the shipped scenes
-/// at 320 × 240 (2026-12-25, `docs/measurements.md`); at 1628 × 1221 the frame's pixels cost
-/// about 140 bytes each.
-pub const FORWARD_FIXED_BYTES: u64 = 32 << 20;
+/// the allocator's pages for them.
+pub const FORWARD_FIXED_BYTES: u64 = 10 << 20;
 
 /// What `report` and `sweep` hold beside their frames and meshes (bytes): the reference
 /// renderer kept beside the forward one, the comparison's and the plots' buffers, the
-/// allocator's pages between configurations. Measured on the shipped scenes (2026-12-25,
-/// `docs/measurements.md`): the sweeps' peaks were 18–74 MiB above the rest of the estimate.
-pub const HARNESS_BYTES: u64 = 80 << 20;
+/// allocator's pages between configurations (`docs/measurements.md`).
+pub const HARNESS_BYTES: u64 = 40 << 20;
 
-/// Bytes the virtual mesh alone holds per vertex (`check`; measured 95).
-pub const MESH_BYTES_PER_VERTEX: u64 = 128;
-
-/// Bytes per scene triangle: the loaded mesh, the reference's triangles and BVH (measured 720
-/// for a 1 M triangle OBJ traced by the reference).
-pub const BYTES_PER_SCENE_TRIANGLE: u64 = 800;
+/// Bytes per scene triangle that is traced: the loaded mesh, the triangles and their BVH
+/// (measured 540 on the shipped scenes; the forward renderer holds them only for shadows).
+pub const BYTES_PER_SCENE_TRIANGLE: u64 = 700;
 
 /// Bytes per point of `bench solvers` (points, answers; measured 116).
 pub const SOLVER_BENCH_BYTES_PER_POINT: u64 = 128;
@@ -98,6 +130,13 @@ pub struct Footprint {
     /// Virtual vertices of the largest mesh and what each costs (bytes).
     pub vertices: u64,
     pub bytes_per_vertex: u64,
+    /// Triangles of the largest forward mesh, each drawn at most twice (directly and in the
+    /// mirror), and what each drawing costs (bytes).
+    pub triangles: u64,
+    pub bytes_per_drawn_triangle: u64,
+    /// Vertices of the error rule's refined mesh, each carrying the refinement's state as well
+    /// ([`REFINE_BYTES_PER_VERTEX`]); 0 under the distance rule.
+    pub refined_vertices: u64,
     /// Triangles of the scene as the reference traces them.
     pub scene_triangles: u64,
     /// Points (benchmark points) and what each costs (bytes).
@@ -118,6 +157,8 @@ impl Footprint {
         [
             (self.pixels, self.bytes_per_pixel),
             (self.vertices, self.bytes_per_vertex),
+            (self.triangles, 2 * self.bytes_per_drawn_triangle),
+            (self.refined_vertices, REFINE_BYTES_PER_VERTEX),
             (self.scene_triangles, BYTES_PER_SCENE_TRIANGLE),
             (self.points, self.bytes_per_point),
             (self.csv_bytes, PROJECT_BYTES_PER_CSV_BYTE),
@@ -136,7 +177,10 @@ impl Footprint {
         let need = self.bytes();
         let budget = budget();
         if std::env::var_os("CATOPTRIC_PRINT_ESTIMATE").is_some() {
-            eprintln!("catoptric: {what}: estimated peak {need} bytes ({self:?})");
+            eprintln!(
+                "catoptric: {what}: estimated peak {need} bytes ({self:?}, driver_bytes: {})",
+                driver_bytes()
+            );
         }
         if need <= budget {
             return Ok(());
@@ -154,6 +198,18 @@ impl Footprint {
                 self.bytes_per_vertex,
                 "virtual vertices",
                 "the tessellation",
+            ),
+            (
+                self.triangles,
+                2 * self.bytes_per_drawn_triangle,
+                "virtual triangles",
+                "the tessellation",
+            ),
+            (
+                self.refined_vertices,
+                REFINE_BYTES_PER_VERTEX,
+                "refined vertices",
+                "the tessellation or the error rule's target (a larger target_px)",
             ),
             (
                 self.scene_triangles,
@@ -200,52 +256,88 @@ impl Footprint {
     }
 }
 
-/// What rendering `scene` at `pixels` holds: the frames (`cost` per pixel), the virtual mesh of
-/// each tessellation in `tessellations` (the largest counts, `bytes_per_vertex` each: one of
-/// the constants above), the scene's triangles and its images.
-pub fn scene_footprint<'s>(
+/// What rendering `scene` at `pixels` holds: the frames (`cost` per pixel), the costliest of
+/// the forward meshes `meshes` (at `mesh_cost`; under the error rule with the refinement's
+/// state), the particles' squares, the scene's triangles where they are traced (`traced`) and
+/// its images.
+pub fn scene_footprint(
     scene: &Scene,
     pixels: u64,
     cost: PixelCost,
-    tessellations: impl IntoIterator<Item = &'s Scene>,
-    bytes_per_vertex: u64,
+    meshes: impl IntoIterator<Item = MeshSize>,
+    (mesh_cost, traced): (MeshCost, bool),
 ) -> Footprint {
-    // The particles' camera-facing squares: four vertices each in the forward renderer.
+    // One renderer at a time: the mesh that costs most.
+    let refine = |m: &MeshSize| if m.refined { m.vertices } else { 0 };
+    let bytes = |m: &MeshSize| {
+        [
+            (m.vertices, mesh_cost.per_vertex),
+            (m.triangles, 2 * mesh_cost.per_drawn_triangle),
+            (refine(m), REFINE_BYTES_PER_VERTEX),
+        ]
+        .iter()
+        .fold(0u64, |s, &(n, b)| s.saturating_add(n.saturating_mul(b)))
+    };
+    let largest = meshes.into_iter().max_by_key(bytes).unwrap_or_default();
+    let (vertices, triangles, refined) = (largest.vertices, largest.triangles, refine(&largest));
+    // The particles' camera-facing squares: four vertices and two triangles each.
     let particles = scene.emitter.as_ref().map_or(0, |e| e.max_alive());
-    let vertices = tessellations
-        .into_iter()
-        .map(vertex_estimate)
-        .max()
-        .unwrap_or(0)
-        .saturating_add(particles.saturating_mul(4));
     Footprint {
         pixels,
         bytes_per_pixel: cost as u64,
-        vertices,
-        bytes_per_vertex,
-        scene_triangles: reference_triangle_estimate(scene),
+        vertices: vertices.saturating_add(particles.saturating_mul(4)),
+        bytes_per_vertex: mesh_cost.per_vertex,
+        triangles: triangles.saturating_add(particles.saturating_mul(2)),
+        bytes_per_drawn_triangle: mesh_cost.per_drawn_triangle,
+        refined_vertices: refined,
+        scene_triangles: match traced {
+            true => reference_triangle_estimate(scene),
+            false => 0,
+        },
         texture_bytes: texture_bytes(scene),
         ..Default::default()
     }
 }
 
-/// What `catoptric render` (and the Python `Scene.render`) holds for one method: the forward
-/// renderer's frames, mesh and fixed share, with its GPU buffers when `gpu` (`rgb_only`: an
-/// RGB-only frame); or the ray tracer's frames and scene.
-pub fn render_footprint(scene: &Scene, forward: bool, rgb_only: bool, gpu: bool) -> Footprint {
+/// The forward mesh of `scene` while frames `frames` of its path are rendered (in order from
+/// the first; [`crate::tessellate::mesh_size`]), its trial refinements held to the vertices
+/// the budget could hold.
+pub fn mesh_size(scene: &Scene, frames: std::ops::Range<u32>) -> MeshSize {
+    let per_vertex = FORWARD.per_vertex + REFINE_BYTES_PER_VERTEX + 4 * FORWARD.per_drawn_triangle;
+    crate::tessellate::mesh_size(scene, &sampled_frames(frames), budget() / per_vertex)
+}
+
+/// What `catoptric render` (and the Python `Scene.render`) holds for one method rendering
+/// `frames` (from the first): the forward renderer's frames, mesh, fixed share and shadow
+/// rays' scene, with its GPU buffers when `gpu` (`rgb_only`: an RGB-only frame); or the ray
+/// tracer's frames and scene.
+pub fn render_footprint(
+    scene: &Scene,
+    frames: std::ops::Range<u32>,
+    forward: bool,
+    rgb_only: bool,
+    gpu: bool,
+) -> Footprint {
+    if !forward {
+        return scene_footprint(
+            scene,
+            scene_pixels(scene),
+            PixelCost::Frame,
+            [],
+            (MESH_ONLY, true),
+        );
+    }
     let mut f = scene_footprint(
         scene,
         scene_pixels(scene),
         PixelCost::Frame,
-        forward.then_some(scene),
-        match rgb_only {
-            true => FORWARD_RGB_BYTES_PER_VERTEX,
-            false => FORWARD_BYTES_PER_VERTEX,
-        },
+        [mesh_size(scene, frames)],
+        (
+            if rgb_only { FORWARD_RGB } else { FORWARD },
+            scene.effects().shadows,
+        ),
     );
-    if forward {
-        f.fixed_bytes = FORWARD_FIXED_BYTES;
-    }
+    f.fixed_bytes = FORWARD_FIXED_BYTES;
     if gpu {
         f.bytes_per_pixel += GPU_BYTES_PER_PIXEL;
         f.bytes_per_vertex += GPU_BYTES_PER_VERTEX;
@@ -254,22 +346,16 @@ pub fn render_footprint(scene: &Scene, forward: bool, rgb_only: bool, gpu: bool)
 }
 
 /// What `report` (`cost` = [`PixelCost::Report`]) or `sweep` ([`PixelCost::Sweep`]) holds: its
-/// frames, its own share ([`HARNESS_BYTES`]) and the largest forward renderer of
-/// `tessellations`.
-pub fn harness_footprint<'s>(
+/// frames, its own share ([`HARNESS_BYTES`]), the reference's scene and the largest forward
+/// renderer of `meshes`.
+pub fn harness_footprint(
     scene: &Scene,
     cost: PixelCost,
-    tessellations: impl IntoIterator<Item = &'s Scene>,
+    meshes: impl IntoIterator<Item = MeshSize>,
 ) -> Footprint {
     Footprint {
         fixed_bytes: HARNESS_BYTES,
-        ..scene_footprint(
-            scene,
-            scene_pixels(scene),
-            cost,
-            tessellations,
-            FORWARD_BYTES_PER_VERTEX,
-        )
+        ..scene_footprint(scene, scene_pixels(scene), cost, meshes, (FORWARD, true))
     }
 }
 
@@ -333,7 +419,7 @@ mod tests {
             pixels: u64::MAX,
             bytes_per_pixel: PixelCost::Frame as u64,
             vertices: 10,
-            bytes_per_vertex: FORWARD_BYTES_PER_VERTEX,
+            bytes_per_vertex: FORWARD.per_vertex,
             ..Default::default()
         };
         assert_eq!(f.bytes(), u64::MAX);
@@ -349,7 +435,32 @@ mod tests {
         // The GPU driver's share, which another test may load meanwhile.
         let (d0, b, d1) = (driver_bytes(), small.bytes(), driver_bytes());
         assert!([d0, d1].contains(&(b - BASE - 320 * 240 * 900)), "{b}");
-        assert_eq!(size(BASE + 320 * 240 * 900), "114 MiB");
+        assert_eq!(size(BASE + 320 * 240 * 900), "78 MiB");
         assert_eq!(size(3 << 29), "1.50 GiB");
+    }
+
+    #[test]
+    fn a_mesh_counts_its_vertices_two_drawings_a_triangle_and_its_refinement() {
+        let f = Footprint {
+            vertices: 10,
+            bytes_per_vertex: FORWARD.per_vertex,
+            triangles: 20,
+            bytes_per_drawn_triangle: FORWARD.per_drawn_triangle,
+            refined_vertices: 10,
+            ..Default::default()
+        };
+        let (d0, b, d1) = (driver_bytes(), f.bytes(), driver_bytes());
+        let mesh = 10 * 500 + 2 * 20 * 360 + 10 * REFINE_BYTES_PER_VERTEX;
+        assert!([d0, d1].contains(&(b - BASE - mesh)), "{b}");
+        let refined = Footprint {
+            refined_vertices: 1 << 20,
+            ..f
+        };
+        let e = refined.check("render r.toml").unwrap_err().to_string();
+        assert!(e.contains("(1048576 refined vertices, "), "{e}");
+        assert!(
+            e.contains("lower the tessellation or the error rule's target"),
+            "{e}"
+        );
     }
 }

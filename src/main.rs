@@ -7,14 +7,6 @@ use cli::args::Command;
 use cli::CliError;
 use std::process::ExitCode;
 
-/// mimalloc keeps the frame's short-lived buffers (the error rule's tests, the reflected
-/// geometry) in its own pages instead of mapping and unmapping them each frame as glibc's
-/// allocator does for blocks above its mmap threshold: page faults were 8 % of a path render's
-/// samples, and the error rule's refinement about halved without them (docs/measurements.md,
-/// 2026-12-25).
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 #[derive(Parser)]
 #[command(
     name = "catoptric",
@@ -119,6 +111,12 @@ fn main() -> ExitCode {
                 },
         } => cli::bench_reference_cmd(&scenes, width, height, repeats, json),
     };
+    // Beside the estimates it printed: what the run held at its peak.
+    if std::env::var_os("CATOPTRIC_PRINT_ESTIMATE").is_some() {
+        if let Some(peak) = catoptric::limits::peak_resident_bytes() {
+            eprintln!("catoptric: peak resident {peak} bytes");
+        }
+    }
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(CliError::Input(e)) => {

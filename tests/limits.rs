@@ -406,8 +406,13 @@ enum End {
 /// Runs the binary with `args` in `dir` under the address-space limit: how it ended, its peak
 /// resident memory (KiB, from `wait4`'s resource usage) and its stderr.
 // The child is reaped by `wait4` (which also gives its resource usage), not by `Child::wait`.
-#[allow(clippy::zombie_processes)]
 fn limited(args: &[String], dir: &Path) -> (End, u64, String) {
+    limited_with(args, dir, &[])
+}
+
+/// [`limited`] with the environment variables `env` set for the run.
+#[allow(clippy::zombie_processes)]
+fn limited_with(args: &[String], dir: &Path, env: &[(&str, &str)]) -> (End, u64, String) {
     let mut child = Command::new("sh")
         .arg("-c")
         .arg(format!(
@@ -416,6 +421,7 @@ fn limited(args: &[String], dir: &Path) -> (End, u64, String) {
         .arg(env!("CARGO_BIN_EXE_catoptric"))
         .args(args)
         .current_dir(dir)
+        .envs(env.iter().copied())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -460,7 +466,6 @@ fn limited(args: &[String], dir: &Path) -> (End, u64, String) {
 /// estimate would add.
 #[test]
 fn the_largest_admitted_render_fits_under_the_limit() {
-    use catoptric::limits::PixelCost;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("scenes/toy_room.toml")).unwrap();
     let mut scene =
@@ -468,21 +473,9 @@ fn the_largest_admitted_render_fits_under_the_limit() {
     let dir = tempfile::tempdir().unwrap();
     for (method, forward) in [("forward", true), ("reference", false)] {
         let admitted = |s: &catoptric::scene::Scene| {
-            catoptric::limits::Footprint {
-                fixed_bytes: match forward {
-                    true => catoptric::limits::FORWARD_FIXED_BYTES,
-                    false => 0,
-                },
-                ..catoptric::limits::scene_footprint(
-                    s,
-                    catoptric::limits::scene_pixels(s),
-                    PixelCost::Frame,
-                    forward.then_some(s),
-                    catoptric::limits::FORWARD_BYTES_PER_VERTEX,
-                )
-            }
-            .check("render")
-            .is_ok()
+            catoptric::limits::render_footprint(s, 0..1, forward, false, false)
+                .check("render")
+                .is_ok()
         };
         let mut k = 80;
         loop {
@@ -541,6 +534,121 @@ fn the_largest_admitted_render_fits_under_the_limit() {
             }
         }
     }
+}
+
+/// The memory estimate holds what a run holds, and not more than twice that: `render` on the
+/// CPU of the scenes where it once missed — the error rule on the toy room (it counted the
+/// refinement cap as reached: 3× the peak), on a concave mirror's folds (`hard/concave_multi`,
+/// where the refinement's own state is most of the peak: 0.66×) and on particles; the distance
+/// rule on the torus mesh, which draws all of its lattice triangles directly and in the mirror
+/// (0.8×). The estimate and the peak as the binary prints them (`CATOPTRIC_PRINT_ESTIMATE`;
+/// the peak is `VmHWM`: `wait4`'s `ru_maxrss` would carry this test process's own peak into
+/// the child it executes).
+#[test]
+fn the_estimate_is_at_least_the_peak_and_at_most_twice_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut failures = Vec::new();
+    for (scene, rule, frames) in [
+        ("scenes/toy_room.toml", "error", "0..3"),
+        ("scenes/hard/concave_multi.toml", "error", "0..1"),
+        ("scenes/particles.toml", "error", "0..3"),
+        ("scenes/hard/torus_over_paraboloid.toml", "distance", "0..2"),
+        ("scenes/ancient_corridor.toml", "distance", "0..2"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let args: Vec<String> = [
+            "render",
+            root.join(scene).to_str().unwrap(),
+            "--rule",
+            rule,
+            "--frames",
+            frames,
+            "--device",
+            "cpu",
+            "--out",
+            "o",
+        ]
+        .map(String::from)
+        .to_vec();
+        let (end, _, stderr) =
+            limited_with(&args, dir.path(), &[("CATOPTRIC_PRINT_ESTIMATE", "1")]);
+        assert_eq!(end, End::Exit(0), "{scene}: {stderr}");
+        let printed = |what: &str| -> u64 {
+            stderr
+                .split(what)
+                .nth(1)
+                .and_then(|t| t.split(' ').next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("{scene}: no {what:?} printed: {stderr}"))
+        };
+        let ratio = printed("estimated peak ") as f64 / printed("peak resident ") as f64;
+        println!("{scene} --rule {rule}: estimate / peak = {ratio:.2}");
+        if !(1.0..=2.0).contains(&ratio) {
+            failures.push(format!("{scene} --rule {rule}: {ratio:.2}"));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "estimate / peak outside 1–2: {failures:?}"
+    );
+}
+
+/// Under the error rule the estimate's trial refinement counts the mesh the renderer makes:
+/// for one frame exactly its vertices (the toy room at 0.25 px from its base level, and from
+/// base 2), along a path at least every frame's; a trial that would pass what the budget holds
+/// stops and counts the refinement cap instead. The toy room under the error rule — the
+/// issue's reproduction, once refused at 2.74 GiB — reports under the default budget.
+#[test]
+fn the_error_rules_estimate_counts_the_mesh_the_renderer_makes() {
+    use catoptric::forward::{ForwardParams, ForwardRenderer};
+    use catoptric::tessellate::{mesh_bound, mesh_size};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let toy = catoptric::scene::Scene::load(&root.join("scenes/toy_room.toml")).unwrap();
+    for s in [
+        toy.with_error_rule(0.25),
+        toy.with_base_level(2).with_error_rule(0.25),
+    ] {
+        let mut r = ForwardRenderer::new(&s, ForwardParams::default()).unwrap();
+        let rendered: Vec<u64> = (0..4)
+            .map(|f| r.render(f).stats.forward().counters.vertices)
+            .collect();
+        assert_eq!(mesh_size(&s, &[0], u64::MAX).vertices, rendered[0]);
+        let along = mesh_size(&s, &[0, 1, 3], u64::MAX);
+        assert!(along.refined);
+        assert!(
+            rendered.iter().all(|&v| v <= along.vertices),
+            "{rendered:?} {along:?}"
+        );
+        assert!(along.vertices < mesh_bound(&s).vertices / 4, "{along:?}");
+        // A lattice the budget cannot hold, and a refinement it cannot hold.
+        let lattice = catoptric::tessellate::lattice_size(&s).vertices;
+        let past = mesh_size(&s, &[0], lattice - 1);
+        assert_eq!((past.vertices, past.refined), (lattice, true));
+        assert_eq!(mesh_size(&s, &[0], lattice + 10), mesh_bound(&s));
+    }
+    // One renderer at a time: the costlier mesh is held, with its refinement or without.
+    let (small, large) = (
+        mesh_size(&toy.with_error_rule(0.25), &[0], u64::MAX),
+        catoptric::tessellate::lattice_size(&toy.with_base_level(16)),
+    );
+    let held = |meshes: &[catoptric::tessellate::MeshSize]| {
+        catoptric::limits::scene_footprint(
+            &toy,
+            1,
+            catoptric::limits::PixelCost::Frame,
+            meshes.iter().copied(),
+            (catoptric::limits::FORWARD, false),
+        )
+    };
+    let f = held(&[small, large]);
+    assert_eq!((f.vertices, f.refined_vertices), (large.vertices, 0));
+    let f = held(&[small]);
+    assert_eq!(f.refined_vertices, small.vertices);
+    let mut opts = catoptric::report::ReportOptions::new("unused".into());
+    opts.targets = vec![0.25];
+    let f = catoptric::report::footprint(&toy.with_error_rule(0.25), &opts);
+    f.check("report").unwrap();
+    assert!(f.bytes() < 1 << 29, "{f:?}");
 }
 
 #[test]

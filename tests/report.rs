@@ -243,7 +243,7 @@ fn an_interrupted_sweep_resumes_to_exactly_the_uninterrupted_rows() {
 /// The sweep leaves out the levels the scene could not be tessellated or held at, and says so:
 /// the torus mesh (4 096 triangles, error rule from base 1) at the default levels keeps those
 /// whose mesh fits the vertex cap and the memory budget, each of them within both, and drops
-/// the rest (level 64 is 8 million vertices); the toy room keeps all of them.
+/// the rest (level 64 is 8 million vertices); the toy room keeps all but level 64.
 #[test]
 fn the_sweep_leaves_out_levels_over_the_vertex_cap_or_the_budget() {
     use catoptric::report::fitting_levels;
@@ -266,7 +266,9 @@ fn the_sweep_leaves_out_levels_over_the_vertex_cap_or_the_budget() {
     catoptric::report::footprint(&torus, &opts)
         .check("the torus report")
         .unwrap();
+    // The toy room's level 64 (529 179 vertices, 1 041 418 triangles) would hold more than the
+    // default budget if every triangle were drawn directly and in the mirror.
     let (kept, left_out) = fitting_levels(&toy_room(), &opts);
-    assert!(left_out.is_empty(), "{left_out:?}");
-    assert_eq!(kept.levels, opts.levels);
+    assert_eq!(left_out, [64]);
+    assert_eq!(kept.levels, [2, 4, 8, 16, 32]);
 }

@@ -148,9 +148,15 @@ impl PyScene {
                 "spp={spp}: must be between 1 and 4096"
             )));
         }
-        catoptric::limits::render_footprint(&me.inner, forward.is_some(), false, false)
-            .check(&format!("render {}", me.path))
-            .map_err(value_error)?;
+        catoptric::limits::render_footprint(
+            &me.inner,
+            0..frame.saturating_add(1),
+            forward.is_some(),
+            false,
+            false,
+        )
+        .check(&format!("render {}", me.path))
+        .map_err(value_error)?;
         let scene = me.inner.clone();
         let f = py.detach(move || match forward {
             Some(params) => render_forward(&scene, params, frame),

@@ -160,7 +160,8 @@ pub struct ReportArgs {
     /// Timed repeats per setting (median and 95 % interval).
     #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_REPEATS))]
     pub repeats: usize,
-    /// Base tessellation levels of the sweep (1 to 4096).
+    /// Base tessellation levels of the sweep (1 to 4096); those whose mesh would pass the vertex
+    /// cap or the memory budget are left out, and the report says so.
     #[arg(long, value_delimiter = ',', default_value = "2,4,8,16,32,64", value_parser = clap::value_parser!(u32).range(1..=catoptric::tessellate::MAX_LEVEL as i64))]
     pub levels: Vec<u32>,
     /// The error rule's target_px values measured beside the sweep (0.01 to 100 px), from each

@@ -96,23 +96,23 @@ pub fn bench_forward_cmd(
         &["scenes/toy_room.toml", "scenes/ancient_corridor.toml"],
     )?;
     for s in &scenes {
-        let most = settings
+        let meshes = settings
             .iter()
-            .map(|t| catoptric::tessellate::vertex_estimate(&t.apply(s)))
-            .max()
-            .unwrap_or(0);
+            .map(|t| catoptric::limits::mesh_size(&t.apply(s), 0..s.frames.max(1)));
         let mut f = catoptric::limits::scene_footprint(
             s,
             w as u64 * h as u64,
             catoptric::limits::PixelCost::Frame,
-            None,
-            if outputs == catoptric::frame::Outputs::Rgb {
-                catoptric::limits::FORWARD_RGB_BYTES_PER_VERTEX
-            } else {
-                catoptric::limits::FORWARD_BYTES_PER_VERTEX
-            },
+            meshes,
+            (
+                if outputs == catoptric::frame::Outputs::Rgb {
+                    catoptric::limits::FORWARD_RGB
+                } else {
+                    catoptric::limits::FORWARD
+                },
+                s.effects().shadows,
+            ),
         );
-        f.vertices = most;
         f.fixed_bytes = catoptric::limits::FORWARD_FIXED_BYTES;
         within_budget(f, format!("bench forward on {}", s.name))?;
     }
@@ -200,8 +200,8 @@ pub fn bench_reference_cmd(
                 s,
                 w as u64 * h as u64,
                 catoptric::limits::PixelCost::Frame,
-                None,
-                catoptric::limits::MESH_BYTES_PER_VERTEX,
+                [],
+                (catoptric::limits::MESH_ONLY, true),
             ),
             format!("bench reference on {}", s.name),
         )?;

@@ -9,8 +9,12 @@ pub fn check(path: &std::path::Path, json: bool) -> CmdResult {
             &scene,
             0,
             catoptric::limits::PixelCost::Frame,
-            [&scene],
-            catoptric::limits::MESH_BYTES_PER_VERTEX,
+            // The lattice built, none of it drawn.
+            [catoptric::tessellate::MeshSize {
+                triangles: 0,
+                ..catoptric::tessellate::lattice_size(&scene)
+            }],
+            (catoptric::limits::MESH_ONLY, true),
         ),
         format!("check {}", path.display()),
     )?;

@@ -14,8 +14,8 @@ pub fn export_mitsuba(
             &scene,
             0,
             catoptric::limits::PixelCost::Frame,
-            None,
-            catoptric::limits::MESH_BYTES_PER_VERTEX,
+            [],
+            (catoptric::limits::MESH_ONLY, true),
         ),
         format!("export mitsuba {}", path.display()),
     )?;

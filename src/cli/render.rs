@@ -13,7 +13,7 @@ pub fn render(a: RenderArgs) -> CmdResult {
         )));
     }
     refuse_the_other_methods_options(&a)?;
-    let device = device_within_budget(&a, &scene)?;
+    let device = device_within_budget(&a, &scene, 0..f1)?;
     let spp = a.spp.unwrap_or(1);
     if spp == 0 || spp > 4096 {
         return Err(CliError::Input(anyhow::anyhow!(
@@ -116,6 +116,7 @@ fn refuse_the_other_methods_options(a: &RenderArgs) -> CmdResult {
 fn device_within_budget(
     a: &RenderArgs,
     scene: &catoptric::scene::Scene,
+    frames: std::ops::Range<u32>,
 ) -> Result<catoptric::gpu::Device, CliError> {
     let device = match a.method {
         MethodArg::Forward => {
@@ -131,6 +132,7 @@ fn device_within_budget(
     };
     let footprint = catoptric::limits::render_footprint(
         scene,
+        frames,
         matches!(a.method, MethodArg::Forward),
         matches!(a.outputs, Some(OutputsArg::Rgb)),
         device == catoptric::gpu::Device::Gpu,

@@ -371,48 +371,76 @@ pub fn error_rule_scenes(scene: &Scene, opts: &ReportOptions) -> Vec<Scene> {
 /// vertices: the sweep stops where the scene itself would be refused). All of them are kept
 /// if fewer than two fit, so that the refusal says why.
 pub fn fitting_levels(scene: &Scene, opts: &ReportOptions) -> (ReportOptions, Vec<u32>) {
-    let cap = scene.tessellation.vertex_cap;
-    let fits = |level: u32| {
-        let s = scene.with_base_level(level);
-        let f = held(scene, [&s]);
-        crate::tessellate::vertex_estimate(&s) <= cap && f.bytes() <= crate::limits::budget()
-    };
-    let (fit, over): (Vec<u32>, Vec<u32>) = opts.levels.iter().partition(|&&l| fits(l));
-    if fit.len() < 2 {
-        return (opts.clone(), Vec::new());
-    }
-    (
-        ReportOptions {
-            levels: fit,
-            ..opts.clone()
-        },
-        over,
-    )
+    let sized = Sized::of(scene, opts);
+    (sized.opts, sized.left_out)
 }
 
 /// What the report on `scene` holds at its largest ([`crate::limits`]): its frames, and the
 /// larger of the two forward renderers at the scene's own tessellation that the per-vertex
 /// check keeps side by side (f64 and f32) and the one renderer of its largest level.
 pub fn footprint(scene: &Scene, opts: &ReportOptions) -> crate::limits::Footprint {
-    let opts = &fitting_levels(scene, opts).0;
-    let levels: Vec<Scene> = opts
-        .levels
-        .iter()
-        .map(|&l| scene.with_base_level(l))
-        .chain(error_rule_scenes(scene, opts))
-        .collect();
-    let mut f = held(scene, &levels);
-    let own = held(scene, [scene]).vertices;
-    f.vertices = f.vertices.max(own.saturating_mul(2));
-    f
+    Sized::of(scene, opts).footprint
 }
 
-/// The report's frames and its own share with the largest forward renderer of `tessellations`.
-fn held<'s>(
+/// The report's levels and memory, each forward mesh sized once (under the error rule each
+/// size is a trial refinement: [`crate::limits::mesh_size`]).
+struct Sized {
+    opts: ReportOptions,
+    left_out: Vec<u32>,
+    footprint: crate::limits::Footprint,
+}
+
+impl Sized {
+    fn of(scene: &Scene, opts: &ReportOptions) -> Self {
+        let path = 0..opts
+            .path_frames
+            .unwrap_or(scene.frames)
+            .clamp(1, scene.frames.max(1));
+        let mesh = |s: &Scene| crate::limits::mesh_size(s, path.clone());
+        let cap = scene.tessellation.vertex_cap;
+        let (mut fit, mut over, mut meshes) = (Vec::new(), Vec::new(), Vec::new());
+        for &level in &opts.levels {
+            let s = scene.with_base_level(level);
+            let size = mesh(&s);
+            if crate::tessellate::vertex_estimate(&s) <= cap
+                && held(scene, [size]).bytes() <= crate::limits::budget()
+            {
+                fit.push(level);
+                meshes.push(size);
+            } else {
+                over.push((level, size));
+            }
+        }
+        if fit.len() < 2 {
+            fit.extend(over.iter().map(|o| o.0));
+            fit.sort_unstable();
+            meshes.extend(over.drain(..).map(|o| o.1));
+        }
+        let opts = ReportOptions {
+            levels: fit,
+            ..opts.clone()
+        };
+        let own = mesh(scene);
+        meshes.extend(error_rule_scenes(scene, &opts).iter().map(mesh));
+        meshes.push(crate::tessellate::MeshSize {
+            vertices: own.vertices.saturating_mul(2),
+            triangles: own.triangles.saturating_mul(2),
+            ..own
+        });
+        Self {
+            footprint: held(scene, meshes),
+            left_out: over.into_iter().map(|o| o.0).collect(),
+            opts,
+        }
+    }
+}
+
+/// The report's frames and its own share with the largest forward renderer of `meshes`.
+fn held(
     scene: &Scene,
-    tessellations: impl IntoIterator<Item = &'s Scene>,
+    meshes: impl IntoIterator<Item = crate::tessellate::MeshSize>,
 ) -> crate::limits::Footprint {
-    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Report, tessellations)
+    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Report, meshes)
 }
 
 /// Runs the report and writes it into `opts.out_dir` (see the module docs); returns the report
@@ -426,9 +454,11 @@ pub fn run(
     if opts.device != crate::gpu::Device::Cpu {
         let _ = opts.device.resolve();
     }
-    footprint(scene, opts).check(&format!("the report on {}", scene.name))?;
-    let (opts, left_out) = fitting_levels(scene, opts);
-    let opts = &opts;
+    let sized = Sized::of(scene, opts);
+    sized
+        .footprint
+        .check(&format!("the report on {}", scene.name))?;
+    let (opts, left_out) = (&sized.opts, sized.left_out);
     // The Mitsuba check is read first: a bad --mitsuba directory fails before any measurement.
     let mitsuba = match &opts.mitsuba {
         Some(dir) => Some(mitsuba::MitsubaCheck::load(dir)?),

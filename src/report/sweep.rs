@@ -240,7 +240,12 @@ fn configured(scene: &Scene, cfg: &Config) -> Scene {
 /// What the sweep holds at its largest: a reference frame, a forward frame and the forward
 /// renderer of its largest tessellation ([`crate::limits`]).
 pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
-    let levels: Vec<Scene> = spec
+    // Only the CPVV configurations render more than frame 0 (`measure`).
+    let frames = match spec.cpvv_refresh.iter().any(Option::is_some) {
+        true => 0..spec.frames.clamp(1, scene.frames.max(1)),
+        false => 0..1,
+    };
+    let meshes: Vec<_> = spec
         .tessellation
         .iter()
         .flat_map(|&l| {
@@ -248,8 +253,9 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
             let errors: Vec<Scene> = spec.targets.iter().map(|&t| s.with_error_rule(t)).collect();
             std::iter::once(s).chain(errors)
         })
+        .map(|s| crate::limits::mesh_size(&s, frames.clone()))
         .collect();
-    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Sweep, &levels)
+    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Sweep, meshes)
 }
 
 /// The occlusion mode's name in the CSV.

@@ -393,7 +393,17 @@ fn md_sweep(s: &mut String, scene: &Scene, r: &Report) {
     let m = &r.metrics;
     let _ = writeln!(s, "## Tessellation sweep\n\nMean displacement ∝ h^k with **k = {:.2}** (h = 1/base level; least squares on the log–log points).\n", m.tessellation_rate_k);
     if !r.left_out_levels.is_empty() {
-        let _ = writeln!(s, "Base levels {:?} left out: their meshes would exceed `tessellation.vertex_cap` ({}).\n", r.left_out_levels, scene.tessellation.vertex_cap);
+        let cap = scene.tessellation.vertex_cap;
+        let (over_cap, over_budget): (Vec<u32>, Vec<u32>) = r
+            .left_out_levels
+            .iter()
+            .partition(|&&l| crate::tessellate::vertex_estimate(&scene.with_base_level(l)) > cap);
+        if !over_cap.is_empty() {
+            let _ = writeln!(s, "Base levels {over_cap:?} left out: their meshes would exceed `tessellation.vertex_cap` ({cap}).\n");
+        }
+        if !over_budget.is_empty() {
+            let _ = writeln!(s, "Base levels {over_budget:?} left out: the report would hold more than the memory budget of {} with them (`--max-memory` raises it).\n", crate::limits::size(crate::limits::budget()));
+        }
     }
     let _ = writeln!(s, "| base level | vertices | mean (px) | p95 (px) | p99 (px) | max (px) | cracks | frame (ms) | reflection (ms) |\n|---|---|---|---|---|---|---|---|---|");
     // A sweep row's cells after its setting.

@@ -224,11 +224,22 @@ impl<D> EdgeTests<D> {
 impl Follower {
     /// The follower of the coarse lattice `coarse` (built by [`tessellate`] for the error rule).
     pub fn new(scene: &Scene, coarse: &VirtualMesh) -> Self {
+        let cap = refinement_cap(&scene.tessellation, coarse.vertex_count() as u64);
+        Self::with_cap(scene, coarse, cap)
+    }
+
+    /// [`Follower::new`] growing the mesh to at most `cap` vertices (below the refinement cap:
+    /// what a memory estimate lets its trial refinement hold, [`super::mesh_size`]).
+    pub fn with_cap(scene: &Scene, coarse: &VirtualMesh, cap: u64) -> Self {
+        let cap = cap.min(refinement_cap(
+            &scene.tessellation,
+            coarse.vertex_count() as u64,
+        ));
         let patches = piece_patches(scene);
         assert_eq!(patches.len(), coarse.pieces.len(), "one patch per piece");
         let mut f = Self {
             target: scene.tessellation.target_px,
-            cap: refinement_cap(&scene.tessellation, coarse.vertex_count() as u64) as usize,
+            cap: cap as usize,
             size: (scene.camera.width, scene.camera.height),
             patches,
             coarse: coarse.clone(),

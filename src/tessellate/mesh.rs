@@ -303,10 +303,17 @@ pub(super) fn plan(scene: &Scene) -> Vec<(u32, Vec<PlannedPiece>)> {
 
 /// The plan's vertex count (saturating: an estimate, never a wrapped count).
 pub(super) fn plan_vertices(plan: &[(u32, Vec<PlannedPiece>)]) -> u64 {
+    plan_counts(plan).0
+}
+
+/// The plan's vertex and triangle counts (saturating).
+pub(super) fn plan_counts(plan: &[(u32, Vec<PlannedPiece>)]) -> (u64, u64) {
     plan.iter()
         .flat_map(|(_, ps)| ps.iter())
-        .map(|(p, n, _)| p.counts(*n).0)
-        .fold(0u64, u64::saturating_add)
+        .map(|(p, n, _)| p.counts(*n))
+        .fold((0u64, 0u64), |(v, t), (pv, pt)| {
+            (v.saturating_add(pv), t.saturating_add(pt))
+        })
 }
 
 /// How many virtual vertices the scene's virtual mesh can have, without building it (and

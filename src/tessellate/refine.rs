@@ -278,6 +278,16 @@ pub fn refine_for_view(
     frame: u32,
     solver: Solver,
 ) -> RefineStats {
+    refine_for_view_within(scene, mesh, (frame, solver), u64::MAX)
+}
+
+/// [`refine_for_view`] stopping at `cap` vertices where that is below the refinement cap.
+pub fn refine_for_view_within(
+    scene: &Scene,
+    mesh: &mut VirtualMesh,
+    (frame, solver): (u32, Solver),
+    cap: u64,
+) -> RefineStats {
     let camera = scene.camera_at(frame);
     let plain = PlainSolve::new(scene, &camera, solver);
     let view = FrameView::at(scene, frame, camera);
@@ -287,6 +297,6 @@ pub fn refine_for_view(
             plain.images(view.world[mesh.object[v] as usize].transform_point3(mesh.positions[v]))
         })
         .collect();
-    let mut follower = Follower::new(scene, mesh);
+    let mut follower = Follower::with_cap(scene, mesh, cap);
     follower.step(mesh, &view, images, &plain).0
 }

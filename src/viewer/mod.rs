@@ -291,10 +291,13 @@ impl Viewer {
             scene,
             pixels,
             crate::limits::PixelCost::Sweep,
-            Some(scene),
-            crate::limits::FORWARD_BYTES_PER_VERTEX,
+            [crate::tessellate::mesh_bound(scene)],
+            (crate::limits::FORWARD, true),
         );
+        // The live renderer and the overlay's, each with the largest mesh of any view.
         f.bytes_per_vertex *= 2;
+        f.triangles = f.triangles.saturating_mul(2);
+        f.refined_vertices = f.refined_vertices.saturating_mul(2);
         f
     }
 
