@@ -6,7 +6,7 @@
 //! rendered, which no formula of the scene's numbers predicts: a few hundred vertices for a
 //! sphere far away, tens of thousands for a concave mirror's folds. So the size is measured:
 //! the coarse lattice is refined for a few of the frames the command renders
-//! ([`sampled_frames`]), exactly as the renderer will refine it, and the largest mesh is
+//! ([`sampled_frames`]) as the renderer refines it (with the default solver), and the largest mesh is
 //! counted with a margin for the path ([`PATH_MARGIN`]). The trial stops at the vertices the
 //! budget could hold; a trial stopped there counts the refinement cap instead, and a lattice
 //! already past them counts itself with the refinement's state (both of which the budget then
