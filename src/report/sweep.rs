@@ -245,7 +245,7 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
         true => 0..spec.frames.clamp(1, scene.frames.max(1)),
         false => 0..1,
     };
-    let meshes: Vec<_> = spec
+    let scenes: Vec<Scene> = spec
         .tessellation
         .iter()
         .flat_map(|&l| {
@@ -253,9 +253,21 @@ pub fn footprint(scene: &Scene, spec: &SweepSpec) -> crate::limits::Footprint {
             let errors: Vec<Scene> = spec.targets.iter().map(|&t| s.with_error_rule(t)).collect();
             std::iter::once(s).chain(errors)
         })
-        .map(|s| crate::limits::mesh_size(&s, frames.clone()))
         .collect();
-    crate::limits::harness_footprint(scene, crate::limits::PixelCost::Sweep, meshes)
+    let held = |meshes: Vec<_>| {
+        crate::limits::harness_footprint(scene, crate::limits::PixelCost::Sweep, meshes)
+    };
+    // What no view can make smaller: past the budget, refused without trial refinements.
+    let floor = held(scenes.iter().map(crate::tessellate::mesh_floor).collect());
+    if floor.bytes() > crate::limits::budget() {
+        return floor;
+    }
+    held(
+        scenes
+            .iter()
+            .map(|s| crate::limits::mesh_size(s, frames.clone()))
+            .collect(),
+    )
 }
 
 /// The occlusion mode's name in the CSV.

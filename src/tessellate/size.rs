@@ -52,6 +52,16 @@ pub fn lattice_size(scene: &Scene) -> MeshSize {
     }
 }
 
+/// The least mesh the forward renderer of `scene` holds, whatever the view: its lattice, under
+/// the error rule with the refinement's state (a refinement only adds to it). A command whose
+/// floor is past the budget is refused without trial refinements.
+pub fn mesh_floor(scene: &Scene) -> MeshSize {
+    MeshSize {
+        refined: scene.tessellation.rule == Rule::Error,
+        ..lattice_size(scene)
+    }
+}
+
 /// The largest mesh the forward renderer of `scene` can hold, whatever the view: the lattice,
 /// or under the error rule its refinement cap ([`refinement_cap`]; a conforming triangle mesh
 /// has about two triangles a vertex).
