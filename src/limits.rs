@@ -60,12 +60,26 @@ pub struct MeshCost {
     pub per_drawn_triangle: u64,
 }
 
+impl MeshCost {
+    /// The bytes of a mesh of `vertices` and `triangles` (each drawn twice), `refined` of its
+    /// vertices carrying the error rule's refinement ([`REFINE_BYTES_PER_VERTEX`]); saturating.
+    pub fn of(&self, vertices: u64, triangles: u64, refined: u64) -> u64 {
+        [
+            (vertices, self.per_vertex),
+            (triangles, 2 * self.per_drawn_triangle),
+            (refined, REFINE_BYTES_PER_VERTEX),
+        ]
+        .iter()
+        .fold(0u64, |s, &(n, b)| s.saturating_add(n.saturating_mul(b)))
+    }
+}
+
 /// The forward renderer's mesh for a frame of every output. Per vertex: the mesh, its solutions
 /// on the mirror and past its rim, world positions and normals, the projection schedule; per
 /// drawing of a triangle: its raster vertices, clipped pieces and set-up. Measured on the torus
 /// mesh at level 8, which draws all of its 262 187 lattice triangles directly and in the mirror
-/// (heap profile: set-ups 172 B a drawing, reflected and direct geometry 150 B; mesh and
-/// renderer 465 B a vertex; `docs/measurements.md`).
+/// (heap profile: set-ups 180 B a drawing, reflected and direct geometry 156 B; mesh and
+/// renderer 408 B a vertex, 490 with the schedule and world positions; `docs/measurements.md`).
 pub const FORWARD: MeshCost = MeshCost {
     per_vertex: 500,
     per_drawn_triangle: 360,
@@ -88,7 +102,8 @@ pub const MESH_ONLY: MeshCost = MeshCost {
 /// renderer's own (bytes): its triangles, edge table and tests, and their growth while a pass
 /// splits. Measured: about 4 000 on the torus mesh from base level 8 (132 000 vertices, most of
 /// them the lattice's: 766 MiB resident against 234 MiB for the same mesh under the distance
-/// rule), 2 000–3 000 on a concave mirror's folds (`hard/concave_multi`, 38 872 vertices).
+/// rule), about 3 000 of heap on a concave mirror's folds (`hard/concave_multi`, 38 872
+/// vertices, the renderer's share included).
 pub const REFINE_BYTES_PER_VERTEX: u64 = 4500;
 
 /// What the GPU path adds per pixel (`--device gpu`): the visibility targets (triangle, depth
@@ -154,11 +169,14 @@ pub struct Footprint {
 impl Footprint {
     /// The estimated peak resident memory (bytes; saturating).
     pub fn bytes(&self) -> u64 {
+        let mesh = MeshCost {
+            per_vertex: self.bytes_per_vertex,
+            per_drawn_triangle: self.bytes_per_drawn_triangle,
+        }
+        .of(self.vertices, self.triangles, self.refined_vertices);
         [
             (self.pixels, self.bytes_per_pixel),
-            (self.vertices, self.bytes_per_vertex),
-            (self.triangles, 2 * self.bytes_per_drawn_triangle),
-            (self.refined_vertices, REFINE_BYTES_PER_VERTEX),
+            (mesh, 1),
             (self.scene_triangles, BYTES_PER_SCENE_TRIANGLE),
             (self.points, self.bytes_per_point),
             (self.csv_bytes, PROJECT_BYTES_PER_CSV_BYTE),
@@ -269,16 +287,10 @@ pub fn scene_footprint(
 ) -> Footprint {
     // One renderer at a time: the mesh that costs most.
     let refine = |m: &MeshSize| if m.refined { m.vertices } else { 0 };
-    let bytes = |m: &MeshSize| {
-        [
-            (m.vertices, mesh_cost.per_vertex),
-            (m.triangles, 2 * mesh_cost.per_drawn_triangle),
-            (refine(m), REFINE_BYTES_PER_VERTEX),
-        ]
-        .iter()
-        .fold(0u64, |s, &(n, b)| s.saturating_add(n.saturating_mul(b)))
-    };
-    let largest = meshes.into_iter().max_by_key(bytes).unwrap_or_default();
+    let largest = meshes
+        .into_iter()
+        .max_by_key(|m| mesh_cost.of(m.vertices, m.triangles, refine(m)))
+        .unwrap_or_default();
     let (vertices, triangles, refined) = (largest.vertices, largest.triangles, refine(&largest));
     // The particles' camera-facing squares: four vertices and two triangles each.
     let particles = scene.emitter.as_ref().map_or(0, |e| e.max_alive());

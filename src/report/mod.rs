@@ -401,12 +401,8 @@ impl Sized {
         let (mut fit, mut over, mut meshes) = (Vec::new(), Vec::new(), Vec::new());
         for &level in &opts.levels {
             let s = scene.with_base_level(level);
-            // A level whose lattice alone is past the budget is left out without a trial.
-            let floor = crate::tessellate::mesh_floor(&s);
-            let size = match held(scene, [floor]).bytes() > crate::limits::budget() {
-                true => floor,
-                false => mesh(&s),
-            };
+            // A lattice past what the budget holds is sized without a trial (`mesh_size`).
+            let size = mesh(&s);
             if crate::tessellate::vertex_estimate(&s) <= cap
                 && held(scene, [size]).bytes() <= crate::limits::budget()
             {
