@@ -12,7 +12,7 @@
 
 use crate::error::CsvError;
 use crate::quadric::Mirror;
-use crate::reflect::{Options, Precision, Reflections, Solver};
+use crate::reflect::{NotVisibleReason, Options, Precision, Reflections, Solver, Target};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::io::Write;
@@ -107,7 +107,8 @@ pub fn parse_points(bytes: &[u8], name: &str) -> Result<Vec<DVec3>, CsvError> {
     Ok(out)
 }
 
-/// Solves every point (in parallel) and returns the reflections in input order. `eye` and
+/// Solves every point (in parallel, through the batched solvers:
+/// [`Mirror::reflections_into`]) and returns the reflections in input order. `eye` and
 /// `points` are in the frame `mirror`'s pose maps into (the mirror's own frame for the
 /// identity pose that `catoptric project` builds), and so are the answers.
 pub fn project_points(
@@ -117,11 +118,15 @@ pub fn project_points(
     solver: Solver,
     precision: Precision,
 ) -> Vec<Reflections> {
+    const CHUNK: usize = 256;
     let options = Options::new(solver, precision);
-    points
-        .par_iter()
-        .map(|&p| mirror.reflections(eye, p, &options))
-        .collect()
+    let targets: Vec<Target> = points.iter().map(|&p| Target::Point(p)).collect();
+    let mut out = vec![Reflections::NotVisible(NotVisibleReason::NoConvergence); points.len()];
+    targets
+        .par_chunks(CHUNK)
+        .zip(out.par_chunks_mut(CHUNK))
+        .for_each(|(t, o)| mirror.reflections_into(eye, t, &options, o));
+    out
 }
 
 /// Writes the output CSV text for `points` and their `reflections`.

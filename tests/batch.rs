@@ -192,3 +192,63 @@ fn append_batch(
     );
     solve_into(s, items, options, &mut out[start..]);
 }
+
+/// `‖a − b‖ / ‖b‖` (Frobenius).
+fn rel_diff(a: glam::DMat3, b: glam::DMat3) -> f64 {
+    let norm = |m: glam::DMat3| m.to_cols_array().iter().map(|x| x * x).sum::<f64>().sqrt();
+    norm(a - b) / norm(b)
+}
+
+#[test]
+fn batched_derivatives_return_the_scalar_ones() {
+    use catoptric::quadric::Mirror;
+    let pose = glam::DAffine3::from_rotation_translation(
+        glam::DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7),
+        DVec3::new(0.3, -0.2, 1.1),
+    );
+    let mut worst: f64 = 0.0;
+    for case in MirrorCase::ALL {
+        for face in [Face::Positive, Face::Negative] {
+            let (m0, cfgs) = workload(case, face, 2000, 11);
+            for m in [m0, Mirror { ..m0 }.with_pose(pose)] {
+                // Items in the world frame of `m`: the workload's configurations carried by
+                // its pose, each visible point with its reflection point.
+                let w = m.world_from_mirror;
+                let mut items = Vec::new();
+                for c in &cfgs {
+                    let Target::Point(p) = c.target else { continue };
+                    let (eye, p) = (w.transform_point3(c.eye), w.transform_point3(p));
+                    for r in m.reflections(eye, p, &Options::default()).points() {
+                        items.push((eye, p, r.point));
+                    }
+                }
+                assert!(items.len() > 500, "{}: {} items", case.name(), items.len());
+                let mut batched = vec![None; items.len()];
+                // An odd length: every lane position and a padded tail.
+                let n = items.len() / 4 * 4 - 1;
+                m.reflection_derivatives_into(&items[..n], &mut batched[..n]);
+                for (k, (&(eye, p, r), b)) in items[..n].iter().zip(&batched).enumerate() {
+                    let s = m.reflection_derivatives(eye, p, r);
+                    let (Some(b), Some(s)) = (b, s) else {
+                        assert_eq!(b.is_some(), s.is_some(), "{} item {k}", case.name());
+                        continue;
+                    };
+                    for (x, y) in [
+                        (b.d_point, s.d_point),
+                        (b.d_eye, s.d_eye),
+                        (b.d_mirror, s.d_mirror),
+                    ] {
+                        worst = worst.max(rel_diff(x, y));
+                        assert!(
+                            rel_diff(x, y) <= 1e-10,
+                            "{} {} item {k}: {x:?} vs {y:?}",
+                            case.name(),
+                            face_name(face)
+                        );
+                    }
+                }
+            }
+        }
+    }
+    println!("batched against scalar derivatives: worst relative difference {worst:e}");
+}

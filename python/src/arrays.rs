@@ -1,7 +1,7 @@
 //! numpy arrays in and out: `(..., 3)` float64 inputs read in place, and the answers laid out
 //! as `(..., K)` arrays with K the most rows any point has (NaN-padded).
 
-use catoptric_core::reflect::Reflections;
+use catoptric_core::reflect::{NotVisibleReason, Options, Reflections, Target};
 use catoptric_core::Mirror;
 use glam::{DMat3, DVec3};
 use numpy::ndarray::{ArrayD, IxDyn};
@@ -121,41 +121,53 @@ fn rows(r: &Reflections, limit: usize) -> impl Iterator<Item = Row> + '_ {
     points.chain(samples).take(limit)
 }
 
-/// Points solved by one task: their rows are kept compact (the answers themselves, a few
-/// hundred bytes each, are dropped at once) until the task lays them out.
-const CHUNK: usize = 1024;
+/// Points solved by one task, written straight into their slices of the arrays.
+pub const CHUNK: usize = 1024;
 
-/// The rows of one chunk's points, in order, with each point's row count and status code.
-struct Chunk {
-    counts: Vec<usize>,
-    codes: Vec<i8>,
-    rows: Vec<Row>,
+/// Points the batched solvers take at once ([`Mirror::reflections_each_into`]).
+const BLOCK: usize = 64;
+
+/// What a batch solves: the points seen from `eyes` (one, or one per point) in `m`.
+#[derive(Clone, Copy)]
+pub struct Batch<'a> {
+    pub m: &'a Mirror,
+    pub eyes: &'a [DVec3],
+    pub points: &'a [DVec3],
+    pub options: Options,
 }
 
-/// The points `range` solved (`solve(i)` for point i), at most `limit` rows a point kept.
-fn solve_chunk(
-    range: std::ops::Range<usize>,
-    limit: usize,
-    solve: &(impl Fn(usize) -> Reflections + Sync),
-) -> Chunk {
-    let mut out = Chunk {
-        counts: Vec::with_capacity(range.len()),
-        codes: Vec::with_capacity(range.len()),
-        rows: Vec::with_capacity(range.len()),
-    };
-    for i in range {
-        let r = solve(i);
-        let before = out.rows.len();
-        out.rows.extend(rows(&r, limit));
-        out.counts.push(out.rows.len() - before);
-        out.codes.push(code(&r));
+impl Batch<'_> {
+    /// The eye of point `i`.
+    fn eye(&self, i: usize) -> DVec3 {
+        self.eyes[if self.eyes.len() == 1 { 0 } else { i }]
     }
-    out
-}
 
-impl Chunk {
-    fn widest(&self) -> usize {
-        self.counts.iter().copied().max().unwrap_or(0)
+    /// Calls `each(i, answer)` for every point `i` of `range` in order, solved [`BLOCK`] points
+    /// at a time by the batched solvers (the answers `catoptric project` gives, bit for bit).
+    pub fn for_each(
+        &self,
+        range: std::ops::Range<usize>,
+        mut each: impl FnMut(usize, &Reflections),
+    ) {
+        let block = BLOCK.min(range.len());
+        let mut targets = Vec::with_capacity(block);
+        let mut answers = vec![Reflections::NotVisible(NotVisibleReason::NoConvergence); block];
+        for start in range.clone().step_by(BLOCK) {
+            let end = (start + BLOCK).min(range.end);
+            targets.clear();
+            targets.extend(self.points[start..end].iter().map(|&p| Target::Point(p)));
+            let eyes = if self.eyes.len() == 1 {
+                self.eyes
+            } else {
+                &self.eyes[start..end]
+            };
+            let out = &mut answers[..end - start];
+            self.m
+                .reflections_each_into(eyes, &targets, &self.options, out);
+            for (j, r) in out.iter().enumerate() {
+                each(start + j, r);
+            }
+        }
     }
 }
 
@@ -182,70 +194,69 @@ struct Out<'a> {
 }
 
 impl Answers {
-    /// Solves every point (`solve(i)` for point i, at most `limit` rows kept) on the caller's
-    /// rayon pool, [`CHUNK`] points a task (on the caller's thread below [`PARALLEL_FROM`]
-    /// points), and lays the answers out with the derivatives of every isolated point when
-    /// `gradients`. The width K is guessed from the first chunk, so that every other chunk is
-    /// written out while its rows are fresh; a chunk with a wider point waits, and the buffers
-    /// are widened once for all of them.
-    pub fn solve(
-        m: &Mirror,
-        eyes: &[DVec3],
-        points: &[DVec3],
-        (limit, gradients): (usize, bool),
-        solve: impl Fn(usize) -> Reflections + Sync,
-    ) -> Self {
-        let n = points.len();
-        let head = solve_chunk(0..n.min(CHUNK), limit, &solve);
-        let k = head.widest().max(1);
+    /// Solves every point of `batch` (at most `limit` rows kept) on the caller's rayon pool,
+    /// [`CHUNK`] points a task (on the caller's thread below [`PARALLEL_FROM`] points), each
+    /// answer written straight into the arrays, with the derivatives of every isolated point
+    /// when `gradients`. The width K is taken from the first chunk, solved first; a chunk with
+    /// a wider point is solved again once the arrays are widened for all of them. `Err(i)`:
+    /// point i is the first with a coordinate that is not finite.
+    pub fn solve(batch: &Batch, (limit, gradients): (usize, bool)) -> Result<Self, usize> {
+        let n = batch.points.len();
+        let mut head = Vec::with_capacity(n.min(CHUNK));
+        batch.for_each(0..n.min(CHUNK), |_, r| head.push(r.clone()));
+        let k = head
+            .iter()
+            .map(|r| rows(r, limit).count())
+            .max()
+            .unwrap_or(0)
+            .max(1);
         let mut a = Self::zeroed(n, k, gradients);
-        let lay = |c: usize, chunk: Chunk, out: Out| -> Option<(usize, Chunk)> {
-            if chunk.widest() > k {
-                return Some((c, chunk));
-            }
-            fill_chunk(m, eyes, points, c * CHUNK, k, &chunk, out);
-            None
+        let wider = a.write(batch, limit, Err(&head));
+        if let Some(i) = wider.iter().filter_map(|w| w.non_finite).min() {
+            return Err(i);
+        }
+        let Some(k) = wider.iter().map(|w| w.widest).max() else {
+            return Ok(a);
         };
-        let mut outs = a.split(k).into_iter();
-        let mut wider: Vec<(usize, Chunk)> = outs
-            .next()
-            .and_then(|o| lay(0, head, o))
+        let mut a = a.widened(k);
+        let chunks: Vec<usize> = wider.iter().map(|w| w.chunk).collect();
+        let again = a.write(batch, limit, Ok(&chunks));
+        debug_assert!(again.is_empty(), "every chunk fits the widest");
+        Ok(a)
+    }
+
+    /// Writes the answers of the chunks `which` into the arrays: `Ok(chunks)` those chunks,
+    /// `Err(head)` every chunk, the first from its answers `head`, solved already. Returns the
+    /// chunks that hold a point with more than K rows (their rows are then incomplete) or a
+    /// point that is not finite.
+    fn write(
+        &mut self,
+        batch: &Batch,
+        limit: usize,
+        which: Result<&[usize], &[Reflections]>,
+    ) -> Vec<Written> {
+        let (n, k) = (batch.points.len(), self.k);
+        let outs: Vec<(usize, Out)> = self
+            .split(k)
             .into_iter()
+            .enumerate()
+            .filter(|(c, _)| which.map_or(true, |w| w.contains(c)))
             .collect();
-        let rest: Vec<(usize, Out)> = outs.enumerate().map(|(c, o)| (c + 1, o)).collect();
         let task = |(c, out): (usize, Out)| {
-            lay(
-                c,
-                solve_chunk(c * CHUNK..((c + 1) * CHUNK).min(n), limit, &solve),
-                out,
-            )
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let solved = which.err().filter(|_| c == 0);
+            let w = write_chunk(batch, range, solved, (k, limit), out);
+            (w.widest > k || w.non_finite.is_some()).then_some(Written { chunk: c, ..w })
         };
         if n < PARALLEL_FROM {
-            wider.extend(rest.into_iter().filter_map(task));
+            outs.into_iter().filter_map(task).collect()
         } else {
-            wider.extend(rest.into_par_iter().filter_map(task).collect::<Vec<_>>());
+            outs.into_par_iter().filter_map(task).collect()
         }
-        if wider.is_empty() {
-            return a;
-        }
-        let k = wider.iter().map(|(_, c)| c.widest()).max().unwrap_or(k);
-        let mut a = a.widened(k);
-        let mut outs: Vec<Option<Out>> = a.split(k).into_iter().map(Some).collect();
-        let todo: Vec<(usize, Chunk, Out)> = wider
-            .into_iter()
-            .map(|(c, chunk)| {
-                let out = outs[c].take().expect("each chunk once");
-                (c, chunk, out)
-            })
-            .collect();
-        todo.into_par_iter()
-            .for_each(|(c, chunk, out)| fill_chunk(m, eyes, points, c * CHUNK, k, &chunk, out));
-        drop(outs);
-        a
     }
 
     /// Buffers for `n` points of `k` rows: zeroed allocations come from the system as untouched
-    /// pages; each task writes its own chunk in full, padding included (`fill_chunk`), so the
+    /// pages; each task writes its own chunk in full, padding included (`write_chunk`), so the
     /// pages are first touched there, on the pool's threads, and every value is written once.
     fn zeroed(n: usize, k: usize, gradients: bool) -> Self {
         Self {
@@ -348,38 +359,96 @@ impl Answers {
     }
 }
 
-/// Writes one chunk's rows (points `first`… of the batch) into its slices of the buffers,
-/// padding included (NaN, status −1).
-fn fill_chunk(
-    m: &Mirror,
-    eyes: &[DVec3],
-    points: &[DVec3],
-    first: usize,
-    k: usize,
-    chunk: &Chunk,
+/// What [`write_chunk`] saw in one chunk.
+struct Written {
+    chunk: usize,
+    /// The widest point's row count (at most the row limit).
+    widest: usize,
+    /// The first point with a coordinate that is not finite.
+    non_finite: Option<usize>,
+}
+
+/// Writes the answers of the points `range` of `batch` (`solved`, or solved here) into the
+/// chunk's slices of the arrays, K rows a point, padding included (NaN, status −1), every
+/// value once; a point wider than K has only its first K rows written. The points are checked
+/// for finite coordinates on the way (their answers are then `invalid_input`, and the caller
+/// raises).
+fn write_chunk(
+    batch: &Batch,
+    range: std::ops::Range<usize>,
+    solved: Option<&[Reflections]>,
+    (k, limit): (usize, usize),
     mut out: Out,
-) {
+) -> Written {
     const NAN3: [f64; 3] = [f64::NAN; 3];
-    const NAN9: [f64; 9] = [f64::NAN; 9];
-    let mut rows = chunk.rows.iter();
-    for (p, (&c, &code)) in chunk.counts.iter().zip(&chunk.codes).enumerate() {
-        out.count[p] = c as i64;
-        let i = first + p;
-        let eye = eyes[if eyes.len() == 1 { 0 } else { i }];
-        // Each value written once: the point's rows, then its padding.
+    let first = range.start;
+    let (mut widest, mut non_finite) = (0, None);
+    let mut jobs = Vec::with_capacity(if out.grads.is_some() { range.len() } else { 0 });
+    let mut put = |i: usize, r: &Reflections| {
+        if non_finite.is_none() && !batch.points[i].is_finite() {
+            non_finite = Some(i);
+        }
+        let p = i - first;
+        let code = code(r);
+        let mut rows = rows(r, limit);
+        let mut c = 0;
         for j in 0..k {
             let at = p * k + j;
-            let row = if j < c { rows.next() } else { None };
+            let row = rows.next();
+            c += usize::from(row.is_some());
             out.status[at] = if j < c.max(1) { code } else { -1 };
             out.r[3 * at..3 * at + 3].copy_from_slice(&row.map_or(NAN3, |r| r.point.to_array()));
             out.residual[at] = row.map_or(f64::NAN, |r| r.residual_rad);
             out.error[at] = row.map_or(f64::NAN, |r| r.error);
-            let Some(g) = out.grads.as_mut() else {
-                continue;
-            };
-            let d = row
-                .filter(|r| r.isolated)
-                .and_then(|r| m.reflection_derivatives(eye, points[i], r.point));
+            // An isolated point's derivatives are made below, with the chunk's others.
+            match (out.grads.as_mut(), row.filter(|r| r.isolated)) {
+                (Some(_), Some(_)) => jobs.push((at, i)),
+                (Some(g), None) => g
+                    .iter_mut()
+                    .for_each(|b| b[9 * at..9 * at + 9].fill(f64::NAN)),
+                (None, _) => {}
+            }
+        }
+        let c = c + rows.count();
+        out.count[p] = c as i64;
+        widest = widest.max(c);
+    };
+    match solved {
+        Some(answers) => answers
+            .iter()
+            .enumerate()
+            .for_each(|(p, r)| put(first + p, r)),
+        None => batch.for_each(range, put),
+    }
+    if let Some(g) = out.grads.as_mut() {
+        write_derivatives(batch, &jobs, out.r, g);
+    }
+    Written {
+        chunk: 0,
+        widest,
+        non_finite,
+    }
+}
+
+/// The derivatives of the isolated points `jobs` (row index in the chunk, point index in the
+/// batch; the reflection point read back from the chunk's `r`) into the chunk's three
+/// derivative slices, row-major 3 × 3 (NaN where there is none: at a fold), by the lane-wise
+/// kernel.
+fn write_derivatives(batch: &Batch, jobs: &[(usize, usize)], r: &[f64], g: &mut [&mut [f64]; 3]) {
+    const NAN9: [f64; 9] = [f64::NAN; 9];
+    // Blocks of `BLOCK` on the stack.
+    let mut items = [(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO); BLOCK];
+    let mut found = [None; BLOCK];
+    for block in jobs.chunks(BLOCK) {
+        let n = block.len();
+        for (item, &(at, i)) in items.iter_mut().zip(block) {
+            let point = DVec3::from_slice(&r[3 * at..3 * at + 3]);
+            *item = (batch.eye(i), batch.points[i], point);
+        }
+        batch
+            .m
+            .reflection_derivatives_into(&items[..n], &mut found[..n]);
+        for (&(at, _), d) in block.iter().zip(&found) {
             let mats = d.map_or([NAN9; 3], |d| {
                 [d.d_point, d.d_eye, d.d_mirror].map(row_major)
             });

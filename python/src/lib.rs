@@ -8,7 +8,7 @@ mod camera;
 mod mirror;
 mod scene;
 
-use arrays::{as_points, first_non_finite, lead_shape, not_finite, read_points, Answers};
+use arrays::{as_points, first_non_finite, lead_shape, not_finite, read_points, Answers, Batch};
 use catoptric_core::reflect::{Options, Precision, Solver};
 use mirror::PyMirror;
 use pyo3::exceptions::PyValueError;
@@ -117,16 +117,16 @@ fn reflect<'py>(
     let m = mirror.inner;
     let pool = threads.map(pool).transpose()?;
     let answers = py.detach(|| {
-        // `Mirror::reflections` point by point, as `catoptric project` solves them (so the two
-        // agree bit for bit).
-        let eye_of = |i: usize| eyes[if eyes.len() == 1 { 0 } else { i }];
+        // The batched solvers, as `catoptric project` solves (so the two agree bit for bit).
         let limit = if all_solutions { usize::MAX } else { 1 };
         let work = || {
-            if let Some(i) = first_non_finite(pts) {
-                return Err(i);
-            }
-            let solve = |i: usize| m.reflections(eye_of(i), pts[i], &options);
-            Ok(Answers::solve(&m, eyes, pts, (limit, gradients), solve))
+            let batch = Batch {
+                m: &m,
+                eyes,
+                points: pts,
+                options,
+            };
+            Answers::solve(&batch, (limit, gradients))
         };
         match pool {
             Some(p) => p.install(work),
@@ -138,8 +138,8 @@ fn reflect<'py>(
 }
 
 /// The bench's baseline (`python/benches/reflect.py`): the same solves as [`reflect`] on the same
-/// pool, each answer counted and dropped — the Rust batch with no arrays to fill. Returns the
-/// number of reflection points found.
+/// pool, in the same tasks and blocks, each answer counted and dropped — the batch with no
+/// arrays to fill. Returns the number of reflection points found.
 #[pyfunction]
 fn _solves_only(
     py: Python<'_>,
@@ -150,15 +150,55 @@ fn _solves_only(
     use rayon::prelude::*;
     let (_, points) = read_points(points, "points")?;
     let pts = as_points(&points)?;
-    let (m, eye, options) = (
-        mirror.inner,
-        glam::DVec3::from_array(eye),
-        Options::default(),
-    );
+    let eye = [glam::DVec3::from_array(eye)];
+    let batch = Batch {
+        m: &mirror.inner,
+        eyes: &eye,
+        points: pts,
+        options: Options::default(),
+    };
     Ok(py.detach(|| {
-        pts.par_iter()
-            .map(|&p| m.reflections(eye, p, &options).points().len())
+        (0..pts.len().div_ceil(arrays::CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut n = 0;
+                let range = c * arrays::CHUNK..((c + 1) * arrays::CHUNK).min(pts.len());
+                batch.for_each(range, |_, r| n += r.points().len());
+                n
+            })
             .sum()
+    }))
+}
+
+/// The bench's Rust batch (`python/benches/reflect.py`): the core's batched call
+/// [`catoptric_core::Mirror::reflections_par_into`] on the same pool, into targets and answers
+/// kept from call to call as a Rust render loop keeps them (made at the first call and again
+/// when another array is passed: the bench passes one array, unchanged). Returns the number of
+/// answers.
+#[pyfunction]
+fn _rust_batch(
+    py: Python<'_>,
+    points: &Bound<'_, PyAny>,
+    eye: [f64; 3],
+    mirror: &PyMirror,
+) -> PyResult<usize> {
+    use catoptric_core::reflect::{NotVisibleReason, Reflections, Target};
+    type Kept = ((usize, usize), Vec<Target>, Vec<Reflections>);
+    static KEPT: Mutex<Kept> = Mutex::new(((0, 0), Vec::new(), Vec::new()));
+    let (_, points) = read_points(points, "points")?;
+    let pts = as_points(&points)?;
+    let (m, eye) = (mirror.inner, glam::DVec3::from_array(eye));
+    Ok(py.detach(|| {
+        let mut kept = KEPT.lock().unwrap_or_else(|e| e.into_inner());
+        let (seen, targets, out) = &mut *kept;
+        let this = (pts.as_ptr() as usize, pts.len());
+        if *seen != this {
+            *seen = this;
+            *targets = pts.iter().map(|&p| Target::Point(p)).collect();
+            *out = vec![Reflections::NotVisible(NotVisibleReason::NoConvergence); pts.len()];
+        }
+        m.reflections_par_into(eye, targets, &Options::default(), out);
+        out.len()
     }))
 }
 
@@ -170,6 +210,7 @@ fn _catoptric(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene::compare, m)?)?;
     m.add_function(wrap_pyfunction!(reflect, m)?)?;
     m.add_function(wrap_pyfunction!(_solves_only, m)?)?;
+    m.add_function(wrap_pyfunction!(_rust_batch, m)?)?;
     m.add("STATUS", arrays::STATUS.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -1,11 +1,13 @@
 //! The Rust side of `python/benches/reflect.py`: solves the points of a raw little-endian f64
 //! file (x, y, z per point) seen from one eye on a unit sphere, point by point on rayon's
-//! threads — the solves `catoptric.reflect` runs — and prints the median of five runs in ms:
-//! the solves alone (each answer counted and dropped), and collected into a `Vec` of answers.
+//! threads, and prints the median of five runs in ms: one by one through `Mirror::reflections`
+//! (each answer counted and dropped, and collected into a `Vec` of answers), and through the
+//! batched solvers that `catoptric.reflect` runs, into answers kept from run to run (as a
+//! render loop keeps them: the Rust batch `reflect` is measured against).
 //!
 //!     cargo run --release -p catoptric-core --features rayon --example batch_throughput -- POINTS.bin EX EY EZ
 
-use catoptric_core::reflect::{Options, Reflections};
+use catoptric_core::reflect::{NotVisibleReason, Options, Reflections, Target};
 use catoptric_core::Mirror;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -41,8 +43,16 @@ fn main() {
         let found: Vec<Reflections> = points.par_iter().map(|&p| solve(p)).collect();
         std::hint::black_box(found.len());
     });
+    let targets: Vec<Target> = points.iter().map(|&p| Target::from(p)).collect();
+    let mut out = vec![Reflections::NotVisible(NotVisibleReason::NoConvergence); points.len()];
+    let batched = median_ms(|| {
+        mirror.reflections_par_into(eye, &targets, &options, &mut out);
+        std::hint::black_box(&out);
+    });
     println!(
-        "rust {} points, {} threads: solves alone median {only:.1} ms, collected into a Vec {collected:.1} ms",
+        "rust {} points, {} threads: one by one (`Mirror::reflections`): solves alone median \
+         {only:.1} ms, collected into a Vec {collected:.1} ms; the batched solvers \
+         (`Mirror::reflections_par_into`) into kept answers {batched:.1} ms",
         points.len(),
         rayon::current_num_threads(),
     );

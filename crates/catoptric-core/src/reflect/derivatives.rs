@@ -38,53 +38,84 @@ pub struct Derivatives {
     pub d_mirror: DMat3,
 }
 
-/// The terms of the linearisation at R.
+/// The terms of the linearisation at R (lengths kept as reciprocals: the rows below would
+/// otherwise divide some forty times).
 struct At {
     uc: DVec3,
-    lc: f64,
+    /// 1 / |c − R|.
+    ilc: f64,
     up: DVec3,
-    lp: f64,
+    /// 1 / |P − R|.
+    ilp: f64,
     n: DVec3,
     nh: DVec3,
-    nl: f64,
+    /// 1 / |n|.
+    inl: f64,
     mu: f64,
 }
 
 impl At {
     fn new(s: &Surface<f64>, eye: DVec3, point: DVec3, r: DVec3) -> Self {
-        let (uc, lc) = unit(eye - r);
-        let (up, lp) = unit(point - r);
+        let (uc, ilc) = unit(eye - r);
+        let (up, ilp) = unit(point - r);
         let n = DVec3::new(r.x, r.y, s.a * r.z + 0.5 * s.b);
-        let (nh, nl) = unit(n);
+        let (nh, inl) = unit(n);
         Self {
             uc,
-            lc,
+            ilc,
             up,
-            lp,
+            ilp,
             n,
             nh,
-            nl,
+            inl,
             mu: nh.dot(uc),
         }
     }
-
-    /// `dr̂` for a change `dn` of the (unnormalised) normal and `duc` of û_c.
-    fn d_reflected(&self, dn: DVec3, duc: DVec3) -> DVec3 {
-        let dnh = (dn - self.nh * self.nh.dot(dn)) / self.nl;
-        self.nh * (2.0 * (dnh.dot(self.uc) + self.nh.dot(duc))) + dnh * (2.0 * self.mu) - duc
-    }
-
-    /// `dε` for a move `v` of R on a mirror with coefficient `a` = A.
-    fn d_eps_by_r(&self, v: DVec3, a: f64) -> DVec3 {
-        let duc = -(v - self.uc * self.uc.dot(v)) / self.lc;
-        let dup = -(v - self.up * self.up.dot(v)) / self.lp;
-        dup - self.d_reflected(DVec3::new(v.x, v.y, a * v.z), duc)
-    }
 }
 
+/// `v` normalised, and 1 / |v| (infinite or NaN for a vanishing `v`).
 fn unit(v: DVec3) -> (DVec3, f64) {
-    let l = v.length();
-    (v / l, l)
+    let il = 1.0 / v.length();
+    (v * il, il)
+}
+
+/// `b · ∂ε/∂θ` as a row (θ = R, P, c) and its entries by (A, B, C), for a unit `b ⊥ û_P`: the
+/// module's differentials contracted with `b` in closed form. With β = n̂·b, μ = n̂·û_c,
+/// w₁ = û_c − μ n̂, w₂ = n̂ − μ û_c, D = diag(1, 1, A) and b_c = b − (û_c·b) û_c:
+///
+/// ```text
+/// b·∂ε/∂P = bᵀ/|P − R|         (b·dû_P = b·dP/|P − R|, b ⊥ û_P)
+/// b·∂ε/∂c = (b_c − 2β w₂)ᵀ/|c − R|
+/// b·∂ε/∂R = −bᵀ/|P − R| − 2β (D w₁/|n| − w₂/|c − R|)ᵀ − 2μ (D (b − β n̂))ᵀ/|n| − b_cᵀ/|c − R|
+/// b·∂ε/∂q_j = −s_j (2β w₁_z + 2μ (b − β n̂)_z)/|n|,   s = (z, ½, 0) for q = (A, B, C)
+/// ```
+struct Rows {
+    by_r: DVec3,
+    by_point: DVec3,
+    by_eye: DVec3,
+    by_mirror: DVec3,
+}
+
+impl Rows {
+    fn new(at: &At, a: f64, z: f64, b: DVec3) -> Self {
+        let diag = |v: DVec3| DVec3::new(v.x, v.y, a * v.z);
+        let beta = at.nh.dot(b);
+        let w1 = at.uc - at.nh * at.mu;
+        let w2 = at.nh - at.uc * at.mu;
+        let bc = b - at.uc * at.uc.dot(b);
+        let tangential = b - at.nh * beta;
+        let by_r = -b * at.ilp
+            - (diag(w1) * at.inl - w2 * at.ilc) * (2.0 * beta)
+            - diag(tangential) * (2.0 * at.mu * at.inl)
+            - bc * at.ilc;
+        let m = -(2.0 * beta * w1.z + 2.0 * at.mu * tangential.z) * at.inl;
+        Self {
+            by_r,
+            by_point: b * at.ilp,
+            by_eye: (bc - w2 * (2.0 * beta)) * at.ilc,
+            by_mirror: DVec3::new(z, 0.5, 0.0) * m,
+        }
+    }
 }
 
 /// The derivatives at the reflection point `r` of light from `point` into `eye` on `surface`
@@ -96,44 +127,31 @@ pub fn derivatives(
     point: DVec3,
     r: DVec3,
 ) -> Option<Derivatives> {
-    let s = surface;
-    let at = At::new(s, eye, point, r);
-    if !(at.lc > 0.0 && at.lp > 0.0 && at.nl > 0.0) {
+    let at = At::new(surface, eye, point, r);
+    if !(at.ilc.is_finite() && at.ilp.is_finite() && at.inl.is_finite()) {
         return None;
     }
     let b1 = at.up.any_orthonormal_vector();
     let b2 = at.up.cross(b1);
-    // Rows of ∂G/∂R: 2n, b₁ᵀ Dε, b₂ᵀ Dε (Dε column by column).
-    let de = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| at.d_eps_by_r(e, s.a));
-    let row = |b: DVec3| DVec3::new(b.dot(de[0]), b.dot(de[1]), b.dot(de[2]));
-    let g_r = DMat3::from_cols(at.n * 2.0, row(b1), row(b2)).transpose();
+    let (r1, r2) = (
+        Rows::new(&at, surface.a, r.z, b1),
+        Rows::new(&at, surface.a, r.z, b2),
+    );
+    // ∂G/∂R by rows: 2n, b₁ᵀ Dε, b₂ᵀ Dε.
+    let rows = |f: DVec3, g1: DVec3, g2: DVec3| DMat3::from_cols(f, g1, g2).transpose();
+    let g_r = rows(at.n * 2.0, r1.by_r, r2.by_r);
     let det = g_r.determinant();
-    let size = (at.n * 2.0).length() * row(b1).length() * row(b2).length();
+    let size = (at.n * 2.0).length() * r1.by_r.length() * r2.by_r.length();
     if !(det.abs() > 1e-12 * size) {
         return None;
     }
-    let inv = g_r.inverse();
-    // ∂G/∂θ column by column: (∂F/∂θ_j, b₁·∂ε/∂θ_j, b₂·∂ε/∂θ_j), then −(∂G/∂R)⁻¹ of each.
-    let solve = |f: [f64; 3], eps: [DVec3; 3]| {
-        let cols = [0, 1, 2].map(|j| -(inv * DVec3::new(f[j], b1.dot(eps[j]), b2.dot(eps[j]))));
-        DMat3::from_cols(cols[0], cols[1], cols[2])
-    };
-    let by_point = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| (e - at.up * at.up.dot(e)) / at.lp);
-    let by_eye = [DVec3::X, DVec3::Y, DVec3::Z].map(|e| {
-        let duc = (e - at.uc * at.uc.dot(e)) / at.lc;
-        -at.d_reflected(DVec3::ZERO, duc)
-    });
+    // ∂R/∂θ = −(∂G/∂R)⁻¹ ∂G/∂θ, ∂G/∂θ by rows (∂F/∂θ, b₁·∂ε/∂θ, b₂·∂ε/∂θ).
+    let minus_inv = -g_r.inverse();
     let z = r.z;
-    let dn = [
-        DVec3::new(0.0, 0.0, z),
-        DVec3::new(0.0, 0.0, 0.5),
-        DVec3::ZERO,
-    ];
-    let by_mirror = dn.map(|dn| -at.d_reflected(dn, DVec3::ZERO));
     Some(Derivatives {
-        d_point: solve([0.0; 3], by_point),
-        d_eye: solve([0.0; 3], by_eye),
-        d_mirror: solve([z * z, z, -1.0], by_mirror),
+        d_point: minus_inv * rows(DVec3::ZERO, r1.by_point, r2.by_point),
+        d_eye: minus_inv * rows(DVec3::ZERO, r1.by_eye, r2.by_eye),
+        d_mirror: minus_inv * rows(DVec3::new(z * z, z, -1.0), r1.by_mirror, r2.by_mirror),
     })
 }
 
@@ -157,14 +175,51 @@ impl Mirror {
             m.transform_point3(point),
             m.transform_point3(r),
         )?;
-        // A rigid pose: R_w = L R_m + t, θ_m = Lᵀ (θ_w − t), so ∂R_w/∂θ_w = L (∂R_m/∂θ_m) Lᵀ.
+        Some(self.derivatives_to_world(d))
+    }
+
+    /// [`Mirror::reflection_derivatives`] of many `(eye, point, r)` (world frame) into `out`
+    /// (`out.len() == items.len()`), through the lane-wise kernel
+    /// ([`super::batch::derivatives_into`]): the same derivatives to rounding.
+    ///
+    /// # Panics
+    /// If `out` and `items` differ in length.
+    pub fn reflection_derivatives_into(
+        &self,
+        items: &[(DVec3, DVec3, DVec3)],
+        out: &mut [Option<Derivatives>],
+    ) {
+        let surface = self.surface();
+        if self.world_from_mirror == glam::DAffine3::IDENTITY {
+            return super::batch::derivatives_into(&surface, items, out);
+        }
+        let m = self.mirror_from_world();
+        let local = |&(e, p, r): &(DVec3, DVec3, DVec3)| {
+            (
+                m.transform_point3(e),
+                m.transform_point3(p),
+                m.transform_point3(r),
+            )
+        };
+        for (block, answers) in items.chunks(64).zip(out.chunks_mut(64)) {
+            let block: arrayvec::ArrayVec<_, 64> = block.iter().map(local).collect();
+            super::batch::derivatives_into(&surface, &block, answers);
+            for d in answers.iter_mut().flatten() {
+                *d = self.derivatives_to_world(*d);
+            }
+        }
+    }
+
+    /// Mirror-frame derivatives in the world frame. A rigid pose: R_w = L R_m + t,
+    /// θ_m = Lᵀ (θ_w − t), so ∂R_w/∂θ_w = L (∂R_m/∂θ_m) Lᵀ (and L ∂R_m/∂q for the coefficients).
+    fn derivatives_to_world(&self, d: Derivatives) -> Derivatives {
         let l = self.world_from_mirror.matrix3;
         let lt = l.transpose();
-        Some(Derivatives {
+        Derivatives {
             d_point: l * d.d_point * lt,
             d_eye: l * d.d_eye * lt,
             d_mirror: l * d.d_mirror,
-        })
+        }
     }
 }
 

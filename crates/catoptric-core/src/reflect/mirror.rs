@@ -72,20 +72,46 @@ impl Mirror {
         options: &Options,
         out: &mut [Reflections],
     ) {
+        self.reflections_each_into(&[eye], targets, options, out);
+    }
+
+    /// [`Mirror::reflections_into`] with an eye per target: `eyes` holds one eye for all the
+    /// targets or one for each (`eyes[i]` sees `targets[i]`). The answer for a target is the
+    /// same bits whichever form is called and wherever in a batch it stands (each is solved
+    /// on its own; the batching only runs [`batch::LANES`] of them side by side).
+    ///
+    /// # Panics
+    /// If `out` and `targets` differ in length, or `eyes` holds neither one eye nor one per
+    /// target.
+    pub fn reflections_each_into(
+        &self,
+        eyes: &[DVec3],
+        targets: &[Target],
+        options: &Options,
+        out: &mut [Reflections],
+    ) {
         assert_eq!(targets.len(), out.len(), "one answer per target");
+        assert!(
+            eyes.len() == 1 || eyes.len() == targets.len(),
+            "one eye, or one per target"
+        );
+        let eye_of = |i: usize| eyes[if eyes.len() == 1 { 0 } else { i }];
         let m = self.mirror_from_world();
-        let local_eye = m.transform_point3(eye);
+        // One eye is carried into the mirror frame once.
+        let one = (eyes.len() == 1).then(|| m.transform_point3(eyes[0]));
+        let local_eye = |i: usize| one.unwrap_or_else(|| m.transform_point3(eyes[i]));
         let surface = self.surface();
         // Blocks of 64 configurations on the stack.
-        for (block, answers) in targets.chunks(64).zip(out.chunks_mut(64)) {
+        for (b, (block, answers)) in targets.chunks(64).zip(out.chunks_mut(64)).enumerate() {
             let configs: arrayvec::ArrayVec<(DVec3, Target), 64> = block
                 .iter()
-                .map(|&t| (local_eye, to_frame(&m, t)))
+                .enumerate()
+                .map(|(j, &t)| (local_eye(64 * b + j), to_frame(&m, t)))
                 .collect();
             batch::solve_into(&surface, &configs, options, answers);
         }
-        for (r, &t) in out.iter_mut().zip(targets) {
-            self.answer_to_world(r, eye, t);
+        for (i, (r, &t)) in out.iter_mut().zip(targets).enumerate() {
+            self.answer_to_world(r, eye_of(i), t);
         }
     }
 

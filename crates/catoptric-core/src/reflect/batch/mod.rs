@@ -27,10 +27,12 @@
 
 mod candidates;
 mod convex;
+mod derivatives;
 mod lanes;
 mod sphere;
 
 pub use candidates::settle_candidates;
+pub use derivatives::derivatives_into;
 
 use super::condition::Sensitivity;
 use super::{
