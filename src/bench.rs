@@ -411,6 +411,9 @@ pub struct ForwardBench {
     pub stage_medians_ms: std::collections::BTreeMap<String, f64>,
     pub frame: crate::compare::Timing,
     pub fps_median: f64,
+    /// On the GPU path: the median frame's submissions, bytes uploaded and bytes read back
+    /// (`gpu_submissions`, `gpu_upload_bytes`, `gpu_readback_bytes` of `frame.json`).
+    pub gpu_traffic: Option<[u64; 3]>,
 }
 
 /// The base level whose virtual-vertex count is closest to `target` (levels 1–256).
@@ -499,6 +502,7 @@ pub fn bench_forward(
     r.render_into(0, &mut f); // warm-up (and the first full projection of a CPVV run)
     let (mut refl, mut total) = (Vec::new(), Vec::new());
     let mut stages: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    let mut traffic: [Vec<u64>; 3] = Default::default();
     for k in 0..frames.max(1) {
         let frame = if cpvv {
             (1 + k as u32) % s.frames.max(1)
@@ -511,7 +515,20 @@ pub fn bench_forward(
         for (name, t) in f.stats.timings() {
             stages.entry(name.to_string()).or_default().push(t);
         }
+        if let Some(g) = f.stats.forward().counters.gpu {
+            let t = g.traffic;
+            for (v, x) in traffic
+                .iter_mut()
+                .zip([t.submissions, t.upload_bytes, t.readback_bytes])
+            {
+                v.push(x);
+            }
+        }
     }
+    let median = |v: &mut Vec<u64>| {
+        v.sort_unstable();
+        v[v.len() / 2]
+    };
     let frame = crate::compare::Timing::of(&total);
     Ok(ForwardBench {
         scene: s.name.clone(),
@@ -535,6 +552,7 @@ pub fn bench_forward(
             .collect(),
         frame,
         fps_median: 1.0 / frame.median_s,
+        gpu_traffic: (!traffic[0].is_empty()).then(|| traffic.each_mut().map(median)),
     })
 }
 

@@ -313,3 +313,35 @@ fn auto_leaves_a_software_adapter_to_device_gpu() {
     let json = std::fs::read_to_string(dir.path().join("forward/frame_0000/frame.json")).unwrap();
     assert!(json.contains("\"gpu_vertices_cpu_fallback\": 1,"), "{json}");
 }
+
+/// frame.json's GPU traffic: a frame of the GPU path counts its queue submissions (the
+/// projection's dispatch and the two visibility passes: 3, until the frame is one submission)
+/// and what crossed the bus; the projection's buffers are kept, so a frame whose vertices did
+/// not move (frame 0 again, CPVV off: only the camera matters) uploads the points no more —
+/// exactly the kernel's point buffer (32 bytes a vertex) less than the first frame — while the
+/// read-back stays (the CPU assembles the reflected triangles).
+#[test]
+fn the_gpu_path_counts_its_traffic_and_keeps_still_vertices_on_the_gpu() {
+    let Some(_) = context() else { return };
+    let s = shipped("toy_room.toml");
+    let params = ForwardParams {
+        device: Device::Gpu,
+        cpvv: Some(false),
+        ..Default::default()
+    };
+    let mut r = ForwardRenderer::new(&s, params).unwrap();
+    let traffic = |r: &mut ForwardRenderer| {
+        let f = r.render(0);
+        let c = &f.stats.forward().counters;
+        (c.gpu.expect("the GPU path").traffic, c.vertices_projected)
+    };
+    let (first, n) = traffic(&mut r);
+    let (second, n2) = traffic(&mut r);
+    eprintln!("first frame {first:?}, second {second:?}, {n} vertices projected");
+    assert_eq!(n, n2);
+    assert_eq!(first.submissions, 3);
+    assert_eq!(second.submissions, 3);
+    assert_eq!(first.upload_bytes - second.upload_bytes, 32 * n);
+    assert_eq!(first.readback_bytes, second.readback_bytes);
+    assert!(second.readback_bytes >= 32 * n, "the points are read back");
+}

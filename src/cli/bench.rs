@@ -173,6 +173,14 @@ pub fn bench_forward_cmd(
             r.fps_median,
             stages.join(", ")
         );
+        if let Some([submissions, up, back]) = r.gpu_traffic {
+            println!(
+                "{:<18} GPU per frame (median): {submissions} submissions, {:.1} KiB uploaded, {:.1} KiB read back",
+                "",
+                up as f64 / 1024.0,
+                back as f64 / 1024.0
+            );
+        }
     }
     println!("paper (GTX 680): 61 fps at 7400 CPVVs (toy room), 203 fps at 7500 vertices (ancient), 49 fps (several objects)");
     Ok(())

@@ -129,6 +129,13 @@ struct GpuStage {
     last: (Option<f64>, f64, [u64; 5]),
 }
 
+impl GpuStage {
+    /// What this renderer's GPU work has sent and read back so far.
+    fn traffic(&self) -> crate::gpu::Traffic {
+        self.projector.traffic() + self.rasterizer.traffic()
+    }
+}
+
 /// Most reflection points kept per vertex.
 const MAX_BRANCHES: usize = 4;
 

@@ -31,10 +31,14 @@ impl ForwardRenderer<'_> {
         out.camera = Some(cam);
         let mut st = ForwardStats::default();
         let mut scratch = std::mem::take(&mut self.scratch);
+        let traffic = self.gpu.as_ref().map(GpuStage::traffic);
         let placed = self.project_stage(frame, &cam, &mut st);
         let view = self.direct_stage(&cam, &placed, &mut scratch, &mut st);
         self.reflection_stage(&cam, &placed, &view, &mut scratch, &mut st);
         self.shade_stage(frame, &cam, &view, &mut scratch, out, &mut st);
+        if let (Some(g), Some(before), Some(c)) = (&self.gpu, traffic, &mut st.counters.gpu) {
+            c.traffic = g.traffic().since(before);
+        }
         st.timings.total = t_start.elapsed().as_secs_f64();
         st.timings.reflection_update = st.timings.project + st.timings.raster;
         out.stats = FrameStats::Forward(st);
@@ -111,6 +115,7 @@ impl ForwardRenderer<'_> {
             st.counters.gpu = Some(GpuCounters {
                 raster_failures: g.raster_failures,
                 unsettled: g.last.2,
+                traffic: Default::default(),
             });
             st.timings.project_gpu = g.last.0;
             st.timings.project_readback = Some(g.last.1);

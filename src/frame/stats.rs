@@ -183,6 +183,8 @@ pub struct GpuCounters {
     pub raster_failures: u64,
     /// Vertices the kernel did not settle, by cause, in [`crate::gpu::Unsettled::NAMES`] order.
     pub unsettled: [u64; 5],
+    /// What crossed between host and GPU in the frame ([`crate::gpu::Traffic`]).
+    pub traffic: crate::gpu::Traffic,
 }
 
 impl GpuCounters {
@@ -200,6 +202,9 @@ impl ForwardCounters {
         let mut out = vec![
             ("direct_triangles", Some(self.direct_triangles)),
             ("gpu_raster_failures", g.map(|g| g.raster_failures)),
+            ("gpu_readback_bytes", g.map(|g| g.traffic.readback_bytes)),
+            ("gpu_submissions", g.map(|g| g.traffic.submissions)),
+            ("gpu_upload_bytes", g.map(|g| g.traffic.upload_bytes)),
             (
                 "gpu_vertices_cpu_fallback",
                 g.map(|g| g.vertices_cpu_fallback()),
@@ -329,6 +334,7 @@ mod tests {
         s.counters.gpu = Some(GpuCounters {
             raster_failures: 0,
             unsettled: [1, 2, 3, 4, 5],
+            traffic: crate::gpu::Traffic::default(),
         });
         s.counters.vertices_f64_fallback = Some(0);
         s.timings.refine = Some(0.5);
@@ -346,6 +352,7 @@ mod tests {
         let g = GpuCounters {
             raster_failures: 0,
             unsettled: [10, 11, 12, 13, 14],
+            traffic: crate::gpu::Traffic::default(),
         };
         let c = ForwardCounters {
             gpu: Some(g),

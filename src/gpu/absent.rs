@@ -35,6 +35,11 @@ pub(super) fn auto() -> Result<(Device, Option<String>), GpuError> {
 pub enum ReflectionKernel {}
 
 impl ReflectionKernel {
+    /// Never called: no kernel exists.
+    pub fn traffic(&self) -> super::Traffic {
+        match *self {}
+    }
+
     /// Never succeeds: `ctx` cannot exist.
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
         match *ctx {}
@@ -62,6 +67,11 @@ impl ReflectionKernel {
 pub enum Rasterizer {}
 
 impl Rasterizer {
+    /// Never called: no rasterizer exists.
+    pub fn traffic(&self) -> super::Traffic {
+        match *self {}
+    }
+
     /// Never succeeds: `ctx` cannot exist.
     pub fn new(ctx: &Context) -> Result<Self, GpuError> {
         match *ctx {}

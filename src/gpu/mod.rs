@@ -103,3 +103,64 @@ pub enum GpuPrecision {
     /// retraction in double-f32.
     Refined,
 }
+
+/// What crossed between host and GPU: queue submissions, bytes written to GPU buffers and bytes
+/// read back. Each kernel counts its own ([`TrafficCounter`]: the context's writes, submissions
+/// and read-backs take the caller's counter); differences of two snapshots
+/// ([`Traffic::since`]) give a frame's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Traffic {
+    pub submissions: u64,
+    pub upload_bytes: u64,
+    pub readback_bytes: u64,
+}
+
+impl Traffic {
+    /// What crossed between the snapshot `earlier` and this one.
+    pub fn since(self, earlier: Traffic) -> Traffic {
+        Traffic {
+            submissions: self.submissions - earlier.submissions,
+            upload_bytes: self.upload_bytes - earlier.upload_bytes,
+            readback_bytes: self.readback_bytes - earlier.readback_bytes,
+        }
+    }
+}
+
+impl std::ops::Add for Traffic {
+    type Output = Traffic;
+    fn add(self, o: Traffic) -> Traffic {
+        Traffic {
+            submissions: self.submissions + o.submissions,
+            upload_bytes: self.upload_bytes + o.upload_bytes,
+            readback_bytes: self.readback_bytes + o.readback_bytes,
+        }
+    }
+}
+
+/// A running [`Traffic`] count (shared by reference, counted from any thread).
+#[derive(Debug, Default)]
+pub struct TrafficCounter {
+    submissions: std::sync::atomic::AtomicU64,
+    upload_bytes: std::sync::atomic::AtomicU64,
+    readback_bytes: std::sync::atomic::AtomicU64,
+}
+
+impl TrafficCounter {
+    /// Counts `submissions`, `up` bytes uploaded and `back` bytes read back.
+    pub fn add(&self, submissions: u64, up: u64, back: u64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        self.submissions.fetch_add(submissions, Relaxed);
+        self.upload_bytes.fetch_add(up, Relaxed);
+        self.readback_bytes.fetch_add(back, Relaxed);
+    }
+
+    /// The count so far.
+    pub fn get(&self) -> Traffic {
+        use std::sync::atomic::Ordering::Relaxed;
+        Traffic {
+            submissions: self.submissions.load(Relaxed),
+            upload_bytes: self.upload_bytes.load(Relaxed),
+            readback_bytes: self.readback_bytes.load(Relaxed),
+        }
+    }
+}

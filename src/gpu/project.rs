@@ -137,10 +137,54 @@ fn split3(v: DVec3, w: f32) -> ([f32; 4], [f32; 4]) {
 }
 
 #[cfg(feature = "gpu")]
-/// The compiled kernel.
+/// The compiled kernel, and the buffers of its last dispatch (kept for the next).
 pub struct ReflectionKernel {
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
+    kept: std::sync::Mutex<Option<Kept>>,
+    /// What its dispatches sent and read back.
+    traffic: super::TrafficCounter,
+}
+
+/// A dispatch's buffers, kept from call to call: made again only for more points than they
+/// hold; the points are written again only when they differ from what the input buffer holds
+/// (a still scene's vertices do not change from frame to frame, only the camera does).
+#[cfg(feature = "gpu")]
+struct Kept {
+    capacity: usize,
+    uniform: wgpu::Buffer,
+    input: wgpu::Buffer,
+    output: wgpu::Buffer,
+    read: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    /// What `input` holds.
+    held: Vec<Point>,
+}
+
+#[cfg(feature = "gpu")]
+impl Kept {
+    fn new(
+        ctx: &Context,
+        layout: &wgpu::BindGroupLayout,
+        capacity: usize,
+    ) -> Result<Self, GpuError> {
+        use wgpu::BufferUsages as U;
+        let bytes = (capacity * std::mem::size_of::<Point>()) as u64;
+        let uniform = ctx.buffer("project params", 128, U::UNIFORM | U::COPY_DST)?;
+        let input = ctx.buffer("project points", bytes, U::STORAGE | U::COPY_DST)?;
+        let output = ctx.buffer("project results", bytes, U::STORAGE | U::COPY_SRC)?;
+        let read = ctx.buffer("project read-back", bytes, U::MAP_READ | U::COPY_DST)?;
+        let bind = ctx.bind_group("project", layout, &[&uniform, &input, &output]);
+        Ok(Self {
+            capacity,
+            uniform,
+            input,
+            output,
+            read,
+            bind,
+            held: Vec::new(),
+        })
+    }
 }
 
 #[cfg(feature = "gpu")]
@@ -170,7 +214,17 @@ impl ReflectionKernel {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Other(format!("compiling project.wgsl: {e}")));
         }
-        Ok(Self { pipeline, layout })
+        Ok(Self {
+            pipeline,
+            layout,
+            kept: std::sync::Mutex::new(None),
+            traffic: Default::default(),
+        })
+    }
+
+    /// What its dispatches have sent and read back so far.
+    pub fn traffic(&self) -> super::Traffic {
+        self.traffic.get()
     }
 
     /// Whether the kernel covers `mirror` seen from `eye` (mirror frame): a convex reflective
@@ -231,16 +285,17 @@ impl ReflectionKernel {
                     * std::mem::size_of::<Point>() as u64,
             });
         }
-        use wgpu::BufferUsages as U;
-        let uniform = ctx.buffer("project params", 128, U::UNIFORM | U::COPY_DST)?;
-        let inbuf = ctx.buffer("project points", bytes, U::STORAGE | U::COPY_DST)?;
-        let outbuf = ctx.buffer("project results", bytes, U::STORAGE | U::COPY_SRC)?;
-        let readbuf = ctx.buffer("project read-back", bytes, U::MAP_READ | U::COPY_DST)?;
-        ctx.queue
-            .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
-        ctx.queue
-            .write_buffer(&inbuf, 0, bytemuck::cast_slice(&input));
-        let bind = ctx.bind_group("project", &self.layout, &[&uniform, &inbuf, &outbuf]);
+        let mut kept = self.kept.lock().unwrap_or_else(|p| p.into_inner());
+        if kept.as_ref().is_none_or(|k| k.capacity < n) {
+            *kept = Some(Kept::new(ctx, &self.layout, n)?);
+        }
+        let k = kept.as_mut().expect("made just now");
+        let t = &self.traffic;
+        ctx.write(t, &k.uniform, bytemuck::bytes_of(&params));
+        if bytemuck::cast_slice::<Point, u8>(&k.held) != bytemuck::cast_slice::<Point, u8>(&input) {
+            ctx.write(t, &k.input, bytemuck::cast_slice(&input));
+            k.held = input;
+        }
         let stamps = super::Timestamps::new(ctx)?;
         let mut enc = ctx
             .device
@@ -251,21 +306,21 @@ impl ReflectionKernel {
                 timestamp_writes: stamps.as_ref().map(|s| s.compute_writes()),
             });
             pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind, &[]);
+            pass.set_bind_group(0, &k.bind, &[]);
             pass.dispatch_workgroups(groups as u32, 1, 1);
         }
-        enc.copy_buffer_to_buffer(&outbuf, 0, &readbuf, 0, bytes);
+        enc.copy_buffer_to_buffer(&k.output, 0, &k.read, 0, bytes);
         if let Some(s) = &stamps {
             s.resolve(&mut enc);
         }
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(t, enc.finish());
         ctx.wait()?;
         let t_read = Instant::now();
-        let raw = ctx.read(&readbuf)?;
+        let raw = ctx.read_part(t, &k.read, bytes)?;
         let results: &[Point] = bytemuck::cast_slice(&raw);
         let readback_s = t_read.elapsed().as_secs_f64();
         let gpu_s = match stamps {
-            Some(s) => Some(s.seconds(ctx)?),
+            Some(s) => Some(s.seconds(ctx, t)?),
             None => None,
         };
         if std::env::var("CATOPTRIC_GPU_DEBUG").is_ok() {

@@ -54,6 +54,8 @@ pub struct Rasterizer {
     nearest: wgpu::RenderPipeline,
     last: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
+    /// What its passes sent and read back.
+    traffic: super::TrafficCounter,
 }
 
 #[cfg(feature = "gpu")]
@@ -121,7 +123,13 @@ impl Rasterizer {
             nearest,
             last,
             layout,
+            traffic: Default::default(),
         })
+    }
+
+    /// What its passes have sent and read back so far.
+    pub fn traffic(&self) -> super::Traffic {
+        self.traffic.get()
     }
 
     /// Draws `verts` (three per triangle, in draw order) into a `width × height` visibility
@@ -155,8 +163,8 @@ impl Rasterizer {
             pad: [0; 3],
         };
         let uniform = ctx.buffer("raster params", 32, U::UNIFORM | U::COPY_DST)?;
-        ctx.queue
-            .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
+        let t = &self.traffic;
+        ctx.write(t, &uniform, bytemuck::bytes_of(&params));
         let mask_words: Vec<u32> = match mask {
             Some(m) => m.iter().map(|&b| (b != 0) as u32).collect(),
             None => vec![0; 4],
@@ -166,13 +174,11 @@ impl Rasterizer {
             (mask_words.len() * 4) as u64,
             U::STORAGE | U::COPY_DST,
         )?;
-        ctx.queue
-            .write_buffer(&maskbuf, 0, bytemuck::cast_slice(&mask_words));
+        ctx.write(t, &maskbuf, bytemuck::cast_slice(&mask_words));
         let vbytes = std::mem::size_of_val(verts) as u64;
         let vbuf = ctx.buffer("raster vertices", vbytes, U::VERTEX | U::COPY_DST)?;
         if !verts.is_empty() {
-            ctx.queue
-                .write_buffer(&vbuf, 0, bytemuck::cast_slice(verts));
+            ctx.write(t, &vbuf, bytemuck::cast_slice(verts));
         }
         let bind = ctx.bind_group("raster", &self.layout, &[&uniform, &maskbuf]);
         let [tri_tex, depth_out, depth_tex] = targets(ctx, (width, height))?;
@@ -215,12 +221,12 @@ impl Rasterizer {
         if let Some(s) = &stamps {
             s.resolve(&mut enc);
         }
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(t, enc.finish());
         ctx.wait()?;
-        let (tris, depths) = (ctx.read(&tri_read)?, ctx.read(&depth_read)?);
+        let (tris, depths) = (ctx.read(t, &tri_read)?, ctx.read(t, &depth_read)?);
         let (tri, depth) = unpack(&tris, &depths, (width, height), row_bytes);
         let gpu_s = match stamps {
-            Some(s) => Some(s.seconds(ctx)?),
+            Some(s) => Some(s.seconds(ctx, t)?),
             None => None,
         };
         Ok(Visibility {

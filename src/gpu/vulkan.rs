@@ -1,7 +1,7 @@
 //! The GPU context on wgpu over Vulkan (feature `gpu`): adapter, device, queue, buffers,
 //! timestamps; every wgpu error turned into a [`GpuError`] and every wait bounded.
 
-use super::{Device, GpuError, WAIT_TIMEOUT};
+use super::{Device, GpuError, TrafficCounter, WAIT_TIMEOUT};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
@@ -171,6 +171,18 @@ impl Context {
         )
     }
 
+    /// Writes `data` into `buffer` (from its start) through the queue, counted in `traffic`.
+    pub(crate) fn write(&self, traffic: &TrafficCounter, buffer: &wgpu::Buffer, data: &[u8]) {
+        traffic.add(0, data.len() as u64, 0);
+        self.queue.write_buffer(buffer, 0, data);
+    }
+
+    /// Submits one command buffer to the queue, counted in `traffic`.
+    pub(crate) fn submit(&self, traffic: &TrafficCounter, commands: wgpu::CommandBuffer) {
+        traffic.add(1, 0, 0);
+        self.queue.submit([commands]);
+    }
+
     /// Waits for all submitted work, within [`WAIT_TIMEOUT`]; then reports any error wgpu
     /// raised meanwhile.
     pub fn wait(&self) -> Result<(), GpuError> {
@@ -296,9 +308,24 @@ impl Context {
         }
     }
 
-    /// Reads `buffer` (MAP_READ) back into host memory.
-    pub fn read(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
-        let slice = buffer.slice(..);
+    /// Reads `buffer` (MAP_READ) back into host memory, counted in `traffic`.
+    pub fn read(
+        &self,
+        traffic: &TrafficCounter,
+        buffer: &wgpu::Buffer,
+    ) -> Result<Vec<u8>, GpuError> {
+        self.read_part(traffic, buffer, buffer.size())
+    }
+
+    /// Reads the first `bytes` of `buffer` (MAP_READ) back into host memory, counted in
+    /// `traffic`.
+    pub fn read_part(
+        &self,
+        traffic: &TrafficCounter,
+        buffer: &wgpu::Buffer,
+        bytes: u64,
+    ) -> Result<Vec<u8>, GpuError> {
+        let slice = buffer.slice(..bytes);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
@@ -314,6 +341,7 @@ impl Context {
             .map_err(|e| GpuError::Other(format!("mapping a buffer: {e}")))?
             .to_vec();
         buffer.unmap();
+        traffic.add(0, 0, bytes.len() as u64);
         Ok(bytes)
     }
 }
@@ -365,9 +393,10 @@ impl Timestamps {
         enc.copy_buffer_to_buffer(&self.resolve, 0, &self.read, 0, 16);
     }
 
-    /// The pass's duration (s), after the submission that resolved it.
-    pub(crate) fn seconds(&self, ctx: &Context) -> Result<f64, GpuError> {
-        let raw = ctx.read(&self.read)?;
+    /// The pass's duration (s), after the submission that resolved it (its read-back counted
+    /// in `traffic`).
+    pub(crate) fn seconds(&self, ctx: &Context, traffic: &TrafficCounter) -> Result<f64, GpuError> {
+        let raw = ctx.read(traffic, &self.read)?;
         let t: &[u64] = bytemuck::cast_slice(&raw);
         Ok(t[1].wrapping_sub(t[0]) as f64 * ctx.timestamp_period as f64 * 1e-9)
     }
