@@ -185,7 +185,39 @@ impl Kept {
             held: Vec::new(),
         })
     }
+
+    /// Writes the runs of [`UPLOAD_BLOCK`] points of `input` that differ from what the input
+    /// buffer holds (bit for bit), each run in one write: a still object's points stay on the
+    /// GPU while an animated one's are sent again.
+    fn update_input(&mut self, ctx: &Context, t: &super::TrafficCounter, input: Vec<Point>) {
+        let same = |b: usize| {
+            let r = b * UPLOAD_BLOCK..((b + 1) * UPLOAD_BLOCK).min(input.len());
+            self.held.get(r.clone()).is_some_and(|h| {
+                bytemuck::cast_slice::<Point, u8>(h) == bytemuck::cast_slice::<Point, u8>(&input[r])
+            })
+        };
+        let blocks = input.len().div_ceil(UPLOAD_BLOCK);
+        let mut b = 0;
+        while b < blocks {
+            if same(b) {
+                b += 1;
+                continue;
+            }
+            let start = b;
+            while b < blocks && !same(b) {
+                b += 1;
+            }
+            let r = start * UPLOAD_BLOCK..(b * UPLOAD_BLOCK).min(input.len());
+            let offset = (r.start * std::mem::size_of::<Point>()) as u64;
+            ctx.write_at(t, &self.input, offset, bytemuck::cast_slice(&input[r]));
+        }
+        self.held = input;
+    }
 }
+
+/// Points compared and written as one block when the kernel's input changes (4 KiB).
+#[cfg(feature = "gpu")]
+const UPLOAD_BLOCK: usize = 128;
 
 #[cfg(feature = "gpu")]
 impl ReflectionKernel {
@@ -292,10 +324,7 @@ impl ReflectionKernel {
         let k = kept.as_mut().expect("made just now");
         let t = &self.traffic;
         ctx.write(t, &k.uniform, bytemuck::bytes_of(&params));
-        if bytemuck::cast_slice::<Point, u8>(&k.held) != bytemuck::cast_slice::<Point, u8>(&input) {
-            ctx.write(t, &k.input, bytemuck::cast_slice(&input));
-            k.held = input;
-        }
+        k.update_input(ctx, t, input);
         let stamps = super::Timestamps::new(ctx)?;
         let mut enc = ctx
             .device

@@ -173,8 +173,20 @@ impl Context {
 
     /// Writes `data` into `buffer` (from its start) through the queue, counted in `traffic`.
     pub(crate) fn write(&self, traffic: &TrafficCounter, buffer: &wgpu::Buffer, data: &[u8]) {
+        self.write_at(traffic, buffer, 0, data);
+    }
+
+    /// Writes `data` into `buffer` at byte `offset` (a multiple of 4) through the queue,
+    /// counted in `traffic`.
+    pub(crate) fn write_at(
+        &self,
+        traffic: &TrafficCounter,
+        buffer: &wgpu::Buffer,
+        offset: u64,
+        data: &[u8],
+    ) {
         traffic.add(0, data.len() as u64, 0);
-        self.queue.write_buffer(buffer, 0, data);
+        self.queue.write_buffer(buffer, offset, data);
     }
 
     /// Submits one command buffer to the queue, counted in `traffic`.
