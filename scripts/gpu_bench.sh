@@ -17,6 +17,8 @@ command -v nvidia-smi > /dev/null && nvidia-smi --query-gpu=name,driver_version 
 timeout 120 "$bin" bench solvers --points 1000000 --repeats 7 --only "gpu-kernel" --device gpu --json > "$out/solvers.json"
 timeout 120 "$bin" bench solvers --points 1000000 --repeats 7 --only "gpu-kernel" --device gpu | tee "$out/solvers.txt"
 # Whole frames: 10 000 and 10⁶ virtual vertices at 720p, CPVV off and on; then the CPU beside it.
+# Each GPU row carries gpu_traffic (submissions, bytes uploaded, bytes read back: the median
+# frame's) and the GPU's own pass times (stage_medians_ms: project_gpu, *_visibility_gpu).
 for device in gpu cpu; do
   timeout 150 "$bin" bench forward scenes/toy_room.toml --width 1280 --height 720 --vertices 10000,1000000 \
     --frames 12 --device "$device" --json > "$out/forward-$device.json"

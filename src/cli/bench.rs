@@ -174,11 +174,21 @@ pub fn bench_forward_cmd(
             stages.join(", ")
         );
         if let Some([submissions, up, back]) = r.gpu_traffic {
+            // The GPU's own pass times, where the adapter has timestamp queries.
+            let passes: Vec<String> = [
+                "project_gpu",
+                "direct_visibility_gpu",
+                "reflected_visibility_gpu",
+            ]
+            .iter()
+            .filter_map(|k| Some(format!("{k} {:.3}", r.stage_medians_ms.get(*k)?)))
+            .collect();
             println!(
-                "{:<18} GPU per frame (median): {submissions} submissions, {:.1} KiB uploaded, {:.1} KiB read back",
+                "{:<18} GPU per frame (median): {submissions} submissions, {:.1} KiB uploaded, {:.1} KiB read back; pass ms: {}",
                 "",
                 up as f64 / 1024.0,
-                back as f64 / 1024.0
+                back as f64 / 1024.0,
+                if passes.is_empty() { "no timestamps".into() } else { passes.join(", ") }
             );
         }
     }
