@@ -16,29 +16,9 @@ catoptric's renderers into arrays, and ``compare`` compares two frames as the re
 
 import numpy as np
 
-from ._catoptric import STATUS, Camera, Mirror, Scene, __version__, compare
-from ._catoptric import reflect as _reflect
+from ._catoptric import STATUS, Camera, Mirror, Scene, __version__, compare, reflect
 
 __all__ = ["Camera", "Mirror", "STATUS", "Scene", "compare", "project_to_image", "reflect", "__version__"]
-
-
-def reflect(points, eye, mirror, **options):
-    if (
-        isinstance(points, np.ndarray)
-        and isinstance(eye, np.ndarray)
-        and eye.shape not in ((3,), points.shape)
-        and eye.shape[-1:] == (3,)
-    ):
-        try:
-            eye = np.ascontiguousarray(np.broadcast_to(eye, points.shape), dtype=eye.dtype)
-        except ValueError:
-            pass  # the extension names the shapes
-    return _reflect(points, eye, mirror, **options)
-
-
-reflect.__doc__ = _reflect.__doc__ + (
-    "\n\neye may also be any array that broadcasts to the points' shape (it is then copied)."
-)
 
 
 def project_to_image(points, camera, mirror, *, solver="fast", precision="f64", all_solutions=True, threads=None):

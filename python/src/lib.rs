@@ -81,6 +81,8 @@ fn pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
 /// adds dR_dP, dR_deye (..., K, 3, 3), entry [i, j] = dR_i/dx_j, and dR_dmirror (..., K, 3, 3),
 /// columns A, B, C: exact, by the implicit-function theorem; NaN where R is a ring's sample or
 /// at a fold. A point's rows are those of `catoptric project`'s CSV, bit for bit.
+///
+/// eye may also be any array that broadcasts to the points' shape (it is then copied).
 #[pyfunction]
 #[pyo3(signature = (points, eye, mirror, *, solver = "fast", precision = "f64", all_solutions = true, gradients = false, threads = None))]
 #[allow(clippy::too_many_arguments)]
@@ -102,15 +104,23 @@ fn reflect<'py>(
         ));
     }
     let (lead, points) = read_points(points, "points")?;
-    let (eye_lead, eye) = read_points(eye, "eye")?;
+    let (eye_lead, mut eye_arr) = read_points(eye, "eye")?;
     if !(eye_lead.is_empty() || eye_lead == lead) {
-        return Err(PyValueError::new_err(format!(
-            "eye has shape {:?}: expected (3,) or the points' shape {:?}",
-            lead_shape(&eye_lead),
-            lead_shape(&lead)
-        )));
+        // An eye that broadcasts to the points' shape is copied out to it.
+        let shape = lead_shape(&lead);
+        let np = py.import("numpy")?;
+        let copied = np
+            .call_method1("broadcast_to", (eye, shape.clone()))
+            .and_then(|b| np.call_method1("ascontiguousarray", (b,)))
+            .map_err(|_| {
+                PyValueError::new_err(format!(
+                    "eye has shape {:?}: expected (3,) or the points' shape {shape:?}",
+                    lead_shape(&eye_lead),
+                ))
+            })?;
+        eye_arr = read_points(&copied, "eye")?.1;
     }
-    let (pts, eyes) = (as_points(&points)?, as_points(&eye)?);
+    let (pts, eyes) = (as_points(&points)?, as_points(&eye_arr)?);
     if let Some(i) = first_non_finite(eyes) {
         return Err(not_finite("eye", i, eyes[i]));
     }
