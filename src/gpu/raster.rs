@@ -165,8 +165,16 @@ impl Rasterizer {
         let uniform = ctx.buffer("raster params", 32, U::UNIFORM | U::COPY_DST)?;
         let t = &self.traffic;
         ctx.write(t, &uniform, bytemuck::bytes_of(&params));
+        // One bit a pixel (32× fewer bytes across the bus than a word a pixel).
         let mask_words: Vec<u32> = match mask {
-            Some(m) => m.iter().map(|&b| (b != 0) as u32).collect(),
+            Some(m) => m
+                .chunks(32)
+                .map(|c| {
+                    c.iter()
+                        .enumerate()
+                        .fold(0u32, |w, (i, &b)| w | (u32::from(b != 0) << i))
+                })
+                .collect(),
             None => vec![0; 4],
         };
         let maskbuf = ctx.buffer(

@@ -30,6 +30,7 @@ struct VOut {
 
 @group(0) @binding(0) var<uniform> prm: Params;
 // One u32 per pixel: nonzero where the reflection may be drawn (the mirror's front pixels).
+// The mask, one bit a pixel (bit k % 32 of word k / 32 for pixel k = row · mask_width + column).
 @group(0) @binding(1) var<storage, read> mask: array<u32>;
 
 @vertex
@@ -53,7 +54,7 @@ struct FOut {
 fn fs(v: VOut) -> FOut {
     if prm.masked != 0u {
         let k = u32(v.clip.y) * prm.mask_width + u32(v.clip.x);
-        if mask[k] == 0u { discard; }
+        if ((mask[k >> 5u] >> (k & 31u)) & 1u) == 0u { discard; }
     }
     var o: FOut;
     o.tri = v.tri + 1u;
