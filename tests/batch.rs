@@ -252,3 +252,44 @@ fn batched_derivatives_return_the_scalar_ones() {
     }
     println!("batched against scalar derivatives: worst relative difference {worst:e}");
 }
+
+#[test]
+fn a_batched_answer_does_not_depend_on_its_neighbours() {
+    // The same targets solved in order in blocks of 64 and in reverse in blocks of 37: the same
+    // answers, bit for bit, on every mirror kind and face (what lets `catoptric project` and
+    // Python's `reflect`, which may cut their batches differently, agree exactly); and with an
+    // eye per target, each answer that of its target solved alone.
+    for case in MirrorCase::ALL {
+        for face in [Face::Positive, Face::Negative] {
+            let (m, cfgs) = workload(case, face, 1500, 3);
+            let eye = cfgs[0].eye;
+            let targets: Vec<Target> = cfgs.iter().map(|c| c.target).collect();
+            let none = Reflections::NotVisible(NotVisibleReason::NoConvergence);
+            for options in [
+                Options::default(),
+                Options::new(Solver::Fast, Precision::F32),
+            ] {
+                let mut forward = vec![none.clone(); targets.len()];
+                m.reflections_into(eye, &targets, &options, &mut forward);
+                let reversed: Vec<Target> = targets.iter().rev().copied().collect();
+                let mut backward = vec![none.clone(); targets.len()];
+                for (t, o) in reversed.chunks(37).zip(backward.chunks_mut(37)) {
+                    m.reflections_into(eye, t, &options, o);
+                }
+                backward.reverse();
+                // An eye per target (the workload's own): each answer that of the target
+                // solved alone from its eye.
+                let eyes: Vec<DVec3> = cfgs.iter().map(|c| c.eye).collect();
+                let mut each = vec![none.clone(); targets.len()];
+                m.reflections_each_into(&eyes, &targets, &options, &mut each);
+                for k in 0..targets.len() {
+                    let what = format!("{} {} target {k}", case.name(), face_name(face));
+                    assert_eq!(forward[k], backward[k], "{what}");
+                    let mut alone = [none.clone()];
+                    m.reflections_into(eyes[k], &targets[k..=k], &options, &mut alone);
+                    assert_eq!(each[k], alone[0], "{what}, an eye per target");
+                }
+            }
+        }
+    }
+}
